@@ -14,13 +14,29 @@ and the genome in ``reasons``) and the run goes on, unless ``fail_fast`` is set.
 from __future__ import annotations
 
 import traceback
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from evo.problem import EvaluationResult, Problem, check_result
 
-__all__ = ["Backend", "EvaluationError", "evaluate_safely", "split_batches"]
+__all__ = [
+    "Backend",
+    "EvaluationError",
+    "check_genes",
+    "check_workers",
+    "evaluate_pinned",
+    "evaluate_safely",
+    "merge_batches",
+    "pinned_blas_threads",
+    "split_batches",
+]
+
+#: Number of BLAS / OpenMP threads every evaluation runs with, in the driver and in the workers.
+BLAS_THREADS = 1
 
 
 class EvaluationError(RuntimeError):
@@ -92,3 +108,70 @@ def evaluate_safely(
             if p.genes is None:
                 p.genes = g[None, :].copy()
     return EvaluationResult.concatenate(parts)
+
+
+@contextmanager
+def pinned_blas_threads(n_threads: int = BLAS_THREADS) -> Iterator[None]:
+    """Limit the BLAS and OpenMP thread pools loaded in this process to ``n_threads``.
+
+    Every backend evaluates inside this context, in the driver as in its workers, so a
+    multi-threaded BLAS reduction can never make floating point depend on where (or next to
+    what) an evaluation ran. Libraries loaded by the evaluation itself are caught by the next
+    call. Costs about 0.1 ms, so it wraps a batch, not a genome.
+    """
+    with threadpool_limits(limits=int(n_threads)):
+        yield
+
+
+def evaluate_pinned(
+    problem: Problem, genes: np.ndarray, fail_fast: bool = False
+) -> EvaluationResult:
+    """:func:`evaluate_safely` with the BLAS threads pinned: what every backend runs per batch."""
+    with pinned_blas_threads():
+        return evaluate_safely(problem, genes, fail_fast)
+
+
+def merge_batches(
+    parts: Sequence[EvaluationResult], genes: np.ndarray, slices: Sequence[slice]
+) -> EvaluationResult:
+    """Reassemble the results of contiguous batches ``genes[s]`` into one result in input order.
+
+    A batch in which every genome failed carries no refined genes; when other batches do, its
+    rows get the input genes unchanged, exactly as :func:`evaluate_safely` does for the failed
+    rows of a single batch, so a split run equals the unsplit one.
+
+    Args:
+        parts: one result per slice, in the order of ``slices``.
+        genes: ``(B, n_genes)`` the genomes that were evaluated.
+        slices: contiguous slices covering ``range(B)`` in order (from :func:`split_batches`).
+    """
+    if len(parts) != len(slices):
+        raise ValueError(f"got {len(parts)} batch results for {len(slices)} batches")
+    if len(parts) == 1:
+        return parts[0]
+    if any(p.genes is not None for p in parts):
+        for p, s in zip(parts, slices, strict=True):
+            if p.genes is None:
+                p.genes = np.array(genes[s], dtype=np.int64)
+    return EvaluationResult.concatenate(list(parts))
+
+
+def check_workers(workers: object, backend: str) -> int:
+    """Validate a worker count: an integer >= 1."""
+    if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
+        raise ValueError(
+            f"The 'workers' parameter of the {backend} backend must be an integer >= 1; "
+            f"got {workers!r}."
+        )
+    return int(workers)
+
+
+def check_genes(genes: np.ndarray, backend: str) -> np.ndarray:
+    """Validate a batch handed to ``evaluate``: a 2-D integer array ``(B, n_genes)``."""
+    arr = np.asarray(genes)
+    if arr.ndim != 2 or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
+        raise ValueError(
+            f"{backend} backend: expected genes with shape (batch_size, n_genes) and an integer "
+            f"dtype, but got shape {arr.shape} and dtype {arr.dtype}."
+        )
+    return arr.astype(np.int64, copy=False)

@@ -1,0 +1,150 @@
+"""The process-pool backend: bit-identical to serial, faults isolated, dead workers replaced."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from toy_problems import ToyProblem, toy_genes, toy_reference
+
+from evo.backends.base import EvaluationError
+from evo.backends.process import ProcessBackend
+from evo.backends.serial import SerialBackend
+
+
+def serial_result(problem, genes):
+    with SerialBackend() as backend:
+        backend.start(problem)
+        return backend.evaluate(genes)
+
+
+def assert_identical(a, b):
+    np.testing.assert_array_equal(a.objectives, b.objectives)
+    np.testing.assert_array_equal(a.failed, b.failed)
+    assert a.reasons == b.reasons
+    if a.genes is None:
+        assert b.genes is None
+    else:
+        np.testing.assert_array_equal(a.genes, b.genes)
+
+
+class PickleCountingProblem(ToyProblem):
+    """Appends a line to ``log_path`` each time an instance is unpickled (in whichever process)."""
+
+    def __init__(self, log_path: str):
+        super().__init__()
+        self.log_path = log_path
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        with open(self.log_path, "a") as f:
+            f.write(f"{os.getpid()}\n")
+
+
+@pytest.fixture(scope="module")
+def two_workers():
+    backend = ProcessBackend(workers=2)
+    backend.start(ToyProblem())
+    yield backend
+    backend.close()
+
+
+def test_serial_matches_independent_reference():
+    genes = toy_genes(20)
+    result = serial_result(ToyProblem(), genes)
+    objectives, refined = toy_reference(genes)
+    np.testing.assert_allclose(result.objectives, objectives, rtol=1e-12, atol=0)
+    np.testing.assert_array_equal(result.genes, refined)
+
+
+@pytest.mark.parametrize("n", [1, 3, 37])
+def test_two_workers_bit_identical_to_serial(two_workers, n):
+    genes = toy_genes(n, seed=n)
+    assert_identical(two_workers.evaluate(genes), serial_result(ToyProblem(), genes))
+
+
+def test_one_worker_and_many_batches_bit_identical_to_serial():
+    genes = toy_genes(25, seed=7)
+    expected = serial_result(ToyProblem(), genes)
+    with ProcessBackend(workers=1, batches_per_worker=7) as backend:
+        backend.start(ToyProblem())
+        assert_identical(backend.evaluate(genes), expected)
+        assert_identical(backend.evaluate(genes[::-1]), serial_result(ToyProblem(), genes[::-1]))
+
+
+def test_problem_sent_once_per_worker(tmp_path):
+    log = tmp_path / "unpickled.txt"
+    with ProcessBackend(workers=2, batches_per_worker=3) as backend:
+        backend.start(PickleCountingProblem(str(log)))
+        for seed in range(3):
+            backend.evaluate(toy_genes(30, seed=seed))
+    pids = log.read_text().split()
+    assert len(pids) == len(set(pids)) == 2  # one unpickling in each of the two workers
+
+
+def test_raising_evaluation_recorded_as_failed_with_its_genome(tmp_path):
+    genes = toy_genes(12, seed=3)
+    bad = int(genes[5, 0])
+    problem = ToyProblem(raise_on_first_gene=bad)
+    expected = serial_result(problem, genes)
+    with ProcessBackend(workers=2) as backend:
+        backend.start(problem)
+        result = backend.evaluate(genes)
+    assert_identical(result, expected)
+    is_bad = genes[:, 0] == bad
+    np.testing.assert_array_equal(result.failed, is_bad)
+    assert np.isnan(result.objectives[is_bad]).all()
+    reference, refined = toy_reference(genes[~is_bad])
+    np.testing.assert_allclose(result.objectives[~is_bad], reference, rtol=1e-12)
+    np.testing.assert_array_equal(result.genes[~is_bad], refined)
+    np.testing.assert_array_equal(result.genes[is_bad], genes[is_bad])  # failed rows unchanged
+    assert "ValueError" in result.reasons[5] and str(genes[5].tolist()) in result.reasons[5]
+    assert all(r == "" for r, b in zip(result.reasons, is_bad, strict=True) if not b)
+
+
+def test_fail_fast_raises_evaluation_error():
+    genes = toy_genes(8, seed=4)
+    with ProcessBackend(workers=2, fail_fast=True) as backend:
+        backend.start(ToyProblem(raise_on_first_gene=int(genes[2, 0])))
+        with pytest.raises(EvaluationError, match="ValueError"):
+            backend.evaluate(genes)
+
+
+def test_worker_killed_mid_task_is_replaced_and_result_unchanged(tmp_path):
+    genes = toy_genes(16, seed=5)
+    expected = serial_result(ToyProblem(), genes)
+    marker = tmp_path / "kill-once"
+    with ProcessBackend(workers=2) as backend:
+        backend.start(ToyProblem(kill_marker=str(marker)))
+        marker.touch()
+        result = backend.evaluate(genes)
+        assert backend.restarts == 1
+        assert not marker.exists()
+        assert_identical(result, expected)
+        assert_identical(backend.evaluate(genes), expected)  # the rebuilt pool keeps working
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        (
+            {"workers": 0},
+            "'workers' parameter of the process backend must be an integer >= 1; got 0",
+        ),
+        ({"workers": 1.5}, "'workers'.*got 1.5"),
+        ({"batches_per_worker": 0}, "'batches_per_worker'.*got 0"),
+        ({"max_retries": -1}, "'max_retries'.*got -1"),
+        ({"start_method": "fork"}, r"'start_method'.*\['spawn', 'forkserver'\]; got 'fork'"),
+    ],
+)
+def test_bad_arguments_name_the_parameter(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ProcessBackend(**kwargs)
+
+
+def test_evaluate_before_start_and_bad_genes(two_workers):
+    with pytest.raises(RuntimeError, match="before start"):
+        ProcessBackend(workers=1).evaluate(toy_genes(2))
+    with pytest.raises(ValueError, match=r"shape \(batch_size, n_genes\).*shape \(6,\)"):
+        two_workers.evaluate(toy_genes(1)[0])
