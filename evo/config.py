@@ -1,0 +1,561 @@
+"""Frozen, validated configuration of a GA run.
+
+Three dataclasses describe a run: :class:`MigrationConfig` (how islands exchange individuals),
+:class:`GAConfig` (everything the generation loop needs) and :class:`Termination` (when to stop).
+They are validated once, at construction, with messages that name the field, the value and what
+is expected; the plug-in names (ranker, selection, crossover, mutation, reinsertion, topology,
+emigrant and immigrant policies) are checked against their registries, listing the valid names.
+
+A configuration is data: ``to_dict()`` / ``from_dict()`` round-trip, ``from_toml()`` reads a TOML
+file (unknown keys are errors naming the key) and ``with_overrides({"migration.rate": 0.1})``
+applies dotted overrides (for CLI flags and hyperparameter sweeps).
+
+The paper's settings (Nemes 2016, section 6 of the method notes) are the preset ``"nemes2016"``:
+5 islands of 25, migration 0.2 every 5 generations over a complete net, single-point crossover
+with rate 0.8, generation gap 0.8, insertion rate 0.8 with fitness-based reinsertion, stochastic
+universal sampling on linear-ranking fitness with selection pressure 1.5, mutation of 4 % of the
+individuals with 1 % of their bits flipped, no elitism, quantity-dominance ranking.
+
+Single-point crossover is the preset's choice because the paper follows the Sheffield GA toolbox,
+whose default recombination for binary chromosomes (``xovsp``) is single-point.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+__all__ = [
+    "ConfigError",
+    "MigrationConfig",
+    "GAConfig",
+    "Termination",
+    "PRESETS",
+    "preset",
+    "load_toml",
+    "WRITE_BACKS",
+]
+
+#: What the engine does with refined genes returned by a problem.
+WRITE_BACKS = ("lamarckian", "baldwinian", "none")
+
+
+class ConfigError(ValueError):
+    """An invalid configuration value (a ValueError naming the field and the value)."""
+
+
+# --------------------------------------------------------------------------- validators
+
+
+def _is_real(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _check_unit(owner: str, name: str, value: Any) -> float:
+    if not _is_real(value) or not 0.0 <= value <= 1.0:
+        raise ConfigError(f"{owner}.{name} must be a float in [0, 1]; got {value!r}")
+    return float(value)
+
+
+def _check_int(owner: str, name: str, value: Any, low: int, high: int | None = None) -> int:
+    ok = isinstance(value, int) and not isinstance(value, bool) and value >= low
+    if ok and high is not None:
+        ok = value <= high
+    if not ok:
+        rng = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ConfigError(f"{owner}.{name} must be an integer {rng}; got {value!r}")
+    return int(value)
+
+
+def _check_name(owner: str, name: str, value: Any, valid: Sequence[str]) -> str:
+    if not isinstance(value, str) or value not in valid:
+        raise ConfigError(f"{owner}.{name} must be one of {sorted(valid)}; got {value!r}")
+    return value
+
+
+def _check_params(
+    owner: str, name: str, value: Any, func: Callable | None, skip: int, plugin: str
+) -> MappingProxyType:
+    """Check that ``value`` is a mapping of keyword arguments accepted by ``func``.
+
+    ``skip`` leading positional parameters of ``func`` are the data it works on (not settable).
+    Any parameter whose name ends in ``rate`` must be None or a float in [0, 1].
+    """
+    if value is None:
+        value = {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(
+            f"{owner}.{name} must be a mapping of parameter names to values; got {value!r}"
+        )
+    params = dict(value)
+    for key in params:
+        if not isinstance(key, str):
+            raise ConfigError(f"{owner}.{name} keys must be strings; got {key!r}")
+    if func is not None and params:
+        try:
+            sig = inspect.signature(func)
+        except (TypeError, ValueError):  # builtins without a signature: accept
+            sig = None
+        if sig is not None:
+            plist = list(sig.parameters.values())
+            if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in plist):
+                accepted = [
+                    p.name
+                    for p in plist[skip:]
+                    if p.kind
+                    in (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
+                ]
+                for key in params:
+                    if key not in accepted:
+                        raise ConfigError(
+                            f"{owner}.{name} has an unknown parameter {key!r} for {plugin}; "
+                            f"accepted: {accepted}"
+                        )
+    for key, v in params.items():
+        if key.endswith("rate") and v is not None:
+            _check_unit(owner, f"{name}[{key!r}]", v)
+    return MappingProxyType(params)
+
+
+def _check_keys(owner: str, d: Mapping, cls: type) -> None:
+    valid = [f.name for f in dataclasses.fields(cls)]
+    for key in d:
+        if key not in valid:
+            raise ConfigError(f"unknown key {key!r} for {owner}; valid keys: {valid}")
+
+
+def _plain(value: Any) -> Any:
+    """Convert read-only containers back to plain dicts / lists (for to_dict and TOML/JSON)."""
+    if isinstance(value, Mapping):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    return value
+
+
+# --------------------------------------------------------------------------- migration
+
+
+@dataclass(frozen=True)
+class MigrationConfig:
+    """How islands exchange individuals (see :mod:`evo.migration`).
+
+    Attributes:
+        rate: immigrants per island at each migration: a float in [0, 1] is a fraction of the
+            island size (rounded, the Sheffield ``migrate`` convention), an int >= 0 a count.
+        interval: migrate every ``interval`` generations (0 disables migration).
+        topology: ``"complete"``, ``"ring"``, ``"neighbourhood"`` or an explicit adjacency list:
+            ``topology[i]`` lists the islands that island ``i`` sends emigrants to.
+        neighbours: for ``"neighbourhood"``, islands within this ring distance (both sides) are
+            connected.
+        emigrants: ``"best"`` (best-ranked of each source island) or ``"uniform"``.
+        immigrants: which residents the immigrants replace: ``"worst"`` or ``"uniform"``.
+    """
+
+    rate: float | int = 0.2
+    interval: int = 5
+    topology: str | tuple[tuple[int, ...], ...] = "complete"
+    neighbours: int = 1
+    emigrants: str = "best"
+    immigrants: str = "worst"
+
+    def __post_init__(self) -> None:
+        from evo import migration
+
+        owner = "MigrationConfig"
+        rate = self.rate
+        if isinstance(rate, bool) or not _is_real(rate):
+            raise ConfigError(
+                f"{owner}.rate must be a float in [0, 1] (fraction of the island size) or an "
+                f"integer >= 0 (count); got {rate!r}"
+            )
+        if isinstance(rate, float):
+            _check_unit(owner, "rate", rate)
+        else:
+            _check_int(owner, "rate", rate, 0)
+        _check_int(owner, "interval", self.interval, 0)
+        _check_int(owner, "neighbours", self.neighbours, 1)
+        topo = self.topology
+        if isinstance(topo, str):
+            _check_name(owner, "topology", topo, list(migration.TOPOLOGIES))
+        else:
+            if not isinstance(topo, Sequence) or not all(isinstance(t, Sequence) for t in topo):
+                raise ConfigError(
+                    f"{owner}.topology must be a topology name {sorted(migration.TOPOLOGIES)} or an "
+                    f"adjacency list (a list of lists of island indices); got {topo!r}"
+                )
+            adj = tuple(tuple(t) for t in topo)
+            n = len(adj)
+            for i, targets in enumerate(adj):
+                for j in targets:
+                    if not isinstance(j, int) or isinstance(j, bool) or not 0 <= j < n or j == i:
+                        raise ConfigError(
+                            f"{owner}.topology[{i}] must list other island indices in [0, {n}); "
+                            f"got {list(targets)!r}"
+                        )
+                if len(set(targets)) != len(targets):
+                    raise ConfigError(
+                        f"{owner}.topology[{i}] lists an island twice; got {list(targets)!r}"
+                    )
+            object.__setattr__(self, "topology", adj)
+        _check_name(owner, "emigrants", self.emigrants, list(migration.EMIGRANT_SELECTIONS))
+        _check_name(owner, "immigrants", self.immigrants, list(migration.IMMIGRANT_REPLACEMENTS))
+
+    def n_migrants(self, island_size: int) -> int:
+        """Immigrants each island receives per migration, for islands of ``island_size``."""
+        if isinstance(self.rate, float):
+            return int(round(self.rate * island_size))
+        return int(self.rate)
+
+    def to_dict(self) -> dict:
+        return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> MigrationConfig:
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"GAConfig.migration must be a mapping; got {d!r}")
+        _check_keys("MigrationConfig", d, cls)
+        return cls(**dict(d))
+
+
+# --------------------------------------------------------------------------- GA
+
+
+@dataclass(frozen=True)
+class GAConfig:
+    """Settings of the island-model GA (defaults are the paper's, ``preset("nemes2016")``).
+
+    Attributes:
+        islands: number of islands (subpopulations).
+        island_size: individuals per island.
+        ranker: name in :data:`evo.ranking.RANKERS` (``"quantity"``, ``"block"``, ``"slice"``,
+            ``"weighted-sum"``, ...); ``ranker_params`` are passed to it (e.g. ``weights``).
+        selection: name in :data:`evo.selection.SELECTIONS`.
+        selection_pressure: linear-ranking SP in [1, 2] (best gets SP, worst 2 - SP).
+        crossover: name in :data:`evo.operators.CROSSOVERS`; ``crossover_rate`` in [0, 1].
+        mutation: name in :data:`evo.operators.MUTATIONS`; ``mutation_params`` its keyword
+            arguments (``"paper"``: ``individual_rate``, ``bit_rate``; ``"per-bit"``: ``rate``).
+        generation_gap: offspring per island = round(generation_gap * island_size) (>= 2).
+        insertion_rate: offspring inserted = round(insertion_rate * n_offspring).
+        reinsertion: ``"fitness"`` (best offspring replace worst parents) or ``"uniform"``.
+        elitism: number of best parents per island that can never be replaced (0 = off).
+        write_back: ``"lamarckian"`` (refined genes written into the chromosome),
+            ``"baldwinian"`` (fitness from the refined genes, chromosome unchanged, refined genes
+            kept as the phenotype) or ``"none"`` (refined genes ignored).
+        migration: a :class:`MigrationConfig`.
+    """
+
+    islands: int = 5
+    island_size: int = 25
+    ranker: str = "quantity"
+    ranker_params: Mapping[str, Any] = field(default_factory=dict)
+    selection: str = "sus"
+    selection_pressure: float = 1.5
+    crossover: str = "single-point"
+    crossover_rate: float = 0.8
+    mutation: str = "paper"
+    mutation_params: Mapping[str, Any] = field(
+        default_factory=lambda: {"individual_rate": 0.04, "bit_rate": 0.01}
+    )
+    generation_gap: float = 0.8
+    insertion_rate: float = 0.8
+    reinsertion: str = "fitness"
+    elitism: int = 0
+    write_back: str = "lamarckian"
+    migration: MigrationConfig = field(default_factory=MigrationConfig)
+
+    def __post_init__(self) -> None:
+        from evo import operators, ranking, reinsertion, selection
+
+        owner = "GAConfig"
+        _check_int(owner, "islands", self.islands, 1)
+        _check_int(owner, "island_size", self.island_size, 2)
+        _check_name(owner, "ranker", self.ranker, list(ranking.RANKERS))
+        params = _check_params(
+            owner, "ranker_params", self.ranker_params, None, 0, f"ranker {self.ranker!r}"
+        )
+        try:
+            ranking.get_ranker(self.ranker, **params)
+        except ValueError as exc:
+            raise ConfigError(f"{owner}.ranker_params={dict(params)!r} rejected: {exc}") from None
+        object.__setattr__(self, "ranker_params", params)
+        _check_name(owner, "selection", self.selection, list(selection.SELECTIONS))
+        sp = self.selection_pressure
+        if not _is_real(sp) or not 1.0 <= sp <= 2.0:
+            raise ConfigError(f"{owner}.selection_pressure must be a float in [1, 2]; got {sp!r}")
+        _check_name(owner, "crossover", self.crossover, list(operators.CROSSOVERS))
+        _check_unit(owner, "crossover_rate", self.crossover_rate)
+        _check_name(owner, "mutation", self.mutation, list(operators.MUTATIONS))
+        object.__setattr__(
+            self,
+            "mutation_params",
+            _check_params(
+                owner,
+                "mutation_params",
+                self.mutation_params,
+                operators.MUTATIONS[self.mutation],
+                2,
+                f"mutation {self.mutation!r}",
+            ),
+        )
+        gap = self.generation_gap
+        if not _is_real(gap) or gap <= 0:
+            raise ConfigError(f"{owner}.generation_gap must be a float > 0; got {gap!r}")
+        n_off = self.n_offspring
+        if n_off < 2:
+            raise ConfigError(
+                f"{owner}.island_size={self.island_size} is too small for "
+                f"generation_gap={gap!r}: round(generation_gap * island_size) = {n_off} offspring; "
+                "at least 2 are needed"
+            )
+        _check_unit(owner, "insertion_rate", self.insertion_rate)
+        _check_name(owner, "reinsertion", self.reinsertion, list(reinsertion.REINSERTIONS))
+        _check_int(owner, "elitism", self.elitism, 0, self.island_size - 1)
+        n_ins = self.n_inserted
+        if n_ins > self.island_size - self.elitism:
+            raise ConfigError(
+                f"{owner}.elitism={self.elitism} leaves {self.island_size - self.elitism} replaceable "
+                f"parents per island but {n_ins} offspring are to be inserted "
+                "(round(insertion_rate * round(generation_gap * island_size)))"
+            )
+        _check_name(owner, "write_back", self.write_back, WRITE_BACKS)
+        mig = self.migration
+        if isinstance(mig, Mapping):
+            mig = MigrationConfig.from_dict(mig)
+            object.__setattr__(self, "migration", mig)
+        if not isinstance(mig, MigrationConfig):
+            raise ConfigError(f"{owner}.migration must be a MigrationConfig; got {mig!r}")
+        n_mig = mig.n_migrants(self.island_size)
+        if n_mig >= self.island_size:
+            raise ConfigError(
+                f"MigrationConfig.rate={mig.rate!r} gives {n_mig} immigrants per island, which must be "
+                f"fewer than GAConfig.island_size={self.island_size}"
+            )
+        if not isinstance(mig.topology, str):
+            if len(mig.topology) != self.islands:
+                raise ConfigError(
+                    f"MigrationConfig.topology is an adjacency list of {len(mig.topology)} islands; "
+                    f"GAConfig.islands is {self.islands}"
+                )
+
+    # ------------------------------------------------------------------ derived sizes
+
+    @property
+    def n_offspring(self) -> int:
+        """Offspring per island and generation: round(generation_gap * island_size)."""
+        return int(round(self.generation_gap * self.island_size))
+
+    @property
+    def n_inserted(self) -> int:
+        """Offspring inserted per island: round(insertion_rate * n_offspring) (<= n_offspring)."""
+        return min(int(round(self.insertion_rate * self.n_offspring)), self.n_offspring)
+
+    @property
+    def population_size(self) -> int:
+        return self.islands * self.island_size
+
+    # ------------------------------------------------------------------ (de)serialisation
+
+    def to_dict(self) -> dict:
+        """A plain, JSON- and TOML-able dict; ``GAConfig.from_dict(c.to_dict()) == c``."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = v.to_dict() if isinstance(v, MigrationConfig) else _plain(v)
+        return out
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> GAConfig:
+        """Build from a mapping; an optional ``"preset"`` key names a base preset to override.
+
+        Unknown keys raise a :class:`ConfigError` naming the key.
+        """
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"GAConfig.from_dict expects a mapping; got {d!r}")
+        d = dict(d)
+        base: dict = {}
+        if "preset" in d:
+            base = preset(d.pop("preset")).to_dict()
+        _check_keys("GAConfig", d, cls)
+        merged = {**base, **d}
+        mig = dict(base.get("migration", {}))
+        if "migration" in d:
+            if not isinstance(d["migration"], Mapping):
+                raise ConfigError(f"GAConfig.migration must be a mapping; got {d['migration']!r}")
+            _check_keys("MigrationConfig", d["migration"], MigrationConfig)
+            mig.update(d["migration"])
+        if mig or "migration" in merged:
+            merged["migration"] = MigrationConfig.from_dict(mig)
+        return cls(**merged)
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> GAConfig:
+        """Read the ``[ga]`` table of a TOML file (see :func:`load_toml`)."""
+        return load_toml(path)[0]
+
+    def replace(self, **changes: Any) -> GAConfig:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_overrides(self, overrides: Mapping[str, Any]) -> GAConfig:
+        """A copy with dotted overrides applied, e.g. ``{"ranker": "block", "migration.rate": 0.1}``."""
+        d = self.to_dict()
+        for key, value in overrides.items():
+            parts = key.split(".")
+            if len(parts) == 1:
+                _check_keys("GAConfig", {key: None}, GAConfig)
+                d[key] = value
+            elif len(parts) == 2 and parts[0] == "migration":
+                _check_keys("MigrationConfig", {parts[1]: None}, MigrationConfig)
+                d["migration"][parts[1]] = value
+            else:
+                raise ConfigError(
+                    f"unknown override key {key!r}; use a GAConfig field or 'migration.<field>'"
+                )
+        return GAConfig.from_dict(d)
+
+
+# --------------------------------------------------------------------------- termination
+
+
+@dataclass(frozen=True)
+class Termination:
+    """When a run stops (the first criterion met wins; at least one must be set).
+
+    Criteria are checked after each generation, so a run may exceed ``max_evaluations`` or
+    ``wall_time`` by at most one generation.
+
+    Attributes:
+        generations: stop once this many generations have been run (counted from the start of
+            the run, including generations run before a resume).
+        max_evaluations: stop once this many genomes have been evaluated (cache hits excluded).
+        wall_time: stop after this many seconds of wall time (accumulated over resumes).
+        target: ``{objective index: value}``; stop once one individual has, for every listed
+            objective, a value <= the target.
+    """
+
+    generations: int | None = None
+    max_evaluations: int | None = None
+    wall_time: float | None = None
+    target: Mapping[int, float] | None = None
+
+    def __post_init__(self) -> None:
+        owner = "Termination"
+        if self.generations is not None:
+            _check_int(owner, "generations", self.generations, 0)
+        if self.max_evaluations is not None:
+            _check_int(owner, "max_evaluations", self.max_evaluations, 1)
+        if self.wall_time is not None and (not _is_real(self.wall_time) or self.wall_time <= 0):
+            raise ConfigError(
+                f"{owner}.wall_time must be a number of seconds > 0; got {self.wall_time!r}"
+            )
+        if self.target is not None:
+            if not isinstance(self.target, Mapping) or not self.target:
+                raise ConfigError(
+                    f"{owner}.target must be a non-empty mapping of objective index to value; "
+                    f"got {self.target!r}"
+                )
+            target = {}
+            for k, v in self.target.items():
+                try:
+                    idx = int(k)
+                except (TypeError, ValueError):
+                    idx = None
+                if idx is None or isinstance(k, bool) or idx < 0 or str(idx) != str(k).strip():
+                    raise ConfigError(
+                        f"{owner}.target keys must be objective indices >= 0; got {k!r}"
+                    )
+                if not _is_real(v):
+                    raise ConfigError(f"{owner}.target[{idx}] must be a finite number; got {v!r}")
+                target[idx] = float(v)
+            object.__setattr__(self, "target", MappingProxyType(target))
+        if all(getattr(self, f.name) is None for f in dataclasses.fields(self)):
+            raise ConfigError(
+                "Termination needs at least one of generations, max_evaluations, wall_time or target"
+            )
+
+    def to_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        if d["target"] is not None:
+            d["target"] = {str(k): v for k, v in d["target"].items()}
+        return {k: v for k, v in d.items() if v is not None}
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> Termination:
+        if not isinstance(d, Mapping):
+            raise ConfigError(f"Termination.from_dict expects a mapping; got {d!r}")
+        _check_keys("Termination", d, cls)
+        return cls(**dict(d))
+
+
+# --------------------------------------------------------------------------- presets and TOML
+
+
+def _nemes2016() -> GAConfig:
+    return GAConfig(
+        islands=5,
+        island_size=25,
+        ranker="quantity",
+        selection="sus",
+        selection_pressure=1.5,
+        crossover="single-point",
+        crossover_rate=0.8,
+        mutation="paper",
+        mutation_params={"individual_rate": 0.04, "bit_rate": 0.01},
+        generation_gap=0.8,
+        insertion_rate=0.8,
+        reinsertion="fitness",
+        elitism=0,
+        write_back="lamarckian",
+        migration=MigrationConfig(
+            rate=0.2, interval=5, topology="complete", emigrants="best", immigrants="worst"
+        ),
+    )
+
+
+#: Named configurations; values are zero-argument factories (configs are built on demand so that
+#: importing this module does not import the plug-in registries).
+PRESETS: dict[str, Callable[[], GAConfig]] = {"nemes2016": _nemes2016}
+
+
+def preset(name: str) -> GAConfig:
+    """The named preset, e.g. ``preset("nemes2016")``."""
+    if name not in PRESETS:
+        raise ConfigError(f"preset must be one of {sorted(PRESETS)}; got {name!r}")
+    return PRESETS[name]()
+
+
+def load_toml(path: str | Path) -> tuple[GAConfig, Termination | None]:
+    """Read a run configuration from TOML.
+
+    Layout (every table optional; ``preset`` names a base that the ``[ga]`` table overrides)::
+
+        [ga]
+        preset = "nemes2016"
+        ranker = "block"
+        [ga.migration]
+        rate = 0.1            # float: fraction of the island size; integer: count
+        [termination]
+        generations = 100
+
+    Returns:
+        ``(GAConfig, Termination or None)``.
+    """
+    path = Path(path)
+    with path.open("rb") as fh:
+        data = tomllib.load(fh)
+    for key in data:
+        if key not in ("ga", "termination"):
+            raise ConfigError(
+                f"unknown table {key!r} in {path}; valid tables: ['ga', 'termination']"
+            )
+    ga = GAConfig.from_dict(data.get("ga", {}))
+    term = Termination.from_dict(data["termination"]) if "termination" in data else None
+    return ga, term
