@@ -13,7 +13,9 @@ All functions are vectorised over N samples: ``q``, ``dq``, ``ddq`` are (N, 3) a
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -165,3 +167,188 @@ def kinetic_energy(
     """Rotational kinetic energy T = 1/2 dq^T J(q) dq, shape (N,)."""
     dq = _as_states(dq, "dq")
     return 0.5 * np.einsum("ni,nij,nj->n", dq, inertia_matrix(q, params), dq)
+
+
+# --------------------------------------------------------------------------------------------
+# conversions: body torques, total thrust, rotor speeds
+# --------------------------------------------------------------------------------------------
+#
+# Rotor layout ("plus" configuration), body frame x forward, y left, z up (thrust along +z_B):
+# rotor 1 at (+l, 0), rotor 2 at (0, +l), rotor 3 at (-l, 0), rotor 4 at (0, -l). Rotor i gives
+# thrust f_i = k w_i^2 along +z_B and a reaction torque +-b w_i^2 about z_B; rotors 1 and 3 spin
+# clockwise seen from above (reaction +b w^2), rotors 2 and 4 counter-clockwise (-b w^2):
+#
+#     U     = k (w1^2 + w2^2 + w3^2 + w4^2)
+#     tau_x = l k (w2^2 - w4^2)
+#     tau_y = l k (w3^2 - w1^2)
+#     tau_z = b (w1^2 - w2^2 + w3^2 - w4^2)
+
+__all__ += [
+    "DEFAULT_ARM_LENGTH",
+    "RotorSpeeds",
+    "generalised_torques",
+    "body_torques",
+    "total_thrust",
+    "mixer_matrix",
+    "rotor_speeds",
+]
+
+#: Distance [m] from the centre of mass to each rotor axis. The paper does not give it; 0.25 m is
+#: our assumption for a 6 kg vehicle. Pass ``arm_length`` explicitly for a real airframe.
+DEFAULT_ARM_LENGTH = 0.25
+
+
+def generalised_torques(q: np.ndarray, tau_body: np.ndarray) -> np.ndarray:
+    """Generalised torques tau = W(q)^T tau_B from body torques, shape (N, 3).
+
+    This is power invariance: tau . dq = tau_B . w with w = W(q) dq.
+
+    Args:
+        q: attitude ``(N, 3)`` (phi, theta, psi) [rad].
+        tau_body: body-frame torques ``(N, 3)`` about (x_B, y_B, z_B) [N m].
+    """
+    q = _as_states(q, "q")
+    tau_body = _as_states(tau_body, "tau_body")
+    if q.shape != tau_body.shape:
+        raise ValueError(
+            f"q and tau_body must have the same shape; got {q.shape}, {tau_body.shape}"
+        )
+    return np.einsum("nri,nr->ni", euler_rate_matrix(q), tau_body)
+
+
+def body_torques(q: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """Body torques tau_B solving W(q)^T tau_B = tau, shape (N, 3).
+
+    Args:
+        q: attitude ``(N, 3)`` (phi, theta, psi) [rad].
+        tau: generalised torques ``(N, 3)`` (tau_phi, tau_theta, tau_psi) [N m].
+
+    Raises:
+        ValueError: shapes differ, or W is singular (|cos(theta)| < 1e-12, the Z-Y-X
+            gimbal lock at theta = +-pi/2); the message names the first such row.
+    """
+    q = _as_states(q, "q")
+    tau = _as_states(tau, "tau")
+    if q.shape != tau.shape:
+        raise ValueError(f"q and tau must have the same shape; got {q.shape}, {tau.shape}")
+    singular = np.flatnonzero(np.abs(np.cos(q[:, 1])) < 1e-12)
+    if singular.size:
+        raise ValueError(
+            f"body torques are undefined at theta = +-pi/2 (gimbal lock); row {singular[0]} has "
+            f"theta = {q[singular[0], 1]!r}"
+        )
+    Wt = euler_rate_matrix(q).transpose(0, 2, 1)
+    return np.linalg.solve(Wt, tau[:, :, None])[:, :, 0]
+
+
+def total_thrust(acceleration: np.ndarray, params: QuadrotorParams | None = None) -> np.ndarray:
+    """Total rotor thrust U = m |(ddx, ddy, ddz + g)| from the flat outputs, shape (N,).
+
+    Args:
+        acceleration: ``(N, 3)`` second derivatives (ddx, ddy, ddz) of the position [m/s^2],
+            z up.
+        params: mass and gravity (default: the paper's).
+    """
+    params = params or QuadrotorParams()
+    a = np.asarray(acceleration, dtype=np.float64)
+    if a.ndim == 1 and a.shape[0] == 3:
+        a = a[None, :]
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(
+            f"acceleration must have shape (N, 3) ordered (ddx, ddy, ddz); got {a.shape}"
+        )
+    n = a + np.array([0.0, 0.0, params.gravity])
+    return params.mass * np.linalg.norm(n, axis=1)
+
+
+def _arm_length(arm_length: float) -> float:
+    if isinstance(arm_length, bool) or not isinstance(
+        arm_length, int | float | np.integer | np.floating
+    ):
+        raise ValueError(f"arm_length must be a positive finite number [m]; got {arm_length!r}")
+    if not (math.isfinite(arm_length) and arm_length > 0):
+        raise ValueError(f"arm_length must be a positive finite number [m]; got {arm_length!r}")
+    return float(arm_length)
+
+
+def mixer_matrix(
+    params: QuadrotorParams | None = None, arm_length: float = DEFAULT_ARM_LENGTH
+) -> np.ndarray:
+    """M, shape (4, 4), with (U, tau_x, tau_y, tau_z) = M (w1^2, w2^2, w3^2, w4^2).
+
+    The rotor layout is the "plus" configuration described at the top of this section.
+    """
+    params = params or QuadrotorParams()
+    k, b, l = params.thrust_factor, params.drag_factor, _arm_length(arm_length)
+    return np.array(
+        [
+            [k, k, k, k],
+            [0.0, l * k, 0.0, -l * k],
+            [-l * k, 0.0, l * k, 0.0],
+            [b, -b, b, -b],
+        ]
+    )
+
+
+class RotorSpeeds(NamedTuple):
+    """Result of :func:`rotor_speeds`.
+
+    Attributes:
+        squared: w_i^2 [rad^2/s^2], shape (N, 4); negative where the demand is infeasible.
+        speeds: w_i = sqrt(w_i^2) [rad/s], shape (N, 4); NaN where w_i^2 < 0.
+        feasible: shape (N,), True where all four w_i^2 >= 0.
+    """
+
+    squared: np.ndarray
+    speeds: np.ndarray
+    feasible: np.ndarray
+
+
+def rotor_speeds(
+    thrust: np.ndarray,
+    tau_body: np.ndarray,
+    params: QuadrotorParams | None = None,
+    arm_length: float = DEFAULT_ARM_LENGTH,
+    strict: bool = False,
+) -> RotorSpeeds:
+    """Rotor speeds that produce a total thrust and body torques (inverse of the mixer).
+
+    Args:
+        thrust: total thrust U [N], shape (N,) (for example from :func:`total_thrust`).
+        tau_body: body torques ``(N, 3)`` [N m] (for example from :func:`body_torques`).
+        params: thrust factor k and drag factor b (default: the paper's).
+        arm_length: l [m]; default :data:`DEFAULT_ARM_LENGTH` (an assumption, see there).
+        strict: if True, raise on any infeasible sample instead of warning.
+
+    Returns:
+        :class:`RotorSpeeds` ``(squared, speeds, feasible)``. Infeasible samples (some
+        w_i^2 < 0: the demanded torques need negative thrust from a rotor) are reported in
+        ``feasible``, get NaN speeds, and trigger a ``RuntimeWarning`` naming how many there are
+        and the first one.
+
+    Raises:
+        ValueError: bad shapes or arm length, or (``strict=True``) an infeasible sample.
+    """
+    params = params or QuadrotorParams()
+    U = np.atleast_1d(np.asarray(thrust, dtype=np.float64))
+    tau_body = _as_states(tau_body, "tau_body")
+    if U.ndim != 1 or U.shape[0] != tau_body.shape[0]:
+        raise ValueError(
+            f"thrust must have shape ({tau_body.shape[0]},) to match tau_body; got {U.shape}"
+        )
+    M = mixer_matrix(params, arm_length)
+    demand = np.column_stack([U, tau_body])
+    squared = np.linalg.solve(M, demand.T).T
+    feasible = np.all(squared >= 0.0, axis=1)
+    speeds = np.sqrt(np.where(squared >= 0.0, squared, np.nan))
+    if not feasible.all():
+        bad = np.flatnonzero(~feasible)
+        message = (
+            f"{bad.size} of {feasible.size} sample(s) need a negative squared rotor speed "
+            f"(infeasible thrust/torque demand); first at row {bad[0]}: "
+            f"w^2 = {squared[bad[0]].tolist()}"
+        )
+        if strict:
+            raise ValueError(message)
+        warnings.warn(message, RuntimeWarning, stacklevel=2)
+    return RotorSpeeds(squared, speeds, feasible)
