@@ -1,0 +1,71 @@
+"""Run whole tasks (sweep trial workers, ablation runs) serially, on local processes or on Ray.
+
+This is task-level parallelism for the experiment commands; inside a task the GA evaluates
+serially. With Ray and no address, a private local Ray is started (loopback only, dashboard off,
+``workers`` CPUs) and shut down afterwards; with an address (``auto``, ``host:port``,
+``ray://host:port``) the command connects to that cluster and leaves it running; a Ray already
+initialised in this process is reused and left alone. Results come back in submission order.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+from collections.abc import Callable, Iterator, Sequence
+
+__all__ = ["TASK_BACKENDS", "map_tasks", "ray_session"]
+
+TASK_BACKENDS = ("serial", "process", "ray")
+
+
+@contextlib.contextmanager
+def ray_session(workers: int, address: str | None = None) -> Iterator[object]:
+    """Ray, initialised for the duration of the block (see the module docstring)."""
+    try:
+        import ray
+    except ImportError:  # pragma: no cover - ray is a dependency; the hint is for trimmed installs
+        raise ImportError("running on Ray needs Ray: pip install 'ray[default]'") from None
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    started = False
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(
+                address="local",
+                num_cpus=workers,
+                include_dashboard=False,
+                logging_level=logging.WARNING,
+                _node_ip_address="127.0.0.1",
+            )
+        else:
+            ray.init(address=address, logging_level=logging.WARNING)
+        started = True
+    try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def map_tasks(
+    fn: Callable,
+    calls: Sequence[tuple],
+    backend: str = "serial",
+    workers: int = 1,
+    address: str | None = None,
+) -> list:
+    """``[fn(*args) for args in calls]``, run on ``backend`` with ``workers`` in parallel."""
+    if backend not in TASK_BACKENDS:
+        raise ValueError(f"backend must be one of {list(TASK_BACKENDS)}; got {backend!r}")
+    if backend == "serial" or (backend == "process" and workers == 1):
+        return [fn(*args) for args in calls]
+    if backend == "process":
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = [pool.submit(fn, *args) for args in calls]
+            return [f.result() for f in futures]
+    with ray_session(workers=workers, address=address) as ray:
+        remote = ray.remote(num_cpus=1, max_retries=2)(fn)
+        return ray.get([remote.remote(*args) for args in calls])

@@ -1,0 +1,314 @@
+"""``python -m experiments.ablation``: rankers x problems x seeds, with significance tests.
+
+Every cell runs the ``nemes2016`` GA preset with one ranker changed, on one problem, for each
+seed, and records: the hypervolume of the final non-dominated set (problems with a reference
+point), the problem's score (:mod:`experiments._problems`: log10 best MSE for the quadrotor, log10
+hypervolume gap for the benchmarks), the best MSE (quadrotor), the evaluations needed to reach the
+problem's target score (``inf`` when never reached), and wall time. The table gives median [IQR]
+per cell and the two-sided Mann-Whitney U p-value of each ranker against quantity-dominance
+(``scipy.stats.mannwhitneyu``).
+
+Writes to ``--out`` (default ``results/ablation``): ``ablation.md``, ``ablation.csv`` (the table),
+``ablation.parquet`` (one row per run), ``convergence.parquet`` (score per generation and run)
+and ``convergence_<problem>.png`` (median score against evaluations with an IQR band).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from experiments._cli import UserError, positive_int, run_main
+from experiments._parallel import map_tasks
+from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
+from experiments._results import atomic_write_parquet, atomic_write_text
+
+__all__ = ["RANKER_NAMES", "TARGETS", "run_cell", "summarise", "main"]
+
+DEFAULT_OUT = Path("results") / "ablation"
+RANKER_NAMES = ("block", "slice", "quantity", "weighted-sum")
+BASELINE = "quantity"
+
+#: Target score per problem for "evaluations to reach a target": the paper's MSE for the quadrotor
+#: (log10 5e-7), a hypervolume gap of 5 % for the benchmarks.
+TARGETS = {"quadrotor": math.log10(5e-7)} | {
+    name: math.log10(0.05) for name in PROBLEM_NAMES if name != "quadrotor"
+}
+
+METRICS = ("score", "hypervolume", "best_mse", "evaluations_to_target", "wall_seconds")
+
+
+def run_cell(problem_name: str, ranker: str, seed: int, generations: int, dt: float) -> dict:
+    """One GA run; returns the run's metrics and its convergence trace."""
+    import evo
+    from evo.backends.base import pin_blas_threads
+    from evo.config import Termination, preset
+
+    pin_blas_threads()
+    options = {"dt": dt} if problem_name == "quadrotor" else {}
+    problem = make_problem(problem_name, options)
+    config = preset("nemes2016").replace(ranker=ranker)
+    trace: list[tuple[int, int, float]] = []
+
+    def record(report):
+        trace.append(
+            (
+                int(report.generation),
+                int(report.evaluations),
+                score(problem_name, problem, report.front),
+            )
+        )
+
+    start = time.perf_counter()
+    result = evo.run(
+        problem, config, Termination(generations=generations), seed=seed, callbacks=[record]
+    )
+    wall = time.perf_counter() - start
+    front = np.asarray(result.front_objectives)
+    ref = getattr(problem, "reference_point", None)
+    hv = float(problem.hypervolume(front)) if ref is not None else math.nan
+    target = TARGETS[problem_name]
+    reached = [e for _, e, s in trace if s <= target]
+    best_mse = math.nan
+    if problem_name == "quadrotor":
+        finite = front[np.all(np.isfinite(front), axis=1)]
+        best_mse = float(finite[:, 0].min()) if len(finite) else math.nan
+    return {
+        "problem": problem_name,
+        "ranker": ranker,
+        "seed": seed,
+        "generations": int(result.generations),
+        "evaluations": int(result.evaluations),
+        "score": score(problem_name, problem, front),
+        "hypervolume": hv,
+        "best_mse": best_mse,
+        "evaluations_to_target": float(reached[0]) if reached else math.inf,
+        "wall_seconds": wall,
+        "population_digest": result.population_digest(),
+        "trace": trace,
+    }
+
+
+def _iqr_text(values: np.ndarray) -> str:
+    v = values[~np.isnan(values)]
+    if v.size == 0:
+        return "n/a"
+    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    return f"{_fmt(med)} [{_fmt(q1)}, {_fmt(q3)}]"
+
+
+def _fmt(x: float) -> str:
+    if math.isinf(x):
+        return "inf"
+    if x != 0 and (abs(x) < 1e-3 or abs(x) >= 1e5):
+        return f"{x:.2e}"
+    return f"{x:.4g}"
+
+
+def summarise(runs, rankers: Sequence[str]):
+    """The table: one row per (problem, metric), one median [IQR] column and one p column per ranker."""
+    import pandas as pd
+    from scipy.stats import mannwhitneyu
+
+    rows = []
+    for problem in dict.fromkeys(runs["problem"]):
+        sub = runs[runs["problem"] == problem]
+        for metric in METRICS:
+            values = {r: sub.loc[sub["ranker"] == r, metric].to_numpy(float) for r in rankers}
+            if all(np.all(np.isnan(v)) for v in values.values()):
+                continue
+            row = {"problem": problem, "metric": metric}
+            for r in rankers:
+                row[r] = _iqr_text(values[r])
+                row[f"p_{r}"] = math.nan
+                base = values.get(BASELINE)
+                if r != BASELINE and base is not None:
+                    a, b = values[r][~np.isnan(values[r])], base[~np.isnan(base)]
+                    if a.size and b.size and not (np.all(a == a[0]) and np.all(b == a[0])):
+                        row[f"p_{r}"] = float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
+                    elif a.size and b.size:
+                        row[f"p_{r}"] = 1.0
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _markdown(table, rankers: Sequence[str], args, runs) -> str:
+    lines = [
+        "# Ranker ablation",
+        "",
+        f"Command: `python -m experiments.ablation --seeds {args.seeds} --generations "
+        f"{args.generations} --problems {' '.join(args.problems)}`",
+        "",
+        f"nemes2016 preset with the ranker changed; {args.seeds} seeds per cell, {args.generations} "
+        "generations. Cells: median [IQR]; p: two-sided Mann-Whitney U against "
+        f"`{BASELINE}` (quantity-dominance). Lower is better for every metric except hypervolume.",
+        "Score: "
+        + "; ".join(f"{p}: {score_name(p)}" for p in dict.fromkeys(runs["problem"]))
+        + ".",
+        "evaluations_to_target: evaluations until the score reached "
+        + ", ".join(f"{p}: {TARGETS[p]:.2f}" for p in dict.fromkeys(runs["problem"]))
+        + " (inf: never).",
+        "",
+    ]
+    cols = ["problem", "metric"] + [
+        c for r in rankers for c in (r, f"p_{r}") if c != f"p_{BASELINE}"
+    ]
+    lines.append("| " + " | ".join(cols) + " |")
+    lines.append("|" + "---|" * len(cols))
+    for _, row in table.iterrows():
+        cells = []
+        for c in cols:
+            v = row[c]
+            if c.startswith("p_"):
+                v = "" if v != v else f"{v:.3g}"
+            cells.append(str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _plots(conv, out: Path, rankers: Sequence[str]) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    for problem in dict.fromkeys(conv["problem"]):
+        fig, ax = plt.subplots(figsize=(6, 4))
+        for r in rankers:
+            sub = conv[(conv["problem"] == problem) & (conv["ranker"] == r)]
+            if sub.empty:
+                continue
+            g = sub.groupby("generation")
+            evals = g["evaluations"].median()
+            q = g["score"].quantile([0.25, 0.5, 0.75]).unstack()
+            q = q.replace([np.inf, -np.inf], np.nan)
+            ax.plot(evals.to_numpy(), q[0.5].to_numpy(), label=r)
+            ax.fill_between(evals.to_numpy(), q[0.25].to_numpy(), q[0.75].to_numpy(), alpha=0.2)
+        ax.set_xlabel("evaluations (median over seeds)")
+        ax.set_ylabel(score_name(problem))
+        ax.set_title(f"{problem}: median and IQR over seeds")
+        ax.legend()
+        fig.tight_layout()
+        path = out / f"convergence_{problem}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
+    return paths
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.ablation",
+        description="Ranker ablation: rankers x problems x seeds with the nemes2016 preset.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("--seeds", type=positive_int, default=10, help="seeds per cell (0..N-1)")
+    p.add_argument("--generations", type=positive_int, default=50, help="generations per run")
+    p.add_argument(
+        "--problems",
+        nargs="+",
+        default=list(PROBLEM_NAMES),
+        metavar="PROBLEM",
+        help=f"problems, from {list(PROBLEM_NAMES)}",
+    )
+    p.add_argument(
+        "--rankers",
+        nargs="+",
+        default=list(RANKER_NAMES),
+        metavar="RANKER",
+        help=f"rankers, from {list(RANKER_NAMES)}",
+    )
+    p.add_argument("--dt", type=float, default=0.01, help="sample time of the quadrotor data, s")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
+    p.add_argument(
+        "--backend",
+        choices=["serial", "process", "ray"],
+        default="ray",
+        help="how runs are distributed (each run evaluates serially)",
+    )
+    p.add_argument("--workers", type=positive_int, default=2, help="parallel runs")
+    p.add_argument("--ray-address", default=None, help="Ray cluster address (default: local Ray)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    import pandas as pd
+
+    args = build_parser().parse_args(argv)
+    for name in args.problems:
+        if name not in PROBLEM_NAMES:
+            raise UserError(f"--problems: unknown problem {name!r}; valid: {list(PROBLEM_NAMES)}")
+    for name in args.rankers:
+        if name not in RANKER_NAMES:
+            raise UserError(f"--rankers: unknown ranker {name!r}; valid: {list(RANKER_NAMES)}")
+    if not args.dt > 0:
+        raise UserError(f"--dt must be a positive number of seconds; got {args.dt}")
+    rankers = list(dict.fromkeys(args.rankers))
+    if BASELINE not in rankers:
+        rankers.append(BASELINE)
+    cells = [
+        (problem, ranker, seed, args.generations, args.dt)
+        for problem in dict.fromkeys(args.problems)
+        for ranker in rankers
+        for seed in range(args.seeds)
+    ]
+    print(
+        f"ablation: {len(cells)} runs ({len(args.problems)} problems x {len(rankers)} rankers x "
+        f"{args.seeds} seeds) on {args.workers} {args.backend} worker(s)",
+        flush=True,
+    )
+    start = time.perf_counter()
+    results = _map_cells(cells, args)
+    runs = pd.DataFrame([{k: v for k, v in r.items() if k != "trace"} for r in results])
+    conv = pd.DataFrame(
+        [
+            {
+                "problem": r["problem"],
+                "ranker": r["ranker"],
+                "seed": r["seed"],
+                "generation": g,
+                "evaluations": e,
+                "score": s,
+            }
+            for r in results
+            for g, e, s in r["trace"]
+        ]
+    )
+    table = summarise(runs, rankers)
+    out: Path = args.out
+    atomic_write_parquet(runs, out / "ablation.parquet")
+    atomic_write_parquet(conv, out / "convergence.parquet")
+    atomic_write_text(table.to_csv(index=False), out / "ablation.csv")
+    md = _markdown(table, rankers, args, runs)
+    atomic_write_text(md, out / "ablation.md")
+    _plots(conv, out, rankers)
+    print(md)
+    print(f"{len(cells)} runs in {time.perf_counter() - start:.1f} s; outputs in {out}/")
+    return 0
+
+
+def _map_cells(cells, args) -> list[dict]:
+    if args.backend == "serial" or args.workers == 1:
+        return [run_cell(*c) for c in cells]
+    # a few cells per task keep task overhead negligible
+    n_tasks = min(len(cells), 4 * args.workers)
+    chunks = [cells[k::n_tasks] for k in range(n_tasks)]
+    parts = map_tasks(
+        _run_chunk, [(c,) for c in chunks], args.backend, args.workers, args.ray_address
+    )
+    by_key = {(r["problem"], r["ranker"], r["seed"]): r for part in parts for r in part}
+    return [by_key[(c[0], c[1], c[2])] for c in cells]
+
+
+def _run_chunk(cells) -> list[dict]:
+    return [run_cell(*c) for c in cells]
+
+
+if __name__ == "__main__":
+    run_main(main)

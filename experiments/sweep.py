@@ -1,0 +1,583 @@
+"""``python -m experiments.sweep``: an Optuna study over the GA's own hyperparameters.
+
+Each trial samples a GA configuration (ranker, islands, migration, crossover, mutation, selection
+pressure, generation gap, insertion rate, and the problem's local refinement), runs the GA on the
+problem (the paper's quadrotor identification by default) for each of a few fixed GA seeds within a
+fixed evaluation budget, and returns the mean score over the seeds: ``log10`` of the best MSE for the
+quadrotor (see :mod:`experiments._problems`). The same GA seeds are used in every trial (common
+random numbers), so two trials differ only by their hyperparameters.
+
+Trials run in parallel: ``--workers`` trial workers (Ray tasks by default, or local processes, or
+one after the other) each open the study in the storage and run their share of the trials with
+their own sampler seed. Storage: by default an Optuna journal file,
+``results/sweep/<study>/journal.log``: no server, safe for several processes on one machine, and
+several times cheaper per trial than SQLite. ``--storage URL`` takes any Optuna storage URL
+(PostgreSQL for workers on several machines). Re-running the same command adds ``--trials`` trials
+to the same study. A trial that raises is recorded as FAIL (with the error in its user attributes)
+and the study goes on. Single-objective studies prune unpromising trials from per-generation reports.
+
+Outputs in ``<out>/<study>/``: ``trials.parquet`` (one row per trial), ``best.json``,
+``importances.csv`` and the figures ``history.png`` and ``importances.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from experiments._cli import UserError, non_negative_int, positive_int, run_main
+from experiments._parallel import map_tasks
+from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
+from experiments._results import atomic_write_json, atomic_write_parquet, atomic_write_text
+
+__all__ = [
+    "SweepSettings",
+    "suggest",
+    "run_sweep",
+    "run_trials",
+    "open_study",
+    "write_outputs",
+    "redact_url",
+    "main",
+]
+
+DEFAULT_OUT = Path("results") / "sweep"
+
+
+# --------------------------------------------------------------------------- settings
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """Everything a trial worker needs (plain data, so it travels to Ray and process workers).
+
+    Attributes:
+        study_name: the Optuna study.
+        storage: an Optuna storage URL, or a journal file path.
+        problem: a name in :data:`experiments._problems.PROBLEM_NAMES`.
+        generations: generation cap per GA run.
+        budget: evaluation budget per GA run (new unique genomes evaluated).
+        ga_seeds: the GA seeds every trial is run with.
+        seed: base seed of the samplers (worker k of invocation r gets a distinct seed).
+        multi_objective: minimise (score, wall seconds) instead of the score alone.
+        prune: prune single-objective trials from per-generation reports.
+        problem_options: fixed options of the problem (e.g. ``{"dt": 0.01}``).
+        fail_trials: trial numbers that must raise (for testing the failure path only).
+    """
+
+    study_name: str
+    storage: str
+    problem: str = "quadrotor"
+    generations: int = 15
+    budget: int = 1200
+    ga_seeds: tuple[int, ...] = (0, 1)
+    seed: int = 0
+    multi_objective: bool = False
+    prune: bool = True
+    problem_options: Mapping[str, Any] = field(default_factory=dict)
+    fail_trials: tuple[int, ...] = ()
+
+
+def redact_url(url: str) -> str:
+    """``url`` with any password replaced by ``***`` (safe to print or log)."""
+    return re.sub(r"(://[^/:@]*:)[^@/]*@", r"\1***@", str(url))
+
+
+def _is_url(storage: str) -> bool:
+    return "://" in storage
+
+
+def make_storage(storage: str):
+    """An Optuna storage for a URL (RDB) or a journal file path."""
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    if _is_url(storage):
+        try:
+            return optuna.storages.RDBStorage(
+                storage, engine_kwargs={"pool_pre_ping": True}, heartbeat_interval=None
+            )
+        except Exception as exc:  # noqa: BLE001 - turn driver errors into one line
+            raise UserError(
+                f"--storage {redact_url(storage)}: cannot open the storage "
+                f"({type(exc).__name__}: {redact_url(str(exc)).splitlines()[0]})"
+            ) from None
+    path = Path(storage)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return JournalStorage(JournalFileBackend(str(path)))
+
+
+# --------------------------------------------------------------------------- search space
+
+
+def suggest(trial, problem: str) -> tuple[Any, dict]:
+    """Sample a GA configuration and the problem's tunable options from ``trial``.
+
+    Returns:
+        ``(GAConfig, problem_options)``.
+    """
+    from evo.config import GAConfig, MigrationConfig
+
+    islands = trial.suggest_int("islands", 1, 8)
+    island_size = trial.suggest_int("island_size", 10, 50, step=5)
+    ranker = trial.suggest_categorical("ranker", ["quantity", "block", "slice", "weighted-sum"])
+    crossover = trial.suggest_categorical("crossover", ["single-point", "two-point", "uniform"])
+    crossover_rate = trial.suggest_float("crossover_rate", 0.5, 1.0)
+    individual_rate = trial.suggest_float("mutation_individual_rate", 0.01, 0.5, log=True)
+    bit_rate = trial.suggest_float("mutation_bit_rate", 0.001, 0.1, log=True)
+    pressure = trial.suggest_float("selection_pressure", 1.0, 2.0)
+    gap = trial.suggest_float("generation_gap", 0.5, 1.0)
+    insertion = trial.suggest_float("insertion_rate", 0.5, 1.0)
+    if islands > 1:
+        migration = MigrationConfig(
+            rate=trial.suggest_float("migration_rate", 0.0, 0.4),
+            interval=trial.suggest_int("migration_interval", 1, 20),
+            topology=trial.suggest_categorical(
+                "migration_topology", ["complete", "ring", "neighbourhood"]
+            ),
+        )
+    else:
+        migration = MigrationConfig(rate=0, interval=0)
+    config = GAConfig(
+        islands=islands,
+        island_size=island_size,
+        ranker=ranker,
+        crossover=crossover,
+        crossover_rate=crossover_rate,
+        mutation="paper",
+        mutation_params={"individual_rate": individual_rate, "bit_rate": bit_rate},
+        selection_pressure=pressure,
+        generation_gap=gap,
+        insertion_rate=insertion,
+        migration=migration,
+    )
+    options: dict = {}
+    if problem == "quadrotor":
+        refine = trial.suggest_categorical("refine", [True, False])
+        options["refine"] = refine
+        if refine:
+            options["max_nfev"] = trial.suggest_int("max_nfev", 2, 50, log=True)
+    return config, options
+
+
+# --------------------------------------------------------------------------- one trial
+
+
+def _objective(settings: SweepSettings) -> Callable:
+    import optuna
+
+    import evo
+    from evo.config import Termination
+
+    def objective(trial):
+        if trial.number in settings.fail_trials:
+            raise RuntimeError(f"trial {trial.number} was asked to fail (fail_trials)")
+        config, options = suggest(trial, settings.problem)
+        trial.set_user_attr("config", config.to_dict())
+        problem = make_problem(settings.problem, {**settings.problem_options, **options})
+        termination = Termination(generations=settings.generations, max_evaluations=settings.budget)
+        scores, start = [], time.perf_counter()
+        for k, ga_seed in enumerate(settings.ga_seeds):
+            offset = k * (settings.generations + 1)
+
+            def report(gen_report, offset=offset, ga_seed=ga_seed):
+                if settings.multi_objective or not settings.prune:
+                    return None
+                value = score(settings.problem, problem, gen_report.front)
+                if math.isfinite(value):
+                    trial.report(value, offset + int(gen_report.generation))
+                    if trial.should_prune():
+                        raise optuna.TrialPruned(
+                            f"pruned at seed {ga_seed}, generation {gen_report.generation}"
+                        )
+                return None
+
+            result = evo.run(problem, config, termination, seed=ga_seed, callbacks=[report])
+            scores.append(score(settings.problem, problem, result.front_objectives))
+            trial.set_user_attr(f"evaluations_seed{ga_seed}", int(result.evaluations))
+        wall = time.perf_counter() - start
+        trial.set_user_attr("scores", [float(s) for s in scores])
+        trial.set_user_attr("wall_seconds", wall)
+        value = float(np.mean(scores))
+        if settings.multi_objective:
+            return value, wall
+        return value
+
+    return objective
+
+
+def open_study(settings: SweepSettings, create: bool = True, sampler=None):
+    """Open (or create) the study, checking that it was made for the same problem."""
+    import optuna
+
+    storage = make_storage(settings.storage)
+    directions = ["minimize", "minimize"] if settings.multi_objective else ["minimize"]
+    if create:
+        study = optuna.create_study(
+            study_name=settings.study_name,
+            storage=storage,
+            directions=directions,
+            load_if_exists=True,
+            sampler=sampler,
+            pruner=_pruner(settings),
+        )
+    else:
+        study = optuna.load_study(
+            study_name=settings.study_name,
+            storage=storage,
+            sampler=sampler,
+            pruner=_pruner(settings),
+        )
+    if len(study.directions) != len(directions):
+        raise UserError(
+            f"study {settings.study_name!r} has {len(study.directions)} objective(s); "
+            f"--multi-objective {'asks for 2' if settings.multi_objective else 'is off (1)'}"
+        )
+    fixed = {
+        "problem": settings.problem,
+        "generations": settings.generations,
+        "budget": settings.budget,
+        "ga_seeds": list(settings.ga_seeds),
+    }
+    stored = study.user_attrs.get("settings")
+    if stored is None:
+        study.set_user_attr("settings", fixed)
+    elif stored != fixed:
+        diff = {k: (stored.get(k), v) for k, v in fixed.items() if stored.get(k) != v}
+        raise UserError(
+            f"study {settings.study_name!r} was created with different settings "
+            f"(stored, asked): {diff}; use another --study-name or the same settings"
+        )
+    return study
+
+
+def _pruner(settings: SweepSettings):
+    import optuna
+
+    if settings.multi_objective or not settings.prune:
+        return optuna.pruners.NopPruner()
+    return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=3)
+
+
+def run_trials(settings_dict: dict, worker: int, n_trials: int, invocation: int) -> int:
+    """Worker entry point: run ``n_trials`` trials of the study; returns how many ran.
+
+    The sampler of worker ``worker`` in invocation ``invocation`` (the number of trials the study
+    had when the command started) is seeded distinctly, so parallel workers and re-runs do not
+    propose identical parameters.
+    """
+    import optuna
+
+    from evo.backends.base import pin_blas_threads
+
+    pin_blas_threads()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    settings = SweepSettings(
+        **{
+            **settings_dict,
+            "ga_seeds": tuple(settings_dict["ga_seeds"]),
+            "fail_trials": tuple(settings_dict["fail_trials"]),
+        }
+    )
+    sampler_seed = int(
+        np.random.SeedSequence([settings.seed, worker, invocation]).generate_state(1)[0]
+    )
+    sampler = optuna.samplers.TPESampler(
+        seed=sampler_seed, n_startup_trials=6, multivariate=True, constant_liar=True
+    )
+    if settings.multi_objective:
+        sampler = optuna.samplers.NSGAIISampler(seed=sampler_seed, population_size=8)
+    study = open_study(settings, create=False, sampler=sampler)
+    objective = _objective(settings)
+
+    def tagged(trial):
+        trial.set_user_attr("worker", worker)
+        try:
+            return objective(trial)
+        except optuna.TrialPruned:
+            raise
+        except Exception as exc:
+            trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
+            raise
+
+    study.optimize(tagged, n_trials=n_trials, catch=(Exception,))
+    return n_trials
+
+
+def run_sweep(
+    settings: SweepSettings,
+    trials: int,
+    workers: int = 2,
+    backend: str = "ray",
+    address: str | None = None,
+) -> Any:
+    """Add ``trials`` trials to the study with ``workers`` parallel workers; returns the study."""
+    study = open_study(settings, create=True)
+    invocation = len(study.trials)
+    workers = max(1, min(workers, trials)) if trials else 1
+    shares = [trials // workers + (1 if k < trials % workers else 0) for k in range(workers)]
+    calls = [(asdict(settings), k, n, invocation) for k, n in enumerate(shares) if n > 0]
+    if calls:
+        map_tasks(run_trials, calls, backend, workers=len(calls), address=address)
+    return open_study(settings, create=False)
+
+
+# --------------------------------------------------------------------------- outputs
+
+
+def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
+    """Write trials.parquet, best.json, importances.csv and the figures; returns best.json's dict."""
+    import optuna
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    df = study.trials_dataframe(
+        attrs=(
+            "number",
+            "value",
+            "values",
+            "state",
+            "params",
+            "datetime_start",
+            "datetime_complete",
+            "duration",
+            "user_attrs",
+        )
+    )
+    for col in df.columns:
+        if df[col].dtype == object:
+            df[col] = df[col].map(
+                lambda v: v if v is None or isinstance(v, str) else json.dumps(v, default=str)
+            )
+    if "duration" in df.columns:
+        df["duration"] = df["duration"].dt.total_seconds()
+    atomic_write_parquet(df, out_dir / "trials.parquet")
+
+    states = {s.name: 0 for s in optuna.trial.TrialState}
+    for t in study.trials:
+        states[t.state.name] += 1
+    best: dict[str, Any] = {
+        "study_name": settings.study_name,
+        "storage": redact_url(settings.storage),
+        "problem": settings.problem,
+        "score": score_name(settings.problem),
+        "generations": settings.generations,
+        "budget": settings.budget,
+        "ga_seeds": list(settings.ga_seeds),
+        "n_trials": len(study.trials),
+        "states": {k: v for k, v in states.items() if v},
+    }
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    if settings.multi_objective:
+        best["best_trials"] = [
+            {
+                "number": t.number,
+                "values": t.values,
+                "params": t.params,
+                "config": t.user_attrs.get("config"),
+            }
+            for t in study.best_trials
+        ]
+    elif complete:
+        b = study.best_trial
+        best.update(
+            best_trial=b.number,
+            best_value=b.value,
+            best_params=b.params,
+            best_config=b.user_attrs.get("config"),
+            best_scores=b.user_attrs.get("scores"),
+        )
+    importances: dict[str, float] = {}
+    if len(complete) >= 3 and not settings.multi_objective:
+        try:
+            importances = optuna.importance.get_param_importances(
+                study, evaluator=optuna.importance.PedAnovaImportanceEvaluator()
+            )
+        except Exception as exc:  # noqa: BLE001 - importances are optional; say why they are missing
+            best["importances_error"] = f"{type(exc).__name__}: {exc}"
+    lines = ["parameter,importance"] + [f"{k},{v:.6g}" for k, v in importances.items()]
+    atomic_write_text("\n".join(lines) + "\n", out_dir / "importances.csv")
+    best["importances"] = importances
+    atomic_write_json(best, out_dir / "best.json")
+    _plots(study, out_dir, importances, settings)
+    return best
+
+
+def _plots(study, out_dir: Path, importances: Mapping[str, float], settings) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna
+
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    if complete:
+        x = [t.number for t in complete]
+        y = [t.values[0] for t in complete]
+        ax.plot(x, y, "o", label="trial")
+        ax.plot(x, np.minimum.accumulate(y), "-", label="best so far")
+        ax.legend()
+    ax.set_xlabel("trial")
+    ax.set_ylabel(score_name(settings.problem))
+    ax.set_title(f"optimisation history: {settings.study_name}")
+    fig.tight_layout()
+    _save_fig(fig, out_dir / "history.png")
+    fig, ax = plt.subplots(figsize=(6, 4))
+    names = list(importances)[::-1]
+    ax.barh(names, [importances[n] for n in names])
+    ax.set_xlabel("importance (PED-ANOVA)")
+    ax.set_title("hyperparameter importance")
+    fig.tight_layout()
+    _save_fig(fig, out_dir / "importances.png")
+    plt.close("all")
+
+
+def _save_fig(fig, path: Path) -> None:
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
+    fig.savefig(tmp, dpi=100)
+    os.replace(tmp, path)
+
+
+# --------------------------------------------------------------------------- CLI
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m experiments.sweep",
+        description=(
+            "Optuna study over the GA's hyperparameters. Each trial runs the GA for each GA seed "
+            "within an evaluation budget and scores the mean log10 best MSE (quadrotor) or log10 "
+            "hypervolume gap (benchmarks). Re-running the same command adds trials to the study."
+        ),
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument(
+        "--problem", choices=PROBLEM_NAMES, default="quadrotor", help="problem the GA is tuned on"
+    )
+    p.add_argument(
+        "--trials", type=non_negative_int, default=10, help="trials to add to the study in this run"
+    )
+    p.add_argument(
+        "--generations", type=positive_int, default=15, help="generation cap of each GA run"
+    )
+    p.add_argument(
+        "--budget",
+        type=positive_int,
+        default=1200,
+        help="evaluation budget of each GA run (new unique genomes)",
+    )
+    p.add_argument(
+        "--ga-seeds",
+        type=positive_int,
+        default=2,
+        help="GA runs per trial (seeds 0..N-1, the same in every trial)",
+    )
+    p.add_argument("--seed", type=non_negative_int, default=0, help="base seed of the samplers")
+    p.add_argument("--study-name", default=None, help="study name (default: ga-<problem>)")
+    p.add_argument(
+        "--storage",
+        default=None,
+        help="Optuna storage URL (e.g. postgresql://user:pw@host/db) or a journal file "
+        "path; default <out>/<study>/journal.log",
+    )
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output root directory")
+    p.add_argument(
+        "--multi-objective",
+        action="store_true",
+        help="minimise (score, wall seconds) jointly; disables pruning",
+    )
+    p.add_argument("--no-prune", action="store_true", help="do not prune trials")
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=0.01,
+        help="sample time of the paper data for the quadrotor problem, s",
+    )
+    p.add_argument(
+        "--backend",
+        choices=["serial", "process", "ray"],
+        default="ray",
+        help="how trial workers run (each trial's GA evaluates serially in its worker)",
+    )
+    p.add_argument("--workers", type=positive_int, default=2, help="parallel trial workers")
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        help="Ray cluster to run on (auto, host:port, ray://host:port); default a "
+        "private local Ray with --workers CPUs",
+    )
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    study_name = args.study_name or f"ga-{args.problem}"
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", study_name):
+        raise UserError(
+            f"--study-name {study_name!r} must use letters, digits, '.', '_' or '-' only "
+            "(it names a directory)"
+        )
+    out_dir = args.out / study_name
+    storage = args.storage or str((out_dir / "journal.log").resolve())
+    if not _is_url(storage):
+        storage = str(Path(storage).resolve())
+    if not (args.dt > 0 and math.isfinite(args.dt)):
+        raise UserError(f"--dt must be a positive number of seconds; got {args.dt}")
+    options = {"dt": args.dt} if args.problem == "quadrotor" else {}
+    settings = SweepSettings(
+        study_name=study_name,
+        storage=storage,
+        problem=args.problem,
+        generations=args.generations,
+        budget=args.budget,
+        ga_seeds=tuple(range(args.ga_seeds)),
+        seed=args.seed,
+        multi_objective=args.multi_objective,
+        prune=not args.no_prune,
+        problem_options=options,
+    )
+    print(
+        f"study {study_name!r} on {args.problem}: adding {args.trials} trial(s) with "
+        f"{args.workers} {args.backend} worker(s); storage {redact_url(storage)}",
+        flush=True,
+    )
+    start = time.perf_counter()
+    study = run_sweep(settings, args.trials, args.workers, args.backend, args.ray_address)
+    best = write_outputs(study, out_dir, settings)
+    print(
+        f"{best['n_trials']} trial(s) in the study: {best['states']}; "
+        f"this run took {time.perf_counter() - start:.1f} s"
+    )
+    if "best_params" in best:
+        print(
+            f"best trial #{best['best_trial']}: {score_name(args.problem)} = "
+            f"{best['best_value']:.4f}"
+        )
+        for k, v in best["best_params"].items():
+            print(f"  {k:26s} {v}")
+    elif "best_trials" in best:
+        print(f"{len(best['best_trials'])} Pareto-optimal trial(s) (score, wall seconds):")
+        for t in best["best_trials"]:
+            print(f"  #{t['number']}: {t['values']}")
+    else:
+        print("no trial completed yet")
+    print(
+        f"outputs in {out_dir}/ (trials.parquet, best.json, importances.csv, history.png, "
+        "importances.png)"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    run_main(main)
