@@ -68,7 +68,7 @@ class SweepSettings:
         generations: generation cap per GA run.
         budget: evaluation budget per GA run (new unique genomes evaluated).
         ga_seeds: the GA seeds every trial is run with.
-        seed: base seed of the samplers (worker k of invocation r gets a distinct seed).
+        seed: base seed of the samplers (reseeded per trial from (seed, trial number)).
         multi_objective: minimise (score, wall seconds) instead of the score alone.
         prune: prune single-objective trials from per-generation reports.
         problem_options: fixed options of the problem (e.g. ``{"dt": 0.01}``).
@@ -270,13 +270,45 @@ def _pruner(settings: SweepSettings):
     return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=3)
 
 
-def run_trials(settings_dict: dict, worker: int, n_trials: int, invocation: int) -> int:
-    """Worker entry point: run ``n_trials`` trials of the study; returns how many ran.
+def _trial_seed(base: int, number: int) -> int:
+    return int(np.random.SeedSequence([base, number]).generate_state(1)[0])
 
-    The sampler of worker ``worker`` in invocation ``invocation`` (the number of trials the study
-    had when the command started) is seeded distinctly, so parallel workers and re-runs do not
-    propose identical parameters.
+
+def make_sampler(settings: SweepSettings):
+    """A sampler whose random stream is reseeded from (seed, trial number) before every trial.
+
+    Trial numbers are unique across all workers of a study (the storage assigns them), so workers
+    on any number of processes or machines never propose identical parameters, and what a trial
+    draws does not depend on which worker runs it (TPE's model still depends on which trials had
+    finished when the trial started, as in any asynchronous parallel study).
     """
+    import optuna
+
+    base = optuna.samplers.NSGAIISampler if settings.multi_objective else optuna.samplers.TPESampler
+    kwargs = (
+        {"population_size": 8}
+        if settings.multi_objective
+        else {"n_startup_trials": 6, "multivariate": True, "constant_liar": True}
+    )
+
+    class TrialSeededSampler(base):
+        def before_trial(self, study, trial):
+            seed = _trial_seed(settings.seed, trial.number)
+            self._rng.rng.seed(seed)
+            self._random_sampler._rng.rng.seed(seed)
+            super().before_trial(study, trial)
+
+    sampler = TrialSeededSampler(seed=settings.seed, **kwargs)
+    if not hasattr(sampler, "_rng") or not hasattr(sampler._random_sampler, "_rng"):
+        raise RuntimeError(  # pragma: no cover - guards against an Optuna internals change
+            f"this Optuna version ({optuna.__version__}) does not expose the sampler random "
+            "state that per-trial seeding needs"
+        )
+    return sampler
+
+
+def run_trials(settings_dict: dict, worker: int, n_trials: int) -> int:
+    """Worker entry point: run ``n_trials`` trials of the study; returns how many ran."""
     import optuna
 
     from evo.backends.base import pin_blas_threads
@@ -290,14 +322,7 @@ def run_trials(settings_dict: dict, worker: int, n_trials: int, invocation: int)
             "fail_trials": tuple(settings_dict["fail_trials"]),
         }
     )
-    sampler_seed = int(
-        np.random.SeedSequence([settings.seed, worker, invocation]).generate_state(1)[0]
-    )
-    sampler = optuna.samplers.TPESampler(
-        seed=sampler_seed, n_startup_trials=6, multivariate=True, constant_liar=True
-    )
-    if settings.multi_objective:
-        sampler = optuna.samplers.NSGAIISampler(seed=sampler_seed, population_size=8)
+    sampler = make_sampler(settings)
     study = open_study(settings, create=False, sampler=sampler)
     objective = _objective(settings)
 
@@ -323,11 +348,10 @@ def run_sweep(
     address: str | None = None,
 ) -> Any:
     """Add ``trials`` trials to the study with ``workers`` parallel workers; returns the study."""
-    study = open_study(settings, create=True)
-    invocation = len(study.trials)
+    open_study(settings, create=True)  # create it (or check the stored settings) once
     workers = max(1, min(workers, trials)) if trials else 1
     shares = [trials // workers + (1 if k < trials % workers else 0) for k in range(workers)]
-    calls = [(asdict(settings), k, n, invocation) for k, n in enumerate(shares) if n > 0]
+    calls = [(asdict(settings), k, n) for k, n in enumerate(shares) if n > 0]
     if calls:
         map_tasks(run_trials, calls, backend, workers=len(calls), address=address)
     return open_study(settings, create=False)
