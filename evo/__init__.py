@@ -2,7 +2,36 @@
 
 The package knows nothing about quadrotors: a user brings a :class:`evo.problem.Problem`
 (a genome layout plus a vectorised ``evaluate``) and a configuration, and the engine evolves
-islands of Gray-coded binary genomes on a chosen evaluation backend.
+islands of Gray-coded binary genomes on a chosen evaluation backend::
+
+    import evo
+    result = evo.run(problem, evo.preset("nemes2016"), evo.Termination(generations=50), seed=1)
+
+The engine (which imports pandas and moocore) is loaded on first use of ``run`` / ``RunResult``,
+so ``import evo`` stays light.
 """
 
+from evo.config import GAConfig, MigrationConfig, Termination, load_toml, preset
+
 __version__ = "0.1.0"
+
+__all__ = [
+    "run",
+    "RunResult",
+    "GenerationReport",
+    "GAConfig",
+    "MigrationConfig",
+    "Termination",
+    "preset",
+    "load_toml",
+]
+
+_LAZY = {"run", "RunResult", "GenerationReport"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        from evo import engine
+
+        return getattr(engine, name)
+    raise AttributeError(f"module 'evo' has no attribute {name!r}")

@@ -1,0 +1,127 @@
+"""Per-generation statistics and the final non-dominated set of a run.
+
+Each generation the engine appends one row per island to the history: the generation, the
+island, the run's cumulative ``evaluations`` (new unique genomes evaluated) and ``cache_hits``
+(genomes answered from the cache, including duplicates within one generation), the cumulative
+``wall_seconds``, ``best_<name>`` and ``median_<name>`` of every objective over the island's
+individuals (failed evaluations, NaN, ignored; NaN when all failed), ``n_failed``,
+``n_nondominated`` (individuals of the island that no other individual of the island dominates)
+and, when a reference point is given, the island's ``hypervolume`` (Lebesgue measure, via
+:func:`moocore.hypervolume`, of the points that strictly dominate the reference point).
+
+All values are plain Python ints and floats, so the rows survive a JSON round trip exactly
+(which the checkpoints rely on).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+
+import moocore
+import numpy as np
+import pandas as pd
+
+from evo.ranking import non_dominated
+
+__all__ = ["hypervolume", "island_rows", "history_frame", "population_front"]
+
+
+def hypervolume(points: np.ndarray, reference_point: np.ndarray) -> float:
+    """Hypervolume of the ``(N, M)`` points (minimised) w.r.t. ``reference_point`` ``(M,)``.
+
+    Only points strictly better than the reference in every objective contribute (rows with NaN
+    never do); the empty set has hypervolume 0.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    ref = np.asarray(reference_point, dtype=np.float64)
+    with np.errstate(invalid="ignore"):
+        inside = np.all(pts < ref, axis=1)
+    if not inside.any():
+        return 0.0
+    return float(moocore.hypervolume(pts[inside], ref=ref))
+
+
+def _nan_stat(func, values: np.ndarray) -> np.ndarray:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, on purpose
+        return func(values, axis=0)
+
+
+def island_rows(
+    generation: int,
+    objectives: np.ndarray,
+    objective_names: Sequence[str],
+    evaluations: int,
+    cache_hits: int,
+    wall_seconds: float,
+    reference_point: np.ndarray | None = None,
+) -> list[dict]:
+    """History rows of one generation, one per island.
+
+    Args:
+        generation: the generation number (0 = the evaluated initial population).
+        objectives: ``(n_islands, island_size, M)`` objective values.
+        objective_names: M names (the columns are ``best_<name>`` and ``median_<name>``).
+        evaluations, cache_hits, wall_seconds: the run's cumulative counters.
+        reference_point: ``(M,)`` or None (then no ``hypervolume`` column).
+
+    Returns:
+        A list of ``n_islands`` dicts of plain Python scalars.
+    """
+    rows = []
+    for i, obj in enumerate(np.asarray(objectives, dtype=np.float64)):
+        row: dict = {
+            "generation": int(generation),
+            "island": int(i),
+            "evaluations": int(evaluations),
+            "cache_hits": int(cache_hits),
+            "wall_seconds": float(wall_seconds),
+        }
+        best = _nan_stat(np.nanmin, obj)
+        median = _nan_stat(np.nanmedian, obj)
+        for k, name in enumerate(objective_names):
+            row[f"best_{name}"] = float(best[k])
+            row[f"median_{name}"] = float(median[k])
+        row["n_failed"] = int(np.isnan(obj).any(axis=1).sum())
+        row["n_nondominated"] = int(non_dominated(obj).sum())
+        if reference_point is not None:
+            row["hypervolume"] = hypervolume(obj, reference_point)
+        rows.append(row)
+    return rows
+
+
+def history_frame(rows: Sequence[dict], columns: Sequence[str] | None = None) -> pd.DataFrame:
+    """The history rows as a DataFrame (an empty frame with ``columns`` when there are none)."""
+    if not rows:
+        return pd.DataFrame(columns=list(columns or []))
+    return pd.DataFrame.from_records(list(rows))
+
+
+def population_front(genes: np.ndarray, objectives: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The non-dominated set of a whole population, duplicates removed, in a deterministic order.
+
+    Args:
+        genes: ``(..., n_genes)`` phenotype genes (any leading shape, e.g. islands x size).
+        objectives: ``(..., M)`` objectives with the same leading shape.
+
+    Returns:
+        ``(front_genes (K, n_genes) int64, front_objectives (K, M) float64)``: individuals that no
+        other dominates (failed ones excluded), one per distinct gene vector, sorted by the
+        objectives (first objective first), ties by the genes.
+    """
+    g = np.asarray(genes, dtype=np.int64)
+    f = np.asarray(objectives, dtype=np.float64)
+    g = g.reshape(-1, g.shape[-1])
+    f = f.reshape(-1, f.shape[-1])
+    mask = non_dominated(f)
+    g, f = g[mask], f[mask]
+    if g.shape[0] == 0:
+        return g, f
+    _, first = np.unique(g, axis=0, return_index=True)
+    g, f = g[first], f[first]
+    keys = tuple(g[:, j] for j in range(g.shape[1] - 1, -1, -1)) + tuple(
+        f[:, k] for k in range(f.shape[1] - 1, -1, -1)
+    )
+    order = np.lexsort(keys)
+    return g[order], f[order]
