@@ -46,10 +46,8 @@ METRICS = ("score", "hypervolume", "best_mse", "evaluations_to_target", "wall_se
 def run_cell(problem_name: str, ranker: str, seed: int, generations: int, dt: float) -> dict:
     """One GA run; returns the run's metrics and its convergence trace."""
     import evo
-    from evo.backends.base import pin_blas_threads
     from evo.config import Termination, preset
 
-    pin_blas_threads()
     options = {"dt": dt} if problem_name == "quadrotor" else {}
     problem = make_problem(problem_name, options)
     config = preset("nemes2016").replace(ranker=ranker)
@@ -60,7 +58,7 @@ def run_cell(problem_name: str, ranker: str, seed: int, generations: int, dt: fl
             (
                 int(report.generation),
                 int(report.evaluations),
-                score(problem_name, problem, report.front),
+                score(problem_name, problem, report.front_objectives),
             )
         )
 

@@ -194,7 +194,7 @@ def _objective(settings: SweepSettings) -> Callable:
             def report(gen_report, offset=offset, ga_seed=ga_seed):
                 if settings.multi_objective or not settings.prune:
                     return None
-                value = score(settings.problem, problem, gen_report.front)
+                value = score(settings.problem, problem, gen_report.front_objectives)
                 if math.isfinite(value):
                     trial.report(value, offset + int(gen_report.generation))
                     if trial.should_prune():
@@ -311,9 +311,6 @@ def run_trials(settings_dict: dict, worker: int, n_trials: int) -> int:
     """Worker entry point: run ``n_trials`` trials of the study; returns how many ran."""
     import optuna
 
-    from evo.backends.base import pin_blas_threads
-
-    pin_blas_threads()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     settings = SweepSettings(
         **{

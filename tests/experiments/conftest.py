@@ -1,0 +1,39 @@
+"""Fixtures for the experiment commands' tests: a PostgreSQL storage URL for the distributed sweep.
+
+CI (``.ci/run``) starts a throwaway server and exports ``FUZZYGA_POSTGRES_URL``. Without it, the
+fixture starts one itself with ``.ci/postgres.sh`` (which installs Debian's postgresql package when
+missing) in a temporary directory and stops it at the end of the session.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import subprocess
+import tempfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="session")
+def postgres_url():
+    url = os.environ.get("FUZZYGA_POSTGRES_URL")
+    if url:
+        yield url
+        return
+    pgdir = tempfile.mkdtemp(prefix="fuzzyga-pg-test.")
+    os.chmod(pgdir, 0o755)
+    port = str(random.Random(os.getpid()).randint(55000, 59000))
+    script = str(ROOT / ".ci" / "postgres.sh")
+    proc = subprocess.run(
+        ["bash", script, "start", pgdir, port], capture_output=True, text=True, timeout=600
+    )
+    if proc.returncode != 0:
+        pytest.fail(f"could not start PostgreSQL with {script}: {proc.stderr[-2000:]}")
+    try:
+        yield proc.stdout.strip().splitlines()[-1]
+    finally:
+        subprocess.run(["bash", script, "stop", pgdir], capture_output=True, timeout=120)

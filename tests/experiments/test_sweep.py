@@ -1,0 +1,151 @@
+"""End-to-end tests of ``python -m experiments.sweep`` on tiny budgets (ZDT1: evaluations are cheap)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import uuid
+from pathlib import Path
+
+import optuna
+import pandas as pd
+import pytest
+
+from experiments import sweep
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ["--problem", "zdt1", "--generations", "3", "--budget", "400", "--ga-seeds", "1"]
+
+
+def _run(args, **kw):
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.sweep", *args],
+        cwd=kw.get("cwd", ROOT), env=env, capture_output=True, text=True, timeout=300,
+    )
+
+
+def _settings(tmp_path: Path, **kw) -> sweep.SweepSettings:
+    base = dict(
+        study_name=f"t-{uuid.uuid4().hex[:8]}",
+        storage=str(tmp_path / "journal.log"),
+        problem="zdt1",
+        generations=3,
+        budget=400,
+        ga_seeds=(0,),
+    )
+    return sweep.SweepSettings(**{**base, **kw})
+
+
+def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path):
+    args = [*TINY, "--trials", "3", "--backend", "serial", "--workers", "1", "--out", str(tmp_path)]
+    assert sweep.main(args) == 0
+    study_dir = tmp_path / "ga-zdt1"
+    trials = pd.read_parquet(study_dir / "trials.parquet")
+    assert list(trials["number"]) == [0, 1, 2]
+    assert set(trials["state"]) == {"COMPLETE"}
+    best = json.loads((study_dir / "best.json").read_text())
+    assert best["n_trials"] == 3 and best["problem"] == "zdt1"
+    assert best["best_value"] == pytest.approx(trials["value"].min())
+    assert set(best["best_params"]) >= {"ranker", "islands", "island_size", "crossover"}
+    for name in ("importances.csv", "history.png", "importances.png", "journal.log"):
+        assert (study_dir / name).stat().st_size > 0
+    assert (study_dir / "importances.csv").read_text().startswith("parameter,importance")
+
+    # the same command again adds trials to the same study
+    assert sweep.main([*args[:-6], "--trials", "2", "--backend", "serial", "--workers", "1",
+                       "--out", str(tmp_path)]) == 0
+    trials = pd.read_parquet(study_dir / "trials.parquet")
+    assert list(trials["number"]) == [0, 1, 2, 3, 4]
+    params = trials.filter(like="params_").astype(str).agg("|".join, axis=1)
+    assert params.nunique() == 5, "every trial proposes its own parameters"
+
+
+def test_trial_values_are_mean_scores_with_per_generation_reports(tmp_path):
+    settings = _settings(tmp_path, ga_seeds=(0, 1))
+    study = sweep.run_sweep(settings, trials=2, workers=1, backend="serial")
+    for t in study.trials:
+        assert t.state == optuna.trial.TrialState.COMPLETE
+        scores = t.user_attrs["scores"]
+        assert len(scores) == 2
+        assert t.value == pytest.approx(sum(scores) / 2)
+        # reports at every generation of both seeds: steps 0..3 and 4..7
+        assert sorted(t.intermediate_values) == list(range(8))
+
+
+def test_failing_trial_is_recorded_and_the_study_goes_on(tmp_path):
+    settings = _settings(tmp_path, fail_trials=(1,))
+    study = sweep.run_sweep(settings, trials=3, workers=1, backend="serial")
+    states = [t.state for t in study.trials]
+    assert states == [
+        optuna.trial.TrialState.COMPLETE,
+        optuna.trial.TrialState.FAIL,
+        optuna.trial.TrialState.COMPLETE,
+    ]
+    assert "asked to fail" in study.trials[1].user_attrs["error"]
+    best = sweep.write_outputs(study, tmp_path / "out", settings)
+    assert best["states"] == {"COMPLETE": 2, "FAIL": 1}
+
+
+def test_parallel_process_workers_share_the_study(tmp_path):
+    settings = _settings(tmp_path)
+    study = sweep.run_sweep(settings, trials=4, workers=2, backend="process")
+    assert len(study.trials) == 4
+    assert {t.user_attrs["worker"] for t in study.trials} == {0, 1}
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    proposals = {tuple(sorted(t.params.items())) for t in study.trials}
+    assert len(proposals) == 4
+
+
+def test_ray_workers_run_trials(tmp_path, ray_session):
+    settings = _settings(tmp_path)
+    study = sweep.run_sweep(settings, trials=2, workers=2, backend="ray")
+    assert {t.user_attrs["worker"] for t in study.trials} == {0, 1}
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+
+
+def test_sampler_draws_depend_on_trial_number_not_worker(tmp_path):
+    # two separate studies, same seed: trial k proposes the same startup parameters in both
+    a = sweep.run_sweep(_settings(tmp_path, seed=7), trials=2, workers=1, backend="serial")
+    b = sweep.run_sweep(_settings(tmp_path, seed=7), trials=2, workers=1, backend="serial")
+    c = sweep.run_sweep(_settings(tmp_path, seed=8), trials=1, workers=1, backend="serial")
+    assert [t.params for t in a.trials] == [t.params for t in b.trials]
+    assert a.trials[0].params != c.trials[0].params
+
+
+def test_redact_url_hides_the_password():
+    url = "postgresql+psycopg2://alice:s3cr3t@db.example:5432/optuna"
+    assert sweep.redact_url(url) == "postgresql+psycopg2://alice:***@db.example:5432/optuna"
+    assert "s3cr3t" not in sweep.redact_url(url)
+    assert sweep.redact_url("/tmp/journal.log") == "/tmp/journal.log"
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--trials", "-1"], "--trials"),
+        (["--generations", "zero"], "--generations"),
+        (["--problem", "nope"], "--problem"),
+        (["--study-name", "a/b"], "--study-name"),
+    ],
+)
+def test_bad_flags_exit_2_with_one_line(tmp_path, args, needle):
+    proc = _run([*args, "--out", str(tmp_path)])
+    assert proc.returncode == 2, proc.stderr
+    assert needle in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_changed_settings_on_an_existing_study_is_a_user_error(tmp_path):
+    common = ["--problem", "zdt1", "--ga-seeds", "1", "--trials", "1", "--backend", "serial",
+              "--workers", "1", "--out", str(tmp_path)]
+    proc = _run([*common, "--generations", "2", "--budget", "200"])
+    assert proc.returncode == 0, proc.stderr
+    proc = _run([*common, "--generations", "3", "--budget", "200"])
+    assert proc.returncode == 2
+    assert "different settings" in proc.stderr and "generations" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    # nothing already written was damaged
+    assert len(pd.read_parquet(tmp_path / "ga-zdt1" / "trials.parquet")) == 1
