@@ -2,47 +2,9 @@
 
 from __future__ import annotations
 
-import importlib
-import sys
-import types
-
-import numpy as np
 import pytest
 
-
-def _ensure_plugin_modules() -> None:
-    """Private stand-ins for evo.selection / evo.operators while helper H3 has not committed them."""
-    import evo
-
-    try:
-        importlib.import_module("evo.selection")
-    except ModuleNotFoundError:
-        mod = types.ModuleType("evo.selection")
-        mod.SELECTIONS = {"sus": lambda fitness, n_select, rng: np.zeros(n_select, dtype=np.int64)}
-        sys.modules["evo.selection"] = mod
-        evo.selection = mod
-    try:
-        importlib.import_module("evo.operators")
-    except ModuleNotFoundError:
-        mod = types.ModuleType("evo.operators")
-
-        def paper(genomes, rng, individual_rate=0.04, bit_rate=0.01):
-            return genomes
-
-        def per_bit(genomes, rng, rate=None):
-            return genomes
-
-        mod.CROSSOVERS = {
-            n: (lambda p, rate, rng: p) for n in ("single-point", "two-point", "uniform")
-        }
-        mod.MUTATIONS = {"paper": paper, "per-bit": per_bit}
-        sys.modules["evo.operators"] = mod
-        evo.operators = mod
-
-
-_ensure_plugin_modules()
-
-from evo.config import (  # noqa: E402
+from evo.config import (
     ConfigError,
     GAConfig,
     MigrationConfig,

@@ -1,0 +1,357 @@
+"""The engine: cache accounting, determinism across backends, write-back, termination, ZDT1 quality."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import evo
+from evo.backends.process import ProcessBackend
+from evo.backends.serial import SerialBackend
+from evo.encoding import gray_decode
+from evo.history import hypervolume
+from evo.problem import EvaluationResult, GenomeLayout
+
+
+class ZDT1:
+    """ZDT1 (Zitzler, Deb and Thiele 2000) on genes scaled to [0, 1]; true front f2 = 1 - sqrt(f1)."""
+
+    objective_names = ("f1", "f2")
+
+    def __init__(self, n_genes: int = 30, bits: int = 16) -> None:
+        self.layout = GenomeLayout(n_genes, bits)
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        x = genes / self.layout.max_value
+        f1 = x[:, 0]
+        g = 1.0 + 9.0 * x[:, 1:].mean(axis=1)
+        return EvaluationResult(np.column_stack([f1, g * (1.0 - np.sqrt(f1 / g))]))
+
+
+class Recorder:
+    """A tiny two-objective problem that records every gene vector it is asked to evaluate."""
+
+    objective_names = ("a", "b")
+
+    def __init__(self, n_genes: int = 2, bits: int = 3) -> None:
+        self.layout = GenomeLayout(n_genes, bits)
+        self.seen: list[tuple[int, ...]] = []
+        self.calls = 0
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        self.calls += 1
+        self.seen.extend(tuple(int(v) for v in row) for row in genes)
+        g = genes.astype(float)
+        return EvaluationResult(np.column_stack([g.sum(axis=1), (7 - g).sum(axis=1) + g[:, 0]]))
+
+
+class EvenRefiner:
+    """Refines each gene to the even number below it (a 'local search') and scores the refined genes."""
+
+    objective_names = ("f1", "f2")
+
+    def __init__(self) -> None:
+        self.layout = GenomeLayout(4, 6)
+
+    @staticmethod
+    def refine(genes: np.ndarray) -> np.ndarray:
+        return genes & ~np.int64(1)
+
+    @staticmethod
+    def score(genes: np.ndarray) -> np.ndarray:
+        g = genes.astype(float)
+        return np.column_stack([(g**2).sum(axis=1), ((g - 63) ** 2).sum(axis=1)])
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        refined = self.refine(genes)
+        return EvaluationResult(self.score(refined), genes=refined)
+
+
+class ShuffledBackend:
+    """Evaluates in several batches, in a random order, and reassembles the rows (like a pool)."""
+
+    name = "shuffled"
+    workers = 3
+
+    def __init__(self, seed: int) -> None:
+        self._rng = np.random.default_rng(seed)
+        self._problem = None
+
+    def start(self, problem) -> None:
+        self._problem = problem
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        order = self._rng.permutation(genes.shape[0])
+        parts = np.array_split(order, min(3, genes.shape[0]))
+        objectives = np.empty((genes.shape[0], len(self._problem.objective_names)))
+        for part in reversed(parts):
+            objectives[part] = self._problem.evaluate(genes[part]).objectives
+        return EvaluationResult(objectives)
+
+    def close(self) -> None:
+        self._problem = None
+
+
+SMALL = evo.preset("nemes2016").replace(islands=3, island_size=10)
+_DROP = ["wall_seconds"]
+
+
+def _same_run(a: evo.RunResult, b: evo.RunResult) -> None:
+    assert a.population_digest() == b.population_digest()
+    pd.testing.assert_frame_equal(a.history.drop(columns=_DROP), b.history.drop(columns=_DROP))
+    pd.testing.assert_frame_equal(a.migrations, b.migrations)
+    assert (a.evaluations, a.cache_hits, a.generations) == (
+        b.evaluations,
+        b.cache_hits,
+        b.generations,
+    )
+    np.testing.assert_array_equal(a.objectives, b.objectives)
+
+
+def test_cache_evaluates_each_distinct_genome_once_and_counts_hits():
+    problem = Recorder()  # 2 genes x 3 bits: only 64 distinct genomes exist
+    cfg = SMALL
+    gens = 12
+    r = evo.run(problem, cfg, evo.Termination(generations=gens), seed=3)
+    assert len(problem.seen) == len(set(problem.seen)) == r.evaluations <= 64
+    requested = cfg.population_size + gens * cfg.islands * cfg.n_offspring
+    assert r.evaluations + r.cache_hits == requested
+    assert problem.calls <= gens + 1  # at most one evaluate call per generation
+    last = r.history[r.history.generation == gens]
+    assert (last.evaluations == r.evaluations).all() and (last.cache_hits == r.cache_hits).all()
+    # every final individual's objectives are the problem's answer for its genes
+    flat = r.genes.reshape(-1, 2)
+    np.testing.assert_array_equal(r.objectives.reshape(-1, 2), problem.evaluate(flat).objectives)
+    np.testing.assert_array_equal(
+        r.genes, gray_decode(r.genomes.reshape(-1, 6), 3).reshape(r.genes.shape)
+    )
+
+
+def test_same_seed_same_run_whatever_the_backend():
+    term = evo.Termination(generations=11)
+    ref = evo.run(ZDT1(6, 8), SMALL, term, seed=5, reference_point=[1.1, 10.0])
+    again = evo.run(ZDT1(6, 8), SMALL, term, seed=5, reference_point=[1.1, 10.0])
+    _same_run(ref, again)
+    shuffled = evo.run(
+        ZDT1(6, 8), SMALL, term, seed=5, backend=ShuffledBackend(0), reference_point=[1.1, 10.0]
+    )
+    _same_run(ref, shuffled)
+    with ProcessBackend(workers=2) as backend:
+        pooled = evo.run(
+            ZDT1(6, 8), SMALL, term, seed=5, backend=backend, reference_point=[1.1, 10.0]
+        )
+    _same_run(ref, pooled)
+    other = evo.run(ZDT1(6, 8), SMALL, term, seed=6, reference_point=[1.1, 10.0])
+    assert other.population_digest() != ref.population_digest()
+    # a SeedSequence is not consumed by the run: passing the same one twice gives the same run
+    ss = np.random.SeedSequence(5)
+    _same_run(evo.run(ZDT1(6, 8), SMALL, term, seed=ss), evo.run(ZDT1(6, 8), SMALL, term, seed=ss))
+    _same_run(
+        ref,
+        evo.run(
+            ZDT1(6, 8), SMALL, term, seed=np.random.SeedSequence(5), reference_point=[1.1, 10.0]
+        ),
+    )
+
+
+def test_engine_does_not_close_a_backend_it_did_not_create():
+    backend = SerialBackend()
+    evo.run(Recorder(), SMALL, evo.Termination(generations=1), backend=backend)
+    assert backend._problem is not None  # still started: the caller owns it
+
+
+@pytest.mark.parametrize("ranker", ["quantity", "block", "slice", "weighted-sum"])
+def test_zdt1_reaches_a_documented_fraction_of_the_true_hypervolume(ranker):
+    """ZDT1, 30 genes x 16 bits, nemes2016 preset, 200 generations (about 10 000 evaluations), seed 0.
+
+    True front hypervolume for the reference (1.1, 1.1): 1.1 * 1.1 - int_0^1 (1 - sqrt f) df
+    = 1.21 - 1/3. The random initial population has hypervolume 0 (every random point has
+    f2 > 1.1). Measured fractions (seeds 0, 1, 2): quantity 0.66 / 0.56 / 0.58, block
+    0.61 / 0.47 / 0.55, slice 0.65 / 0.64 / 0.60, weighted-sum 0.39 / 0.41 / 0.42. Required:
+    0.45 for the three Pareto-type rankers, 0.30 for the scalar weighted-sum baseline.
+    """
+    cfg = evo.preset("nemes2016").replace(ranker=ranker)
+    r = evo.run(ZDT1(), cfg, evo.Termination(generations=200), seed=0)
+    true_hv = 1.21 - 1.0 / 3.0
+    fraction = hypervolume(r.front_objectives, np.array([1.1, 1.1])) / true_hv
+    assert fraction >= (0.30 if ranker == "weighted-sum" else 0.45)
+    assert fraction < 1.0
+    # the population front is mutually non-dominated and duplicate-free
+    f = r.front_objectives
+    dominated = np.all(f[:, None] <= f[None], axis=2) & np.any(f[:, None] < f[None], axis=2)
+    assert not dominated.any()
+    assert len(np.unique(r.front_genes, axis=0)) == len(r.front_genes)
+
+
+def test_lamarckian_writes_refined_genes_back_into_the_chromosome():
+    p = EvenRefiner()
+    r = evo.run(p, SMALL.replace(write_back="lamarckian"), evo.Termination(generations=6), seed=2)
+    decoded = gray_decode(r.genomes.reshape(-1, p.layout.length), 6)
+    np.testing.assert_array_equal(decoded, r.genes.reshape(-1, 4))
+    assert np.all(decoded % 2 == 0)  # every chromosome holds refined (even) genes
+    np.testing.assert_array_equal(r.objectives.reshape(-1, 2), p.score(decoded))
+
+
+def test_baldwinian_keeps_the_chromosome_and_uses_the_refined_phenotype():
+    p = EvenRefiner()
+    r = evo.run(p, SMALL.replace(write_back="baldwinian"), evo.Termination(generations=6), seed=2)
+    decoded = gray_decode(r.genomes.reshape(-1, p.layout.length), 6)
+    genes = r.genes.reshape(-1, 4)
+    assert np.any(decoded % 2 == 1)  # the chromosomes are not refined
+    np.testing.assert_array_equal(genes, p.refine(decoded))
+    np.testing.assert_array_equal(r.objectives.reshape(-1, 2), p.score(genes))
+    none = evo.run(p, SMALL.replace(write_back="none"), evo.Termination(generations=6), seed=2)
+    decoded = gray_decode(none.genomes.reshape(-1, p.layout.length), 6)
+    np.testing.assert_array_equal(none.genes.reshape(-1, 4), decoded)
+
+
+class HalfFails:
+    """Genomes whose first gene is odd fail (NaN objectives, or an exception for gene 1)."""
+
+    objective_names = ("f1", "f2")
+
+    def __init__(self) -> None:
+        self.layout = GenomeLayout(3, 4)
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        if np.any(genes[:, 0] == 1):
+            raise RuntimeError("gene 0 == 1 is not allowed")
+        g = genes.astype(float)
+        obj = np.column_stack([g[:, 1], 15 - g[:, 1] + g[:, 2]])
+        obj[genes[:, 0] % 2 == 1] = np.nan
+        return EvaluationResult(obj)
+
+
+def test_failed_evaluations_rank_worst_and_are_reported():
+    r = evo.run(HalfFails(), SMALL, evo.Termination(generations=15), seed=4)
+    first = r.history[r.history.generation == 0].n_failed.sum()
+    last = r.history[r.history.generation == 15]
+    assert first > 5  # about half of the random initial population fails
+    assert last.n_failed.sum() < first  # failures are selected against
+    np.testing.assert_array_equal(
+        last.n_failed.to_numpy(), np.isnan(r.objectives).any(axis=2).sum(axis=1)
+    )
+    assert not np.isnan(r.front_objectives).any()
+    assert np.all(r.front_genes[:, 0] % 2 == 0)
+
+
+def test_termination_criteria_and_callbacks():
+    p = Recorder(4, 8)
+    r = evo.run(p, SMALL, evo.Termination(max_evaluations=200), seed=0)
+    assert r.stopped_by == "max_evaluations" and r.evaluations >= 200
+    prev = r.history[r.history.generation == r.generations - 1].evaluations.iloc[0]
+    assert prev < 200
+    r0 = evo.run(p, SMALL, evo.Termination(generations=0), seed=0)
+    assert r0.generations == 0 and r0.evaluations <= SMALL.population_size
+    assert r0.history.generation.unique().tolist() == [0]
+
+    # target: stop as soon as one individual has a <= 100 and b <= 1000
+    rt = evo.run(p, SMALL, evo.Termination(target={0: 100.0, 1: 1000.0}, generations=500), seed=0)
+    assert rt.stopped_by == "target" and rt.generations > 0
+    assert np.any((rt.objectives[..., 0] <= 100.0) & (rt.objectives[..., 1] <= 1000.0))
+
+    reports = []
+
+    def stop_at_3(report):
+        reports.append(report)
+        return report.generation == 3
+
+    rc = evo.run(p, SMALL, evo.Termination(generations=50), seed=0, callbacks=[stop_at_3])
+    assert rc.stopped_by == "callback" and rc.generations == 3
+    assert [x.generation for x in reports] == [0, 1, 2, 3]
+    last = reports[-1]
+    assert len(last.history) == SMALL.islands
+    np.testing.assert_array_equal(last.best, rc.objectives.reshape(-1, 2).min(axis=0))
+    assert last.evaluations == rc.evaluations and last.cache_hits == rc.cache_hits
+
+    class Pruned(Exception):
+        pass
+
+    def prune(report):
+        if report.generation == 2:
+            raise Pruned
+
+    with pytest.raises(Pruned):
+        evo.run(p, SMALL, evo.Termination(generations=50), callbacks=[prune])
+
+
+def test_migration_log_and_saved_tables(tmp_path):
+    cfg = SMALL.replace(migration=evo.MigrationConfig(rate=0.2, interval=2))
+    r = evo.run(Recorder(4, 8), cfg, evo.Termination(generations=7), seed=1)
+    log = r.migrations
+    assert log.generation.unique().tolist() == [2, 4, 6]
+    # complete net, 3 islands of 10, rate 0.2: each island receives 2 immigrants per migration
+    per = log.groupby(["generation", "destination"]).size()
+    assert (per == 2).all() and len(per) == 9
+    assert (log.source != log.destination).all()
+    assert all(len(bytes.fromhex(g)) == 4 for g in log.genome)  # 32 bits packed in 4 bytes
+    paths = r.save(tmp_path)
+    hist = pd.read_parquet(paths["history"])
+    assert len(hist) == 8 * cfg.islands
+    for col in [
+        "generation",
+        "island",
+        "evaluations",
+        "cache_hits",
+        "best_a",
+        "median_b",
+        "n_nondominated",
+    ]:
+        assert col in hist.columns
+    front = pd.read_parquet(paths["front"])
+    np.testing.assert_array_equal(front[["a", "b"]].to_numpy(), r.front_objectives)
+    assert len(pd.read_parquet(paths["migrations"])) == len(log)
+
+
+def test_history_statistics_match_an_independent_computation():
+    ref = np.array([60.0, 60.0])
+    r = evo.run(Recorder(4, 4), SMALL, evo.Termination(generations=3), seed=9, reference_point=ref)
+    last = r.history[r.history.generation == 3].reset_index(drop=True)
+    for i in range(SMALL.islands):
+        obj = r.objectives[i]
+        assert last.best_a[i] == obj[:, 0].min() and last.median_b[i] == np.median(obj[:, 1])
+        nd = sum(
+            not any(np.all(o2 <= o1) and np.any(o2 < o1) for o2 in obj) for o1 in obj
+        )  # brute-force non-dominated count
+        assert last.n_nondominated[i] == nd
+        # brute-force hypervolume of a 2-D set: sweep over the sorted non-dominated points
+        pts = np.unique(obj[np.all(obj < ref, axis=1)], axis=0)
+        pts = pts[[not any(np.all(q <= p) and np.any(q < p) for q in pts) for p in pts]]
+        pts = pts[np.argsort(pts[:, 0])]
+        hv, prev_b = 0.0, ref[1]
+        for a, b in pts:
+            hv += (ref[0] - a) * (prev_b - b)
+            prev_b = b
+        assert last.hypervolume[i] == pytest.approx(hv, rel=1e-12)
+
+
+def test_initial_genes_seed_generation_zero():
+    seeds = np.array([[1, 2, 3, 4], [5, 6, 7, 8]])
+    r = evo.run(Recorder(4, 4), SMALL, evo.Termination(generations=0), initial_genes=seeds)
+    np.testing.assert_array_equal(r.genes[0, :2], seeds)
+    with pytest.raises(ValueError, match="initial_genes must have shape"):
+        evo.run(
+            Recorder(4, 4),
+            SMALL,
+            evo.Termination(generations=0),
+            initial_genes=np.zeros((2, 3), int),
+        )
+    with pytest.raises(ValueError, match="initial_genes"):
+        evo.run(Recorder(4, 4), SMALL, evo.Termination(generations=0), initial_genes=seeds + 20)
+
+
+def test_bad_run_arguments_are_named():
+    p, term = Recorder(), evo.Termination(generations=1)
+    with pytest.raises(ValueError, match="checkpoint_every"):
+        evo.run(p, SMALL, term, checkpoint_every=0)
+    with pytest.raises(ValueError, match="resume=True needs a checkpoint_dir"):
+        evo.run(p, SMALL, term, resume=True)
+    with pytest.raises(ValueError, match="reference_point"):
+        evo.run(p, SMALL, term, reference_point=[1.0])
+    with pytest.raises(ValueError, match="Termination.target names objective 2"):
+        evo.run(p, SMALL, evo.Termination(target={2: 0.0}))
+    with pytest.raises(ValueError, match="seed"):
+        evo.run(p, SMALL, term, seed=-1)
+    with pytest.raises(TypeError, match="config must be a GAConfig"):
+        evo.run(p, {"islands": 2}, term)
