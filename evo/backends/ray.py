@@ -1,0 +1,236 @@
+"""The Ray backend: a private local Ray by default, any Ray cluster by address.
+
+* No address: a private local Ray is started (``address="local"``, listening on 127.0.0.1 only,
+  dashboard off, quiet logs, as many CPUs as workers) and shut down by :meth:`RayBackend.close`.
+* An address (``"auto"``, ``"host:port"``, ``"ray://host:port"``): the driver connects to that
+  cluster and :meth:`RayBackend.close` only disconnects; the cluster keeps running.
+* Ray already initialised in this process (by the user, or by a test fixture): it is reused and
+  left as it was found.
+
+The problem, with its training data, goes into the object store once per :meth:`RayBackend.start`
+(``ray.put``); tasks receive its reference and each worker process deserialises it once and keeps
+it. Each :meth:`RayBackend.evaluate` splits the genomes into ``workers * batches_per_worker``
+contiguous batches, keeps at most ``workers`` of them in flight and reassembles the results by
+batch index, so nothing depends on completion order and the result is bit-identical to
+:class:`~evo.backends.serial.SerialBackend` (same per-batch evaluation, same pinned BLAS threads).
+
+Faults: a worker process that dies mid-task is retried by Ray (``max_retries``); an exception
+inside an evaluation is isolated per genome by :func:`~evo.backends.base.evaluate_safely` and is
+never retried (it would raise again), or stops the run as
+:class:`~evo.backends.base.EvaluationError` with ``fail_fast``.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import warnings
+from typing import Any
+
+import numpy as np
+
+from evo.backends.base import (
+    EvaluationError,
+    check_genes,
+    check_workers,
+    evaluate_pinned,
+    merge_batches,
+    split_batches,
+)
+from evo.problem import EvaluationResult, Problem
+
+__all__ = ["RayBackend", "import_ray"]
+
+INSTALL_HINT = 'the "ray" backend needs Ray: pip install "ray[default]>=2.9"'
+
+#: Ray on Linux advertises and binds the node's network address even when asked for 127.0.0.1;
+#: with this variable at "0" (read when Ray is imported) it stays on the loopback interface.
+#: Set only for a private local Ray, and only if Ray was not imported yet.
+LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+# Worker-process cache: (object-ref hex, problem), so a worker deserialises a problem once.
+_WORKER_PROBLEM: tuple[str, Problem] | None = None
+
+
+def import_ray(loopback: bool = False) -> Any:
+    """Import Ray, with an install hint if it is missing.
+
+    Args:
+        loopback: keep a Ray started by this process on 127.0.0.1 (effective only if Ray was
+            not imported yet and the user has not set ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``).
+    """
+    if loopback and "ray" not in sys.modules:
+        os.environ.setdefault(LOOPBACK_ENV, "0")
+    try:
+        import ray
+    except ImportError as err:
+        raise ImportError(INSTALL_HINT) from err
+    return ray
+
+
+def _evaluate_batch(problem_box: list, genes: np.ndarray, fail_fast: bool) -> EvaluationResult:
+    """The remote task: evaluate one batch with the problem behind ``problem_box[0]``.
+
+    The reference is boxed in a list so that Ray does not resolve it for every task; the
+    worker fetches and deserialises it the first time it sees it.
+    """
+    global _WORKER_PROBLEM
+    import ray
+
+    ref = problem_box[0]
+    key = ref.hex()
+    if _WORKER_PROBLEM is None or _WORKER_PROBLEM[0] != key:
+        _WORKER_PROBLEM = (key, ray.get(ref))
+    return evaluate_pinned(_WORKER_PROBLEM[1], genes, fail_fast)
+
+
+def _check_nonnegative_int(value: object, name: str, minimum: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(
+            f"The '{name}' parameter of the ray backend must be an integer >= {minimum}; "
+            f"got {value!r}."
+        )
+    return int(value)
+
+
+class RayBackend:
+    """Evaluate batches as Ray tasks on a local or remote Ray cluster.
+
+    Args:
+        workers: tasks kept in flight at once (>= 1), and the CPUs of a private local Ray.
+            None: the cluster's CPU count (a private local Ray then gets 2).
+        address: None for a private local Ray; ``"auto"``, ``"host:port"`` or
+            ``"ray://host:port"`` to connect to a running cluster (left running on close).
+        fail_fast: raise :class:`~evo.backends.base.EvaluationError` on the first evaluation
+            that raises instead of recording it as failed.
+        batches_per_worker: contiguous batches per worker per :meth:`evaluate` call (>= 1).
+        max_retries: times Ray re-runs a task whose worker process died (>= 0).
+    """
+
+    name = "ray"
+
+    def __init__(
+        self,
+        workers: int | None = 2,
+        address: str | None = None,
+        fail_fast: bool = False,
+        batches_per_worker: int = 2,
+        max_retries: int = 3,
+    ) -> None:
+        self.workers: int | None = None if workers is None else check_workers(workers, self.name)
+        if address is not None and (not isinstance(address, str) or not address.strip()):
+            raise ValueError(
+                "The 'address' parameter of the ray backend must be None (a private local Ray), "
+                f"'auto', 'host:port' or 'ray://host:port'; got {address!r}."
+            )
+        self.address = address
+        self.fail_fast = bool(fail_fast)
+        self.batches_per_worker = _check_nonnegative_int(
+            batches_per_worker, "batches_per_worker", 1
+        )
+        self.max_retries = _check_nonnegative_int(max_retries, "max_retries", 0)
+        self._ray: Any = None
+        self._owns_ray = False  # True when this backend called ray.init (so close() shuts down)
+        self._problem: Problem | None = None
+        self._problem_ref: Any = None
+        self._task: Any = None
+
+    # -- connection -------------------------------------------------------------------------
+    def _connect(self) -> None:
+        ray = import_ray(loopback=self.address is None)
+        self._ray = ray
+        if ray.is_initialized():
+            if self.address is not None:
+                warnings.warn(
+                    f"Ray is already initialised in this process; the ray backend uses that "
+                    f"connection and ignores address={self.address!r}",
+                    stacklevel=3,
+                )
+            self._owns_ray = False
+        elif self.address is None:
+            ray.init(
+                address="local",
+                num_cpus=self.workers if self.workers is not None else 2,
+                include_dashboard=False,
+                logging_level=logging.WARNING,
+                log_to_driver=False,
+                _node_ip_address="127.0.0.1",
+            )
+            self._owns_ray = True
+        else:
+            ray.init(address=self.address, logging_level=logging.WARNING, log_to_driver=False)
+            self._owns_ray = True
+        if self.workers is None:
+            self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        self._task = ray.remote(_evaluate_batch).options(
+            num_cpus=1, max_retries=self.max_retries, retry_exceptions=False
+        )
+
+    def start(self, problem: Problem) -> None:
+        """Connect (or start a local Ray) if needed and put ``problem`` in the object store once."""
+        if self._ray is None or not self._ray.is_initialized():
+            self._connect()
+        self._problem = problem
+        self._problem_ref = self._ray.put(problem)
+
+    # -- evaluation -------------------------------------------------------------------------
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        """Evaluate ``genes`` ``(B, n_genes)`` as Ray tasks; returns B results in the same order.
+
+        Raises:
+            EvaluationError: an evaluation raised and ``fail_fast`` is set.
+            ray.exceptions.WorkerCrashedError: a task's worker died more than ``max_retries`` times.
+        """
+        if self._problem_ref is None or self._problem is None:
+            raise RuntimeError("RayBackend.evaluate called before start(problem)")
+        genes = check_genes(genes, self.name)
+        assert self.workers is not None
+        slices = split_batches(genes.shape[0], self.workers * self.batches_per_worker)
+        if not slices:  # an empty batch: let the problem say what an empty result looks like
+            return evaluate_pinned(self._problem, genes, self.fail_fast)
+        ray = self._ray
+        box = [self._problem_ref]
+        pending: dict[Any, int] = {}
+        parts: list[EvaluationResult | None] = [None] * len(slices)
+        next_batch = 0
+        try:
+            while next_batch < len(slices) or pending:
+                while next_batch < len(slices) and len(pending) < self.workers:
+                    ref = self._task.remote(box, genes[slices[next_batch]], self.fail_fast)
+                    pending[ref] = next_batch
+                    next_batch += 1
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    parts[pending.pop(ref)] = ray.get(ref)
+        except ray.exceptions.RayTaskError as err:
+            # The other in-flight tasks are left to finish: ray.cancel racing a completing task
+            # can crash the driver (Ray 2.61 "Tried to complete task that was not pending").
+            if isinstance(err.cause, EvaluationError):
+                raise EvaluationError(str(err.cause)) from err
+            raise
+        return merge_batches(parts, genes, slices)  # type: ignore[arg-type]
+
+    # -- shutdown ---------------------------------------------------------------------------
+    def close(self) -> None:
+        """Release the problem; shut down (or disconnect from) Ray only if this backend started it."""
+        self._problem = None
+        self._problem_ref = None
+        self._task = None
+        if self._ray is not None and self._owns_ray and self._ray.is_initialized():
+            self._ray.shutdown()
+        self._owns_ray = False
+        self._ray = None
+
+    def __enter__(self) -> RayBackend:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        return (
+            f"RayBackend(workers={self.workers}, address={self.address!r}, "
+            f"fail_fast={self.fail_fast}, batches_per_worker={self.batches_per_worker}, "
+            f"max_retries={self.max_retries})"
+        )
