@@ -62,14 +62,14 @@ def save_checkpoint(directory: str | Path, arrays: Mapping[str, np.ndarray], met
             raise ValueError(
                 f"checkpoint array {name!r} has dtype object; checkpoints never pickle"
             )
-    text = json.dumps(meta, sort_keys=True)
+    text = json.dumps(meta)
     payload = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
     payload[_META_KEY] = np.array(text)
     path = directory / CHECKPOINT_NAME
     _atomic_write(path, lambda fh: np.savez(fh, **payload))
     _atomic_write(
         directory / "checkpoint.json",
-        lambda fh: fh.write(json.dumps(meta, sort_keys=True, indent=1).encode()),
+        lambda fh: fh.write(json.dumps(meta, indent=1).encode()),
     )
     return path
 
