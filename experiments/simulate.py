@@ -145,14 +145,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     seed = args.seed
     if args.noise > 0 and seed is None:
         seed = int(np.random.SeedSequence().entropy)
-    df = simulate_dataset(
-        args.trajectory,
-        dt=args.dt,
-        duration=args.duration,
-        params=params,
-        noise=args.noise,
-        seed=seed,
-    )
+    try:
+        df = simulate_dataset(
+            args.trajectory,
+            dt=args.dt,
+            duration=args.duration,
+            params=params,
+            noise=args.noise,
+            seed=seed,
+        )
+    except ValueError as exc:  # simulate_dataset raises ValueError only for bad arguments
+        raise UserError(f"cannot simulate: {exc}") from None
     save_dataset(df, out)
     duration = float(df["t"].iloc[-1])
     summary = (

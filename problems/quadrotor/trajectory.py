@@ -61,6 +61,7 @@ __all__ = [
     "TRAJECTORIES",
     "make_trajectory",
     "sample_times",
+    "MAX_SAMPLES",
 ]
 
 
@@ -94,6 +95,10 @@ def _max_order(max_order: int, limit: int | None = None) -> int:
     return int(max_order)
 
 
+#: The most samples :func:`sample_times` produces (about 1 GB for a 13-column data set).
+MAX_SAMPLES = 10_000_000
+
+
 def sample_times(duration: float, dt: float) -> np.ndarray:
     """Sample times ``0, dt, 2 dt, ...`` up to ``duration`` inclusive, shape ``(N,)``.
 
@@ -103,6 +108,11 @@ def sample_times(duration: float, dt: float) -> np.ndarray:
     duration = _positive("duration", duration)
     dt = _positive("dt", dt)
     n = int(math.floor(duration / dt + 1e-9)) + 1
+    if n > MAX_SAMPLES:
+        raise ValueError(
+            f"dt = {dt!r} is too small for duration = {duration!r}: {n} samples, more than the "
+            f"limit of {MAX_SAMPLES}"
+        )
     return np.arange(n, dtype=np.float64) * dt
 
 
@@ -267,6 +277,9 @@ def flatness_attitude(
 
     Returns:
         ``(q, dq, ddq)``, each ``(N, 3)`` ordered (phi, theta, psi).
+
+    Raises:
+        ValueError: bad shapes, or a sample in free fall (zero thrust vector: no attitude).
     """
     p = np.asarray(position_derivatives, dtype=np.float64)
     y = np.asarray(yaw_derivatives, dtype=np.float64)
@@ -290,6 +303,12 @@ def flatness_attitude(
     u = _jet_add(_jet_mul(ax, sin_psi), _jet_mul(ay, cos_psi), sign=-1.0)
     v = _jet_add(_jet_mul(ax, cos_psi), _jet_mul(ay, sin_psi))
     norm = _jet_sqrt(_jet_add(_jet_add(_jet_mul(ax, ax), _jet_mul(ay, ay)), _jet_mul(az, az)))
+    vanishing = np.flatnonzero(norm[0] <= 1e-12 * g)
+    if vanishing.size:
+        raise ValueError(
+            "the thrust vector (ddx, ddy, ddz + g) vanishes (free fall), so the attitude is "
+            f"undefined; first at sample {vanishing[0]}"
+        )
     phi = _jet_asin(_jet_div(u, norm))
     theta = _jet_atan2(v, az)
     q, dq, ddq = (np.stack([phi[k], theta[k], psi[k]], axis=1) for k in range(3))

@@ -104,6 +104,7 @@ def test_noise_is_seeded_and_an_unseeded_run_prints_its_seed(tmp_path, capsys):
         ),
         (["--plot", "afile"], "--plot afile: exists and is not a directory"),
         (["--bogus"], "unrecognized arguments: --bogus"),
+        (["--dt", "1e-9"], "cannot simulate: dt = 1e-09 is too small for duration = 3.0"),
     ],
 )
 def test_bad_values_give_one_line_and_exit_2(tmp_path, capsys, monkeypatch, argv, message):

@@ -310,6 +310,18 @@ def test_flatness_derivatives_for_random_jets_match_cauchy():
     assert_allclose(ddq, ref[2], atol=1e-8)
 
 
+def test_flatness_attitude_rejects_free_fall():
+    p = np.zeros((5, 3, 3))
+    p[2, 1, 2] = -G_EARTH  # sample 1: ddz = -g, no thrust
+    with pytest.raises(ValueError, match=r"vanishes \(free fall\).*first at sample 1"):
+        flatness_attitude(p, np.zeros((3, 3)), G_EARTH)
+
+
+def test_sample_times_refuses_absurd_sizes():
+    with pytest.raises(ValueError, match=r"dt = 1e-09 is too small for duration = 3.0: 3000000001"):
+        sample_times(3.0, 1e-9)
+
+
 def test_flatness_attitude_rejects_bad_shapes():
     with pytest.raises(ValueError, match=r"position_derivatives must have shape \(K >= 5, N, 3\)"):
         flatness_attitude(np.zeros((3, 4, 3)), np.zeros((3, 4)))
