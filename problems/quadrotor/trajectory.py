@@ -302,13 +302,14 @@ def flatness_attitude(
     # thrust direction in the yaw-rotated frame
     u = _jet_add(_jet_mul(ax, sin_psi), _jet_mul(ay, cos_psi), sign=-1.0)
     v = _jet_add(_jet_mul(ax, cos_psi), _jet_mul(ay, sin_psi))
-    norm = _jet_sqrt(_jet_add(_jet_add(_jet_mul(ax, ax), _jet_mul(ay, ay)), _jet_mul(az, az)))
-    vanishing = np.flatnonzero(norm[0] <= 1e-12 * g)
+    norm_squared = _jet_add(_jet_add(_jet_mul(ax, ax), _jet_mul(ay, ay)), _jet_mul(az, az))
+    vanishing = np.flatnonzero(norm_squared[0] <= (1e-12 * g) ** 2)
     if vanishing.size:
         raise ValueError(
             "the thrust vector (ddx, ddy, ddz + g) vanishes (free fall), so the attitude is "
             f"undefined; first at sample {vanishing[0]}"
         )
+    norm = _jet_sqrt(norm_squared)
     phi = _jet_asin(_jet_div(u, norm))
     theta = _jet_atan2(v, az)
     q, dq, ddq = (np.stack([phi[k], theta[k], psi[k]], axis=1) for k in range(3))
