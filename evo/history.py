@@ -15,7 +15,6 @@ All values are plain Python ints and floats, so the rows survive a JSON round tr
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 
 import moocore
@@ -42,10 +41,20 @@ def hypervolume(points: np.ndarray, reference_point: np.ndarray) -> float:
     return float(moocore.hypervolume(pts[inside], ref=ref))
 
 
-def _nan_stat(func, values: np.ndarray) -> np.ndarray:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns give NaN, on purpose
-        return func(values, axis=0)
+def _column_min_median(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-column minimum and median of ``(N, M)`` values ignoring NaN (NaN for all-NaN columns).
+
+    Same values as ``np.nanmin`` / ``np.nanmedian`` (the median of an even count is the mean of
+    the two middle values), without their masked-array overhead on small islands.
+    """
+    s = np.sort(values, axis=0)  # NaN sort last
+    n = np.count_nonzero(~np.isnan(values), axis=0)
+    cols = np.arange(values.shape[1])
+    lo, hi = np.maximum((n - 1) // 2, 0), np.maximum(n // 2, 0)
+    with np.errstate(invalid="ignore"):
+        median = np.where(n > 0, (s[lo, cols] + s[hi, cols]) / 2.0, np.nan)
+    best = np.where(n > 0, s[0, cols], np.nan)
+    return best, median
 
 
 def island_rows(
@@ -78,8 +87,7 @@ def island_rows(
             "cache_hits": int(cache_hits),
             "wall_seconds": float(wall_seconds),
         }
-        best = _nan_stat(np.nanmin, obj)
-        median = _nan_stat(np.nanmedian, obj)
+        best, median = _column_min_median(obj)
         for k, name in enumerate(objective_names):
             row[f"best_{name}"] = float(best[k])
             row[f"median_{name}"] = float(median[k])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -10,7 +12,7 @@ import evo
 from evo.backends.process import ProcessBackend
 from evo.backends.serial import SerialBackend
 from evo.encoding import gray_decode
-from evo.history import hypervolume
+from evo.history import hypervolume, island_rows
 from evo.problem import EvaluationResult, GenomeLayout
 
 
@@ -355,3 +357,20 @@ def test_bad_run_arguments_are_named():
         evo.run(p, SMALL, term, seed=-1)
     with pytest.raises(TypeError, match="config must be a GAConfig"):
         evo.run(p, {"islands": 2}, term)
+
+
+def test_island_rows_ignore_failed_individuals_like_nanmedian():
+    rng = np.random.default_rng(0)
+    obj = rng.normal(size=(4, 7, 3))
+    obj[rng.random(obj.shape) < 0.3] = np.nan
+    obj[1, :, 2] = np.nan  # one island where every value of an objective failed
+    rows = island_rows(2, obj, ("x", "y", "z"), 10, 3, 0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        best, median = np.nanmin(obj, axis=1), np.nanmedian(obj, axis=1)
+    for i, row in enumerate(rows):
+        assert row["island"] == i and row["generation"] == 2 and row["evaluations"] == 10
+        for k, name in enumerate("xyz"):
+            np.testing.assert_array_equal(row[f"best_{name}"], best[i, k])
+            np.testing.assert_array_equal(row[f"median_{name}"], median[i, k])
+        assert row["n_failed"] == int(np.isnan(obj[i]).any(axis=1).sum())
