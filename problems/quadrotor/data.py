@@ -8,13 +8,19 @@ sampled at strictly increasing times. The torques are the *generalised* torques 
 Euler-Lagrange equation (:func:`problems.quadrotor.model.inverse_dynamics`), i.e. what the
 identification fits. Files are Parquet (``.parquet``) or CSV (``.csv``), chosen by suffix; writes
 are atomic (temporary file in the target directory, then ``os.replace``).
+
+:func:`simulate_dataset` records how a data set was made in ``df.attrs["simulation"]``
+(trajectory, dt, duration, the physical parameters, noise and seed). Parquet files keep it
+(pandas stores ``attrs`` in the file's metadata); CSV files hold the table only.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -104,7 +110,35 @@ def simulate_dataset(
     if rng is not None:
         tau = tau + rng.normal(0.0, noise, size=tau.shape)
     data = np.column_stack([t, q, dq, ddq, tau])
-    return pd.DataFrame(data, columns=list(COLUMNS))
+    df = pd.DataFrame(data, columns=list(COLUMNS))
+    df.attrs["simulation"] = {
+        "trajectory": trajectory,
+        "dt": float(dt),
+        "duration": float(traj.duration),
+        "params": asdict(params),
+        "noise": float(noise),
+        "seed": _describe_seed(seed) if noise > 0 else None,
+        "options": {k: _jsonable(v) for k, v in options.items()},
+    }
+    return df
+
+
+def _describe_seed(seed: object) -> object:
+    if isinstance(seed, np.random.SeedSequence):
+        return {"entropy": str(seed.entropy), "spawn_key": list(seed.spawn_key)}
+    if isinstance(seed, np.random.Generator):
+        return "numpy.random.Generator (state not recorded)"
+    return int(seed)  # type: ignore[call-overload]
+
+
+def _jsonable(value: object) -> object:
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    try:
+        json.dumps(value)
+    except TypeError:
+        return repr(value)
+    return value
 
 
 def _noise_generator(
@@ -133,7 +167,7 @@ def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame
     column (extra ones named), at least :data:`MIN_ROWS` rows, numeric columns, finite values
     (first offending column and row named), strictly increasing ``t`` (first offending row
     named). Rows are numbered from 0 (data rows, header excluded). The result has exactly the
-    columns :data:`COLUMNS`, in that order, and a fresh ``RangeIndex``.
+    columns :data:`COLUMNS`, in that order, a fresh ``RangeIndex`` and a copy of ``df.attrs``.
 
     Raises:
         DatasetError: with a message naming ``source`` and the column or row.
@@ -177,7 +211,9 @@ def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame
             f"{source}: column 't' must be strictly increasing; row {r} has t = {out['t'][r]!r} "
             f"after t = {out['t'][r - 1]!r} at row {r - 1}"
         )
-    return pd.DataFrame(out, index=pd.RangeIndex(len(df)))
+    result = pd.DataFrame(out, index=pd.RangeIndex(len(df)))
+    result.attrs = dict(df.attrs)
+    return result
 
 
 def _suffix(path: Path) -> str:

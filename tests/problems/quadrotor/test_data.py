@@ -179,6 +179,20 @@ def test_round_trip_is_exact(tmp_path, suffix):
     assert os.listdir(tmp_path) == [path.name]  # no temporary file left behind
 
 
+def test_simulation_metadata_survives_parquet(tmp_path):
+    params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+    df = simulate_dataset("paper", dt=0.05, params=params, noise=0.01, seed=11, omega=3.0)
+    meta = df.attrs["simulation"]
+    assert meta["trajectory"] == "paper" and meta["dt"] == 0.05 and meta["duration"] == 3.0
+    assert meta["params"]["Iz"] == 0.9 and meta["noise"] == 0.01 and meta["seed"] == 11
+    assert meta["options"] == {"omega": 3.0}
+    save_dataset(df, tmp_path / "d.parquet")
+    assert load_dataset(tmp_path / "d.parquet").attrs["simulation"] == meta
+    seq = simulate_dataset(dt=0.5, noise=0.1, seed=np.random.SeedSequence(5))
+    assert seq.attrs["simulation"]["seed"] == {"entropy": "5", "spawn_key": []}
+    assert simulate_dataset(dt=0.5).attrs["simulation"]["seed"] is None
+
+
 def test_save_overwrites_atomically_and_validates_first(tmp_path):
     path = tmp_path / "d.parquet"
     save_dataset(simulate_dataset(dt=0.1), path)
