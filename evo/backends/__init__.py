@@ -48,7 +48,7 @@ def make_backend(
     Args:
         name: one of ``BACKENDS`` (``"serial"``, ``"process"``, ``"ray"``).
         workers: number of parallel workers; None means the backend's default (1 for serial,
-            2 for process and Ray).
+            2 for process and a private local Ray, the cluster's CPU count for Ray by address).
         address: Ray cluster address (``"auto"``, ``"ray://host:port"``, ``"host:port"``);
             only valid with ``name="ray"``. None starts a private local Ray.
         fail_fast: raise on the first evaluation that raises instead of recording it as failed.
@@ -61,6 +61,8 @@ def make_backend(
     options: dict[str, Any] = dict(kwargs, fail_fast=fail_fast)
     if workers is not None:
         options["workers"] = workers
+    elif name == "ray" and address is not None:
+        options["workers"] = None  # a running cluster: as many workers as it has CPUs
     if address is not None:
         if name != "ray":
             raise ValueError(
