@@ -17,7 +17,7 @@ lower is better (Nemes 2016, section 7; notes ``quadrotor-identification.md`` se
 ``"quantity"`` (quantity dominance, the MMNGA of Nemes 2016)
     ``rank_i = -sum_j m_ij`` with ``m_ij`` = (#objectives where i is better than j) - (#objectives
     where i is worse). The sum separates per objective: for objective m it equals
-    ``#{j: f_jm > f_im} - #{j: f_jm < f_im}``, which one stable argsort of the column and its tie
+    ``#{j: f_jm > f_im} - #{j: f_jm < f_im}``, which one argsort of the column and its tie
     groups give in ``O(N log N)``; total ``O(M N log N)``. No offset is added: the returned
     value is exactly minus the score, in ``[-M (N-1), M (N-1)]``.
 ``"weighted-sum"``
@@ -132,9 +132,11 @@ def _as_objectives(objectives: np.ndarray) -> np.ndarray:
 
 
 def _split_nan(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Return (mask of rows with NaN, the finite-row sub-array)."""
+    """Return (mask of rows with NaN, the sub-array of the other rows)."""
+    if not np.isnan(f).any():  # one flat pass: much cheaper than a row-wise any when clean
+        return np.zeros(f.shape[0], dtype=bool), f
     bad = np.isnan(f).any(axis=1)
-    return bad, f[~bad] if bad.any() else f
+    return bad, f[~bad]
 
 
 def _run_bounds(new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -280,12 +282,22 @@ class QuantityDominanceRanker:
         n_bad = n - n_good
         out = np.empty(n, dtype=np.float64)
         if n_good:
-            score = np.zeros(n_good, dtype=np.int64)
-            for k in range(m):
-                order = np.argsort(good[:, k])
-                first, last = _tie_bounds(good[order, k])
-                # sorted positions [0, first) are smaller, (last, n) larger: (#greater) - (#less)
-                score[order] += (n_good - 1 - last) - first
+            # objective k contributes (#greater - #less) = (n - 1) - (first + last), with
+            # [first, last] the sorted positions of i's tie group: one scatter per objective
+            columns = np.ascontiguousarray(good.T)
+            spans = np.empty((m, n_good), dtype=np.int64)
+            twice_position = None
+            for k in range(m):  # a loop over objectives; each step is O(N log N)
+                order = np.argsort(columns[k])
+                s = columns[k][order]
+                if np.all(s[1:] != s[:-1]):  # distinct values: first = last = sorted position
+                    if twice_position is None:
+                        twice_position = 2 * np.arange(n_good, dtype=np.int64)
+                    spans[k, order] = twice_position
+                else:
+                    first, last = _tie_bounds(s)
+                    spans[k, order] = first + last
+            score = m * (n_good - 1) - spans.sum(axis=0)
             out[~bad] = -score.astype(np.float64) - m * n_bad
         out[bad] = float(m * n_good)
         return out

@@ -1,0 +1,148 @@
+"""Ranking speed beside moocore's and pymoo's non-dominated sorting, measured in the same run.
+
+For N = 1e3, 1e4, 1e5 random objectives (M = 3, uniform on the unit cube) it times every ranker
+of :mod:`evo.ranking` next to ``moocore.pareto_rank`` and pymoo's non-dominated sorting (its
+default ``NonDominatedSorting().do``, which pymoo 0.6.2 delegates to moocore, and its compiled
+efficient non-dominated sort), and prints each time as a ratio to ``pareto_rank``. Then it times
+quantity dominance at N = 1e6 against one ``numpy.argsort`` of the ``(N, M)`` objective array
+(``axis=0``: the M column sorts quantity dominance needs). The closing lines check the targets of
+issue 4: slice and quantity within 2x of ``pareto_rank`` and block within 10x at N = 1e4, and
+quantity at N = 1e6 within 5x of the argsort.
+
+Block ranking is ``O(M N^2 / 64)``; at N = 1e5 it takes a few seconds and is skipped unless
+``--block-large`` is given (the default run stays under a minute). Every time is the best of
+``--repeat`` runs (fewer for the largest sizes). Usage::
+
+    python benchmarks/bench_ranking.py [--sizes 1000 10000 100000] [--block-large] [--ties]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import moocore
+import numpy as np
+
+from evo.ranking import rank
+
+
+def best_time(fn: Callable[[], object], repeat: int) -> float:
+    """Smallest wall time of ``repeat`` calls, in seconds."""
+    best = np.inf
+    for _ in range(max(1, repeat)):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def pymoo_functions() -> dict[str, Callable[[np.ndarray], object]]:
+    """pymoo's sorters, or an empty dict (with a note) when pymoo is not installed."""
+    try:
+        from pymoo.functions import load_function
+        from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
+    except ImportError:
+        print(
+            "note: pymoo is not installed (pip install 'fuzzygenetic[bench]'); its columns are skipped"
+        )
+        return {}
+    ens = load_function("efficient_non_dominated_sort")
+    nds = NonDominatedSorting()
+    return {
+        "pymoo NDS": lambda f: nds.do(f, return_rank=True),
+        "pymoo ENS": ens,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1_000, 10_000, 100_000])
+    parser.add_argument("--objectives", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--block-large", action="store_true", help="also time block at N > 3e4")
+    parser.add_argument("--pymoo-large", action="store_true", help="also time pymoo ENS at N > 3e4")
+    parser.add_argument(
+        "--million", type=int, default=1_000_000, help="N of the argsort test (0: skip)"
+    )
+    parser.add_argument("--ties", action="store_true", help="round objectives to 2 decimals")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+
+    rng = np.random.default_rng(args.seed)
+    m = args.objectives
+    others = pymoo_functions()
+    rankers = ["block", "slice", "quantity", "weighted-sum"]
+    columns = ["pareto_rank", *others, *rankers]
+    print(
+        f"M = {m} objectives, uniform random{' rounded to 0.01' if args.ties else ''}; "
+        "times in ms (ratio to moocore.pareto_rank)"
+    )
+    print(f"{'N':>8}  " + "  ".join(f"{c:>20}" for c in columns))
+    ratios: dict[tuple[str, int], float] = {}
+    for n in args.sizes:
+        f = rng.random((n, m))
+        if args.ties:
+            f = np.round(f, 2)
+        repeat = args.repeat if n <= 10_000 else max(1, args.repeat // 3)
+        # correctness check: slice ranks are moocore's fronts + 1
+        if not np.array_equal(rank(f, "slice"), moocore.pareto_rank(f) + 1.0):
+            raise RuntimeError("slice ranks disagree with moocore.pareto_rank")
+        base = best_time(lambda f=f: moocore.pareto_rank(f), repeat)
+        cells = [f"{base * 1e3:10.2f} (  1.00x)"]
+        for name, fn in others.items():
+            if name == "pymoo ENS" and n > 30_000 and not args.pymoo_large:
+                cells.append(f"{'skipped':>20}")
+                continue
+            t = best_time(lambda f=f, fn=fn: fn(f), repeat)
+            cells.append(f"{t * 1e3:10.2f} ({t / base:6.2f}x)")
+        for name in rankers:
+            if name == "block" and n > 30_000 and not args.block_large:
+                cells.append(f"{'skipped':>20}")
+                continue
+            t = best_time(lambda f=f, name=name: rank(f, name), repeat)
+            ratios[name, n] = t / base
+            cells.append(f"{t * 1e3:10.2f} ({t / base:6.2f}x)")
+        print(f"{n:>8}  " + "  ".join(f"{c:>20}" for c in cells))
+    if any(n > 30_000 for n in args.sizes):
+        if not args.block_large:
+            print("note: block at N > 3e4 skipped (O(M N^2 / 64), seconds); pass --block-large")
+        if "pymoo ENS" in others and not args.pymoo_large:
+            print("note: pymoo ENS at N > 3e4 skipped (about a second at 1e5); pass --pymoo-large")
+
+    q_ratio = None
+    if args.million:
+        n = args.million
+        f = rng.random((n, m))
+        t_arg = best_time(lambda: np.argsort(f, axis=0), 3)
+        t_col = best_time(lambda: np.argsort(f[:, 0]), 3)
+        t_q = best_time(lambda: rank(f, "quantity"), 3)
+        q_ratio = t_q / t_arg
+        print(
+            f"\nquantity at N = {n:,}: {t_q * 1e3:.1f} ms; numpy.argsort(objectives, axis=0) "
+            f"{t_arg * 1e3:.1f} ms -> {q_ratio:.2f}x (one column's argsort {t_col * 1e3:.1f} ms, "
+            f"{t_q / t_col:.2f}x)"
+        )
+
+    print("\ntargets (issue 4):")
+    checks = [
+        ("slice within 2x of pareto_rank at N = 1e4", ratios.get(("slice", 10_000)), 2.0),
+        ("quantity within 2x of pareto_rank at N = 1e4", ratios.get(("quantity", 10_000)), 2.0),
+        ("block within 10x of pareto_rank at N = 1e4", ratios.get(("block", 10_000)), 10.0),
+        (
+            "quantity at N = 1e6 within 5x of argsort",
+            q_ratio if args.million == 1_000_000 else None,
+            5.0,
+        ),
+    ]
+    for label, value, limit in checks:
+        if value is None:
+            print(f"  {label}: not measured in this run")
+        else:
+            print(f"  {label}: {value:.2f}x  {'ok' if value <= limit else 'MISSED'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
