@@ -197,3 +197,20 @@ def test_checkpoint_holds_the_cache(tmp_path):
     assert np.all(arrays["cache_genes"][:, -1] % 4 == 0)
     assert meta["evaluations"] == r.evaluations and meta["cache_hits"] == r.cache_hits
     assert len(meta["island_states"]) == CONFIG.islands
+
+
+def test_checkpoints_follow_the_schedule_and_the_end(tmp_path):
+    seen = []
+
+    def look(report):
+        seen.append((report.generation, load_checkpoint(tmp_path)[1]["generation"]))
+
+    r = _run(
+        evo.Termination(generations=7),
+        checkpoint_dir=tmp_path,
+        checkpoint_every=3,
+        callbacks=[look],
+    )
+    # written before the callbacks at generations 0, 3, 6 and at the end (7)
+    assert seen == [(0, 0), (1, 0), (2, 0), (3, 3), (4, 3), (5, 3), (6, 6), (7, 7)]
+    assert load_checkpoint(tmp_path)[1]["generation"] == r.generations == 7

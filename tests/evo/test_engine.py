@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 import warnings
 
 import numpy as np
@@ -374,3 +375,16 @@ def test_island_rows_ignore_failed_individuals_like_nanmedian():
             np.testing.assert_array_equal(row[f"best_{name}"], best[i, k])
             np.testing.assert_array_equal(row[f"median_{name}"], median[i, k])
         assert row["n_failed"] == int(np.isnan(obj[i]).any(axis=1).sum())
+
+
+class Slow(Recorder):
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        time.sleep(0.01)
+        return super().evaluate(genes)
+
+
+def test_wall_time_termination_stops_the_run():
+    r = evo.run(Slow(4, 8), SMALL, evo.Termination(wall_time=0.05, generations=10_000), seed=0)
+    assert r.stopped_by == "wall_time" and r.wall_seconds >= 0.05
+    assert r.generations < 10_000
+    assert r.history.wall_seconds.is_monotonic_increasing
