@@ -1,0 +1,455 @@
+"""Zadeh-type fuzzy partitions and first-order TSK systems (Nemes 2016, eqs. 9-18 and 21).
+
+A partition of ``K`` membership functions on the normalised input ``x`` in [0, 1] is fixed by
+``K - 2`` interior breakpoints ``0 <= b_1 <= ... <= b_{K-2} <= 1`` made from ``K - 1``
+non-negative numbers ``a`` (eq. 18)::
+
+    b_k = (a_1 + ... + a_k) / (a_1 + ... + a_{K-1}),   k = 1 .. K-2.
+
+With the full knot vector ``B = (0, b_1, ..., b_{K-2}, 1)`` (``B_0 = 0``, ``B_{K-1} = 1``) the
+memberships are quadratic splines built from the Zadeh z-function (eqs. 14-16, repaired in the
+project note, section 3)::
+
+    z(x; l, h) = 1 - 2 u^2        for u = (x - l) / (h - l) in [0, 1/2]
+                 2 (1 - u)^2      for u in (1/2, 1]          (1 left of l, 0 right of h)
+    s(x; l, h) = 1 - z(x; l, h)
+
+``mu_1 = z(x; B_0, B_1)``, ``mu_k = s(x; B_{k-2}, B_{k-1})`` left of ``B_{k-1}`` and
+``z(x; B_{k-1}, B_k)`` right of it, ``mu_K = s(x; B_{K-2}, B_{K-1})``. On every knot interval
+``[B_j, B_{j+1}]`` exactly two memberships are non-zero, ``mu_j = z`` and ``mu_{j+1} = 1 - z``
+(0-based indices), so the partition sums to one and is C1 in ``x`` wherever the knots are
+distinct. Coincident knots (a zero ``a_k``) give a jump; the convention is right-continuity:
+``x`` belongs to the last interval ``j`` with ``B_j <= x`` (the last one for ``x >= 1``), and a
+zero-width interval contributes ``u = 0``. Inputs outside [0, 1] are clamped, so the memberships
+are constant there and their x-derivatives are zero.
+
+A first-order TSK system with a complete rule base over ``d`` such partitions is (eq. 11, no
+normalising division since the rule weights already sum to one)::
+
+    f(x) = sum_l w_l(x) (c_l0 + c_l1 x_1 + ... + c_ld x_d),   w_l = prod_m mu^(m)_{l_m}(x_m),
+
+linear in the consequents ``c``; :func:`tsk_regressors` returns the regressors of ``f`` and of
+its input derivatives (eq. 21), :func:`tsk_breakpoint_derivatives` their derivatives with
+respect to the breakpoints (needed by the variable-projection Jacobian), and :class:`TSKSystem`
+evaluates an identified system. Rules are ordered row-major over the inputs (the first input's
+membership index varies slowest) and the consequent columns are rule-major:
+column ``l * (d + 1) + j`` holds ``w_l`` times ``(1, x_1, ..., x_d)[j]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = [
+    "breakpoints",
+    "breakpoints_jacobian",
+    "knots",
+    "partition",
+    "partition_derivatives",
+    "uniform_breakpoints",
+    "tsk_regressors",
+    "tsk_breakpoint_derivatives",
+    "tsk_rule_derivatives",
+    "TSKSystem",
+]
+
+
+# --------------------------------------------------------------------------------------------
+# eq. 18: unconstrained a -> ordered breakpoints b
+# --------------------------------------------------------------------------------------------
+
+
+def _check_a(a: np.ndarray) -> np.ndarray:
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.ndim < 1 or arr.shape[-1] < 1:
+        raise ValueError(
+            f"a must have shape (..., K-1) with K-1 >= 1 non-negative numbers; got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"a must be finite; got {np.asarray(a).tolist()!r}")
+    if np.any(arr < 0):
+        raise ValueError(f"a must be non-negative; got {np.asarray(a).tolist()!r}")
+    if np.any(np.all(arr == 0, axis=-1)):
+        raise ValueError(
+            "a must not be all zero (a zero sum defines no partition); "
+            f"got {np.asarray(a).tolist()!r}"
+        )
+    return arr
+
+
+def breakpoints(a: np.ndarray) -> np.ndarray:
+    """Interior breakpoints from non-negative numbers (eq. 18).
+
+    Args:
+        a: ``(..., K-1)`` non-negative finite numbers, not all zero (in the last axis).
+
+    Returns:
+        ``(..., K-2)`` non-decreasing breakpoints in [0, 1].
+
+    Raises:
+        ValueError: if ``a`` is non-finite, negative or all zero (the message says which).
+    """
+    arr = _check_a(a)
+    s = np.cumsum(arr, axis=-1)
+    return s[..., :-1] / s[..., -1:]
+
+
+def breakpoints_jacobian(a: np.ndarray) -> np.ndarray:
+    """d b_k / d a_m of eq. 18, shape ``(K-2, K-1)`` for ``a`` of shape ``(K-1,)``.
+
+    ``d b_k / d a_m = ([m <= k] - b_k) / sum(a)``; ``a`` itself spans the null space (b depends
+    only on the ratios of ``a``).
+    """
+    arr = _check_a(a)
+    if arr.ndim != 1:
+        raise ValueError(f"a must have shape (K-1,); got shape {arr.shape}")
+    n = arr.shape[0]
+    b = breakpoints(arr)
+    lower = np.tri(n - 1, n, k=0)  # [m <= k] for k = 0..K-3, m = 0..K-2
+    return (lower - b[:, None]) / arr.sum()
+
+
+def uniform_breakpoints(memberships: int) -> np.ndarray:
+    """The ``K - 2`` breakpoints of the uniform partition, ``k / (K - 1)``."""
+    k = _check_memberships(memberships)
+    return np.arange(1, k - 1, dtype=np.float64) / (k - 1)
+
+
+def _check_memberships(memberships: int) -> int:
+    if isinstance(memberships, bool) or not isinstance(memberships, int | np.integer):
+        raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
+    if memberships < 2:
+        raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
+    return int(memberships)
+
+
+def knots(b: np.ndarray) -> np.ndarray:
+    """The full knot vector ``(0, b_1, ..., b_{K-2}, 1)``, shape ``(K,)``.
+
+    Raises:
+        ValueError: if ``b`` is not 1-D, not finite, outside [0, 1] or decreasing.
+    """
+    arr = np.asarray(b, dtype=np.float64)
+    if arr.ndim != 1:
+        raise ValueError(f"b must have shape (K-2,); got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"b must be finite; got {arr.tolist()!r}")
+    if arr.size and (arr.min() < 0 or arr.max() > 1):
+        raise ValueError(f"b must lie in [0, 1]; got {arr.tolist()!r}")
+    full = np.concatenate([[0.0], arr, [1.0]])
+    if np.any(np.diff(full) < 0):
+        raise ValueError(f"b must be non-decreasing; got {arr.tolist()!r}")
+    return full
+
+
+# --------------------------------------------------------------------------------------------
+# eqs. 14-16: the memberships, their x-derivatives and their breakpoint derivatives
+# --------------------------------------------------------------------------------------------
+
+
+def _locate(x: np.ndarray, B: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Interval index j, local coordinate u, width w (0 where degenerate), inside mask."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"x must have shape (N,); got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x must be finite")
+    n_int = B.shape[0] - 1
+    xc = np.clip(x, 0.0, 1.0)
+    j = np.clip(np.searchsorted(B, xc, side="right") - 1, 0, n_int - 1)
+    lo = B[j]
+    w = B[j + 1] - lo
+    pos = w > 0
+    safe_w = np.where(pos, w, 1.0)
+    u = np.where(pos, (xc - lo) / safe_w, 0.0)
+    u = np.clip(u, 0.0, 1.0)
+    # derivatives wrt x vanish where the input was clamped or the interval is degenerate
+    inside = pos & (x > 0.0) & (x < 1.0)
+    return j, u, np.where(pos, w, 0.0), inside
+
+
+def _zfun(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """z, dz/du and d2z/du2 of the normalised z-function on [0, 1]."""
+    left = u <= 0.5
+    z = np.where(left, 1.0 - 2.0 * u * u, 2.0 * (1.0 - u) ** 2)
+    dz = np.where(left, -4.0 * u, -4.0 * (1.0 - u))
+    d2z = np.where(left, -4.0, 4.0)
+    return z, dz, d2z
+
+
+def partition(x: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Memberships of a Zadeh-type fuzzy partition and their x-derivatives (eqs. 14-16).
+
+    Args:
+        x: ``(N,)`` inputs, normalised to [0, 1] (values outside are clamped).
+        b: ``(K-2,)`` non-decreasing interior breakpoints in [0, 1].
+
+    Returns:
+        ``(mu, dmu)``, each ``(N, K)``: ``mu[n, k]`` is membership ``k`` at ``x[n]``, ``dmu`` its
+        derivative d mu / dx. Rows of ``mu`` sum to one.
+    """
+    B = knots(b)
+    K = B.shape[0]
+    j, u, w, inside = _locate(x, B)
+    z, dz, _ = _zfun(u)
+    n = np.arange(j.shape[0])
+    mu = np.zeros((j.shape[0], K))
+    dmu = np.zeros((j.shape[0], K))
+    mu[n, j] = z
+    mu[n, j + 1] = 1.0 - z
+    g = np.where(inside, dz / np.where(w > 0, w, 1.0), 0.0)
+    dmu[n, j] = g
+    dmu[n, j + 1] = -g
+    return mu, dmu
+
+
+def partition_derivatives(
+    x: np.ndarray, b: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Memberships, x-derivatives and their derivatives with respect to the breakpoints.
+
+    Args:
+        x: ``(N,)`` normalised inputs.
+        b: ``(K-2,)`` interior breakpoints.
+
+    Returns:
+        ``(mu, dmu, mu_b, dmu_b)``: ``mu`` and ``dmu`` as in :func:`partition`, ``(N, K)``;
+        ``mu_b[n, k, i] = d mu_k / d b_i`` and ``dmu_b[n, k, i] = d (d mu_k / dx) / d b_i``,
+        each ``(N, K, K-2)``. Zero on degenerate (zero-width) intervals.
+    """
+    B = knots(b)
+    K = B.shape[0]
+    N = np.asarray(x).shape[0] if np.ndim(x) == 1 else -1
+    j, u, w, inside = _locate(x, B)
+    z, dz, d2z = _zfun(u)
+    n = np.arange(N)
+    pos = w > 0
+    sw = np.where(pos, w, 1.0)
+    mu = np.zeros((N, K))
+    dmu = np.zeros((N, K))
+    mu[n, j] = z
+    mu[n, j + 1] = 1.0 - z
+    g = np.where(inside, dz / sw, 0.0)
+    dmu[n, j] = g
+    dmu[n, j + 1] = -g
+    # u = (x - B_j) / w, w = B_{j+1} - B_j: du/dB_j = (u - 1)/w, du/dB_{j+1} = -u/w
+    # (for clamped inputs the clamped value enters, which is constant: same formulas hold)
+    du_lo = np.where(pos, (u - 1.0) / sw, 0.0)
+    du_hi = np.where(pos, -u / sw, 0.0)
+    # d/dB of dz/dx = z'(u)/w:  z'' du/dB / w - z' (dw/dB) / w^2 with dw/dB_j = -1, dw/dB_{j+1} = 1
+    dg_lo = np.where(inside, d2z * du_lo / sw + dz / sw**2, 0.0)
+    dg_hi = np.where(inside, d2z * du_hi / sw - dz / sw**2, 0.0)
+    full_mu = np.zeros((N, K, K))  # derivative wrt every knot B_0..B_{K-1}
+    full_dmu = np.zeros((N, K, K))
+    full_mu[n, j, j] = dz * du_lo
+    full_mu[n, j, j + 1] = dz * du_hi
+    full_mu[n, j + 1, j] = -dz * du_lo
+    full_mu[n, j + 1, j + 1] = -dz * du_hi
+    full_dmu[n, j, j] = dg_lo
+    full_dmu[n, j, j + 1] = dg_hi
+    full_dmu[n, j + 1, j] = -dg_lo
+    full_dmu[n, j + 1, j + 1] = -dg_hi
+    return mu, dmu, full_mu[:, :, 1:-1], full_dmu[:, :, 1:-1]
+
+
+# --------------------------------------------------------------------------------------------
+# eq. 11 and 21: first-order TSK systems over d partitions
+# --------------------------------------------------------------------------------------------
+
+
+def _rule_product(factors: Sequence[np.ndarray]) -> np.ndarray:
+    """Row-major outer product over inputs: ``(N, K_1), ..., (N, K_d)`` -> ``(N, K_1 ... K_d)``."""
+    out = factors[0]
+    for f in factors[1:]:
+        out = (out[:, :, None] * f[:, None, :]).reshape(out.shape[0], -1)
+    return out
+
+
+def _inputs(x: np.ndarray) -> np.ndarray:
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2 or arr.shape[1] < 1:
+        raise ValueError(f"x must have shape (N, d) with d >= 1; got shape {np.shape(x)}")
+    return arr
+
+
+def tsk_regressors(
+    x: np.ndarray, memberships: Sequence[tuple[np.ndarray, np.ndarray]]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Regressors of a first-order TSK system and of its input derivatives (eqs. 11, 21).
+
+    Args:
+        x: ``(N, d)`` normalised inputs (``(N,)`` for d = 1).
+        memberships: ``d`` pairs ``(mu, dmu)`` from :func:`partition`, each ``(N, K_m)``.
+
+    Returns:
+        ``(F, G)``: ``F`` ``(N, P)`` with ``f(x) = F @ c`` and ``G`` ``(N, P, d)`` with
+        ``df/dx_m = G[:, :, m] @ c``, where ``P = K_1 ... K_d (d + 1)``.
+    """
+    x = _inputs(x)
+    N, d = x.shape
+    if len(memberships) != d:
+        raise ValueError(
+            f"memberships must hold one (mu, dmu) pair per input ({d}); got {len(memberships)}"
+        )
+    mus = [m[0] for m in memberships]
+    dmus = [m[1] for m in memberships]
+    X = np.concatenate([np.ones((N, 1)), x], axis=1)  # (N, d+1)
+    w = _rule_product(mus)
+    R = w.shape[1]
+    F = (w[:, :, None] * X[:, None, :]).reshape(N, R * (d + 1))
+    G = np.empty((N, R, d + 1, d))
+    for m in range(d):
+        dw = _rule_product([dmus[i] if i == m else mus[i] for i in range(d)])
+        G[:, :, :, m] = dw[:, :, None] * X[:, None, :]
+        G[:, :, m + 1, m] += w
+    return F, G.reshape(N, R * (d + 1), d)
+
+
+def tsk_breakpoint_derivatives(
+    x: np.ndarray,
+    derivatives: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Derivatives of the TSK regressors with respect to every input's breakpoints.
+
+    Args:
+        x: ``(N, d)`` normalised inputs.
+        derivatives: ``d`` tuples ``(mu, dmu, mu_b, dmu_b)`` from :func:`partition_derivatives`.
+
+    Returns:
+        ``(F_b, G_b)`` of shapes ``(N, P, nb)`` and ``(N, P, d, nb)``: the derivatives of ``F``
+        and ``G`` of :func:`tsk_regressors` with respect to the breakpoints, ``nb = sum_m (K_m -
+        2)``, ordered input by input.
+    """
+    x = _inputs(x)
+    N, d = x.shape
+    if len(derivatives) != d:
+        raise ValueError(f"derivatives must hold one tuple per input ({d}); got {len(derivatives)}")
+    mus = [t[0] for t in derivatives]
+    dmus = [t[1] for t in derivatives]
+    X = np.concatenate([np.ones((N, 1)), x], axis=1)
+    R = int(np.prod([m.shape[1] for m in mus]))
+    nb = sum(t[2].shape[2] for t in derivatives)
+    Fb = np.zeros((N, R, d + 1, nb))
+    Gb = np.zeros((N, R, d + 1, d, nb))
+    col = 0
+    for m in range(d):
+        mu_b, dmu_b = derivatives[m][2], derivatives[m][3]
+        for k in range(mu_b.shape[2]):
+            wb = _rule_product([mu_b[:, :, k] if i == m else mus[i] for i in range(d)])
+            Fb[:, :, :, col] = wb[:, :, None] * X[:, None, :]
+            for mp in range(d):
+                if mp == m:
+                    factors = [dmu_b[:, :, k] if i == m else mus[i] for i in range(d)]
+                else:
+                    factors = [
+                        mu_b[:, :, k] if i == m else (dmus[i] if i == mp else mus[i])
+                        for i in range(d)
+                    ]
+                dwb = _rule_product(factors)
+                Gb[:, :, :, mp, col] = dwb[:, :, None] * X[:, None, :]
+                Gb[:, :, mp + 1, mp, col] += wb
+            col += 1
+    return Fb.reshape(N, R * (d + 1), nb), Gb.reshape(N, R * (d + 1), d, nb)
+
+
+def tsk_rule_derivatives(
+    derivatives: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rule weights and their input and breakpoint derivatives (no consequent factor).
+
+    The factored form of :func:`tsk_breakpoint_derivatives`, which the variable-projection
+    Jacobian contracts with the consequents without materialising the regressor derivatives.
+
+    Args:
+        derivatives: ``d`` tuples ``(mu, dmu, mu_b, dmu_b)`` from :func:`partition_derivatives`.
+
+    Returns:
+        ``(w, w_x, w_b, w_xb)`` with ``w`` ``(N, R)`` the rule weights, ``w_x[n, l, m] = d w_l /
+        d x_m`` ``(N, R, d)``, ``w_b[n, l, k] = d w_l / d b_k`` ``(N, R, nb)`` and
+        ``w_xb[n, l, m, k] = d^2 w_l / d x_m d b_k`` ``(N, R, d, nb)``.
+    """
+    d = len(derivatives)
+    mus = [t[0] for t in derivatives]
+    dmus = [t[1] for t in derivatives]
+    N = mus[0].shape[0]
+    w = _rule_product(mus)
+    R = w.shape[1]
+    nb = sum(t[2].shape[2] for t in derivatives)
+    w_x = np.empty((N, R, d))
+    for m in range(d):
+        w_x[:, :, m] = _rule_product([dmus[i] if i == m else mus[i] for i in range(d)])
+    w_b = np.empty((N, R, nb))
+    w_xb = np.empty((N, R, d, nb))
+    col = 0
+    for m in range(d):
+        mu_b, dmu_b = derivatives[m][2], derivatives[m][3]
+        kk = mu_b.shape[2]
+        rest = [mus[i][:, :, None] if i != m else mu_b for i in range(d)]
+        w_b[:, :, col : col + kk] = _rule_product3(rest)
+        for mp in range(d):
+            if mp == m:
+                fac = [dmu_b if i == m else mus[i][:, :, None] for i in range(d)]
+            else:
+                fac = [
+                    mu_b if i == m else (dmus[i] if i == mp else mus[i])[:, :, None]
+                    for i in range(d)
+                ]
+            w_xb[:, :, mp, col : col + kk] = _rule_product3(fac)
+        col += kk
+    return w, w_x, w_b, w_xb
+
+
+def _rule_product3(factors: Sequence[np.ndarray]) -> np.ndarray:
+    """Like :func:`_rule_product` for factors ``(N, K_m, k)`` broadcast in the last axis."""
+    out = factors[0]
+    for f in factors[1:]:
+        out = (out[:, :, None, :] * f[:, None, :, :]).reshape(
+            out.shape[0], -1, max(out.shape[2], f.shape[2])
+        )
+    return out
+
+
+class TSKSystem:
+    """An identified first-order TSK system over ``d`` Zadeh partitions (eq. 11).
+
+    Args:
+        breakpoints: ``d`` arrays of interior breakpoints, one per input.
+        consequents: ``(P,)`` parameters in the column order of :func:`tsk_regressors`.
+    """
+
+    def __init__(self, breakpoints: Sequence[np.ndarray], consequents: np.ndarray) -> None:
+        self.breakpoints = [knots(b)[1:-1] for b in breakpoints]
+        d = len(self.breakpoints)
+        if d < 1:
+            raise ValueError("breakpoints must hold at least one input's breakpoints")
+        P = int(np.prod([b.shape[0] + 2 for b in self.breakpoints])) * (d + 1)
+        c = np.asarray(consequents, dtype=np.float64)
+        if c.shape != (P,):
+            raise ValueError(f"consequents must have shape ({P},); got shape {c.shape}")
+        self.consequents = c
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs d."""
+        return len(self.breakpoints)
+
+    def _regressors(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = _inputs(x)
+        if x.shape[1] != self.n_inputs:
+            raise ValueError(f"x must have shape (N, {self.n_inputs}); got shape {x.shape}")
+        parts = [partition(x[:, m], b) for m, b in enumerate(self.breakpoints)]
+        return tsk_regressors(x, parts)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """f(x), shape ``(N,)`` for normalised inputs ``(N, d)``."""
+        F, _ = self._regressors(x)
+        return F @ self.consequents
+
+    def gradient(self, x: np.ndarray) -> np.ndarray:
+        """df/dx (eq. 21), shape ``(N, d)``, with respect to the normalised inputs."""
+        _, G = self._regressors(x)
+        return np.einsum("npm,p->nm", G, self.consequents)

@@ -1,0 +1,763 @@
+"""Evaluation of one chromosome of the fuzzy-genetic identification (Nemes 2016, section 6, steps 1-7).
+
+A chromosome is 6 x (K-1) Gray-decoded 16-bit integers (24 for the paper's K = 5), four per
+partition in the order D13(theta), D22(phi), D23(phi), D23(theta), D33(phi), D33(theta). Its
+evaluation (:func:`evaluate_chromosome`):
+
+1. integers -> ``a`` per partition -> breakpoints ``b`` (eq. 18);
+2.-3. memberships and their derivatives -> regression matrix ``A(b)``, ``tau = A c``
+   (:mod:`problems.quadrotor.regression`);
+4. ``c = A^+ tau`` by SVD least squares, minimum-norm where ``A`` is rank-deficient (singular
+   values below ``rcond * s_max`` are dropped; ``rcond`` defaults to ``eps * max(A.shape)``,
+   as in ``numpy.linalg.lstsq``);
+5. ``a`` refined by variable projection: ``scipy.optimize.least_squares`` on the projected
+   residual ``r(a) = (I - A A^+) tau`` with its analytic Jacobian (Golub-Pereyra, or Kaufman's
+   approximation which drops the second term)::
+
+       dr/db_k = -(I - A A^+) (dA/db_k) c  -  (A^+)^T (dA/db_k)^T r;
+
+   ``a`` is kept non-negative by bounds and, since ``b`` depends only on the ratios within a
+   partition, each partition's ``a`` is rescaled to a maximum of 65535 and rounded;
+6. ``b`` and ``c`` recomputed for the rounded ``a``; if that point is not better (in mean square
+   error) than the start, the start is returned unchanged;
+7. the refined integers are returned for Lamarckian write-back.
+
+Objectives (all minimised): the mean square torque error over all 3N residuals, the maximum
+absolute torque error and log10 of the condition number ``s_max / s_min`` of ``A``
+(:data:`LOG10_COND_SINGULAR` when ``s_min`` is exactly 0). A degenerate chromosome (an all-zero
+partition, a failed SVD, non-finite values) gets :data:`WORST_OBJECTIVES` and a reason instead
+of raising.
+
+:class:`FuzzyInertiaModel` is an identified model: inertia matrix, inverse dynamics, JSON
+save/load.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from problems.quadrotor.fuzzy import TSKSystem, breakpoints, breakpoints_jacobian, knots
+from problems.quadrotor.regression import (
+    COORDINATES,
+    PAPER_ENTRIES,
+    Entry,
+    TorqueRegression,
+    stack_torques,
+)
+
+__all__ = [
+    "GENE_BITS",
+    "GENE_MAX",
+    "LOG10_COND_SINGULAR",
+    "WORST_OBJECTIVES",
+    "OBJECTIVE_NAMES",
+    "TrainingData",
+    "ChromosomeEvaluation",
+    "decode_genes",
+    "encode_groups",
+    "uniform_genes",
+    "solve_linear",
+    "projected_jacobian",
+    "evaluate_chromosome",
+    "FuzzyInertiaModel",
+    "fit_model",
+    "load_model",
+]
+
+GENE_BITS = 16
+GENE_MAX = (1 << GENE_BITS) - 1
+#: log10 condition number reported when the smallest singular value is exactly zero.
+LOG10_COND_SINGULAR = 400.0
+#: objectives of a degenerate chromosome: finite and worse than any real evaluation.
+WORST_OBJECTIVES = (1e30, 1e30, 1e3)
+OBJECTIVE_NAMES = ("mse", "max_abs_error", "log10_cond")
+
+
+# --------------------------------------------------------------------------------------------
+# training data
+# --------------------------------------------------------------------------------------------
+
+
+class TrainingData:
+    """A training set with its precomputed regression constants (arrays only; picklable).
+
+    Args:
+        q, dq, ddq, tau: ``(N, 3)`` attitude, rates, accelerations and generalised torques.
+        memberships: K, memberships per partition.
+        entries: model structure (default the paper's).
+        ranges: ``(3, 2)`` normalisation ranges (default the training range).
+        source: free text (e.g. the data file) recorded in the provenance of fitted models.
+    """
+
+    def __init__(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        ddq: np.ndarray,
+        tau: np.ndarray,
+        memberships: int = 5,
+        entries: Sequence[Entry] = PAPER_ENTRIES,
+        ranges: np.ndarray | None = None,
+        source: str | None = None,
+    ) -> None:
+        self.regression = TorqueRegression(q, dq, ddq, memberships, entries, ranges)
+        tau = np.asarray(tau, dtype=np.float64)
+        if tau.shape != (self.regression.n_samples, 3):
+            raise ValueError(
+                f"tau must have shape ({self.regression.n_samples}, 3) like q; got {tau.shape}"
+            )
+        if not np.all(np.isfinite(tau)):
+            raise ValueError("tau must be finite")
+        self.y = stack_torques(tau)
+        self.source = source
+
+    @classmethod
+    def from_dataset(cls, df: Any, **kwargs: Any) -> TrainingData:
+        """Build from a data-set table (:mod:`problems.quadrotor.data`)."""
+        from problems.quadrotor.data import dataset_arrays
+
+        _, q, dq, ddq, tau = dataset_arrays(df)
+        return cls(q, dq, ddq, tau, **kwargs)
+
+    @property
+    def memberships(self) -> int:
+        return self.regression.memberships
+
+    @property
+    def n_partitions(self) -> int:
+        return len(self.regression.partitions)
+
+    @property
+    def n_genes(self) -> int:
+        """Genes per chromosome: (K - 1) per partition."""
+        return self.n_partitions * (self.memberships - 1)
+
+
+# --------------------------------------------------------------------------------------------
+# step 1: genes <-> a
+# --------------------------------------------------------------------------------------------
+
+
+def _check_genes(genes: np.ndarray, n_genes: int | None = None) -> np.ndarray:
+    arr = np.asarray(genes)
+    if arr.ndim != 1:
+        raise ValueError(f"genes must have shape (n_genes,); got shape {arr.shape}")
+    if n_genes is not None and arr.shape[0] != n_genes:
+        raise ValueError(f"genes must have {n_genes} entries; got {arr.shape[0]}")
+    if arr.dtype == bool or not (
+        np.issubdtype(arr.dtype, np.integer)
+        or (np.issubdtype(arr.dtype, np.floating) and np.all(arr == np.round(arr)))
+    ):
+        raise ValueError(f"genes must be integers in [0, {GENE_MAX}]; got dtype {arr.dtype}")
+    arr = arr.astype(np.int64)
+    if arr.size and (arr.min() < 0 or arr.max() > GENE_MAX):
+        raise ValueError(
+            f"genes must be integers in [0, {GENE_MAX}]; got values in [{arr.min()}, {arr.max()}]"
+        )
+    return arr
+
+
+def decode_genes(genes: np.ndarray, memberships: int = 5) -> list[np.ndarray]:
+    """Split decoded integer genes into the ``a`` vector of each partition.
+
+    Args:
+        genes: ``(n_partitions * (K - 1),)`` integers in [0, 65535] (already Gray-decoded); the
+            paper's 24 in the order D13(theta), D22(phi), D23(phi), D23(theta), D33(phi),
+            D33(theta).
+        memberships: K.
+
+    Returns:
+        ``n_partitions`` float arrays of shape ``(K - 1,)`` (may be all zero: see
+        :func:`problems.quadrotor.fuzzy.breakpoints`).
+    """
+    if isinstance(memberships, bool) or not isinstance(memberships, int) or memberships < 2:
+        raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
+    arr = _check_genes(genes)
+    per = memberships - 1
+    if arr.shape[0] % per:
+        raise ValueError(f"genes must hold a multiple of K - 1 = {per} values; got {arr.shape[0]}")
+    return [g.astype(np.float64) for g in arr.reshape(-1, per)]
+
+
+def encode_groups(groups: Sequence[np.ndarray]) -> np.ndarray:
+    """Rescale each partition's ``a`` to a maximum of 65535 and round to integer genes.
+
+    Args:
+        groups: ``(K - 1,)`` non-negative arrays, each with a positive entry.
+
+    Returns:
+        ``(n_partitions * (K - 1),)`` int64 genes; ``b`` is unchanged up to rounding.
+    """
+    out = []
+    for i, a in enumerate(groups):
+        a = np.asarray(a, dtype=np.float64)
+        if not np.all(np.isfinite(a)) or np.any(a < 0) or not np.any(a > 0):
+            raise ValueError(
+                f"group {i}: a must be finite, non-negative and not all zero; got {a.tolist()!r}"
+            )
+        out.append(np.rint(a / a.max() * GENE_MAX).astype(np.int64))
+    return np.concatenate(out)
+
+
+def uniform_genes(n_partitions: int = 6, memberships: int = 5) -> np.ndarray:
+    """Genes of uniform partitions (all a equal, at the maximum)."""
+    return np.full(n_partitions * (memberships - 1), GENE_MAX, dtype=np.int64)
+
+
+# --------------------------------------------------------------------------------------------
+# step 4: SVD least squares
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class LinearSolution:
+    """Minimum-norm least-squares solution of A c = y through the thin SVD of A."""
+
+    c: np.ndarray
+    residual: np.ndarray
+    U: np.ndarray  # (3N, rank)
+    s: np.ndarray  # (rank,)
+    Vt: np.ndarray  # (rank, n_linear)
+    log10_cond: float
+    rank: int
+
+
+def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    try:
+        return scipy.linalg.svd(A, full_matrices=False, check_finite=False, lapack_driver="gesdd")
+    except np.linalg.LinAlgError:
+        # gesdd occasionally fails to converge where the slower QR-iteration driver succeeds
+        return scipy.linalg.svd(A, full_matrices=False, check_finite=False, lapack_driver="gesvd")
+
+
+def solve_linear(A: np.ndarray, y: np.ndarray, rcond: float | None = None) -> LinearSolution:
+    """``c = A^+ y`` (step 4) with the factors the VP Jacobian reuses.
+
+    Args:
+        A: ``(M, P)`` finite matrix.
+        y: ``(M,)`` right-hand side.
+        rcond: relative cut-off for small singular values (default ``eps * max(M, P)``).
+
+    Raises:
+        numpy.linalg.LinAlgError: if the SVD does not converge.
+        ValueError: if ``A`` is zero or not finite.
+    """
+    if not np.all(np.isfinite(A)):
+        raise ValueError("the regression matrix A has non-finite entries")
+    U, s, Vt = _svd(A)
+    if not s.size or s[0] <= 0:
+        raise ValueError("the regression matrix A is zero")
+    if rcond is None:
+        rcond = np.finfo(np.float64).eps * max(A.shape)
+    rank = int(np.count_nonzero(s > rcond * s[0]))
+    Ur, sr, Vr = U[:, :rank], s[:rank], Vt[:rank]
+    coef = Ur.T @ y
+    c = Vr.T @ (coef / sr)
+    residual = y - A @ c
+    smin = s[-1]
+    log10_cond = float(math.log10(s[0]) - math.log10(smin)) if smin > 0 else LOG10_COND_SINGULAR
+    return LinearSolution(c, residual, Ur, sr, Vr, min(log10_cond, LOG10_COND_SINGULAR), rank)
+
+
+def projected_jacobian(
+    dA_c: np.ndarray,
+    dAT_r: np.ndarray,
+    sol: LinearSolution,
+    method: str = "golub-pereyra",
+) -> np.ndarray:
+    """Jacobian of the projected residual ``r = (I - A A^+) y`` w.r.t. the breakpoints.
+
+    Args:
+        dA_c: ``(M, nb)`` columns ``(dA/db_k) c``.
+        dAT_r: ``(P, nb)`` columns ``(dA/db_k)^T r``.
+        sol: the SVD solution at the same point.
+        method: ``"golub-pereyra"`` (exact) or ``"kaufman"`` (drops the second term).
+
+    Returns:
+        ``(M, nb)`` with ``dr/db_k = -(I - U U^T) dA_k c - U S^-1 V^T dA_k^T r``.
+    """
+    if method not in ("golub-pereyra", "kaufman"):
+        raise ValueError(f"method must be 'golub-pereyra' or 'kaufman'; got {method!r}")
+    J = -(dA_c - sol.U @ (sol.U.T @ dA_c))
+    if method == "golub-pereyra":
+        J -= sol.U @ ((sol.Vt @ dAT_r) / sol.s[:, None])
+    return J
+
+
+# --------------------------------------------------------------------------------------------
+# steps 1-7
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass
+class ChromosomeEvaluation:
+    """The outcome of :func:`evaluate_chromosome`.
+
+    Attributes:
+        objectives: ``(3,)`` mse, max |error|, log10 condition number.
+        genes: ``(n_genes,)`` int64 refined genes (the input genes when not refined or not
+            improved).
+        reason: ``""`` or why the chromosome is degenerate.
+        breakpoints: per partition ``(K - 2,)`` breakpoints of ``genes`` (None if degenerate).
+        c: ``(n_linear,)`` consequent parameters (None if degenerate).
+        start_objectives: ``(3,)`` objectives of the input genes before refinement.
+        nfev, njev: function and Jacobian evaluations of the refinement.
+        refined: whether the returned genes differ from the input.
+    """
+
+    objectives: np.ndarray
+    genes: np.ndarray
+    reason: str = ""
+    breakpoints: list[np.ndarray] | None = None
+    c: np.ndarray | None = None
+    start_objectives: np.ndarray | None = None
+    nfev: int = 0
+    njev: int = 0
+    refined: bool = False
+    rank: int = 0
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def degenerate(self) -> bool:
+        return bool(self.reason)
+
+
+def _objectives(sol: LinearSolution) -> np.ndarray:
+    r = sol.residual
+    return np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
+
+
+def _degenerate(genes: np.ndarray, reason: str) -> ChromosomeEvaluation:
+    worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
+    return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+
+
+def _group_breakpoints(groups: Sequence[np.ndarray]) -> list[np.ndarray]:
+    return [breakpoints(a) for a in groups]
+
+
+class _Projection:
+    """The VP residual and Jacobian over the concatenated, per-group normalised ``a``."""
+
+    def __init__(self, data: TrainingData, n_groups: int, per: int, rcond, method: str) -> None:
+        self.data = data
+        self.n_groups = n_groups
+        self.per = per
+        self.rcond = rcond
+        self.method = method
+        self._key: bytes | None = None
+        self._sol: LinearSolution | None = None
+        self.best_cost = np.inf
+        self.best_x: np.ndarray | None = None
+
+    def _solve(self, x: np.ndarray) -> LinearSolution:
+        key = x.tobytes()
+        if key != self._key:
+            groups = x.reshape(self.n_groups, self.per)
+            bs = _group_breakpoints(groups)
+            sol = solve_linear(self.data.regression.matrix(bs), self.data.y, self.rcond)
+            self._key, self._sol = key, sol
+            cost = float(sol.residual @ sol.residual)
+            if cost < self.best_cost:
+                self.best_cost, self.best_x = cost, x.copy()
+        return self._sol
+
+    def fun(self, x: np.ndarray) -> np.ndarray:
+        return self._solve(x).residual
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        sol = self._solve(x)
+        groups = x.reshape(self.n_groups, self.per)
+        bs = _group_breakpoints(groups)
+        der = self.data.regression.derivatives(bs)
+        Jb = projected_jacobian(der.dA_c(sol.c), der.dAT_r(sol.residual), sol, self.method)
+        nb = self.per - 1
+        Ja = np.empty((Jb.shape[0], x.shape[0]))
+        for g in range(self.n_groups):
+            Ja[:, g * self.per : (g + 1) * self.per] = Jb[
+                :, g * nb : (g + 1) * nb
+            ] @ breakpoints_jacobian(groups[g])
+        return Ja
+
+
+def evaluate_chromosome(
+    genes: np.ndarray,
+    data: TrainingData,
+    refine: bool = True,
+    max_nfev: int = 10,
+    jacobian: str = "golub-pereyra",
+    rcond: float | None = None,
+) -> ChromosomeEvaluation:
+    """Evaluate one chromosome (steps 1-7); never raises on a degenerate chromosome.
+
+    Args:
+        genes: ``(data.n_genes,)`` Gray-decoded integers in [0, 65535].
+        data: the training set.
+        refine: run the variable-projection refinement (steps 5-7).
+        max_nfev: maximum residual evaluations of the refinement (``least_squares``).
+        jacobian: ``"golub-pereyra"``, ``"kaufman"`` (analytic) or ``"2-point"`` (finite
+            differences of the projected residual: the naive baseline, for benchmarks).
+        rcond: SVD cut-off (see :func:`solve_linear`).
+
+    Returns:
+        A :class:`ChromosomeEvaluation`.
+
+    Raises:
+        ValueError: for malformed genes (wrong shape, non-integers, out of range) or options.
+    """
+    genes = _check_genes(genes, data.n_genes)
+    if jacobian not in ("golub-pereyra", "kaufman", "2-point"):
+        raise ValueError(
+            f"jacobian must be 'golub-pereyra', 'kaufman' or '2-point'; got {jacobian!r}"
+        )
+    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
+        raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
+    per = data.memberships - 1
+    groups = decode_genes(genes, data.memberships)
+    names = data.regression.partition_names
+    for name, a in zip(names, groups, strict=True):
+        if not np.any(a > 0):
+            return _degenerate(genes, f"partition {name} has all-zero genes (no partition)")
+    bs = _group_breakpoints(groups)
+    try:
+        sol = solve_linear(data.regression.matrix(bs), data.y, rcond)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        return _degenerate(genes, f"least squares failed: {exc}")
+    start = _objectives(sol)
+    if not np.all(np.isfinite(start)):
+        return _degenerate(genes, "non-finite objectives")
+    result = ChromosomeEvaluation(
+        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank
+    )
+    if sol.log10_cond >= LOG10_COND_SINGULAR:
+        result.extra["singular"] = True
+    if not refine:
+        return result
+
+    x0 = np.concatenate([a / a.sum() for a in groups])
+    proj = _Projection(data, len(groups), per, rcond, jacobian)
+    proj._key, proj._sol = x0.tobytes(), sol
+    proj.best_cost, proj.best_x = float(sol.residual @ sol.residual), x0.copy()
+    try:
+        res = scipy.optimize.least_squares(
+            proj.fun,
+            x0,
+            jac=proj.jac if jacobian != "2-point" else "2-point",
+            bounds=(0.0, np.inf),
+            method="trf",
+            max_nfev=int(max_nfev),
+            x_scale="jac",
+        )
+        result.nfev, result.njev = int(res.nfev), int(res.njev or 0)
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        result.extra["refine_error"] = str(exc)
+    if proj.best_x is None or proj.best_cost >= float(sol.residual @ sol.residual):
+        return result
+    best = proj.best_x.reshape(len(groups), per)
+    try:
+        new_genes = encode_groups(best)
+        new_groups = decode_genes(new_genes, data.memberships)
+        if any(not np.any(a > 0) for a in new_groups):
+            return result
+        new_bs = _group_breakpoints(new_groups)
+        new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond)
+    except (ValueError, np.linalg.LinAlgError):
+        return result
+    new = _objectives(new_sol)
+    if not (np.all(np.isfinite(new)) and new[0] < start[0]):
+        return result
+    return ChromosomeEvaluation(
+        new,
+        new_genes,
+        "",
+        new_bs,
+        new_sol.c,
+        start,
+        result.nfev,
+        result.njev,
+        bool(np.any(new_genes != genes)),
+        new_sol.rank,
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# the identified model
+# --------------------------------------------------------------------------------------------
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating | float):
+        v = float(value)
+        return v if math.isfinite(v) else str(v)
+    return value
+
+
+class FuzzyInertiaModel:
+    """An identified inertia matrix: TSK systems for the unknown entries (eq. 22-23).
+
+    Args:
+        entries: the structure.
+        memberships: K.
+        ranges: ``(3, 2)`` normalisation ranges ``[lo, hi]`` per coordinate.
+        breakpoints: one ``(K - 2,)`` array per partition (order of the entries' inputs).
+        consequents: ``(n_linear,)`` in the column order of the regression matrix.
+        provenance: free JSON-able metadata (data file, seed, objectives, genes ...).
+    """
+
+    FORMAT = "fuzzygenetic.FuzzyInertiaModel/1"
+
+    def __init__(
+        self,
+        entries: Sequence[Entry],
+        memberships: int,
+        ranges: np.ndarray,
+        breakpoints: Sequence[np.ndarray],
+        consequents: np.ndarray,
+        provenance: dict | None = None,
+    ) -> None:
+        self.entries = tuple(entries)
+        self.memberships = int(memberships)
+        self.ranges = np.asarray(ranges, dtype=np.float64)
+        if self.ranges.shape != (3, 2):
+            raise ValueError(f"ranges must have shape (3, 2); got {self.ranges.shape}")
+        n_parts = sum(len(e.inputs) for e in self.entries)
+        if len(breakpoints) != n_parts:
+            raise ValueError(f"breakpoints must hold {n_parts} arrays; got {len(breakpoints)}")
+        self.breakpoints = [knots(b)[1:-1] for b in breakpoints]
+        for b in self.breakpoints:
+            if b.shape != (self.memberships - 2,):
+                raise ValueError(
+                    f"each breakpoint array must have shape ({self.memberships - 2},); got {b.shape}"
+                )
+        c = np.asarray(consequents, dtype=np.float64)
+        sizes = [e.n_linear(self.memberships) for e in self.entries]
+        if c.shape != (sum(sizes),):
+            raise ValueError(f"consequents must have shape ({sum(sizes)},); got {c.shape}")
+        self.consequents = c
+        self.provenance = dict(provenance or {})
+        self._systems: dict[str, TSKSystem | float] = {}
+        off, p = 0, 0
+        for e, n in zip(self.entries, sizes, strict=True):
+            ce = c[off : off + n]
+            off += n
+            if not e.inputs:
+                self._systems[e.name] = float(ce[0])
+            else:
+                d = len(e.inputs)
+                self._systems[e.name] = TSKSystem(self.breakpoints[p : p + d], ce)
+                p += d
+
+    @property
+    def entry_names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.entries)
+
+    def _normalise(self, q: np.ndarray, inputs: tuple[int, ...]) -> np.ndarray:
+        idx = list(inputs)
+        return (q[:, idx] - self.ranges[idx, 0]) / (self.ranges[idx, 1] - self.ranges[idx, 0])
+
+    @staticmethod
+    def _states(q: np.ndarray, name: str = "q") -> np.ndarray:
+        a = np.asarray(q, dtype=np.float64)
+        if a.ndim == 1 and a.shape[0] == 3:
+            a = a[None, :]
+        if a.ndim != 2 or a.shape[1] != 3:
+            raise ValueError(
+                f"{name} must have shape (N, 3) ordered (phi, theta, psi); got {a.shape}"
+            )
+        return a
+
+    def entry(self, name: str, q: np.ndarray) -> np.ndarray:
+        """Values of entry ``name`` (e.g. ``"D23"``) at ``q`` ``(N, 3)``, shape ``(N,)``."""
+        e = self._entry(name)
+        q = self._states(q)
+        sys = self._systems[name]
+        if not e.inputs:
+            return np.full(q.shape[0], sys)
+        return sys(self._normalise(q, e.inputs))
+
+    def _entry(self, name: str) -> Entry:
+        for e in self.entries:
+            if e.name == name:
+                return e
+        raise ValueError(f"unknown entry {name!r}; the model has {', '.join(self.entry_names)}")
+
+    def entry_gradient(self, name: str, q: np.ndarray) -> np.ndarray:
+        """dD/dq of entry ``name``, shape ``(N, 3)`` (chain rule through the normalisation)."""
+        e = self._entry(name)
+        q = self._states(q)
+        out = np.zeros((q.shape[0], 3))
+        if e.inputs:
+            g = self._systems[name].gradient(self._normalise(q, e.inputs))
+            idx = list(e.inputs)
+            out[:, idx] = g / (self.ranges[idx, 1] - self.ranges[idx, 0])
+        return out
+
+    def inertia_matrix(self, q: np.ndarray) -> np.ndarray:
+        """D(q), shape ``(N, 3, 3)``, symmetric; entries not in the structure are zero."""
+        q = self._states(q)
+        D = np.zeros((q.shape[0], 3, 3))
+        for e in self.entries:
+            r, s = e.index
+            v = self.entry(e.name, q)
+            D[:, r, s] = v
+            D[:, s, r] = v
+        return D
+
+    def inertia_matrix_gradient(self, q: np.ndarray) -> np.ndarray:
+        """dD_ij/dq_k, shape ``(N, 3, 3, 3)`` indexed ``[n, i, j, k]``."""
+        q = self._states(q)
+        dD = np.zeros((q.shape[0], 3, 3, 3))
+        for e in self.entries:
+            r, s = e.index
+            g = self.entry_gradient(e.name, q)
+            dD[:, r, s, :] = g
+            dD[:, s, r, :] = g
+        return dD
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Inverse dynamics with the identified D (eq. 3), shape ``(N, 3)``."""
+        q, dq, ddq = self._states(q), self._states(dq, "dq"), self._states(ddq, "ddq")
+        if not (q.shape == dq.shape == ddq.shape):
+            raise ValueError(
+                f"q, dq and ddq must have the same shape; got {q.shape}, {dq.shape}, {ddq.shape}"
+            )
+        D = self.inertia_matrix(q)
+        dD = self.inertia_matrix_gradient(q)
+        G = 0.5 * (dD + dD.transpose(0, 1, 3, 2) - dD.transpose(0, 3, 1, 2))
+        return np.einsum("nij,nj->ni", D, ddq) + np.einsum("nijk,nj,nk->ni", G, dq, dq)
+
+    # ---- persistence ---------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        """A JSON-able description (see :meth:`save`)."""
+        return {
+            "format": self.FORMAT,
+            "structure": {
+                "memberships": self.memberships,
+                "coordinates": list(COORDINATES),
+                "entries": [
+                    {"name": e.name, "index": list(e.index), "inputs": list(e.inputs)}
+                    for e in self.entries
+                ],
+            },
+            "normalisation_ranges": self.ranges.tolist(),
+            "breakpoints": [b.tolist() for b in self.breakpoints],
+            "consequents": self.consequents.tolist(),
+            "provenance": _jsonable(self.provenance),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "model") -> FuzzyInertiaModel:
+        """Inverse of :meth:`to_dict`; raises ValueError naming the missing or bad field."""
+        if not isinstance(d, dict) or d.get("format") != cls.FORMAT:
+            got = d.get("format") if isinstance(d, dict) else type(d).__name__
+            raise ValueError(f"{source}: not a {cls.FORMAT} document (format={got!r})")
+        try:
+            st = d["structure"]
+            entries = [
+                Entry(
+                    str(e["name"]),
+                    tuple(int(i) for i in e["index"]),
+                    tuple(int(i) for i in e["inputs"]),
+                )
+                for e in st["entries"]
+            ]
+            return cls(
+                entries,
+                int(st["memberships"]),
+                np.asarray(d["normalisation_ranges"], dtype=np.float64),
+                [np.asarray(b, dtype=np.float64) for b in d["breakpoints"]],
+                np.asarray(d["consequents"], dtype=np.float64),
+                d.get("provenance", {}),
+            )
+        except KeyError as exc:
+            raise ValueError(f"{source}: missing field {exc.args[0]!r}") from None
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{source}: {exc}") from None
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model as JSON, atomically (temporary file, then rename)."""
+        path = Path(path)
+        text = json.dumps(self.to_dict(), indent=1)
+        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> FuzzyInertiaModel:
+        """Read a model written by :meth:`save`."""
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        return cls.from_dict(d, source=str(path))
+
+
+def load_model(path: str | os.PathLike) -> FuzzyInertiaModel:
+    """Load a :class:`FuzzyInertiaModel` from JSON."""
+    return FuzzyInertiaModel.load(path)
+
+
+def fit_model(
+    genes: np.ndarray,
+    data: TrainingData,
+    refine: bool = True,
+    provenance: dict | None = None,
+    **kwargs: Any,
+) -> FuzzyInertiaModel:
+    """Evaluate ``genes`` on ``data`` and return the identified model.
+
+    Args:
+        genes: ``(data.n_genes,)`` integer genes.
+        data: the training set.
+        refine: run the refinement first.
+        provenance: extra metadata (e.g. ``{"data_file": ..., "seed": ...}``); the genes, the
+            objectives and the data source are added.
+        **kwargs: passed to :func:`evaluate_chromosome`.
+
+    Raises:
+        ValueError: if the chromosome is degenerate (the reason is given).
+    """
+    ev = evaluate_chromosome(genes, data, refine=refine, **kwargs)
+    if ev.degenerate:
+        raise ValueError(f"cannot fit a model from a degenerate chromosome: {ev.reason}")
+    prov = {
+        "data_source": data.source,
+        "input_genes": np.asarray(genes).tolist(),
+        "genes": ev.genes.tolist(),
+        "objectives": dict(zip(OBJECTIVE_NAMES, ev.objectives.tolist(), strict=True)),
+        "start_objectives": dict(zip(OBJECTIVE_NAMES, ev.start_objectives.tolist(), strict=True)),
+        "refined": ev.refined,
+        "rank": ev.rank,
+        "n_samples": data.regression.n_samples,
+    }
+    prov.update(provenance or {})
+    reg = data.regression
+    return FuzzyInertiaModel(reg.entries, reg.memberships, reg.ranges, ev.breakpoints, ev.c, prov)

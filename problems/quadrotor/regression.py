@@ -1,0 +1,346 @@
+"""The regression matrix A(b) of the fuzzy grey-box quadrotor model (Nemes 2016, eqs. 3, 21-24).
+
+The unknown inertia entries are first-order TSK systems (:mod:`problems.quadrotor.fuzzy`) of the
+normalised attitude; with the paper's structure (eq. 22-23, :data:`PAPER_ENTRIES`)::
+
+    D11, D12 constants;  D13(theta), D22(phi): one input;  D23(phi, theta), D33(phi, theta): two,
+
+which is 2 + 10 + 10 + 75 + 75 = 172 linear unknowns with 5 memberships per input. The torques
+of the Euler-Lagrange equation (eq. 3)::
+
+    tau_i = sum_j D_ij ddq_j + sum_{j,k} G_ijk dq_j dq_k,
+    G_ijk = 1/2 (dD_ij/dq_k + dD_ik/dq_j - dD_jk/dq_i)
+
+are linear in every D_ij and its gradient, so ``tau = A(b) c``. For an entry (r, s) with the
+symmetric indicator matrix E (E_rs = E_sr = 1) and a regressor phi(q), the column is::
+
+    tau_i = (E ddq)_i phi + sum_m Q_im dphi/dq_m,
+    Q_im = sum_{j,k} 1/2 (E_ij delta_km + E_ik delta_jm - E_jk delta_im) dq_j dq_k,
+
+i.e. the general Christoffel formula applied to E, not the paper's hand-written eq. 24 (which
+has an index slip, see the project note). ``E ddq`` and ``Q`` depend on the data only and are
+computed once; ``dphi/dq_m = (dphi/dx_m) / range_m`` by the chain rule through the
+normalisation ``x_m = (q_m - lo_m) / range_m`` to [0, 1] over the training range.
+
+Rows are component-major: row ``i * N + n`` is torque component ``i`` (phi, theta, psi) of
+sample ``n``, so ``A @ c`` matches :func:`stack_torques` of an ``(N, 3)`` torque array. Columns
+are entry by entry in the order of the entries, each in the order of
+:func:`problems.quadrotor.fuzzy.tsk_regressors`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from problems.quadrotor.fuzzy import (
+    _check_memberships,
+    partition,
+    partition_derivatives,
+    tsk_regressors,
+    tsk_rule_derivatives,
+)
+
+__all__ = [
+    "COORDINATES",
+    "Entry",
+    "PAPER_ENTRIES",
+    "TorqueRegression",
+    "BreakpointDerivatives",
+    "stack_torques",
+    "unstack_torques",
+]
+
+#: Names of the generalised coordinates, in order.
+COORDINATES = ("phi", "theta", "psi")
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One unknown inertia-matrix entry D_rs as a TSK system of some coordinates.
+
+    Attributes:
+        name: e.g. ``"D23"``.
+        index: ``(r, s)`` with ``r <= s``, 0-based.
+        inputs: coordinate indices (0 phi, 1 theta, 2 psi) the entry depends on; ``()`` means a
+            constant.
+    """
+
+    name: str
+    index: tuple[int, int]
+    inputs: tuple[int, ...]
+
+    def __post_init__(self) -> None:
+        r, s = self.index
+        if not (0 <= r <= s <= 2):
+            raise ValueError(
+                f"Entry.index must be (r, s) with 0 <= r <= s <= 2; got {self.index!r}"
+            )
+        if len(set(self.inputs)) != len(self.inputs) or any(
+            m not in (0, 1, 2) for m in self.inputs
+        ):
+            raise ValueError(
+                f"Entry.inputs must be distinct coordinate indices in (0, 1, 2); got {self.inputs!r}"
+            )
+
+    def n_linear(self, memberships: int) -> int:
+        """Number of consequent parameters: 1 for a constant, K^d (d + 1) otherwise."""
+        d = len(self.inputs)
+        return 1 if d == 0 else memberships**d * (d + 1)
+
+
+#: The paper's structure (eqs. 22-23).
+PAPER_ENTRIES: tuple[Entry, ...] = (
+    Entry("D11", (0, 0), ()),
+    Entry("D12", (0, 1), ()),
+    Entry("D13", (0, 2), (1,)),
+    Entry("D22", (1, 1), (0,)),
+    Entry("D23", (1, 2), (0, 1)),
+    Entry("D33", (2, 2), (0, 1)),
+)
+
+
+def stack_torques(tau: np.ndarray) -> np.ndarray:
+    """``(N, 3)`` torques -> ``(3N,)`` in the row order of A (component-major)."""
+    tau = np.asarray(tau, dtype=np.float64)
+    if tau.ndim != 2 or tau.shape[1] != 3:
+        raise ValueError(f"tau must have shape (N, 3); got shape {tau.shape}")
+    return np.ascontiguousarray(tau.T).reshape(-1)
+
+
+def unstack_torques(y: np.ndarray) -> np.ndarray:
+    """``(3N,)`` in the row order of A -> ``(N, 3)`` torques."""
+    y = np.asarray(y, dtype=np.float64)
+    if y.ndim != 1 or y.shape[0] % 3:
+        raise ValueError(f"y must have shape (3N,); got shape {y.shape}")
+    return y.reshape(3, -1).T.copy()
+
+
+def _states(x: np.ndarray, name: str) -> np.ndarray:
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(
+            f"{name} must have shape (N, 3) ordered (phi, theta, psi); got shape {a.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
+
+
+def _indicator(index: tuple[int, int]) -> np.ndarray:
+    E = np.zeros((3, 3))
+    r, s = index
+    E[r, s] = E[s, r] = 1.0
+    return E
+
+
+def christoffel_pattern(index: tuple[int, int]) -> np.ndarray:
+    """T[i, j, k, m] = 1/2 (E_ij d_km + E_ik d_jm - E_jk d_im), shape (3, 3, 3, 3).
+
+    ``G_ijk = sum_m T[i, j, k, m] df/dq_m`` for the inertia matrix ``f(q) E``.
+    """
+    E = _indicator(index)
+    delta = np.eye(3)
+    return 0.5 * (
+        np.einsum("ij,km->ijkm", E, delta)
+        + np.einsum("ik,jm->ijkm", E, delta)
+        - np.einsum("jk,im->ijkm", E, delta)
+    )
+
+
+class TorqueRegression:
+    """Data-dependent constants and the assembly of A(b) for one training set.
+
+    Args:
+        q, dq, ddq: ``(N, 3)`` attitude, rates and accelerations (phi, theta, psi), radians.
+        memberships: K, memberships per input partition (the paper: 5).
+        entries: the model structure (default :data:`PAPER_ENTRIES`).
+        ranges: ``(3, 2)`` normalisation ranges ``[lo, hi]`` per coordinate; default the
+            training range ``[min q, max q]``. Only the ranges of used inputs must be non-empty.
+
+    The instance holds arrays only (cheap to pickle).
+    """
+
+    def __init__(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        ddq: np.ndarray,
+        memberships: int = 5,
+        entries: Sequence[Entry] = PAPER_ENTRIES,
+        ranges: np.ndarray | None = None,
+    ) -> None:
+        q, dq, ddq = _states(q, "q"), _states(dq, "dq"), _states(ddq, "ddq")
+        if not (q.shape == dq.shape == ddq.shape):
+            raise ValueError(
+                f"q, dq and ddq must have the same shape; got {q.shape}, {dq.shape}, {ddq.shape}"
+            )
+        if q.shape[0] < 1:
+            raise ValueError("q must hold at least one sample")
+        self.memberships = _check_memberships(memberships)
+        self.entries = tuple(entries)
+        if not self.entries or not all(isinstance(e, Entry) for e in self.entries):
+            raise ValueError("entries must be a non-empty sequence of Entry")
+        if ranges is None:
+            ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
+        ranges = np.asarray(ranges, dtype=np.float64)
+        if ranges.shape != (3, 2) or not np.all(np.isfinite(ranges)):
+            raise ValueError(f"ranges must be a finite (3, 2) array of [lo, hi]; got {ranges!r}")
+        used = sorted({m for e in self.entries for m in e.inputs})
+        for m in used:
+            if not ranges[m, 1] > ranges[m, 0]:
+                raise ValueError(
+                    f"the normalisation range of {COORDINATES[m]} must be non-empty; got "
+                    f"[{ranges[m, 0]!r}, {ranges[m, 1]!r}] (is it constant in the data?)"
+                )
+        self.ranges = ranges
+        self.n_samples = q.shape[0]
+        span = np.where(ranges[:, 1] > ranges[:, 0], ranges[:, 1] - ranges[:, 0], 1.0)
+        self.x = (q - ranges[:, 0]) / span  # (N, 3) normalised
+        self._inertial = []  # per entry (3, N): E ddq
+        self._coriolis = []  # per entry (3, N, d): Q[:, :, inputs] / range
+        for e in self.entries:
+            E = _indicator(e.index)
+            self._inertial.append(np.ascontiguousarray((ddq @ E).T))
+            T = christoffel_pattern(e.index)
+            Q = np.einsum("ijkm,nj,nk->inm", T, dq, dq)
+            idx = list(e.inputs)
+            self._coriolis.append(np.ascontiguousarray(Q[:, :, idx] / span[idx]))
+        sizes = [e.n_linear(self.memberships) for e in self.entries]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self.columns = tuple(slice(int(offsets[i]), int(offsets[i + 1])) for i in range(len(sizes)))
+        self.n_linear = int(offsets[-1])
+        #: the partitions (gene groups), in order: (entry index, coordinate index)
+        self.partitions = tuple((i, m) for i, e in enumerate(self.entries) for m in e.inputs)
+
+    @property
+    def partition_names(self) -> tuple[str, ...]:
+        """``"D13(theta)"``-style names of the partitions, in order."""
+        return tuple(f"{self.entries[i].name}({COORDINATES[m]})" for i, m in self.partitions)
+
+    @property
+    def n_breakpoints(self) -> int:
+        """Total number of interior breakpoints over all partitions."""
+        return len(self.partitions) * (self.memberships - 2)
+
+    def _check_breakpoints(self, bs: Sequence[np.ndarray]) -> list[np.ndarray]:
+        if len(bs) != len(self.partitions):
+            raise ValueError(
+                f"breakpoints must hold one array per partition ({len(self.partitions)}: "
+                f"{', '.join(self.partition_names)}); got {len(bs)}"
+            )
+        out = []
+        for name, b in zip(self.partition_names, bs, strict=True):
+            arr = np.asarray(b, dtype=np.float64)
+            if arr.shape != (self.memberships - 2,):
+                raise ValueError(
+                    f"breakpoints of {name} must have shape ({self.memberships - 2},); got {arr.shape}"
+                )
+            out.append(arr)
+        return out
+
+    def _entry_inputs(self, bs: Sequence[np.ndarray]):
+        """Yield (entry index, entry, normalised inputs (N, d), its breakpoints) per fuzzy entry."""
+        p = 0
+        for i, e in enumerate(self.entries):
+            if not e.inputs:
+                continue
+            yield i, e, self.x[:, list(e.inputs)], bs[p : p + len(e.inputs)]
+            p += len(e.inputs)
+
+    def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
+        """The regression matrix A(b), shape ``(3N, n_linear)``, with ``A @ c`` the torques.
+
+        Args:
+            bs: one ``(K-2,)`` breakpoint array per partition, in the order of
+                :attr:`partitions`.
+        """
+        bs = self._check_breakpoints(bs)
+        N = self.n_samples
+        A = np.empty((3, N, self.n_linear))
+        for i, e in enumerate(self.entries):
+            if not e.inputs:
+                A[:, :, self.columns[i]] = self._inertial[i][:, :, None]
+        for i, _e, x, mine in self._entry_inputs(bs):
+            parts = [partition(x[:, m], b) for m, b in enumerate(mine)]
+            F, G = tsk_regressors(x, parts)
+            block = self._inertial[i][:, :, None] * F[None, :, :]
+            Q = self._coriolis[i]
+            for m in range(x.shape[1]):
+                block += Q[:, :, m, None] * G[None, :, :, m]
+            A[:, :, self.columns[i]] = block
+        return A.reshape(3 * N, self.n_linear)
+
+    def derivatives(self, bs: Sequence[np.ndarray]) -> BreakpointDerivatives:
+        """What the products ``(dA/db_k) c`` and ``(dA/db_k)^T r`` need at breakpoints ``bs``."""
+        bs = self._check_breakpoints(bs)
+        parts = []
+        for i, _e, x, mine in self._entry_inputs(bs):
+            pd = [partition_derivatives(x[:, m], b) for m, b in enumerate(mine)]
+            X = np.concatenate([np.ones((x.shape[0], 1)), x], axis=1)
+            parts.append((i, X, tsk_rule_derivatives(pd)))
+        return BreakpointDerivatives(self, parts)
+
+
+class BreakpointDerivatives:
+    """Breakpoint derivatives of A(b) in factored form (rule weights, not regressors).
+
+    Built by :meth:`TorqueRegression.derivatives`; breakpoints are ordered partition by
+    partition as in :attr:`TorqueRegression.partitions`.
+    """
+
+    def __init__(self, regression: TorqueRegression, parts: list) -> None:
+        self.regression = regression
+        self._parts = parts
+
+    def dA_c(self, c: np.ndarray) -> np.ndarray:
+        """``(dA/db_k) c`` for every breakpoint k, shape ``(3N, n_breakpoints)``."""
+        reg = self.regression
+        N = reg.n_samples
+        c = np.asarray(c, dtype=np.float64)
+        if c.shape != (reg.n_linear,):
+            raise ValueError(f"c must have shape ({reg.n_linear},); got {c.shape}")
+        out = np.empty((3, N, reg.n_breakpoints))
+        col = 0
+        for i, X, (_w, _w_x, w_b, w_xb) in self._parts:
+            d = X.shape[1] - 1
+            C = c[reg.columns[i]].reshape(-1, d + 1)  # (R, d+1)
+            g = X @ C.T  # (N, R) rule consequents
+            N_, R, _, kk = w_xb.shape
+            fb = np.matmul(g[:, None, :], w_b)[:, 0, :]  # (N, kk): sum_l w_b g
+            gb = np.matmul(g[:, None, :], w_xb.reshape(N_, R, d * kk))[:, 0, :].reshape(N_, d, kk)
+            gb += np.matmul(C[:, 1:].T, w_b)  # (d, R) @ (N, R, kk) -> (N, d, kk)
+            blk = reg._inertial[i][:, :, None] * fb[None]
+            Q = reg._coriolis[i]
+            for m in range(d):
+                blk += Q[:, :, m, None] * gb[None, :, m, :]
+            out[:, :, col : col + kk] = blk
+            col += kk
+        return out.reshape(3 * N, -1)
+
+    def dAT_r(self, r: np.ndarray) -> np.ndarray:
+        """``(dA/db_k)^T r`` for every breakpoint k, shape ``(n_linear, n_breakpoints)``."""
+        reg = self.regression
+        N = reg.n_samples
+        r = np.asarray(r, dtype=np.float64)
+        if r.shape != (3 * N,):
+            raise ValueError(f"r must have shape ({3 * N},); got {r.shape}")
+        r3 = r.reshape(3, N)
+        out = np.zeros((reg.n_linear, reg.n_breakpoints))
+        col = 0
+        for i, X, (_w, _w_x, w_b, w_xb) in self._parts:
+            d = X.shape[1] - 1
+            N_, R, _, kk = w_xb.shape
+            mr = np.einsum("in,in->n", reg._inertial[i], r3)  # (N,)
+            qr = np.einsum("inm,in->nm", reg._coriolis[i], r3)  # (N, d)
+            H = mr[:, None, None] * w_b
+            for m in range(d):
+                H += qr[:, m, None, None] * w_xb[:, :, m, :]
+            Hf = H.reshape(N_, R * kk).T
+            blk = (Hf @ X).reshape(R, kk, d + 1).transpose(0, 2, 1).copy()  # (R, d+1, kk)
+            blk[:, 1:, :] += (w_b.reshape(N_, R * kk).T @ qr).reshape(R, kk, d).transpose(0, 2, 1)
+            out[reg.columns[i], col : col + kk] = blk.reshape(-1, kk)
+            col += kk
+        return out
