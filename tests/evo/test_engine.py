@@ -15,21 +15,7 @@ from evo.backends.serial import SerialBackend
 from evo.encoding import gray_decode
 from evo.history import hypervolume, island_rows
 from evo.problem import EvaluationResult, GenomeLayout
-
-
-class ZDT1:
-    """ZDT1 (Zitzler, Deb and Thiele 2000) on genes scaled to [0, 1]; true front f2 = 1 - sqrt(f1)."""
-
-    objective_names = ("f1", "f2")
-
-    def __init__(self, n_genes: int = 30, bits: int = 16) -> None:
-        self.layout = GenomeLayout(n_genes, bits)
-
-    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
-        x = genes / self.layout.max_value
-        f1 = x[:, 0]
-        g = 1.0 + 9.0 * x[:, 1:].mean(axis=1)
-        return EvaluationResult(np.column_stack([f1, g * (1.0 - np.sqrt(f1 / g))]))
+from problems.benchmarks import ZDT1
 
 
 class Recorder:
@@ -170,9 +156,10 @@ def test_zdt1_reaches_a_documented_fraction_of_the_true_hypervolume(ranker):
 
     True front hypervolume for the reference (1.1, 1.1): 1.1 * 1.1 - int_0^1 (1 - sqrt f) df
     = 1.21 - 1/3. The random initial population has hypervolume 0 (every random point has
-    f2 > 1.1). Measured fractions (seeds 0, 1, 2): quantity 0.66 / 0.56 / 0.58, block
-    0.61 / 0.47 / 0.55, slice 0.65 / 0.64 / 0.60, weighted-sum 0.39 / 0.41 / 0.42. Required:
-    0.45 for the three Pareto-type rankers, 0.30 for the scalar weighted-sum baseline.
+    f2 > 1.1). Measured fractions, seeds 0 to 4: quantity 0.66 0.56 0.58 0.56 0.65, block
+    0.61 0.47 0.55 0.60 0.63, slice 0.65 0.64 0.60 0.61 0.64, weighted-sum 0.39 0.41 0.42 0.40
+    0.37. Required (seed 0): 0.45 for the three Pareto-type rankers, 0.30 for the scalar
+    weighted-sum baseline.
     """
     cfg = evo.preset("nemes2016").replace(ranker=ranker)
     r = evo.run(ZDT1(), cfg, evo.Termination(generations=200), seed=0)
