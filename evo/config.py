@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import json
 import math
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
@@ -363,6 +364,10 @@ class GAConfig:
 
     # ------------------------------------------------------------------ (de)serialisation
 
+    def __hash__(self) -> int:
+        # the generated hash would fail on the read-only mappings; hash the canonical dict instead
+        return hash(json.dumps(self.to_dict(), sort_keys=True))
+
     def to_dict(self) -> dict:
         """A plain, JSON- and TOML-able dict; ``GAConfig.from_dict(c.to_dict()) == c``."""
         out = {}
@@ -480,6 +485,10 @@ class Termination:
             raise ConfigError(
                 "Termination needs at least one of generations, max_evaluations, wall_time or target"
             )
+
+    def __hash__(self) -> int:
+        # the generated hash would fail on the read-only mappings; hash the canonical dict instead
+        return hash(json.dumps(self.to_dict(), sort_keys=True))
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

@@ -178,3 +178,11 @@ def test_configs_are_frozen():
         c.islands = 3  # type: ignore[misc]
     with pytest.raises(TypeError):
         c.mutation_params["bit_rate"] = 0.5  # type: ignore[index]
+
+
+def test_configs_are_hashable_by_value():
+    a, b = preset("nemes2016"), GAConfig()
+    assert hash(a) == hash(b) and {a: 1}[b] == 1
+    assert hash(Termination(generations=3, target={0: 1.0})) == hash(
+        Termination(generations=3, target={"0": 1.0})
+    )
