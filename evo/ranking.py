@@ -139,6 +139,21 @@ def _split_nan(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return bad, f[~bad]
 
 
+def _finite_for_moocore(f: np.ndarray) -> np.ndarray:
+    """Replace every column holding ``+-inf`` by its dense ranks (order and ties preserved).
+
+    Pareto relations depend only on the order within each objective, so this changes no rank;
+    moocore 0.3.2 crashes (segmentation fault) on ``-inf`` with three or more objectives.
+    """
+    finite = np.isfinite(f)
+    if finite.all():
+        return f
+    out = f.copy()
+    for k in np.flatnonzero(~finite.all(axis=0)):  # a loop over objectives only
+        out[:, k] = np.unique(f[:, k], return_inverse=True)[1]
+    return out
+
+
 def _run_bounds(new: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Given ``new[k]`` = position k starts a run, return each position's run first and last index."""
     n = new.shape[0]
@@ -255,7 +270,11 @@ class BlockRanker:
 
 @register_ranker("slice")
 class SliceRanker:
-    """Non-dominated sorting: the index of i's front, starting at 1 (via moocore.pareto_rank)."""
+    """Non-dominated sorting: the index of i's front, starting at 1 (via moocore.pareto_rank).
+
+    moocore's ranks are 0-based (1 is added). Columns holding ``+-inf`` are replaced by their
+    dense ranks before the call (the same fronts; moocore 0.3.2 crashes on ``-inf``).
+    """
 
     def __call__(self, objectives: np.ndarray) -> np.ndarray:
         f = _as_objectives(objectives)
@@ -263,7 +282,7 @@ class SliceRanker:
         out = np.empty(f.shape[0], dtype=np.float64)
         worst = 0.0
         if good.shape[0]:
-            fronts = moocore.pareto_rank(good).astype(np.float64) + 1.0  # moocore is 0-based
+            fronts = moocore.pareto_rank(_finite_for_moocore(good)).astype(np.float64) + 1.0
             out[~bad] = fronts
             worst = fronts.max()
         out[bad] = worst + 1.0
@@ -399,5 +418,5 @@ def non_dominated(objectives: np.ndarray) -> np.ndarray:
     bad, good = _split_nan(f)
     out = np.zeros(f.shape[0], dtype=bool)
     if good.shape[0]:
-        out[~bad] = moocore.is_nondominated(good, keep_weakly=True)
+        out[~bad] = moocore.is_nondominated(_finite_for_moocore(good), keep_weakly=True)
     return out

@@ -90,8 +90,9 @@ class BenchmarkProblem:
     def hypervolume(self, front: np.ndarray) -> float:
         """Hypervolume of ``front`` ``(n, M)`` w.r.t. :attr:`reference_point` (moocore).
 
-        Rows with NaN (failed evaluations) are ignored, and so are points that do not dominate
-        the reference point; an empty set has hypervolume 0.
+        Rows with NaN (failed evaluations) are ignored, and so are points that do not strictly
+        dominate the reference point; an empty set has hypervolume 0, and a dominating point
+        with a ``-inf`` objective gives ``inf`` (moocore itself would crash on it).
         """
         f = np.asarray(front, dtype=np.float64)
         m = self.n_objectives
@@ -100,9 +101,12 @@ class BenchmarkProblem:
                 f"{type(self).__name__}.hypervolume: front must have shape (n_points, {m}); "
                 f"got shape {f.shape}"
             )
-        f = f[~np.isnan(f).any(axis=1)]
+        with np.errstate(invalid="ignore"):
+            f = f[np.all(f < self.reference_point, axis=1)]  # NaN compares False: dropped
         if f.shape[0] == 0:
             return 0.0
+        if np.isneginf(f).any():
+            return float("inf")
         return float(moocore.hypervolume(f, ref=self.reference_point))
 
     def __repr__(self) -> str:

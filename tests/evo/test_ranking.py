@@ -258,3 +258,16 @@ def test_weighted_sum_undefined_sum_counts_as_failed():
     r = rank(f, "weighted-sum", weights=[0.0, 1.0])  # 0 * inf is undefined
     np.testing.assert_allclose(r[1:], [1.0, 0.5])
     assert r[0] > 1.0
+
+
+@pytest.mark.parametrize("method", ["block", "slice", "quantity"])
+@pytest.mark.parametrize("m", [2, 3, 4])
+def test_infinite_objectives_rank_like_huge_finite_ones(method, m):
+    # +-inf are ordinary (extreme) values; moocore itself crashes on -inf for M >= 3
+    rng = np.random.default_rng(20 + m)
+    f = np.round(rng.random((150, m)), 1)
+    f[rng.random((150, m)) < 0.1] = np.inf
+    f[rng.random((150, m)) < 0.1] = -np.inf
+    np.testing.assert_array_equal(rank(f, method), REFERENCES[method](f))
+    expected = ~_dominates(f).any(axis=0)
+    np.testing.assert_array_equal(non_dominated(f), expected)

@@ -280,3 +280,11 @@ def test_bad_genes_and_fronts():
     # NaN rows and points beyond the reference are ignored
     assert p.hypervolume(np.array([[0.5, 0.5], [np.nan, 0.0], [2.0, 0.0]])) == pytest.approx(0.25)
     assert p.hypervolume(np.empty((0, 2))) == 0.0
+
+
+def test_hypervolume_with_infinite_objectives():
+    d = DTLZ2()
+    pts = np.array([[0.5, 0.5, 0.5], [np.inf, 0.0, 0.0], [0.9, 0.9, 2.0]])
+    assert d.hypervolume(pts) == pytest.approx(0.125)
+    assert d.hypervolume(np.array([[0.5, -np.inf, 0.5], [0.2, 0.2, 0.2]])) == np.inf
+    assert d.hypervolume(np.array([[2.0, -np.inf, 0.5], [0.5, 0.5, 0.5]])) == pytest.approx(0.125)
