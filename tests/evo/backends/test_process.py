@@ -148,3 +148,22 @@ def test_evaluate_before_start_and_bad_genes(two_workers):
         ProcessBackend(workers=1).evaluate(toy_genes(2))
     with pytest.raises(ValueError, match=r"shape \(batch_size, n_genes\).*shape \(6,\)"):
         two_workers.evaluate(toy_genes(1)[0])
+
+
+def test_ga_run_with_progress_bar_on_processes_identical_to_serial():
+    import io
+
+    import evo
+    from evo.progress import ProgressBar
+
+    config = evo.preset("nemes2016").replace(islands=2, island_size=8)
+    term = evo.Termination(generations=4)
+    ref = evo.run(ToyProblem(), config, term, seed=3)
+    out = io.StringIO()
+    bar = ProgressBar(4, enabled=True, objective_names=ToyProblem.objective_names, file=out)
+    with ProcessBackend(workers=2) as backend:
+        run = evo.run(ToyProblem(), config, term, seed=3, backend=backend, callbacks=[bar])
+    bar.close()
+    assert run.population_digest() == ref.population_digest()
+    np.testing.assert_array_equal(run.objectives, ref.objectives)
+    assert "4/4" in out.getvalue() and "distance=" in out.getvalue()

@@ -134,3 +134,18 @@ def test_bad_arguments_name_the_parameter(kwargs, match):
 def test_evaluate_before_start():
     with pytest.raises(RuntimeError, match="before start"):
         RayBackend().evaluate(toy_genes(2))
+
+
+def test_ga_run_on_ray_identical_to_serial_with_one_and_two_workers(ray_session):
+    import evo
+
+    config = evo.preset("nemes2016").replace(islands=2, island_size=8)
+    term = evo.Termination(generations=4)
+    ref = evo.run(ToyProblem(), config, term, seed=3)
+    for workers in (1, 2):
+        with RayBackend(workers=workers) as backend:
+            run = evo.run(ToyProblem(), config, term, seed=3, backend=backend)
+        assert run.population_digest() == ref.population_digest()
+        np.testing.assert_array_equal(run.objectives, ref.objectives)
+        np.testing.assert_array_equal(run.genes, ref.genes)
+        assert (run.evaluations, run.cache_hits) == (ref.evaluations, ref.cache_hits)
