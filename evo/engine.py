@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -100,6 +101,8 @@ class RunResult:
         migrations: the migration log, one row per migrant: generation, source, destination,
             source_index, destination_index, genome (hex of the packed chromosome bits),
             objectives (list of M floats).
+        failed_evaluations: how many of the evaluated genomes failed (NaN objectives).
+        failure_examples: the reasons given for the first (up to 10) distinct failures.
     """
 
     config: GAConfig
@@ -118,6 +121,8 @@ class RunResult:
     front_objectives: np.ndarray
     history: pd.DataFrame
     migrations: pd.DataFrame = field(repr=False)
+    failed_evaluations: int = 0
+    failure_examples: tuple[str, ...] = ()
 
     def population_digest(self) -> str:
         """SHA-256 (hex) of the final genomes' bytes (uint8, C order)."""
@@ -153,6 +158,8 @@ class RunResult:
             "cache_hits": self.cache_hits,
             "wall_seconds": self.wall_seconds,
             "stopped_by": self.stopped_by,
+            "failed_evaluations": self.failed_evaluations,
+            "failure_examples": list(self.failure_examples),
             "population_digest": self.population_digest(),
         }
         paths["summary"].write_text(json.dumps(summary, indent=1))
@@ -259,6 +266,8 @@ class _Engine:
         self.generation = -1
         self.evaluations = 0
         self.cache_hits = 0
+        self.failed = 0
+        self.failure_examples: list[str] = []
         self.wall_seconds = 0.0
         self.history: list[dict] = []
         self.migration_log: list[dict] = []
@@ -304,6 +313,11 @@ class _Engine:
                         f"{name}.evaluate returned refined genes outside [0, {self.layout.max_value}] "
                         f"(got values in [{refined.min()}, {refined.max()}])"
                     )
+            failed = np.isnan(obj).any(axis=1)
+            if result.failed is not None:
+                failed |= np.asarray(result.failed, dtype=bool)
+            if failed.any():
+                self._note_failures(failed, result.reasons)
             for j, i in enumerate(new_rows):
                 cache[keys[i]] = (obj[j].copy(), None if refined is None else refined[j].copy())
         self.evaluations += len(new_rows)
@@ -320,6 +334,24 @@ class _Engine:
             out_genomes = genomes.copy()
             out_genomes[has] = gray_encode(phenotype[has], self.bits)
         return out_genomes, phenotype, objectives
+
+    def _note_failures(self, failed: np.ndarray, reasons: Sequence[str] | None) -> None:
+        first = self.failed == 0
+        self.failed += int(failed.sum())
+        for j in np.flatnonzero(failed):
+            reason = (
+                reasons[j] if reasons is not None and j < len(reasons) else ""
+            ) or "NaN objectives"
+            if len(self.failure_examples) < 10 and reason not in self.failure_examples:
+                self.failure_examples.append(reason)
+        if first:
+            warnings.warn(
+                f"{type(self.problem).__name__}: {int(failed.sum())} evaluation(s) failed in "
+                f"generation {self.generation + 1} (they rank worst); first reason: "
+                f"{self.failure_examples[0]}. RunResult.failure_examples lists more.",
+                RuntimeWarning,
+                stacklevel=4,
+            )
 
     # ------------------------------------------------------------------ generations
 
@@ -491,6 +523,8 @@ class _Engine:
             front_objectives=front_obj,
             history=history_frame(self.history, columns),
             migrations=history_frame(self.migration_log, _MIGRATION_COLUMNS),
+            failed_evaluations=self.failed,
+            failure_examples=tuple(self.failure_examples),
         )
 
     # ------------------------------------------------------------------ checkpoints
@@ -536,6 +570,8 @@ class _Engine:
             "generation": self.generation,
             "evaluations": self.evaluations,
             "cache_hits": self.cache_hits,
+            "failed": self.failed,
+            "failure_examples": self.failure_examples,
             "wall_seconds": self.wall_seconds,
             "island_states": [ckpt.generator_state(r) for r in self.island_rngs],
             "migration_state": ckpt.generator_state(self.migration_rng),
@@ -567,6 +603,8 @@ class _Engine:
         self.generation = int(meta["generation"])
         self.evaluations = int(meta["evaluations"])
         self.cache_hits = int(meta["cache_hits"])
+        self.failed = int(meta["failed"])
+        self.failure_examples = list(meta["failure_examples"])
         self.wall_seconds = float(meta["wall_seconds"])
         self.island_rngs = [ckpt.generator_from_state(s) for s in meta["island_states"]]
         self.migration_rng = ckpt.generator_from_state(meta["migration_state"])

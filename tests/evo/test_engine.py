@@ -213,8 +213,30 @@ class HalfFails:
         return EvaluationResult(obj)
 
 
+def _evaluated(problem, config, generations, seed):
+    """Gene vectors the problem was asked to evaluate (spied through a wrapper backend)."""
+    seen = set()
+
+    class Spy(SerialBackend):
+        def evaluate(self, genes):
+            seen.update(tuple(int(v) for v in row) for row in genes)
+            return super().evaluate(genes)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        evo.run(problem, config, evo.Termination(generations=generations), seed=seed, backend=Spy())
+    return seen
+
+
 def test_failed_evaluations_rank_worst_and_are_reported():
-    r = evo.run(HalfFails(), SMALL, evo.Termination(generations=15), seed=4)
+    with pytest.warns(RuntimeWarning, match="evaluation.s. failed in generation 0"):
+        r = evo.run(HalfFails(), SMALL, evo.Termination(generations=15), seed=4)
+    # independent count: every evaluated genome is in the cache once; odd first genes fail
+    evaluated = _evaluated(HalfFails(), SMALL, 15, 4)
+    assert len(evaluated) == r.evaluations
+    assert r.failed_evaluations == sum(g[0] % 2 == 1 for g in evaluated) > 0
+    assert any("gene 0 == 1 is not allowed" in e for e in r.failure_examples)
+    assert "NaN objectives" in r.failure_examples
     first = r.history[r.history.generation == 0].n_failed.sum()
     last = r.history[r.history.generation == 15]
     assert first > 5  # about half of the random initial population fails
