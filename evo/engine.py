@@ -317,6 +317,8 @@ class _Engine:
             if result.failed is not None:
                 failed |= np.asarray(result.failed, dtype=bool)
             if failed.any():
+                obj = obj.copy()
+                obj[failed] = np.nan  # a declared failure ranks worst whatever it returned
                 self._note_failures(failed, result.reasons)
             for j, i in enumerate(new_rows):
                 cache[keys[i]] = (obj[j].copy(), None if refined is None else refined[j].copy())
@@ -350,7 +352,7 @@ class _Engine:
                 f"generation {self.generation + 1} (they rank worst); first reason: "
                 f"{self.failure_examples[0]}. RunResult.failure_examples lists more.",
                 RuntimeWarning,
-                stacklevel=4,
+                stacklevel=5,
             )
 
     # ------------------------------------------------------------------ generations

@@ -397,3 +397,21 @@ def test_wall_time_termination_stops_the_run():
     assert r.stopped_by == "wall_time" and r.wall_seconds >= 0.05
     assert r.generations < 10_000
     assert r.history.wall_seconds.is_monotonic_increasing
+
+
+class DeclaresFailures(Recorder):
+    """Marks genomes with an odd first gene as failed while still returning finite objectives."""
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        res = super().evaluate(genes)
+        failed = genes[:, 0] % 2 == 1
+        return EvaluationResult(res.objectives, failed=failed, reasons=["odd"] * len(genes))
+
+
+def test_declared_failures_get_nan_objectives():
+    with pytest.warns(RuntimeWarning, match="first reason: odd"):
+        r = evo.run(DeclaresFailures(4, 8), SMALL, evo.Termination(generations=3), seed=0)
+    flat_genes, flat_obj = r.genes.reshape(-1, 4), r.objectives.reshape(-1, 2)
+    odd = flat_genes[:, 0] % 2 == 1
+    assert odd.any() and np.isnan(flat_obj[odd]).all() and not np.isnan(flat_obj[~odd]).any()
+    assert r.failure_examples == ("odd",)
