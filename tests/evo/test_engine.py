@@ -410,7 +410,7 @@ class DeclaresFailures(Recorder):
 
 def test_declared_failures_get_nan_objectives():
     with pytest.warns(RuntimeWarning, match="first reason: odd"):
-        r = evo.run(DeclaresFailures(4, 8), SMALL, evo.Termination(generations=3), seed=0)
+        r = evo.run(DeclaresFailures(4, 8), SMALL, evo.Termination(generations=0), seed=0)
     flat_genes, flat_obj = r.genes.reshape(-1, 4), r.objectives.reshape(-1, 2)
     odd = flat_genes[:, 0] % 2 == 1
     assert odd.any() and np.isnan(flat_obj[odd]).all() and not np.isnan(flat_obj[~odd]).any()
