@@ -9,7 +9,8 @@ lower is better (Nemes 2016, section 7; notes ``quadrotor-identification.md`` se
     one cumulative OR over one-hot 64-bit words; the AND over objectives, minus the exact
     duplicates of i, counts the dominators. Time ``O(M N^2 / 64)`` word operations (plus
     ``O(M N log N)`` sorting), memory bounded by processing the columns in chunks
-    (``O(N * chunk / 8)`` bytes). A single objective uses an ``O(N log N)`` sort.
+    (``O(N * chunk / 8)`` bytes). A single objective uses an ``O(N log N)`` sort, and small
+    populations (``N <= small_n``, default 64) a direct ``(N, N)`` comparison per objective.
 ``"slice"`` (non-dominated sorting, Goldberg 1989 / Srinivas and Deb 1994)
     The index of the front, starting at 1. Delegated to :func:`moocore.pareto_rank`
     (0-based; we add 1), which is ``O(N log N)`` for ``M = 2`` and peels one front at a time
@@ -245,12 +246,18 @@ class BlockRanker:
 
     Args:
         max_bytes: memory bound of the bitset work arrays (the columns are processed in chunks).
+        small_n: populations of at most this many individuals compare all pairs directly, one
+            ``(N, N)`` boolean array per objective (faster than the bitsets for island-sized N);
+            0 always uses the bitsets.
     """
 
-    def __init__(self, max_bytes: int = 1 << 21) -> None:
+    def __init__(self, max_bytes: int = 1 << 21, small_n: int = 64) -> None:
         if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes < 1024:
             raise ValueError(f"max_bytes must be an integer >= 1024; got {max_bytes!r}")
+        if isinstance(small_n, bool) or not isinstance(small_n, int) or not 0 <= small_n <= 4096:
+            raise ValueError(f"small_n must be an integer in [0, 4096]; got {small_n!r}")
         self.max_bytes = max_bytes
+        self.small_n = small_n
 
     def __call__(self, objectives: np.ndarray) -> np.ndarray:
         f = _as_objectives(objectives)
@@ -261,6 +268,16 @@ class BlockRanker:
             if good.shape[1] == 1:
                 col = good[:, 0]
                 dominators = np.searchsorted(np.sort(col), col, side="left")
+            elif n_good <= self.small_n:
+                # [j, i]: f_j <= f_i everywhere and f_j < f_i somewhere (a loop over objectives)
+                col = good[:, 0]
+                weakly = col[:, None] <= col[None, :]
+                strictly = col[:, None] < col[None, :]
+                for k in range(1, good.shape[1]):
+                    col = good[:, k]
+                    weakly &= col[:, None] <= col[None, :]
+                    strictly |= col[:, None] < col[None, :]
+                dominators = np.count_nonzero(weakly & strictly, axis=0)
             else:
                 dominators = _weak_dominator_counts(good, self.max_bytes) - _duplicate_counts(good)
             out[~bad] = 1.0 + dominators

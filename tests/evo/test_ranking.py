@@ -93,8 +93,9 @@ def test_ranker_matches_brute_force_with_ties_duplicates_nan(method, f):
 @settings(max_examples=60, deadline=None)
 @given(f=objective_sets)
 def test_block_bitset_chunking_matches_brute_force(f):
-    # the smallest memory bound forces one 64-column chunk at a time
-    np.testing.assert_array_equal(BlockRanker(max_bytes=1024)(f), ref_block(f))
+    # bitsets even for tiny N; the smallest memory bound forces one 64-column chunk at a time
+    np.testing.assert_array_equal(BlockRanker(small_n=0)(f), ref_block(f))
+    np.testing.assert_array_equal(BlockRanker(max_bytes=1024, small_n=0)(f), ref_block(f))
 
 
 @pytest.mark.parametrize("method", sorted(REFERENCES))
@@ -105,8 +106,14 @@ def test_ranker_matches_brute_force_larger_continuous(method, m):
     f[rng.integers(0, 300, 40)] = f[rng.integers(0, 300, 40)]  # duplicate rows
     f[:, 0] = np.round(f[:, 0], 1)  # ties in one column
     f[rng.integers(0, 300, 7), rng.integers(0, m, 7)] = np.nan
-    ranker = BlockRanker(max_bytes=1024) if method == "block" else get_ranker(method)
-    np.testing.assert_array_equal(ranker(f), REFERENCES[method](f))
+    np.testing.assert_array_equal(rank(f, method), REFERENCES[method](f))
+    if method == "block":
+        for ranker in (
+            BlockRanker(max_bytes=1024),
+            BlockRanker(small_n=0),
+            BlockRanker(small_n=300),
+        ):
+            np.testing.assert_array_equal(ranker(f), REFERENCES[method](f))
 
 
 @pytest.mark.parametrize("method", ["block", "slice", "quantity", "weighted-sum"])
@@ -246,6 +253,8 @@ def test_bad_ranker_parameters():
         get_ranker("quantity", weights=[1.0])
     with pytest.raises(ValueError, match="max_bytes must be an integer >= 1024"):
         get_ranker("block", max_bytes=10)
+    with pytest.raises(ValueError, match=r"small_n must be an integer in \[0, 4096\]; got -1"):
+        get_ranker("block", small_n=-1)
 
 
 def test_linear_ranking_wrong_shape():
