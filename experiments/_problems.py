@@ -22,7 +22,7 @@ import numpy as np
 __all__ = ["PROBLEM_NAMES", "make_problem", "score", "score_name", "true_hypervolume"]
 
 #: Problem names accepted by ``--problem`` (the benchmarks come from problems.benchmarks).
-PROBLEM_NAMES = ("quadrotor", "zdt1", "zdt2", "zdt3", "dtlz2", "deceptive")
+PROBLEM_NAMES = ("quadrotor", "zdt1", "zdt2", "zdt3", "dtlz2", "deceptive-trap")
 
 _HV_FLOOR = 1e-12
 _TRUE_HV_CACHE: dict[str, float] = {}

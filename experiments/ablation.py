@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments._cli import UserError, positive_int, run_main
+from experiments._cli import ArgumentParser, UserError, positive_float, positive_int, run_main
 from experiments._parallel import map_tasks
 from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
 from experiments._results import atomic_write_parquet, atomic_write_text
@@ -96,8 +96,19 @@ def _iqr_text(values: np.ndarray) -> str:
     v = values[~np.isnan(values)]
     if v.size == 0:
         return "n/a"
-    q1, med, q3 = np.percentile(v, [25, 50, 75])
+    q1, med, q3 = _percentiles(v, [25, 50, 75])
     return f"{_fmt(med)} [{_fmt(q1)}, {_fmt(q3)}]"
+
+
+def _percentiles(values: np.ndarray, q) -> np.ndarray:
+    """Linear-interpolation percentiles that treat +-inf as values (any interpolation touching
+    an infinite sample is infinite), e.g. "never reached the target"."""
+    big = np.finfo(float).max / 8
+    finite = np.where(np.isinf(values), np.sign(values) * big, values)
+    out = np.percentile(finite, q)
+    infinite = np.abs(out) >= big * 1e-9
+    out[infinite] = np.sign(out[infinite]) * np.inf
+    return out
 
 
 def _fmt(x: float) -> str:
@@ -201,7 +212,7 @@ def _plots(conv, out: Path, rankers: Sequence[str]) -> list[Path]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="python -m experiments.ablation",
         description="Ranker ablation: rankers x problems x seeds with the nemes2016 preset.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
@@ -222,7 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="RANKER",
         help=f"rankers, from {list(RANKER_NAMES)}",
     )
-    p.add_argument("--dt", type=float, default=0.01, help="sample time of the quadrotor data, s")
+    p.add_argument(
+        "--dt", type=positive_float, default=0.01, help="sample time of the quadrotor data, s"
+    )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
     p.add_argument(
         "--backend",
@@ -245,8 +258,6 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.rankers:
         if name not in RANKER_NAMES:
             raise UserError(f"--rankers: unknown ranker {name!r}; valid: {list(RANKER_NAMES)}")
-    if not args.dt > 0:
-        raise UserError(f"--dt must be a positive number of seconds; got {args.dt}")
     rankers = list(dict.fromkeys(args.rankers))
     if BASELINE not in rankers:
         rankers.append(BASELINE)

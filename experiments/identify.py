@@ -20,7 +20,15 @@ from typing import Any
 
 import numpy as np
 
-from experiments._cli import UserError, existing_file, non_negative_int, positive_int, run_main
+from experiments._cli import (
+    ArgumentParser,
+    UserError,
+    existing_file,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    run_main,
+)
 from experiments._results import atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
@@ -39,7 +47,7 @@ PAPER_RESULTS = {
 def build_parser() -> argparse.ArgumentParser:
     from evo.backends.cli import add_backend_arguments
 
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="python -m experiments.identify",
         description=(
             "One fuzzy-genetic identification run of the quadrotor inertia matrix. Defaults "
@@ -57,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--dt",
-        type=float,
+        type=positive_float,
         default=0.01,
         help="sample time of the default paper data, s (ignored with --data)",
     )
@@ -153,15 +161,13 @@ def _errors(model, arrays) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from evo.backends.cli import backend_from_args
-    from problems.quadrotor.identify import fit_model
     from problems.quadrotor.problem import QuadrotorProblem
 
     import evo
+    from evo.backends.cli import backend_from_args
     from problems.quadrotor.data import dataset_arrays, load_dataset, simulate_dataset
+    from problems.quadrotor.identify import fit_model
 
-    if not args.dt > 0:
-        raise UserError(f"--dt must be a positive number of seconds; got {args.dt}")
     config, term_cfg = _load_config(args)
     termination = _termination(args, term_cfg)
     if args.data is not None:

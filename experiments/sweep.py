@@ -28,6 +28,7 @@ import math
 import os
 import re
 import time
+import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -35,7 +36,14 @@ from typing import Any
 
 import numpy as np
 
-from experiments._cli import UserError, non_negative_int, positive_int, run_main
+from experiments._cli import (
+    ArgumentParser,
+    UserError,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    run_main,
+)
 from experiments._parallel import map_tasks
 from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
 from experiments._results import atomic_write_json, atomic_write_parquet, atomic_write_text
@@ -104,15 +112,25 @@ def make_storage(storage: str):
     from optuna.storages.journal import JournalFileBackend
 
     if _is_url(storage):
-        try:
-            return optuna.storages.RDBStorage(
-                storage, engine_kwargs={"pool_pre_ping": True}, heartbeat_interval=None
-            )
-        except Exception as exc:  # noqa: BLE001 - turn driver errors into one line
-            raise UserError(
-                f"--storage {redact_url(storage)}: cannot open the storage "
-                f"({type(exc).__name__}: {redact_url(str(exc)).splitlines()[0]})"
-            ) from None
+        # Several workers may create the schema of a fresh database at the same moment; the loser
+        # of that race sees a duplicate-key error, and simply retries against the finished schema.
+        for attempt in range(6):
+            try:
+                return optuna.storages.RDBStorage(
+                    storage, engine_kwargs={"pool_pre_ping": True}, heartbeat_interval=None
+                )
+            except Exception as exc:  # noqa: BLE001 - turn driver errors into one line
+                text = f"{type(exc).__name__} {exc}"
+                racing = any(
+                    k in text for k in ("duplicate key", "already exists", "IntegrityError")
+                )
+                if attempt < 5 and racing:
+                    time.sleep(0.2 * (attempt + 1))
+                    continue
+                raise UserError(
+                    f"--storage {redact_url(storage)}: cannot open the storage "
+                    f"({type(exc).__name__}: {redact_url(str(exc)).splitlines()[0]})"
+                ) from None
     path = Path(storage)
     path.parent.mkdir(parents=True, exist_ok=True)
     return JournalStorage(JournalFileBackend(str(path)))
@@ -421,9 +439,11 @@ def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
     importances: dict[str, float] = {}
     if len(complete) >= 3 and not settings.multi_objective:
         try:
-            importances = optuna.importance.get_param_importances(
-                study, evaluator=optuna.importance.PedAnovaImportanceEvaluator()
-            )
+            with warnings.catch_warnings():  # "importances will be equal" on tiny studies
+                warnings.simplefilter("ignore", UserWarning)
+                importances = optuna.importance.get_param_importances(
+                    study, evaluator=optuna.importance.PedAnovaImportanceEvaluator()
+                )
         except Exception as exc:  # noqa: BLE001 - importances are optional; say why they are missing
             best["importances_error"] = f"{type(exc).__name__}: {exc}"
     lines = ["parameter,importance"] + [f"{k},{v:.6g}" for k, v in importances.items()]
@@ -474,7 +494,7 @@ def _save_fig(fig, path: Path) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="python -m experiments.sweep",
         description=(
             "Optuna study over the GA's hyperparameters. Each trial runs the GA for each GA seed "
@@ -521,7 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-prune", action="store_true", help="do not prune trials")
     p.add_argument(
         "--dt",
-        type=float,
+        type=positive_float,
         default=0.01,
         help="sample time of the paper data for the quadrotor problem, s",
     )
@@ -553,8 +573,6 @@ def main(argv: list[str] | None = None) -> int:
     storage = args.storage or str((out_dir / "journal.log").resolve())
     if not _is_url(storage):
         storage = str(Path(storage).resolve())
-    if not (args.dt > 0 and math.isfinite(args.dt)):
-        raise UserError(f"--dt must be a positive number of seconds; got {args.dt}")
     options = {"dt": args.dt} if args.problem == "quadrotor" else {}
     settings = SweepSettings(
         study_name=study_name,

@@ -10,8 +10,22 @@ from experiments import ablation
 
 
 def test_ablation_writes_tables_and_plots(tmp_path):
-    args = ["--problems", "zdt1", "deceptive", "--rankers", "block", "quantity", "--seeds", "3",
-            "--generations", "3", "--backend", "serial", "--out", str(tmp_path)]
+    args = [
+        "--problems",
+        "zdt1",
+        "deceptive-trap",
+        "--rankers",
+        "block",
+        "quantity",
+        "--seeds",
+        "3",
+        "--generations",
+        "3",
+        "--backend",
+        "serial",
+        "--out",
+        str(tmp_path),
+    ]
     assert ablation.main(args) == 0
     runs = pd.read_parquet(tmp_path / "ablation.parquet")
     assert len(runs) == 2 * 2 * 3
@@ -19,14 +33,14 @@ def test_ablation_writes_tables_and_plots(tmp_path):
     assert (runs["generations"] == 3).all()
     table = pd.read_csv(tmp_path / "ablation.csv")
     assert {"problem", "metric", "block", "quantity", "p_block"} <= set(table.columns)
-    assert set(table["problem"]) == {"zdt1", "deceptive"}
+    assert set(table["problem"]) == {"zdt1", "deceptive-trap"}
     p = table["p_block"].dropna()
     assert len(p) and ((p >= 0) & (p <= 1)).all()
     md = (tmp_path / "ablation.md").read_text()
     assert "| problem | metric |" in md and "Mann-Whitney" in md
     conv = pd.read_parquet(tmp_path / "convergence.parquet")
     assert set(conv["generation"]) == {0, 1, 2, 3}
-    for problem in ("zdt1", "deceptive"):
+    for problem in ("zdt1", "deceptive-trap"):
         assert (tmp_path / f"convergence_{problem}.png").stat().st_size > 1000
     # same seed, same run
     again = ablation.run_cell("zdt1", "block", 0, 3, 0.01)

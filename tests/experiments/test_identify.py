@@ -36,28 +36,61 @@ def files(tmp_path_factory):
 
 def _args(files: Path, out: Path, generations: int, *extra: str) -> list[str]:
     return [
-        "--dt", "0.05", "--config", str(files / "tiny.toml"), "--generations", str(generations),
-        "--max-nfev", "3", "--backend", "serial", "--no-progress", "--out", str(out), *extra,
+        "--dt",
+        "0.05",
+        "--config",
+        str(files / "tiny.toml"),
+        "--generations",
+        str(generations),
+        "--max-nfev",
+        "3",
+        "--backend",
+        "serial",
+        "--no-progress",
+        "--out",
+        str(out),
+        *extra,
     ]
 
 
 def _run(args):
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
-    return subprocess.run([sys.executable, "-m", "experiments.identify", *args], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.identify", *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_identify_writes_every_promised_output(files, tmp_path, capsys):
     out = tmp_path / "run"
-    assert identify.main(_args(files, out, 2, "--validate", str(files / "validation.parquet"),
-                               "--plot")) == 0
+    assert (
+        identify.main(
+            _args(files, out, 2, "--validate", str(files / "validation.parquet"), "--plot")
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "Nemes (2016)" in printed and "mean square error" in printed
 
     s = json.loads((out / "summary.json").read_text())
-    for key in ("mse", "max_abs_error", "condition_number", "validation_mse",
-                "validation_max_abs_error", "generations", "evaluations", "cache_hits",
-                "wall_seconds", "seed", "config", "population_digest"):
+    for key in (
+        "mse",
+        "max_abs_error",
+        "condition_number",
+        "validation_mse",
+        "validation_max_abs_error",
+        "generations",
+        "evaluations",
+        "cache_hits",
+        "wall_seconds",
+        "seed",
+        "config",
+        "population_digest",
+    ):
         assert key in s, key
     assert s["generations"] == 2 and s["config"]["islands"] == 2
     assert len(s["population_digest"]) == 64

@@ -23,7 +23,11 @@ def _run(args, **kw):
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
     return subprocess.run(
         [sys.executable, "-m", "experiments.sweep", *args],
-        cwd=kw.get("cwd", ROOT), env=env, capture_output=True, text=True, timeout=300,
+        cwd=kw.get("cwd", ROOT),
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
 
 
@@ -55,8 +59,22 @@ def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path):
     assert (study_dir / "importances.csv").read_text().startswith("parameter,importance")
 
     # the same command again adds trials to the same study
-    assert sweep.main([*args[:-6], "--trials", "2", "--backend", "serial", "--workers", "1",
-                       "--out", str(tmp_path)]) == 0
+    assert (
+        sweep.main(
+            [
+                *args[:-6],
+                "--trials",
+                "2",
+                "--backend",
+                "serial",
+                "--workers",
+                "1",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     trials = pd.read_parquet(study_dir / "trials.parquet")
     assert list(trials["number"]) == [0, 1, 2, 3, 4]
     params = trials.filter(like="params_").astype(str).agg("|".join, axis=1)
@@ -64,7 +82,7 @@ def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path):
 
 
 def test_trial_values_are_mean_scores_with_per_generation_reports(tmp_path):
-    settings = _settings(tmp_path, ga_seeds=(0, 1))
+    settings = _settings(tmp_path, ga_seeds=(0, 1), budget=10**6)
     study = sweep.run_sweep(settings, trials=2, workers=1, backend="serial")
     for t in study.trials:
         assert t.state == optuna.trial.TrialState.COMPLETE
@@ -139,8 +157,20 @@ def test_bad_flags_exit_2_with_one_line(tmp_path, args, needle):
 
 
 def test_changed_settings_on_an_existing_study_is_a_user_error(tmp_path):
-    common = ["--problem", "zdt1", "--ga-seeds", "1", "--trials", "1", "--backend", "serial",
-              "--workers", "1", "--out", str(tmp_path)]
+    common = [
+        "--problem",
+        "zdt1",
+        "--ga-seeds",
+        "1",
+        "--trials",
+        "1",
+        "--backend",
+        "serial",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path),
+    ]
     proc = _run([*common, "--generations", "2", "--budget", "200"])
     assert proc.returncode == 0, proc.stderr
     proc = _run([*common, "--generations", "3", "--budget", "200"])

@@ -17,17 +17,41 @@ def test_two_processes_share_a_postgresql_study(tmp_path, postgres_url):
     name = f"pg-{uuid.uuid4().hex[:8]}"
     env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
     cmd = [
-        sys.executable, "-m", "experiments.sweep", "--problem", "zdt1", "--generations", "3",
-        "--budget", "400", "--ga-seeds", "1", "--trials", "3", "--backend", "serial",
-        "--workers", "1", "--storage", postgres_url, "--study-name", name,
+        sys.executable,
+        "-m",
+        "experiments.sweep",
+        "--problem",
+        "zdt1",
+        "--generations",
+        "3",
+        "--budget",
+        "400",
+        "--ga-seeds",
+        "1",
+        "--trials",
+        "3",
+        "--backend",
+        "serial",
+        "--workers",
+        "1",
+        "--storage",
+        postgres_url,
+        "--study-name",
+        name,
     ]
     procs = [
-        subprocess.Popen([*cmd, "--out", str(tmp_path / f"w{k}")], cwd=ROOT, env=env,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        subprocess.Popen(
+            [*cmd, "--out", str(tmp_path / f"w{k}")],
+            cwd=ROOT,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         for k in range(2)
     ]
     outs = [p.communicate(timeout=300) for p in procs]
-    for p, (out, err) in zip(procs, outs, strict=True):
+    for p, (_out, err) in zip(procs, outs, strict=True):
         assert p.returncode == 0, err
     study = optuna.load_study(study_name=name, storage=postgres_url)
     assert len(study.trials) == 6
