@@ -14,13 +14,14 @@ lower is better (Nemes 2016, section 7; notes ``quadrotor-identification.md`` se
 ``"slice"`` (non-dominated sorting, Goldberg 1989 / Srinivas and Deb 1994)
     The index of the front, starting at 1. Delegated to :func:`moocore.pareto_rank`
     (0-based; we add 1), which is ``O(N log N)`` for ``M = 2`` and peels one front at a time
-    (``O(N^2 log^{M-2} N)``) for ``M >= 3``.
+    (``O(N^2 log^{M-2} N)``) for ``M >= 3``. Objectives holding ``+-inf`` are passed to moocore
+    as dense per-objective ranks (same fronts), as moocore 0.3.2 crashes on ``-inf``.
 ``"quantity"`` (quantity dominance, the MMNGA of Nemes 2016)
     ``rank_i = -sum_j m_ij`` with ``m_ij`` = (#objectives where i is better than j) - (#objectives
     where i is worse). The sum separates per objective: for objective m it equals
     ``#{j: f_jm > f_im} - #{j: f_jm < f_im}``, which one argsort of the column and its tie
-    groups give in ``O(N log N)``; total ``O(M N log N)``. No offset is added: the returned
-    value is exactly minus the score, in ``[-M (N-1), M (N-1)]``.
+    groups give in ``O(N log N)``; total ``O(M N log N)``. No offset is added (apart from the
+    NaN shift below): the returned value is exactly minus the score, in ``[-M (N-1), M (N-1)]``.
 ``"weighted-sum"``
     A scalar baseline: ``rank_i = sum_m w_m f_im`` (weights default to equal, ``1/M``). A row
     whose sum is undefined (``inf - inf``, ``0 * inf``) counts as failed, like a NaN row.
@@ -123,7 +124,13 @@ def rank(objectives: np.ndarray, method: str = "quantity", **params) -> np.ndarr
 
 
 def _as_objectives(objectives: np.ndarray) -> np.ndarray:
-    arr = np.asarray(objectives, dtype=np.float64)
+    try:
+        arr = np.asarray(objectives, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"objectives must be a numeric array of shape (n_individuals, n_objectives); got "
+            f"{type(objectives).__name__}"
+        ) from None
     if arr.ndim != 2 or arr.shape[1] < 1:
         raise ValueError(
             f"objectives must have shape (n_individuals, n_objectives) with n_objectives >= 1; "

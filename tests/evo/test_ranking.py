@@ -280,3 +280,8 @@ def test_infinite_objectives_rank_like_huge_finite_ones(method, m):
     np.testing.assert_array_equal(rank(f, method), REFERENCES[method](f))
     expected = ~_dominates(f).any(axis=0)
     np.testing.assert_array_equal(non_dominated(f), expected)
+
+
+def test_non_numeric_objectives():
+    with pytest.raises(ValueError, match="objectives must be a numeric array"):
+        rank([["a", "b"]], "quantity")
