@@ -9,9 +9,10 @@ quantity dominance at N = 1e6 against one ``numpy.argsort`` of the ``(N, M)`` ob
 issue 4: slice and quantity within 2x of ``pareto_rank`` and block within 10x at N = 1e4, and
 quantity at N = 1e6 within 5x of the argsort.
 
-Block ranking is ``O(M N^2 / 64)``; at N = 1e5 it takes a few seconds and is skipped unless
-``--block-large`` is given (the default run stays under a minute). Every time is the best of
-``--repeat`` runs (fewer for the largest sizes). Usage::
+Block ranking is ``O(M N^2 / 64)`` (a few seconds at N = 1e5) and pymoo's efficient sort about
+a second there; both are skipped above N = 2e5 unless ``--block-large`` / ``--pymoo-large`` is
+given, so the default run stays well under a minute. Every time is the best of ``--repeat``
+runs (one run above N = 1e4). Usage::
 
     python benchmarks/bench_ranking.py [--sizes 1000 10000 100000] [--block-large] [--ties]
 """
@@ -27,14 +28,22 @@ import numpy as np
 
 from evo.ranking import rank
 
+#: above this N, block ranking and pymoo's ENS run only when asked for (they are superlinear)
+LARGE = 200_000
 
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    """Smallest wall time of ``repeat`` calls, in seconds."""
-    best = np.inf
+
+def interleaved_best(candidates: dict[str, Callable[[], object]], repeat: int) -> dict[str, float]:
+    """Smallest wall time (s) of each candidate over ``repeat`` rounds.
+
+    Each round calls every candidate once, in turn, so a change of machine load during the run
+    affects all of them alike and the ratios stay fair.
+    """
+    best = dict.fromkeys(candidates, np.inf)
     for _ in range(max(1, repeat)):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
+        for name, fn in candidates.items():
+            t0 = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - t0)
     return best
 
 
@@ -60,9 +69,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[1_000, 10_000, 100_000])
     parser.add_argument("--objectives", type=int, default=3)
-    parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--block-large", action="store_true", help="also time block at N > 3e4")
-    parser.add_argument("--pymoo-large", action="store_true", help="also time pymoo ENS at N > 3e4")
+    parser.add_argument("--repeat", type=int, default=7)
+    parser.add_argument("--block-large", action="store_true", help="also time block at N > 2e5")
+    parser.add_argument("--pymoo-large", action="store_true", help="also time pymoo ENS at N > 2e5")
     parser.add_argument(
         "--million", type=int, default=1_000_000, help="N of the argsort test (0: skip)"
     )
@@ -85,39 +94,48 @@ def main(argv: list[str] | None = None) -> int:
         f = rng.random((n, m))
         if args.ties:
             f = np.round(f, 2)
-        repeat = args.repeat if n <= 10_000 else max(1, args.repeat // 3)
+        repeat = args.repeat if n <= 10_000 else 1
         # correctness check: slice ranks are moocore's fronts + 1
         if not np.array_equal(rank(f, "slice"), moocore.pareto_rank(f) + 1.0):
             raise RuntimeError("slice ranks disagree with moocore.pareto_rank")
-        base = best_time(lambda f=f: moocore.pareto_rank(f), repeat)
-        cells = [f"{base * 1e3:10.2f} (  1.00x)"]
+        candidates: dict[str, Callable[[], object]] = {
+            "pareto_rank": lambda f=f: moocore.pareto_rank(f)
+        }
         for name, fn in others.items():
-            if name == "pymoo ENS" and n > 30_000 and not args.pymoo_large:
-                cells.append(f"{'skipped':>20}")
-                continue
-            t = best_time(lambda f=f, fn=fn: fn(f), repeat)
-            cells.append(f"{t * 1e3:10.2f} ({t / base:6.2f}x)")
+            if not (name == "pymoo ENS" and n > LARGE and not args.pymoo_large):
+                candidates[name] = lambda f=f, fn=fn: fn(f)
         for name in rankers:
-            if name == "block" and n > 30_000 and not args.block_large:
+            if not (name == "block" and n > LARGE and not args.block_large):
+                candidates[name] = lambda f=f, name=name: rank(f, name)
+        times = interleaved_best(candidates, repeat)
+        base = times["pareto_rank"]
+        cells = []
+        for name in columns:
+            if name not in times:
                 cells.append(f"{'skipped':>20}")
                 continue
-            t = best_time(lambda f=f, name=name: rank(f, name), repeat)
-            ratios[name, n] = t / base
-            cells.append(f"{t * 1e3:10.2f} ({t / base:6.2f}x)")
+            ratios[name, n] = times[name] / base
+            cells.append(f"{times[name] * 1e3:10.2f} ({times[name] / base:6.2f}x)")
         print(f"{n:>8}  " + "  ".join(f"{c:>20}" for c in cells))
-    if any(n > 30_000 for n in args.sizes):
+    if any(n > LARGE for n in args.sizes):
         if not args.block_large:
-            print("note: block at N > 3e4 skipped (O(M N^2 / 64), seconds); pass --block-large")
+            print("note: block at N > 2e5 skipped (O(M N^2 / 64)); pass --block-large")
         if "pymoo ENS" in others and not args.pymoo_large:
-            print("note: pymoo ENS at N > 3e4 skipped (about a second at 1e5); pass --pymoo-large")
+            print("note: pymoo ENS at N > 2e5 skipped (superlinear); pass --pymoo-large")
 
     q_ratio = None
     if args.million:
         n = args.million
         f = rng.random((n, m))
-        t_arg = best_time(lambda: np.argsort(f, axis=0), 3)
-        t_col = best_time(lambda: np.argsort(f[:, 0]), 3)
-        t_q = best_time(lambda: rank(f, "quantity"), 3)
+        times = interleaved_best(
+            {
+                "argsort": lambda: np.argsort(f, axis=0),
+                "column": lambda: np.argsort(f[:, 0]),
+                "quantity": lambda: rank(f, "quantity"),
+            },
+            3,
+        )
+        t_arg, t_col, t_q = times["argsort"], times["column"], times["quantity"]
         q_ratio = t_q / t_arg
         print(
             f"\nquantity at N = {n:,}: {t_q * 1e3:.1f} ms; numpy.argsort(objectives, axis=0) "
