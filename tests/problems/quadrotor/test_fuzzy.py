@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.fuzzy import (
     TSKSystem,
@@ -30,6 +31,13 @@ PAPER_B = [
     [0.0189, 0.0193, 0.5330],
     [0.0611, 0.0762, 0.9148],
 ]
+
+
+@pytest.fixture(autouse=True)
+def _one_blas_thread():
+    """Single-threaded BLAS, as in the evaluation backends (and faster on a shared machine)."""
+    with threadpool_limits(1):
+        yield
 
 
 def _zadeh_z(x, lo, hi):

@@ -1,0 +1,167 @@
+"""The quadrotor identification as an :class:`evo.problem.Problem` (Nemes 2016, section 6).
+
+Genes are the 24 Gray-decoded 16-bit integers of the paper (``6 (K - 1)`` for ``K``
+memberships), objectives ``("mse", "max_abs_error", "log10_cond")``, all minimised; every
+genome is scored by :func:`problems.quadrotor.identify.evaluate_chromosome`, whose refined genes
+are returned for Lamarckian (or Baldwinian) write-back when ``refine`` is on. A degenerate genome
+gets :data:`~problems.quadrotor.identify.WORST_OBJECTIVES` and a reason; evaluation never raises
+for any genome in range.
+
+The instance pickles as its training arrays and options only; the regression constants are
+rebuilt lazily in each process on first use.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from evo.problem import EvaluationResult, GenomeLayout
+from problems.quadrotor.identify import (
+    GENE_BITS,
+    GENE_MAX,
+    OBJECTIVE_NAMES,
+    TrainingData,
+    evaluate_chromosome,
+)
+
+__all__ = ["QuadrotorProblem"]
+
+
+class QuadrotorProblem:
+    """Fuzzy grey-box identification of the quadrotor inertia matrix.
+
+    Args:
+        t: ``(N,)`` sample times (kept for provenance only).
+        q, dq, ddq, tau: ``(N, 3)`` training attitude, rates, accelerations and torques.
+        refine: run the variable-projection refinement in every evaluation.
+        max_nfev: residual evaluations allowed to each refinement.
+        memberships: K, memberships per partition (the paper: 5).
+        jacobian: ``"golub-pereyra"`` or ``"kaufman"`` (see :func:`evaluate_chromosome`).
+        source: description of the data (recorded by models fitted from this problem).
+    """
+
+    objective_names: tuple[str, ...] = OBJECTIVE_NAMES
+
+    def __init__(
+        self,
+        t: np.ndarray,
+        q: np.ndarray,
+        dq: np.ndarray,
+        ddq: np.ndarray,
+        tau: np.ndarray,
+        refine: bool = True,
+        max_nfev: int = 10,
+        memberships: int = 5,
+        jacobian: str = "golub-pereyra",
+        source: str | None = None,
+    ) -> None:
+        if not isinstance(refine, bool):
+            raise ValueError(f"refine must be a bool; got {refine!r}")
+        if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
+            raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
+        if jacobian not in ("golub-pereyra", "kaufman"):
+            raise ValueError(f"jacobian must be 'golub-pereyra' or 'kaufman'; got {jacobian!r}")
+        self.t = np.ascontiguousarray(t, dtype=np.float64)
+        self.q = np.ascontiguousarray(q, dtype=np.float64)
+        self.dq = np.ascontiguousarray(dq, dtype=np.float64)
+        self.ddq = np.ascontiguousarray(ddq, dtype=np.float64)
+        self.tau = np.ascontiguousarray(tau, dtype=np.float64)
+        if self.t.shape != (self.q.shape[0],):
+            raise ValueError(f"t must have shape ({self.q.shape[0]},) like q; got {self.t.shape}")
+        self.refine = refine
+        self.max_nfev = int(max_nfev)
+        self.memberships = int(memberships)
+        self.jacobian = jacobian
+        self.source = source
+        self._data: TrainingData | None = None
+        data = self.data  # validate now (shapes, finiteness, ranges)
+        self.layout = GenomeLayout(data.n_genes, GENE_BITS)
+
+    # ---- constructors -------------------------------------------------------------------
+
+    @classmethod
+    def from_dataset(cls, df: Any, **kwargs: Any) -> QuadrotorProblem:
+        """From a data-set table (:mod:`problems.quadrotor.data`)."""
+        from problems.quadrotor.data import dataset_arrays
+
+        return cls(*dataset_arrays(df), **kwargs)
+
+    @classmethod
+    def paper(cls, dt: float = 0.01, params: Any = None, **kwargs: Any) -> QuadrotorProblem:
+        """The paper's training data: paper trajectory, sample spacing ``dt``, paper inertias."""
+        from problems.quadrotor.data import simulate_dataset
+
+        df = simulate_dataset("paper", dt=dt, params=params)
+        kwargs.setdefault("source", f"simulate_dataset('paper', dt={dt!r}, params={params!r})")
+        return cls.from_dataset(df, **kwargs)
+
+    # ---- the Problem protocol -----------------------------------------------------------
+
+    @property
+    def data(self) -> TrainingData:
+        """The training set with its regression constants (built on first use)."""
+        if self._data is None:
+            self._data = TrainingData(
+                self.q,
+                self.dq,
+                self.ddq,
+                self.tau,
+                memberships=self.memberships,
+                source=self.source,
+            )
+        return self._data
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_data"] = None  # arrays and options only; rebuilt lazily by the worker
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        """Evaluate a batch of genomes.
+
+        Args:
+            genes: ``(B, n_genes)`` integers in [0, 65535].
+
+        Returns:
+            ``objectives`` ``(B, 3)``, refined ``genes`` ``(B, n_genes)`` (None when ``refine``
+            is off), ``reasons`` for degenerate genomes (their ``failed`` flag stays False: the
+            worst-case objectives are finite and rank them last).
+
+        Raises:
+            ValueError: if ``genes`` has the wrong shape, is not integral or is out of range.
+        """
+        arr = np.asarray(genes)
+        n = self.layout.n_genes
+        if arr.ndim != 2 or arr.shape[1] != n:
+            raise ValueError(f"genes must have shape (batch_size, {n}); got shape {arr.shape}")
+        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.integer):
+            raise ValueError(f"genes must be an integer array; got dtype {arr.dtype}")
+        if arr.size and (arr.min() < 0 or arr.max() > GENE_MAX):
+            raise ValueError(
+                f"genes must lie in [0, {GENE_MAX}]; got values in [{arr.min()}, {arr.max()}]"
+            )
+        data = self.data
+        B = arr.shape[0]
+        objectives = np.empty((B, len(self.objective_names)))
+        refined = np.empty((B, n), dtype=np.int64) if self.refine else None
+        reasons: list[str] = []
+        for b in range(B):
+            ev = evaluate_chromosome(
+                arr[b], data, refine=self.refine, max_nfev=self.max_nfev, jacobian=self.jacobian
+            )
+            objectives[b] = ev.objectives
+            if refined is not None:
+                refined[b] = ev.genes
+            reasons.append(ev.reason)
+        return EvaluationResult(objectives=objectives, genes=refined, reasons=reasons)
+
+    def __repr__(self) -> str:
+        return (
+            f"QuadrotorProblem(n_samples={self.q.shape[0]}, memberships={self.memberships}, "
+            f"refine={self.refine}, max_nfev={self.max_nfev}, jacobian={self.jacobian!r})"
+        )
