@@ -198,49 +198,74 @@ def _duplicate_counts(f: np.ndarray) -> np.ndarray:
 
 
 def _weak_dominator_counts(f: np.ndarray, max_bytes: int = 1 << 21) -> np.ndarray:
-    """``#{j : f_j <= f_i in every objective}`` (including i) with packed bitsets, O(M N^2 / 64)."""
+    """``#{j : f_j <= f_i in every objective}`` (including i) with packed bitsets, O(M N^2 / 64).
+
+    Individuals are relabelled by their sorted position in objective 0, so that
+    ``{j : f_j0 <= f_i0}`` is the index prefix ``[0, last0_i]`` (``last0_i`` the end of i's tie
+    group): objective 0 needs no bitset, and a column chunk only concerns the rows whose prefix
+    reaches it (about half of them on average). Each other objective k gives, for every
+    sorted position p, the set of chunk members at positions ``<= p`` (one cumulative OR of
+    one-hot words), read at i's last tied position and ANDed in.
+    """
     n, m = f.shape
-    # last sorted position of i's tie group, per objective: prefix [0, pos] = {j : f_jm <= f_im}
-    orders = np.empty((m, n), dtype=np.int64)
-    pos_last = np.empty((m, n), dtype=np.int64)
-    for k in range(m):
-        order = np.argsort(f[:, k], kind="stable")
-        _, last = _tie_bounds(f[order, k])
-        orders[k] = order
-        pos_last[k, order] = last
+    order0 = np.argsort(f[:, 0], kind="stable")
+    g = f[order0]
+    _, last0 = _tie_bounds(g[:, 0])
+    orders = np.empty((m - 1, n), dtype=np.int64)
+    pos_last = np.empty((m - 1, n), dtype=np.int64)
+    for k in range(1, m):  # a loop over objectives
+        order = np.argsort(g[:, k], kind="stable")
+        _, last = _tie_bounds(g[order, k])
+        orders[k - 1] = order
+        pos_last[k - 1, order] = last
     # column chunks of ``chunk_words`` 64-bit words; three (n, chunk_words) buffers are reused
     words_total = -(-n // 64)
     chunk_words = max(1, min(words_total, max_bytes // (3 * 8 * n)))
+    chunk_cols = 64 * chunk_words
+    n_chunks = -(-words_total // chunk_words)
     onehot = np.empty((n, chunk_words), dtype=np.uint64)
     gathered = np.empty_like(onehot)
     acc = np.empty_like(onehot)
     counts = np.zeros(n, dtype=np.int64)
     one = np.uint64(1)
-    chunk_cols = 64 * chunk_words
+    all_ones = np.uint64(0xFFFFFFFFFFFFFFFF)
+    word_index = np.arange(chunk_words)
     # per objective: sorted positions grouped by the column chunk of the individual there
     groups = []
-    for k in range(m):
+    for k in range(m - 1):
         chunk_of = orders[k] // chunk_cols
         by_chunk = np.argsort(chunk_of, kind="stable")
-        bounds = np.searchsorted(chunk_of[by_chunk], np.arange(-(-words_total // chunk_words) + 1))
+        bounds = np.searchsorted(chunk_of[by_chunk], np.arange(n_chunks + 1))
         groups.append((by_chunk, bounds))
-    for ci, w0 in enumerate(range(0, words_total, chunk_words)):
+    for ci in range(n_chunks):
+        w0 = ci * chunk_words
         w = min(chunk_words, words_total - w0)
         c0 = 64 * w0
-        for k in range(m):
+        c_last = min(c0 + 64 * w, n) - 1
+        r0 = int(np.searchsorted(last0, c0, side="left"))  # rows whose prefix reaches the chunk
+        a = acc[r0:, :w]
+        # objective 0: chunk columns [c0, min(last0_i, c_last)] as a bit range
+        local = np.minimum(last0[r0:], c_last) - c0
+        top_word = local >> 6
+        top_bits = all_ones >> (np.uint64(63) - (local & 63).astype(np.uint64))
+        before = word_index[:w] < top_word[:, None]
+        a[:] = np.where(before, all_ones, np.uint64(0))
+        a[np.arange(n - r0), top_word] = top_bits
+        for k in range(m - 1):
             by_chunk, bounds = groups[k]
             rows = by_chunk[bounds[ci] : bounds[ci + 1]]
-            local = orders[k][rows] - c0
+            local_k = orders[k][rows] - c0
             buf = onehot[:, :w]
             buf.fill(0)
-            buf[rows, local >> 6] = one << (local & 63).astype(np.uint64)
+            buf[rows, local_k >> 6] = one << (local_k & 63).astype(np.uint64)
             np.bitwise_or.accumulate(buf, axis=0, out=buf)
-            target = acc[:, :w] if k == 0 else gathered[:, :w]
-            np.take(buf, pos_last[k], axis=0, out=target)
-            if k:
-                np.bitwise_and(acc[:, :w], target, out=acc[:, :w])
-        counts += np.bitwise_count(acc[:, :w]).sum(axis=1, dtype=np.int64)
-    return counts
+            target = gathered[r0:, :w]
+            np.take(buf, pos_last[k, r0:], axis=0, out=target)
+            np.bitwise_and(a, target, out=a)
+        counts[r0:] += np.bitwise_count(a).sum(axis=1, dtype=np.int64)
+    out = np.empty(n, dtype=np.int64)
+    out[order0] = counts
+    return out
 
 
 # ----------------------------------------------------------------------------------------------
