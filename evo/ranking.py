@@ -6,8 +6,9 @@ lower is better (Nemes 2016, section 7; notes ``quadrotor-identification.md`` se
 ``"block"`` (Fonseca and Fleming 1993)
     ``rank_i = 1 + #{j : j dominates i}``. Computed with packed bitsets: for every objective the
     set ``{j : f_jm <= f_im}`` is a prefix of that objective's sort order, so all N prefix sets are
-    one cumulative OR over one-hot 64-bit words; the AND over objectives, minus the exact
-    duplicates of i, counts the dominators. Time ``O(M N^2 / 64)`` word operations (plus
+    one cumulative OR over one-hot 64-bit words (for the first objective, after relabelling the
+    individuals by their order in it, simply an index range); the AND over objectives, minus the
+    exact duplicates of i, counts the dominators. Time ``O(M N^2 / 64)`` word operations (plus
     ``O(M N log N)`` sorting), memory bounded by processing the columns in chunks
     (``O(N * chunk / 8)`` bytes). A single objective uses an ``O(N log N)`` sort, and small
     populations (``N <= small_n``, default 64) a direct ``(N, N)`` comparison per objective.
