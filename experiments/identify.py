@@ -161,12 +161,10 @@ def _errors(model, arrays) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    from problems.quadrotor.problem import QuadrotorProblem
-
-    import evo
     from evo.backends.cli import backend_from_args
     from problems.quadrotor.data import dataset_arrays, load_dataset, simulate_dataset
     from problems.quadrotor.identify import fit_model
+    from problems.quadrotor.problem import QuadrotorProblem
 
     config, term_cfg = _load_config(args)
     termination = _termination(args, term_cfg)
@@ -205,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     start = time.perf_counter()
     try:
-        result = evo.run(
+        result = _run(
             problem,
             config,
             termination,
@@ -235,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
         "genes": front_genes[best].tolist(),
         "python": platform.python_version(),
     }
-    model = fit_model(front_genes[best], train, refine=False, provenance=provenance)
+    model = fit_model(front_genes[best], problem.data, refine=False, provenance=provenance)
     model.save(out / "model.json")
 
     train_mse, train_max = _errors(model, dataset_arrays(train))
@@ -284,6 +282,17 @@ def main(argv: list[str] | None = None) -> int:
         f"{', figures' if args.plot else ''})"
     )
     return 0
+
+
+def _run(*args, **kwargs):
+    """``evo.run``, with a checkpoint from another run reported as a user error."""
+    import evo
+    from evo.engine import CheckpointMismatchError
+
+    try:
+        return evo.run(*args, **kwargs)
+    except CheckpointMismatchError as exc:
+        raise UserError(f"--resume: the checkpoint is from a different run: {exc}") from None
 
 
 def _front_table(genes: np.ndarray, objectives: np.ndarray, names: list[str]):
