@@ -285,3 +285,16 @@ def test_infinite_objectives_rank_like_huge_finite_ones(method, m):
 def test_non_numeric_objectives():
     with pytest.raises(ValueError, match="objectives must be a numeric array"):
         rank([["a", "b"]], "quantity")
+
+
+@settings(max_examples=60, deadline=None)
+@given(f=objective_sets, data=st.data())
+def test_weighted_sum_matches_explicit_sum(f, data):
+    m = f.shape[1]
+    w = data.draw(st.lists(st.floats(0.0, 3.0), min_size=m, max_size=m))
+    got = rank(f, "weighted-sum", weights=w)
+    bad = np.isnan(f).any(axis=1)
+    expected = np.array([sum(wk * v for wk, v in zip(w, row, strict=True)) for row in f[~bad]])
+    np.testing.assert_allclose(got[~bad], expected, rtol=1e-12, atol=1e-12)
+    if bad.any() and (~bad).any():
+        assert got[bad].min() > got[~bad].max()

@@ -77,6 +77,9 @@ def test_sus_ceil_frequency_is_the_fractional_part():
     for i in range(7):
         p = stats.binomtest(int(ceil_hits[i]), draws, frac[i]).pvalue
         assert p > 1e-3 / 7, (i, ceil_hits[i] / draws, frac[i])
+    # chi-square of the total copies against draws * e_i (conservative: SUS is less variable
+    # than the multinomial the test assumes, so a bias is what would make it fail)
+    assert stats.chisquare(counts.sum(axis=0), draws * e).pvalue > 1e-3
     # and the mean number of copies is the expected number (within 4 standard errors)
     se = counts.std(axis=0) / math.sqrt(draws) + 1e-12
     assert np.all(np.abs(counts.mean(axis=0) - e) < 4 * se + 1e-9)
