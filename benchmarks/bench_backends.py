@@ -8,6 +8,9 @@ show the per-evaluation (and per-task) overhead of each backend.
 
 Pool and cluster start-up are not timed (they happen once per run); each backend evaluates a
 small warm-up batch first so that worker imports and problem transfer are not timed either.
+All backends are started together and timed round-robin (best of ``--repeats``), so a change
+in the machine's load during the run affects every backend alike; the Ray backends share one
+private local Ray and differ in how many tasks they keep in flight.
 
 Usage::
 
@@ -22,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import statistics
 import time
 
 import numpy as np
@@ -68,13 +70,12 @@ class FreeProblem:
 
 def quadrotor_problem(max_nfev: int | None):
     """The identification problem on the paper's simulated trajectory, with refinement."""
-    from problems.quadrotor.data import simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
     kw = {"refine": True}
     if max_nfev is not None:
         kw["max_nfev"] = max_nfev
-    return QuadrotorProblem.from_dataset(simulate_dataset("paper"), **kw)
+    return QuadrotorProblem.paper(**kw)
 
 
 def random_genes(layout: GenomeLayout, n: int, seed: int) -> np.ndarray:
@@ -93,28 +94,45 @@ def same(a: EvaluationResult, b: EvaluationResult) -> bool:
     )
 
 
-def time_backend(name, workers, problem, genes, repeats):
-    """(median seconds, result, n_tasks) of evaluating ``genes`` on a started, warmed backend."""
-    backend = make_backend(name, workers=workers)
-    try:
+def started_backends(workers_list, problem, warm_genes):
+    """[(name, workers, backend)]: serial, then process and Ray with each worker count, started.
+
+    The Ray backends share one private local Ray with ``max(workers_list)`` CPUs (the first Ray
+    backend starts it and shuts it down when closed last); ``workers`` is how many tasks each
+    keeps in flight.
+    """
+    out = [("serial", 1, make_backend("serial"))]
+    for name in ("process", "ray"):
+        for w in sorted(workers_list):
+            out.append((name, w, make_backend(name, workers=w)))
+    # the Ray backend with the most workers starts the shared private Ray
+    for _, w, backend in sorted(out, key=lambda b: (b[0] != "ray", -b[1])):
         backend.start(problem)
-        backend.evaluate(genes[: max(1, 2 * backend.workers)])  # warm-up: imports, problem cache
-        times, result = [], None
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            result = backend.evaluate(genes)
-            times.append(time.perf_counter() - t0)
-        n_tasks = 1 if name == "serial" else backend.workers * backend.batches_per_worker
-        return statistics.median(times), result, n_tasks
-    finally:
+        backend.evaluate(warm_genes[: max(1, 2 * w)])  # warm-up: imports, problem caches
+    return out
+
+
+def close_all(backends) -> None:
+    """Close every backend, the one that started the shared Ray last."""
+    owners = [b for b in backends if getattr(b[2], "_owns_ray", False)]
+    for _, _, backend in [b for b in backends if b not in owners] + owners:
         backend.close()
 
 
-def configurations(workers_list):
-    yield "serial", None
-    for name in ("process", "ray"):
-        for w in workers_list:
-            yield name, w
+def time_all(backends, genes, repeats):
+    """Best-of-``repeats`` seconds per backend, measured round-robin so load drifts hit all."""
+    best = [float("inf")] * len(backends)
+    results = [None] * len(backends)
+    for _ in range(repeats):
+        for i, (_, _, backend) in enumerate(backends):
+            t0 = time.perf_counter()
+            results[i] = backend.evaluate(genes)
+            best[i] = min(best[i], time.perf_counter() - t0)
+    return best, results
+
+
+def n_tasks(name: str, backend) -> int:
+    return 1 if name == "serial" else backend.workers * backend.batches_per_worker
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,36 +152,39 @@ def main(argv: list[str] | None = None) -> int:
         problem, label = quadrotor_problem(args.max_nfev), "quadrotor (refine on)"
     genes = random_genes(problem.layout, args.genomes, args.seed)
     print(
-        f"workload: {label}, {args.genomes} genomes, median of {args.repeats}; cpus={os.cpu_count()}"
+        f"workload: {label}, {args.genomes} genomes, best of {args.repeats}; cpus={os.cpu_count()}"
     )
 
-    base_t = None
-    base = None
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    backends = started_backends(args.workers, problem, genes)
+    try:
+        times, results = time_all(backends, genes, args.repeats)
+    finally:
+        close_all(backends)
     print(f"{'backend':<10}{'workers':>8}{'seconds':>10}{'ms/eval':>10}{'speed-up':>10}  identical")
-    for name, w in configurations(args.workers):
-        t, res, _ = time_backend(name, w, problem, genes, args.repeats)
-        if base is None:
-            base_t, base = t, res
-            n_failed = int(res.failed.sum())
+    for (name, w, _), t, res in zip(backends, times, results, strict=True):
         print(
-            f"{name:<10}{(w or 1):>8}{t:>10.3f}{1e3 * t / len(genes):>10.2f}"
-            f"{base_t / t:>9.2f}x  {'yes' if same(res, base) else 'NO'}"
+            f"{name:<10}{w:>8}{t:>10.3f}{1e3 * t / len(genes):>10.2f}"
+            f"{times[0] / t:>9.2f}x  {'yes' if same(res, results[0]) else 'NO'}"
         )
-    print(f"(failed evaluations in the batch: {n_failed} of {len(genes)})")
+    print(f"(failed evaluations in the batch: {int(results[0].failed.sum())} of {len(genes)})")
 
     free = FreeProblem()
     fgenes = random_genes(free.layout, args.overhead_genomes, args.seed + 1)
-    print(f"\noverhead: zero-cost problem, {args.overhead_genomes} genomes")
+    print(f"\noverhead: zero-cost problem, {args.overhead_genomes} genomes, best of {args.repeats}")
     print(f"{'backend':<10}{'workers':>8}{'ms/call':>10}{'us/eval':>10}{'ms/task':>10}")
-    base_t = None
-    for name, w in configurations(args.workers):
-        t, _, n_tasks = time_backend(name, w, free, fgenes, args.repeats)
-        base_t = t if base_t is None else base_t
-        over = t - base_t
+    backends = started_backends(args.workers, free, fgenes)
+    try:
+        times, _ = time_all(backends, fgenes, args.repeats)
+    finally:
+        close_all(backends)
+    for (name, w, backend), t in zip(backends, times, strict=True):
+        over = t - times[0]
         print(
-            f"{name:<10}{(w or 1):>8}{1e3 * t:>10.2f}{1e6 * over / len(fgenes):>10.2f}"
-            f"{1e3 * over / n_tasks:>10.2f}"
+            f"{name:<10}{w:>8}{1e3 * t:>10.2f}{1e6 * over / len(fgenes):>10.2f}"
+            f"{1e3 * over / n_tasks(name, backend):>10.2f}"
         )
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 
 
