@@ -167,3 +167,15 @@ def test_ga_run_with_progress_bar_on_processes_identical_to_serial():
     assert run.population_digest() == ref.population_digest()
     np.testing.assert_array_equal(run.objectives, ref.objectives)
     assert "4/4" in out.getvalue() and "distance=" in out.getvalue()
+
+
+def test_quadrotor_genomes_bit_identical_to_serial():
+    from problems.quadrotor.problem import QuadrotorProblem
+
+    problem = QuadrotorProblem.paper(max_nfev=2)  # refinement on: refined genes come back
+    genes = np.random.default_rng(8).integers(0, 65536, size=(5, problem.layout.n_genes))
+    expected = serial_result(problem, genes)
+    assert (expected.genes != genes).any()  # the refinement moved some genes
+    with ProcessBackend(workers=2) as backend:
+        backend.start(problem)
+        assert_identical(backend.evaluate(genes), expected)

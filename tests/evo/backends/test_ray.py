@@ -149,3 +149,15 @@ def test_ga_run_on_ray_identical_to_serial_with_one_and_two_workers(ray_session)
         np.testing.assert_array_equal(run.objectives, ref.objectives)
         np.testing.assert_array_equal(run.genes, ref.genes)
         assert (run.evaluations, run.cache_hits) == (ref.evaluations, ref.cache_hits)
+
+
+def test_quadrotor_genomes_bit_identical_to_serial(ray_session):
+    from problems.quadrotor.problem import QuadrotorProblem
+
+    problem = QuadrotorProblem.paper(max_nfev=2)  # refinement on: refined genes come back
+    genes = np.random.default_rng(8).integers(0, 65536, size=(5, problem.layout.n_genes))
+    expected = serial_result(problem, genes)
+    assert (expected.genes != genes).any()  # the refinement moved some genes
+    with RayBackend(workers=2) as backend:
+        backend.start(problem)
+        assert_identical(backend.evaluate(genes), expected)
