@@ -30,7 +30,9 @@ def hypervolume(points: np.ndarray, reference_point: np.ndarray) -> float:
     """Hypervolume of the ``(N, M)`` points (minimised) w.r.t. ``reference_point`` ``(M,)``.
 
     Only points strictly better than the reference in every objective contribute (rows with NaN
-    never do); the empty set has hypervolume 0.
+    never do); the empty set has hypervolume 0, and a contributing point with a ``-inf``
+    objective gives ``inf`` (moocore 0.3.2 crashes on ``-inf`` with three or more objectives, so
+    it is never called with one).
     """
     pts = np.asarray(points, dtype=np.float64)
     ref = np.asarray(reference_point, dtype=np.float64)
@@ -38,6 +40,8 @@ def hypervolume(points: np.ndarray, reference_point: np.ndarray) -> float:
         inside = np.all(pts < ref, axis=1)
     if not inside.any():
         return 0.0
+    if np.isneginf(pts[inside]).any():
+        return float("inf")
     return float(moocore.hypervolume(pts[inside], ref=ref))
 
 
