@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 import scipy.optimize
 
 from problems.quadrotor.fuzzy import TSKSystem, breakpoints, breakpoints_jacobian, knots
@@ -67,6 +68,7 @@ __all__ = [
     "decode_genes",
     "encode_groups",
     "uniform_genes",
+    "LinearSolution",
     "solve_linear",
     "projected_jacobian",
     "evaluate_chromosome",
@@ -220,17 +222,78 @@ def uniform_genes(n_partitions: int = 6, memberships: int = 5) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass
 class LinearSolution:
-    """Minimum-norm least-squares solution of A c = y through the thin SVD of A."""
+    """Minimum-norm least-squares solution of ``A c = y`` through ``A = Q R``, ``R = U_R S V^T``.
 
-    c: np.ndarray
-    residual: np.ndarray
-    U: np.ndarray  # (3N, rank)
-    s: np.ndarray  # (rank,)
-    Vt: np.ndarray  # (rank, n_linear)
-    log10_cond: float
-    rank: int
+    ``A`` is factored by Householder QR (``Q`` kept as reflectors, never formed) and ``R`` by
+    the SVD, so ``A = (Q U_R) S V^T`` is the thin SVD of ``A`` at about the cost of one
+    ``numpy.linalg.lstsq``. Singular values below ``rcond * s_max`` are dropped (rank).
+
+    Attributes:
+        c: ``(P,)`` minimum-norm solution.
+        residual: ``(M,)`` ``y - A c``.
+        s: ``(P,)`` all singular values of ``A``, descending.
+        rank: numerical rank.
+        log10_cond: ``log10(s_max / s_min)`` (:data:`LOG10_COND_SINGULAR` if ``s_min = 0``).
+    """
+
+    def __init__(self, A: np.ndarray, y: np.ndarray, rcond: float | None = None) -> None:
+        if not np.all(np.isfinite(A)):
+            raise ValueError("the regression matrix A has non-finite entries")
+        M, P = A.shape
+        if M < P:
+            raise ValueError(f"A must have at least as many rows as columns; got shape {A.shape}")
+        (self._qr, self._tau), _ = scipy.linalg.qr(A, mode="raw", check_finite=False)
+        R = np.triu(self._qr[:P, :P])
+        Ur, s, Vt = _svd(R)
+        if not s.size or not s[0] > 0:
+            raise ValueError("the regression matrix A is zero")
+        if rcond is None:
+            rcond = np.finfo(np.float64).eps * max(M, P)
+        rank = int(np.count_nonzero(s > rcond * s[0]))
+        self.s = s
+        self.rank = rank
+        self._Ur, self._sr, self._Vr = Ur[:, :rank], s[:rank], Vt[:rank]
+        self._P = P
+        top = self._apply_Qt(y[:, None])[:P, 0]
+        self.c = self._Vr.T @ ((self._Ur.T @ top) / self._sr)
+        self.residual = y - A @ self.c
+        smin = s[-1]
+        self.log10_cond = (
+            min(float(math.log10(s[0]) - math.log10(smin)), LOG10_COND_SINGULAR)
+            if smin > 0
+            else LOG10_COND_SINGULAR
+        )
+
+    def _apply_Qt(self, X: np.ndarray) -> np.ndarray:
+        out, _, info = scipy.linalg.lapack.dormqr(
+            "L", "T", self._qr, self._tau, X, lwork=max(1, 64 * X.shape[1])
+        )
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dormqr failed (info={info})")
+        return out
+
+    def _apply_Q(self, top: np.ndarray) -> np.ndarray:
+        X = np.zeros((self._qr.shape[0], top.shape[1]), order="F")
+        X[: self._P] = top
+        out, _, info = scipy.linalg.lapack.dormqr(
+            "L", "N", self._qr, self._tau, X, lwork=max(1, 64 * X.shape[1])
+        )
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dormqr failed (info={info})")
+        return out
+
+    def range_basis(self) -> np.ndarray:
+        """``U`` ``(M, rank)``: orthonormal basis of the numerical range of ``A``."""
+        return self._apply_Q(self._Ur)
+
+    def projected_jacobian(self, dA_c: np.ndarray, dAT_r: np.ndarray | None = None) -> np.ndarray:
+        """``-(I - U U^T) dA_c - U S^-1 V^T dAT_r`` (the second term skipped if None)."""
+        W = self._apply_Qt(np.asfortranarray(dA_c))[: self._P]
+        T = self._Ur @ (self._Ur.T @ W)
+        if dAT_r is not None:
+            T -= self._Ur @ ((self._Vr @ dAT_r) / self._sr[:, None])
+        return self._apply_Q(T) - dA_c
 
 
 def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -245,29 +308,15 @@ def solve_linear(A: np.ndarray, y: np.ndarray, rcond: float | None = None) -> Li
     """``c = A^+ y`` (step 4) with the factors the VP Jacobian reuses.
 
     Args:
-        A: ``(M, P)`` finite matrix.
+        A: ``(M, P)`` finite matrix, ``M >= P``.
         y: ``(M,)`` right-hand side.
         rcond: relative cut-off for small singular values (default ``eps * max(M, P)``).
 
     Raises:
         numpy.linalg.LinAlgError: if the SVD does not converge.
-        ValueError: if ``A`` is zero or not finite.
+        ValueError: if ``A`` is zero, not finite or wide.
     """
-    if not np.all(np.isfinite(A)):
-        raise ValueError("the regression matrix A has non-finite entries")
-    U, s, Vt = _svd(A)
-    if not s.size or s[0] <= 0:
-        raise ValueError("the regression matrix A is zero")
-    if rcond is None:
-        rcond = np.finfo(np.float64).eps * max(A.shape)
-    rank = int(np.count_nonzero(s > rcond * s[0]))
-    Ur, sr, Vr = U[:, :rank], s[:rank], Vt[:rank]
-    coef = Ur.T @ y
-    c = Vr.T @ (coef / sr)
-    residual = y - A @ c
-    smin = s[-1]
-    log10_cond = float(math.log10(s[0]) - math.log10(smin)) if smin > 0 else LOG10_COND_SINGULAR
-    return LinearSolution(c, residual, Ur, sr, Vr, min(log10_cond, LOG10_COND_SINGULAR), rank)
+    return LinearSolution(np.asarray(A, dtype=np.float64), np.asarray(y, dtype=np.float64), rcond)
 
 
 def projected_jacobian(
@@ -281,7 +330,7 @@ def projected_jacobian(
     Args:
         dA_c: ``(M, nb)`` columns ``(dA/db_k) c``.
         dAT_r: ``(P, nb)`` columns ``(dA/db_k)^T r``.
-        sol: the SVD solution at the same point.
+        sol: the solution at the same point.
         method: ``"golub-pereyra"`` (exact) or ``"kaufman"`` (drops the second term).
 
     Returns:
@@ -289,10 +338,7 @@ def projected_jacobian(
     """
     if method not in ("golub-pereyra", "kaufman"):
         raise ValueError(f"method must be 'golub-pereyra' or 'kaufman'; got {method!r}")
-    J = -(dA_c - sol.U @ (sol.U.T @ dA_c))
-    if method == "golub-pereyra":
-        J -= sol.U @ ((sol.Vt @ dAT_r) / sol.s[:, None])
-    return J
+    return sol.projected_jacobian(dA_c, dAT_r if method == "golub-pereyra" else None)
 
 
 # --------------------------------------------------------------------------------------------
@@ -381,7 +427,8 @@ class _Projection:
         groups = x.reshape(self.n_groups, self.per)
         bs = _group_breakpoints(groups)
         der = self.data.regression.derivatives(bs)
-        Jb = projected_jacobian(der.dA_c(sol.c), der.dAT_r(sol.residual), sol, self.method)
+        dAT_r = der.dAT_r(sol.residual) if self.method == "golub-pereyra" else None
+        Jb = sol.projected_jacobian(der.dA_c(sol.c), dAT_r)
         nb = self.per - 1
         Ja = np.empty((Jb.shape[0], x.shape[0]))
         for g in range(self.n_groups):
@@ -395,8 +442,8 @@ def evaluate_chromosome(
     genes: np.ndarray,
     data: TrainingData,
     refine: bool = True,
-    max_nfev: int = 10,
-    jacobian: str = "golub-pereyra",
+    max_nfev: int = 5,
+    jacobian: str = "kaufman",
     rcond: float | None = None,
 ) -> ChromosomeEvaluation:
     """Evaluate one chromosome (steps 1-7); never raises on a degenerate chromosome.
@@ -406,8 +453,11 @@ def evaluate_chromosome(
         data: the training set.
         refine: run the variable-projection refinement (steps 5-7).
         max_nfev: maximum residual evaluations of the refinement (``least_squares``).
-        jacobian: ``"golub-pereyra"``, ``"kaufman"`` (analytic) or ``"2-point"`` (finite
-            differences of the projected residual: the naive baseline, for benchmarks).
+        jacobian: ``"kaufman"`` (default) or ``"golub-pereyra"`` (analytic), or ``"2-point"``
+            (finite differences of the projected residual: the naive baseline, for benchmarks).
+            Kaufman's Jacobian drops the term with ``S^-1``, which on rank-deficient A (the
+            paper's equal inertias: 5 singular values at 1e-17 s_max) amplifies rounding; it
+            is cheaper and, on the paper's data, converges further per iteration.
         rcond: SVD cut-off (see :func:`solve_linear`).
 
     Returns:

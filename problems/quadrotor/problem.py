@@ -38,7 +38,7 @@ class QuadrotorProblem:
         refine: run the variable-projection refinement in every evaluation.
         max_nfev: residual evaluations allowed to each refinement.
         memberships: K, memberships per partition (the paper: 5).
-        jacobian: ``"golub-pereyra"`` or ``"kaufman"`` (see :func:`evaluate_chromosome`).
+        jacobian: ``"kaufman"`` or ``"golub-pereyra"`` (see :func:`evaluate_chromosome`).
         source: description of the data (recorded by models fitted from this problem).
     """
 
@@ -52,9 +52,9 @@ class QuadrotorProblem:
         ddq: np.ndarray,
         tau: np.ndarray,
         refine: bool = True,
-        max_nfev: int = 10,
+        max_nfev: int = 5,
         memberships: int = 5,
-        jacobian: str = "golub-pereyra",
+        jacobian: str = "kaufman",
         source: str | None = None,
     ) -> None:
         if not isinstance(refine, bool):

@@ -112,6 +112,17 @@ def test_solve_linear_is_minimum_norm_on_rank_deficient_matrix():
     np.testing.assert_allclose(sol.c, np.linalg.pinv(A) @ y, atol=1e-10)
     assert sol.rank == 4
     assert sol.log10_cond > 12
+    np.testing.assert_allclose(sol.residual, y - A @ np.linalg.pinv(A) @ y, atol=1e-10)
+    U = sol.range_basis()
+    np.testing.assert_allclose(U.T @ U, np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(U @ (U.T @ A), A, atol=1e-10)
+    full = rng.normal(size=(30, 5))
+    sol = solve_linear(full, y[:30])
+    np.testing.assert_allclose(sol.s, np.linalg.svd(full, compute_uv=False), rtol=1e-12)
+    s = np.linalg.svd(full, compute_uv=False)
+    assert sol.log10_cond == pytest.approx(np.log10(s[0] / s[-1]))
+    with pytest.raises(ValueError, match="rows"):
+        solve_linear(full.T, y[:5])
 
 
 def test_vp_jacobian_matches_finite_differences(excited):
