@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"identifying on {data_source} ({len(train)} samples): {config.islands} islands x "
         f"{config.island_size}, ranker {config.ranker}, refine {'off' if args.no_refine else 'on'}, "
-        f"{termination.generations} generations, backend {args.backend}",
+        f"{termination.generations} generations, backend {backend.name} x {backend.workers}",
         flush=True,
     )
     start = time.perf_counter()
@@ -251,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
         "seed": args.seed,
         "data": data_source,
         "refine": not args.no_refine,
-        "backend": args.backend,
+        "backend": backend.name,
         "workers": getattr(backend, "workers", 1),
         "config": config.to_dict(),
         "termination": termination.to_dict(),
