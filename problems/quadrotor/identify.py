@@ -237,33 +237,63 @@ class LinearSolution:
         log10_cond: ``log10(s_max / s_min)`` (:data:`LOG10_COND_SINGULAR` if ``s_min = 0``).
     """
 
-    def __init__(self, A: np.ndarray, y: np.ndarray, rcond: float | None = None) -> None:
+    def __init__(
+        self,
+        A: np.ndarray,
+        y: np.ndarray,
+        rcond: float | None = None,
+        exact: bool = True,
+        overwrite_a: bool = False,
+    ) -> None:
         if not np.all(np.isfinite(A)):
             raise ValueError("the regression matrix A has non-finite entries")
         M, P = A.shape
         if M < P:
             raise ValueError(f"A must have at least as many rows as columns; got shape {A.shape}")
-        (self._qr, self._tau), _ = scipy.linalg.qr(A, mode="raw", check_finite=False)
+        (self._qr, self._tau), _ = scipy.linalg.qr(
+            A, mode="raw", check_finite=False, overwrite_a=overwrite_a
+        )
         R = np.triu(self._qr[:P, :P])
-        Ur, s, Vt = _svd(R)
-        if not s.size or not s[0] > 0:
-            raise ValueError("the regression matrix A is zero")
         if rcond is None:
             rcond = np.finfo(np.float64).eps * max(M, P)
-        rank = int(np.count_nonzero(s > rcond * s[0]))
+        self._P = P
+        self.exact = exact
+        if exact:
+            Ur, s, Vt = _svd(R)
+            if not s.size or not s[0] > 0:
+                raise ValueError("the regression matrix A is zero")
+            rank = int(np.count_nonzero(s > rcond * s[0]))
+            self._Ur, self._sr, self._Vr = Ur[:, :rank], s[:rank], Vt[:rank]
+            top = self._apply_Qt(y[:, None])[:P, 0]
+            c = self._Vr.T @ ((self._Ur.T @ top) / self._sr)
+            smin = s[-1]
+            self.log10_cond = (
+                min(float(math.log10(s[0]) - math.log10(smin)), LOG10_COND_SINGULAR)
+                if smin > 0
+                else LOG10_COND_SINGULAR
+            )
+        else:
+            # rank-revealing QR of the small R: range basis and a basic (not minimum-norm)
+            # solution, enough for the projected residual and Kaufman's Jacobian
+            Q2, R2, piv = scipy.linalg.qr(R, pivoting=True, check_finite=False)
+            d = np.abs(np.diag(R2))
+            if not d.size or not d[0] > 0:
+                raise ValueError("the regression matrix A is zero")
+            rank = int(np.count_nonzero(d > rcond * d[0]))
+            self._Ur, self._sr, self._Vr = Q2[:, :rank], None, None
+            top = self._apply_Qt(y[:, None])[:P, 0]
+            z = scipy.linalg.solve_triangular(
+                R2[:rank, :rank], Q2[:, :rank].T @ top, check_finite=False
+            )
+            c = np.zeros(P)
+            c[piv[:rank]] = z
+            s = d
+            self.log10_cond = float("nan")
         self.s = s
         self.rank = rank
-        self._Ur, self._sr, self._Vr = Ur[:, :rank], s[:rank], Vt[:rank]
-        self._P = P
-        top = self._apply_Qt(y[:, None])[:P, 0]
-        self.c = self._Vr.T @ ((self._Ur.T @ top) / self._sr)
-        self.residual = y - A @ self.c
-        smin = s[-1]
-        self.log10_cond = (
-            min(float(math.log10(s[0]) - math.log10(smin)), LOG10_COND_SINGULAR)
-            if smin > 0
-            else LOG10_COND_SINGULAR
-        )
+        self.c = c
+        # A c = Q [R c; 0]: A itself may have been overwritten by the factorisation
+        self.residual = y - self._apply_Q((R @ c)[:, None])[:, 0]
 
     def _apply_Qt(self, X: np.ndarray) -> np.ndarray:
         out, _, info = scipy.linalg.lapack.dormqr(
@@ -289,6 +319,8 @@ class LinearSolution:
 
     def projected_jacobian(self, dA_c: np.ndarray, dAT_r: np.ndarray | None = None) -> np.ndarray:
         """``-(I - U U^T) dA_c - U S^-1 V^T dAT_r`` (the second term skipped if None)."""
+        if dAT_r is not None and not self.exact:
+            raise ValueError("the Golub-Pereyra term needs an exact (SVD) solution")
         W = self._apply_Qt(np.asfortranarray(dA_c))[: self._P]
         T = self._Ur @ (self._Ur.T @ W)
         if dAT_r is not None:
@@ -304,19 +336,33 @@ def _svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return scipy.linalg.svd(A, full_matrices=False, check_finite=False, lapack_driver="gesvd")
 
 
-def solve_linear(A: np.ndarray, y: np.ndarray, rcond: float | None = None) -> LinearSolution:
+def solve_linear(
+    A: np.ndarray,
+    y: np.ndarray,
+    rcond: float | None = None,
+    exact: bool = True,
+    overwrite_a: bool = False,
+) -> LinearSolution:
     """``c = A^+ y`` (step 4) with the factors the VP Jacobian reuses.
 
     Args:
         A: ``(M, P)`` finite matrix, ``M >= P``.
         y: ``(M,)`` right-hand side.
         rcond: relative cut-off for small singular values (default ``eps * max(M, P)``).
+        exact: SVD of R (minimum-norm ``c``, all singular values, condition number, the
+            Golub-Pereyra Jacobian). ``False``: a rank-revealing QR of R instead (a basic
+            solution with the same residual, no condition number, Kaufman Jacobian only),
+            cheaper, for the refinement's inner iterations.
+        overwrite_a: let the factorisation destroy ``A`` (saves a copy when ``A`` is
+            Fortran-ordered, as :meth:`TorqueRegression.matrix` returns it).
 
     Raises:
         numpy.linalg.LinAlgError: if the SVD does not converge.
         ValueError: if ``A`` is zero, not finite or wide.
     """
-    return LinearSolution(np.asarray(A, dtype=np.float64), np.asarray(y, dtype=np.float64), rcond)
+    return LinearSolution(
+        np.asarray(A, dtype=np.float64), np.asarray(y, dtype=np.float64), rcond, exact, overwrite_a
+    )
 
 
 def projected_jacobian(
@@ -412,7 +458,13 @@ class _Projection:
         if key != self._key:
             groups = x.reshape(self.n_groups, self.per)
             bs = _group_breakpoints(groups)
-            sol = solve_linear(self.data.regression.matrix(bs), self.data.y, self.rcond)
+            sol = solve_linear(
+                self.data.regression.matrix(bs),
+                self.data.y,
+                self.rcond,
+                exact=self.method == "golub-pereyra",
+                overwrite_a=True,
+            )
             self._key, self._sol = key, sol
             cost = float(sol.residual @ sol.residual)
             if cost < self.best_cost:
@@ -481,7 +533,7 @@ def evaluate_chromosome(
             return _degenerate(genes, f"partition {name} has all-zero genes (no partition)")
     bs = _group_breakpoints(groups)
     try:
-        sol = solve_linear(data.regression.matrix(bs), data.y, rcond)
+        sol = solve_linear(data.regression.matrix(bs), data.y, rcond, overwrite_a=True)
     except (ValueError, np.linalg.LinAlgError) as exc:
         return _degenerate(genes, f"least squares failed: {exc}")
     start = _objectives(sol)
@@ -521,7 +573,7 @@ def evaluate_chromosome(
         if any(not np.any(a > 0) for a in new_groups):
             return result
         new_bs = _group_breakpoints(new_groups)
-        new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond)
+        new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond, overwrite_a=True)
     except (ValueError, np.linalg.LinAlgError):
         return result
     new = _objectives(new_sol)

@@ -253,25 +253,27 @@ class TorqueRegression:
     def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
         """The regression matrix A(b), shape ``(3N, n_linear)``, with ``A @ c`` the torques.
 
+        Returned in Fortran (column-major) order, as LAPACK factorises it.
+
         Args:
             bs: one ``(K-2,)`` breakpoint array per partition, in the order of
                 :attr:`partitions`.
         """
         bs = self._check_breakpoints(bs)
         N = self.n_samples
-        A = np.empty((3, N, self.n_linear))
+        At = np.empty((self.n_linear, 3, N))  # C order: A = At.reshape(P, 3N).T is F order
         for i, e in enumerate(self.entries):
             if not e.inputs:
-                A[:, :, self.columns[i]] = self._inertial[i][:, :, None]
+                At[self.columns[i]] = self._inertial[i][None]
         for i, _e, x, mine in self._entry_inputs(bs):
             parts = [partition(x[:, m], b) for m, b in enumerate(mine)]
             F, G = tsk_regressors(x, parts)
-            block = self._inertial[i][:, :, None] * F[None, :, :]
+            block = At[self.columns[i]]  # (P_e, 3, N) view
+            np.multiply(F.T[:, None, :], self._inertial[i][None], out=block)
             Q = self._coriolis[i]
             for m in range(x.shape[1]):
-                block += Q[:, :, m, None] * G[None, :, :, m]
-            A[:, :, self.columns[i]] = block
-        return A.reshape(3 * N, self.n_linear)
+                block += G[:, :, m].T[:, None, :] * Q[None, :, :, m]
+        return At.reshape(self.n_linear, 3 * N).T
 
     def derivatives(self, bs: Sequence[np.ndarray]) -> BreakpointDerivatives:
         """What the products ``(dA/db_k) c`` and ``(dA/db_k)^T r`` need at breakpoints ``bs``."""
