@@ -155,7 +155,8 @@ class ProcessBackend:
             if attempt == self.max_retries:
                 raise BrokenProcessPool(
                     f"process backend: a worker process died during evaluation "
-                    f"{self.max_retries + 1} times in a row; giving up"
+                    f"{self.max_retries + 1} times in a row (max_retries={self.max_retries}); "
+                    "giving up"
                 ) from broken
         return merge_batches(parts, genes, slices)  # type: ignore[arg-type]
 

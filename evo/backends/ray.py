@@ -106,6 +106,11 @@ class RayBackend:
             that raises instead of recording it as failed.
         batches_per_worker: contiguous batches per worker per :meth:`evaluate` call (>= 1).
         max_retries: times Ray re-runs a task whose worker process died (>= 0).
+
+    Note:
+        Starting a private local Ray keeps this process's Ray on the loopback interface (see
+        :data:`LOOPBACK_ENV`); to use a remote cluster later in the same process, connect
+        through the Ray client (``ray://host:port``).
     """
 
     name = "ray"

@@ -179,3 +179,16 @@ def test_quadrotor_genomes_bit_identical_to_serial():
     with ProcessBackend(workers=2) as backend:
         backend.start(problem)
         assert_identical(backend.evaluate(genes), expected)
+
+
+def test_without_retries_a_dead_worker_is_an_error(tmp_path):
+    from concurrent.futures.process import BrokenProcessPool
+
+    marker = tmp_path / "kill-once"
+    with ProcessBackend(workers=1, max_retries=0) as backend:
+        backend.start(ToyProblem(kill_marker=str(marker)))
+        marker.touch()
+        with pytest.raises(
+            BrokenProcessPool, match=r"died during evaluation 1 times in a row \(max_retries=0\)"
+        ):
+            backend.evaluate(toy_genes(4))

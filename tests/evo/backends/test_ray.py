@@ -161,3 +161,12 @@ def test_quadrotor_genomes_bit_identical_to_serial(ray_session):
     with RayBackend(workers=2) as backend:
         backend.start(problem)
         assert_identical(backend.evaluate(genes), expected)
+
+
+def test_without_retries_a_dead_worker_is_an_error(ray_session, tmp_path):
+    marker = tmp_path / "kill-once"
+    marker.touch()
+    with RayBackend(workers=1, max_retries=0) as backend:
+        backend.start(ToyProblem(kill_marker=str(marker)))
+        with pytest.raises(ray_session.exceptions.WorkerCrashedError):
+            backend.evaluate(toy_genes(4))
