@@ -125,6 +125,24 @@ def test_solve_linear_is_minimum_norm_on_rank_deficient_matrix():
         solve_linear(full.T, y[:5])
 
 
+def test_fast_solution_has_the_exact_residual_and_kaufman_jacobian(paper_data):
+    reg, y = paper_data.regression, paper_data.y
+    bs = [np.array([0.2, 0.5, 0.7])] * 6
+    exact = solve_linear(reg.matrix(bs), y)
+    fast = solve_linear(reg.matrix(bs), y, exact=False, overwrite_a=True)
+    assert exact.rank == fast.rank < reg.n_linear  # equal inertias: rank-deficient A
+    np.testing.assert_allclose(fast.residual, exact.residual, atol=1e-9 * np.abs(y).max())
+    der = reg.derivatives(bs)
+    Jf = projected_jacobian(der.dA_c(fast.c), der.dAT_r(fast.residual), fast, "kaufman")
+    Je = projected_jacobian(der.dA_c(exact.c), der.dAT_r(exact.residual), exact, "kaufman")
+    # a basic and the minimum-norm solution differ by a null vector z of A, and
+    # (I - P) dA z = 0: the Kaufman Jacobians agree
+    np.testing.assert_allclose(Jf, Je, atol=1e-6 * np.abs(Je).max())
+    assert np.linalg.norm(fast.c) > np.linalg.norm(exact.c)
+    with pytest.raises(ValueError, match="exact"):
+        projected_jacobian(der.dA_c(fast.c), der.dAT_r(fast.residual), fast)
+
+
 def test_vp_jacobian_matches_finite_differences(excited):
     reg, y = excited.regression, excited.y
     rng = np.random.default_rng(2)
