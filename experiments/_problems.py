@@ -5,8 +5,8 @@ the others are the engine's standard test problems from :mod:`problems.benchmark
 gets one scalar *score*, minimised, computed from a set of objective vectors (a front):
 
 * quadrotor: ``log10`` of the lowest mean square torque error in the set;
-* a benchmark: ``log10`` of the hypervolume gap ``1 - HV(front) / HV(true front)`` (floored at
-  1e-12), with the problem's reference point.
+* a benchmark: the hypervolume gap ``1 - HV(front) / HV(true front)`` in [0, 1], with the
+  problem's reference point (1 when no point of the front dominates the reference point).
 
 The score is what the sweep minimises and what the ablation tables call "score".
 """
@@ -24,7 +24,6 @@ __all__ = ["PROBLEM_NAMES", "make_problem", "score", "score_name", "true_hypervo
 #: Problem names accepted by ``--problem`` (the benchmarks come from problems.benchmarks).
 PROBLEM_NAMES = ("quadrotor", "zdt1", "zdt2", "zdt3", "dtlz2", "deceptive-trap")
 
-_HV_FLOOR = 1e-12
 _TRUE_HV_CACHE: dict[str, float] = {}
 
 
@@ -55,7 +54,7 @@ def score_name(problem_name: str) -> str:
     """What :func:`score` measures, for tables and axis labels."""
     if problem_name == "quadrotor":
         return "log10 best MSE"
-    return "log10 hypervolume gap"
+    return "hypervolume gap"
 
 
 def true_hypervolume(problem) -> float:
@@ -80,5 +79,4 @@ def score(problem_name: str, problem, front: np.ndarray) -> float:
     if problem_name == "quadrotor":
         return float(np.log10(max(front[:, 0].min(), 1e-300)))
     hv = float(problem.hypervolume(front))
-    gap = 1.0 - hv / true_hypervolume(problem)
-    return float(np.log10(max(gap, _HV_FLOOR)))
+    return float(max(1.0 - hv / true_hypervolume(problem), 0.0))

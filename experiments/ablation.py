@@ -35,20 +35,34 @@ RANKER_NAMES = ("block", "slice", "quantity", "weighted-sum")
 BASELINE = "quantity"
 
 #: Target score per problem for "evaluations to reach a target": the paper's MSE for the quadrotor
-#: (log10 5e-7), a hypervolume gap of 5 % for the benchmarks.
+#: (log10 5e-7); half the true front's hypervolume (a gap of 0.5) for the benchmarks.
 TARGETS = {"quadrotor": math.log10(5e-7)} | {
-    name: math.log10(0.05) for name in PROBLEM_NAMES if name != "quadrotor"
+    name: 0.5 for name in PROBLEM_NAMES if name != "quadrotor"
+}
+
+#: Generations per run when ``--generations`` is not given: the paper's 50 for the quadrotor;
+#: 200 for the benchmarks, whose 480-bit genomes need more than 50 generations of the paper's
+#: settings to get near their fronts.
+DEFAULT_GENERATIONS = {"quadrotor": 50} | {
+    name: 200 for name in PROBLEM_NAMES if name != "quadrotor"
 }
 
 METRICS = ("score", "hypervolume", "best_mse", "evaluations_to_target", "wall_seconds")
 
 
-def run_cell(problem_name: str, ranker: str, seed: int, generations: int, dt: float) -> dict:
+def run_cell(
+    problem_name: str,
+    ranker: str,
+    seed: int,
+    generations: int,
+    dt: float = 0.01,
+    refine: bool = True,
+) -> dict:
     """One GA run; returns the run's metrics and its convergence trace."""
     import evo
     from evo.config import Termination, preset
 
-    options = {"dt": dt} if problem_name == "quadrotor" else {}
+    options = {"dt": dt, "refine": refine} if problem_name == "quadrotor" else {}
     problem = make_problem(problem_name, options)
     config = preset("nemes2016").replace(ranker=ranker)
     trace: list[tuple[int, int, float]] = []
@@ -150,11 +164,11 @@ def _markdown(table, rankers: Sequence[str], args, runs) -> str:
     lines = [
         "# Ranker ablation",
         "",
-        f"Command: `python -m experiments.ablation --seeds {args.seeds} --generations "
-        f"{args.generations} --problems {' '.join(args.problems)}`",
+        f"Command: `{_command(args)}`",
         "",
-        f"nemes2016 preset with the ranker changed; {args.seeds} seeds per cell, {args.generations} "
-        "generations. Cells: median [IQR]; p: two-sided Mann-Whitney U against "
+        f"nemes2016 preset with the ranker changed; {args.seeds} seeds per cell; generations: "
+        + ", ".join(f"{p}: {_generations(args, p)}" for p in dict.fromkeys(runs["problem"]))
+        + ". Cells: median [IQR]; p: two-sided Mann-Whitney U against "
         f"`{BASELINE}` (quantity-dominance). Lower is better for every metric except hypervolume.",
         "Score: "
         + "; ".join(f"{p}: {score_name(p)}" for p in dict.fromkeys(runs["problem"]))
@@ -178,6 +192,21 @@ def _markdown(table, rankers: Sequence[str], args, runs) -> str:
             cells.append(str(v))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _generations(args, problem: str) -> int:
+    return args.generations if args.generations is not None else DEFAULT_GENERATIONS[problem]
+
+
+def _command(args) -> str:
+    parts = ["python -m experiments.ablation", f"--seeds {args.seeds}"]
+    if args.generations is not None:
+        parts.append(f"--generations {args.generations}")
+    parts.append("--problems " + " ".join(args.problems))
+    parts.append("--rankers " + " ".join(args.rankers))
+    if args.no_refine:
+        parts.append("--no-refine")
+    return " ".join(parts)
 
 
 def _plots(conv, out: Path, rankers: Sequence[str]) -> list[Path]:
@@ -218,7 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--seeds", type=positive_int, default=10, help="seeds per cell (0..N-1)")
-    p.add_argument("--generations", type=positive_int, default=50, help="generations per run")
+    p.add_argument(
+        "--generations",
+        type=positive_int,
+        default=None,
+        help="generations per run (default: 50 for the quadrotor, 200 for the benchmarks)",
+    )
     p.add_argument(
         "--problems",
         nargs="+",
@@ -235,6 +269,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--dt", type=positive_float, default=0.01, help="sample time of the quadrotor data, s"
+    )
+    p.add_argument(
+        "--no-refine",
+        action="store_true",
+        help="quadrotor: score chromosomes by least squares only (about 10x cheaper)",
     )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
     p.add_argument(
@@ -262,14 +301,15 @@ def main(argv: list[str] | None = None) -> int:
     if BASELINE not in rankers:
         rankers.append(BASELINE)
     cells = [
-        (problem, ranker, seed, args.generations, args.dt)
+        (problem, ranker, seed, _generations(args, problem), args.dt, not args.no_refine)
         for problem in dict.fromkeys(args.problems)
         for ranker in rankers
         for seed in range(args.seeds)
     ]
     print(
         f"ablation: {len(cells)} runs ({len(args.problems)} problems x {len(rankers)} rankers x "
-        f"{args.seeds} seeds) on {args.workers} {args.backend} worker(s)",
+        f"{args.seeds} seeds) on {1 if args.backend == 'serial' else args.workers} "
+        f"{args.backend} worker(s)",
         flush=True,
     )
     start = time.perf_counter()
