@@ -13,6 +13,7 @@ and the genome in ``reasons``) and the run goes on, unless ``fail_fast`` is set.
 
 from __future__ import annotations
 
+import os
 import traceback
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -24,6 +25,8 @@ from threadpoolctl import threadpool_limits
 from evo.problem import EvaluationResult, Problem, check_result
 
 __all__ = [
+    "BLAS_THREADS",
+    "THREAD_ENV_VARS",
     "Backend",
     "EvaluationError",
     "check_genes",
@@ -110,17 +113,40 @@ def evaluate_safely(
     return EvaluationResult.concatenate(parts)
 
 
+#: Environment variables read by BLAS / OpenMP runtimes when they are loaded.
+THREAD_ENV_VARS = (
+    "OPENBLAS_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "BLIS_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+)
+
+
 @contextmanager
 def pinned_blas_threads(n_threads: int = BLAS_THREADS) -> Iterator[None]:
-    """Limit the BLAS and OpenMP thread pools loaded in this process to ``n_threads``.
+    """Run the block with every BLAS and OpenMP thread pool limited to ``n_threads``.
 
     Every backend evaluates inside this context, in the driver as in its workers, so a
     multi-threaded BLAS reduction can never make floating point depend on where (or next to
-    what) an evaluation ran. Libraries loaded by the evaluation itself are caught by the next
-    call. Costs about 0.1 ms, so it wraps a batch, not a genome.
+    what) an evaluation ran. Pools already loaded are limited with threadpoolctl; for the
+    duration of the block the thread-count environment variables (:data:`THREAD_ENV_VARS`) are
+    set too, so a library the evaluation loads for the first time starts with ``n_threads``
+    threads (and keeps them). Costs about 0.1 ms, so it wraps a batch, not a genome.
     """
-    with threadpool_limits(limits=int(n_threads)):
-        yield
+    value = str(int(n_threads))
+    saved = {name: os.environ.get(name) for name in THREAD_ENV_VARS}
+    os.environ.update({name: value for name in THREAD_ENV_VARS})
+    try:
+        with threadpool_limits(limits=int(n_threads)):
+            yield
+    finally:
+        for name, old in saved.items():
+            if old is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = old
 
 
 def evaluate_pinned(

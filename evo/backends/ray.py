@@ -81,7 +81,14 @@ def _evaluate_batch(problem_box: list, genes: np.ndarray, fail_fast: bool) -> Ev
     ref = problem_box[0]
     key = ref.hex()
     if _WORKER_PROBLEM is None or _WORKER_PROBLEM[0] != key:
-        _WORKER_PROBLEM = (key, ray.get(ref))
+        try:
+            problem = ray.get(ref)
+        except Exception as err:  # noqa: BLE001 - re-raised with what to do about it
+            raise RuntimeError(
+                f"a Ray worker could not load the problem ({err}); its class and modules must be "
+                "importable on every node (install the package there, or pass a runtime_env)"
+            ) from err
+        _WORKER_PROBLEM = (key, problem)
     return evaluate_pinned(_WORKER_PROBLEM[1], genes, fail_fast)
 
 

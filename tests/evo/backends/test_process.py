@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 import pytest
-from toy_problems import ToyProblem, toy_genes, toy_reference
+from toy_problems import ThreadProbeProblem, ToyProblem, toy_genes, toy_reference
 
 from evo.backends.base import EvaluationError
 from evo.backends.process import ProcessBackend
@@ -192,3 +192,13 @@ def test_without_retries_a_dead_worker_is_an_error(tmp_path):
             BrokenProcessPool, match=r"died during evaluation 1 times in a row \(max_retries=0\)"
         ):
             backend.evaluate(toy_genes(4))
+
+
+def test_blas_pinned_to_one_thread_in_driver_and_workers_even_if_loaded_lazily():
+    genes = np.zeros((4, 2), dtype=np.int64)
+    for backend in (SerialBackend(), ProcessBackend(workers=2, batches_per_worker=2)):
+        with backend:
+            backend.start(ThreadProbeProblem())
+            for _ in range(2):  # the first batch loads SciPy's BLAS in the fresh workers
+                reasons = backend.evaluate(genes).reasons
+                assert all(r and set(r.split(",")) == {"1"} for r in reasons), reasons

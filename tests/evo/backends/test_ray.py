@@ -6,7 +6,7 @@ import os
 
 import numpy as np
 import pytest
-from toy_problems import ToyProblem, toy_genes, toy_reference
+from toy_problems import ThreadProbeProblem, ToyProblem, toy_genes, toy_reference
 
 from evo.backends import make_backend
 from evo.backends.base import EvaluationError
@@ -170,3 +170,10 @@ def test_without_retries_a_dead_worker_is_an_error(ray_session, tmp_path):
         backend.start(ToyProblem(kill_marker=str(marker)))
         with pytest.raises(ray_session.exceptions.WorkerCrashedError):
             backend.evaluate(toy_genes(4))
+
+
+def test_blas_pinned_to_one_thread_in_ray_workers(ray_session):
+    with RayBackend(workers=2) as backend:
+        backend.start(ThreadProbeProblem())
+        reasons = backend.evaluate(np.zeros((4, 2), dtype=np.int64)).reasons
+    assert all(r and set(r.split(",")) == {"1"} for r in reasons), reasons

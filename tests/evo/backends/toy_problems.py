@@ -75,3 +75,23 @@ class ToyProblem:
 def toy_genes(n: int, seed: int = 0) -> np.ndarray:
     """``n`` random genomes ``(n, N_GENES)`` from a seeded generator."""
     return np.random.default_rng(seed).integers(0, 256, size=(n, N_GENES), dtype=np.int64)
+
+
+class ThreadProbeProblem:
+    """Reports, as each genome's reason, the thread count of every BLAS/OpenMP pool it sees.
+
+    It imports SciPy's linear algebra lazily inside ``evaluate``: in a fresh worker process that
+    loads SciPy's own OpenBLAS for the first time, in the middle of an evaluation.
+    """
+
+    objective_names = ("zero",)
+
+    def __init__(self) -> None:
+        self.layout = GenomeLayout(2, 4)
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        import scipy.linalg  # noqa: F401 - the lazy load is the point
+        from threadpoolctl import threadpool_info
+
+        seen = ",".join(str(pool["num_threads"]) for pool in threadpool_info())
+        return EvaluationResult(np.zeros((genes.shape[0], 1)), reasons=[seen] * genes.shape[0])
