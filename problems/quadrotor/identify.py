@@ -264,7 +264,8 @@ class LinearSolution:
                 raise ValueError("the regression matrix A is zero")
             rank = int(np.count_nonzero(s > rcond * s[0]))
             self._Ur, self._sr, self._Vr = Ur[:, :rank], s[:rank], Vt[:rank]
-            top = self._apply_Qt(y[:, None])[:P, 0]
+            self._z = self._apply_Qt(y[:, None])[:, 0]  # Q^T y, (M,)
+            top = self._z[:P]
             c = self._Vr.T @ ((self._Ur.T @ top) / self._sr)
             smin = s[-1]
             self.log10_cond = (
@@ -281,7 +282,8 @@ class LinearSolution:
                 raise ValueError("the regression matrix A is zero")
             rank = int(np.count_nonzero(d > rcond * d[0]))
             self._Ur, self._sr, self._Vr = Q2[:, :rank], None, None
-            top = self._apply_Qt(y[:, None])[:P, 0]
+            self._z = self._apply_Qt(y[:, None])[:, 0]
+            top = self._z[:P]
             z = scipy.linalg.solve_triangular(
                 R2[:rank, :rank], Q2[:, :rank].T @ top, check_finite=False
             )
@@ -293,7 +295,14 @@ class LinearSolution:
         self.rank = rank
         self.c = c
         # A c = Q [R c; 0]: A itself may have been overwritten by the factorisation
-        self.residual = y - self._apply_Q((R @ c)[:, None])[:, 0]
+        self._Rc = R @ c
+        self.residual = y - self._apply_Q(self._Rc[:, None])[:, 0]
+
+    def rotated_residual(self) -> np.ndarray:
+        """``Q^T (y - A c)`` (full ``Q`` of the QR of A), ``(M,)``: same norm as the residual."""
+        r = self._z.copy()
+        r[: self._P] -= self._Rc
+        return r
 
     def _apply_Qt(self, X: np.ndarray) -> np.ndarray:
         out, _, info = scipy.linalg.lapack.dormqr(
@@ -312,6 +321,22 @@ class LinearSolution:
         if info != 0:
             raise np.linalg.LinAlgError(f"dormqr failed (info={info})")
         return out
+
+    def rotated_jacobian(self, dA_c: np.ndarray, dAT_r: np.ndarray | None = None) -> np.ndarray:
+        """``Q^T`` times :meth:`projected_jacobian`: one application of ``Q`` instead of two.
+
+        Paired with :meth:`rotated_residual` at the same point this is the same linear model
+        (``Q`` is orthogonal), so a trust-region step computed from it is the same.
+        """
+        if dAT_r is not None and not self.exact:
+            raise ValueError("the Golub-Pereyra term needs an exact (SVD) solution")
+        J = -self._apply_Qt(np.asfortranarray(dA_c))
+        W = J[: self._P]  # -(Q^T dA_c) top rows
+        T = self._Ur @ (self._Ur.T @ W)
+        if dAT_r is not None:
+            T += self._Ur @ ((self._Vr @ dAT_r) / self._sr[:, None])
+        J[: self._P] -= T
+        return J
 
     def range_basis(self) -> np.ndarray:
         """``U`` ``(M, rank)``: orthonormal basis of the numerical range of ``A``."""
@@ -442,12 +467,23 @@ def _group_breakpoints(groups: Sequence[np.ndarray]) -> list[np.ndarray]:
 class _Projection:
     """The VP residual and Jacobian over the concatenated, per-group normalised ``a``."""
 
-    def __init__(self, data: TrainingData, n_groups: int, per: int, rcond, method: str) -> None:
+    def __init__(
+        self,
+        data: TrainingData,
+        n_groups: int,
+        per: int,
+        rcond,
+        method: str,
+        rotate: bool | None = None,
+    ) -> None:
         self.data = data
         self.n_groups = n_groups
         self.per = per
         self.rcond = rcond
         self.method = method
+        # residual and Jacobian in the frame of the QR of A(x) (saves an application of Q);
+        # not for finite differences, which compare residuals at different points
+        self.rotate = method != "2-point" if rotate is None else rotate
         self._key: bytes | None = None
         self._sol: LinearSolution | None = None
         self.best_cost = np.inf
@@ -472,7 +508,8 @@ class _Projection:
         return self._sol
 
     def fun(self, x: np.ndarray) -> np.ndarray:
-        return self._solve(x).residual
+        sol = self._solve(x)
+        return sol.rotated_residual() if self.rotate else sol.residual
 
     def jac(self, x: np.ndarray) -> np.ndarray:
         sol = self._solve(x)
@@ -480,7 +517,10 @@ class _Projection:
         bs = _group_breakpoints(groups)
         der = self.data.regression.derivatives(bs)
         dAT_r = der.dAT_r(sol.residual) if self.method == "golub-pereyra" else None
-        Jb = sol.projected_jacobian(der.dA_c(sol.c), dAT_r)
+        if self.rotate:
+            Jb = sol.rotated_jacobian(der.dA_c(sol.c), dAT_r)
+        else:
+            Jb = sol.projected_jacobian(der.dA_c(sol.c), dAT_r)
         nb = self.per - 1
         Ja = np.empty((Jb.shape[0], x.shape[0]))
         for g in range(self.n_groups):

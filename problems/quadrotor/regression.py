@@ -39,7 +39,6 @@ from problems.quadrotor.fuzzy import (
     _check_memberships,
     partition,
     partition_derivatives,
-    tsk_regressors,
     tsk_rule_derivatives,
 )
 
@@ -201,6 +200,8 @@ class TorqueRegression:
         self.x = (q - ranges[:, 0]) / span  # (N, 3) normalised
         self._inertial = []  # per entry (3, N): E ddq
         self._coriolis = []  # per entry (3, N, d): Q[:, :, inputs] / range
+        self._coriolis_t = []  # the same as (d, 3, N)
+        self._xt = []  # per entry (d + 1, N): 1 and the entry's normalised inputs
         for e in self.entries:
             E = _indicator(e.index)
             self._inertial.append(np.ascontiguousarray((ddq @ E).T))
@@ -208,6 +209,8 @@ class TorqueRegression:
             Q = np.einsum("ijkm,nj,nk->inm", T, dq, dq)
             idx = list(e.inputs)
             self._coriolis.append(np.ascontiguousarray(Q[:, :, idx] / span[idx]))
+            self._coriolis_t.append(np.ascontiguousarray(self._coriolis[-1].transpose(2, 0, 1)))
+            self._xt.append(np.vstack([np.ones(q.shape[0]), self.x[:, idx].T]))
         sizes = [e.n_linear(self.memberships) for e in self.entries]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.columns = tuple(slice(int(offsets[i]), int(offsets[i + 1])) for i in range(len(sizes)))
@@ -266,13 +269,27 @@ class TorqueRegression:
             if not e.inputs:
                 At[self.columns[i]] = self._inertial[i][None]
         for i, _e, x, mine in self._entry_inputs(bs):
+            d = x.shape[1]
             parts = [partition(x[:, m], b) for m, b in enumerate(mine)]
-            F, G = tsk_regressors(x, parts)
-            block = At[self.columns[i]]  # (P_e, 3, N) view
-            np.multiply(F.T[:, None, :], self._inertial[i][None], out=block)
-            Q = self._coriolis[i]
-            for m in range(x.shape[1]):
-                block += G[:, :, m].T[:, None, :] * Q[None, :, :, m]
+            mus = [np.ascontiguousarray(mu.T) for mu, _ in parts]  # (K, N) each
+            dmus = [np.ascontiguousarray(dmu.T) for _, dmu in parts]
+            w = _rule_product_t(mus)  # (R, N) rule weights, eq. 11
+            R = w.shape[0]
+            block = At[self.columns[i]].reshape(R, d + 1, 3, N)  # a view (contiguous slice)
+            M = self._inertial[i][None]  # (1, 3, N)
+            Q = self._coriolis_t[i]  # (d, 3, N)
+            Xt = self._xt[i]  # (d + 1, N): 1, x_1, ..., x_d
+            wx = [
+                _rule_product_t([dmus[j] if j == m else mus[j] for j in range(d)]) for m in range(d)
+            ]
+            for j in range(d + 1):
+                # regressor w_l X_j and its x_m-derivatives (eq. 21)
+                np.multiply((w * Xt[j])[:, None, :], M, out=block[:, j])
+                for m in range(d):
+                    Gm = wx[m] * Xt[j]
+                    if j == m + 1:
+                        Gm += w
+                    block[:, j] += Gm[:, None, :] * Q[m][None]
         return At.reshape(self.n_linear, 3 * N).T
 
     def derivatives(self, bs: Sequence[np.ndarray]) -> BreakpointDerivatives:
@@ -282,20 +299,58 @@ class TorqueRegression:
         for i, _e, x, mine in self._entry_inputs(bs):
             pd = [partition_derivatives(x[:, m], b) for m, b in enumerate(mine)]
             X = np.concatenate([np.ones((x.shape[0], 1)), x], axis=1)
-            parts.append((i, X, tsk_rule_derivatives(pd)))
+            parts.append((i, X, pd))
         return BreakpointDerivatives(self, parts)
 
 
+_LETTERS = "abcdefghijklm"
+
+
+def _contract(T: np.ndarray, m: int, factors: Sequence[np.ndarray], per_sample: bool) -> np.ndarray:
+    """Contract every rule index of ``T`` but input ``m``'s with that input's factor.
+
+    ``T`` is ``(N, K_1, ..., K_d)`` (``per_sample``) or ``(K_1, ..., K_d)``; ``factors[j]`` is
+    ``(N, K_j)``. Returns ``(N, K_m)``: ``sum_{i_j, j != m} T[n, i] prod_{j != m} f_j[n, i_j]``.
+    """
+    d = len(factors)
+    idx = _LETTERS[:d]
+    ops = [T]
+    subs = [("n" if per_sample else "") + idx]
+    for j in range(d):
+        if j != m:
+            ops.append(factors[j])
+            subs.append("n" + idx[j])
+    if len(ops) == 1:  # one input: nothing to contract
+        return T if per_sample else np.broadcast_to(T, (factors[m].shape[0], T.shape[0]))
+    return np.einsum(",".join(subs) + "->n" + idx[m], *ops, optimize=False)
+
+
+def _rule_product_t(factors: Sequence[np.ndarray]) -> np.ndarray:
+    """Row-major outer product over inputs, samples last: ``(K_j, N)`` -> ``(prod K_j, N)``."""
+    out = factors[0]
+    for f in factors[1:]:
+        out = (out[:, None, :] * f[None, :, :]).reshape(-1, out.shape[1])
+    return out
+
+
 class BreakpointDerivatives:
-    """Breakpoint derivatives of A(b) in factored form (rule weights, not regressors).
+    """Breakpoint derivatives of A(b), kept per partition (memberships and their derivatives).
 
     Built by :meth:`TorqueRegression.derivatives`; breakpoints are ordered partition by
-    partition as in :attr:`TorqueRegression.partitions`.
+    partition as in :attr:`TorqueRegression.partitions`. :meth:`dA_c` contracts the consequents
+    with the memberships of the other inputs first, so it never forms a rule-by-breakpoint
+    array; :meth:`dAT_r` (Golub-Pereyra only) builds the rule-weight derivatives.
     """
 
     def __init__(self, regression: TorqueRegression, parts: list) -> None:
         self.regression = regression
         self._parts = parts
+        self._rules: list | None = None
+
+    def _rule_derivatives(self) -> list:
+        if self._rules is None:
+            self._rules = [(i, X, tsk_rule_derivatives(pd)) for i, X, pd in self._parts]
+        return self._rules
 
     def dA_c(self, c: np.ndarray) -> np.ndarray:
         """``(dA/db_k) c`` for every breakpoint k, shape ``(3N, n_breakpoints)``."""
@@ -306,20 +361,32 @@ class BreakpointDerivatives:
             raise ValueError(f"c must have shape ({reg.n_linear},); got {c.shape}")
         out = np.empty((3, N, reg.n_breakpoints))
         col = 0
-        for i, X, (_w, _w_x, w_b, w_xb) in self._parts:
+        for i, X, pd in self._parts:
             d = X.shape[1] - 1
+            Ks = tuple(t[0].shape[1] for t in pd)
             C = c[reg.columns[i]].reshape(-1, d + 1)  # (R, d+1)
-            g = X @ C.T  # (N, R) rule consequents
-            N_, R, _, kk = w_xb.shape
-            fb = np.matmul(g[:, None, :], w_b)[:, 0, :]  # (N, kk): sum_l w_b g
-            gb = np.matmul(g[:, None, :], w_xb.reshape(N_, R, d * kk))[:, 0, :].reshape(N_, d, kk)
-            gb += np.matmul(C[:, 1:].T, w_b)  # (d, R) @ (N, R, kk) -> (N, d, kk)
-            blk = reg._inertial[i][:, :, None] * fb[None]
+            g = (X @ C.T).reshape((N, *Ks))  # rule consequents g_l(x_n)
+            Cj = [C[:, j + 1].reshape(Ks) for j in range(d)]
+            mus = [t[0] for t in pd]
             Q = reg._coriolis[i]
+            M = reg._inertial[i]
             for m in range(d):
-                blk += Q[:, :, m, None] * gb[None, :, m, :]
-            out[:, :, col : col + kk] = blk
-            col += kk
+                mu_b, dmu_b = pd[m][2], pd[m][3]  # (N, K_m, k)
+                Hg = _contract(g, m, mus, True)  # (N, K_m)
+                fb = np.einsum("nik,ni->nk", mu_b, Hg)
+                blk = M[:, :, None] * fb[None]  # (3, N, k)
+                for mp in range(d):
+                    if mp == m:
+                        Hc = _contract(Cj[m], m, mus, False)
+                        gb = np.einsum("nik,ni->nk", dmu_b, Hg) + np.einsum("nik,ni->nk", mu_b, Hc)
+                    else:
+                        facs = [pd[j][1] if j == mp else mus[j] for j in range(d)]
+                        H = _contract(g, m, facs, True) + _contract(Cj[mp], m, mus, False)
+                        gb = np.einsum("nik,ni->nk", mu_b, H)
+                    blk += Q[:, :, mp, None] * gb[None]
+                kk = mu_b.shape[2]
+                out[:, :, col : col + kk] = blk
+                col += kk
         return out.reshape(3 * N, -1)
 
     def dAT_r(self, r: np.ndarray) -> np.ndarray:
@@ -332,7 +399,7 @@ class BreakpointDerivatives:
         r3 = r.reshape(3, N)
         out = np.zeros((reg.n_linear, reg.n_breakpoints))
         col = 0
-        for i, X, (_w, _w_x, w_b, w_xb) in self._parts:
+        for i, X, (_w, _w_x, w_b, w_xb) in self._rule_derivatives():
             d = X.shape[1] - 1
             N_, R, _, kk = w_xb.shape
             mr = np.einsum("in,in->n", reg._inertial[i], r3)  # (N,)
