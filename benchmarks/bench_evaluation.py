@@ -10,13 +10,13 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
 * ``naive``: the same refinement with ``least_squares``' finite-difference Jacobian of the
   projected residual, which re-solves the linear least squares at every call;
 
-each averaged over the same start chromosomes (uniform partitions, the paper's printed
+timed round-robin (best of the repeats) and averaged over the same start chromosomes (uniform partitions, the paper's printed
 chromosome and random ones from a fixed seed), with the geometric mean of the final mean square
 error and the mean of the maximum absolute torque error. Every refinement gets the same
 ``max_nfev`` (``least_squares`` does not count finite-difference calls), so the analytic and
 naive refinements take the same number of iterations.
 
-Run: ``python -m benchmarks.bench_evaluation [--dts 0.01 0.001] [--max-nfev 5] [--random 2]``.
+Run: ``python -m benchmarks.bench_evaluation [--dts 0.01 0.001] [--max-nfev 4] [--random 2]``.
 """
 
 from __future__ import annotations
@@ -42,63 +42,52 @@ PAPER_GENES = np.array([
 ])  # fmt: skip
 
 
-def _lstsq_floor(
-    data: TrainingData, starts: list[np.ndarray], repeats: int
-) -> tuple[float, float, float]:
-    """Best-of time of one bare lstsq per start (averaged), and its mse / max error."""
-    times, mses, maxes = [], [], []
-    for g in starts:
-        A = data.regression.matrix([breakpoints(a) for a in decode_genes(g)])
-        best = np.inf
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            c = np.linalg.lstsq(A, data.y, rcond=None)[0]
-            best = min(best, time.perf_counter() - t0)
-        r = data.y - A @ c
-        times.append(best)
-        mses.append(float(np.mean(r * r)))
-        maxes.append(float(np.abs(r).max()))
-    return float(np.mean(times)), float(np.exp(np.mean(np.log(mses)))), float(np.mean(maxes))
-
-
-def _evaluate(data, starts, repeats, **kw) -> tuple[float, float, float, float]:
-    times, mses, maxes, start = [], [], [], []
-    for g in starts:
-        best, ev = np.inf, None
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            ev = evaluate_chromosome(g, data, **kw)
-            best = min(best, time.perf_counter() - t0)
-        times.append(best)
-        mses.append(ev.objectives[0])
-        maxes.append(ev.objectives[1])
-        start.append(ev.start_objectives[0])
-    gm = float(np.exp(np.mean(np.log(mses))))
-    return float(np.mean(times)), gm, float(np.mean(maxes)), float(np.exp(np.mean(np.log(start))))
-
-
 def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: int) -> dict:
+    """Time every method on every start, interleaved (round-robin), best of the repeats."""
     data = TrainingData.from_dataset(simulate_dataset("paper", dt=dt))
     rng = np.random.default_rng(2016)
     starts = [uniform_genes(), PAPER_GENES] + [
         rng.integers(1, 1 << 16, 24) for _ in range(n_random)
     ]
-    rows = {"lstsq": _lstsq_floor(data, starts, repeats)}
-    rows["eval-LS"] = _evaluate(data, starts, repeats, refine=False)[:3]
-    for name, jac, reps in [
-        ("eval-K", "kaufman", repeats),
-        ("eval-GP", "golub-pereyra", repeats),
-        ("naive", "2-point", naive_repeats),
-    ]:
-        out = _evaluate(data, starts, reps, max_nfev=max_nfev, jacobian=jac)
-        rows[name] = out[:3]
-        start_mse = out[3]
+    methods = {
+        "lstsq": None,
+        "eval-LS": {"refine": False},
+        "eval-K": {"max_nfev": max_nfev, "jacobian": "kaufman"},
+        "eval-GP": {"max_nfev": max_nfev, "jacobian": "golub-pereyra"},
+        "naive": {"max_nfev": max_nfev, "jacobian": "2-point"},
+    }
+    best = {m: np.full(len(starts), np.inf) for m in methods}
+    mse = {m: np.zeros(len(starts)) for m in methods}
+    maxe = {m: np.zeros(len(starts)) for m in methods}
+    start_mse = np.zeros(len(starts))
+    for s, g in enumerate(starts):
+        A = data.regression.matrix([breakpoints(a) for a in decode_genes(g)])
+        for rep in range(max(repeats, naive_repeats)):
+            for name, kw in methods.items():
+                if rep >= (naive_repeats if name == "naive" else repeats):
+                    continue
+                t0 = time.perf_counter()
+                if kw is None:
+                    c = np.linalg.lstsq(A, data.y, rcond=None)[0]
+                else:
+                    ev = evaluate_chromosome(g, data, **kw)
+                best[name][s] = min(best[name][s], time.perf_counter() - t0)
+                if kw is None:
+                    r = data.y - A @ c
+                    mse[name][s], maxe[name][s] = float(np.mean(r * r)), float(np.abs(r).max())
+                else:
+                    mse[name][s], maxe[name][s] = ev.objectives[0], ev.objectives[1]
+                    start_mse[s] = ev.start_objectives[0]
+    rows = {
+        m: (float(best[m].mean()), float(np.exp(np.log(mse[m]).mean())), float(maxe[m].mean()))
+        for m in methods
+    }
     return {
         "dt": dt,
         "n": data.regression.n_samples,
         "shape": (3 * data.regression.n_samples, data.regression.n_linear),
         "rows": rows,
-        "start_mse": start_mse,
+        "start_mse": float(np.exp(np.log(start_mse).mean())),
         "n_starts": len(starts),
     }
 
@@ -106,10 +95,10 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dts", type=float, nargs="+", default=[0.01, 0.001])
-    ap.add_argument("--max-nfev", type=int, default=5)
+    ap.add_argument("--max-nfev", type=int, default=4)
     ap.add_argument("--random", type=int, default=2, help="random start chromosomes")
     ap.add_argument("--repeats", type=int, default=3, help="best-of repeats (analytic, lstsq)")
-    ap.add_argument("--naive-repeats", type=int, default=1)
+    ap.add_argument("--naive-repeats", type=int, default=2)
     args = ap.parse_args(argv)
     with threadpool_limits(1):
         results = [

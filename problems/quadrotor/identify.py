@@ -534,7 +534,7 @@ def evaluate_chromosome(
     genes: np.ndarray,
     data: TrainingData,
     refine: bool = True,
-    max_nfev: int = 5,
+    max_nfev: int = 4,
     jacobian: str = "kaufman",
     rcond: float | None = None,
 ) -> ChromosomeEvaluation:

@@ -52,7 +52,7 @@ class QuadrotorProblem:
         ddq: np.ndarray,
         tau: np.ndarray,
         refine: bool = True,
-        max_nfev: int = 5,
+        max_nfev: int = 4,
         memberships: int = 5,
         jacobian: str = "kaufman",
         source: str | None = None,
