@@ -9,15 +9,21 @@ evaluation (:func:`evaluate_chromosome`):
    (:mod:`problems.quadrotor.regression`);
 4. ``c = A^+ tau`` by SVD least squares, minimum-norm where ``A`` is rank-deficient (singular
    values below ``rcond * s_max`` are dropped; ``rcond`` defaults to ``eps * max(A.shape)``,
-   as in ``numpy.linalg.lstsq``);
-5. ``a`` refined by variable projection: ``scipy.optimize.least_squares`` on the projected
-   residual ``r(a) = (I - A A^+) tau`` with its analytic Jacobian (Golub-Pereyra, or Kaufman's
-   approximation which drops the second term)::
+   as in ``numpy.linalg.lstsq``). The thin SVD is computed as ``A = Q R`` (Householder, ``Q``
+   never formed) and ``R = U_R S V^T``, which costs about one ``numpy.linalg.lstsq``;
+5. ``a`` refined by variable projection: ``scipy.optimize.least_squares`` (trust-region
+   reflective, bounds ``a >= 0``) on the projected residual ``r(a) = (I - A A^+) tau`` with its
+   analytic Jacobian (Golub-Pereyra, or Kaufman's approximation, the default, which drops the
+   second term)::
 
-       dr/db_k = -(I - A A^+) (dA/db_k) c  -  (A^+)^T (dA/db_k)^T r;
+       dr/db_k = -(I - A A^+) (dA/db_k) c  -  (A^+)^T (dA/db_k)^T r,
 
-   ``a`` is kept non-negative by bounds and, since ``b`` depends only on the ratios within a
-   partition, each partition's ``a`` is rescaled to a maximum of 65535 and rounded;
+   chained to ``a`` through eq. 18. Inside the refinement the residual and Jacobian are
+   expressed in the frame of ``Q`` (the same linear model, one application of ``Q`` fewer) and,
+   for Kaufman, ``R`` is factored by a rank-revealing QR instead of the SVD (a basic solution
+   has the same residual, and the same Kaufman Jacobian since ``(I - P) dA z = 0`` for a null
+   vector ``z``). Since ``b`` depends only on the ratios within a partition, each partition's
+   ``a`` is then rescaled to a maximum of 65535 and rounded;
 6. ``b`` and ``c`` recomputed for the rounded ``a``; if that point is not better (in mean square
    error) than the start, the start is returned unchanged;
 7. the refined integers are returned for Lamarckian write-back.
@@ -123,6 +129,13 @@ class TrainingData:
             raise ValueError("tau must be finite")
         self.y = stack_torques(tau)
         self.source = source
+        reg = self.regression
+        if 3 * reg.n_samples < reg.n_linear:
+            raise ValueError(
+                f"the model has {reg.n_linear} linear parameters ({len(reg.entries)} entries, "
+                f"{reg.memberships} memberships) but the data give only 3 x {reg.n_samples} = "
+                f"{3 * reg.n_samples} equations; use at least {-(-reg.n_linear // 3)} samples"
+            )
 
     @classmethod
     def from_dataset(cls, df: Any, **kwargs: Any) -> TrainingData:

@@ -71,6 +71,8 @@ class QuadrotorProblem:
         if self.t.shape != (self.q.shape[0],):
             raise ValueError(f"t must have shape ({self.q.shape[0]},) like q; got {self.t.shape}")
         self.refine = refine
+        if isinstance(memberships, bool) or not isinstance(memberships, int | np.integer):
+            raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
         self.max_nfev = int(max_nfev)
         self.memberships = int(memberships)
         self.jacobian = jacobian

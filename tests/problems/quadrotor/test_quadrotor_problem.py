@@ -92,3 +92,7 @@ def test_bad_options_raise():
         QuadrotorProblem.from_dataset(df, jacobian="numeric")
     with pytest.raises(ValueError, match="refine"):
         QuadrotorProblem.from_dataset(df, refine="yes")
+    with pytest.raises(ValueError, match="memberships"):
+        QuadrotorProblem.from_dataset(df, memberships=4.5)
+    with pytest.raises(ValueError, match="at least 81 samples"):
+        QuadrotorProblem.from_dataset(df, memberships=6)  # 242 unknowns, 61 samples
