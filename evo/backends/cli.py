@@ -25,6 +25,11 @@ def _positive_int(text: str) -> int:
     return value
 
 
+#: Renders as nothing; its presence stops ``ArgumentDefaultsHelpFormatter`` from appending
+#: "(default: None)" to help texts that already say what the default means.
+_NO_DEFAULT_SUFFIX = "%(default).0s"
+
+
 def add_backend_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the evaluation-backend flags to ``parser`` (in their own argument group)."""
     group = parser.add_argument_group("evaluation backend")
@@ -32,7 +37,8 @@ def add_backend_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         "--backend",
         choices=sorted(BACKENDS),
         default=None,
-        help="where chromosome evaluations run (default: serial, or ray with --ray-address)",
+        help="where chromosome evaluations run (default: serial, or ray with --ray-address)"
+        + _NO_DEFAULT_SUFFIX,
     )
     group.add_argument(
         "--workers",
@@ -40,14 +46,15 @@ def add_backend_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         default=None,
         metavar="N",
         help="parallel workers for the process and ray backends (default: 2; for ray with "
-        "--ray-address, the cluster's CPU count)",
+        "--ray-address, the cluster's CPU count)" + _NO_DEFAULT_SUFFIX,
     )
     group.add_argument(
         "--ray-address",
         default=None,
         metavar="ADDR",
         help="connect to a running Ray cluster ('auto', 'host:port' or 'ray://host:port') "
-        "instead of starting a private local Ray; implies --backend ray if --backend is not given",
+        "instead of starting a private local Ray; implies --backend ray if --backend is not given"
+        + _NO_DEFAULT_SUFFIX,
     )
     group.add_argument(
         "--fail-fast",

@@ -67,3 +67,10 @@ def test_bad_flag_values_exit_with_usage(argv, capsys):
     with pytest.raises(SystemExit):
         parse(*argv)
     assert "error" in capsys.readouterr().err
+
+
+def test_help_under_argument_defaults_formatter_has_no_none_defaults():
+    parser = argparse.ArgumentParser(formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    text = add_backend_arguments(parser).format_help()
+    assert "(default: None)" not in text
+    assert "--ray-address ADDR" in text and "(default: serial, or" in text
