@@ -755,6 +755,11 @@ class FuzzyInertiaModel:
                 return e
         raise ValueError(f"unknown entry {name!r}; the model has {', '.join(self.entry_names)}")
 
+    def entry_values(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Every identified entry at ``q`` ``(N, 3)``: name -> ``(N,)`` values (for comparison
+        with the truth, e.g. :func:`problems.quadrotor.model.inertia_matrix`)."""
+        return {e.name: self.entry(e.name, q) for e in self.entries}
+
     def entry_gradient(self, name: str, q: np.ndarray) -> np.ndarray:
         """dD/dq of entry ``name``, shape ``(N, 3)`` (chain rule through the normalisation)."""
         e = self._entry(name)

@@ -24,7 +24,7 @@ from problems.quadrotor.identify import (
     uniform_genes,
 )
 from problems.quadrotor.model import QuadrotorParams, inertia_matrix, inverse_dynamics
-from problems.quadrotor.regression import stack_torques
+from problems.quadrotor.regression import stack_torques, unstack_torques
 
 
 @pytest.fixture(autouse=True)
@@ -227,6 +227,19 @@ def test_refinement_is_never_worse_and_write_back_is_consistent(excited):
     assert ev.refined and ev.objectives[0] < 0.9 * ev.start_objectives[0]
 
 
+def test_evaluation_is_exact_when_truth_is_in_the_model_class():
+    q, dq, ddq, _ = _excited_data(n=120, seed=9)
+    rng = np.random.default_rng(10)
+    genes = rng.integers(1, GENE_MAX + 1, 24)
+    reg = TrainingData(q, dq, ddq, np.zeros_like(q)).regression
+    bs = [breakpoints(a) for a in decode_genes(genes)]
+    tau = unstack_torques(reg.matrix(bs) @ rng.normal(size=reg.n_linear))
+    data = TrainingData(q, dq, ddq, tau)
+    ev = evaluate_chromosome(genes, data)
+    assert ev.objectives[0] <= 1e-20 * np.mean(tau**2)  # 1e-10 relative in RMS
+    np.testing.assert_array_equal(ev.genes, genes)  # nothing to improve: start returned
+
+
 def test_paper_data_reaches_paper_accuracy(paper_data):
     ev = evaluate_chromosome(uniform_genes(), paper_data, refine=False)
     assert ev.objectives[0] <= 5e-7 and ev.objectives[1] <= 0.005
@@ -259,6 +272,10 @@ def test_fitted_model_torques_inertia_and_json_round_trip(excited, tmp_path):
     truth = inertia_matrix(q, UNEQUAL)
     assert abs(model.entry("D11", q)[0] - truth[0, 0, 0]) < 0.05
     np.testing.assert_allclose(model.entry("D13", q), truth[:, 0, 2], atol=0.05)
+    values = model.entry_values(q)
+    assert list(values) == ["D11", "D12", "D13", "D22", "D23", "D33"]
+    for name, (r, s) in [("D13", (0, 2)), ("D23", (1, 2)), ("D33", (2, 2))]:
+        np.testing.assert_array_equal(values[name], D[:, r, s])
     path = model.save(tmp_path / "model.json")
     loaded = load_model(path)
     np.testing.assert_array_equal(loaded.torque(q, dq, ddq), pred)
