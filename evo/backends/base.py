@@ -30,6 +30,7 @@ __all__ = [
     "Backend",
     "EvaluationError",
     "check_genes",
+    "check_int_at_least",
     "check_workers",
     "evaluate_pinned",
     "evaluate_safely",
@@ -182,14 +183,19 @@ def merge_batches(
     return EvaluationResult.concatenate(list(parts))
 
 
+def check_int_at_least(value: object, name: str, backend: str, minimum: int) -> int:
+    """Validate an integer parameter ``name`` of a backend: ``value >= minimum``."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise ValueError(
+            f"The '{name}' parameter of the {backend} backend must be an integer >= {minimum}; "
+            f"got {value!r}."
+        )
+    return int(value)
+
+
 def check_workers(workers: object, backend: str) -> int:
     """Validate a worker count: an integer >= 1."""
-    if isinstance(workers, bool) or not isinstance(workers, int | np.integer) or workers < 1:
-        raise ValueError(
-            f"The 'workers' parameter of the {backend} backend must be an integer >= 1; "
-            f"got {workers!r}."
-        )
-    return int(workers)
+    return check_int_at_least(workers, "workers", backend, 1)
 
 
 def check_genes(genes: np.ndarray, backend: str) -> np.ndarray:

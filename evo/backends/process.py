@@ -24,6 +24,7 @@ import numpy as np
 
 from evo.backends.base import (
     check_genes,
+    check_int_at_least,
     check_workers,
     evaluate_pinned,
     merge_batches,
@@ -79,28 +80,16 @@ class ProcessBackend:
         start_method: str = "spawn",
     ) -> None:
         self.workers = check_workers(workers, self.name)
-        if (
-            isinstance(batches_per_worker, bool)
-            or not isinstance(batches_per_worker, int)
-            or batches_per_worker < 1
-        ):
-            raise ValueError(
-                "The 'batches_per_worker' parameter of the process backend must be an integer "
-                f">= 1; got {batches_per_worker!r}."
-            )
-        if isinstance(max_retries, bool) or not isinstance(max_retries, int) or max_retries < 0:
-            raise ValueError(
-                "The 'max_retries' parameter of the process backend must be an integer >= 0; "
-                f"got {max_retries!r}."
-            )
+        self.batches_per_worker = check_int_at_least(
+            batches_per_worker, "batches_per_worker", self.name, 1
+        )
+        self.max_retries = check_int_at_least(max_retries, "max_retries", self.name, 0)
         if start_method not in START_METHODS:
             raise ValueError(
                 f"The 'start_method' parameter of the process backend must be one of "
                 f"{list(START_METHODS)}; got {start_method!r}."
             )
         self.fail_fast = bool(fail_fast)
-        self.batches_per_worker = batches_per_worker
-        self.max_retries = max_retries
         self.start_method = start_method
         self.restarts = 0  # pools rebuilt after a worker died, over the backend's lifetime
         self._problem: Problem | None = None

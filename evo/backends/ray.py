@@ -33,6 +33,7 @@ import numpy as np
 from evo.backends.base import (
     EvaluationError,
     check_genes,
+    check_int_at_least,
     check_workers,
     evaluate_pinned,
     merge_batches,
@@ -92,15 +93,6 @@ def _evaluate_batch(problem_box: list, genes: np.ndarray, fail_fast: bool) -> Ev
     return evaluate_pinned(_WORKER_PROBLEM[1], genes, fail_fast)
 
 
-def _check_nonnegative_int(value: object, name: str, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(
-            f"The '{name}' parameter of the ray backend must be an integer >= {minimum}; "
-            f"got {value!r}."
-        )
-    return int(value)
-
-
 class RayBackend:
     """Evaluate batches as Ray tasks on a local or remote Ray cluster.
 
@@ -138,10 +130,10 @@ class RayBackend:
             )
         self.address = address
         self.fail_fast = bool(fail_fast)
-        self.batches_per_worker = _check_nonnegative_int(
-            batches_per_worker, "batches_per_worker", 1
+        self.batches_per_worker = check_int_at_least(
+            batches_per_worker, "batches_per_worker", self.name, 1
         )
-        self.max_retries = _check_nonnegative_int(max_retries, "max_retries", 0)
+        self.max_retries = check_int_at_least(max_retries, "max_retries", self.name, 0)
         self._ray: Any = None
         self._owns_ray = False  # True when this backend called ray.init (so close() shuts down)
         self._problem: Problem | None = None
