@@ -4,6 +4,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
@@ -208,6 +210,24 @@ def test_degenerate_chromosomes_get_finite_worst_objectives(excited):
     ev = evaluate_chromosome(collapsed, excited)
     assert np.all(np.isfinite(ev.objectives)) and ev.reason == ""
     assert ev.objectives[2] > 10  # log10 condition number of a singular A
+
+
+@settings(
+    max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    st.lists(
+        st.one_of(st.integers(0, GENE_MAX), st.sampled_from([0, 1, GENE_MAX])),
+        min_size=24,
+        max_size=24,
+    )
+)
+def test_any_genes_give_finite_objectives_and_never_raise(excited, genes):
+    ev = evaluate_chromosome(np.array(genes), excited, max_nfev=2)
+    assert np.all(np.isfinite(ev.objectives))
+    assert ev.objectives[0] <= ev.start_objectives[0]
+    assert ev.genes.shape == (24,) and 0 <= ev.genes.min() and ev.genes.max() <= GENE_MAX
+    assert bool(ev.reason) == any(not any(genes[4 * g : 4 * g + 4]) for g in range(6))
 
 
 def test_refinement_is_never_worse_and_write_back_is_consistent(excited):
