@@ -1,7 +1,7 @@
 """A local process-pool backend: one machine, several cores, no cluster needed.
 
-The problem (with its training data) is pickled once per worker process, through the pool
-initializer, never once per task. Each call to :meth:`ProcessBackend.evaluate` splits the batch
+The problem (with its training data) is pickled once per :meth:`ProcessBackend.start` and
+unpickled once in each worker process, through the pool initializer, never once per task. Each call to :meth:`ProcessBackend.evaluate` splits the batch
 into a few contiguous slices per worker (:func:`~evo.backends.base.split_batches`), evaluates them
 with the BLAS threads pinned as in the driver and reassembles the results in submission order, so
 the output is bit-identical to :class:`~evo.backends.serial.SerialBackend` whatever the number of
@@ -17,6 +17,7 @@ batches resubmitted, up to ``max_retries`` times per call.
 from __future__ import annotations
 
 import multiprocessing
+import pickle
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
@@ -28,6 +29,7 @@ from evo.backends.base import (
     check_workers,
     evaluate_pinned,
     merge_batches,
+    pinned_blas_threads,
     split_batches,
 )
 from evo.problem import EvaluationResult, Problem
@@ -40,17 +42,27 @@ START_METHODS = ("spawn", "forkserver")
 # Worker-process state, set once by the pool initializer.
 _WORKER_PROBLEM: Problem | None = None
 _WORKER_FAIL_FAST = False
+_WORKER_LOAD_ERROR = ""
 
 
-def _init_worker(problem: Problem, fail_fast: bool) -> None:
-    global _WORKER_PROBLEM, _WORKER_FAIL_FAST
-    _WORKER_PROBLEM = problem
+def _init_worker(problem_bytes: bytes, fail_fast: bool) -> None:
+    """Unpickle the problem once per worker (BLAS pinned while its modules load)."""
+    global _WORKER_PROBLEM, _WORKER_FAIL_FAST, _WORKER_LOAD_ERROR
     _WORKER_FAIL_FAST = fail_fast
+    try:
+        with pinned_blas_threads():
+            _WORKER_PROBLEM = pickle.loads(problem_bytes)
+    except Exception as err:  # noqa: BLE001 - reported by every task of this worker
+        _WORKER_LOAD_ERROR = f"{type(err).__name__}: {err}"
 
 
 def _evaluate_in_worker(genes: np.ndarray) -> EvaluationResult:
-    if _WORKER_PROBLEM is None:  # pragma: no cover - the initializer always runs first
-        raise RuntimeError("process worker used before its initializer ran")
+    if _WORKER_PROBLEM is None:
+        raise RuntimeError(
+            f"a process worker could not load the problem ({_WORKER_LOAD_ERROR}); its class "
+            "and modules must be importable in a fresh Python process (a module on the path, "
+            "not an interactive session's __main__)"
+        )
     return evaluate_pinned(_WORKER_PROBLEM, genes, _WORKER_FAIL_FAST)
 
 
@@ -93,21 +105,33 @@ class ProcessBackend:
         self.start_method = start_method
         self.restarts = 0  # pools rebuilt after a worker died, over the backend's lifetime
         self._problem: Problem | None = None
+        self._problem_bytes = b""
         self._pool: ProcessPoolExecutor | None = None
 
     def _new_pool(self) -> ProcessPoolExecutor:
-        assert self._problem is not None
         return ProcessPoolExecutor(
             max_workers=self.workers,
             mp_context=multiprocessing.get_context(self.start_method),
             initializer=_init_worker,
-            initargs=(self._problem, self.fail_fast),
+            initargs=(self._problem_bytes, self.fail_fast),
         )
 
     def start(self, problem: Problem) -> None:
-        """Start the worker processes, each receiving ``problem`` once."""
+        """Pickle ``problem`` once and start the worker processes, each unpickling it once.
+
+        Raises:
+            ValueError: the problem cannot be pickled.
+        """
         self.close()
+        try:
+            problem_bytes = pickle.dumps(problem, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as err:  # noqa: BLE001 - pickling raises many types
+            raise ValueError(
+                f"the process backend sends the problem to its workers by pickling, but "
+                f"{type(problem).__name__} cannot be pickled: {type(err).__name__}: {err}"
+            ) from err
         self._problem = problem
+        self._problem_bytes = problem_bytes
         self._pool = self._new_pool()
 
     def evaluate(self, genes: np.ndarray) -> EvaluationResult:
@@ -155,6 +179,7 @@ class ProcessBackend:
             self._pool.shutdown(wait=True, cancel_futures=True)
         self._pool = None
         self._problem = None
+        self._problem_bytes = b""
 
     def __enter__(self) -> ProcessBackend:
         return self

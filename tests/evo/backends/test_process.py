@@ -42,6 +42,19 @@ class PickleCountingProblem(ToyProblem):
             f.write(f"{os.getpid()}\n")
 
 
+class UnloadableProblem(ToyProblem):
+    """Pickles in the driver but cannot be unpickled anywhere else (like a missing module)."""
+
+    def __init__(self):
+        super().__init__()
+        self.creator_pid = os.getpid()
+
+    def __setstate__(self, state):
+        if state["creator_pid"] != os.getpid():
+            raise ImportError("simulated missing module")
+        self.__dict__.update(state)
+
+
 @pytest.fixture(scope="module")
 def two_workers():
     backend = ProcessBackend(workers=2)
@@ -202,3 +215,18 @@ def test_blas_pinned_to_one_thread_in_driver_and_workers_even_if_loaded_lazily()
             for _ in range(2):  # the first batch loads SciPy's BLAS in the fresh workers
                 reasons = backend.evaluate(genes).reasons
                 assert all(r and set(r.split(",")) == {"1"} for r in reasons), reasons
+
+
+def test_unpicklable_problem_is_refused_at_start():
+    problem = ToyProblem()
+    problem.hook = lambda x: x  # lambdas do not pickle
+    with pytest.raises(ValueError, match="ToyProblem cannot be pickled"):
+        ProcessBackend(workers=1).start(problem)
+
+
+def test_problem_that_workers_cannot_load_is_a_clear_error_not_a_retry_loop():
+    with ProcessBackend(workers=1) as backend:
+        backend.start(UnloadableProblem())
+        with pytest.raises(RuntimeError, match="could not load the problem.*simulated missing"):
+            backend.evaluate(toy_genes(3))
+        assert backend.restarts == 0
