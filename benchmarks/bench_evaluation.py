@@ -10,9 +10,10 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
 * ``naive``: the same refinement with ``least_squares``' finite-difference Jacobian of the
   projected residual, which re-solves the linear least squares at every call;
 
-timed round-robin (best of the repeats) and averaged over the same start chromosomes (uniform partitions, the paper's printed
-chromosome and random ones from a fixed seed), with the geometric mean of the final mean square
-error and the mean of the maximum absolute torque error. Every refinement gets the same
+timed round-robin (best of the repeats) and averaged over the same start chromosomes (uniform
+partitions, the paper's printed chromosome and random ones from a fixed seed), with the
+geometric mean of the final mean square error and the mean of the maximum absolute torque
+error. Every refinement gets the same
 ``max_nfev`` (``least_squares`` does not count finite-difference calls), so the analytic and
 naive refinements take the same number of iterations.
 
