@@ -53,19 +53,42 @@ def map_tasks(
     backend: str = "serial",
     workers: int = 1,
     address: str | None = None,
+    on_result: Callable[[int, object], None] | None = None,
 ) -> list:
-    """``[fn(*args) for args in calls]``, run on ``backend`` with ``workers`` in parallel."""
+    """``[fn(*args) for args in calls]``, run on ``backend`` with ``workers`` in parallel.
+
+    ``on_result(index, result)`` is called as each task finishes (in completion order, for
+    progress reports); the returned list is always in submission order.
+    """
     if backend not in TASK_BACKENDS:
         raise ValueError(f"backend must be one of {list(TASK_BACKENDS)}; got {backend!r}")
+    results: list = [None] * len(calls)
+
+    def done(i: int, value: object) -> None:
+        results[i] = value
+        if on_result is not None:
+            on_result(i, value)
+
     if backend == "serial" or (backend == "process" and workers == 1):
-        return [fn(*args) for args in calls]
+        for i, args in enumerate(calls):
+            done(i, fn(*args))
+        return results
     if backend == "process":
         import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
+        from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            futures = [pool.submit(fn, *args) for args in calls]
-            return [f.result() for f in futures]
+            futures = {pool.submit(fn, *args): i for i, args in enumerate(calls)}
+            for f in as_completed(futures):
+                done(futures[f], f.result())
+        return results
     with ray_session(workers=workers, address=address) as ray:
         remote = ray.remote(num_cpus=1, max_retries=2)(fn)
-        return ray.get([remote.remote(*args) for args in calls])
+        refs = [remote.remote(*args) for args in calls]
+        index = {ref: i for i, ref in enumerate(refs)}
+        pending = list(refs)
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            for ref in ready:
+                done(index[ref], ray.get(ref))
+    return results

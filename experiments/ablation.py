@@ -343,13 +343,33 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _map_cells(cells, args) -> list[dict]:
+    total, finished, start = len(cells), [0], time.perf_counter()
+
+    def progress(_index, part) -> None:
+        for r in part:
+            finished[0] += 1
+            print(
+                f"[{finished[0]}/{total}] {r['problem']} {r['ranker']} seed {r['seed']}: "
+                f"score {r['score']:.4g} ({r['wall_seconds']:.1f} s; "
+                f"{time.perf_counter() - start:.0f} s elapsed)",
+                flush=True,
+            )
+
     if args.backend == "serial" or args.workers == 1:
-        return [run_cell(*c) for c in cells]
-    # a few cells per task keep task overhead negligible
-    n_tasks = min(len(cells), 4 * args.workers)
-    chunks = [cells[k::n_tasks] for k in range(n_tasks)]
+        chunks = [[c] for c in cells]
+        backend = "serial"
+    else:
+        # a few cells per task keep task overhead negligible
+        n_tasks = min(len(cells), 4 * args.workers)
+        chunks = [cells[k::n_tasks] for k in range(n_tasks)]
+        backend = args.backend
     parts = map_tasks(
-        _run_chunk, [(c,) for c in chunks], args.backend, args.workers, args.ray_address
+        _run_chunk,
+        [(c,) for c in chunks],
+        backend,
+        args.workers,
+        args.ray_address,
+        on_result=progress,
     )
     by_key = {(r["problem"], r["ranker"], r["seed"]): r for part in parts for r in part}
     return [by_key[(c[0], c[1], c[2])] for c in cells]

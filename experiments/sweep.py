@@ -87,7 +87,7 @@ class SweepSettings:
     storage: str
     problem: str = "quadrotor"
     generations: int = 15
-    budget: int = 1200
+    budget: int = 500
     ga_seeds: tuple[int, ...] = (0, 1)
     seed: int = 0
     multi_objective: bool = False
@@ -185,7 +185,7 @@ def suggest(trial, problem: str) -> tuple[Any, dict]:
         refine = trial.suggest_categorical("refine", [True, False])
         options["refine"] = refine
         if refine:
-            options["max_nfev"] = trial.suggest_int("max_nfev", 2, 50, log=True)
+            options["max_nfev"] = trial.suggest_int("max_nfev", 1, 16, log=True)
     return config, options
 
 
@@ -351,7 +351,19 @@ def run_trials(settings_dict: dict, worker: int, n_trials: int) -> int:
             trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
             raise
 
-    study.optimize(tagged, n_trials=n_trials, catch=(Exception,))
+    def report(study, trial) -> None:
+        value = (
+            "" if trial.values is None else f" value {', '.join(f'{v:.4g}' for v in trial.values)}"
+        )
+        error = f" ({trial.user_attrs['error']})" if "error" in trial.user_attrs else ""
+        seconds = trial.duration.total_seconds() if trial.duration else float("nan")
+        print(
+            f"trial {trial.number} (worker {worker}): {trial.state.name}{value}{error} "
+            f"in {seconds:.1f} s",
+            flush=True,
+        )
+
+    study.optimize(tagged, n_trials=n_trials, catch=(Exception,), callbacks=[report])
     return n_trials
 
 
@@ -515,7 +527,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--budget",
         type=positive_int,
-        default=1200,
+        default=500,
         help="evaluation budget of each GA run (new unique genomes)",
     )
     p.add_argument(
