@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 
 import pytest
@@ -24,12 +25,12 @@ def test_results_in_submission_order(backend):
 
 
 def test_ray_results_in_submission_order(ray_session):
-    # a builtin, because Ray workers cannot import functions defined in test modules
-    calls = [(i, 2) for i in range(6)]
+    # a library function, because Ray workers cannot import functions defined in test modules
+    calls = [([i] * i,) for i in range(6)]
     seen = []
-    out = map_tasks(pow, calls, "ray", workers=2, on_result=lambda i, r: seen.append((i, r)))
-    assert out == [0, 1, 4, 9, 16, 25]
-    assert sorted(seen) == [(i, i * i) for i in range(6)]
+    out = map_tasks(json.dumps, calls, "ray", workers=2, on_result=lambda i, r: seen.append((i, r)))
+    assert out == [json.dumps([i] * i) for i in range(6)]
+    assert sorted(seen) == list(enumerate(out))
 
 
 def test_unknown_backend_names_the_valid_ones():
