@@ -1,6 +1,6 @@
 """Connecting the Ray backend by address to a cluster started with ``ray start --head``.
 
-Slow (about 20 s): the test starts its own single-CPU head node on free loopback ports with a
+Slow (about 15 s): the test starts its own single-CPU head node on free loopback ports with a
 private temporary directory, runs the backend in a separate Python process (so it cannot
 collide with the session's local Ray), connects once by ``host:port`` and once through the Ray
 client (``ray://host:port``), and checks that closing the backend leaves the cluster running.
@@ -41,8 +41,17 @@ address, client_address = sys.argv[1], sys.argv[2]
 genes = toy_genes(10, seed=11)
 out = {}
 for label, addr in [("gcs", address), ("client", client_address)]:
-    with RayBackend(workers=1, address=addr) as backend:
-        backend.start(ToyProblem())
+    # The head starts one Ray client server process per client connection; on a loaded machine
+    # its start-up can miss Ray's deadline (ConnectionAbortedError): connect once more.
+    for attempt in range(2):
+        try:
+            backend = RayBackend(workers=1, address=addr)
+            backend.start(ToyProblem())
+            break
+        except ConnectionError:
+            if attempt == 1 or label != "client":
+                raise
+    with backend:
         result = backend.evaluate(genes)
         out[label] = {
             "objectives": result.objectives.tolist(),
@@ -76,9 +85,23 @@ def processes_mentioning(text: str) -> list[int]:
     return pids
 
 
+def head_logs(temp_dir: str, tail: int = 1500) -> str:
+    """The end of the head's client-server and raylet logs, for a failure message."""
+    logs = Path(temp_dir) / "session_latest" / "logs"
+    out = []
+    for pattern in ("ray_client_server*", "raylet.err", "gcs_server.err"):
+        for path in sorted(logs.glob(pattern)):
+            text = path.read_text(errors="replace")[-tail:]
+            if text.strip():
+                out.append(f"\n--- {path.name} ---\n{text}")
+    return "".join(out)
+
+
 def stop_head(head: subprocess.Popen, temp_dir: str) -> None:
     """Stop the head started by this test: SIGTERM its process group, then SIGKILL leftovers."""
-    for sig, grace in ((signal.SIGTERM, 15.0), (signal.SIGKILL, 5.0)):
+    # The head and the GCS ignore SIGTERM while blocking; SIGTERM lets the raylet stop its
+    # workers, SIGKILL then ends whatever of the group is left.
+    for sig, grace in ((signal.SIGTERM, 3.0), (signal.SIGKILL, 10.0)):
         try:
             os.killpg(head.pid, sig)
         except ProcessLookupError:
@@ -123,7 +146,7 @@ def test_connect_by_address_to_a_ray_start_head_cluster():
             env=env, capture_output=True, text=True, timeout=120, cwd=HERE,
         )  # fmt: skip
         lines = [ln for ln in client.stdout.splitlines() if ln.startswith("RESULT ")]
-        assert client.returncode == 0 and lines, client.stderr[-3000:]
+        assert client.returncode == 0 and lines, client.stderr[-3000:] + head_logs(temp_dir)
         out = json.loads(lines[-1][len("RESULT ") :])
     finally:
         stop_head(head, temp_dir)
