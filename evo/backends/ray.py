@@ -26,6 +26,7 @@ import logging
 import os
 import sys
 import warnings
+from collections import OrderedDict
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,7 @@ from evo.backends.base import (
     check_workers,
     evaluate_pinned,
     merge_batches,
+    pinned_blas_threads,
     split_batches,
 )
 from evo.problem import EvaluationResult, Problem
@@ -50,8 +52,10 @@ INSTALL_HINT = 'the "ray" backend needs Ray: pip install "ray[default]>=2.9"'
 #: Set only for a private local Ray, and only if Ray was not imported yet.
 LOOPBACK_ENV = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
 
-# Worker-process cache: (object-ref hex, problem), so a worker deserialises a problem once.
-_WORKER_PROBLEM: tuple[str, Problem] | None = None
+# Worker-process cache: object-ref hex -> problem, so a worker deserialises a problem once
+# (a few entries, for backends of several runs sharing one cluster; least recently used first).
+_WORKER_PROBLEMS: OrderedDict[str, Problem] = OrderedDict()
+_WORKER_CACHE_SIZE = 4
 
 
 def import_ray(loopback: bool = False) -> Any:
@@ -76,21 +80,25 @@ def _evaluate_batch(problem_box: list, genes: np.ndarray, fail_fast: bool) -> Ev
     The reference is boxed in a list so that Ray does not resolve it for every task; the
     worker fetches and deserialises it the first time it sees it.
     """
-    global _WORKER_PROBLEM
     import ray
 
     ref = problem_box[0]
     key = ref.hex()
-    if _WORKER_PROBLEM is None or _WORKER_PROBLEM[0] != key:
+    problem = _WORKER_PROBLEMS.get(key)
+    if problem is None:
         try:
-            problem = ray.get(ref)
+            with pinned_blas_threads():  # libraries its modules load start single-threaded
+                problem = ray.get(ref)
         except Exception as err:  # noqa: BLE001 - re-raised with what to do about it
             raise RuntimeError(
                 f"a Ray worker could not load the problem ({err}); its class and modules must be "
                 "importable on every node (install the package there, or pass a runtime_env)"
             ) from err
-        _WORKER_PROBLEM = (key, problem)
-    return evaluate_pinned(_WORKER_PROBLEM[1], genes, fail_fast)
+        _WORKER_PROBLEMS[key] = problem
+        while len(_WORKER_PROBLEMS) > _WORKER_CACHE_SIZE:
+            _WORKER_PROBLEMS.popitem(last=False)
+    _WORKER_PROBLEMS.move_to_end(key)
+    return evaluate_pinned(problem, genes, fail_fast)
 
 
 class RayBackend:
