@@ -7,9 +7,9 @@ fixed evaluation budget, and returns the mean score over the seeds: ``log10`` of
 quadrotor (see :mod:`experiments._problems`). The same GA seeds are used in every trial (common
 random numbers), so two trials differ only by their hyperparameters.
 
-Trials run in parallel: ``--workers`` trial workers (Ray tasks by default, or local processes, or
-one after the other) each open the study in the storage and run their share of the trials with
-their own sampler seed. Storage: by default an Optuna journal file,
+Trials run in parallel: one task per trial (Ray tasks by default, or local processes, or one
+after the other), ``--workers`` at a time; each task opens the study in the storage and runs its
+trial, with the sampler reseeded from (seed, trial number). Storage: by default an Optuna journal file,
 ``results/sweep/<study>/journal.log``: no server, safe for several processes on one machine, and
 several times cheaper per trial than SQLite. ``--storage URL`` takes any Optuna storage URL
 (PostgreSQL for workers on several machines). Re-running the same command adds ``--trials`` trials
@@ -52,7 +52,7 @@ __all__ = [
     "SweepSettings",
     "suggest",
     "run_sweep",
-    "run_trials",
+    "run_trial",
     "open_study",
     "write_outputs",
     "redact_url",
@@ -325,8 +325,14 @@ def make_sampler(settings: SweepSettings):
     return sampler
 
 
-def run_trials(settings_dict: dict, worker: int, n_trials: int) -> int:
-    """Worker entry point: run ``n_trials`` trials of the study; returns how many ran."""
+def run_trial(settings_dict: dict, task: int) -> int:
+    """Task entry point: open the study, run one trial, return its number.
+
+    The command submits one task per trial and lets the backend run ``--workers`` of them at a
+    time, so a slow trial never leaves another worker idle.
+    """
+    import socket
+
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -337,12 +343,15 @@ def run_trials(settings_dict: dict, worker: int, n_trials: int) -> int:
             "fail_trials": tuple(settings_dict["fail_trials"]),
         }
     )
-    sampler = make_sampler(settings)
-    study = open_study(settings, create=False, sampler=sampler)
+    study = open_study(settings, create=False, sampler=make_sampler(settings))
     objective = _objective(settings)
+    where = f"{socket.gethostname()}:{os.getpid()}"
+    numbers = []
 
     def tagged(trial):
-        trial.set_user_attr("worker", worker)
+        numbers.append(trial.number)
+        trial.set_user_attr("task", task)
+        trial.set_user_attr("worker", where)
         try:
             return objective(trial)
         except optuna.TrialPruned:
@@ -358,13 +367,12 @@ def run_trials(settings_dict: dict, worker: int, n_trials: int) -> int:
         error = f" ({trial.user_attrs['error']})" if "error" in trial.user_attrs else ""
         seconds = trial.duration.total_seconds() if trial.duration else float("nan")
         print(
-            f"trial {trial.number} (worker {worker}): {trial.state.name}{value}{error} "
-            f"in {seconds:.1f} s",
+            f"trial {trial.number} ({where}): {trial.state.name}{value}{error} in {seconds:.1f} s",
             flush=True,
         )
 
-    study.optimize(tagged, n_trials=n_trials, catch=(Exception,), callbacks=[report])
-    return n_trials
+    study.optimize(tagged, n_trials=1, catch=(Exception,), callbacks=[report])
+    return numbers[0]
 
 
 def run_sweep(
@@ -374,13 +382,11 @@ def run_sweep(
     backend: str = "ray",
     address: str | None = None,
 ) -> Any:
-    """Add ``trials`` trials to the study with ``workers`` parallel workers; returns the study."""
+    """Add ``trials`` trials to the study, ``workers`` at a time; returns the study."""
     open_study(settings, create=True)  # create it (or check the stored settings) once
-    workers = max(1, min(workers, trials)) if trials else 1
-    shares = [trials // workers + (1 if k < trials % workers else 0) for k in range(workers)]
-    calls = [(asdict(settings), k, n) for k, n in enumerate(shares) if n > 0]
+    calls = [(asdict(settings), k) for k in range(trials)]
     if calls:
-        map_tasks(run_trials, calls, backend, workers=len(calls), address=address)
+        map_tasks(run_trial, calls, backend, workers=max(1, min(workers, trials)), address=address)
     return open_study(settings, create=False)
 
 
@@ -575,6 +581,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
     study_name = args.study_name or f"ga-{args.problem}"
     if not re.fullmatch(r"[A-Za-z0-9_.-]+", study_name):
         raise UserError(

@@ -111,7 +111,7 @@ def test_parallel_process_workers_share_the_study(tmp_path):
     settings = _settings(tmp_path)
     study = sweep.run_sweep(settings, trials=4, workers=2, backend="process")
     assert len(study.trials) == 4
-    assert {t.user_attrs["worker"] for t in study.trials} == {0, 1}
+    assert sorted(t.user_attrs["task"] for t in study.trials) == [0, 1, 2, 3]
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
     proposals = {tuple(sorted(t.params.items())) for t in study.trials}
     assert len(proposals) == 4
@@ -120,7 +120,8 @@ def test_parallel_process_workers_share_the_study(tmp_path):
 def test_ray_workers_run_trials(tmp_path, ray_session):
     settings = _settings(tmp_path)
     study = sweep.run_sweep(settings, trials=2, workers=2, backend="ray")
-    assert {t.user_attrs["worker"] for t in study.trials} == {0, 1}
+    assert sorted(t.user_attrs["task"] for t in study.trials) == [0, 1]
+    assert all(":" in t.user_attrs["worker"] for t in study.trials)  # host:pid
     assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
 
 
