@@ -149,11 +149,14 @@ class ProcessBackend:
             return evaluate_pinned(self._problem, genes, self.fail_fast)
         parts: list[EvaluationResult | None] = [None] * len(slices)
         for attempt in range(self.max_retries + 1):
-            todo = [i for i, p in enumerate(parts) if p is None]
-            futures: dict[int, Future] = {
-                i: self._pool.submit(_evaluate_in_worker, genes[slices[i]]) for i in todo
-            }
             broken: BrokenProcessPool | None = None
+            futures: dict[int, Future] = {}
+            try:  # a pool whose idle worker was killed between calls breaks at submission
+                for i, part in enumerate(parts):
+                    if part is None:
+                        futures[i] = self._pool.submit(_evaluate_in_worker, genes[slices[i]])
+            except BrokenProcessPool as err:
+                broken = err
             for i, fut in futures.items():
                 try:
                     parts[i] = fut.result()

@@ -230,3 +230,16 @@ def test_problem_that_workers_cannot_load_is_a_clear_error_not_a_retry_loop():
         with pytest.raises(RuntimeError, match="could not load the problem.*simulated missing"):
             backend.evaluate(toy_genes(3))
         assert backend.restarts == 0
+
+
+def test_pool_broken_between_calls_is_rebuilt():
+    import signal
+
+    genes = toy_genes(6, seed=9)
+    with ProcessBackend(workers=1) as backend:
+        backend.start(ToyProblem())
+        backend.evaluate(genes)
+        (pid,) = backend._pool._processes  # the one worker this test's backend started
+        os.kill(pid, signal.SIGKILL)  # an idle worker dies (e.g. the OOM killer)
+        assert_identical(backend.evaluate(genes), serial_result(ToyProblem(), genes))
+        assert backend.restarts == 1
