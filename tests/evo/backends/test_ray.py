@@ -177,3 +177,25 @@ def test_blas_pinned_to_one_thread_in_ray_workers(ray_session):
         backend.start(ThreadProbeProblem())
         reasons = backend.evaluate(np.zeros((4, 2), dtype=np.int64)).reasons
     assert all(r and set(r.split(",")) == {"1"} for r in reasons), reasons
+
+
+def test_missing_ray_gives_an_install_hint(monkeypatch):
+    import sys
+
+    from evo.backends.ray import import_ray
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # what an environment without Ray looks like
+    with pytest.raises(ImportError, match=r'pip install "ray\[default\]'):
+        import_ray()
+
+
+def test_ray_is_imported_only_when_a_ray_backend_starts():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from evo.backends import make_backend; "
+        "make_backend('ray', workers=2); print('ray' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
