@@ -131,6 +131,25 @@ def time_all(backends, genes, repeats):
     return best, results
 
 
+def free_core_ratio(n: int = 40) -> float:
+    """Speed-up of 2 worker processes over serial on the CPU-bound toy: the parallel capacity
+    the machine has left right now (other load on the cores bounds every backend's speed-up)."""
+    problem = CpuToyProblem(steps=1500)
+    genes = random_genes(problem.layout, n, seed=99)
+    backends = [
+        ("serial", 1, make_backend("serial")),
+        ("process", 2, make_backend("process", workers=2)),
+    ]
+    for _, w, backend in backends:
+        backend.start(problem)
+        backend.evaluate(genes[: 2 * w])
+    try:
+        times, _ = time_all(backends, genes, repeats=3)
+    finally:
+        close_all(backends)
+    return times[0] / times[1]
+
+
 def n_tasks(name: str, backend) -> int:
     return 1 if name == "serial" else backend.workers * backend.batches_per_worker
 
@@ -156,6 +175,9 @@ def main(argv: list[str] | None = None) -> int:
     )
 
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(
+        f"free-core check: {free_core_ratio():.2f}x (CPU toy on 2 processes vs serial; ~2 on an idle 2-core machine)"
+    )
     backends = started_backends(args.workers, problem, genes)
     try:
         times, results = time_all(backends, genes, args.repeats)
@@ -185,6 +207,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{1e3 * over / n_tasks(name, backend):>10.2f}"
         )
     print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"free-core check after: {free_core_ratio():.2f}x")
     return 0
 
 
