@@ -87,7 +87,7 @@ class SweepSettings:
     storage: str
     problem: str = "quadrotor"
     generations: int = 15
-    budget: int = 500
+    budget: int = 300
     ga_seeds: tuple[int, ...] = (0, 1)
     seed: int = 0
     multi_objective: bool = False
@@ -147,8 +147,8 @@ def suggest(trial, problem: str) -> tuple[Any, dict]:
     """
     from evo.config import GAConfig, MigrationConfig
 
-    islands = trial.suggest_int("islands", 1, 8)
-    island_size = trial.suggest_int("island_size", 10, 50, step=5)
+    islands = trial.suggest_int("islands", 1, 6)
+    island_size = trial.suggest_int("island_size", 10, 40, step=5)
     ranker = trial.suggest_categorical("ranker", ["quantity", "block", "slice", "weighted-sum"])
     crossover = trial.suggest_categorical("crossover", ["single-point", "two-point", "uniform"])
     crossover_rate = trial.suggest_float("crossover_rate", 0.5, 1.0)
@@ -533,7 +533,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--budget",
         type=positive_int,
-        default=500,
+        default=300,
         help="evaluation budget of each GA run (new unique genomes)",
     )
     p.add_argument(
