@@ -325,8 +325,8 @@ def make_sampler(settings: SweepSettings):
     return sampler
 
 
-def run_trial(settings_dict: dict, task: int) -> int:
-    """Task entry point: open the study, run one trial, return its number.
+def run_trial(settings_dict: dict, task: int) -> str:
+    """Task entry point: open the study, run one trial, return a one-line report of it.
 
     The command submits one task per trial and lets the backend run ``--workers`` of them at a
     time, so a slow trial never leaves another worker idle.
@@ -360,19 +360,14 @@ def run_trial(settings_dict: dict, task: int) -> int:
             trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
             raise
 
-    def report(study, trial) -> None:
-        value = (
-            "" if trial.values is None else f" value {', '.join(f'{v:.4g}' for v in trial.values)}"
-        )
-        error = f" ({trial.user_attrs['error']})" if "error" in trial.user_attrs else ""
-        seconds = trial.duration.total_seconds() if trial.duration else float("nan")
-        print(
-            f"trial {trial.number} ({where}): {trial.state.name}{value}{error} in {seconds:.1f} s",
-            flush=True,
-        )
-
-    study.optimize(tagged, n_trials=1, catch=(Exception,), callbacks=[report])
-    return numbers[0]
+    study.optimize(tagged, n_trials=1, catch=(Exception,))
+    if not numbers:
+        raise RuntimeError(f"study {settings.study_name!r}: the trial did not start")
+    trial = study.trials[numbers[0]]  # a study's trials are listed by number
+    value = "" if trial.values is None else f" value {', '.join(f'{v:.4g}' for v in trial.values)}"
+    error = f" ({trial.user_attrs['error']})" if "error" in trial.user_attrs else ""
+    seconds = trial.duration.total_seconds() if trial.duration else float("nan")
+    return f"trial {trial.number} ({where}): {trial.state.name}{value}{error} in {seconds:.1f} s"
 
 
 def run_sweep(
@@ -381,12 +376,23 @@ def run_sweep(
     workers: int = 2,
     backend: str = "ray",
     address: str | None = None,
+    verbose: bool = False,
 ) -> Any:
-    """Add ``trials`` trials to the study, ``workers`` at a time; returns the study."""
+    """Add ``trials`` trials to the study, ``workers`` at a time; returns the study.
+
+    With ``verbose``, a line per trial is printed as it finishes.
+    """
     open_study(settings, create=True)  # create it (or check the stored settings) once
     calls = [(asdict(settings), k) for k in range(trials)]
     if calls:
-        map_tasks(run_trial, calls, backend, workers=max(1, min(workers, trials)), address=address)
+        map_tasks(
+            run_trial,
+            calls,
+            backend,
+            workers=max(1, min(workers, trials)),
+            address=address,
+            on_result=lambda _i, line: print(line, flush=True) if verbose else None,
+        )
     return open_study(settings, create=False)
 
 
@@ -613,7 +619,9 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     start = time.perf_counter()
-    study = run_sweep(settings, args.trials, args.workers, args.backend, args.ray_address)
+    study = run_sweep(
+        settings, args.trials, args.workers, args.backend, args.ray_address, verbose=True
+    )
     best = write_outputs(study, out_dir, settings)
     print(
         f"{best['n_trials']} trial(s) in the study: {best['states']}; "
