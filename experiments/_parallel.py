@@ -10,8 +10,6 @@ initialised in this process is reused and left alone. Results come back in submi
 from __future__ import annotations
 
 import contextlib
-import logging
-import os
 from collections.abc import Callable, Iterator, Sequence
 
 __all__ = ["TASK_BACKENDS", "map_tasks", "ray_session"]
@@ -22,23 +20,12 @@ TASK_BACKENDS = ("serial", "process", "ray")
 @contextlib.contextmanager
 def ray_session(workers: int, address: str | None = None) -> Iterator[object]:
     """Ray, initialised for the duration of the block (see the module docstring)."""
-    try:
-        import ray
-    except ImportError:  # pragma: no cover - ray is a dependency; the hint is for trimmed installs
-        raise ImportError("running on Ray needs Ray: pip install 'ray[default]'") from None
-    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    from evo.backends.ray import import_ray, init_ray
+
+    ray = import_ray(loopback=address is None)
     started = False
     if not ray.is_initialized():
-        if address is None:
-            ray.init(
-                address="local",
-                num_cpus=workers,
-                include_dashboard=False,
-                logging_level=logging.WARNING,
-                _node_ip_address="127.0.0.1",
-            )
-        else:
-            ray.init(address=address, logging_level=logging.WARNING)
+        init_ray(workers, address)
         started = True
     try:
         yield ray

@@ -193,7 +193,12 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_progress:
         from evo.progress import ProgressBar
 
-        callbacks.append(ProgressBar(total_generations=termination.generations))
+        callbacks.append(
+            ProgressBar(
+                total_generations=termination.generations,
+                objective_names=problem.objective_names,
+            )
+        )
     backend = backend_from_args(args)
     print(
         f"identifying on {data_source} ({len(train)} samples): {config.islands} islands x "

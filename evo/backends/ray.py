@@ -43,7 +43,7 @@ from evo.backends.base import (
 )
 from evo.problem import EvaluationResult, Problem
 
-__all__ = ["RayBackend", "import_ray"]
+__all__ = ["RayBackend", "import_ray", "init_ray"]
 
 INSTALL_HINT = 'the "ray" backend needs Ray: pip install "ray[default]>=2.9"'
 
@@ -71,6 +71,29 @@ def import_ray(loopback: bool = False) -> Any:
         import ray
     except ImportError as err:
         raise ImportError(INSTALL_HINT) from err
+    return ray
+
+
+def init_ray(workers: int | None = None, address: str | None = None) -> Any:
+    """Start a private local Ray (``address=None``) or connect to a cluster; returns ``ray``.
+
+    The local Ray listens on loopback only, has no dashboard, logs warnings only and offers
+    ``workers`` CPUs (2 when None). With an address (``"auto"``, ``"host:port"``,
+    ``"ray://host:port"``) this process connects to that cluster. Call only when Ray is not
+    initialised yet; whoever calls it owns the session and shuts it down.
+    """
+    ray = import_ray(loopback=address is None)
+    if address is None:
+        ray.init(
+            address="local",
+            num_cpus=workers if workers is not None else 2,
+            include_dashboard=False,
+            logging_level=logging.WARNING,
+            log_to_driver=False,
+            _node_ip_address="127.0.0.1",
+        )
+    else:
+        ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
     return ray
 
 
@@ -160,18 +183,8 @@ class RayBackend:
                     stacklevel=3,
                 )
             self._owns_ray = False
-        elif self.address is None:
-            ray.init(
-                address="local",
-                num_cpus=self.workers if self.workers is not None else 2,
-                include_dashboard=False,
-                logging_level=logging.WARNING,
-                log_to_driver=False,
-                _node_ip_address="127.0.0.1",
-            )
-            self._owns_ray = True
         else:
-            ray.init(address=self.address, logging_level=logging.WARNING, log_to_driver=False)
+            init_ray(self.workers, self.address)
             self._owns_ray = True
         if self.workers is None:
             self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
