@@ -355,17 +355,12 @@ def _map_cells(cells, args) -> list[dict]:
                 flush=True,
             )
 
-    if args.backend == "serial" or args.workers == 1:
-        chunks = [[c] for c in cells]
-        backend = "serial"
-    else:
-        # a few cells per task keep task overhead negligible
-        n_tasks = min(len(cells), 4 * args.workers)
-        chunks = [cells[k::n_tasks] for k in range(n_tasks)]
-        backend = args.backend
+    # one run per task (a run takes from a fraction of a second to minutes; a task costs ~5 ms),
+    # so progress is reported run by run and no worker idles behind a long chunk
+    backend = "serial" if args.workers == 1 else args.backend
     parts = map_tasks(
         _run_chunk,
-        [(c,) for c in chunks],
+        [([c],) for c in cells],
         backend,
         args.workers,
         args.ray_address,
