@@ -407,8 +407,7 @@ def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
     df = study.trials_dataframe(
         attrs=(
             "number",
-            "value",
-            "values",
+            "values" if settings.multi_objective else "value",
             "state",
             "params",
             "datetime_start",

@@ -180,3 +180,26 @@ def test_changed_settings_on_an_existing_study_is_a_user_error(tmp_path):
     assert "Traceback" not in proc.stderr
     # nothing already written was damaged
     assert len(pd.read_parquet(tmp_path / "ga-zdt1" / "trials.parquet")) == 1
+
+
+def test_multi_objective_study_minimises_score_and_wall_time(tmp_path):
+    settings = _settings(tmp_path, multi_objective=True)
+    study = sweep.run_sweep(settings, trials=3, workers=1, backend="serial")
+    assert len(study.directions) == 2
+    for t in study.trials:
+        assert t.state == optuna.trial.TrialState.COMPLETE
+        assert t.values[0] == pytest.approx(sum(t.user_attrs["scores"]) / len(settings.ga_seeds))
+        assert t.values[1] == pytest.approx(t.user_attrs["wall_seconds"])
+        assert t.intermediate_values == {}  # no pruning reports in multi-objective studies
+    best = sweep.write_outputs(study, tmp_path / "out", settings)
+    table = pd.read_parquet(tmp_path / "out" / "trials.parquet")
+    assert {"values_0", "values_1"} <= set(table.columns) and len(table) == 3
+    front = {t["number"] for t in best["best_trials"]}
+    # every Pareto-optimal trial is non-dominated among all trials, checked by brute force
+    values = {t.number: t.values for t in study.trials}
+    for n in front:
+        assert not any(
+            all(a <= b for a, b in zip(values[m], values[n], strict=True))
+            and values[m] != values[n]
+            for m in values
+        )
