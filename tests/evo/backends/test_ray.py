@@ -6,28 +6,18 @@ import os
 
 import numpy as np
 import pytest
-from toy_problems import ThreadProbeProblem, ToyProblem, toy_genes, toy_reference
+from toy_problems import (
+    ThreadProbeProblem,
+    ToyProblem,
+    assert_identical,
+    serial_result,
+    toy_genes,
+    toy_reference,
+)
 
 from evo.backends import make_backend
 from evo.backends.base import EvaluationError
 from evo.backends.ray import RayBackend
-from evo.backends.serial import SerialBackend
-
-
-def serial_result(problem, genes):
-    with SerialBackend() as backend:
-        backend.start(problem)
-        return backend.evaluate(genes)
-
-
-def assert_identical(a, b):
-    np.testing.assert_array_equal(a.objectives, b.objectives)
-    np.testing.assert_array_equal(a.failed, b.failed)
-    assert a.reasons == b.reasons
-    if a.genes is None:
-        assert b.genes is None
-    else:
-        np.testing.assert_array_equal(a.genes, b.genes)
 
 
 class PickleCountingProblem(ToyProblem):

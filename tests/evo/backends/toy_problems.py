@@ -95,3 +95,23 @@ class ThreadProbeProblem:
 
         seen = ",".join(str(pool["num_threads"]) for pool in threadpool_info())
         return EvaluationResult(np.zeros((genes.shape[0], 1)), reasons=[seen] * genes.shape[0])
+
+
+def serial_result(problem, genes):
+    """The serial backend's answer for ``genes`` (the reference every backend must match)."""
+    from evo.backends.serial import SerialBackend
+
+    with SerialBackend() as backend:
+        backend.start(problem)
+        return backend.evaluate(genes)
+
+
+def assert_identical(a, b) -> None:
+    """Two EvaluationResults are bit-identical (objectives, failures, reasons, refined genes)."""
+    np.testing.assert_array_equal(a.objectives, b.objectives)
+    np.testing.assert_array_equal(a.failed, b.failed)
+    assert a.reasons == b.reasons
+    if a.genes is None:
+        assert b.genes is None
+    else:
+        np.testing.assert_array_equal(a.genes, b.genes)
