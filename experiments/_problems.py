@@ -30,8 +30,8 @@ _TRUE_HV_CACHE: dict[str, float] = {}
 def make_problem(name: str, options: Mapping[str, Any] | None = None):
     """Build problem ``name`` with ``options``.
 
-    Quadrotor options: ``data`` (a DataFrame in the data-set schema; default the paper's simulated
-    data), ``dt`` (paper data sample time, default 0.01), ``refine`` (bool) and ``max_nfev``.
+    Quadrotor options: ``data`` (a DataFrame in the data-set schema) or ``data_path`` (a data-set
+    file; default the paper's simulated data), ``dt`` (paper data sample time, default 0.01), ``refine`` (bool) and ``max_nfev``.
     Benchmark options are passed to the benchmark's constructor.
     """
     options = dict(options or {})
@@ -39,7 +39,12 @@ def make_problem(name: str, options: Mapping[str, Any] | None = None):
         from problems.quadrotor.problem import QuadrotorProblem
 
         data = options.pop("data", None)
+        path = options.pop("data_path", None)
         dt = options.pop("dt", 0.01)
+        if path is not None:
+            from problems.quadrotor.data import load_dataset
+
+            data = load_dataset(path)
         if data is not None:
             return QuadrotorProblem.from_dataset(data, **options)
         return QuadrotorProblem.paper(dt=dt, **options)

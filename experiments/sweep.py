@@ -39,6 +39,7 @@ import numpy as np
 from experiments._cli import (
     ArgumentParser,
     UserError,
+    existing_file,
     non_negative_int,
     positive_float,
     positive_int,
@@ -264,6 +265,7 @@ def open_study(settings: SweepSettings, create: bool = True, sampler=None):
         )
     fixed = {
         "problem": settings.problem,
+        "problem_options": dict(settings.problem_options),
         "generations": settings.generations,
         "budget": settings.budget,
         "ga_seeds": list(settings.ga_seeds),
@@ -569,6 +571,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="sample time of the paper data for the quadrotor problem, s",
     )
     p.add_argument(
+        "--data",
+        type=existing_file,
+        default=None,
+        help="quadrotor: tune on this data set (.parquet/.csv, the experiments.simulate schema) "
+        "instead of the paper's simulated data",
+    )
+    p.add_argument(
         "--backend",
         choices=["serial", "process", "ray"],
         default="ray",
@@ -599,7 +608,16 @@ def main(argv: list[str] | None = None) -> int:
     storage = args.storage or str((out_dir / "journal.log").resolve())
     if not _is_url(storage):
         storage = str(Path(storage).resolve())
-    options = {"dt": args.dt} if args.problem == "quadrotor" else {}
+    options: dict = {}
+    if args.data is not None:
+        if args.problem != "quadrotor":
+            raise UserError(f"--data is for the quadrotor problem; --problem is {args.problem!r}")
+        from problems.quadrotor.data import load_dataset
+
+        load_dataset(args.data)  # a bad file is a one-line error here, not in every trial
+        options["data_path"] = str(Path(args.data).resolve())
+    elif args.problem == "quadrotor":
+        options["dt"] = args.dt
     settings = SweepSettings(
         study_name=study_name,
         storage=storage,

@@ -203,3 +203,62 @@ def test_multi_objective_study_minimises_score_and_wall_time(tmp_path):
             and values[m] != values[n]
             for m in values
         )
+
+
+def test_sweep_on_a_users_data_set(tmp_path):
+    from problems.quadrotor.data import save_dataset, simulate_dataset
+    from problems.quadrotor.model import QuadrotorParams
+
+    hard = simulate_dataset(
+        "excitation", dt=0.04, duration=3.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+    )
+    path = save_dataset(hard, tmp_path / "hard.parquet")
+    args = [
+        "--data",
+        str(path),
+        "--generations",
+        "1",
+        "--budget",
+        "40",
+        "--ga-seeds",
+        "1",
+        "--trials",
+        "2",
+        "--backend",
+        "serial",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path),
+    ]
+    assert sweep.main(args) == 0
+    best = json.loads((tmp_path / "ga-quadrotor" / "best.json").read_text())
+    assert best["n_trials"] == 2 and best["problem"] == "quadrotor"
+    assert best["best_value"] < 0  # log10 of an MSE well below 1 Nm^2
+    # the study remembers its data set: the paper data on the same study is refused
+    proc = _run(
+        [
+            "--trials",
+            "1",
+            "--generations",
+            "1",
+            "--budget",
+            "40",
+            "--ga-seeds",
+            "1",
+            "--backend",
+            "serial",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert proc.returncode == 2 and "problem_options" in proc.stderr
+
+
+def test_data_with_a_benchmark_or_a_bad_file_is_a_user_error(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,phi\n0,1\n")
+    proc = _run(["--data", str(bad), "--out", str(tmp_path)])
+    assert proc.returncode == 2 and "bad.csv" in proc.stderr and "Traceback" not in proc.stderr
+    proc = _run(["--problem", "zdt1", "--data", str(bad), "--out", str(tmp_path)])
+    assert proc.returncode == 2 and "--data" in proc.stderr
