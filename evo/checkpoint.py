@@ -7,19 +7,19 @@ unicode, loaded with ``allow_pickle=False``) holding the population and cache ar
 log. The same JSON is also written beside it as ``checkpoint.json`` for people to read; only the
 ``.npz`` is read back, so a checkpoint is consistent even if the process dies between the two
 writes. Each file is written to a temporary file in the same directory, flushed to disk and
-moved into place with :func:`os.replace`, so a reader sees either the old or the new checkpoint,
-never a torn one.
+moved into place with :func:`os.replace` (:func:`evo.atomic.atomic_write`), so a reader sees
+either the old or the new checkpoint, never a torn one.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
+
+from evo.atomic import atomic_write
 
 __all__ = [
     "CHECKPOINT_NAME",
@@ -31,20 +31,6 @@ __all__ = [
 
 CHECKPOINT_NAME = "checkpoint.npz"
 _META_KEY = "__meta__"
-
-
-def _atomic_write(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def save_checkpoint(directory: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping) -> Path:
@@ -66,8 +52,8 @@ def save_checkpoint(directory: str | Path, arrays: Mapping[str, np.ndarray], met
     payload = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
     payload[_META_KEY] = np.array(text)
     path = directory / CHECKPOINT_NAME
-    _atomic_write(path, lambda fh: np.savez(fh, **payload))
-    _atomic_write(
+    atomic_write(path, lambda fh: np.savez(fh, **payload))
+    atomic_write(
         directory / "checkpoint.json",
         lambda fh: fh.write(json.dumps(meta, indent=1).encode()),
     )

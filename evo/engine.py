@@ -40,6 +40,7 @@ import numpy as np
 import pandas as pd
 
 from evo import checkpoint as ckpt
+from evo.atomic import atomic_write
 from evo.config import GAConfig, Termination
 from evo.encoding import gray_decode, gray_encode, random_genomes
 from evo.history import history_frame, island_rows, population_front
@@ -137,7 +138,8 @@ class RunResult:
         return pd.DataFrame(cols)
 
     def save(self, directory: str | Path) -> dict[str, Path]:
-        """Write ``history.parquet``, ``front.parquet``, ``migrations.parquet`` and ``summary.json``."""
+        """Write ``history.parquet``, ``front.parquet``, ``migrations.parquet`` and ``summary.json``
+        (each atomically)."""
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
         paths = {
@@ -146,9 +148,12 @@ class RunResult:
             "migrations": directory / "migrations.parquet",
             "summary": directory / "summary.json",
         }
-        self.history.to_parquet(paths["history"], index=False)
-        self.front_frame().to_parquet(paths["front"], index=False)
-        self.migrations.to_parquet(paths["migrations"], index=False)
+        for key, table in (
+            ("history", self.history),
+            ("front", self.front_frame()),
+            ("migrations", self.migrations),
+        ):
+            atomic_write(paths[key], lambda fh, table=table: table.to_parquet(fh, index=False))
         summary = {
             "config": self.config.to_dict(),
             "termination": self.termination.to_dict(),
@@ -162,7 +167,8 @@ class RunResult:
             "failure_examples": list(self.failure_examples),
             "population_digest": self.population_digest(),
         }
-        paths["summary"].write_text(json.dumps(summary, indent=1))
+        text = json.dumps(summary, indent=1)
+        atomic_write(paths["summary"], lambda fh: fh.write(text.encode()))
         return paths
 
 

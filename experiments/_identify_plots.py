@@ -9,21 +9,15 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
+from experiments._results import atomic_write_figure
+
 __all__ = ["write_figures"]
 
 _NAMES = ("phi", "theta", "psi")
-
-
-def _save(fig, path: Path) -> Path:
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
-    return path
 
 
 def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
@@ -53,7 +47,7 @@ def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
         ax.set_xlabel(f"{_NAMES[coord]} (rad)")
         ax.set_ylim(-0.05, 1.05)
     fig.tight_layout()
-    paths.append(_save(fig, out / "partitions.png"))
+    paths.append(atomic_write_figure(fig, out / "partitions.png"))
 
     # torque identification error (Fig. 10)
     err = model.torque(q, dq, ddq) - tau
@@ -66,7 +60,7 @@ def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
     ax.set_title(f"torque identification error (max |e| = {np.abs(err).max():.2e} Nm)")
     ax.legend()
     fig.tight_layout()
-    paths.append(_save(fig, out / "torque_error.png"))
+    paths.append(atomic_write_figure(fig, out / "torque_error.png"))
 
     # inertia entries against the truth
     J = model.inertia_matrix(q)
@@ -81,7 +75,7 @@ def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
         if k == 0:
             ax.legend()
     fig.tight_layout()
-    paths.append(_save(fig, out / "inertia_entries.png"))
+    paths.append(atomic_write_figure(fig, out / "inertia_entries.png"))
 
     # convergence
     if history is not None and "best_mse" in history:
@@ -94,5 +88,5 @@ def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
         ax.set_ylabel("best MSE of the population (Nm^2)")
         ax.legend()
         fig.tight_layout()
-        paths.append(_save(fig, out / "convergence.png"))
+        paths.append(atomic_write_figure(fig, out / "convergence.png"))
     return paths

@@ -1,45 +1,23 @@
-"""Atomic writers for experiment outputs: a file is either the old one or the complete new one.
+"""Atomic writers for experiment outputs (text, JSON, Parquet, PNG) over :func:`evo.atomic.atomic_write`.
 
-Each writer writes to a temporary file in the destination directory, flushes it to disk and
-renames it over the destination (``os.replace`` is atomic on POSIX and Windows), so an interrupted
-command never leaves a truncated ``summary.json`` or ``trials.parquet`` behind.
+An interrupted command never leaves a truncated ``summary.json`` or ``trials.parquet`` behind:
+a file is either the old one or the complete new one.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["atomic_write", "atomic_write_text", "atomic_write_json", "atomic_write_parquet"]
+from evo.atomic import atomic_write
 
-
-def atomic_write(path: str | os.PathLike[str], write: Callable[[Path], None]) -> Path:
-    """Call ``write(tmp_path)`` then rename ``tmp_path`` onto ``path``; returns ``path``."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    tmp_path = Path(tmp)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes it private; outputs are ordinary files
-    try:
-        write(tmp_path)
-        with open(tmp_path, "rb") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp_path, path)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
-    return path
+__all__ = ["atomic_write_text", "atomic_write_json", "atomic_write_parquet", "atomic_write_figure"]
 
 
 def atomic_write_text(text: str, path: str | os.PathLike[str]) -> Path:
-    return atomic_write(path, lambda p: p.write_text(text, encoding="utf-8"))
+    return atomic_write(path, lambda fh: fh.write(text.encode("utf-8")))
 
 
 def atomic_write_json(obj: Any, path: str | os.PathLike[str]) -> Path:
@@ -49,7 +27,12 @@ def atomic_write_json(obj: Any, path: str | os.PathLike[str]) -> Path:
 
 
 def atomic_write_parquet(df, path: str | os.PathLike[str]) -> Path:
-    return atomic_write(path, lambda p: df.to_parquet(p, index=False))
+    return atomic_write(path, lambda fh: df.to_parquet(fh, index=False))
+
+
+def atomic_write_figure(fig, path: str | os.PathLike[str], dpi: int = 100) -> Path:
+    """Render a matplotlib figure to PNG."""
+    return atomic_write(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi))
 
 
 def _default(value: Any) -> Any:

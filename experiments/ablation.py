@@ -26,7 +26,7 @@ import numpy as np
 from experiments._cli import ArgumentParser, UserError, positive_float, positive_int, run_main
 from experiments._parallel import map_tasks
 from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
-from experiments._results import atomic_write_parquet, atomic_write_text
+from experiments._results import atomic_write_figure, atomic_write_parquet, atomic_write_text
 
 __all__ = ["RANKER_NAMES", "TARGETS", "run_cell", "summarise", "main"]
 
@@ -233,8 +233,7 @@ def _plots(conv, out: Path, rankers: Sequence[str]) -> list[Path]:
         ax.set_title(f"{problem}: median and IQR over seeds")
         ax.legend()
         fig.tight_layout()
-        path = out / f"convergence_{problem}.png"
-        fig.savefig(path, dpi=100)
+        path = atomic_write_figure(fig, out / f"convergence_{problem}.png")
         plt.close(fig)
         paths.append(path)
     return paths
@@ -331,6 +330,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     table = summarise(runs, rankers)
     out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
     atomic_write_parquet(runs, out / "ablation.parquet")
     atomic_write_parquet(conv, out / "convergence.parquet")
     atomic_write_text(table.to_csv(index=False), out / "ablation.csv")

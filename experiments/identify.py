@@ -257,7 +257,7 @@ def main(argv: list[str] | None = None) -> int:
         "data": data_source,
         "refine": not args.no_refine,
         "backend": backend.name,
-        "workers": getattr(backend, "workers", 1),
+        "workers": backend.workers,
         "config": config.to_dict(),
         "termination": termination.to_dict(),
         "population_digest": result.population_digest(),
@@ -272,15 +272,13 @@ def main(argv: list[str] | None = None) -> int:
         summary["validation_max_abs_error"] = val_max
 
     atomic_write_parquet(result.history, out / "history.parquet")
-    front_df = _front_table(front_genes, front_obj, names)
-    atomic_write_parquet(front_df, out / "front.parquet")
-    atomic_write_json(summary, out / "summary.json")
+    atomic_write_parquet(result.front_frame(), out / "front.parquet")
     if args.plot:
         from experiments._identify_plots import write_figures
 
         figs = write_figures(model, train, result.history, out)
         summary["figures"] = [str(f) for f in figs]
-        atomic_write_json(summary, out / "summary.json")
+    atomic_write_json(summary, out / "summary.json")
     print(_comparison_table(summary))
     print(
         f"outputs in {out}/ (summary.json, model.json, history.parquet, front.parquet"
@@ -298,15 +296,6 @@ def _run(*args, **kwargs):
         return evo.run(*args, **kwargs)
     except CheckpointMismatchError as exc:
         raise UserError(f"--resume: the checkpoint is from a different run: {exc}") from None
-
-
-def _front_table(genes: np.ndarray, objectives: np.ndarray, names: list[str]):
-    import pandas as pd
-
-    df = pd.DataFrame(objectives, columns=names)
-    for k in range(genes.shape[1]):
-        df[f"gene_{k}"] = genes[:, k].astype(np.int64)
-    return df
 
 
 def _first_generation_reaching(history, objective: str, target: float) -> int | None:

@@ -47,7 +47,12 @@ from experiments._cli import (
 )
 from experiments._parallel import map_tasks
 from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
-from experiments._results import atomic_write_json, atomic_write_parquet, atomic_write_text
+from experiments._results import (
+    atomic_write_figure,
+    atomic_write_json,
+    atomic_write_parquet,
+    atomic_write_text,
+)
 
 __all__ = [
     "SweepSettings",
@@ -498,21 +503,15 @@ def _plots(study, out_dir: Path, importances: Mapping[str, float], settings) -> 
     ax.set_ylabel(score_name(settings.problem))
     ax.set_title(f"optimisation history: {settings.study_name}")
     fig.tight_layout()
-    _save_fig(fig, out_dir / "history.png")
+    atomic_write_figure(fig, out_dir / "history.png")
     fig, ax = plt.subplots(figsize=(6, 4))
     names = list(importances)[::-1]
     ax.barh(names, [importances[n] for n in names])
     ax.set_xlabel("importance (PED-ANOVA)")
     ax.set_title("hyperparameter importance")
     fig.tight_layout()
-    _save_fig(fig, out_dir / "importances.png")
+    atomic_write_figure(fig, out_dir / "importances.png")
     plt.close("all")
-
-
-def _save_fig(fig, path: Path) -> None:
-    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}.png")
-    fig.savefig(tmp, dpi=100)
-    os.replace(tmp, path)
 
 
 # --------------------------------------------------------------------------- CLI

@@ -19,13 +19,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from evo.atomic import atomic_write
 from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
 from problems.quadrotor.trajectory import make_trajectory, sample_times
 
@@ -246,24 +246,17 @@ def save_dataset(df: pd.DataFrame, path: str | os.PathLike[str]) -> Path:
     directory = path.parent if str(path.parent) else Path(".")
     if not directory.is_dir():
         raise DatasetError(f"{path}: cannot write, directory {str(directory)!r} does not exist")
+
+    def write(fh) -> None:
+        if suffix == ".parquet":
+            df.to_parquet(fh, index=False, engine="pyarrow")
+        else:
+            df.to_csv(fh, index=False, float_format="%.17g")
+
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+        return atomic_write(path, write)
     except OSError as exc:
         raise DatasetError(f"{path}: cannot write: {exc.strerror or exc}") from exc
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            if suffix == ".parquet":
-                df.to_parquet(fh, index=False, engine="pyarrow")
-            else:
-                df.to_csv(fh, index=False, float_format="%.17g")
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
 
 
 def load_dataset(path: str | os.PathLike[str]) -> pd.DataFrame:

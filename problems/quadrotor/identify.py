@@ -43,7 +43,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +53,7 @@ import scipy.linalg
 import scipy.linalg.lapack
 import scipy.optimize
 
+from evo.atomic import atomic_write
 from problems.quadrotor.fuzzy import TSKSystem, breakpoints, breakpoints_jacobian, knots
 from problems.quadrotor.regression import (
     COORDINATES,
@@ -856,18 +856,8 @@ class FuzzyInertiaModel:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as JSON, atomically (temporary file, then rename)."""
-        path = Path(path)
         text = json.dumps(self.to_dict(), indent=1)
-        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w") as f:
-                f.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return atomic_write(path, lambda fh: fh.write(text.encode()))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> FuzzyInertiaModel:
