@@ -343,35 +343,23 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _map_cells(cells, args) -> list[dict]:
-    total, finished, start = len(cells), [0], time.perf_counter()
+    """Run every cell, one per task (a run takes from a fraction of a second to minutes; a task
+    costs ~5 ms), reporting each as it finishes; results in the order of ``cells``."""
+    start = time.perf_counter()
+    finished = 0
 
-    def progress(_index, part) -> None:
-        for r in part:
-            finished[0] += 1
-            print(
-                f"[{finished[0]}/{total}] {r['problem']} {r['ranker']} seed {r['seed']}: "
-                f"score {r['score']:.4g} ({r['wall_seconds']:.1f} s; "
-                f"{time.perf_counter() - start:.0f} s elapsed)",
-                flush=True,
-            )
+    def progress(_index, r) -> None:
+        nonlocal finished
+        finished += 1
+        print(
+            f"[{finished}/{len(cells)}] {r['problem']} {r['ranker']} seed {r['seed']}: "
+            f"score {r['score']:.4g} ({r['wall_seconds']:.1f} s; "
+            f"{time.perf_counter() - start:.0f} s elapsed)",
+            flush=True,
+        )
 
-    # one run per task (a run takes from a fraction of a second to minutes; a task costs ~5 ms),
-    # so progress is reported run by run and no worker idles behind a long chunk
     backend = "serial" if args.workers == 1 else args.backend
-    parts = map_tasks(
-        _run_chunk,
-        [([c],) for c in cells],
-        backend,
-        args.workers,
-        args.ray_address,
-        on_result=progress,
-    )
-    by_key = {(r["problem"], r["ranker"], r["seed"]): r for part in parts for r in part}
-    return [by_key[(c[0], c[1], c[2])] for c in cells]
-
-
-def _run_chunk(cells) -> list[dict]:
-    return [run_cell(*c) for c in cells]
+    return map_tasks(run_cell, cells, backend, args.workers, args.ray_address, on_result=progress)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import re
 import time
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -73,7 +73,7 @@ DEFAULT_OUT = Path("results") / "sweep"
 
 @dataclass(frozen=True)
 class SweepSettings:
-    """Everything a trial worker needs (plain data, so it travels to Ray and process workers).
+    """Everything a trial needs (plain, picklable data: it travels to Ray and process workers).
 
     Attributes:
         study_name: the Optuna study.
@@ -212,12 +212,11 @@ def _objective(settings: SweepSettings) -> Callable:
         problem = make_problem(settings.problem, {**settings.problem_options, **options})
         termination = Termination(generations=settings.generations, max_evaluations=settings.budget)
         scores, start = [], time.perf_counter()
+        pruning = settings.prune and not settings.multi_objective
         for k, ga_seed in enumerate(settings.ga_seeds):
             offset = k * (settings.generations + 1)
 
             def report(gen_report, offset=offset, ga_seed=ga_seed):
-                if settings.multi_objective or not settings.prune:
-                    return None
                 value = score(settings.problem, problem, gen_report.front_objectives)
                 if math.isfinite(value):
                     trial.report(value, offset + int(gen_report.generation))
@@ -227,7 +226,8 @@ def _objective(settings: SweepSettings) -> Callable:
                         )
                 return None
 
-            result = evo.run(problem, config, termination, seed=ga_seed, callbacks=[report])
+            callbacks = [report] if pruning else []
+            result = evo.run(problem, config, termination, seed=ga_seed, callbacks=callbacks)
             scores.append(score(settings.problem, problem, result.front_objectives))
             trial.set_user_attr(f"evaluations_seed{ga_seed}", int(result.evaluations))
         wall = time.perf_counter() - start
@@ -332,7 +332,7 @@ def make_sampler(settings: SweepSettings):
     return sampler
 
 
-def run_trial(settings_dict: dict, task: int) -> str:
+def run_trial(settings: SweepSettings, task: int) -> str:
     """Task entry point: open the study, run one trial, return a one-line report of it.
 
     The command submits one task per trial and lets the backend run ``--workers`` of them at a
@@ -343,13 +343,6 @@ def run_trial(settings_dict: dict, task: int) -> str:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    settings = SweepSettings(
-        **{
-            **settings_dict,
-            "ga_seeds": tuple(settings_dict["ga_seeds"]),
-            "fail_trials": tuple(settings_dict["fail_trials"]),
-        }
-    )
     study = open_study(settings, create=False, sampler=make_sampler(settings))
     objective = _objective(settings)
     where = f"{socket.gethostname()}:{os.getpid()}"
@@ -390,7 +383,7 @@ def run_sweep(
     With ``verbose``, a line per trial is printed as it finishes.
     """
     open_study(settings, create=True)  # create it (or check the stored settings) once
-    calls = [(asdict(settings), k) for k in range(trials)]
+    calls = [(settings, k) for k in range(trials)]
     if calls:
         map_tasks(
             run_trial,
