@@ -53,10 +53,9 @@ def save_checkpoint(directory: str | Path, arrays: Mapping[str, np.ndarray], met
     payload[_META_KEY] = np.array(text)
     path = directory / CHECKPOINT_NAME
     atomic_write(path, lambda fh: np.savez(fh, **payload))
-    atomic_write(
-        directory / "checkpoint.json",
-        lambda fh: fh.write(json.dumps(meta, indent=1).encode()),
-    )
+    # the same compact JSON: json.dumps(indent=...) falls back to the pure-Python encoder, which
+    # made this copy of the growing history cost more than the rest of a run
+    atomic_write(directory / "checkpoint.json", lambda fh: fh.write(text.encode()))
     return path
 
 

@@ -45,7 +45,7 @@ from evo.config import GAConfig, Termination
 from evo.encoding import gray_decode, gray_encode, random_genomes
 from evo.history import history_frame, island_rows, population_front
 from evo.migration import apply_migration, get_topology, plan_migration
-from evo.problem import Problem
+from evo.problem import Problem, check_result
 from evo.ranking import get_ranker, linear_ranking
 from evo.reinsertion import apply_reinsertion, get_reinsertion
 
@@ -249,6 +249,9 @@ class _Engine:
                 )
             self.ref = ref
         self.ranker = get_ranker(config.ranker, **config.ranker_params)
+        # fail before anything is evaluated when the ranker cannot rank M objectives (e.g. a
+        # weighted sum with a different number of weights)
+        self.ranker(np.zeros((1, self.m)))
         self.select = selection.SELECTIONS[config.selection]
         self.crossover = operators.CROSSOVERS[config.crossover]
         self.mutate = operators.MUTATIONS[config.mutation]
@@ -299,26 +302,10 @@ class _Engine:
         decoded = gray_decode(genomes, self.bits)
         if new_rows:
             batch = decoded[new_rows]
-            result = self.backend.evaluate(batch)
-            n_new = len(new_rows)
-            obj = np.asarray(result.objectives, dtype=np.float64)
-            name = type(self.problem).__name__
-            if obj.shape != (n_new, self.m):
-                raise ValueError(
-                    f"{name}.evaluate returned objectives of shape {obj.shape}; expected ({n_new}, {self.m})"
-                )
+            # any backend, even a user's own, is held to the problem contract
+            result = check_result(self.backend.evaluate(batch), len(new_rows), self.problem)
+            obj = result.objectives
             refined = result.genes
-            if refined is not None:
-                refined = np.asarray(refined, dtype=np.int64)
-                if refined.shape != batch.shape:
-                    raise ValueError(
-                        f"{name}.evaluate returned refined genes of shape {refined.shape}; expected {batch.shape}"
-                    )
-                if refined.size and (refined.min() < 0 or refined.max() > self.layout.max_value):
-                    raise ValueError(
-                        f"{name}.evaluate returned refined genes outside [0, {self.layout.max_value}] "
-                        f"(got values in [{refined.min()}, {refined.max()}])"
-                    )
             failed = np.isnan(obj).any(axis=1)
             if result.failed is not None:
                 failed |= np.asarray(result.failed, dtype=bool)
@@ -543,6 +530,7 @@ class _Engine:
             json.dumps(
                 {
                     "format": _FORMAT,
+                    "problem": type(self.problem).__qualname__,
                     "config": self.config.to_dict(),
                     "seed": _seed_json(self.seed),
                     "layout": [int(self.layout.n_genes), int(self.layout.bits)],

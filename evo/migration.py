@@ -28,6 +28,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.ranking import best_first
+
 __all__ = [
     "Topology",
     "CompleteTopology",
@@ -157,15 +159,9 @@ class ImmigrantReplacement(Protocol):
     def __call__(self, ranks: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray: ...
 
 
-def _order(ranks: np.ndarray) -> np.ndarray:
-    """Indices from best to worst rank; NaN last; ties keep index order (deterministic)."""
-    r = np.where(np.isnan(ranks), np.inf, ranks)
-    return np.argsort(r, kind="stable")
-
-
 def best_emigrants(ranks: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
     """The ``k`` best-ranked individuals (ties by index)."""
-    return _order(np.asarray(ranks, dtype=float))[:k]
+    return best_first(ranks)[:k]
 
 
 def uniform_emigrants(ranks: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -175,7 +171,7 @@ def uniform_emigrants(ranks: np.ndarray, k: int, rng: np.random.Generator) -> np
 
 def worst_residents(ranks: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
     """The ``k`` worst-ranked residents (NaN first; among ties the highest index first)."""
-    order = _order(np.asarray(ranks, dtype=float))
+    order = best_first(ranks)
     return order[::-1][:k] if k else order[:0]
 
 

@@ -128,9 +128,16 @@ def check_result(result: EvaluationResult, n: int, problem: Problem) -> Evaluati
             f"{type(problem).__name__}.evaluate returned objectives of shape "
             f"{result.objectives.shape}; expected ({n}, {m})"
         )
-    if result.genes is not None and result.genes.shape != (n, problem.layout.n_genes):
-        raise ValueError(
-            f"{type(problem).__name__}.evaluate returned refined genes of shape {result.genes.shape}; "
-            f"expected ({n}, {problem.layout.n_genes})"
-        )
+    if result.genes is not None:
+        g = result.genes
+        if g.shape != (n, problem.layout.n_genes):
+            raise ValueError(
+                f"{type(problem).__name__}.evaluate returned refined genes of shape {g.shape}; "
+                f"expected ({n}, {problem.layout.n_genes})"
+            )
+        if g.size and (g.min() < 0 or g.max() > problem.layout.max_value):
+            raise ValueError(
+                f"{type(problem).__name__}.evaluate returned refined genes outside "
+                f"[0, {problem.layout.max_value}] (got values in [{g.min()}, {g.max()}])"
+            )
     return result

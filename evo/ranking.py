@@ -51,6 +51,7 @@ import moocore
 import numpy as np
 
 __all__ = [
+    "best_first",
     "Ranker",
     "RANKERS",
     "register_ranker",
@@ -457,6 +458,12 @@ def linear_ranking(ranks: np.ndarray, pressure: float = 1.5) -> np.ndarray:
     out = np.empty(n, dtype=np.float64)
     out[order] = fit
     return out
+
+
+def best_first(ranks: np.ndarray) -> np.ndarray:
+    """Indices from best to worst rank (lower is better); NaN last; ties keep index order."""
+    r = np.asarray(ranks, dtype=float)
+    return np.argsort(np.where(np.isnan(r), np.inf, r), kind="stable")
 
 
 def non_dominated(objectives: np.ndarray) -> np.ndarray:

@@ -23,6 +23,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.ranking import best_first
+
 __all__ = [
     "Reinsertion",
     "fitness_reinsertion",
@@ -59,11 +61,6 @@ class Reinsertion(Protocol):
     ) -> tuple[np.ndarray, np.ndarray]: ...
 
 
-def _best_first(ranks: np.ndarray) -> np.ndarray:
-    r = np.asarray(ranks, dtype=float)
-    return np.argsort(np.where(np.isnan(r), np.inf, r), kind="stable")
-
-
 def _check(parent_ranks, offspring_ranks, n_insert, elitism) -> None:
     n, n_off = len(parent_ranks), len(offspring_ranks)
     if not 0 <= n_insert <= n_off:
@@ -91,8 +88,8 @@ def fitness_reinsertion(
     if n_insert == 0:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty
-    parents_worst_first = _best_first(parent_ranks)[::-1]
-    offspring_best_first = _best_first(offspring_ranks)
+    parents_worst_first = best_first(parent_ranks)[::-1]
+    offspring_best_first = best_first(offspring_ranks)
     return parents_worst_first[:n_insert].astype(np.int64), offspring_best_first[:n_insert].astype(
         np.int64
     )
@@ -107,7 +104,7 @@ def uniform_reinsertion(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Uniformly drawn offspring replace uniformly drawn parents (the elite excluded)."""
     _check(parent_ranks, offspring_ranks, n_insert, elitism)
-    candidates = _best_first(parent_ranks)[elitism:] if elitism else np.arange(len(parent_ranks))
+    candidates = best_first(parent_ranks)[elitism:] if elitism else np.arange(len(parent_ranks))
     slots = rng.choice(candidates, size=n_insert, replace=False)
     chosen = rng.choice(len(offspring_ranks), size=n_insert, replace=False)
     return slots.astype(np.int64), chosen.astype(np.int64)

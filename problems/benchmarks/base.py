@@ -9,9 +9,9 @@ computes hypervolumes with :func:`moocore.hypervolume`.
 
 from __future__ import annotations
 
-import moocore
 import numpy as np
 
+from evo.history import hypervolume
 from evo.problem import EvaluationResult, GenomeLayout
 
 __all__ = ["BenchmarkProblem", "check_positive_int"]
@@ -101,13 +101,7 @@ class BenchmarkProblem:
                 f"{type(self).__name__}.hypervolume: front must have shape (n_points, {m}); "
                 f"got shape {f.shape}"
             )
-        with np.errstate(invalid="ignore"):
-            f = f[np.all(f < self.reference_point, axis=1)]  # NaN compares False: dropped
-        if f.shape[0] == 0:
-            return 0.0
-        if np.isneginf(f).any():
-            return float("inf")
-        return float(moocore.hypervolume(f, ref=self.reference_point))
+        return hypervolume(f, self.reference_point)
 
     def __repr__(self) -> str:
         return (

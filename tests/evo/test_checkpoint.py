@@ -214,3 +214,33 @@ def test_checkpoints_follow_the_schedule_and_the_end(tmp_path):
     # written before the callbacks at generations 0, 3, 6 and at the end (7)
     assert seen == [(0, 0), (1, 0), (2, 0), (3, 3), (4, 3), (5, 3), (6, 6), (7, 7)]
     assert load_checkpoint(tmp_path)[1]["generation"] == r.generations == 7
+
+
+def test_resume_with_another_problem_is_refused(tmp_path):
+    from problems.benchmarks import ZDT1, ZDT2
+
+    config = evo.GAConfig(islands=1, island_size=10)
+    evo.run(
+        ZDT1(n_vars=3, bits=8),
+        config,
+        evo.Termination(generations=1),
+        seed=0,
+        checkpoint_dir=tmp_path,
+    )
+    # same layout and objective names, different problem: its stored objectives would be wrong
+    with pytest.raises(CheckpointMismatchError, match="problem"):
+        evo.run(
+            ZDT2(n_vars=3, bits=8),
+            config,
+            evo.Termination(generations=2),
+            seed=0,
+            checkpoint_dir=tmp_path,
+            resume=True,
+        )
+
+
+def test_readable_checkpoint_copy_equals_the_stored_metadata(tmp_path):
+    meta = {"generation": 3, "history": [{"generation": g, "best": 0.5 * g} for g in range(4)]}
+    save_checkpoint(tmp_path, {"x": np.arange(3)}, meta)
+    assert json.loads((tmp_path / "checkpoint.json").read_text()) == meta
+    assert load_checkpoint(tmp_path)[1] == meta

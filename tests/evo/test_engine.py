@@ -415,3 +415,39 @@ def test_declared_failures_get_nan_objectives():
     odd = flat_genes[:, 0] % 2 == 1
     assert odd.any() and np.isnan(flat_obj[odd]).all() and not np.isnan(flat_obj[~odd]).any()
     assert r.failure_examples == ("odd",)
+
+
+class _CountingZDT1(ZDT1):
+    calls = 0
+
+    def evaluate(self, genes):
+        type(self).calls += 1
+        return super().evaluate(genes)
+
+
+def test_ranker_that_cannot_rank_the_objectives_fails_before_any_evaluation():
+    problem = _CountingZDT1(n_vars=3, bits=8)
+    config = evo.GAConfig(
+        islands=1, island_size=10, ranker="weighted-sum", ranker_params={"weights": [1.0, 1.0, 1.0]}
+    )  # ZDT1 has 2 objectives
+    with pytest.raises(ValueError):
+        evo.run(problem, config, evo.Termination(generations=1), seed=0)
+    assert _CountingZDT1.calls == 0
+
+
+def test_refined_genes_out_of_range_count_as_failed_evaluations_with_the_reason():
+    class Bad(ZDT1):
+        def evaluate(self, genes):
+            r = super().evaluate(genes)
+            r.genes = np.asarray(genes) + (1 << 20)
+            return r
+
+    with pytest.warns(RuntimeWarning):
+        result = evo.run(
+            Bad(n_vars=3, bits=8),
+            evo.GAConfig(islands=1, island_size=10),
+            evo.Termination(generations=1),
+            seed=0,
+        )
+    assert result.failed_evaluations == result.evaluations > 0
+    assert "Bad.evaluate returned refined genes outside" in result.failure_examples[0]
