@@ -128,6 +128,11 @@ def check_result(result: EvaluationResult, n: int, problem: Problem) -> Evaluati
             f"{type(problem).__name__}.evaluate returned objectives of shape "
             f"{result.objectives.shape}; expected ({n}, {m})"
         )
+    if result.failed.shape != (n,) or len(result.reasons) != n:
+        raise ValueError(
+            f"{type(problem).__name__}.evaluate returned {result.failed.shape[0]} failure flags "
+            f"and {len(result.reasons)} reasons for {n} genomes"
+        )
     if result.genes is not None:
         g = result.genes
         if g.shape != (n, problem.layout.n_genes):

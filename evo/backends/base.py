@@ -100,18 +100,15 @@ def evaluate_safely(
                 f"{type(batch_error).__name__}: {batch_error}"
             ) from batch_error
         if genes.shape[0] == 1:
+            where = traceback.extract_tb(batch_error.__traceback__)[-1]
             msg = (
-                f"{type(batch_error).__name__}: {batch_error} (genome {genes[0].tolist()}); "
-                + traceback.format_exc(limit=-1).strip().splitlines()[-1]
+                f"{type(batch_error).__name__}: {batch_error} (genome {genes[0].tolist()}; "
+                f"raised in {where.name} at {os.path.basename(where.filename)}:{where.lineno})"
             )
             return _failed_result(problem, genes, msg)
-    parts = [evaluate_safely(problem, genes[i : i + 1], fail_fast) for i in range(genes.shape[0])]
-    has_genes = any(p.genes is not None for p in parts)
-    if has_genes:
-        for p, g in zip(parts, genes, strict=True):
-            if p.genes is None:
-                p.genes = g[None, :].copy()
-    return EvaluationResult.concatenate(parts)
+    n = genes.shape[0]
+    parts = [evaluate_safely(problem, genes[i : i + 1], fail_fast) for i in range(n)]
+    return merge_batches(parts, genes, [slice(i, i + 1) for i in range(n)])
 
 
 #: Environment variables read by BLAS / OpenMP runtimes when they are loaded.
@@ -134,7 +131,8 @@ def pinned_blas_threads(n_threads: int = BLAS_THREADS) -> Iterator[None]:
     what) an evaluation ran. Pools already loaded are limited with threadpoolctl; for the
     duration of the block the thread-count environment variables (:data:`THREAD_ENV_VARS`) are
     set too, so a library the evaluation loads for the first time starts with ``n_threads``
-    threads (and keeps them). Costs about 0.1 ms, so it wraps a batch, not a genome.
+    threads (and keeps them). Costs 0.5-1.3 ms (threadpoolctl scans the loaded libraries), so it
+    wraps a batch, not a genome.
     """
     value = str(int(n_threads))
     saved = {name: os.environ.get(name) for name in THREAD_ENV_VARS}

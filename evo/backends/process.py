@@ -164,16 +164,16 @@ class ProcessBackend:
                     broken = err
             if broken is None:
                 break
-            # A worker died: every unfinished future of this pool is lost. Rebuild and resubmit.
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = self._new_pool()
-            self.restarts += 1
-            if attempt == self.max_retries:
+            if attempt == self.max_retries:  # (the next evaluate rebuilds the broken pool)
                 raise BrokenProcessPool(
                     f"process backend: a worker process died during evaluation "
                     f"{self.max_retries + 1} times in a row (max_retries={self.max_retries}); "
                     "giving up"
                 ) from broken
+            # A worker died: every unfinished future of this pool is lost. Rebuild and resubmit.
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = self._new_pool()
+            self.restarts += 1
         return merge_batches(parts, genes, slices)  # type: ignore[arg-type]
 
     def close(self) -> None:

@@ -81,3 +81,32 @@ def test_check_genes_names_shape_and_dtype(bad):
         ValueError, match=r"serial backend: expected genes with shape \(batch_size, n_genes\)"
     ):
         check_genes(bad, "serial")
+
+
+def test_failure_reason_names_the_exception_once_with_where_it_was_raised():
+    from evo.backends.base import evaluate_safely
+
+    class Raises(ToyProblem):
+        def evaluate(self, genes):
+            raise ValueError(f"bad gene {int(genes[0, 0])}")
+
+    genes = toy_genes(2, seed=1)
+    result = evaluate_safely(Raises(), genes)
+    reason = result.reasons[0]
+    assert reason.count("bad gene") == 1
+    assert (
+        f"genome {genes[0].tolist()}" in reason and "raised in evaluate at test_base.py:" in reason
+    )
+
+
+def test_failure_flags_of_the_wrong_length_are_a_contract_error():
+    from evo.problem import EvaluationResult, check_result
+
+    class Short(ToyProblem):
+        def evaluate(self, genes):
+            r = super().evaluate(genes)
+            return EvaluationResult(r.objectives, r.genes, failed=[True])
+
+    genes = toy_genes(3, seed=2)
+    with pytest.raises(ValueError, match="1 failure flags and 3 reasons for 3 genomes"):
+        check_result(Short().evaluate(genes), 3, Short())
