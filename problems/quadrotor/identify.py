@@ -44,7 +44,7 @@ import json
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -54,7 +54,13 @@ import scipy.linalg.lapack
 import scipy.optimize
 
 from evo.atomic import atomic_write
-from problems.quadrotor.fuzzy import TSKSystem, breakpoints, breakpoints_jacobian, knots
+from problems.quadrotor.fuzzy import (
+    TSKSystem,
+    _check_memberships,
+    breakpoints,
+    breakpoints_jacobian,
+    knots,
+)
 from problems.quadrotor.regression import (
     COORDINATES,
     PAPER_ENTRIES,
@@ -196,10 +202,8 @@ def decode_genes(genes: np.ndarray, memberships: int = 5) -> list[np.ndarray]:
         ``n_partitions`` float arrays of shape ``(K - 1,)`` (may be all zero: see
         :func:`problems.quadrotor.fuzzy.breakpoints`).
     """
-    if isinstance(memberships, bool) or not isinstance(memberships, int) or memberships < 2:
-        raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
+    per = _check_memberships(memberships) - 1
     arr = _check_genes(genes)
-    per = memberships - 1
     if arr.shape[0] % per:
         raise ValueError(f"genes must hold a multiple of K - 1 = {per} values; got {arr.shape[0]}")
     return [g.astype(np.float64) for g in arr.reshape(-1, per)]
@@ -444,6 +448,7 @@ class ChromosomeEvaluation:
         start_objectives: ``(3,)`` objectives of the input genes before refinement.
         nfev, njev: function and Jacobian evaluations of the refinement.
         refined: whether the returned genes differ from the input.
+        rank: numerical rank of A (a singular A shows as ``objectives[2] >= LOG10_COND_SINGULAR``).
     """
 
     objectives: np.ndarray
@@ -456,7 +461,6 @@ class ChromosomeEvaluation:
     njev: int = 0
     refined: bool = False
     rank: int = 0
-    extra: dict = field(default_factory=dict)
 
     @property
     def degenerate(self) -> bool:
@@ -579,7 +583,7 @@ def evaluate_chromosome(
     if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
         raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
     per = data.memberships - 1
-    groups = decode_genes(genes, data.memberships)
+    groups = list(genes.reshape(-1, per).astype(np.float64))  # checked above: n_genes = k * per
     names = data.regression.partition_names
     for name, a in zip(names, groups, strict=True):
         if not np.any(a > 0):
@@ -595,8 +599,6 @@ def evaluate_chromosome(
     result = ChromosomeEvaluation(
         start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank
     )
-    if sol.log10_cond >= LOG10_COND_SINGULAR:
-        result.extra["singular"] = True
     if not refine:
         return result
 
@@ -615,16 +617,14 @@ def evaluate_chromosome(
             x_scale="jac",
         )
         result.nfev, result.njev = int(res.nfev), int(res.njev or 0)
-    except (ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
-        result.extra["refine_error"] = str(exc)
-    if proj.best_x is None or proj.best_cost >= float(sol.residual @ sol.residual):
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+        pass  # the best point seen before the failure (tracked by proj) is still usable
+    if proj.best_cost >= float(sol.residual @ sol.residual):
         return result
     best = proj.best_x.reshape(len(groups), per)
     try:
-        new_genes = encode_groups(best)
-        new_groups = decode_genes(new_genes, data.memberships)
-        if any(not np.any(a > 0) for a in new_groups):
-            return result
+        new_genes = encode_groups(best)  # each group rescaled to a maximum of 65535: never all zero
+        new_groups = list(new_genes.reshape(-1, per).astype(np.float64))
         new_bs = _group_breakpoints(new_groups)
         new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond, overwrite_a=True)
     except (ValueError, np.linalg.LinAlgError):

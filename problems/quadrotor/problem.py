@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from evo.problem import EvaluationResult, GenomeLayout
+from problems.quadrotor.fuzzy import _check_memberships
 from problems.quadrotor.identify import (
     GENE_BITS,
     GENE_MAX,
@@ -71,10 +72,8 @@ class QuadrotorProblem:
         if self.t.shape != (self.q.shape[0],):
             raise ValueError(f"t must have shape ({self.q.shape[0]},) like q; got {self.t.shape}")
         self.refine = refine
-        if isinstance(memberships, bool) or not isinstance(memberships, int | np.integer):
-            raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
         self.max_nfev = int(max_nfev)
-        self.memberships = int(memberships)
+        self.memberships = _check_memberships(memberships)
         self.jacobian = jacobian
         self.source = source
         self._data: TrainingData | None = None
@@ -119,9 +118,6 @@ class QuadrotorProblem:
         state = self.__dict__.copy()
         state["_data"] = None  # arrays and options only; rebuilt lazily by the worker
         return state
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
 
     def evaluate(self, genes: np.ndarray) -> EvaluationResult:
         """Evaluate a batch of genomes.
