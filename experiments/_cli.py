@@ -167,12 +167,27 @@ def existing_file(text: str) -> Path:
     return path
 
 
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Appends ``(default: X)`` to an option's help, except where there is nothing to show: a
+    default of None (the help says what happens then) or a flag that is off by default."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        if action.default is None or action.default is False:
+            return action.help
+        return super()._get_help_string(action)
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` whose errors are one line on stderr (no usage block).
 
     ``prog: error: argument --dt: expected a positive finite number, got '0' (see --help)``,
-    exit code 2, as argparse itself uses for usage errors.
+    exit code 2, as argparse itself uses for usage errors. Help shows defaults
+    (:class:`HelpFormatter`) unless another ``formatter_class`` is given.
     """
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         """Print ``"<prog>: error: <message> (see --help)"`` to stderr and exit with 2."""

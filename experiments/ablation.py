@@ -243,7 +243,6 @@ def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(
         prog="python -m experiments.ablation",
         description="Ranker ablation: rankers x problems x seeds with the nemes2016 preset.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("--seeds", type=positive_int, default=10, help="seeds per cell (0..N-1)")
     p.add_argument(

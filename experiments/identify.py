@@ -54,7 +54,6 @@ def build_parser() -> argparse.ArgumentParser:
             "reproduce Nemes (2016): paper data, nemes2016 preset, quantity-dominance ranking, "
             "variable-projection refinement, 50 generations."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument(
         "--data",

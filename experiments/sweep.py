@@ -518,7 +518,6 @@ def build_parser() -> argparse.ArgumentParser:
             "within an evaluation budget and scores the mean log10 best MSE (quadrotor) or log10 "
             "hypervolume gap (benchmarks). Re-running the same command adds trials to the study."
         ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument(
         "--problem", choices=PROBLEM_NAMES, default="quadrotor", help="problem the GA is tuned on"
