@@ -198,7 +198,10 @@ def main(argv: list[str] | None = None) -> int:
                 objective_names=problem.objective_names,
             )
         )
-    backend = backend_from_args(args)
+    try:
+        backend = backend_from_args(args)
+    except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
+        raise UserError(str(exc)) from None
     print(
         f"identifying on {data_source} ({len(train)} samples): {config.islands} islands x "
         f"{config.island_size}, ranker {config.ranker}, refine {'off' if args.no_refine else 'on'}, "

@@ -133,9 +133,15 @@ def make_storage(storage: str):
                 if attempt < 5 and racing:
                     time.sleep(0.2 * (attempt + 1))
                     continue
+                detail = f"{type(exc).__name__}: {redact_url(str(exc)).splitlines()[0]}"
+                if isinstance(exc, ImportError):  # Optuna hides which driver is missing
+                    detail = f"its database driver is not installed: {exc.__cause__ or exc}"
+                    if storage.startswith("postgresql"):
+                        detail += (
+                            "; use a postgresql+psycopg2:// URL after pip install -e '.[postgres]'"
+                        )
                 raise UserError(
-                    f"--storage {redact_url(storage)}: cannot open the storage "
-                    f"({type(exc).__name__}: {redact_url(str(exc)).splitlines()[0]})"
+                    f"--storage {redact_url(storage)}: cannot open the storage ({detail})"
                 ) from None
     path = Path(storage)
     path.parent.mkdir(parents=True, exist_ok=True)

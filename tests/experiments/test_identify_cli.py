@@ -146,3 +146,10 @@ def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle):
     assert needle in proc.stderr
     assert "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_workers_with_the_serial_backend_is_a_one_line_error(tmp_path):
+    proc = _run(["--backend", "serial", "--workers", "2", "--out", str(tmp_path), "--no-progress"])
+    assert proc.returncode == 2
+    assert "--workers 2 needs a parallel backend" in proc.stderr
+    assert "Traceback" not in proc.stderr

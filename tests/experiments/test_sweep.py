@@ -262,3 +262,12 @@ def test_data_with_a_benchmark_or_a_bad_file_is_a_user_error(tmp_path):
     assert proc.returncode == 2 and "bad.csv" in proc.stderr and "Traceback" not in proc.stderr
     proc = _run(["--problem", "zdt1", "--data", str(bad), "--out", str(tmp_path)])
     assert proc.returncode == 2 and "--data" in proc.stderr
+
+
+def test_unreachable_storage_is_one_line_and_never_shows_the_password(tmp_path):
+    url = "postgresql+psycopg2://alice:s3cr3t@127.0.0.1:1/optuna"
+    proc = _run(["--storage", url, "--trials", "1", "--out", str(tmp_path)])
+    assert proc.returncode == 2
+    assert "alice:***@127.0.0.1:1" in proc.stderr and "cannot open the storage" in proc.stderr
+    assert "s3cr3t" not in proc.stderr + proc.stdout
+    assert "Traceback" not in proc.stderr
