@@ -5,7 +5,14 @@ The package knows nothing about quadrotors: a user brings a :class:`evo.problem.
 islands of Gray-coded binary genomes on a chosen evaluation backend::
 
     import evo
-    result = evo.run(problem, evo.preset("nemes2016"), evo.Termination(generations=50), seed=1)
+    result = evo.run(
+        problem=problem,
+        config=evo.preset("nsga2"),
+        termination=evo.Termination(max_evaluations=10_000),
+        seed=1,
+    )
+
+or, generation by generation, :class:`evo.Engine` (``step()``, or ``ask()`` / ``tell()``).
 
 The engine (which imports pandas and moocore) is loaded on first use of ``run`` / ``RunResult``,
 so ``import evo`` stays light.
@@ -17,6 +24,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "run",
+    "Engine",
     "RunResult",
     "GenerationReport",
     "GAConfig",
@@ -26,7 +34,7 @@ __all__ = [
     "load_toml",
 ]
 
-_LAZY = {"run", "RunResult", "GenerationReport"}
+_LAZY = {"run", "Engine", "RunResult", "GenerationReport"}
 
 
 def __getattr__(name: str):

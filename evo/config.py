@@ -33,6 +33,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from evo.registry import Registry
+
 __all__ = [
     "ConfigError",
     "MigrationConfig",
@@ -141,6 +143,32 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _probe_operators(
+    owner: str, crossover: Callable, crossover_params: Mapping, mutation: Callable, params: Mapping
+) -> None:
+    """Run both operators once on two one-gene individuals, so a bad parameter value (e.g. a
+    negative ``eta``) fails here, naming the field, rather than in the middle of a run."""
+    import numpy as np
+
+    from evo.operators import acts_on
+
+    rng = np.random.default_rng(0)
+    for key, op, values in (
+        ("crossover_params", crossover, crossover_params),
+        ("mutation_params", mutation, params),
+    ):
+        on_genes = acts_on(op) == "genes"
+        data = np.zeros((2, 1), dtype=np.int64 if on_genes else np.uint8)
+        extra = (1,) if on_genes else ()
+        try:
+            if key == "crossover_params":
+                op(data, 0.5, rng, *extra, **values)
+            else:
+                op(data, rng, *extra, **values)
+        except ValueError as exc:
+            raise ConfigError(f"{owner}.{key}={dict(values)!r} rejected: {exc}") from None
+
+
 # --------------------------------------------------------------------------- migration
 
 
@@ -240,12 +268,19 @@ class GAConfig:
             ``"weighted-sum"``, ...); ``ranker_params`` are passed to it (e.g. ``weights``).
         selection: name in :data:`evo.selection.SELECTIONS`.
         selection_pressure: linear-ranking SP in [1, 2] (best gets SP, worst 2 - SP).
-        crossover: name in :data:`evo.operators.CROSSOVERS`; ``crossover_rate`` in [0, 1].
+        crossover: name in :data:`evo.operators.CROSSOVERS`; ``crossover_rate`` in [0, 1];
+            ``crossover_params`` its keyword arguments (``"sbx"``: ``eta``, ``variable_rate``).
         mutation: name in :data:`evo.operators.MUTATIONS`; ``mutation_params`` its keyword
-            arguments (``"paper"``: ``individual_rate``, ``bit_rate``; ``"per-bit"``: ``rate``).
+            arguments (``"paper"``: ``individual_rate``, ``bit_rate``; ``"per-bit"``: ``rate``;
+            ``"polynomial"``: ``eta``, ``rate``).
         generation_gap: offspring per island = round(generation_gap * island_size) (>= 2).
         insertion_rate: offspring inserted = round(insertion_rate * n_offspring).
-        reinsertion: ``"fitness"`` (best offspring replace worst parents) or ``"uniform"``.
+        reinsertion: ``"fitness"`` (best offspring replace worst parents), ``"uniform"`` or
+            ``"elitist"`` ((mu + lambda) truncation over parents and offspring ranked together).
+        diversity: None, or a name in :data:`evo.diversity.DIVERSITIES` (``"crowding"``,
+            ``"reference-directions"``, ``"hv-contribution"``): the secondary key within a rank
+            wherever ranks are used (selection, reinsertion, migration); ``diversity_params``
+            its keyword arguments.
         elitism: number of best parents per island that can never be replaced (0 = off).
         write_back: ``"lamarckian"`` (refined genes written into the chromosome),
             ``"baldwinian"`` (fitness from the refined genes, chromosome unchanged, refined genes
@@ -261,6 +296,7 @@ class GAConfig:
     selection_pressure: float = 1.5
     crossover: str = "single-point"
     crossover_rate: float = 0.8
+    crossover_params: Mapping[str, Any] = field(default_factory=dict)
     mutation: str = "paper"
     mutation_params: Mapping[str, Any] = field(
         default_factory=lambda: {"individual_rate": 0.04, "bit_rate": 0.01}
@@ -268,12 +304,14 @@ class GAConfig:
     generation_gap: float = 0.8
     insertion_rate: float = 0.8
     reinsertion: str = "fitness"
+    diversity: str | None = None
+    diversity_params: Mapping[str, Any] = field(default_factory=dict)
     elitism: int = 0
     write_back: str = "lamarckian"
     migration: MigrationConfig = field(default_factory=MigrationConfig)
 
     def __post_init__(self) -> None:
-        from evo import operators, ranking, reinsertion, selection
+        from evo import diversity, operators, ranking, reinsertion, selection
 
         owner = "GAConfig"
         _check_int(owner, "islands", self.islands, 1)
@@ -293,7 +331,24 @@ class GAConfig:
             raise ConfigError(f"{owner}.selection_pressure must be a float in [1, 2]; got {sp!r}")
         _check_name(owner, "crossover", self.crossover, list(operators.CROSSOVERS))
         _check_unit(owner, "crossover_rate", self.crossover_rate)
+        crossover = operators.CROSSOVERS[self.crossover]
+        # data arguments first: (parents, rate, rng) and, on genes, max_value
+        skip = 4 if operators.acts_on(crossover) == "genes" else 3
+        object.__setattr__(
+            self,
+            "crossover_params",
+            _check_params(
+                owner,
+                "crossover_params",
+                self.crossover_params,
+                crossover,
+                skip,
+                f"crossover {self.crossover!r}",
+            ),
+        )
         _check_name(owner, "mutation", self.mutation, list(operators.MUTATIONS))
+        mutation = operators.MUTATIONS[self.mutation]
+        skip = 3 if operators.acts_on(mutation) == "genes" else 2  # (genomes, rng[, max_value])
         object.__setattr__(
             self,
             "mutation_params",
@@ -301,11 +356,12 @@ class GAConfig:
                 owner,
                 "mutation_params",
                 self.mutation_params,
-                operators.MUTATIONS[self.mutation],
-                2,
+                mutation,
+                skip,
                 f"mutation {self.mutation!r}",
             ),
         )
+        _probe_operators(owner, crossover, self.crossover_params, mutation, self.mutation_params)
         gap = self.generation_gap
         if not _is_real(gap) or gap <= 0:
             raise ConfigError(f"{owner}.generation_gap must be a float > 0; got {gap!r}")
@@ -318,6 +374,24 @@ class GAConfig:
             )
         _check_unit(owner, "insertion_rate", self.insertion_rate)
         _check_name(owner, "reinsertion", self.reinsertion, list(reinsertion.REINSERTIONS))
+        if self.diversity is not None:
+            _check_name(owner, "diversity", self.diversity, list(diversity.DIVERSITIES))
+        params = _check_params(
+            owner, "diversity_params", self.diversity_params, None, 0, "diversity"
+        )
+        if params and self.diversity is None:
+            raise ConfigError(
+                f"{owner}.diversity_params={dict(params)!r} given without a diversity; set "
+                f"{owner}.diversity to one of {sorted(diversity.DIVERSITIES)}"
+            )
+        if self.diversity is not None:
+            try:
+                diversity.get_diversity(self.diversity, **params)
+            except ValueError as exc:
+                raise ConfigError(
+                    f"{owner}.diversity_params={dict(params)!r} rejected: {exc}"
+                ) from None
+        object.__setattr__(self, "diversity_params", params)
         _check_int(owner, "elitism", self.elitism, 0, self.island_size - 1)
         n_ins = self.n_inserted
         if n_ins > self.island_size - self.elitism:
@@ -529,16 +603,42 @@ def _nemes2016() -> GAConfig:
     )
 
 
+def _nsga2() -> GAConfig:
+    return GAConfig(
+        islands=1,
+        island_size=100,
+        ranker="slice",
+        diversity="crowding",
+        selection="tournament",
+        selection_pressure=2.0,
+        crossover="sbx",
+        crossover_rate=0.9,
+        crossover_params={"eta": 15.0},
+        mutation="polynomial",
+        mutation_params={"eta": 20.0},
+        generation_gap=1.0,
+        insertion_rate=1.0,
+        reinsertion="elitist",
+        elitism=0,
+        write_back="lamarckian",
+        migration=MigrationConfig(rate=0, interval=0),
+    )
+
+
 #: Named configurations; values are zero-argument factories (configs are built on demand so that
 #: importing this module does not import the plug-in registries).
-PRESETS: dict[str, Callable[[], GAConfig]] = {"nemes2016": _nemes2016}
+PRESETS = Registry("preset")
+PRESETS.register("nemes2016", _nemes2016)
+PRESETS.register("nsga2", _nsga2)
 
 
 def preset(name: str) -> GAConfig:
-    """The named preset, e.g. ``preset("nemes2016")``."""
-    if name not in PRESETS:
-        raise ConfigError(f"preset must be one of {sorted(PRESETS)}; got {name!r}")
-    return PRESETS[name]()
+    """The named preset, e.g. ``preset("nemes2016")`` (see the module docstring)."""
+    try:
+        factory = PRESETS.get(name)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    return factory()
 
 
 def load_toml(path: str | Path) -> tuple[GAConfig, Termination | None]:

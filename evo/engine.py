@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -40,16 +41,19 @@ import numpy as np
 import pandas as pd
 
 from evo import checkpoint as ckpt
-from evo.atomic import atomic_write
+from evo.cache import EvaluationCache
 from evo.config import GAConfig, Termination
+from evo.diversity import get_diversity, rank_with_diversity
 from evo.encoding import gray_decode, gray_encode, random_genomes
 from evo.history import history_frame, island_rows, population_front
 from evo.migration import apply_migration, get_topology, plan_migration
-from evo.problem import Problem, check_result
+from evo.problem import EvaluationResult, Problem, check_result
 from evo.ranking import get_ranker, linear_ranking
 from evo.reinsertion import apply_reinsertion, get_reinsertion
 
-__all__ = ["run", "RunResult", "GenerationReport", "CheckpointMismatchError"]
+__all__ = ["run", "Engine", "RunResult", "GenerationReport", "CheckpointMismatchError"]
+
+_PACKAGE_DIR = str(Path(__file__).resolve().parent)
 
 _FORMAT = 1
 
@@ -137,40 +141,6 @@ class RunResult:
         cols.update({n: self.front_objectives[:, k] for k, n in enumerate(self.objective_names)})
         return pd.DataFrame(cols)
 
-    def save(self, directory: str | Path) -> dict[str, Path]:
-        """Write ``history.parquet``, ``front.parquet``, ``migrations.parquet`` and ``summary.json``
-        (each atomically)."""
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        paths = {
-            "history": directory / "history.parquet",
-            "front": directory / "front.parquet",
-            "migrations": directory / "migrations.parquet",
-            "summary": directory / "summary.json",
-        }
-        for key, table in (
-            ("history", self.history),
-            ("front", self.front_frame()),
-            ("migrations", self.migrations),
-        ):
-            atomic_write(paths[key], lambda fh, table=table: table.to_parquet(fh, index=False))
-        summary = {
-            "config": self.config.to_dict(),
-            "termination": self.termination.to_dict(),
-            "seed": _seed_json(self.seed),
-            "generations": self.generations,
-            "evaluations": self.evaluations,
-            "cache_hits": self.cache_hits,
-            "wall_seconds": self.wall_seconds,
-            "stopped_by": self.stopped_by,
-            "failed_evaluations": self.failed_evaluations,
-            "failure_examples": list(self.failure_examples),
-            "population_digest": self.population_digest(),
-        }
-        text = json.dumps(summary, indent=1)
-        atomic_write(paths["summary"], lambda fh: fh.write(text.encode()))
-        return paths
-
 
 _MIGRATION_COLUMNS = [
     "generation",
@@ -201,23 +171,57 @@ def _seed_json(seed: int | np.random.SeedSequence) -> dict:
     return {"entropy": str(ss.entropy), "spawn_key": [int(k) for k in ss.spawn_key]}
 
 
-class _Engine:
-    """Holds one run's components and state (the public entry point is :func:`run`)."""
+class Engine:
+    """One run of the island-model GA that a caller drives generation by generation.
+
+    The loop of :func:`run` is ``engine.step()`` until a :class:`~evo.config.Termination` says
+    stop; the same engine can be driven by hand, either one whole generation at a time with
+    :meth:`step` (evaluating on the engine's backend) or ask/tell style, evaluating the genomes
+    yourself (the pattern of pymoo's ``Algorithm.ask/tell`` and Optuna's ``Study.ask/tell``)::
+
+        engine = evo.Engine(problem=problem, config=evo.preset("nsga2"), seed=1)
+        while engine.generation < 50:
+            genes = engine.ask()                      # (B, n_genes) genes not yet evaluated
+            engine.tell(problem.evaluate(genes))      # an EvaluationResult, or objectives (B, M)
+        result = engine.result()
+
+    :meth:`ask` returns only distinct genomes absent from the evaluation cache (possibly none);
+    calling it again before :meth:`tell` returns the same batch. The first ask/tell pair
+    evaluates the initial population (generation 0); each later pair completes one generation
+    (variation, evaluation, write-back, reinsertion, migration when due). Driving an engine
+    with ``step`` or ``ask``/``tell`` gives exactly the run :func:`run` gives for the same seed.
+
+    Args:
+        problem: a :class:`evo.problem.Problem`.
+        config: the GA settings, e.g. ``evo.preset("nsga2")``.
+        seed: an integer or a ``SeedSequence``; it alone determines the run.
+        backend: what :meth:`step` evaluates on (:mod:`evo.backends`); None creates a
+            ``SerialBackend``, which :meth:`close` closes. A given backend is started on first
+            use and never closed by the engine.
+        reference_point: ``(M,)``; when given the history gets a ``hypervolume`` column.
+        initial_genes: ``(k, n_genes)`` or ``(n_islands, island_size, n_genes)`` integer genes
+            that replace the first k random individuals of generation 0 (island-major order).
+
+    Attributes:
+        generation: the last completed generation (-1 before the initial population is told).
+        evaluations, cache_hits, failed_evaluations, wall_seconds: cumulative counters.
+        genomes, genes, objectives: the current population, ``(n_islands, island_size, ...)``.
+    """
 
     def __init__(
         self,
+        *,
         problem: Problem,
         config: GAConfig,
-        termination: Termination,
-        seed: int | np.random.SeedSequence,
-        reference_point: np.ndarray | None,
+        seed: int | np.random.SeedSequence = 0,
+        backend: Any | None = None,
+        reference_point: np.ndarray | Sequence[float] | None = None,
+        initial_genes: np.ndarray | None = None,
     ) -> None:
         from evo import operators, selection  # imported here to keep ``import evo`` light
 
         if not isinstance(config, GAConfig):
             raise TypeError(f"config must be a GAConfig; got {type(config).__name__}")
-        if not isinstance(termination, Termination):
-            raise TypeError(f"termination must be a Termination; got {type(termination).__name__}")
         for attr in ("layout", "objective_names", "evaluate"):
             if not hasattr(problem, attr):
                 raise TypeError(
@@ -225,18 +229,11 @@ class _Engine:
                 )
         self.problem = problem
         self.config = config
-        self.termination = termination
         self.seed = seed
         self.names = tuple(str(n) for n in problem.objective_names)
         self.m = len(self.names)
         if self.m < 1:
             raise ValueError("problem.objective_names must name at least one objective")
-        if termination.target is not None:
-            for k in termination.target:
-                if k >= self.m:
-                    raise ValueError(
-                        f"Termination.target names objective {k}; the problem has {self.m} objectives"
-                    )
         self.layout = problem.layout
         self.bits = int(self.layout.bits)
         self.length = int(self.layout.length)
@@ -252,11 +249,20 @@ class _Engine:
         # fail before anything is evaluated when the ranker cannot rank M objectives (e.g. a
         # weighted sum with a different number of weights)
         self.ranker(np.zeros((1, self.m)))
+        self.diversity = (
+            None
+            if config.diversity is None
+            else get_diversity(config.diversity, **config.diversity_params)
+        )
         self.select = selection.SELECTIONS[config.selection]
         self.crossover = operators.CROSSOVERS[config.crossover]
+        self.crossover_on_genes = operators.acts_on(self.crossover) == "genes"
+        self.crossover_params = dict(config.crossover_params)
         self.mutate = operators.MUTATIONS[config.mutation]
+        self.mutation_on_genes = operators.acts_on(self.mutate) == "genes"
         self.mutation_params = dict(config.mutation_params)
         self.reinsert = get_reinsertion(config.reinsertion)
+        self.joint_ranking = bool(getattr(self.reinsert, "joint_ranking", False))
         mig = config.migration
         self.adjacency = get_topology(mig.topology, mig.neighbours).adjacency(config.islands)
         self.n_migrants = mig.n_migrants(config.island_size)
@@ -271,89 +277,113 @@ class _Engine:
         self.genomes = np.zeros((*shape, self.length), dtype=np.uint8)
         self.genes = np.zeros((*shape, self.layout.n_genes), dtype=np.int64)
         self.objectives = np.full((*shape, self.m), np.nan)
-        self.cache: dict[bytes, tuple[np.ndarray, np.ndarray | None]] = {}
+        self.cache = EvaluationCache(self.length, self.layout.n_genes, self.m)
         self.generation = -1
         self.evaluations = 0
         self.cache_hits = 0
-        self.failed = 0
+        self.failed_evaluations = 0
         self.failure_examples: list[str] = []
         self.wall_seconds = 0.0
         self.history: list[dict] = []
         self.migration_log: list[dict] = []
-        self.backend = None
+        self._initial = self._initial_genomes(initial_genes)
+        self._pending: _Pending | None = None
+        self._clock: tuple[float, float] | None = None  # (perf_counter, wall_seconds) at start
+        self._owns_backend = backend is None
+        if backend is None:
+            from evo.backends.serial import SerialBackend
 
-    # ------------------------------------------------------------------ evaluation
+            backend = SerialBackend()
+        self.backend = backend
+        self._backend_started = False
 
-    def _evaluate(self, genomes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Evaluate ``(B, L)`` genomes through the cache.
+    # ------------------------------------------------------------------ driving
 
-        Returns:
-            ``(genomes_after_write_back (B, L), phenotype genes (B, n_genes), objectives (B, M))``.
+    def step(self) -> None:
+        """Run one generation (the initial population first), evaluating on the backend."""
+        if not self._backend_started:
+            self.backend.start(self.problem)
+            self._backend_started = True
+        genes = self.ask()
+        if len(genes):
+            self.tell(self.backend.evaluate(genes))
+        else:
+            self.tell(EvaluationResult(objectives=np.zeros((0, self.m))))
+
+    def ask(self) -> np.ndarray:
+        """The genes to evaluate for the next generation: ``(B, n_genes)`` int64, B >= 0.
+
+        Only distinct genomes not in the evaluation cache are asked for, in first-occurrence
+        order. The variation is drawn on the first call; repeated calls before :meth:`tell`
+        return the same batch.
         """
-        packed = np.packbits(genomes, axis=1)
-        keys = [row.tobytes() for row in packed]
-        cache = self.cache
-        new_rows: list[int] = []
-        pending: set[bytes] = set()
-        for i, k in enumerate(keys):
-            if k not in cache and k not in pending:
-                pending.add(k)
-                new_rows.append(i)
-        decoded = gray_decode(genomes, self.bits)
-        if new_rows:
-            batch = decoded[new_rows]
-            # any backend, even a user's own, is held to the problem contract
-            result = check_result(self.backend.evaluate(batch), len(new_rows), self.problem)
-            obj = result.objectives
-            refined = result.genes
-            failed = np.isnan(obj).any(axis=1)
-            if result.failed is not None:
-                failed |= np.asarray(result.failed, dtype=bool)
-            if failed.any():
-                obj = obj.copy()
-                obj[failed] = np.nan  # a declared failure ranks worst whatever it returned
-                self._note_failures(failed, result.reasons)
-            for j, i in enumerate(new_rows):
-                cache[keys[i]] = (obj[j].copy(), None if refined is None else refined[j].copy())
-        self.evaluations += len(new_rows)
-        self.cache_hits += len(keys) - len(new_rows)
-        entries = [cache[k] for k in keys]
-        objectives = np.stack([e[0] for e in entries]) if entries else np.zeros((0, self.m))
-        phenotype = decoded.copy()
-        has = [i for i, e in enumerate(entries) if e[1] is not None]
-        write_back = self.config.write_back
-        if has and write_back != "none":
-            phenotype[has] = np.stack([entries[i][1] for i in has])
-        out_genomes = genomes
-        if has and write_back == "lamarckian":
-            out_genomes = genomes.copy()
-            out_genomes[has] = gray_encode(phenotype[has], self.bits)
-        return out_genomes, phenotype, objectives
+        if self._clock is None:
+            self._clock = (time.perf_counter(), self.wall_seconds)
+        if self._pending is None:
+            if self.generation < 0:
+                offspring, parent_ranks = self._initial, None
+            else:
+                offspring, parent_ranks = self._vary()
+            keys = self.cache.keys(offspring)
+            missing = self.cache.missing(keys)
+            decoded = gray_decode(offspring, self.bits)
+            self._pending = _Pending(offspring, parent_ranks, keys, missing, decoded)
+        p = self._pending
+        return p.decoded[p.missing].copy()
 
-    def _note_failures(self, failed: np.ndarray, reasons: Sequence[str] | None) -> None:
-        first = self.failed == 0
-        self.failed += int(failed.sum())
-        for j in np.flatnonzero(failed):
-            reason = (
-                reasons[j] if reasons is not None and j < len(reasons) else ""
-            ) or "NaN objectives"
-            if len(self.failure_examples) < 10 and reason not in self.failure_examples:
-                self.failure_examples.append(reason)
-        if first:
-            warnings.warn(
-                f"{type(self.problem).__name__}: {int(failed.sum())} evaluation(s) failed in "
-                f"generation {self.generation + 1} (they rank worst); first reason: "
-                f"{self.failure_examples[0]}. RunResult.failure_examples lists more.",
-                RuntimeWarning,
-                stacklevel=5,
-            )
+    def tell(self, result: EvaluationResult | np.ndarray) -> None:
+        """Give the evaluation of the genes of the last :meth:`ask` and complete the generation.
 
-    # ------------------------------------------------------------------ generations
+        Args:
+            result: an :class:`~evo.problem.EvaluationResult` with one row per asked gene
+                vector, in order, or the objectives ``(B, M)`` alone.
 
-    def initialise(self, initial_genes: np.ndarray | None) -> None:
-        """Generation 0: a uniformly random population (optionally seeded), evaluated."""
-        c = self.config
-        n = c.population_size
+        Raises:
+            RuntimeError: no :meth:`ask` is pending.
+            ValueError: the result does not match the asked batch (named in the message).
+        """
+        p = self._pending
+        if p is None:
+            raise RuntimeError("Engine.tell called without a pending ask(); call ask() first")
+        if not isinstance(result, EvaluationResult):
+            result = EvaluationResult(objectives=result)
+        # any backend, even a user's own, is held to the problem contract
+        result = check_result(result, len(p.missing), self.problem)
+        self._store(p, result)
+        genomes, genes, obj = self._phenotype(p)
+        if self.generation < 0:
+            shape = (self.config.islands, self.config.island_size)
+            self.genomes = genomes.reshape(*shape, self.length)
+            self.genes = genes.reshape(*shape, -1)
+            self.objectives = obj.reshape(*shape, self.m)
+            self.generation = 0
+        else:
+            self._survive(p.parent_ranks, genomes, genes, obj)
+        self._pending = None
+        start, wall0 = self._clock
+        self.wall_seconds = wall0 + (time.perf_counter() - start)
+        self.history.extend(self._history_rows())
+
+    def close(self) -> None:
+        """Close the backend if the engine created it."""
+        if self._owns_backend:
+            self.backend.close()
+        self._backend_started = False
+
+    def __enter__(self) -> Engine:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ ranking and variation
+
+    def ranks(self, objectives: np.ndarray) -> np.ndarray:
+        """Ranks ``(N,)`` of ``(N, M)`` objectives: the ranker's, refined by the diversity."""
+        return rank_with_diversity(self.ranker(objectives), objectives, self.diversity)
+
+    def _initial_genomes(self, initial_genes: np.ndarray | None) -> np.ndarray:
+        n = self.config.population_size
         flat = random_genomes(n, self.length, self.init_rng).astype(np.uint8)
         if initial_genes is not None:
             g = np.asarray(initial_genes)
@@ -368,12 +398,7 @@ class _Engine:
                 flat[: g.shape[0]] = gray_encode(g, self.bits)
             except ValueError as exc:
                 raise ValueError(f"initial_genes: {exc}") from None
-        genomes, genes, obj = self._evaluate(flat)
-        shape = (c.islands, c.island_size)
-        self.genomes = genomes.reshape(*shape, self.length)
-        self.genes = genes.reshape(*shape, -1)
-        self.objectives = obj.reshape(*shape, self.m)
-        self.generation = 0
+        return flat
 
     def _check_plugin_output(self, what: str, arr: np.ndarray, shape: tuple) -> np.ndarray:
         arr = np.asarray(arr)
@@ -381,33 +406,115 @@ class _Engine:
             raise ValueError(f"{what} returned shape {arr.shape}; expected {shape}")
         return arr
 
-    def step(self) -> None:
-        """One generation on every island, then migration when it is due."""
+    def _recombine(self, parents: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Crossover then mutation of ``(n, L)`` parent chromosomes, each on bits or on genes."""
         c = self.config
-        n_off, n_ins = c.n_offspring, c.n_inserted
+        top = self.layout.max_value
+        if self.crossover_on_genes:
+            kids = self.crossover(
+                gray_decode(parents, self.bits), c.crossover_rate, rng, top, **self.crossover_params
+            )
+        else:
+            kids = self.crossover(parents, c.crossover_rate, rng, **self.crossover_params)
+        if self.mutation_on_genes:
+            if not self.crossover_on_genes:
+                kids = gray_decode(kids, self.bits)
+            return gray_encode(self.mutate(kids, rng, top, **self.mutation_params), self.bits)
+        if self.crossover_on_genes:
+            kids = gray_encode(kids, self.bits)
+        return self.mutate(kids, rng, **self.mutation_params)
+
+    def _vary(self) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Selection and variation on every island: ``(offspring (I * n_off, L), parent ranks)``."""
+        c = self.config
+        n_off = c.n_offspring
         offspring = np.empty((c.islands, n_off, self.length), dtype=np.uint8)
         parent_ranks = []
         for i, rng in enumerate(self.island_rngs):
-            ranks = self.ranker(self.objectives[i])
+            ranks = self.ranks(self.objectives[i])
             parent_ranks.append(ranks)
             fitness = linear_ranking(ranks, c.selection_pressure)
             chosen = self._check_plugin_output(
                 f"selection {c.selection!r}", self.select(fitness, n_off, rng), (n_off,)
             )
-            parents = self.genomes[i, chosen]
-            kids = self.crossover(parents, c.crossover_rate, rng)
-            kids = self.mutate(kids, rng, **self.mutation_params)
+            kids = self._recombine(self.genomes[i, chosen], rng)
             offspring[i] = self._check_plugin_output(
                 f"crossover {c.crossover!r} + mutation {c.mutation!r}", kids, (n_off, self.length)
             )
-        genomes, genes, obj = self._evaluate(offspring.reshape(-1, self.length))
+        return offspring.reshape(-1, self.length), parent_ranks
+
+    # ------------------------------------------------------------------ evaluation results
+
+    def _store(self, p: _Pending, result: EvaluationResult) -> None:
+        """Put a checked result for the pending batch in the cache and count it."""
+        obj = result.objectives
+        failed = np.isnan(obj).any(axis=1)
+        if result.failed is not None:
+            failed |= np.asarray(result.failed, dtype=bool)
+        if failed.any():
+            obj = obj.copy()
+            obj[failed] = np.nan  # a declared failure ranks worst whatever it returned
+            self._note_failures(failed, result.reasons)
+        self.cache.store([p.keys[i] for i in p.missing], obj, result.genes)
+        self.evaluations += len(p.missing)
+        self.cache_hits += len(p.keys) - len(p.missing)
+
+    def _phenotype(self, p: _Pending) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(genomes after write-back (B, L), phenotype genes (B, n_genes), objectives (B, M))``."""
+        objectives, refined, has = self.cache.lookup(p.keys)
+        phenotype = p.decoded.copy()
+        write_back = self.config.write_back
+        genomes = p.genomes
+        if has.any() and write_back != "none":
+            phenotype[has] = refined[has]
+            if write_back == "lamarckian":
+                genomes = genomes.copy()
+                genomes[has] = gray_encode(phenotype[has], self.bits)
+        return genomes, phenotype, objectives
+
+    def _note_failures(self, failed: np.ndarray, reasons: Sequence[str] | None) -> None:
+        first = self.failed_evaluations == 0
+        self.failed_evaluations += int(failed.sum())
+        for j in np.flatnonzero(failed):
+            reason = (
+                reasons[j] if reasons is not None and j < len(reasons) else ""
+            ) or "NaN objectives"
+            if len(self.failure_examples) < 10 and reason not in self.failure_examples:
+                self.failure_examples.append(reason)
+        if first:
+            # attribute the warning to the first caller outside this package
+            level, frame = 1, sys._getframe()
+            while frame is not None and frame.f_code.co_filename.startswith(_PACKAGE_DIR):
+                frame, level = frame.f_back, level + 1
+            warnings.warn(
+                f"{type(self.problem).__name__}: {int(failed.sum())} evaluation(s) failed in "
+                f"generation {self.generation + 1} (they rank worst); first reason: "
+                f"{self.failure_examples[0]}. RunResult.failure_examples lists more.",
+                RuntimeWarning,
+                stacklevel=level,
+            )
+
+    # ------------------------------------------------------------------ survival and migration
+
+    def _survive(
+        self,
+        parent_ranks: list[np.ndarray],
+        genomes: np.ndarray,
+        genes: np.ndarray,
+        obj: np.ndarray,
+    ) -> None:
+        c = self.config
+        n_off, n_ins, n = c.n_offspring, c.n_inserted, c.island_size
         genomes = genomes.reshape(c.islands, n_off, self.length)
         genes = genes.reshape(c.islands, n_off, -1)
         obj = obj.reshape(c.islands, n_off, self.m)
         for i, rng in enumerate(self.island_rngs):
-            slots, chosen = self.reinsert(
-                parent_ranks[i], self.ranker(obj[i]), n_ins, rng, c.elitism
-            )
+            if self.joint_ranking:  # (mu + lambda): parents and offspring ranked together
+                joint = self.ranks(np.concatenate([self.objectives[i], obj[i]]))
+                ranks_parents, ranks_offspring = joint[:n], joint[n:]
+            else:
+                ranks_parents, ranks_offspring = parent_ranks[i], self.ranks(obj[i])
+            slots, chosen = self.reinsert(ranks_parents, ranks_offspring, n_ins, rng, c.elitism)
             apply_reinsertion(slots, chosen, self.genomes[i], genomes[i])
             apply_reinsertion(slots, chosen, self.genes[i], genes[i])
             apply_reinsertion(slots, chosen, self.objectives[i], obj[i])
@@ -423,7 +530,7 @@ class _Engine:
 
     def _migrate(self) -> None:
         mig = self.config.migration
-        ranks = np.stack([self.ranker(o) for o in self.objectives])
+        ranks = np.stack([self.ranks(o) for o in self.objectives])
         plan = plan_migration(
             ranks,
             self.adjacency,
@@ -450,10 +557,10 @@ class _Engine:
             )
         apply_migration(plan, self.genomes, self.genes, self.objectives)
 
-    # ------------------------------------------------------------------ bookkeeping
+    # ------------------------------------------------------------------ reports and results
 
-    def record(self) -> list[dict]:
-        rows = island_rows(
+    def _history_rows(self) -> list[dict]:
+        return island_rows(
             self.generation,
             self.objectives,
             self.names,
@@ -462,15 +569,15 @@ class _Engine:
             self.wall_seconds,
             self.ref,
         )
-        self.history.extend(rows)
-        return rows
 
-    def report(self, rows: list[dict]) -> GenerationReport:
+    def report(self) -> GenerationReport:
+        """What a callback sees about the last completed generation."""
         _, front = population_front(self.genes, self.objectives)
         with np.errstate(invalid="ignore"):
             flat = self.objectives.reshape(-1, self.m)
             best = np.where(np.isnan(flat), np.inf, flat).min(axis=0)
             best[np.all(np.isnan(flat), axis=0)] = np.nan
+        rows = [r for r in self.history if r["generation"] == self.generation]
         return GenerationReport(
             generation=self.generation,
             evaluations=self.evaluations,
@@ -481,8 +588,11 @@ class _Engine:
             front_objectives=front,
         )
 
-    def stop_reason(self) -> str | None:
-        t = self.termination
+    def stop_reason(self, termination: Termination) -> str | None:
+        """The first criterion of ``termination`` the run meets now, or None."""
+        t = termination
+        if self.generation < 0:
+            return None
         if t.generations is not None and self.generation >= t.generations:
             return "generations"
         if t.max_evaluations is not None and self.evaluations >= t.max_evaluations:
@@ -498,12 +608,17 @@ class _Engine:
                 return "target"
         return None
 
-    def result(self, stopped_by: str) -> RunResult:
+    def result(
+        self, termination: Termination | None = None, stopped_by: str = "caller"
+    ) -> RunResult:
+        """The run so far as a :class:`RunResult` (``termination`` defaults to the generations run)."""
+        if termination is None:
+            termination = Termination(generations=max(self.generation, 0))
         front_genes, front_obj = population_front(self.genes, self.objectives)
         columns = ["generation", "island", "evaluations", "cache_hits", "wall_seconds"]
         return RunResult(
             config=self.config,
-            termination=self.termination,
+            termination=termination,
             seed=self.seed,
             objective_names=self.names,
             generations=self.generation,
@@ -518,7 +633,7 @@ class _Engine:
             front_objectives=front_obj,
             history=history_frame(self.history, columns),
             migrations=history_frame(self.migration_log, _MIGRATION_COLUMNS),
-            failed_evaluations=self.failed,
+            failed_evaluations=self.failed_evaluations,
             failure_examples=tuple(self.failure_examples),
         )
 
@@ -540,33 +655,29 @@ class _Engine:
             )
         )
 
-    def save(self, directory: Path) -> None:
-        keys = list(self.cache)
-        nb = (self.length + 7) // 8
-        k = len(keys)
-        cache_keys = np.frombuffer(b"".join(keys), dtype=np.uint8).reshape(k, nb)
-        cache_obj = np.stack([self.cache[x][0] for x in keys]) if k else np.zeros((0, self.m))
-        has = np.array([self.cache[x][1] is not None for x in keys], dtype=bool)
-        cache_genes = np.zeros((k, self.layout.n_genes), dtype=np.int64)
-        for j, x in enumerate(keys):
-            if has[j]:
-                cache_genes[j] = self.cache[x][1]
+    def save_checkpoint(self, directory: str | Path, termination: Termination | None = None) -> None:
+        """Write the complete state to ``directory`` (atomically; see :mod:`evo.checkpoint`).
+
+        Raises:
+            RuntimeError: between :meth:`ask` and :meth:`tell` (a generation is half done).
+        """
+        if self._pending is not None:
+            raise RuntimeError(
+                "cannot checkpoint between ask() and tell(); tell the pending evaluation first"
+            )
         arrays = {
             "genomes": self.genomes,
             "genes": self.genes,
             "objectives": self.objectives,
-            "cache_keys": cache_keys,
-            "cache_objectives": cache_obj,
-            "cache_genes": cache_genes,
-            "cache_has_genes": has,
+            **self.cache.to_arrays(),
         }
         meta = {
             "identity": self._identity(),
-            "termination": self.termination.to_dict(),
+            "termination": None if termination is None else termination.to_dict(),
             "generation": self.generation,
             "evaluations": self.evaluations,
             "cache_hits": self.cache_hits,
-            "failed": self.failed,
+            "failed": self.failed_evaluations,
             "failure_examples": self.failure_examples,
             "wall_seconds": self.wall_seconds,
             "island_states": [ckpt.generator_state(r) for r in self.island_rngs],
@@ -575,9 +686,17 @@ class _Engine:
             "history": self.history,
             "migrations": self.migration_log,
         }
-        ckpt.save_checkpoint(directory, arrays, meta)
+        ckpt.save_checkpoint(Path(directory), arrays, meta)
 
-    def restore(self, directory: Path) -> None:
+    def load_checkpoint(self, directory: str | Path) -> None:
+        """Replace the state by the checkpoint in ``directory``, written by the same run.
+
+        Raises:
+            CheckpointMismatchError: the checkpoint comes from another configuration, seed,
+                problem, layout, objective names or reference point.
+            FileNotFoundError: no checkpoint in ``directory``.
+        """
+        directory = Path(directory)
         arrays, meta = ckpt.load_checkpoint(directory)
         stored, now = meta.get("identity", {}), self._identity()
         if stored != now:
@@ -589,17 +708,13 @@ class _Engine:
         self.genomes = arrays["genomes"].astype(np.uint8)
         self.genes = arrays["genes"].astype(np.int64)
         self.objectives = arrays["objectives"].astype(np.float64)
-        self.cache = {}
-        for j in range(arrays["cache_keys"].shape[0]):
-            g = arrays["cache_genes"][j].copy() if arrays["cache_has_genes"][j] else None
-            self.cache[arrays["cache_keys"][j].tobytes()] = (
-                arrays["cache_objectives"][j].copy(),
-                g,
-            )
+        self.cache = EvaluationCache.from_arrays(
+            arrays, self.length, self.layout.n_genes, self.m
+        )
         self.generation = int(meta["generation"])
         self.evaluations = int(meta["evaluations"])
         self.cache_hits = int(meta["cache_hits"])
-        self.failed = int(meta["failed"])
+        self.failed_evaluations = int(meta["failed"])
         self.failure_examples = list(meta["failure_examples"])
         self.wall_seconds = float(meta["wall_seconds"])
         self.island_rngs = [ckpt.generator_from_state(s) for s in meta["island_states"]]
@@ -607,6 +722,19 @@ class _Engine:
         self.init_rng = ckpt.generator_from_state(meta["init_state"])
         self.history = list(meta["history"])
         self.migration_log = list(meta["migrations"])
+        self._pending = None
+        self._clock = None
+
+
+@dataclass(frozen=True)
+class _Pending:
+    """A generation between ask and tell: its chromosomes, keys and the genomes to evaluate."""
+
+    genomes: np.ndarray  # (B, L) uint8 offspring (or the initial population)
+    parent_ranks: list[np.ndarray] | None  # per island, the ranks used for selection
+    keys: list[bytes]  # cache keys of the B chromosomes
+    missing: np.ndarray  # positions of the distinct uncached chromosomes
+    decoded: np.ndarray  # (B, n_genes) decoded genes
 
 
 def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
@@ -619,6 +747,7 @@ def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
 
 
 def run(
+    *,
     problem: Problem,
     config: GAConfig,
     termination: Termination,
@@ -631,11 +760,13 @@ def run(
     reference_point: np.ndarray | Sequence[float] | None = None,
     initial_genes: np.ndarray | None = None,
 ) -> RunResult:
-    """Evolve ``problem`` under ``config`` until ``termination``.
+    """Evolve ``problem`` under ``config`` until ``termination`` (keyword arguments only).
+
+    This is :class:`Engine` stepped until the termination, with checkpoints and callbacks.
 
     Args:
         problem: a :class:`evo.problem.Problem` (genome layout, objective names, ``evaluate``).
-        config: the GA settings, e.g. ``evo.preset("nemes2016")``.
+        config: the GA settings, e.g. ``evo.preset("nsga2")``.
         termination: when to stop (checked after every generation, generation 0 included).
         seed: an integer or a ``SeedSequence``; it alone determines the run.
         backend: an evaluation backend (:mod:`evo.backends`); None uses a ``SerialBackend``.
@@ -660,6 +791,8 @@ def run(
         FileNotFoundError: ``resume=True`` and no checkpoint in ``checkpoint_dir``.
         ValueError: bad arguments (named in the message).
     """
+    if not isinstance(termination, Termination):
+        raise TypeError(f"termination must be a Termination; got {type(termination).__name__}")
     if (
         isinstance(checkpoint_every, bool)
         or not isinstance(checkpoint_every, int)
@@ -670,47 +803,41 @@ def run(
         raise ValueError("resume=True needs a checkpoint_dir to resume from")
     if callable(callbacks):
         callbacks = (callbacks,)
-    engine = _Engine(problem, config, termination, seed, reference_point)
+    if termination.target is not None:
+        m = len(getattr(problem, "objective_names", ()))
+        for k in termination.target:
+            if k >= m:
+                raise ValueError(
+                    f"Termination.target names objective {k}; the problem has {m} objectives"
+                )
+    engine = Engine(
+        problem=problem,
+        config=config,
+        seed=seed,
+        backend=backend,
+        reference_point=reference_point,
+        initial_genes=None if resume else initial_genes,
+    )
     directory = None if checkpoint_dir is None else Path(checkpoint_dir)
-    created = backend is None
-    if created:
-        from evo.backends.serial import SerialBackend
-
-        backend = SerialBackend()
-    engine.backend = backend
     saved_at = None
-    try:
+    with engine:
         if resume:
-            engine.restore(directory)
+            engine.load_checkpoint(directory)
             saved_at = engine.generation
-            stopped = engine.stop_reason()
-            if stopped is not None:
-                return engine.result(stopped)
-        backend.start(problem)
-        t0 = time.perf_counter()
-        wall0 = engine.wall_seconds
-        stopped = None
+        stopped = engine.stop_reason(termination)
         while stopped is None:
-            if engine.generation < 0:
-                engine.initialise(initial_genes)
-            else:
-                engine.step()
-            engine.wall_seconds = wall0 + (time.perf_counter() - t0)
-            rows = engine.record()
-            stopped = engine.stop_reason()
+            engine.step()
+            stopped = engine.stop_reason(termination)
             if directory is not None and (
                 stopped is not None or engine.generation % checkpoint_every == 0
             ):
-                engine.save(directory)
+                engine.save_checkpoint(directory, termination)
                 saved_at = engine.generation
             if callbacks:
-                report = engine.report(rows)
+                report = engine.report()
                 for cb in callbacks:
                     if cb(report) is True and stopped is None:
                         stopped = "callback"
         if directory is not None and saved_at != engine.generation:
-            engine.save(directory)
-        return engine.result(stopped)
-    finally:
-        if created:
-            backend.close()
+            engine.save_checkpoint(directory, termination)
+        return engine.result(termination, stopped)

@@ -29,6 +29,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from evo.ranking import best_first
+from evo.registry import Registry
 
 __all__ = [
     "Topology",
@@ -124,19 +125,16 @@ class AdjacencyTopology:
 
 
 #: Named topologies: factories taking ``neighbours`` (ignored by those that do not use it).
-TOPOLOGIES = {
-    "complete": lambda neighbours=1: CompleteTopology(),
-    "ring": lambda neighbours=1: RingTopology(),
-    "neighbourhood": lambda neighbours=1: NeighbourhoodTopology(neighbours),
-}
+TOPOLOGIES: Registry = Registry("topology", "topologies")
+TOPOLOGIES.register("complete", lambda neighbours=1: CompleteTopology())
+TOPOLOGIES.register("ring", lambda neighbours=1: RingTopology())
+TOPOLOGIES.register("neighbourhood", lambda neighbours=1: NeighbourhoodTopology(neighbours))
 
 
 def get_topology(spec: str | Sequence[Sequence[int]] | Topology, neighbours: int = 1) -> Topology:
     """A topology from a name, an adjacency list or a Topology instance."""
     if isinstance(spec, str):
-        if spec not in TOPOLOGIES:
-            raise ValueError(f"topology must be one of {sorted(TOPOLOGIES)}; got {spec!r}")
-        return TOPOLOGIES[spec](neighbours)
+        return TOPOLOGIES.get(spec)(neighbours)
     if hasattr(spec, "adjacency") and callable(spec.adjacency):
         return spec
     return AdjacencyTopology(spec)
@@ -180,22 +178,16 @@ def uniform_residents(ranks: np.ndarray, k: int, rng: np.random.Generator) -> np
     return rng.choice(len(ranks), size=k, replace=False)
 
 
-EMIGRANT_SELECTIONS: dict[str, EmigrantSelection] = {
-    "best": best_emigrants,
-    "uniform": uniform_emigrants,
-}
-IMMIGRANT_REPLACEMENTS: dict[str, ImmigrantReplacement] = {
-    "worst": worst_residents,
-    "uniform": uniform_residents,
-}
+EMIGRANT_SELECTIONS: Registry[EmigrantSelection] = Registry("emigrant selection")
+EMIGRANT_SELECTIONS.register("best", best_emigrants)
+EMIGRANT_SELECTIONS.register("uniform", uniform_emigrants)
+IMMIGRANT_REPLACEMENTS: Registry[ImmigrantReplacement] = Registry("immigrant replacement")
+IMMIGRANT_REPLACEMENTS.register("worst", worst_residents)
+IMMIGRANT_REPLACEMENTS.register("uniform", uniform_residents)
 
 
-def _policy(registry: dict, spec, kind: str):
-    if callable(spec):
-        return spec
-    if spec not in registry:
-        raise ValueError(f"{kind} must be one of {sorted(registry)}; got {spec!r}")
-    return registry[spec]
+def _policy(registry: Registry, spec):
+    return spec if callable(spec) else registry.get(spec)
 
 
 # --------------------------------------------------------------------------- planning
@@ -255,8 +247,8 @@ def plan_migration(
         raise ValueError("adjacency must not connect an island to itself (a True diagonal entry)")
     if not 0 <= n_migrants < size:
         raise ValueError(f"n_migrants must be in [0, island_size={size}); got {n_migrants}")
-    select = _policy(EMIGRANT_SELECTIONS, emigrants, "emigrants")
-    replace = _policy(IMMIGRANT_REPLACEMENTS, immigrants, "immigrants")
+    select = _policy(EMIGRANT_SELECTIONS, emigrants)
+    replace = _policy(IMMIGRANT_REPLACEMENTS, immigrants)
     src_i, src_j, dst_i, dst_j = [], [], [], []
     if n_migrants > 0:
         for d in range(n_islands):

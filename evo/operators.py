@@ -26,6 +26,9 @@ Mutation, ``f(genomes (n, L), rng, **params) -> (n, L)``
         then slightly above ``bit_rate * L`` only when ``bit_rate * L < 1``).
     ``"per-bit"``: the classic operator; every bit flips independently with probability ``rate``
         (default ``1 / L``).
+
+The registries also hold ``"sbx"`` crossover and ``"polynomial"`` mutation, which act on the
+decoded integer genes instead of the bits (:mod:`evo.real_coded`; :func:`acts_on` tells which).
 """
 
 from __future__ import annotations
@@ -35,6 +38,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.real_coded import polynomial_mutation, sbx_crossover
+from evo.registry import Registry
+
 __all__ = [
     "Crossover",
     "Mutation",
@@ -42,6 +48,7 @@ __all__ = [
     "MUTATIONS",
     "get_crossover",
     "get_mutation",
+    "acts_on",
     "single_point_crossover",
     "two_point_crossover",
     "uniform_crossover",
@@ -279,30 +286,28 @@ def per_bit_mutation(
 # ----------------------------------------------------------------------------------------------
 # registries
 
-CROSSOVERS: dict[str, Callable[..., np.ndarray]] = {
-    "single-point": single_point_crossover,
-    "two-point": two_point_crossover,
-    "uniform": uniform_crossover,
-}
+CROSSOVERS: Registry[Callable[..., np.ndarray]] = Registry("crossover")
+CROSSOVERS.register("single-point", single_point_crossover)
+CROSSOVERS.register("two-point", two_point_crossover)
+CROSSOVERS.register("uniform", uniform_crossover)
+CROSSOVERS.register("sbx", sbx_crossover)
 
-MUTATIONS: dict[str, Callable[..., np.ndarray]] = {
-    "paper": paper_mutation,
-    "per-bit": per_bit_mutation,
-}
+MUTATIONS: Registry[Callable[..., np.ndarray]] = Registry("mutation")
+MUTATIONS.register("paper", paper_mutation)
+MUTATIONS.register("per-bit", per_bit_mutation)
+MUTATIONS.register("polynomial", polynomial_mutation)
 
 
-def _get(kind: str, registry: dict[str, Callable[..., np.ndarray]], name: str):
-    if name not in registry:
-        valid = ", ".join(repr(k) for k in sorted(registry))
-        raise ValueError(f"unknown {kind} {name!r}; valid {kind}s are {valid}")
-    return registry[name]
+def acts_on(operator: Callable[..., np.ndarray]) -> str:
+    """``"genes"`` for an operator on decoded integer genes (:mod:`evo.real_coded`), else ``"bits"``."""
+    return getattr(operator, "acts_on", "bits")
 
 
 def get_crossover(name: str) -> Callable[..., np.ndarray]:
     """The crossover registered as ``name`` (unknown names list the valid ones)."""
-    return _get("crossover", CROSSOVERS, name)
+    return CROSSOVERS.get(name)
 
 
 def get_mutation(name: str) -> Callable[..., np.ndarray]:
     """The mutation registered as ``name`` (unknown names list the valid ones)."""
-    return _get("mutation", MUTATIONS, name)
+    return MUTATIONS.get(name)

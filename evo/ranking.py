@@ -50,6 +50,8 @@ from typing import Protocol, runtime_checkable
 import moocore
 import numpy as np
 
+from evo.registry import Registry
+
 __all__ = [
     "best_first",
     "Ranker",
@@ -73,21 +75,12 @@ class Ranker(Protocol):
     def __call__(self, objectives: np.ndarray) -> np.ndarray: ...
 
 
-RANKERS: dict[str, Callable[..., Ranker]] = {}
+RANKERS: Registry[Callable[..., Ranker]] = Registry("ranker")
 
 
 def register_ranker(name: str) -> Callable[[Callable[..., Ranker]], Callable[..., Ranker]]:
     """Class decorator: register a ranker factory under ``name`` in :data:`RANKERS`."""
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"ranker name must be a non-empty string; got {name!r}")
-
-    def decorator(factory: Callable[..., Ranker]) -> Callable[..., Ranker]:
-        if name in RANKERS and RANKERS[name] is not factory:
-            raise ValueError(f"a ranker named {name!r} is already registered")
-        RANKERS[name] = factory
-        return factory
-
-    return decorator
+    return RANKERS.register(name)
 
 
 def get_ranker(name: str, **params) -> Ranker:
@@ -97,13 +90,7 @@ def get_ranker(name: str, **params) -> Ranker:
         ValueError: if ``name`` is unknown (the message lists the valid names) or a parameter is
             not accepted by that ranker.
     """
-    if name not in RANKERS:
-        valid = ", ".join(repr(k) for k in sorted(RANKERS))
-        raise ValueError(f"unknown ranker {name!r}; valid rankers are {valid}")
-    try:
-        return RANKERS[name](**params)
-    except TypeError as exc:
-        raise ValueError(f"bad parameters for ranker {name!r}: {exc}") from None
+    return RANKERS.build(name, **params)
 
 
 def rank(objectives: np.ndarray, method: str = "quantity", **params) -> np.ndarray:

@@ -8,6 +8,14 @@ replacing one parent, so the island keeps its size N.
   ``n_insert`` worst parents (ranked among the parents). This is ``reins(..., [SUBPOP 1], ...)``.
 * ``"uniform"``: ``n_insert`` offspring drawn uniformly replace ``n_insert`` parents drawn
   uniformly (``reins`` with selection 0).
+* ``"elitist"``: (mu + lambda) truncation, the survival of NSGA-II (Deb et al. 2002): parents
+  and offspring are ranked *together* and the best N of the union survive, at most
+  ``n_insert`` of them offspring (all of them when ``insertion_rate`` is 1). It is marked
+  ``joint_ranking = True``: the engine then passes ranks computed over the union (parents
+  first), split into the parents' and the offspring's part, and with a diversity measure
+  configured those ranks are (rank, diversity) positions, so truncation inside the last
+  admitted rank keeps the most isolated individuals. The number of replacements varies: it is
+  the number of surviving offspring.
 
 Optional elitism protects the ``elitism`` best parents from replacement (off by default, as in
 the paper). Ranks are lower-is-better with NaN worst; ties are broken by index, so the fitness
@@ -24,11 +32,13 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from evo.ranking import best_first
+from evo.registry import Registry
 
 __all__ = [
     "Reinsertion",
     "fitness_reinsertion",
     "uniform_reinsertion",
+    "elitist_reinsertion",
     "REINSERTIONS",
     "get_reinsertion",
     "apply_reinsertion",
@@ -47,8 +57,9 @@ class Reinsertion(Protocol):
         elitism: number of best parents that must survive.
 
     Returns:
-        ``(parent_slots, offspring_chosen)``, two distinct-valued int arrays of length n_insert:
-        parent ``parent_slots[t]`` is replaced by offspring ``offspring_chosen[t]``.
+        ``(parent_slots, offspring_chosen)``, two distinct-valued int arrays of equal length
+        (n_insert, or at most n_insert for a policy marked ``joint_ranking``): parent
+        ``parent_slots[t]`` is replaced by offspring ``offspring_chosen[t]``.
     """
 
     def __call__(
@@ -110,17 +121,48 @@ def uniform_reinsertion(
     return slots.astype(np.int64), chosen.astype(np.int64)
 
 
-REINSERTIONS: dict[str, Reinsertion] = {
-    "fitness": fitness_reinsertion,
-    "uniform": uniform_reinsertion,
-}
+def elitist_reinsertion(
+    parent_ranks: np.ndarray,
+    offspring_ranks: np.ndarray,
+    n_insert: int,
+    rng: np.random.Generator,
+    elitism: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(mu + lambda) truncation: the best N of parents and offspring survive.
+
+    The ranks must be comparable across the two arrays (ranked over the union, which the engine
+    does for a policy marked ``joint_ranking``). Ties go to parents, then to lower indices; the
+    ``elitism`` best parents always survive and at most ``n_insert`` offspring enter.
+    """
+    _check(parent_ranks, offspring_ranks, n_insert, elitism)
+    n = len(parent_ranks)
+    combined = np.concatenate(
+        [np.asarray(parent_ranks, dtype=float), np.asarray(offspring_ranks, dtype=float)]
+    )
+    if elitism:
+        combined[best_first(parent_ranks)[:elitism]] = -np.inf
+    order = best_first(combined)
+    is_offspring = order >= n
+    admitted = ~is_offspring | (np.cumsum(is_offspring) <= n_insert)
+    survivors = order[admitted][:n]
+    kept = np.zeros(n, dtype=bool)
+    kept[survivors[survivors < n]] = True
+    slots = np.flatnonzero(~kept).astype(np.int64)
+    chosen = (np.sort(survivors[survivors >= n]) - n).astype(np.int64)
+    return slots, chosen
+
+
+elitist_reinsertion.joint_ranking = True
+
+REINSERTIONS: Registry[Reinsertion] = Registry("reinsertion", "reinsertions")
+REINSERTIONS.register("fitness", fitness_reinsertion)
+REINSERTIONS.register("uniform", uniform_reinsertion)
+REINSERTIONS.register("elitist", elitist_reinsertion)
 
 
 def get_reinsertion(name: str) -> Reinsertion:
-    """The registered reinsertion policy ``name``."""
-    if name not in REINSERTIONS:
-        raise ValueError(f"reinsertion must be one of {sorted(REINSERTIONS)}; got {name!r}")
-    return REINSERTIONS[name]
+    """The registered reinsertion policy ``name`` (unknown names list the valid ones)."""
+    return REINSERTIONS.get(name)
 
 
 def apply_reinsertion(

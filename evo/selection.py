@@ -30,6 +30,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.registry import Registry
+
 __all__ = [
     "Selection",
     "SELECTIONS",
@@ -152,11 +154,10 @@ def roulette_selection(fitness: np.ndarray, n_select: int, rng: np.random.Genera
     return idx.astype(np.int64, copy=False)
 
 
-SELECTIONS: dict[str, Callable[..., np.ndarray]] = {
-    "sus": stochastic_universal_sampling,
-    "tournament": tournament_selection,
-    "roulette": roulette_selection,
-}
+SELECTIONS: Registry[Callable[..., np.ndarray]] = Registry("selection")
+SELECTIONS.register("sus", stochastic_universal_sampling)
+SELECTIONS.register("tournament", tournament_selection)
+SELECTIONS.register("roulette", roulette_selection)
 
 
 def get_selection(name: str) -> Callable[..., np.ndarray]:
@@ -165,7 +166,4 @@ def get_selection(name: str) -> Callable[..., np.ndarray]:
     Raises:
         ValueError: if ``name`` is unknown (the message lists the valid names).
     """
-    if name not in SELECTIONS:
-        valid = ", ".join(repr(k) for k in sorted(SELECTIONS))
-        raise ValueError(f"unknown selection {name!r}; valid selections are {valid}")
-    return SELECTIONS[name]
+    return SELECTIONS.get(name)

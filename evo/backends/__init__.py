@@ -10,6 +10,7 @@ import importlib
 from typing import Any
 
 from evo.backends.base import Backend, EvaluationError, evaluate_safely, split_batches
+from evo.registry import Registry
 
 __all__ = [
     "BACKENDS",
@@ -21,18 +22,15 @@ __all__ = [
 ]
 
 #: Registered backends: name -> "module:Class" (imported lazily).
-BACKENDS: dict[str, str] = {
-    "serial": "evo.backends.serial:SerialBackend",
-    "process": "evo.backends.process:ProcessBackend",
-    "ray": "evo.backends.ray:RayBackend",
-}
+BACKENDS: Registry[str] = Registry("backend")
+BACKENDS.register("serial", "evo.backends.serial:SerialBackend")
+BACKENDS.register("process", "evo.backends.process:ProcessBackend")
+BACKENDS.register("ray", "evo.backends.ray:RayBackend")
 
 
 def backend_class(name: str) -> type:
     """The class registered under ``name``; unknown names fail listing the valid ones."""
-    if name not in BACKENDS:
-        raise ValueError(f"unknown backend {name!r}; expected one of {sorted(BACKENDS)}")
-    module, cls = BACKENDS[name].split(":")
+    module, cls = BACKENDS.get(name).split(":")
     return getattr(importlib.import_module(module), cls)
 
 

@@ -9,6 +9,7 @@ with :func:`get_problem`.
 
 from __future__ import annotations
 
+from evo.registry import Registry
 from problems.benchmarks.base import BenchmarkProblem
 from problems.benchmarks.deceptive import DeceptiveTrap
 from problems.benchmarks.dtlz import DTLZ2
@@ -25,13 +26,15 @@ __all__ = [
     "get_problem",
 ]
 
-PROBLEMS: dict[str, type[BenchmarkProblem]] = {
-    "zdt1": ZDT1,
-    "zdt2": ZDT2,
-    "zdt3": ZDT3,
-    "dtlz2": DTLZ2,
-    "deceptive-trap": DeceptiveTrap,
-}
+PROBLEMS: Registry[type[BenchmarkProblem]] = Registry("problem")
+for _name, _cls in (
+    ("zdt1", ZDT1),
+    ("zdt2", ZDT2),
+    ("zdt3", ZDT3),
+    ("dtlz2", DTLZ2),
+    ("deceptive-trap", DeceptiveTrap),
+):
+    PROBLEMS.register(_name, _cls)
 
 
 def get_problem(name: str, **kwargs) -> BenchmarkProblem:
@@ -41,10 +44,4 @@ def get_problem(name: str, **kwargs) -> BenchmarkProblem:
         ValueError: if ``name`` is unknown (the message lists the valid names), or a keyword is
             not accepted by that problem.
     """
-    if name not in PROBLEMS:
-        valid = ", ".join(repr(k) for k in sorted(PROBLEMS))
-        raise ValueError(f"unknown problem {name!r}; valid problems are {valid}")
-    try:
-        return PROBLEMS[name](**kwargs)
-    except TypeError as exc:
-        raise ValueError(f"bad parameters for problem {name!r}: {exc}") from None
+    return PROBLEMS.build(name, **kwargs)

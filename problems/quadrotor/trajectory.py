@@ -47,6 +47,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.registry import Registry
+
 __all__ = [
     "Trajectory",
     "ScalarProfile",
@@ -489,11 +491,10 @@ def excitation_trajectory(
 
 
 #: Trajectory factories by name; each accepts ``duration`` (``None`` = its default) and options.
-TRAJECTORIES: dict[str, Callable[..., Trajectory]] = {
-    "paper": paper_trajectory,
-    "rest-to-rest": rest_to_rest_trajectory,
-    "excitation": excitation_trajectory,
-}
+TRAJECTORIES: Registry[Callable[..., Trajectory]] = Registry("trajectory", "trajectories")
+TRAJECTORIES.register("paper", paper_trajectory)
+TRAJECTORIES.register("rest-to-rest", rest_to_rest_trajectory)
+TRAJECTORIES.register("excitation", excitation_trajectory)
 
 
 def make_trajectory(name: str, duration: float | None = None, **options: object) -> Trajectory:
@@ -509,9 +510,7 @@ def make_trajectory(name: str, duration: float | None = None, **options: object)
     Raises:
         ValueError: unknown name (lists the valid ones) or unknown option.
     """
-    if name not in TRAJECTORIES:
-        raise ValueError(f"trajectory must be one of {sorted(TRAJECTORIES)}; got {name!r}")
-    factory = TRAJECTORIES[name]
+    factory = TRAJECTORIES.get(name)
     accepted = set(inspect.signature(factory).parameters) - {"duration"}
     unknown = sorted(set(options) - accepted)
     if unknown:

@@ -1,0 +1,292 @@
+"""Diversity measures: the secondary key that keeps a population spread within a rank.
+
+A ranker (:mod:`evo.ranking`) orders individuals by convergence; among individuals of equal
+rank a diversity measure prefers those in sparse regions of objective space. A measure maps the
+objectives ``(N, M)`` and a group label per individual ``(N,)`` (individuals of equal rank share
+a group) to a diversity ``(N,)``, higher is more isolated, computed within each group only.
+:func:`rank_with_diversity` combines both into one lower-is-better rank, so every consumer of
+ranks (selection fitness, reinsertion, migration) uses (rank, diversity) lexicographically: the
+crowded comparison of NSGA-II for any ranker.
+
+``"crowding"`` (Deb, Pratap, Agarwal and Meyarivan 2002, NSGA-II, section III-B)
+    The sum over objectives of the normalised side length of the cuboid formed by an
+    individual's two neighbours in that objective, within its group; the extremes of each
+    objective (and groups of one or two) get ``inf``. Vectorised over all groups at once: one
+    lexsort by (group, objective) per objective.
+``"reference-directions"`` (the niching of NSGA-III, Deb and Jain 2014, section IV)
+    Objectives normalised per group by the ideal point and the group's range, each individual
+    associated with its nearest Das-Dennis reference direction (perpendicular distance,
+    :func:`das_dennis`); within a niche members are ordered by that distance. The diversity is
+    ``-(position in its niche)``, ties broken by the distance: the closest member of every niche
+    comes before any second member, so truncation keeps one individual per reference direction
+    first (the non-iterative form of NSGA-III's niche-preservation).
+``"hv-contribution"`` (the exclusive hypervolume contribution of SMS-EMOA, Beume, Naujoks and
+    Emmerich 2007)
+    Per group, :func:`moocore.hypervolume`-based contributions (:func:`moocore.hv_contributions`)
+    with a reference point 10 % beyond the group's worst value in every objective; each
+    objective's best individual gets ``inf`` so the extremes survive.
+
+Failed evaluations (rows with NaN) get diversity ``-inf``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from itertools import combinations
+from typing import Protocol, runtime_checkable
+
+import moocore
+import numpy as np
+
+from evo.registry import Registry
+
+__all__ = [
+    "Diversity",
+    "DIVERSITIES",
+    "get_diversity",
+    "crowding_distance",
+    "ReferenceDirectionNiching",
+    "HypervolumeContribution",
+    "das_dennis",
+    "rank_with_diversity",
+]
+
+
+@runtime_checkable
+class Diversity(Protocol):
+    """``diversity(objectives (N, M), groups (N,) int) -> (N,) float64``, higher is more isolated."""
+
+    def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray: ...
+
+
+DIVERSITIES: Registry[Callable[..., Diversity]] = Registry("diversity", "diversities")
+
+
+def get_diversity(name: str, **params) -> Diversity:
+    """Build the diversity measure registered as ``name`` (unknown names list the valid ones)."""
+    return DIVERSITIES.build(name, **params)
+
+
+def _group_bounds(groups_sorted: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each sorted position: the first and last position of its group."""
+    n = groups_sorted.shape[0]
+    idx = np.arange(n)
+    new = np.ones(n, dtype=bool)
+    new[1:] = groups_sorted[1:] != groups_sorted[:-1]
+    end = np.ones(n, dtype=bool)
+    end[:-1] = new[1:]
+    first = np.maximum.accumulate(np.where(new, idx, 0))
+    last = np.minimum.accumulate(np.where(end, idx, n - 1)[::-1])[::-1]
+    return first, last
+
+
+def crowding_distance(objectives: np.ndarray, groups: np.ndarray | None = None) -> np.ndarray:
+    """Crowding distance of Deb et al. (2002) within each group.
+
+    Args:
+        objectives: ``(N, M)`` finite objectives (minimised).
+        groups: ``(N,)`` integer labels; the distance is computed among members of one group
+            (None: one group).
+
+    Returns:
+        float64 ``(N,)``: ``sum_m (f_m[next] - f_m[prev]) / (max_m - min_m)`` over the group's
+        sort order in each objective, ``inf`` for each objective's first and last member;
+        an objective constant within a group adds 0.
+    """
+    f = np.asarray(objectives, dtype=np.float64)
+    n, m = f.shape
+    g = np.zeros(n, dtype=np.int64) if groups is None else np.asarray(groups, dtype=np.int64)
+    out = np.zeros(n, dtype=np.float64)
+    if n == 0:
+        return out
+    for k in range(m):  # a loop over objectives; each step is one lexsort
+        order = np.lexsort((f[:, k], g))
+        s = f[order, k]
+        first, last = _group_bounds(g[order])
+        span = s[last] - s[first]
+        pos = np.arange(n)
+        inner = (pos > first) & (pos < last)
+        gap = np.zeros(n)
+        prev = np.maximum(pos - 1, 0)
+        nxt = np.minimum(pos + 1, n - 1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            gap[inner] = np.where(
+                span[inner] > 0, (s[nxt[inner]] - s[prev[inner]]) / span[inner], 0.0
+            )
+        gap[~inner] = np.inf
+        out[order] += gap
+    return out
+
+
+DIVERSITIES.register("crowding", lambda: crowding_distance)
+
+
+def das_dennis(n_partitions: int, n_objectives: int) -> np.ndarray:
+    """Das and Dennis (1998) reference directions: all points of the unit simplex on a grid.
+
+    Args:
+        n_partitions: H, the number of divisions of each axis (>= 1).
+        n_objectives: M (>= 1).
+
+    Returns:
+        float64 ``(C(H + M - 1, M - 1), M)`` points with coordinates in ``{0, 1/H, ..., 1}``
+        summing to 1 (stars and bars: the bar positions are a combination).
+    """
+    if isinstance(n_partitions, bool) or not isinstance(n_partitions, int) or n_partitions < 1:
+        raise ValueError(f"n_partitions must be an integer >= 1; got {n_partitions!r}")
+    if isinstance(n_objectives, bool) or not isinstance(n_objectives, int) or n_objectives < 1:
+        raise ValueError(f"n_objectives must be an integer >= 1; got {n_objectives!r}")
+    h, m = n_partitions, n_objectives
+    bars = np.array(list(combinations(range(h + m - 1), m - 1)), dtype=np.int64)
+    bars = bars.reshape(-1, m - 1)
+    edges = np.column_stack(
+        [np.full(len(bars), -1), bars, np.full(len(bars), h + m - 1)]
+    ).astype(np.int64)
+    return (np.diff(edges, axis=1) - 1) / h
+
+
+class ReferenceDirectionNiching:
+    """NSGA-III niching (Deb and Jain 2014) as a diversity: one individual per direction first.
+
+    Args:
+        n_partitions: Das-Dennis divisions H; None chooses the largest H with at most
+            ``max_directions`` directions for the run's number of objectives.
+        max_directions: the bound used when ``n_partitions`` is None (default 100).
+    """
+
+    def __init__(self, n_partitions: int | None = None, max_directions: int = 100) -> None:
+        if n_partitions is not None:
+            das_dennis(n_partitions, 1)  # validates
+        if isinstance(max_directions, bool) or not isinstance(max_directions, int):
+            raise ValueError(f"max_directions must be an integer >= 2; got {max_directions!r}")
+        if max_directions < 2:
+            raise ValueError(f"max_directions must be an integer >= 2; got {max_directions!r}")
+        self.n_partitions = n_partitions
+        self.max_directions = max_directions
+        self._directions: dict[int, np.ndarray] = {}
+
+    def directions(self, n_objectives: int) -> np.ndarray:
+        """The unit reference directions ``(D, M)`` used for ``n_objectives`` objectives."""
+        if n_objectives not in self._directions:
+            h = self.n_partitions
+            if h is None:
+                h = 1
+                while math.comb(h + n_objectives, n_objectives - 1) <= self.max_directions:
+                    h += 1
+            w = das_dennis(h, n_objectives)
+            self._directions[n_objectives] = w / np.linalg.norm(w, axis=1, keepdims=True)
+        return self._directions[n_objectives]
+
+    def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        f = np.asarray(objectives, dtype=np.float64)
+        n, m = f.shape
+        g = np.asarray(groups, dtype=np.int64)
+        out = np.zeros(n)
+        if n == 0:
+            return out
+        _, inverse = np.unique(g, return_inverse=True)
+        n_groups = int(inverse.max()) + 1
+        low = np.full((n_groups, m), np.inf)
+        high = np.full((n_groups, m), -np.inf)
+        np.minimum.at(low, inverse, f)
+        np.maximum.at(high, inverse, f)
+        span = high - low
+        span[span <= 0] = 1.0
+        z = (f - low[inverse]) / span[inverse]
+        w = self.directions(m)
+        along = z @ w.T  # (N, D) projections on the unit directions
+        perpendicular = np.sum(z * z, axis=1)[:, None] - along * along
+        niche = np.argmin(perpendicular, axis=1)
+        distance = np.sqrt(np.maximum(perpendicular[np.arange(n), niche], 0.0))
+        # position of each individual within its (group, niche), closest first
+        order = np.lexsort((distance, niche, inverse))
+        key = inverse[order] * w.shape[0] + niche[order]
+        first = np.maximum.accumulate(
+            np.where(np.r_[True, key[1:] != key[:-1]], np.arange(n), 0)
+        )
+        position = np.empty(n)
+        position[order] = np.arange(n) - first
+        # -(position) first; the distance (scaled below 1) separates equal positions
+        out = -position - distance / (1.0 + distance)
+        return out
+
+
+DIVERSITIES.register("reference-directions", ReferenceDirectionNiching)
+
+
+class HypervolumeContribution:
+    """Exclusive hypervolume contribution within each group (SMS-EMOA, Beume et al. 2007).
+
+    Args:
+        offset: the reference point is the group's worst value plus ``offset`` times its range
+            in every objective (default 0.1).
+    """
+
+    def __init__(self, offset: float = 0.1) -> None:
+        if isinstance(offset, bool) or not isinstance(offset, int | float) or not offset > 0:
+            raise ValueError(f"offset must be a float > 0; got {offset!r}")
+        self.offset = float(offset)
+
+    def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        f = np.asarray(objectives, dtype=np.float64)
+        n = f.shape[0]
+        g = np.asarray(groups, dtype=np.int64)
+        out = np.full(n, np.inf)
+        order = np.argsort(g, kind="stable")
+        starts = np.flatnonzero(np.r_[True, g[order][1:] != g[order][:-1]])
+        ends = np.r_[starts[1:], n]
+        for a, b in zip(starts, ends, strict=True):  # a loop over groups of equal rank
+            if b - a < 3:
+                continue
+            members = order[a:b]
+            pts = f[members]
+            low, high = pts.min(axis=0), pts.max(axis=0)
+            span = np.where(high > low, high - low, 1.0)
+            z = (pts - low) / span
+            contribution = moocore.hv_contributions(z, ref=np.full(z.shape[1], 1.0 + self.offset))
+            best = np.zeros(len(members), dtype=bool)
+            best[np.argmin(z, axis=0)] = True
+            out[members] = np.where(best, np.inf, contribution)
+        return out
+
+
+DIVERSITIES.register("hv-contribution", HypervolumeContribution)
+
+
+def rank_with_diversity(
+    ranks: np.ndarray, objectives: np.ndarray, diversity: Diversity | None
+) -> np.ndarray:
+    """Ranks refined by diversity within each rank: lexicographic (rank, -diversity).
+
+    Args:
+        ranks: ``(N,)`` ranks, lower is better (NaN worst).
+        objectives: ``(N, M)`` the objectives the ranks came from (NaN rows are failures).
+        diversity: a :class:`Diversity`, or None to return ``ranks`` unchanged.
+
+    Returns:
+        float64 ``(N,)``: 1-based positions in the (rank, -diversity) order, equal pairs sharing
+        the smaller position; NaN ranks stay NaN. None returns ``ranks`` itself.
+    """
+    if diversity is None:
+        return ranks
+    r = np.asarray(ranks, dtype=np.float64)
+    f = np.asarray(objectives, dtype=np.float64)
+    ok = ~np.isnan(r) & ~np.isnan(f).any(axis=1)
+    out = np.full(r.shape[0], np.nan)
+    if not ok.any():
+        return out
+    rr = r[ok]
+    _, groups = np.unique(rr, return_inverse=True)
+    d = np.asarray(diversity(f[ok], groups), dtype=np.float64)
+    if d.shape != rr.shape:
+        raise ValueError(f"diversity returned shape {d.shape}; expected {rr.shape}")
+    key = np.where(np.isnan(d), -np.inf, d)
+    order = np.lexsort((-key, groups))
+    s_g, s_k = groups[order], key[order]
+    new = np.r_[True, (s_g[1:] != s_g[:-1]) | (s_k[1:] != s_k[:-1])]
+    first = np.maximum.accumulate(np.where(new, np.arange(order.shape[0]), 0))
+    position = np.empty(order.shape[0])
+    position[order] = first + 1.0
+    out[ok] = position
+    return out
