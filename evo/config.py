@@ -18,6 +18,19 @@ individuals with 1 % of their bits flipped, no elitism, quantity-dominance ranki
 
 Single-point crossover is the preset's choice because the paper follows the Sheffield GA toolbox,
 whose default recombination for binary chromosomes (``xovsp``) is single-point.
+
+``"nsga2"`` is NSGA-II (Deb, Pratap, Agarwal and Meyarivan 2002) on the Gray-coded genome: one
+population of 100, non-dominated sorting (``"slice"``) with crowding distance as the secondary
+key, binary tournament on that (rank, crowding) order (linear-ranking fitness with SP 2 is
+strictly monotone in it, so the fitter of two is the crowded-comparison winner), SBX with rate
+0.9 and eta 15 and polynomial mutation with eta 20 and rate 1/n_genes on the decoded genes
+(:mod:`evo.real_coded`), and (mu + lambda) elitist survival with generation gap 1.
+
+``"general"``, the recommended preset for two or three objectives, is ``"nsga2"`` with the
+exclusive hypervolume contribution as the diversity (SMS-EMOA's criterion, Beume et al. 2007)
+and crossover rate 1. On ZDT1-3 and DTLZ2 at 10,000 evaluations it reaches a higher
+hypervolume than NSGA-II (``benchmarks/bench_engine.py``). For many objectives, where
+hypervolume contributions get expensive, use ``diversity="reference-directions"``.
 """
 
 from __future__ import annotations
@@ -625,11 +638,16 @@ def _nsga2() -> GAConfig:
     )
 
 
+def _general() -> GAConfig:
+    return _nsga2().replace(diversity="hv-contribution", crossover_rate=1.0)
+
+
 #: Named configurations; values are zero-argument factories (configs are built on demand so that
 #: importing this module does not import the plug-in registries).
 PRESETS = Registry("preset")
 PRESETS.register("nemes2016", _nemes2016)
 PRESETS.register("nsga2", _nsga2)
+PRESETS.register("general", _general)
 
 
 def preset(name: str) -> GAConfig:

@@ -138,11 +138,11 @@ def das_dennis(n_partitions: int, n_objectives: int) -> np.ndarray:
     if isinstance(n_objectives, bool) or not isinstance(n_objectives, int) or n_objectives < 1:
         raise ValueError(f"n_objectives must be an integer >= 1; got {n_objectives!r}")
     h, m = n_partitions, n_objectives
-    bars = np.array(list(combinations(range(h + m - 1), m - 1)), dtype=np.int64)
-    bars = bars.reshape(-1, m - 1)
-    edges = np.column_stack(
-        [np.full(len(bars), -1), bars, np.full(len(bars), h + m - 1)]
-    ).astype(np.int64)
+    positions = list(combinations(range(h + m - 1), m - 1))
+    bars = np.array(positions, dtype=np.int64).reshape(len(positions), m - 1)
+    edges = np.column_stack([np.full(len(bars), -1), bars, np.full(len(bars), h + m - 1)]).astype(
+        np.int64
+    )
     return (np.diff(edges, axis=1) - 1) / h
 
 
@@ -202,9 +202,7 @@ class ReferenceDirectionNiching:
         # position of each individual within its (group, niche), closest first
         order = np.lexsort((distance, niche, inverse))
         key = inverse[order] * w.shape[0] + niche[order]
-        first = np.maximum.accumulate(
-            np.where(np.r_[True, key[1:] != key[:-1]], np.arange(n), 0)
-        )
+        first = np.maximum.accumulate(np.where(np.r_[True, key[1:] != key[:-1]], np.arange(n), 0))
         position = np.empty(n)
         position[order] = np.arange(n) - first
         # -(position) first; the distance (scaled below 1) separates equal positions

@@ -655,7 +655,9 @@ class Engine:
             )
         )
 
-    def save_checkpoint(self, directory: str | Path, termination: Termination | None = None) -> None:
+    def save_checkpoint(
+        self, directory: str | Path, termination: Termination | None = None
+    ) -> None:
         """Write the complete state to ``directory`` (atomically; see :mod:`evo.checkpoint`).
 
         Raises:
@@ -708,9 +710,7 @@ class Engine:
         self.genomes = arrays["genomes"].astype(np.uint8)
         self.genes = arrays["genes"].astype(np.int64)
         self.objectives = arrays["objectives"].astype(np.float64)
-        self.cache = EvaluationCache.from_arrays(
-            arrays, self.length, self.layout.n_genes, self.m
-        )
+        self.cache = EvaluationCache.from_arrays(arrays, self.length, self.layout.n_genes, self.m)
         self.generation = int(meta["generation"])
         self.evaluations = int(meta["evaluations"])
         self.cache_hits = int(meta["cache_hits"])

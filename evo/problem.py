@@ -11,7 +11,7 @@ backends may evaluate any genome in any process.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -59,7 +59,6 @@ class EvaluationResult:
     genes: np.ndarray | None = None
     failed: np.ndarray | None = None
     reasons: list[str] | None = None
-    extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         self.objectives = np.asarray(self.objectives, dtype=np.float64)

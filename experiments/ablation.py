@@ -78,7 +78,11 @@ def run_cell(
 
     start = time.perf_counter()
     result = evo.run(
-        problem, config, Termination(generations=generations), seed=seed, callbacks=[record]
+        problem=problem,
+        config=config,
+        termination=Termination(generations=generations),
+        seed=seed,
+        callbacks=[record],
     )
     wall = time.perf_counter() - start
     front = np.asarray(result.front_objectives)

@@ -211,9 +211,9 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     try:
         result = _run(
-            problem,
-            config,
-            termination,
+            problem=problem,
+            config=config,
+            termination=termination,
             seed=args.seed,
             backend=backend,
             checkpoint_dir=ckpt,
@@ -289,13 +289,13 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _run(*args, **kwargs):
+def _run(**kwargs):
     """``evo.run``, with a checkpoint from another run reported as a user error."""
     import evo
     from evo.engine import CheckpointMismatchError
 
     try:
-        return evo.run(*args, **kwargs)
+        return evo.run(**kwargs)
     except CheckpointMismatchError as exc:
         raise UserError(f"--resume: the checkpoint is from a different run: {exc}") from None
 

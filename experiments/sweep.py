@@ -233,7 +233,13 @@ def _objective(settings: SweepSettings) -> Callable:
                 return None
 
             callbacks = [report] if pruning else []
-            result = evo.run(problem, config, termination, seed=ga_seed, callbacks=callbacks)
+            result = evo.run(
+                problem=problem,
+                config=config,
+                termination=termination,
+                seed=ga_seed,
+                callbacks=callbacks,
+            )
             scores.append(score(settings.problem, problem, result.front_objectives))
             trial.set_user_attr(f"evaluations_seed{ga_seed}", int(result.evaluations))
         wall = time.perf_counter() - start

@@ -45,7 +45,9 @@ REF = [20000.0, 60000.0]
 
 
 def _run(term, **kwargs):
-    return evo.run(Refining(), CONFIG, term, seed=11, reference_point=REF, **kwargs)
+    return evo.run(
+        problem=Refining(), config=CONFIG, termination=term, seed=11, reference_point=REF, **kwargs
+    )
 
 
 def _assert_same(a: evo.RunResult, b: evo.RunResult) -> None:
@@ -120,8 +122,8 @@ def test_resume_after_a_kill_in_another_process(tmp_path):
                 if report.generation == 7:
                     os._exit(3)
 
-            cfg = evo.GAConfig.from_dict({json.dumps(CONFIG.to_dict())})
-            evo.run(Refining(), cfg, evo.Termination(generations=20), seed=11,
+            cfg = evo.GAConfig.from_dict({CONFIG.to_dict()!r})
+            evo.run(problem=Refining(), config=cfg, termination=evo.Termination(generations=20), seed=11,
                     reference_point={REF}, checkpoint_dir={str(tmp_path / "ck")!r},
                     checkpoint_every=3, callbacks=[kill])
             """
@@ -157,9 +159,9 @@ def test_resume_with_a_different_configuration_is_a_clear_error(tmp_path):
     _run(evo.Termination(generations=2), checkpoint_dir=tmp_path)
     with pytest.raises(CheckpointMismatchError, match="config.ranker: 'quantity' vs 'block'"):
         evo.run(
-            Refining(),
-            CONFIG.replace(ranker="block"),
-            evo.Termination(generations=4),
+            problem=Refining(),
+            config=CONFIG.replace(ranker="block"),
+            termination=evo.Termination(generations=4),
             seed=11,
             reference_point=REF,
             checkpoint_dir=tmp_path,
@@ -167,9 +169,9 @@ def test_resume_with_a_different_configuration_is_a_clear_error(tmp_path):
         )
     with pytest.raises(CheckpointMismatchError, match="seed.entropy: '11' vs '12'"):
         evo.run(
-            Refining(),
-            CONFIG,
-            evo.Termination(generations=4),
+            problem=Refining(),
+            config=CONFIG,
+            termination=evo.Termination(generations=4),
             seed=12,
             reference_point=REF,
             checkpoint_dir=tmp_path,
@@ -177,9 +179,9 @@ def test_resume_with_a_different_configuration_is_a_clear_error(tmp_path):
         )
     with pytest.raises(CheckpointMismatchError, match="migration.interval: 3 vs 4"):
         evo.run(
-            Refining(),
-            CONFIG.with_overrides({"migration.interval": 4}),
-            evo.Termination(generations=4),
+            problem=Refining(),
+            config=CONFIG.with_overrides({"migration.interval": 4}),
+            termination=evo.Termination(generations=4),
             seed=11,
             reference_point=REF,
             checkpoint_dir=tmp_path,
@@ -221,18 +223,18 @@ def test_resume_with_another_problem_is_refused(tmp_path):
 
     config = evo.GAConfig(islands=1, island_size=10)
     evo.run(
-        ZDT1(n_vars=3, bits=8),
-        config,
-        evo.Termination(generations=1),
+        problem=ZDT1(n_vars=3, bits=8),
+        config=config,
+        termination=evo.Termination(generations=1),
         seed=0,
         checkpoint_dir=tmp_path,
     )
     # same layout and objective names, different problem: its stored objectives would be wrong
     with pytest.raises(CheckpointMismatchError, match="problem"):
         evo.run(
-            ZDT2(n_vars=3, bits=8),
-            config,
-            evo.Termination(generations=2),
+            problem=ZDT2(n_vars=3, bits=8),
+            config=config,
+            termination=evo.Termination(generations=2),
             seed=0,
             checkpoint_dir=tmp_path,
             resume=True,

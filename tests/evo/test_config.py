@@ -26,7 +26,7 @@ def test_nemes2016_preset_is_the_papers_settings():
     # round(0.8 * 25) = 20 offspring, round(0.8 * 20) = 16 of them inserted
     assert c.n_offspring == 20 and c.n_inserted == 16
     assert c == GAConfig()
-    with pytest.raises(ConfigError, match="preset must be one of"):
+    with pytest.raises(ConfigError, match="unknown preset 'nemes2017'; valid presets are"):
         preset("nemes2017")
 
 
@@ -63,7 +63,7 @@ def test_round_trip_through_dict_and_overrides():
         ({"ranker": "pareto"}, "GAConfig.ranker"),
         ({"selection": "roulette-x"}, "GAConfig.selection"),
         ({"crossover": "nine-point"}, "GAConfig.crossover"),
-        ({"reinsertion": "elitist"}, "GAConfig.reinsertion"),
+        ({"reinsertion": "plus"}, "GAConfig.reinsertion"),
         ({"write_back": "darwinian"}, "GAConfig.write_back"),
         ({"island_size": 2, "generation_gap": 0.4}, "island_size=2 is too small"),
         ({"island_size": 1}, "GAConfig.island_size"),

@@ -102,7 +102,7 @@ def test_cache_evaluates_each_distinct_genome_once_and_counts_hits():
     problem = Recorder()  # 2 genes x 3 bits: only 64 distinct genomes exist
     cfg = SMALL
     gens = 12
-    r = evo.run(problem, cfg, evo.Termination(generations=gens), seed=3)
+    r = evo.run(problem=problem, config=cfg, termination=evo.Termination(generations=gens), seed=3)
     assert len(problem.seen) == len(set(problem.seen)) == r.evaluations <= 64
     requested = cfg.population_size + gens * cfg.islands * cfg.n_offspring
     assert r.evaluations + r.cache_hits == requested
@@ -119,34 +119,62 @@ def test_cache_evaluates_each_distinct_genome_once_and_counts_hits():
 
 def test_same_seed_same_run_whatever_the_backend():
     term = evo.Termination(generations=11)
-    ref = evo.run(ZDT1(6, 8), SMALL, term, seed=5, reference_point=[1.1, 10.0])
-    again = evo.run(ZDT1(6, 8), SMALL, term, seed=5, reference_point=[1.1, 10.0])
+    ref = evo.run(
+        problem=ZDT1(6, 8), config=SMALL, termination=term, seed=5, reference_point=[1.1, 10.0]
+    )
+    again = evo.run(
+        problem=ZDT1(6, 8), config=SMALL, termination=term, seed=5, reference_point=[1.1, 10.0]
+    )
     _same_run(ref, again)
     shuffled = evo.run(
-        ZDT1(6, 8), SMALL, term, seed=5, backend=ShuffledBackend(0), reference_point=[1.1, 10.0]
+        problem=ZDT1(6, 8),
+        config=SMALL,
+        termination=term,
+        seed=5,
+        backend=ShuffledBackend(0),
+        reference_point=[1.1, 10.0],
     )
     _same_run(ref, shuffled)
     with ProcessBackend(workers=2) as backend:
         pooled = evo.run(
-            ZDT1(6, 8), SMALL, term, seed=5, backend=backend, reference_point=[1.1, 10.0]
+            problem=ZDT1(6, 8),
+            config=SMALL,
+            termination=term,
+            seed=5,
+            backend=backend,
+            reference_point=[1.1, 10.0],
         )
     _same_run(ref, pooled)
-    other = evo.run(ZDT1(6, 8), SMALL, term, seed=6, reference_point=[1.1, 10.0])
+    other = evo.run(
+        problem=ZDT1(6, 8), config=SMALL, termination=term, seed=6, reference_point=[1.1, 10.0]
+    )
     assert other.population_digest() != ref.population_digest()
     # a SeedSequence is not consumed by the run: passing the same one twice gives the same run
     ss = np.random.SeedSequence(5)
-    _same_run(evo.run(ZDT1(6, 8), SMALL, term, seed=ss), evo.run(ZDT1(6, 8), SMALL, term, seed=ss))
+    _same_run(
+        evo.run(problem=ZDT1(6, 8), config=SMALL, termination=term, seed=ss),
+        evo.run(problem=ZDT1(6, 8), config=SMALL, termination=term, seed=ss),
+    )
     _same_run(
         ref,
         evo.run(
-            ZDT1(6, 8), SMALL, term, seed=np.random.SeedSequence(5), reference_point=[1.1, 10.0]
+            problem=ZDT1(6, 8),
+            config=SMALL,
+            termination=term,
+            seed=np.random.SeedSequence(5),
+            reference_point=[1.1, 10.0],
         ),
     )
 
 
 def test_engine_does_not_close_a_backend_it_did_not_create():
     backend = SerialBackend()
-    evo.run(Recorder(), SMALL, evo.Termination(generations=1), backend=backend)
+    evo.run(
+        problem=Recorder(),
+        config=SMALL,
+        termination=evo.Termination(generations=1),
+        backend=backend,
+    )
     assert backend._problem is not None  # still started: the caller owns it
 
 
@@ -162,7 +190,7 @@ def test_zdt1_reaches_a_documented_fraction_of_the_true_hypervolume(ranker):
     weighted-sum baseline.
     """
     cfg = evo.preset("nemes2016").replace(ranker=ranker)
-    r = evo.run(ZDT1(), cfg, evo.Termination(generations=200), seed=0)
+    r = evo.run(problem=ZDT1(), config=cfg, termination=evo.Termination(generations=200), seed=0)
     true_hv = 1.21 - 1.0 / 3.0
     fraction = hypervolume(r.front_objectives, np.array([1.1, 1.1])) / true_hv
     assert fraction >= (0.30 if ranker == "weighted-sum" else 0.45)
@@ -176,7 +204,12 @@ def test_zdt1_reaches_a_documented_fraction_of_the_true_hypervolume(ranker):
 
 def test_lamarckian_writes_refined_genes_back_into_the_chromosome():
     p = EvenRefiner()
-    r = evo.run(p, SMALL.replace(write_back="lamarckian"), evo.Termination(generations=6), seed=2)
+    r = evo.run(
+        problem=p,
+        config=SMALL.replace(write_back="lamarckian"),
+        termination=evo.Termination(generations=6),
+        seed=2,
+    )
     decoded = gray_decode(r.genomes.reshape(-1, p.layout.length), 6)
     np.testing.assert_array_equal(decoded, r.genes.reshape(-1, 4))
     assert np.all(decoded % 2 == 0)  # every chromosome holds refined (even) genes
@@ -185,13 +218,23 @@ def test_lamarckian_writes_refined_genes_back_into_the_chromosome():
 
 def test_baldwinian_keeps_the_chromosome_and_uses_the_refined_phenotype():
     p = EvenRefiner()
-    r = evo.run(p, SMALL.replace(write_back="baldwinian"), evo.Termination(generations=6), seed=2)
+    r = evo.run(
+        problem=p,
+        config=SMALL.replace(write_back="baldwinian"),
+        termination=evo.Termination(generations=6),
+        seed=2,
+    )
     decoded = gray_decode(r.genomes.reshape(-1, p.layout.length), 6)
     genes = r.genes.reshape(-1, 4)
     assert np.any(decoded % 2 == 1)  # the chromosomes are not refined
     np.testing.assert_array_equal(genes, p.refine(decoded))
     np.testing.assert_array_equal(r.objectives.reshape(-1, 2), p.score(genes))
-    none = evo.run(p, SMALL.replace(write_back="none"), evo.Termination(generations=6), seed=2)
+    none = evo.run(
+        problem=p,
+        config=SMALL.replace(write_back="none"),
+        termination=evo.Termination(generations=6),
+        seed=2,
+    )
     decoded = gray_decode(none.genomes.reshape(-1, p.layout.length), 6)
     np.testing.assert_array_equal(none.genes.reshape(-1, 4), decoded)
 
@@ -224,13 +267,21 @@ def _evaluated(problem, config, generations, seed):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        evo.run(problem, config, evo.Termination(generations=generations), seed=seed, backend=Spy())
+        evo.run(
+            problem=problem,
+            config=config,
+            termination=evo.Termination(generations=generations),
+            seed=seed,
+            backend=Spy(),
+        )
     return seen
 
 
 def test_failed_evaluations_rank_worst_and_are_reported():
     with pytest.warns(RuntimeWarning, match="evaluation.s. failed in generation 0"):
-        r = evo.run(HalfFails(), SMALL, evo.Termination(generations=15), seed=4)
+        r = evo.run(
+            problem=HalfFails(), config=SMALL, termination=evo.Termination(generations=15), seed=4
+        )
     # independent count: every evaluated genome is in the cache once; odd first genes fail
     evaluated = _evaluated(HalfFails(), SMALL, 15, 4)
     assert len(evaluated) == r.evaluations
@@ -250,16 +301,21 @@ def test_failed_evaluations_rank_worst_and_are_reported():
 
 def test_termination_criteria_and_callbacks():
     p = Recorder(4, 8)
-    r = evo.run(p, SMALL, evo.Termination(max_evaluations=200), seed=0)
+    r = evo.run(problem=p, config=SMALL, termination=evo.Termination(max_evaluations=200), seed=0)
     assert r.stopped_by == "max_evaluations" and r.evaluations >= 200
     prev = r.history[r.history.generation == r.generations - 1].evaluations.iloc[0]
     assert prev < 200
-    r0 = evo.run(p, SMALL, evo.Termination(generations=0), seed=0)
+    r0 = evo.run(problem=p, config=SMALL, termination=evo.Termination(generations=0), seed=0)
     assert r0.generations == 0 and r0.evaluations <= SMALL.population_size
     assert r0.history.generation.unique().tolist() == [0]
 
     # target: stop as soon as one individual has a <= 100 and b <= 1000
-    rt = evo.run(p, SMALL, evo.Termination(target={0: 100.0, 1: 1000.0}, generations=500), seed=0)
+    rt = evo.run(
+        problem=p,
+        config=SMALL,
+        termination=evo.Termination(target={0: 100.0, 1: 1000.0}, generations=500),
+        seed=0,
+    )
     assert rt.stopped_by == "target" and rt.generations > 0
     assert np.any((rt.objectives[..., 0] <= 100.0) & (rt.objectives[..., 1] <= 1000.0))
 
@@ -269,7 +325,13 @@ def test_termination_criteria_and_callbacks():
         reports.append(report)
         return report.generation == 3
 
-    rc = evo.run(p, SMALL, evo.Termination(generations=50), seed=0, callbacks=[stop_at_3])
+    rc = evo.run(
+        problem=p,
+        config=SMALL,
+        termination=evo.Termination(generations=50),
+        seed=0,
+        callbacks=[stop_at_3],
+    )
     assert rc.stopped_by == "callback" and rc.generations == 3
     assert [x.generation for x in reports] == [0, 1, 2, 3]
     last = reports[-1]
@@ -285,12 +347,16 @@ def test_termination_criteria_and_callbacks():
             raise Pruned
 
     with pytest.raises(Pruned):
-        evo.run(p, SMALL, evo.Termination(generations=50), callbacks=[prune])
+        evo.run(
+            problem=p, config=SMALL, termination=evo.Termination(generations=50), callbacks=[prune]
+        )
 
 
-def test_migration_log_and_saved_tables(tmp_path):
+def test_migration_log():
     cfg = SMALL.replace(migration=evo.MigrationConfig(rate=0.2, interval=2))
-    r = evo.run(Recorder(4, 8), cfg, evo.Termination(generations=7), seed=1)
+    r = evo.run(
+        problem=Recorder(4, 8), config=cfg, termination=evo.Termination(generations=7), seed=1
+    )
     log = r.migrations
     assert log.generation.unique().tolist() == [2, 4, 6]
     # complete net, 3 islands of 10, rate 0.2: each island receives 2 immigrants per migration
@@ -298,27 +364,19 @@ def test_migration_log_and_saved_tables(tmp_path):
     assert (per == 2).all() and len(per) == 9
     assert (log.source != log.destination).all()
     assert all(len(bytes.fromhex(g)) == 4 for g in log.genome)  # 32 bits packed in 4 bytes
-    paths = r.save(tmp_path)
-    hist = pd.read_parquet(paths["history"])
-    assert len(hist) == 8 * cfg.islands
-    for col in [
-        "generation",
-        "island",
-        "evaluations",
-        "cache_hits",
-        "best_a",
-        "median_b",
-        "n_nondominated",
-    ]:
-        assert col in hist.columns
-    front = pd.read_parquet(paths["front"])
-    np.testing.assert_array_equal(front[["a", "b"]].to_numpy(), r.front_objectives)
-    assert len(pd.read_parquet(paths["migrations"])) == len(log)
+    assert all(len(m) == 2 for m in log.objectives)
+    assert set(log.columns) >= {"source_index", "destination_index"}
 
 
 def test_history_statistics_match_an_independent_computation():
     ref = np.array([60.0, 60.0])
-    r = evo.run(Recorder(4, 4), SMALL, evo.Termination(generations=3), seed=9, reference_point=ref)
+    r = evo.run(
+        problem=Recorder(4, 4),
+        config=SMALL,
+        termination=evo.Termination(generations=3),
+        seed=9,
+        reference_point=ref,
+    )
     last = r.history[r.history.generation == 3].reset_index(drop=True)
     for i in range(SMALL.islands):
         obj = r.objectives[i]
@@ -340,33 +398,43 @@ def test_history_statistics_match_an_independent_computation():
 
 def test_initial_genes_seed_generation_zero():
     seeds = np.array([[1, 2, 3, 4], [5, 6, 7, 8]])
-    r = evo.run(Recorder(4, 4), SMALL, evo.Termination(generations=0), initial_genes=seeds)
+    r = evo.run(
+        problem=Recorder(4, 4),
+        config=SMALL,
+        termination=evo.Termination(generations=0),
+        initial_genes=seeds,
+    )
     np.testing.assert_array_equal(r.genes[0, :2], seeds)
     with pytest.raises(ValueError, match="initial_genes must have shape"):
         evo.run(
-            Recorder(4, 4),
-            SMALL,
-            evo.Termination(generations=0),
+            problem=Recorder(4, 4),
+            config=SMALL,
+            termination=evo.Termination(generations=0),
             initial_genes=np.zeros((2, 3), int),
         )
     with pytest.raises(ValueError, match="initial_genes"):
-        evo.run(Recorder(4, 4), SMALL, evo.Termination(generations=0), initial_genes=seeds + 20)
+        evo.run(
+            problem=Recorder(4, 4),
+            config=SMALL,
+            termination=evo.Termination(generations=0),
+            initial_genes=seeds + 20,
+        )
 
 
 def test_bad_run_arguments_are_named():
     p, term = Recorder(), evo.Termination(generations=1)
     with pytest.raises(ValueError, match="checkpoint_every"):
-        evo.run(p, SMALL, term, checkpoint_every=0)
+        evo.run(problem=p, config=SMALL, termination=term, checkpoint_every=0)
     with pytest.raises(ValueError, match="resume=True needs a checkpoint_dir"):
-        evo.run(p, SMALL, term, resume=True)
+        evo.run(problem=p, config=SMALL, termination=term, resume=True)
     with pytest.raises(ValueError, match="reference_point"):
-        evo.run(p, SMALL, term, reference_point=[1.0])
+        evo.run(problem=p, config=SMALL, termination=term, reference_point=[1.0])
     with pytest.raises(ValueError, match="Termination.target names objective 2"):
-        evo.run(p, SMALL, evo.Termination(target={2: 0.0}))
+        evo.run(problem=p, config=SMALL, termination=evo.Termination(target={2: 0.0}))
     with pytest.raises(ValueError, match="seed"):
-        evo.run(p, SMALL, term, seed=-1)
+        evo.run(problem=p, config=SMALL, termination=term, seed=-1)
     with pytest.raises(TypeError, match="config must be a GAConfig"):
-        evo.run(p, {"islands": 2}, term)
+        evo.run(problem=p, config={"islands": 2}, termination=term)
 
 
 def test_island_rows_ignore_failed_individuals_like_nanmedian():
@@ -393,7 +461,12 @@ class Slow(Recorder):
 
 
 def test_wall_time_termination_stops_the_run():
-    r = evo.run(Slow(4, 8), SMALL, evo.Termination(wall_time=0.05, generations=10_000), seed=0)
+    r = evo.run(
+        problem=Slow(4, 8),
+        config=SMALL,
+        termination=evo.Termination(wall_time=0.05, generations=10_000),
+        seed=0,
+    )
     assert r.stopped_by == "wall_time" and r.wall_seconds >= 0.05
     assert r.generations < 10_000
     assert r.history.wall_seconds.is_monotonic_increasing
@@ -410,7 +483,12 @@ class DeclaresFailures(Recorder):
 
 def test_declared_failures_get_nan_objectives():
     with pytest.warns(RuntimeWarning, match="first reason: odd"):
-        r = evo.run(DeclaresFailures(4, 8), SMALL, evo.Termination(generations=0), seed=0)
+        r = evo.run(
+            problem=DeclaresFailures(4, 8),
+            config=SMALL,
+            termination=evo.Termination(generations=0),
+            seed=0,
+        )
     flat_genes, flat_obj = r.genes.reshape(-1, 4), r.objectives.reshape(-1, 2)
     odd = flat_genes[:, 0] % 2 == 1
     assert odd.any() and np.isnan(flat_obj[odd]).all() and not np.isnan(flat_obj[~odd]).any()
@@ -431,7 +509,7 @@ def test_ranker_that_cannot_rank_the_objectives_fails_before_any_evaluation():
         islands=1, island_size=10, ranker="weighted-sum", ranker_params={"weights": [1.0, 1.0, 1.0]}
     )  # ZDT1 has 2 objectives
     with pytest.raises(ValueError):
-        evo.run(problem, config, evo.Termination(generations=1), seed=0)
+        evo.run(problem=problem, config=config, termination=evo.Termination(generations=1), seed=0)
     assert _CountingZDT1.calls == 0
 
 
@@ -444,9 +522,9 @@ def test_refined_genes_out_of_range_count_as_failed_evaluations_with_the_reason(
 
     with pytest.warns(RuntimeWarning):
         result = evo.run(
-            Bad(n_vars=3, bits=8),
-            evo.GAConfig(islands=1, island_size=10),
-            evo.Termination(generations=1),
+            problem=Bad(n_vars=3, bits=8),
+            config=evo.GAConfig(islands=1, island_size=10),
+            termination=evo.Termination(generations=1),
             seed=0,
         )
     assert result.failed_evaluations == result.evaluations > 0

@@ -32,7 +32,9 @@ def test_topologies_match_hand_written_adjacency():
     user = get_topology([[1], [2], []])
     assert isinstance(user, AdjacencyTopology)
     assert np.array_equal(user.adjacency(3), _matrix(3, [(0, 1), (1, 2)]))
-    with pytest.raises(ValueError, match="topology must be one of"):
+    with pytest.raises(
+        ValueError, match="unknown topology 'star'; valid topologies are 'complete'"
+    ):
         get_topology("star")
     with pytest.raises(ValueError, match="describes 3 islands"):
         user.adjacency(4)
@@ -130,5 +132,7 @@ def test_bad_plans_raise():
         plan_migration(ranks, np.ones((3, 3), bool), 1, np.random.default_rng(0))
     with pytest.raises(ValueError, match="n_migrants"):
         plan_migration(ranks, complete, 4, np.random.default_rng(0))
-    with pytest.raises(ValueError, match="emigrants must be one of"):
+    with pytest.raises(
+        ValueError, match="unknown emigrant selection 'elite'; valid emigrant selections are"
+    ):
         plan_migration(ranks, complete, 1, np.random.default_rng(0), "elite")

@@ -10,6 +10,7 @@ from scipy import stats
 from evo.operators import (
     CROSSOVERS,
     MUTATIONS,
+    acts_on,
     Crossover,
     Mutation,
     get_crossover,
@@ -20,6 +21,10 @@ from evo.operators import (
     two_point_crossover,
     uniform_crossover,
 )
+
+#: the operators on chromosome bits (the others act on decoded genes: tests/evo/test_real_coded.py)
+BIT_CROSSOVERS = {k: f for k, f in CROSSOVERS.items() if acts_on(f) == "bits"}
+BIT_MUTATIONS = {k: f for k, f in MUTATIONS.items() if acts_on(f) == "bits"}
 
 
 def _random_bits(rng, n, length, dtype=np.uint8):
@@ -131,13 +136,13 @@ def test_crossover_rate_per_pair(name, rate):
 def test_crossover_short_chromosomes():
     rng = np.random.default_rng(7)
     one = np.array([[0], [1]], dtype=np.uint8)
-    for f in CROSSOVERS.values():
+    for f in BIT_CROSSOVERS.values():
         out = f(one, 1.0, rng)
         assert sorted(out[:, 0].tolist()) == [0, 1]
     two = np.array([[0, 0], [1, 1]], dtype=np.uint8)
     np.testing.assert_array_equal(single_point_crossover(two, 1.0, rng), [[0, 1], [1, 0]])
     np.testing.assert_array_equal(two_point_crossover(two, 1.0, rng), [[0, 1], [1, 0]])
-    for f in CROSSOVERS.values():
+    for f in BIT_CROSSOVERS.values():
         assert f(np.zeros((0, 5), dtype=np.uint8), 0.5, rng).shape == (0, 5)
         np.testing.assert_array_equal(f(two[:1], 1.0, rng), two[:1])
 
@@ -208,31 +213,33 @@ def test_per_bit_mutation_rate(rate):
 
 def test_same_seed_same_result():
     genomes = _random_bits(np.random.default_rng(0), 20, 48)
-    for f in CROSSOVERS.values():
+    for f in BIT_CROSSOVERS.values():
         a = f(genomes, 0.7, np.random.default_rng(5))
         np.testing.assert_array_equal(a, f(genomes, 0.7, np.random.default_rng(5)))
-    for f in MUTATIONS.values():
+    for f in BIT_MUTATIONS.values():
         a = f(genomes, np.random.default_rng(5))
         np.testing.assert_array_equal(a, f(genomes, np.random.default_rng(5)))
 
 
 def test_registries_and_signatures():
-    assert set(CROSSOVERS) == {"single-point", "two-point", "uniform"}
-    assert set(MUTATIONS) >= {"paper", "per-bit"}
-    for f in CROSSOVERS.values():
+    assert set(CROSSOVERS) == {"single-point", "two-point", "uniform", "sbx"}
+    assert set(MUTATIONS) == {"paper", "per-bit", "polynomial"}
+    assert set(BIT_CROSSOVERS) == {"single-point", "two-point", "uniform"}
+    assert set(BIT_MUTATIONS) == {"paper", "per-bit"}
+    for f in BIT_CROSSOVERS.values():
         assert isinstance(f, Crossover)
         assert list(inspect.signature(f).parameters)[:3] == ["parents", "rate", "rng"]
-    for f in MUTATIONS.values():
+    for f in BIT_MUTATIONS.values():
         assert isinstance(f, Mutation)
         assert list(inspect.signature(f).parameters)[:2] == ["genomes", "rng"]
     assert get_crossover("two-point") is two_point_crossover
     assert get_mutation("per-bit") is per_bit_mutation
     with pytest.raises(
-        ValueError, match=r"unknown crossover 'xyz'; valid crossovers are 'single-point'"
+        ValueError, match=r"unknown crossover 'xyz'; valid crossovers are 'sbx', 'single-point'"
     ):
         get_crossover("xyz")
     with pytest.raises(
-        ValueError, match=r"unknown mutation 'xyz'; valid mutations are 'paper', 'per-bit'"
+        ValueError, match=r"unknown mutation 'xyz'; valid mutations are 'paper', 'per-bit', 'polyno"
     ):
         get_mutation("xyz")
 
@@ -273,7 +280,7 @@ def test_mutation_bad_inputs():
         paper_mutation(ok, rng, bit_rate=-0.01)
     with pytest.raises(ValueError, match=r"rate must be a float in \[0, 1\]; got 2"):
         per_bit_mutation(ok, rng, rate=2)
-    for f in MUTATIONS.values():
+    for f in BIT_MUTATIONS.values():
         with pytest.raises(ValueError, match=r"genomes must have shape \(n_individuals, n_bits\)"):
             f(np.zeros((2, 3, 4), dtype=np.uint8), rng)
         with pytest.raises(

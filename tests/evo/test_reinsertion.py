@@ -8,6 +8,7 @@ import pytest
 from evo.reinsertion import (
     REINSERTIONS,
     apply_reinsertion,
+    elitist_reinsertion,
     fitness_reinsertion,
     get_reinsertion,
     uniform_reinsertion,
@@ -93,5 +94,38 @@ def test_bad_counts_raise(policy):
 
 def test_unknown_reinsertion_lists_valid_names():
     assert get_reinsertion("fitness") is fitness_reinsertion
-    with pytest.raises(ValueError, match="'fitness', 'uniform'"):
-        get_reinsertion("elitist")
+    with pytest.raises(
+        ValueError,
+        match="unknown reinsertion .*; valid reinsertions are 'elitist', 'fitness', 'uniform'",
+    ):
+        get_reinsertion("plus")
+
+
+def test_elitist_reinsertion_is_mu_plus_lambda_truncation():
+    rng = np.random.default_rng(0)
+    for trial in range(50):
+        n, n_off = 8, int(rng.integers(2, 12))
+        parents = rng.integers(0, 6, n).astype(float)
+        offspring = rng.integers(0, 6, n_off).astype(float)
+        n_insert = int(rng.integers(0, min(n_off, n) + 1))
+        slots, chosen = elitist_reinsertion(parents, offspring, n_insert, rng)
+        # brute force: the union sorted by (rank, parents before offspring, index), offspring
+        # admitted only while fewer than n_insert have been
+        union = [(r, 0, i) for i, r in enumerate(parents)] + [
+            (r, 1, j) for j, r in enumerate(offspring)
+        ]
+        kept, n_kept_off = [], 0
+        for r, is_off, i in sorted(union):
+            if len(kept) == n:
+                break
+            if is_off and n_kept_off == n_insert:
+                continue
+            n_kept_off += is_off
+            kept.append((is_off, i))
+        expected_slots = sorted(set(range(n)) - {i for o, i in kept if not o})
+        expected_chosen = sorted(i for o, i in kept if o)
+        assert slots.tolist() == expected_slots, trial
+        assert chosen.tolist() == expected_chosen, trial
+    # elitism: the best parent survives even when every offspring is better
+    slots, chosen = elitist_reinsertion(np.array([3.0, 5.0, 4.0]), np.zeros(3), 2, rng, 1)
+    assert 0 not in slots and len(slots) == len(chosen) == 2

@@ -20,7 +20,7 @@ def parse(*argv):
 def test_registry_names_and_unknown_name_lists_valid_ones():
     assert set(BACKENDS) == {"serial", "process", "ray"}
     with pytest.raises(
-        ValueError, match=r"unknown backend 'dask'; expected one of \['process', 'ray', 'serial'\]"
+        ValueError, match=r"unknown backend 'dask'; valid backends are 'process', 'ray', 'serial'"
     ):
         make_backend("dask")
 

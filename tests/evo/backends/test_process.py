@@ -154,19 +154,42 @@ def test_evaluate_before_start_and_bad_genes(two_workers):
         two_workers.evaluate(toy_genes(1)[0])
 
 
-def test_ga_run_with_progress_bar_on_processes_identical_to_serial():
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        # the new pieces: diversity, SBX / polynomial operators on genes, elitist survival
+        {
+            "ranker": "quantity",
+            "diversity": "reference-directions",
+            "crossover": "sbx",
+            "mutation": "polynomial",
+            "mutation_params": {},
+            "reinsertion": "elitist",
+        },
+    ],
+    ids=["nemes2016", "new-pieces"],
+)
+def test_ga_run_with_progress_bar_on_processes_identical_to_serial(changes):
     import io
 
     import evo
     from evo.progress import ProgressBar
 
-    config = evo.preset("nemes2016").replace(islands=2, island_size=8)
+    config = evo.preset("nemes2016").replace(islands=2, island_size=8, **changes)
     term = evo.Termination(generations=4)
-    ref = evo.run(ToyProblem(), config, term, seed=3)
+    ref = evo.run(problem=ToyProblem(), config=config, termination=term, seed=3)
     out = io.StringIO()
     bar = ProgressBar(4, enabled=True, objective_names=ToyProblem.objective_names, file=out)
     with ProcessBackend(workers=2) as backend:
-        run = evo.run(ToyProblem(), config, term, seed=3, backend=backend, callbacks=[bar])
+        run = evo.run(
+            problem=ToyProblem(),
+            config=config,
+            termination=term,
+            seed=3,
+            backend=backend,
+            callbacks=[bar],
+        )
     bar.close()
     assert run.population_digest() == ref.population_digest()
     np.testing.assert_array_equal(run.objectives, ref.objectives)

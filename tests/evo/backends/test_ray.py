@@ -126,15 +126,41 @@ def test_evaluate_before_start():
         RayBackend().evaluate(toy_genes(2))
 
 
-def test_ga_run_on_ray_identical_to_serial_with_one_and_two_workers(ray_session):
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        # the new pieces: diversity, SBX / polynomial operators on genes, elitist survival
+        {
+            "ranker": "slice",
+            "diversity": "crowding",
+            "crossover": "sbx",
+            "mutation": "polynomial",
+            "mutation_params": {},
+            "reinsertion": "elitist",
+            "insertion_rate": 1.0,
+        },
+        {
+            "ranker": "block",
+            "diversity": "hv-contribution",
+            "selection": "tournament",
+            "selection_pressure": 2.0,
+            "reinsertion": "elitist",
+        },
+    ],
+    ids=["nemes2016", "nsga2-pieces", "hv-contribution"],
+)
+def test_ga_run_on_ray_identical_to_serial_with_one_and_two_workers(ray_session, changes):
     import evo
 
-    config = evo.preset("nemes2016").replace(islands=2, island_size=8)
+    config = evo.preset("nemes2016").replace(islands=2, island_size=8, **changes)
     term = evo.Termination(generations=4)
-    ref = evo.run(ToyProblem(), config, term, seed=3)
+    ref = evo.run(problem=ToyProblem(), config=config, termination=term, seed=3)
     for workers in (1, 2):
         with RayBackend(workers=workers) as backend:
-            run = evo.run(ToyProblem(), config, term, seed=3, backend=backend)
+            run = evo.run(
+                problem=ToyProblem(), config=config, termination=term, seed=3, backend=backend
+            )
         assert run.population_digest() == ref.population_digest()
         np.testing.assert_array_equal(run.objectives, ref.objectives)
         np.testing.assert_array_equal(run.genes, ref.genes)

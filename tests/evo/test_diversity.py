@@ -1,0 +1,127 @@
+"""Diversity measures against brute-force computations, and the (rank, diversity) order."""
+
+from __future__ import annotations
+
+import math
+
+import moocore
+import numpy as np
+import pytest
+
+from evo.diversity import (
+    DIVERSITIES,
+    HypervolumeContribution,
+    ReferenceDirectionNiching,
+    crowding_distance,
+    das_dennis,
+    get_diversity,
+    rank_with_diversity,
+)
+from evo.ranking import get_ranker
+
+
+def brute_crowding(f: np.ndarray) -> np.ndarray:
+    """Deb et al. (2002), Fig. 3, written as loops over one front."""
+    n, m = f.shape
+    d = np.zeros(n)
+    for k in range(m):
+        order = sorted(range(n), key=lambda i: (f[i, k], i))
+        lo, hi = f[order[0], k], f[order[-1], k]
+        d[order[0]] = d[order[-1]] = math.inf
+        for pos in range(1, n - 1):
+            i = order[pos]
+            if hi > lo:
+                d[i] += (f[order[pos + 1], k] - f[order[pos - 1], k]) / (hi - lo)
+    return d
+
+
+def test_crowding_matches_the_papers_loop_within_each_group():
+    rng = np.random.default_rng(0)
+    f = rng.random((40, 3))
+    groups = rng.integers(0, 4, 40)
+    got = crowding_distance(f, groups)
+    for g in range(4):
+        members = np.flatnonzero(groups == g)
+        np.testing.assert_allclose(got[members], brute_crowding(f[members]), rtol=1e-12)
+
+
+def test_crowding_of_an_evenly_spaced_front():
+    x = np.linspace(0, 1, 5)
+    f = np.column_stack([x, 1 - x])
+    # inner points: (gap of 2 steps / range) in both objectives = 0.5 + 0.5
+    np.testing.assert_allclose(crowding_distance(f), [np.inf, 1.0, 1.0, 1.0, np.inf])
+
+
+@pytest.mark.parametrize(("h", "m"), [(1, 2), (4, 2), (12, 3), (5, 4)])
+def test_das_dennis_is_the_whole_simplex_grid(h, m):
+    w = das_dennis(h, m)
+    assert w.shape == (math.comb(h + m - 1, m - 1), m)
+    np.testing.assert_allclose(w.sum(axis=1), 1.0)
+    grid = np.rint(w * h).astype(int)
+    np.testing.assert_allclose(grid / h, w)
+    assert len({tuple(r) for r in grid}) == len(w)  # distinct
+    with pytest.raises(ValueError, match="n_partitions must be an integer >= 1; got 0"):
+        das_dennis(0, 3)
+
+
+def test_reference_direction_niching_keeps_one_per_direction_first():
+    niching = ReferenceDirectionNiching(n_partitions=4)
+    w = das_dennis(4, 2)
+    # two points per direction: one on the direction, one slightly off it (same group)
+    on = w * 1.0
+    off = w + 0.03 * np.array([1.0, -1.0])
+    f = np.vstack([on, off])
+    d = niching(f, np.zeros(len(f), dtype=np.int64))
+    assert np.all(d[: len(w)] > d[len(w) :].max())  # every first member before every second
+
+
+def test_hv_contribution_matches_hypervolume_differences():
+    x = np.sort(np.random.default_rng(3).random(12))
+    f = np.column_stack([x, 1 - np.sqrt(x)])
+    got = HypervolumeContribution(offset=0.1)(f, np.zeros(12, dtype=np.int64))
+    z = (f - f.min(axis=0)) / (f.max(axis=0) - f.min(axis=0))
+    ref = np.full(2, 1.1)
+    total = moocore.hypervolume(z, ref=ref)
+    brute = np.array(
+        [total - moocore.hypervolume(np.delete(z, i, axis=0), ref=ref) for i in range(12)]
+    )
+    extremes = np.zeros(12, dtype=bool)
+    extremes[np.argmin(z, axis=0)] = True
+    assert np.all(np.isinf(got[extremes]))
+    np.testing.assert_allclose(got[~extremes], brute[~extremes], rtol=1e-10, atol=1e-14)
+
+
+def test_rank_with_diversity_orders_by_rank_then_diversity():
+    ranks = np.array([1.0, 1.0, 2.0, 1.0, np.nan, 2.0])
+    f = np.arange(12.0).reshape(6, 2)
+    fixed = {0: 0.5, 1: 3.0, 2: 1.0, 3: 3.0, 4: 9.0, 5: 2.0}
+
+    def diversity(objectives, groups):
+        return np.array([fixed[int(r[0] // 2)] for r in objectives])
+
+    out = rank_with_diversity(ranks, f, diversity)
+    # rank 1: individuals 1 and 3 (diversity 3, tied) then 0; rank 2: 5 then 2; NaN stays worst
+    np.testing.assert_array_equal(out[[1, 3, 0, 5, 2]], [1, 1, 3, 4, 5])
+    assert np.isnan(out[4])
+    assert rank_with_diversity(ranks, f, None) is ranks
+
+
+@pytest.mark.parametrize("name", sorted(DIVERSITIES))
+def test_every_diversity_refines_but_never_reorders_ranks(name):
+    rng = np.random.default_rng(1)
+    f = rng.random((60, 3))
+    f[5] = np.nan
+    ranks = get_ranker("slice")(f)
+    out = rank_with_diversity(ranks, f, get_diversity(name))
+    ok = ~np.isnan(out)
+    assert not ok[5] and ok.sum() == 59
+    # a better rank always keeps a better position
+    r, o = ranks[ok], out[ok]
+    assert np.all((r[:, None] < r[None, :]) <= (o[:, None] < o[None, :]))
+
+
+def test_unknown_diversity_lists_the_valid_ones():
+    with pytest.raises(
+        ValueError, match="unknown diversity 'sharing'; valid diversities are 'crowding'"
+    ):
+        get_diversity("sharing")

@@ -1,0 +1,83 @@
+"""SBX and polynomial mutation on decoded genes: distributions against their analytic CDFs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from evo.real_coded import polynomial_mutation, sbx_crossover
+
+BITS = 30
+TOP = (1 << BITS) - 1
+
+
+def sbx_spread_cdf(beta: np.ndarray, eta: float) -> np.ndarray:
+    """CDF of the unbounded SBX spread factor: density 0.5 (eta+1) b^eta, then 0.5 (eta+1) b^-(eta+2)."""
+    beta = np.asarray(beta, dtype=float)
+    return np.where(beta <= 1, 0.5 * beta ** (eta + 1), 1 - 0.5 * beta ** -(eta + 1))
+
+
+@pytest.mark.parametrize("eta", [2.0, 15.0])
+def test_sbx_spread_factor_follows_the_analytic_distribution(eta):
+    n = 4000
+    # parents symmetric about the middle of the range and close together: the bounds are far
+    a, b = int(0.499 * TOP), TOP - int(0.499 * TOP)
+    parents = np.tile(np.array([[a], [b]], dtype=np.int64), (n, 1))
+    kids = sbx_crossover(parents, 1.0, np.random.default_rng(0), TOP, eta=eta, variable_rate=1.0)
+    c1, c2 = kids[0::2, 0].astype(float), kids[1::2, 0].astype(float)
+    spread = np.abs(c2 - c1) / (b - a)
+    assert stats.kstest(spread, lambda x: sbx_spread_cdf(x, eta)).pvalue > 0.01
+    # children symmetric about the parents' mean (up to the rounding to integers)
+    np.testing.assert_allclose((c1 + c2) / 2, (a + b) / 2, atol=1.0)
+
+
+def test_sbx_respects_bounds_rate_and_copies():
+    rng = np.random.default_rng(1)
+    top = 255
+    genes = rng.integers(0, top + 1, (201, 7))
+    kids = sbx_crossover(genes, 0.9, rng, top)
+    assert kids.shape == genes.shape and kids.min() >= 0 and kids.max() <= top
+    np.testing.assert_array_equal(kids[-1], genes[-1])  # odd last row copied
+    np.testing.assert_array_equal(sbx_crossover(genes, 0.0, rng, top), genes)
+    same = np.repeat(genes[:1], 4, axis=0)
+    np.testing.assert_array_equal(sbx_crossover(same, 1.0, rng, top), same)  # equal parents
+    with pytest.raises(ValueError, match=r"eta \(the distribution index\) must be a float >= 0"):
+        sbx_crossover(genes, 0.9, rng, top, eta=-1.0)
+    with pytest.raises(ValueError, match=r"genes must lie in \[0, 255\]"):
+        sbx_crossover(genes + 1, 0.9, rng, top)
+
+
+def test_polynomial_mutation_of_a_central_value_is_the_truncated_polynomial_density():
+    eta = 20.0
+    n = 5000
+    mid = TOP // 2
+    genes = np.full((n, 1), mid, dtype=np.int64)
+    out = polynomial_mutation(genes, np.random.default_rng(2), TOP, eta=eta, rate=1.0)
+    delta = (out[:, 0] - mid) / TOP
+
+    def cdf(d):
+        # density proportional to (1 - |d|)^eta on [-1/2, 1/2] (the bounded operator at x = 1/2)
+        d = np.clip(d, -0.5, 0.5)
+        low = 2.0 ** -(eta + 1)
+        half = (1 - low) / 2
+        left = ((1 + np.minimum(d, 0)) ** (eta + 1) - low) / (2 * (1 - low))
+        right = (1 - (1 - np.maximum(d, 0)) ** (eta + 1)) / (2 * (1 - low))
+        return np.where(d <= 0, left, half / (1 - low) + right)
+
+    assert stats.kstest(delta, cdf).pvalue > 0.01
+
+
+def test_polynomial_mutation_bounds_and_rate():
+    rng = np.random.default_rng(3)
+    top = 15
+    genes = np.concatenate([np.zeros((500, 4), np.int64), np.full((500, 4), top)])
+    out = polynomial_mutation(genes, rng, top, eta=1.0, rate=1.0)
+    assert out.min() >= 0 and out.max() <= top
+    assert (out[:500] > 0).any() and (out[500:] < top).any()  # moves away from the bounds
+    big = np.random.default_rng(4).integers(0, TOP, (2000, 10))
+    changed = polynomial_mutation(big, rng, TOP) != big
+    # default rate 1 / n_genes: about one gene in ten changes (binomial, 20000 draws)
+    assert abs(changed.mean() - 0.1) < 0.01
+    with pytest.raises(ValueError, match=r"rate must be a float in \[0, 1\]; got 1.5"):
+        polynomial_mutation(big, rng, TOP, rate=1.5)
