@@ -3,19 +3,26 @@
 One generation, for every island ``i`` with its own random stream (method notes, section 6):
 
 1. rank the island's objectives with ``config.ranker`` (lower is better, failed evaluations
-   worst) and turn the ranks into linear-ranking fitness with selection pressure SP
+   worst), refined within each rank by ``config.diversity`` when one is set
+   (:func:`evo.diversity.rank_with_diversity`), and turn the ranks into linear-ranking fitness with selection pressure SP
    (``fitness = 2 - SP + 2 (SP - 1)(pos - 1)/(N - 1)``, notes section 7);
 2. select ``n_offspring = round(GGAP * N)`` parents by ``config.selection`` (stochastic
    universal sampling in the paper), recombine them (``config.crossover``, rate ``crossover_rate``)
-   and mutate them (``config.mutation``);
+   and mutate them (``config.mutation``), each on the chromosome bits or, for the operators of
+   :mod:`evo.real_coded`, on the decoded genes (Gray-encoded back);
 
 then the offspring of all islands are evaluated together (one ``backend.evaluate`` call per
 generation, only the genomes not yet in the cache, each distinct genome once), refined genes are
 written back into the chromosomes (Lamarckian) or used as the phenotype only (Baldwinian), and
 on every island ``round(insertion_rate * n_offspring)`` offspring replace parents
-(``config.reinsertion``). Every ``migration.interval`` generations the islands exchange
+(``config.reinsertion``; the ``"elitist"`` policy ranks parents and offspring together and keeps
+the best N, the (mu + lambda) survival of NSGA-II). The cache is an
+:class:`evo.cache.EvaluationCache`. Every ``migration.interval`` generations the islands exchange
 individuals (:mod:`evo.migration`), logged as (generation, source, destination, genome,
 objectives). Generation 0 is the evaluated random initial population.
+
+:class:`Engine` is the steppable form (``step()``, or ``ask()`` / ``tell()`` when the caller
+evaluates); :func:`run` steps it until the termination, with checkpoints and callbacks.
 
 Reproducibility: one ``SeedSequence(seed)`` is spawned into ``n_islands`` island streams, one
 migration stream and one initialisation stream, in that order; nothing else draws random

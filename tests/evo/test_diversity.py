@@ -67,9 +67,10 @@ def test_das_dennis_is_the_whole_simplex_grid(h, m):
 def test_reference_direction_niching_keeps_one_per_direction_first():
     niching = ReferenceDirectionNiching(n_partitions=4)
     w = das_dennis(4, 2)
-    # two points per direction: one on the direction, one slightly off it (same group)
+    # two points per direction: one on it, one slightly off it; the normalisation (min 0, max 1
+    # in each objective, set by the points on the directions) is the same with or without them
     on = w * 1.0
-    off = w + 0.03 * np.array([1.0, -1.0])
+    off = 0.98 * w + 0.01
     f = np.vstack([on, off])
     d = niching(f, np.zeros(len(f), dtype=np.int64))
     assert np.all(d[: len(w)] > d[len(w) :].max())  # every first member before every second

@@ -10,9 +10,9 @@ from scipy import stats
 from evo.operators import (
     CROSSOVERS,
     MUTATIONS,
-    acts_on,
     Crossover,
     Mutation,
+    acts_on,
     get_crossover,
     get_mutation,
     paper_mutation,

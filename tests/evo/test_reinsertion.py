@@ -115,7 +115,7 @@ def test_elitist_reinsertion_is_mu_plus_lambda_truncation():
             (r, 1, j) for j, r in enumerate(offspring)
         ]
         kept, n_kept_off = [], 0
-        for r, is_off, i in sorted(union):
+        for _rank, is_off, i in sorted(union):
             if len(kept) == n:
                 break
             if is_off and n_kept_off == n_insert:
