@@ -155,7 +155,7 @@ def test_noise_perturbs_only_torques_and_is_seeded():
         ({"noise": 0.1}, r"seed is required when noise > 0"),
         ({"noise": 0.1, "seed": -2}, r"seed must be a non-negative int.*got -2"),
         ({"noise": 0.1, "seed": 1.5}, r"seed must be a non-negative int.*got 1.5"),
-        ({"trajectory": "loop"}, r"trajectory must be one of .*got 'loop'"),
+        ({"trajectory": "loop"}, r"unknown trajectory 'loop'; valid trajectories are"),
         ({"bogus": 1}, r"unknown option\(s\) \['bogus'\]"),
         ({"params": {"Ix": 1}}, r"params must be a QuadrotorParams; got dict"),
     ],

@@ -381,7 +381,7 @@ def test_excitation_rejects_bad_inputs():
 def test_make_trajectory_errors_name_the_problem():
     with pytest.raises(
         ValueError,
-        match=r"trajectory must be one of \['excitation', 'paper', 'rest-to-rest'\]; got 'loop'",
+        match=r"unknown trajectory 'loop'; valid trajectories are 'excitation', 'paper', 'rest-to-rest'",
     ):
         make_trajectory("loop")
     with pytest.raises(ValueError, match=r"unknown option\(s\) \['speed'\] for trajectory 'paper'"):
