@@ -52,6 +52,9 @@ __all__ = [
     "tsk_regressors",
     "tsk_breakpoint_derivatives",
     "tsk_rule_derivatives",
+    "rule_product",
+    "replace_factor",
+    "check_memberships",
     "TSKSystem",
 ]
 
@@ -113,11 +116,12 @@ def breakpoints_jacobian(a: np.ndarray) -> np.ndarray:
 
 def uniform_breakpoints(memberships: int) -> np.ndarray:
     """The ``K - 2`` breakpoints of the uniform partition, ``k / (K - 1)``."""
-    k = _check_memberships(memberships)
+    k = check_memberships(memberships)
     return np.arange(1, k - 1, dtype=np.float64) / (k - 1)
 
 
-def _check_memberships(memberships: int) -> int:
+def check_memberships(memberships: int) -> int:
+    """``memberships`` (K, memberships per partition) as an int; ValueError unless an integer >= 2."""
     if isinstance(memberships, bool) or not isinstance(memberships, int | np.integer):
         raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
     if memberships < 2:
@@ -259,11 +263,32 @@ def partition_derivatives(
 # --------------------------------------------------------------------------------------------
 
 
-def _rule_product(factors: Sequence[np.ndarray]) -> np.ndarray:
-    """Row-major outer product over inputs: ``(N, K_1), ..., (N, K_d)`` -> ``(N, K_1 ... K_d)``."""
+def rule_product(factors: Sequence[np.ndarray], axis: int = 1) -> np.ndarray:
+    """Row-major outer product over inputs along the membership axis: the rule weights (eq. 11).
+
+    Args:
+        factors: ``d`` arrays with the memberships of input ``m`` (or their derivatives) on
+            axis ``axis``, ``K_m`` long, and the same leading axes (samples); trailing axes
+            broadcast. For example ``(N, K_m)`` (``axis=1``), ``(K_m, N)`` (``axis=0``) or
+            ``(N, K_m, k)`` with some factors ``(N, K_m, 1)``.
+        axis: the membership axis (non-negative).
+
+    Returns:
+        The product with the ``d`` membership axes merged into one of length ``K_1 ... K_d`` at
+        ``axis``, the first input's index varying slowest: e.g. ``(N, K_1 ... K_d)``.
+    """
     out = factors[0]
     for f in factors[1:]:
-        out = (out[:, :, None] * f[:, None, :]).reshape(out.shape[0], -1)
+        prod = np.expand_dims(out, axis + 1) * np.expand_dims(f, axis)
+        shape = prod.shape
+        out = prod.reshape(shape[:axis] + (shape[axis] * shape[axis + 1],) + shape[axis + 2 :])
+    return out
+
+
+def replace_factor(factors: Sequence[np.ndarray], m: int, factor: np.ndarray) -> list:
+    """``factors`` with entry ``m`` replaced by ``factor`` (e.g. a membership by its derivative)."""
+    out = list(factors)
+    out[m] = factor
     return out
 
 
@@ -298,12 +323,12 @@ def tsk_regressors(
     mus = [m[0] for m in memberships]
     dmus = [m[1] for m in memberships]
     X = np.concatenate([np.ones((N, 1)), x], axis=1)  # (N, d+1)
-    w = _rule_product(mus)
+    w = rule_product(mus)
     R = w.shape[1]
     F = (w[:, :, None] * X[:, None, :]).reshape(N, R * (d + 1))
     G = np.empty((N, R, d + 1, d))
     for m in range(d):
-        dw = _rule_product([dmus[i] if i == m else mus[i] for i in range(d)])
+        dw = rule_product(replace_factor(mus, m, dmus[m]))
         G[:, :, :, m] = dw[:, :, None] * X[:, None, :]
         G[:, :, m + 1, m] += w
     return F, G.reshape(N, R * (d + 1), d)
@@ -339,17 +364,14 @@ def tsk_breakpoint_derivatives(
     for m in range(d):
         mu_b, dmu_b = derivatives[m][2], derivatives[m][3]
         for k in range(mu_b.shape[2]):
-            wb = _rule_product([mu_b[:, :, k] if i == m else mus[i] for i in range(d)])
+            wb = rule_product(replace_factor(mus, m, mu_b[:, :, k]))
             Fb[:, :, :, col] = wb[:, :, None] * X[:, None, :]
             for mp in range(d):
                 if mp == m:
-                    factors = [dmu_b[:, :, k] if i == m else mus[i] for i in range(d)]
+                    factors = replace_factor(mus, m, dmu_b[:, :, k])
                 else:
-                    factors = [
-                        mu_b[:, :, k] if i == m else (dmus[i] if i == mp else mus[i])
-                        for i in range(d)
-                    ]
-                dwb = _rule_product(factors)
+                    factors = replace_factor(replace_factor(mus, mp, dmus[mp]), m, mu_b[:, :, k])
+                dwb = rule_product(factors)
                 Gb[:, :, :, mp, col] = dwb[:, :, None] * X[:, None, :]
                 Gb[:, :, mp + 1, mp, col] += wb
             col += 1
@@ -376,41 +398,30 @@ def tsk_rule_derivatives(
     mus = [t[0] for t in derivatives]
     dmus = [t[1] for t in derivatives]
     N = mus[0].shape[0]
-    w = _rule_product(mus)
+    w = rule_product(mus)
     R = w.shape[1]
     nb = sum(t[2].shape[2] for t in derivatives)
     w_x = np.empty((N, R, d))
     for m in range(d):
-        w_x[:, :, m] = _rule_product([dmus[i] if i == m else mus[i] for i in range(d)])
+        w_x[:, :, m] = rule_product(replace_factor(mus, m, dmus[m]))
     w_b = np.empty((N, R, nb))
     w_xb = np.empty((N, R, d, nb))
+    # factors (N, K_m, 1) broadcast against the breakpoint axis of mu_b, dmu_b (N, K_m, k)
+    mus3 = [mu[:, :, None] for mu in mus]
+    dmus3 = [dmu[:, :, None] for dmu in dmus]
     col = 0
     for m in range(d):
         mu_b, dmu_b = derivatives[m][2], derivatives[m][3]
-        kk = mu_b.shape[2]
-        rest = [mus[i][:, :, None] if i != m else mu_b for i in range(d)]
-        w_b[:, :, col : col + kk] = _rule_product3(rest)
+        n_b = mu_b.shape[2]
+        w_b[:, :, col : col + n_b] = rule_product(replace_factor(mus3, m, mu_b))
         for mp in range(d):
             if mp == m:
-                fac = [dmu_b if i == m else mus[i][:, :, None] for i in range(d)]
+                factors = replace_factor(mus3, m, dmu_b)
             else:
-                fac = [
-                    mu_b if i == m else (dmus[i] if i == mp else mus[i])[:, :, None]
-                    for i in range(d)
-                ]
-            w_xb[:, :, mp, col : col + kk] = _rule_product3(fac)
-        col += kk
+                factors = replace_factor(replace_factor(mus3, mp, dmus3[mp]), m, mu_b)
+            w_xb[:, :, mp, col : col + n_b] = rule_product(factors)
+        col += n_b
     return w, w_x, w_b, w_xb
-
-
-def _rule_product3(factors: Sequence[np.ndarray]) -> np.ndarray:
-    """Like :func:`_rule_product` for factors ``(N, K_m, k)`` broadcast in the last axis."""
-    out = factors[0]
-    for f in factors[1:]:
-        out = (out[:, :, None, :] * f[:, None, :, :]).reshape(
-            out.shape[0], -1, max(out.shape[2], f.shape[2])
-        )
-    return out
 
 
 class TSKSystem:

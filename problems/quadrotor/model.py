@@ -25,7 +25,11 @@ __all__ = [
     "inertia_matrix",
     "inertia_matrix_gradient",
     "christoffel",
+    "christoffel_from_gradient",
     "coriolis_matrix",
+    "as_states",
+    "motion_states",
+    "euler_lagrange_torques",
     "inverse_dynamics",
     "kinetic_energy",
 ]
@@ -68,7 +72,12 @@ class QuadrotorParams:
         return np.diag([self.Ix, self.Iy, self.Iz])
 
 
-def _as_states(x: np.ndarray, name: str) -> np.ndarray:
+def as_states(x: np.ndarray, name: str) -> np.ndarray:
+    """``x`` as a float ``(N, 3)`` array (one state ``(3,)`` becomes ``(1, 3)``).
+
+    Raises:
+        ValueError: naming ``name`` if the shape is not ``(N, 3)`` or ``(3,)``.
+    """
     a = np.asarray(x, dtype=np.float64)
     if a.ndim == 1 and a.shape[0] == 3:
         a = a[None, :]
@@ -81,7 +90,7 @@ def _as_states(x: np.ndarray, name: str) -> np.ndarray:
 
 def euler_rate_matrix(q: np.ndarray) -> np.ndarray:
     """W(q), shape (N, 3, 3), such that the body angular rate is w = W(q) dq."""
-    q = _as_states(q, "q")
+    q = as_states(q, "q")
     sp, cp = np.sin(q[:, 0]), np.cos(q[:, 0])
     st, ct = np.sin(q[:, 1]), np.cos(q[:, 1])
     W = np.zeros((q.shape[0], 3, 3))
@@ -122,7 +131,7 @@ def inertia_matrix(q: np.ndarray, params: QuadrotorParams | None = None) -> np.n
 def inertia_matrix_gradient(q: np.ndarray, params: QuadrotorParams | None = None) -> np.ndarray:
     """dJ/dq_k, shape (N, 3, 3, 3) indexed [n, i, j, k] = dD_ij / dq_k."""
     params = params or QuadrotorParams()
-    q = _as_states(q, "q")
+    q = as_states(q, "q")
     W = euler_rate_matrix(q)
     dW = _euler_rate_matrix_gradient(q)
     Id = np.array([params.Ix, params.Iy, params.Iz])
@@ -135,7 +144,18 @@ def christoffel(q: np.ndarray, params: QuadrotorParams | None = None) -> np.ndar
 
     G_ijk = 1/2 (dD_ij/dq_k + dD_ik/dq_j - dD_jk/dq_i); symmetric in (j, k).
     """
-    dD = inertia_matrix_gradient(q, params)  # [n, i, j, k] = dD_ij/dq_k
+    return christoffel_from_gradient(inertia_matrix_gradient(q, params))
+
+
+def christoffel_from_gradient(dD: np.ndarray) -> np.ndarray:
+    """Christoffel symbols of the first kind of any inertia matrix from its gradient.
+
+    Args:
+        dD: ``(N, 3, 3, 3)`` indexed ``[n, i, j, k] = dD_ij / dq_k`` (symmetric in i, j).
+
+    Returns:
+        ``G`` ``(N, 3, 3, 3)`` with ``G_ijk = 1/2 (dD_ij/dq_k + dD_ik/dq_j - dD_jk/dq_i)``.
+    """
     return 0.5 * (dD + dD.transpose(0, 1, 3, 2) - dD.transpose(0, 3, 1, 2))
 
 
@@ -143,29 +163,55 @@ def coriolis_matrix(
     q: np.ndarray, dq: np.ndarray, params: QuadrotorParams | None = None
 ) -> np.ndarray:
     """C(q, dq) with C_ij = sum_k G_ijk dq_k, shape (N, 3, 3); dJ/dt - 2 C is skew-symmetric."""
-    dq = _as_states(dq, "dq")
+    dq = as_states(dq, "dq")
     return np.einsum("nijk,nk->nij", christoffel(q, params), dq)
+
+
+def motion_states(
+    q: np.ndarray, dq: np.ndarray, ddq: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``q``, ``dq``, ``ddq`` as float ``(N, 3)`` arrays of one shape (see :func:`as_states`)."""
+    q, dq, ddq = as_states(q, "q"), as_states(dq, "dq"), as_states(ddq, "ddq")
+    if not (q.shape == dq.shape == ddq.shape):
+        raise ValueError(
+            f"q, dq and ddq must have the same shape; got {q.shape}, {dq.shape}, {ddq.shape}"
+        )
+    return q, dq, ddq
+
+
+def euler_lagrange_torques(
+    D: np.ndarray, dD: np.ndarray, dq: np.ndarray, ddq: np.ndarray
+) -> np.ndarray:
+    """The Euler-Lagrange torques of any inertia matrix (eq. 3), shape ``(N, 3)``.
+
+    ``tau_i = sum_j D_ij ddq_j + sum_{j,k} G_ijk dq_j dq_k`` with ``G`` from
+    :func:`christoffel_from_gradient`. Used for the ground truth (:func:`inverse_dynamics`) and
+    for identified models alike.
+
+    Args:
+        D: ``(N, 3, 3)`` inertia matrices.
+        dD: ``(N, 3, 3, 3)`` their gradients ``[n, i, j, k] = dD_ij / dq_k``.
+        dq, ddq: ``(N, 3)`` rates and accelerations.
+    """
+    G = christoffel_from_gradient(dD)
+    return np.einsum("nij,nj->ni", D, ddq) + np.einsum("nijk,nj,nk->ni", G, dq, dq)
 
 
 def inverse_dynamics(
     q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, params: QuadrotorParams | None = None
 ) -> np.ndarray:
     """Generalised torques (tau_phi, tau_theta, tau_psi), shape (N, 3)."""
-    q, dq, ddq = _as_states(q, "q"), _as_states(dq, "dq"), _as_states(ddq, "ddq")
-    if not (q.shape == dq.shape == ddq.shape):
-        raise ValueError(
-            f"q, dq and ddq must have the same shape; got {q.shape}, {dq.shape}, {ddq.shape}"
-        )
-    J = inertia_matrix(q, params)
-    G = christoffel(q, params)
-    return np.einsum("nij,nj->ni", J, ddq) + np.einsum("nijk,nj,nk->ni", G, dq, dq)
+    q, dq, ddq = motion_states(q, dq, ddq)
+    return euler_lagrange_torques(
+        inertia_matrix(q, params), inertia_matrix_gradient(q, params), dq, ddq
+    )
 
 
 def kinetic_energy(
     q: np.ndarray, dq: np.ndarray, params: QuadrotorParams | None = None
 ) -> np.ndarray:
     """Rotational kinetic energy T = 1/2 dq^T J(q) dq, shape (N,)."""
-    dq = _as_states(dq, "dq")
+    dq = as_states(dq, "dq")
     return 0.5 * np.einsum("ni,nij,nj->n", dq, inertia_matrix(q, params), dq)
 
 
@@ -207,8 +253,8 @@ def generalised_torques(q: np.ndarray, tau_body: np.ndarray) -> np.ndarray:
         q: attitude ``(N, 3)`` (phi, theta, psi) [rad].
         tau_body: body-frame torques ``(N, 3)`` about (x_B, y_B, z_B) [N m].
     """
-    q = _as_states(q, "q")
-    tau_body = _as_states(tau_body, "tau_body")
+    q = as_states(q, "q")
+    tau_body = as_states(tau_body, "tau_body")
     if q.shape != tau_body.shape:
         raise ValueError(
             f"q and tau_body must have the same shape; got {q.shape}, {tau_body.shape}"
@@ -227,8 +273,8 @@ def body_torques(q: np.ndarray, tau: np.ndarray) -> np.ndarray:
         ValueError: shapes differ, or W is singular (|cos(theta)| < 1e-12, the Z-Y-X
             gimbal lock at theta = +-pi/2); the message names the first such row.
     """
-    q = _as_states(q, "q")
-    tau = _as_states(tau, "tau")
+    q = as_states(q, "q")
+    tau = as_states(tau, "tau")
     if q.shape != tau.shape:
         raise ValueError(f"q and tau must have the same shape; got {q.shape}, {tau.shape}")
     singular = np.flatnonzero(np.abs(np.cos(q[:, 1])) < 1e-12)
@@ -331,7 +377,7 @@ def rotor_speeds(
     """
     params = params or QuadrotorParams()
     U = np.atleast_1d(np.asarray(thrust, dtype=np.float64))
-    tau_body = _as_states(tau_body, "tau_body")
+    tau_body = as_states(tau_body, "tau_body")
     if U.ndim != 1 or U.shape[0] != tau_body.shape[0]:
         raise ValueError(
             f"thrust must have shape ({tau_body.shape[0]},) to match tau_body; got {U.shape}"

@@ -2,9 +2,9 @@
 
 Genes are the 24 Gray-decoded 16-bit integers of the paper (``6 (K - 1)`` for ``K``
 memberships), objectives ``("mse", "max_abs_error", "log10_cond")``, all minimised; every
-genome is scored by :func:`problems.quadrotor.identify.evaluate_chromosome`, whose refined genes
+genome is scored by :func:`problems.quadrotor.evaluation.evaluate_chromosome`, whose refined genes
 are returned for Lamarckian (or Baldwinian) write-back when ``refine`` is on. A degenerate genome
-gets :data:`~problems.quadrotor.identify.WORST_OBJECTIVES` and a reason; evaluation never raises
+gets :data:`~problems.quadrotor.evaluation.WORST_OBJECTIVES` and a reason; evaluation never raises
 for any genome in range.
 
 The instance pickles as its training arrays and options only; the regression constants are
@@ -18,14 +18,10 @@ from typing import Any
 import numpy as np
 
 from evo.problem import EvaluationResult, GenomeLayout
-from problems.quadrotor.fuzzy import _check_memberships
-from problems.quadrotor.identify import (
-    GENE_BITS,
-    GENE_MAX,
-    OBJECTIVE_NAMES,
-    TrainingData,
-    evaluate_chromosome,
-)
+from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
+from problems.quadrotor.fuzzy import check_memberships
+from problems.quadrotor.genes import GENE_BITS, GENE_MAX
+from problems.quadrotor.training import TrainingData
 
 __all__ = ["QuadrotorProblem"]
 
@@ -73,7 +69,7 @@ class QuadrotorProblem:
             raise ValueError(f"t must have shape ({self.q.shape[0]},) like q; got {self.t.shape}")
         self.refine = refine
         self.max_nfev = int(max_nfev)
-        self.memberships = _check_memberships(memberships)
+        self.memberships = check_memberships(memberships)
         self.jacobian = jacobian
         self.source = source
         self._data: TrainingData | None = None

@@ -36,11 +36,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from problems.quadrotor.fuzzy import (
-    _check_memberships,
+    check_memberships,
     partition,
     partition_derivatives,
+    replace_factor,
+    rule_product,
     tsk_rule_derivatives,
 )
+from problems.quadrotor.model import christoffel_from_gradient
 
 __all__ = [
     "COORDINATES",
@@ -140,13 +143,9 @@ def christoffel_pattern(index: tuple[int, int]) -> np.ndarray:
 
     ``G_ijk = sum_m T[i, j, k, m] df/dq_m`` for the inertia matrix ``f(q) E``.
     """
-    E = _indicator(index)
-    delta = np.eye(3)
-    return 0.5 * (
-        np.einsum("ij,km->ijkm", E, delta)
-        + np.einsum("ik,jm->ijkm", E, delta)
-        - np.einsum("jk,im->ijkm", E, delta)
-    )
+    # dD_ij/dq_k = E_ij delta_km for df/dq_m = 1: one gradient per m, batched on the first axis
+    gradients = np.einsum("ij,km->mijk", _indicator(index), np.eye(3))
+    return np.ascontiguousarray(christoffel_from_gradient(gradients).transpose(1, 2, 3, 0))
 
 
 class TorqueRegression:
@@ -178,7 +177,7 @@ class TorqueRegression:
             )
         if q.shape[0] < 1:
             raise ValueError("q must hold at least one sample")
-        self.memberships = _check_memberships(memberships)
+        self.memberships = check_memberships(memberships)
         self.entries = tuple(entries)
         if not self.entries or not all(isinstance(e, Entry) for e in self.entries):
             raise ValueError("entries must be a non-empty sequence of Entry")
@@ -273,15 +272,13 @@ class TorqueRegression:
             parts = [partition(x[:, m], b) for m, b in enumerate(mine)]
             mus = [np.ascontiguousarray(mu.T) for mu, _ in parts]  # (K, N) each
             dmus = [np.ascontiguousarray(dmu.T) for _, dmu in parts]
-            w = _rule_product_t(mus)  # (R, N) rule weights, eq. 11
+            w = rule_product(mus, axis=0)  # (R, N) rule weights, eq. 11
             R = w.shape[0]
             block = At[self.columns[i]].reshape(R, d + 1, 3, N)  # a view (contiguous slice)
             M = self._inertial[i][None]  # (1, 3, N)
             Q = self._coriolis_t[i]  # (d, 3, N)
             Xt = self._xt[i]  # (d + 1, N): 1, x_1, ..., x_d
-            wx = [
-                _rule_product_t([dmus[j] if j == m else mus[j] for j in range(d)]) for m in range(d)
-            ]
+            wx = [rule_product(replace_factor(mus, m, dmus[m]), axis=0) for m in range(d)]
             for j in range(d + 1):
                 # regressor w_l X_j and its x_m-derivatives (eq. 21)
                 np.multiply((w * Xt[j])[:, None, :], M, out=block[:, j])
@@ -323,14 +320,6 @@ def _contract(T: np.ndarray, m: int, factors: Sequence[np.ndarray], per_sample: 
     if len(ops) == 1:  # one input: nothing to contract
         return T if per_sample else np.broadcast_to(T, (factors[m].shape[0], T.shape[0]))
     return np.einsum(",".join(subs) + "->n" + idx[m], *ops, optimize=False)
-
-
-def _rule_product_t(factors: Sequence[np.ndarray]) -> np.ndarray:
-    """Row-major outer product over inputs, samples last: ``(K_j, N)`` -> ``(prod K_j, N)``."""
-    out = factors[0]
-    for f in factors[1:]:
-        out = (out[:, None, :] * f[None, :, :]).reshape(-1, out.shape[1])
-    return out
 
 
 class BreakpointDerivatives:
@@ -380,7 +369,7 @@ class BreakpointDerivatives:
                         Hc = _contract(Cj[m], m, mus, False)
                         gb = np.einsum("nik,ni->nk", dmu_b, Hg) + np.einsum("nik,ni->nk", mu_b, Hc)
                     else:
-                        facs = [pd[j][1] if j == mp else mus[j] for j in range(d)]
+                        facs = replace_factor(mus, mp, pd[mp][1])
                         H = _contract(g, m, facs, True) + _contract(Cj[mp], m, mus, False)
                         gb = np.einsum("nik,ni->nk", mu_b, H)
                     blk += Q[:, :, mp, None] * gb[None]

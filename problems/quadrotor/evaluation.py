@@ -1,0 +1,192 @@
+"""Evaluation of one chromosome of the fuzzy-genetic identification (Nemes 2016, section 6, steps 1-7).
+
+:func:`evaluate_chromosome`:
+
+1. integers -> ``a`` per partition (:mod:`problems.quadrotor.genes`) -> breakpoints ``b``
+   (eq. 18);
+2.-3. memberships and their derivatives -> regression matrix ``A(b)``, ``tau = A c``
+   (:mod:`problems.quadrotor.regression`);
+4. ``c = A^+ tau`` by SVD least squares, minimum-norm where ``A`` is rank-deficient
+   (:mod:`problems.quadrotor.linear`);
+5. ``a`` refined by variable projection: ``scipy.optimize.least_squares`` (trust-region
+   reflective, bounds ``a >= 0``) on the projected residual with its analytic Jacobian
+   (:mod:`problems.quadrotor.projection`). Since ``b`` depends only on the ratios within a
+   partition, each partition's ``a`` is then rescaled to a maximum of 65535 and rounded;
+6. ``b`` and ``c`` recomputed for the rounded ``a``; if that point is not better (in mean square
+   error) than the start, the start is returned unchanged;
+7. the refined integers are returned for Lamarckian write-back.
+
+Objectives (all minimised, :data:`OBJECTIVE_NAMES`): the mean square torque error over all 3N
+residuals, the maximum absolute torque error and log10 of the condition number
+``s_max / s_min`` of ``A`` (:data:`LOG10_COND_SINGULAR` when ``s_min`` is exactly 0). A
+degenerate chromosome (an all-zero partition, a failed SVD, non-finite values) gets
+:data:`WORST_OBJECTIVES` and a reason instead of raising.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from problems.quadrotor.fuzzy import breakpoints
+from problems.quadrotor.genes import check_genes, encode_groups
+from problems.quadrotor.linear import LOG10_COND_SINGULAR, LinearSolution, solve_linear
+from problems.quadrotor.projection import PROJECTION_METHODS, Projection
+from problems.quadrotor.training import TrainingData
+
+__all__ = [
+    "LOG10_COND_SINGULAR",
+    "WORST_OBJECTIVES",
+    "OBJECTIVE_NAMES",
+    "ChromosomeEvaluation",
+    "objectives",
+    "evaluate_chromosome",
+]
+
+#: objectives of a degenerate chromosome: finite and worse than any real evaluation.
+WORST_OBJECTIVES = (1e30, 1e30, 1e3)
+OBJECTIVE_NAMES = ("mse", "max_abs_error", "log10_cond")
+
+
+@dataclass
+class ChromosomeEvaluation:
+    """The outcome of :func:`evaluate_chromosome`.
+
+    Attributes:
+        objectives: ``(3,)`` mse, max |error|, log10 condition number.
+        genes: ``(n_genes,)`` int64 refined genes (the input genes when not refined or not
+            improved).
+        reason: ``""`` or why the chromosome is degenerate.
+        breakpoints: per partition ``(K - 2,)`` breakpoints of ``genes`` (None if degenerate).
+        c: ``(n_linear,)`` consequent parameters (None if degenerate).
+        start_objectives: ``(3,)`` objectives of the input genes before refinement.
+        nfev, njev: function and Jacobian evaluations of the refinement.
+        refined: whether the returned genes differ from the input.
+        rank: numerical rank of A (a singular A shows as ``objectives[2] >= LOG10_COND_SINGULAR``).
+    """
+
+    objectives: np.ndarray
+    genes: np.ndarray
+    reason: str = ""
+    breakpoints: list[np.ndarray] | None = None
+    c: np.ndarray | None = None
+    start_objectives: np.ndarray | None = None
+    nfev: int = 0
+    njev: int = 0
+    refined: bool = False
+    rank: int = 0
+
+    @property
+    def degenerate(self) -> bool:
+        """Whether the chromosome is degenerate (``reason`` says why)."""
+        return bool(self.reason)
+
+
+def objectives(sol: LinearSolution) -> np.ndarray:
+    """``(3,)`` objectives of a solution: mean square and max absolute residual, log10 cond."""
+    r = sol.residual
+    return np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
+
+
+def _degenerate(genes: np.ndarray, reason: str) -> ChromosomeEvaluation:
+    worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
+    return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+
+
+def evaluate_chromosome(
+    genes: np.ndarray,
+    data: TrainingData,
+    refine: bool = True,
+    max_nfev: int = 4,
+    jacobian: str = "kaufman",
+    rcond: float | None = None,
+) -> ChromosomeEvaluation:
+    """Evaluate one chromosome (steps 1-7); never raises on a degenerate chromosome.
+
+    Args:
+        genes: ``(data.n_genes,)`` Gray-decoded integers in [0, 65535].
+        data: the training set.
+        refine: run the variable-projection refinement (steps 5-7).
+        max_nfev: maximum residual evaluations of the refinement (``least_squares``).
+        jacobian: ``"kaufman"`` (default) or ``"golub-pereyra"`` (analytic), or ``"2-point"``
+            (finite differences of the projected residual: the naive baseline, for benchmarks).
+            Kaufman's Jacobian drops the term with ``S^-1``, which on rank-deficient A (the
+            paper's equal inertias: 5 singular values at 1e-17 s_max) amplifies rounding; it
+            is cheaper and, on the paper's data, converges further per iteration.
+        rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
+
+    Returns:
+        A :class:`ChromosomeEvaluation`.
+
+    Raises:
+        ValueError: for malformed genes (wrong shape, non-integers, out of range) or options.
+    """
+    genes = check_genes(genes, data.n_genes)
+    if jacobian not in PROJECTION_METHODS:
+        raise ValueError(
+            f"jacobian must be 'golub-pereyra', 'kaufman' or '2-point'; got {jacobian!r}"
+        )
+    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
+        raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
+    per = data.memberships - 1
+    groups = genes.reshape(-1, per).astype(np.float64)  # checked above: n_genes = k * per
+    names = data.regression.partition_names
+    for name, a in zip(names, groups, strict=True):
+        if not np.any(a > 0):
+            return _degenerate(genes, f"partition {name} has all-zero genes (no partition)")
+    bs = list(breakpoints(groups))
+    try:
+        sol = solve_linear(data.regression.matrix(bs), data.y, rcond, overwrite_a=True)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        return _degenerate(genes, f"least squares failed: {exc}")
+    start = objectives(sol)
+    if not np.all(np.isfinite(start)):
+        return _degenerate(genes, "non-finite objectives")
+    result = ChromosomeEvaluation(
+        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank
+    )
+    if not refine:
+        return result
+
+    x0 = np.concatenate([a / a.sum() for a in groups])
+    proj = Projection(data, jacobian, rcond)
+    proj.start_at(x0, sol)
+    try:
+        res = scipy.optimize.least_squares(
+            proj.fun,
+            x0,
+            jac=proj.jac if jacobian != "2-point" else "2-point",
+            bounds=(0.0, np.inf),
+            method="trf",
+            max_nfev=int(max_nfev),
+            x_scale="jac",
+        )
+        result.nfev, result.njev = int(res.nfev), int(res.njev or 0)
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+        pass  # the best point seen before the failure (tracked by proj) is still usable
+    if proj.best_cost >= sol.cost:
+        return result
+    best = proj.best_x.reshape(len(groups), per)
+    try:
+        new_genes = encode_groups(best)  # each group rescaled to a maximum of 65535: never all zero
+        new_bs = list(breakpoints(new_genes.reshape(-1, per).astype(np.float64)))
+        new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond, overwrite_a=True)
+    except (ValueError, np.linalg.LinAlgError):
+        return result
+    new = objectives(new_sol)
+    if not (np.all(np.isfinite(new)) and new[0] < start[0]):
+        return result
+    return ChromosomeEvaluation(
+        new,
+        new_genes,
+        "",
+        new_bs,
+        new_sol.c,
+        start,
+        result.nfev,
+        result.njev,
+        bool(np.any(new_genes != genes)),
+        new_sol.rank,
+    )

@@ -1,0 +1,273 @@
+"""An identified quadrotor model: the fuzzy inertia matrix D(q) (Nemes 2016, eqs. 22-23).
+
+:class:`FuzzyInertiaModel` holds the TSK systems of the unknown entries with their breakpoints
+and consequents; it evaluates D(q), its gradient and the inverse dynamics (by the same
+Euler-Lagrange code as the ground truth, :func:`problems.quadrotor.model.euler_lagrange_torques`),
+and is saved and loaded as JSON. :func:`fit_model` builds one from a chromosome.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from evo.atomic import atomic_write
+from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
+from problems.quadrotor.fuzzy import TSKSystem, knots
+from problems.quadrotor.model import as_states, euler_lagrange_torques, motion_states
+from problems.quadrotor.regression import COORDINATES, Entry
+from problems.quadrotor.training import TrainingData
+
+__all__ = ["FuzzyInertiaModel", "load_model", "fit_model"]
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating | float):
+        v = float(value)
+        return v if math.isfinite(v) else str(v)
+    return value
+
+
+class FuzzyInertiaModel:
+    """An identified inertia matrix: TSK systems for the unknown entries (eq. 22-23).
+
+    Args:
+        entries: the structure.
+        memberships: K.
+        ranges: ``(3, 2)`` normalisation ranges ``[lo, hi]`` per coordinate.
+        breakpoints: one ``(K - 2,)`` array per partition (order of the entries' inputs).
+        consequents: ``(n_linear,)`` in the column order of the regression matrix.
+        provenance: free JSON-able metadata (data file, seed, objectives, genes ...).
+    """
+
+    FORMAT = "fuzzygenetic.FuzzyInertiaModel/1"
+
+    def __init__(
+        self,
+        entries: Sequence[Entry],
+        memberships: int,
+        ranges: np.ndarray,
+        breakpoints: Sequence[np.ndarray],
+        consequents: np.ndarray,
+        provenance: dict | None = None,
+    ) -> None:
+        self.entries = tuple(entries)
+        self.memberships = int(memberships)
+        self.ranges = np.asarray(ranges, dtype=np.float64)
+        if self.ranges.shape != (3, 2):
+            raise ValueError(f"ranges must have shape (3, 2); got {self.ranges.shape}")
+        n_parts = sum(len(e.inputs) for e in self.entries)
+        if len(breakpoints) != n_parts:
+            raise ValueError(f"breakpoints must hold {n_parts} arrays; got {len(breakpoints)}")
+        self.breakpoints = [knots(b)[1:-1] for b in breakpoints]
+        for b in self.breakpoints:
+            if b.shape != (self.memberships - 2,):
+                raise ValueError(
+                    f"each breakpoint array must have shape ({self.memberships - 2},); got {b.shape}"
+                )
+        c = np.asarray(consequents, dtype=np.float64)
+        sizes = [e.n_linear(self.memberships) for e in self.entries]
+        if c.shape != (sum(sizes),):
+            raise ValueError(f"consequents must have shape ({sum(sizes)},); got {c.shape}")
+        self.consequents = c
+        self.provenance = dict(provenance or {})
+        self._systems: dict[str, TSKSystem | float] = {}
+        off, p = 0, 0
+        for e, n in zip(self.entries, sizes, strict=True):
+            ce = c[off : off + n]
+            off += n
+            if not e.inputs:
+                self._systems[e.name] = float(ce[0])
+            else:
+                d = len(e.inputs)
+                self._systems[e.name] = TSKSystem(self.breakpoints[p : p + d], ce)
+                p += d
+
+    @property
+    def entry_names(self) -> tuple[str, ...]:
+        return tuple(e.name for e in self.entries)
+
+    def _normalise(self, q: np.ndarray, inputs: tuple[int, ...]) -> np.ndarray:
+        idx = list(inputs)
+        return (q[:, idx] - self.ranges[idx, 0]) / (self.ranges[idx, 1] - self.ranges[idx, 0])
+
+    def entry(self, name: str, q: np.ndarray) -> np.ndarray:
+        """Values of entry ``name`` (e.g. ``"D23"``) at ``q`` ``(N, 3)``, shape ``(N,)``."""
+        e = self._entry(name)
+        q = as_states(q, "q")
+        sys = self._systems[name]
+        if not e.inputs:
+            return np.full(q.shape[0], sys)
+        return sys(self._normalise(q, e.inputs))
+
+    def _entry(self, name: str) -> Entry:
+        for e in self.entries:
+            if e.name == name:
+                return e
+        raise ValueError(f"unknown entry {name!r}; the model has {', '.join(self.entry_names)}")
+
+    def entry_values(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """Every identified entry at ``q`` ``(N, 3)``: name -> ``(N,)`` values (for comparison
+        with the truth, e.g. :func:`problems.quadrotor.model.inertia_matrix`)."""
+        return {e.name: self.entry(e.name, q) for e in self.entries}
+
+    def entry_gradient(self, name: str, q: np.ndarray) -> np.ndarray:
+        """dD/dq of entry ``name``, shape ``(N, 3)`` (chain rule through the normalisation)."""
+        e = self._entry(name)
+        q = as_states(q, "q")
+        out = np.zeros((q.shape[0], 3))
+        if e.inputs:
+            g = self._systems[name].gradient(self._normalise(q, e.inputs))
+            idx = list(e.inputs)
+            out[:, idx] = g / (self.ranges[idx, 1] - self.ranges[idx, 0])
+        return out
+
+    def inertia_matrix(self, q: np.ndarray) -> np.ndarray:
+        """D(q), shape ``(N, 3, 3)``, symmetric; entries not in the structure are zero."""
+        q = as_states(q, "q")
+        D = np.zeros((q.shape[0], 3, 3))
+        for e in self.entries:
+            r, s = e.index
+            v = self.entry(e.name, q)
+            D[:, r, s] = v
+            D[:, s, r] = v
+        return D
+
+    def inertia_matrix_gradient(self, q: np.ndarray) -> np.ndarray:
+        """dD_ij/dq_k, shape ``(N, 3, 3, 3)`` indexed ``[n, i, j, k]``."""
+        q = as_states(q, "q")
+        dD = np.zeros((q.shape[0], 3, 3, 3))
+        for e in self.entries:
+            r, s = e.index
+            g = self.entry_gradient(e.name, q)
+            dD[:, r, s, :] = g
+            dD[:, s, r, :] = g
+        return dD
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Inverse dynamics with the identified D (eq. 3), shape ``(N, 3)``, as for the truth."""
+        q, dq, ddq = motion_states(q, dq, ddq)
+        return euler_lagrange_torques(
+            self.inertia_matrix(q), self.inertia_matrix_gradient(q), dq, ddq
+        )
+
+    # ---- persistence ---------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        """A JSON-able description (see :meth:`save`)."""
+        return {
+            "format": self.FORMAT,
+            "structure": {
+                "memberships": self.memberships,
+                "coordinates": list(COORDINATES),
+                "entries": [
+                    {"name": e.name, "index": list(e.index), "inputs": list(e.inputs)}
+                    for e in self.entries
+                ],
+            },
+            "normalisation_ranges": self.ranges.tolist(),
+            "breakpoints": [b.tolist() for b in self.breakpoints],
+            "consequents": self.consequents.tolist(),
+            "provenance": _jsonable(self.provenance),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict, source: str = "model") -> FuzzyInertiaModel:
+        """Inverse of :meth:`to_dict`; raises ValueError naming the missing or bad field."""
+        if not isinstance(d, dict) or d.get("format") != cls.FORMAT:
+            got = d.get("format") if isinstance(d, dict) else type(d).__name__
+            raise ValueError(f"{source}: not a {cls.FORMAT} document (format={got!r})")
+        try:
+            st = d["structure"]
+            entries = [
+                Entry(
+                    str(e["name"]),
+                    tuple(int(i) for i in e["index"]),
+                    tuple(int(i) for i in e["inputs"]),
+                )
+                for e in st["entries"]
+            ]
+            return cls(
+                entries,
+                int(st["memberships"]),
+                np.asarray(d["normalisation_ranges"], dtype=np.float64),
+                [np.asarray(b, dtype=np.float64) for b in d["breakpoints"]],
+                np.asarray(d["consequents"], dtype=np.float64),
+                d.get("provenance", {}),
+            )
+        except KeyError as exc:
+            raise ValueError(f"{source}: missing field {exc.args[0]!r}") from None
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{source}: {exc}") from None
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model as JSON, atomically (temporary file, then rename)."""
+        text = json.dumps(self.to_dict(), indent=1)
+        return atomic_write(path, lambda fh: fh.write(text.encode()))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> FuzzyInertiaModel:
+        """Read a model written by :meth:`save`."""
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path}: not valid JSON ({exc})") from None
+        return cls.from_dict(d, source=str(path))
+
+
+def load_model(path: str | os.PathLike) -> FuzzyInertiaModel:
+    """Load a :class:`FuzzyInertiaModel` from JSON."""
+    return FuzzyInertiaModel.load(path)
+
+
+def fit_model(
+    genes: np.ndarray,
+    data: TrainingData,
+    refine: bool = True,
+    provenance: dict | None = None,
+    **kwargs: Any,
+) -> FuzzyInertiaModel:
+    """Evaluate ``genes`` on ``data`` and return the identified model.
+
+    Args:
+        genes: ``(data.n_genes,)`` integer genes.
+        data: the training set.
+        refine: run the refinement first.
+        provenance: extra metadata (e.g. ``{"data_file": ..., "seed": ...}``); the genes, the
+            objectives and the data source are added.
+        **kwargs: passed to :func:`evaluate_chromosome`.
+
+    Raises:
+        ValueError: if the chromosome is degenerate (the reason is given).
+    """
+    ev = evaluate_chromosome(genes, data, refine=refine, **kwargs)
+    if ev.degenerate:
+        raise ValueError(f"cannot fit a model from a degenerate chromosome: {ev.reason}")
+    prov = {
+        "data_source": data.source,
+        "input_genes": np.asarray(genes).tolist(),
+        "genes": ev.genes.tolist(),
+        "objectives": dict(zip(OBJECTIVE_NAMES, ev.objectives.tolist(), strict=True)),
+        "start_objectives": dict(zip(OBJECTIVE_NAMES, ev.start_objectives.tolist(), strict=True)),
+        "refined": ev.refined,
+        "rank": ev.rank,
+        "n_samples": data.regression.n_samples,
+    }
+    prov.update(provenance or {})
+    reg = data.regression
+    return FuzzyInertiaModel(reg.entries, reg.memberships, reg.ranges, ev.breakpoints, ev.c, prov)

@@ -1,0 +1,117 @@
+"""The variable-projection objective of the refinement (Nemes 2016, section 6, step 5).
+
+The breakpoints are refined by minimising the projected residual ``r(a) = (I - A A^+) y`` over
+the concatenated partition parameters ``a`` (eq. 18, each partition normalised to sum 1) with
+``scipy.optimize.least_squares``; the consequents ``c = A^+ y`` are eliminated
+(:mod:`problems.quadrotor.linear`). :class:`Projection` supplies the residual and its analytic
+Jacobian, chained from the breakpoints to ``a`` by
+:func:`problems.quadrotor.fuzzy.breakpoints_jacobian`::
+
+    dr/da = dr/db  db/da,   dr/db_k = -(I - A A^+) (dA/db_k) c  -  (A^+)^T (dA/db_k)^T r,
+
+with the second term (Golub-Pereyra) dropped for Kaufman's approximation. By default both are
+expressed in the frame of ``Q`` of ``A = Q R`` (the same linear model, one application of ``Q``
+fewer) and, for Kaufman, ``R`` is factored by a rank-revealing QR instead of the SVD (a basic
+solution has the same residual, and the same Kaufman Jacobian since ``(I - P) dA z = 0`` for a
+null vector ``z``). The best point seen is tracked, so a failed or interrupted optimisation
+still yields it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from problems.quadrotor.fuzzy import breakpoints, breakpoints_jacobian
+from problems.quadrotor.linear import LinearSolution, solve_linear
+from problems.quadrotor.training import TrainingData
+
+__all__ = ["PROJECTION_METHODS", "Projection"]
+
+#: Jacobians of :class:`Projection`: the two analytic ones, and ``"2-point"`` (finite
+#: differences of the residual, computed by the optimiser; the naive baseline).
+PROJECTION_METHODS = ("golub-pereyra", "kaufman", "2-point")
+
+
+class Projection:
+    """The VP residual and Jacobian over the concatenated, per-partition normalised ``a``.
+
+    Args:
+        data: the training set; ``x`` has ``data.n_genes`` entries, ``K - 1`` per partition.
+        method: one of :data:`PROJECTION_METHODS`; ``"golub-pereyra"`` solves by the SVD
+            (exact Jacobian), the others by the cheaper rank-revealing QR.
+        rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
+        rotate: residual and Jacobian in the frame of the QR of ``A(x)`` (default: unless
+            ``"2-point"``, whose finite differences compare residuals at different points).
+
+    Attributes:
+        best_cost: the smallest ``r @ r`` seen (``inf`` before any).
+        best_x: ``(n_genes,)`` where it was seen (None before any).
+    """
+
+    def __init__(
+        self,
+        data: TrainingData,
+        method: str = "kaufman",
+        rcond: float | None = None,
+        rotate: bool | None = None,
+    ) -> None:
+        if method not in PROJECTION_METHODS:
+            raise ValueError(
+                f"method must be one of {', '.join(map(repr, PROJECTION_METHODS))}; got {method!r}"
+            )
+        self.data = data
+        self.n_groups = data.n_partitions
+        self.per = data.memberships - 1
+        self.rcond = rcond
+        self.method = method
+        self.rotate = method != "2-point" if rotate is None else rotate
+        self._key: bytes | None = None  # x of the cached solution
+        self._sol: LinearSolution | None = None
+        self.best_cost = np.inf
+        self.best_x: np.ndarray | None = None
+
+    def start_at(self, x: np.ndarray, sol: LinearSolution) -> None:
+        """Take ``sol``, already solved at ``x``, as the cached solution and the best point."""
+        self._key, self._sol = x.tobytes(), sol
+        self.best_cost, self.best_x = sol.cost, x.copy()
+
+    def _solve(self, x: np.ndarray) -> LinearSolution:
+        key = x.tobytes()
+        if key != self._key:
+            bs = breakpoints(x.reshape(self.n_groups, self.per))
+            sol = solve_linear(
+                self.data.regression.matrix(bs),
+                self.data.y,
+                self.rcond,
+                exact=self.method == "golub-pereyra",
+                overwrite_a=True,
+            )
+            self._key, self._sol = key, sol
+            if sol.cost < self.best_cost:
+                self.best_cost, self.best_x = sol.cost, x.copy()
+        return self._sol
+
+    def fun(self, x: np.ndarray) -> np.ndarray:
+        """The (rotated) projected residual at ``x``, ``(3N,)``."""
+        sol = self._solve(x)
+        return sol.rotated_residual() if self.rotate else sol.residual
+
+    def jac(self, x: np.ndarray) -> np.ndarray:
+        """Its Jacobian with respect to ``x``, ``(3N, n_genes)`` (an analytic method only)."""
+        if self.method not in ("golub-pereyra", "kaufman"):
+            raise ValueError(f"no analytic Jacobian for method {self.method!r}")
+        sol = self._solve(x)
+        groups = x.reshape(self.n_groups, self.per)
+        der = self.data.regression.derivatives(breakpoints(groups))
+        dAT_r = der.dAT_r(sol.residual) if self.method == "golub-pereyra" else None
+        if self.rotate:
+            Jb = sol.rotated_jacobian(der.dA_c(sol.c), dAT_r)
+        else:
+            Jb = sol.projected_jacobian(der.dA_c(sol.c), dAT_r)
+        nb = self.per - 1
+        Ja = np.empty((Jb.shape[0], x.shape[0]))
+        for g in range(self.n_groups):
+            Ja[:, g * self.per : (g + 1) * self.per] = Jb[
+                :, g * nb : (g + 1) * nb
+            ] @ breakpoints_jacobian(groups[g])
+        return Ja

@@ -1,0 +1,82 @@
+"""A training set of the quadrotor identification with its precomputed regression constants."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from problems.quadrotor.regression import PAPER_ENTRIES, Entry, TorqueRegression, stack_torques
+
+__all__ = ["TrainingData"]
+
+
+class TrainingData:
+    """A training set with its precomputed regression constants (arrays only; picklable).
+
+    Args:
+        q, dq, ddq, tau: ``(N, 3)`` attitude, rates, accelerations and generalised torques.
+        memberships: K, memberships per partition.
+        entries: model structure (default the paper's).
+        ranges: ``(3, 2)`` normalisation ranges (default the training range).
+        source: free text (e.g. the data file) recorded in the provenance of fitted models.
+
+    Attributes:
+        regression: the :class:`~problems.quadrotor.regression.TorqueRegression` of ``q``,
+            ``dq``, ``ddq``.
+        y: ``(3N,)`` the torques in the row order of the regression matrix.
+        source: as given.
+    """
+
+    def __init__(
+        self,
+        q: np.ndarray,
+        dq: np.ndarray,
+        ddq: np.ndarray,
+        tau: np.ndarray,
+        memberships: int = 5,
+        entries: Sequence[Entry] = PAPER_ENTRIES,
+        ranges: np.ndarray | None = None,
+        source: str | None = None,
+    ) -> None:
+        self.regression = TorqueRegression(q, dq, ddq, memberships, entries, ranges)
+        tau = np.asarray(tau, dtype=np.float64)
+        if tau.shape != (self.regression.n_samples, 3):
+            raise ValueError(
+                f"tau must have shape ({self.regression.n_samples}, 3) like q; got {tau.shape}"
+            )
+        if not np.all(np.isfinite(tau)):
+            raise ValueError("tau must be finite")
+        self.y = stack_torques(tau)
+        self.source = source
+        reg = self.regression
+        if 3 * reg.n_samples < reg.n_linear:
+            raise ValueError(
+                f"the model has {reg.n_linear} linear parameters ({len(reg.entries)} entries, "
+                f"{reg.memberships} memberships) but the data give only 3 x {reg.n_samples} = "
+                f"{3 * reg.n_samples} equations; use at least {-(-reg.n_linear // 3)} samples"
+            )
+
+    @classmethod
+    def from_dataset(cls, df: Any, **kwargs: Any) -> TrainingData:
+        """Build from a data-set table (:mod:`problems.quadrotor.data`)."""
+        from problems.quadrotor.data import dataset_arrays
+
+        _, q, dq, ddq, tau = dataset_arrays(df)
+        return cls(q, dq, ddq, tau, **kwargs)
+
+    @property
+    def memberships(self) -> int:
+        """K, memberships per partition."""
+        return self.regression.memberships
+
+    @property
+    def n_partitions(self) -> int:
+        """Number of partitions (gene groups)."""
+        return len(self.regression.partitions)
+
+    @property
+    def n_genes(self) -> int:
+        """Genes per chromosome: (K - 1) per partition."""
+        return self.n_partitions * (self.memberships - 1)
