@@ -65,6 +65,8 @@ class ChromosomeEvaluation:
         nfev, njev: function and Jacobian evaluations of the refinement.
         refined: whether the returned genes differ from the input.
         rank: numerical rank of A (a singular A shows as ``objectives[2] >= LOG10_COND_SINGULAR``).
+        regularisation: the dimensionless strength of the regularised linear step (0 for the
+            paper's minimum-norm least squares; see :mod:`problems.quadrotor.regularisation`).
     """
 
     objectives: np.ndarray
@@ -77,6 +79,7 @@ class ChromosomeEvaluation:
     njev: int = 0
     refined: bool = False
     rank: int = 0
+    regularisation: float = 0.0
 
     @property
     def degenerate(self) -> bool:

@@ -20,7 +20,14 @@ import numpy as np
 from evo.problem import EvaluationResult, GenomeLayout
 from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
 from problems.quadrotor.fuzzy import check_memberships
+from problems.quadrotor.generalising import (
+    HOLDOUT_OBJECTIVE_NAMES,
+    SplitData,
+    evaluate_generalising,
+)
 from problems.quadrotor.genes import GENE_BITS, GENE_MAX
+from problems.quadrotor.holdout import HoldoutSplit
+from problems.quadrotor.regularisation import Regulariser
 from problems.quadrotor.training import TrainingData
 
 __all__ = ["QuadrotorProblem"]
@@ -37,9 +44,16 @@ class QuadrotorProblem:
         memberships: K, memberships per partition (the paper: 5).
         jacobian: ``"kaufman"`` or ``"golub-pereyra"`` (see :func:`evaluate_chromosome`).
         source: description of the data (recorded by models fitted from this problem).
+        holdout: split of the training data into fit and selection parts; with it (or with an
+            active ``regulariser``) chromosomes are scored by
+            :func:`~problems.quadrotor.generalising.evaluate_generalising` (objectives
+            ``holdout_mse, holdout_max_abs_error, log10_cond``); with neither, by the paper's
+            training error (:func:`~problems.quadrotor.evaluation.evaluate_chromosome`,
+            objectives ``mse, max_abs_error, log10_cond``). See :meth:`generalising` for the
+            recommended settings.
+        regulariser: the penalty of the linear step and the strengths to choose from (a
+            :class:`~problems.quadrotor.regularisation.Regulariser`, or a penalty name).
     """
-
-    objective_names: tuple[str, ...] = OBJECTIVE_NAMES
 
     def __init__(
         self,
@@ -53,6 +67,8 @@ class QuadrotorProblem:
         memberships: int = 5,
         jacobian: str = "kaufman",
         source: str | None = None,
+        holdout: HoldoutSplit | None = None,
+        regulariser: Regulariser | str | None = None,
     ) -> None:
         if not isinstance(refine, bool):
             raise ValueError(f"refine must be a bool; got {refine!r}")
@@ -72,8 +88,28 @@ class QuadrotorProblem:
         self.memberships = check_memberships(memberships)
         self.jacobian = jacobian
         self.source = source
+        if holdout is not None and not isinstance(holdout, HoldoutSplit):
+            raise ValueError(f"holdout must be a HoldoutSplit or None; got {holdout!r}")
+        if isinstance(regulariser, str):
+            regulariser = Regulariser(regulariser)
+        elif regulariser is None:
+            regulariser = Regulariser("none")
+        elif not isinstance(regulariser, Regulariser):
+            raise ValueError(
+                f"regulariser must be a Regulariser, a penalty name or None; got {regulariser!r}"
+            )
+        self.holdout = holdout
+        self.regulariser = regulariser
+        #: whether chromosomes are scored by the generalising evaluation
+        self.generalising_scores = holdout is not None or regulariser.active
+        self.objective_names: tuple[str, ...] = (
+            HOLDOUT_OBJECTIVE_NAMES if self.generalising_scores else OBJECTIVE_NAMES
+        )
         self._data: TrainingData | None = None
-        data = self.data  # validate now (shapes, finiteness, ranges)
+        self._split: SplitData | None = None
+        data = self.data  # validate now (shapes, finiteness, ranges, the split)
+        if self.generalising_scores:
+            self.split_data  # noqa: B018 (validates the split now)
         self.layout = GenomeLayout(data.n_genes, GENE_BITS)
 
     # ---- constructors -------------------------------------------------------------------
@@ -84,6 +120,18 @@ class QuadrotorProblem:
         from problems.quadrotor.data import dataset_arrays
 
         return cls(*dataset_arrays(df), **kwargs)
+
+    @classmethod
+    def generalising(cls, df: Any, **kwargs: Any) -> QuadrotorProblem:
+        """From a data-set table, scored by the generalising method (the recommended setting).
+
+        Hold-out selection error on :class:`~problems.quadrotor.holdout.HoldoutSplit`'s default
+        time blocks, with the smoothness-regularised linear step (strength chosen per
+        chromosome on the selection part); ``kwargs`` override either.
+        """
+        kwargs.setdefault("holdout", HoldoutSplit())
+        kwargs.setdefault("regulariser", Regulariser("smooth"))
+        return cls.from_dataset(df, **kwargs)
 
     @classmethod
     def paper(cls, dt: float = 0.01, params: Any = None, **kwargs: Any) -> QuadrotorProblem:
@@ -110,9 +158,41 @@ class QuadrotorProblem:
             )
         return self._data
 
+    @property
+    def split_data(self) -> SplitData:
+        """The training set split into fit and selection parts, with its regulariser."""
+        if self._split is None:
+            self._split = SplitData(
+                self.t,
+                self.q,
+                self.dq,
+                self.ddq,
+                self.tau,
+                self.holdout,
+                self.regulariser,
+                memberships=self.memberships,
+                source=self.source,
+            )
+        return self._split
+
+    def evaluate_one(self, genes: np.ndarray):
+        """The full :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` of one genome."""
+        if self.generalising_scores:
+            return evaluate_generalising(
+                genes,
+                self.split_data,
+                refine=self.refine,
+                max_nfev=self.max_nfev,
+                jacobian=self.jacobian,
+            )
+        return evaluate_chromosome(
+            genes, self.data, refine=self.refine, max_nfev=self.max_nfev, jacobian=self.jacobian
+        )
+
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["_data"] = None  # arrays and options only; rebuilt lazily by the worker
+        state["_split"] = None
         return state
 
     def evaluate(self, genes: np.ndarray) -> EvaluationResult:
@@ -139,15 +219,12 @@ class QuadrotorProblem:
             raise ValueError(
                 f"genes must lie in [0, {GENE_MAX}]; got values in [{arr.min()}, {arr.max()}]"
             )
-        data = self.data
         B = arr.shape[0]
         objectives = np.empty((B, len(self.objective_names)))
         refined = np.empty((B, n), dtype=np.int64) if self.refine else None
         reasons: list[str] = []
         for b in range(B):
-            ev = evaluate_chromosome(
-                arr[b], data, refine=self.refine, max_nfev=self.max_nfev, jacobian=self.jacobian
-            )
+            ev = self.evaluate_one(arr[b])
             objectives[b] = ev.objectives
             if refined is not None:
                 refined[b] = ev.genes
@@ -157,5 +234,7 @@ class QuadrotorProblem:
     def __repr__(self) -> str:
         return (
             f"QuadrotorProblem(n_samples={self.q.shape[0]}, memberships={self.memberships}, "
-            f"refine={self.refine}, max_nfev={self.max_nfev}, jacobian={self.jacobian!r})"
+            f"refine={self.refine}, max_nfev={self.max_nfev}, jacobian={self.jacobian!r}, "
+            f"holdout={self.holdout.spec() if self.holdout else None!r}, "
+            f"regulariser={self.regulariser.penalty!r})"
         )

@@ -36,7 +36,10 @@ class Projection:
     """The VP residual and Jacobian over the concatenated, per-partition normalised ``a``.
 
     Args:
-        data: the training set; ``x`` has ``data.n_genes`` entries, ``K - 1`` per partition.
+        data: the least-squares system: a training set, or any object with its ``matrix(bs)``,
+            ``derivatives(bs)``, ``y``, ``n_partitions`` and ``memberships`` (e.g. the
+            regularised :class:`~problems.quadrotor.generalising.PenalisedSystem`); ``x`` has
+            ``n_partitions * (memberships - 1)`` entries, ``K - 1`` per partition.
         method: one of :data:`PROJECTION_METHODS`; ``"golub-pereyra"`` solves by the SVD
             (exact Jacobian), the others by the cheaper rank-revealing QR.
         rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
@@ -80,7 +83,7 @@ class Projection:
         if key != self._key:
             bs = breakpoints(x.reshape(self.n_groups, self.per))
             sol = solve_linear(
-                self.data.regression.matrix(bs),
+                self.data.matrix(bs),
                 self.data.y,
                 self.rcond,
                 exact=self.method == "golub-pereyra",
@@ -102,7 +105,7 @@ class Projection:
             raise ValueError(f"no analytic Jacobian for method {self.method!r}")
         sol = self._solve(x)
         groups = x.reshape(self.n_groups, self.per)
-        der = self.data.regression.derivatives(breakpoints(groups))
+        der = self.data.derivatives(breakpoints(groups))
         dAT_r = der.dAT_r(sol.residual) if self.method == "golub-pereyra" else None
         if self.rotate:
             Jb = sol.rotated_jacobian(der.dA_c(sol.c), dAT_r)

@@ -66,6 +66,14 @@ class TrainingData:
         _, q, dq, ddq, tau = dataset_arrays(df)
         return cls(q, dq, ddq, tau, **kwargs)
 
+    def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
+        """The regression matrix ``A(b)`` of this set (:meth:`TorqueRegression.matrix`)."""
+        return self.regression.matrix(bs)
+
+    def derivatives(self, bs: Sequence[np.ndarray]) -> Any:
+        """Its breakpoint derivatives (:meth:`TorqueRegression.derivatives`)."""
+        return self.regression.derivatives(bs)
+
     @property
     def memberships(self) -> int:
         """K, memberships per partition."""

@@ -1,0 +1,315 @@
+"""The generalising evaluation of a chromosome: hold-out selection error of a regularised fit.
+
+The paper's evaluation (:mod:`problems.quadrotor.evaluation`) scores a chromosome by its training
+error, with the minimum-norm least-squares consequents. On realistic data that rewards
+partitions that fit the training torques through ill-determined consequents and predict unseen
+data badly (issue 9). This module scores a chromosome as follows:
+
+1. the training set is split into a fit part and a selection part by time blocks
+   (:class:`~problems.quadrotor.holdout.HoldoutSplit`);
+2. the consequents are fitted on the fit part by the regularised least squares of
+   :mod:`problems.quadrotor.regularisation`, with the strength chosen by the selection-part
+   error (or by GCV without a selection part);
+3. the objectives are the mean square and the largest absolute torque error on the selection
+   part, and log10 of the condition number of the augmented (regularised) fit matrix;
+4. the refinement (variable projection, Kaufman or Golub-Pereyra) minimises the regularised
+   fit-part residual over the partitions at the chosen strength (the penalty rows do not depend
+   on the breakpoints, so the projected Jacobian is the paper's with zero rows appended); the
+   refined genes are kept only if they lower the selection-part error.
+
+The final model is refitted on all the training data with the chosen partitions and strength
+(:func:`refit_model`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import scipy.optimize
+
+from problems.quadrotor.evaluation import WORST_OBJECTIVES, ChromosomeEvaluation
+from problems.quadrotor.fuzzy import breakpoints
+from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
+from problems.quadrotor.genes import check_genes, encode_groups
+from problems.quadrotor.holdout import HoldoutSplit
+from problems.quadrotor.linear import LinearSolution, solve_linear
+from problems.quadrotor.projection import PROJECTION_METHODS, Projection
+from problems.quadrotor.regression import PAPER_ENTRIES, Entry
+from problems.quadrotor.regularisation import Regulariser, augmented_weight, choose_lambda
+from problems.quadrotor.training import TrainingData
+
+__all__ = [
+    "HOLDOUT_OBJECTIVE_NAMES",
+    "PenalisedSystem",
+    "SplitData",
+    "evaluate_generalising",
+    "refit_model",
+]
+
+#: Objectives of the generalising evaluation, all minimised.
+HOLDOUT_OBJECTIVE_NAMES = ("holdout_mse", "holdout_max_abs_error", "log10_cond")
+
+
+class PenalisedSystem:
+    """The augmented least-squares system ``[A(b); w L] c = [y; 0]`` of a training set.
+
+    It offers what :class:`~problems.quadrotor.projection.Projection` needs (``matrix``,
+    ``derivatives``, ``y``, ``n_partitions``, ``memberships``); with ``w = 0`` or an empty
+    ``L`` it is the training set's own system.
+
+    Args:
+        data: the (fit) training set.
+        penalty: ``(R, P)`` the rows ``w L``.
+    """
+
+    def __init__(self, data: TrainingData, penalty: np.ndarray) -> None:
+        self.data = data
+        self.penalty = np.asarray(penalty, dtype=np.float64)
+        self.y = np.concatenate([data.y, np.zeros(self.penalty.shape[0])])
+        self.n_partitions = data.n_partitions
+        self.memberships = data.memberships
+
+    def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
+        """``(3N + R, P)`` Fortran-ordered augmented matrix."""
+        A = self.data.matrix(bs)
+        if not self.penalty.shape[0]:
+            return A
+        return np.asfortranarray(np.vstack([A, self.penalty]))
+
+    def derivatives(self, bs: Sequence[np.ndarray]) -> _PenalisedDerivatives:
+        """Breakpoint derivatives of the augmented matrix (the penalty rows are constant)."""
+        return _PenalisedDerivatives(self.data.derivatives(bs), self.penalty.shape[0])
+
+
+class _PenalisedDerivatives:
+    def __init__(self, inner: Any, n_penalty: int) -> None:
+        self.inner = inner
+        self.n_penalty = n_penalty
+
+    def dA_c(self, c: np.ndarray) -> np.ndarray:
+        top = self.inner.dA_c(c)
+        return np.vstack([top, np.zeros((self.n_penalty, top.shape[1]))])
+
+    def dAT_r(self, r: np.ndarray) -> np.ndarray:
+        return self.inner.dAT_r(r[: r.shape[0] - self.n_penalty])
+
+
+class SplitData:
+    """A training set split into fit and selection parts, with the regulariser of the fit.
+
+    Args:
+        t: ``(N,)`` sample times [s] (for the time-blocked split).
+        q, dq, ddq, tau: ``(N, 3)`` training data.
+        split: the hold-out split, or None to fit and score on all the data (the strength is
+            then chosen by GCV).
+        regulariser: the penalty and the strengths to choose from.
+        memberships, entries: the model structure.
+        source: description of the data.
+
+    Attributes:
+        full: all the training data (the normalisation ranges of every part are its ranges).
+        fit: the fit part (``full`` without a split).
+        selection: the selection part, or None.
+        L: the penalty matrix ``(R, P)``.
+    """
+
+    def __init__(
+        self,
+        t: np.ndarray,
+        q: np.ndarray,
+        dq: np.ndarray,
+        ddq: np.ndarray,
+        tau: np.ndarray,
+        split: HoldoutSplit | None,
+        regulariser: Regulariser,
+        memberships: int = 5,
+        entries: Sequence[Entry] = PAPER_ENTRIES,
+        source: str | None = None,
+    ) -> None:
+        self.full = TrainingData(q, dq, ddq, tau, memberships, entries, source=source)
+        self.split = split
+        self.regulariser = regulariser
+        ranges = self.full.regression.ranges
+        if split is None:
+            self.fit, self.selection = self.full, None
+        else:
+            fit_idx, sel_idx = split.indices(t)
+            self.fit = TrainingData(
+                q[fit_idx], dq[fit_idx], ddq[fit_idx], tau[fit_idx], memberships, entries, ranges
+            )
+            self.selection = TrainingData(
+                q[sel_idx], dq[sel_idx], ddq[sel_idx], tau[sel_idx], memberships, entries, ranges
+            )
+        self.L = regulariser.matrix(self.full.regression.entries, memberships)
+
+    @property
+    def n_genes(self) -> int:
+        return self.full.n_genes
+
+    @property
+    def memberships(self) -> int:
+        return self.full.memberships
+
+
+def _degenerate(genes: np.ndarray, reason: str) -> ChromosomeEvaluation:
+    worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
+    return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+
+
+def _solve(
+    data: SplitData, bs: list[np.ndarray], lam: float | None = None
+) -> tuple[LinearSolution, float, float, np.ndarray]:
+    """Fit at breakpoints ``bs``: ``(solution, lambda, weight, objectives)``."""
+    A = data.fit.matrix(bs)
+    y = data.fit.y
+    A_sel = data.selection.matrix(bs) if data.selection is not None else None
+    if not data.regulariser.active:
+        lam, w = 0.0, 0.0
+    else:
+        if lam is None:
+            lam, _ = choose_lambda(
+                A,
+                y,
+                data.L,
+                data.regulariser.lambdas,
+                A_sel,
+                data.selection.y if data.selection is not None else None,
+            )
+        w = augmented_weight(A, lam)
+    system = PenalisedSystem(data.fit, w * data.L if w > 0 else data.L[:0])
+    M = A.shape[0]
+    Aa = np.asfortranarray(np.vstack([A, system.penalty])) if w > 0 else A
+    sol = solve_linear(Aa, system.y, overwrite_a=True)
+    if A_sel is not None:
+        r = data.selection.y - A_sel @ sol.c
+    else:
+        r = sol.residual[:M]
+    obj = np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
+    return sol, lam, w, obj
+
+
+def evaluate_generalising(
+    genes: np.ndarray,
+    data: SplitData,
+    refine: bool = True,
+    max_nfev: int = 4,
+    jacobian: str = "kaufman",
+) -> ChromosomeEvaluation:
+    """Evaluate one chromosome by its regularised fit's hold-out error (module docstring).
+
+    Args:
+        genes: ``(data.n_genes,)`` Gray-decoded integers in [0, 65535].
+        data: the split training set and its regulariser.
+        refine: run the variable-projection refinement.
+        max_nfev: residual evaluations allowed to the refinement.
+        jacobian: ``"kaufman"`` or ``"golub-pereyra"`` (or ``"2-point"``, finite differences).
+
+    Returns:
+        A :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` whose objectives are
+        :data:`HOLDOUT_OBJECTIVE_NAMES` and whose ``regularisation`` is the chosen strength.
+    """
+    genes = check_genes(genes, data.n_genes)
+    if jacobian not in PROJECTION_METHODS:
+        raise ValueError(
+            f"jacobian must be one of {', '.join(map(repr, PROJECTION_METHODS))}; got {jacobian!r}"
+        )
+    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
+        raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
+    per = data.memberships - 1
+    groups = genes.reshape(-1, per).astype(np.float64)
+    for name, a in zip(data.full.regression.partition_names, groups, strict=True):
+        if not np.any(a > 0):
+            return _degenerate(genes, f"partition {name} has all-zero genes (no partition)")
+    bs = list(breakpoints(groups))
+    try:
+        sol, lam, w, start = _solve(data, bs)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        return _degenerate(genes, f"least squares failed: {exc}")
+    if not np.all(np.isfinite(start)):
+        return _degenerate(genes, "non-finite objectives")
+    result = ChromosomeEvaluation(
+        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank, regularisation=lam
+    )
+    if not refine:
+        return result
+    x0 = np.concatenate([a / a.sum() for a in groups])
+    system = PenalisedSystem(data.fit, w * data.L if w > 0 else data.L[:0])
+    proj = Projection(system, jacobian)
+    proj.start_at(x0, sol)
+    try:
+        res = scipy.optimize.least_squares(
+            proj.fun,
+            x0,
+            jac=proj.jac if jacobian != "2-point" else "2-point",
+            bounds=(0.0, np.inf),
+            method="trf",
+            max_nfev=int(max_nfev),
+            x_scale="jac",
+        )
+        result.nfev, result.njev = int(res.nfev), int(res.njev or 0)
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+        pass  # the best point seen before the failure is still usable
+    if proj.best_cost >= sol.cost:
+        return result
+    try:
+        new_genes = encode_groups(proj.best_x.reshape(len(groups), per))
+        new_bs = list(breakpoints(new_genes.reshape(-1, per).astype(np.float64)))
+        new_sol, new_lam, _, new = _solve(data, new_bs)
+    except (ValueError, np.linalg.LinAlgError):
+        return result
+    if not (np.all(np.isfinite(new)) and new[0] < start[0]):
+        return result  # kept only if it predicts the selection part better
+    return ChromosomeEvaluation(
+        new,
+        new_genes,
+        "",
+        new_bs,
+        new_sol.c,
+        start,
+        result.nfev,
+        result.njev,
+        bool(np.any(new_genes != genes)),
+        new_sol.rank,
+        regularisation=new_lam,
+    )
+
+
+def refit_model(
+    genes: np.ndarray,
+    data: SplitData,
+    regularisation: float,
+    provenance: dict | None = None,
+) -> FuzzyInertiaModel:
+    """The final model: partitions of ``genes``, consequents refitted on all the training data.
+
+    Args:
+        genes: ``(n_genes,)`` the chosen chromosome.
+        data: the split training set (its ``full`` part is used).
+        regularisation: the dimensionless strength chosen for ``genes`` (0 = none).
+        provenance: metadata recorded in the model.
+    """
+    genes = check_genes(genes, data.n_genes)
+    per = data.memberships - 1
+    groups = genes.reshape(-1, per).astype(np.float64)
+    if any(not np.any(a > 0) for a in groups):
+        raise ValueError("cannot fit a model from a chromosome with an all-zero partition")
+    bs = list(breakpoints(groups))
+    A = data.full.matrix(bs)
+    y = data.full.y
+    if regularisation > 0 and data.regulariser.active:
+        w = augmented_weight(A, regularisation)
+        A = np.asfortranarray(np.vstack([A, w * data.L]))
+        y = np.concatenate([y, np.zeros(data.L.shape[0])])
+    sol = solve_linear(A, y, overwrite_a=True)
+    reg = data.full.regression
+    prov = {
+        "genes": genes.tolist(),
+        "regularisation": {"penalty": data.regulariser.penalty, "lambda": float(regularisation)},
+        "holdout": data.split.to_dict() if data.split is not None else None,
+        "n_samples": reg.n_samples,
+        "data_source": data.full.source,
+    }
+    prov.update(provenance or {})
+    return FuzzyInertiaModel(reg.entries, reg.memberships, reg.ranges, bs, sol.c, prov)

@@ -1,0 +1,222 @@
+"""Regularised linear step of the identification: generalised Tikhonov with a data-chosen strength.
+
+The consequents ``c`` of the fuzzy model are found from ``tau = A(b) c``. On realistic data
+(unequal inertias, an exciting but finite flight) ``A`` is ill-conditioned: rules whose
+memberships barely meet the data, and rules in holes of the (phi, theta) coverage, are fixed by
+the torques only weakly or not at all, and the minimum-norm solution sets them to whatever fits
+the training noise and rounding. Such a model fits the training torques and predicts nothing
+(issue 9). The regularised step solves instead::
+
+    min_c  ||A c - y||^2 / M  +  lambda * s * ||L c||^2,        s = trace(A^T A) / (M P),
+
+with ``M`` rows and ``P`` columns (``s`` makes ``lambda`` dimensionless and independent of the
+number of samples), as the ordinary least-squares problem of the augmented system::
+
+    [ A                  ]       [ y ]
+    [ sqrt(M s lambda) L ]  c =  [ 0 ],
+
+so the variable-projection refinement stays analytic: ``L`` does not depend on the breakpoints,
+the augmented matrix's derivative is ``[dA/db; 0]``, and the Golub-Pereyra / Kaufman formulas
+apply to the augmented system unchanged.
+
+Penalties (``L``):
+
+- ``"smooth"`` (default): differences between the local linear models of neighbouring rules
+  on the rule lattice, measured by their mean square over the unit input box:
+  ``integral over [0,1]^d of (dc_0 + dc^T x)^2 dx``. Its null space is one global linear
+  model per entry (and the constants D11, D12), so a rule the data cannot determine takes the
+  trend of its neighbours instead of zero: D stays close to the truth in holes of the coverage
+  and positive definite (a plain ridge pulls such rules to 0, far from e.g. D33 ~ 0.9).
+- ``"ridge"``: ``L = I`` (classic ridge towards zero consequents).
+- ``"none"``: no penalty (the paper's minimum-norm least squares).
+
+``lambda`` is chosen from a log-spaced grid by the error on a selection part of the training
+data (hold-out) when one is given, and by generalised cross-validation (GCV) otherwise. Both use
+the normal equations with a Cholesky factorisation per grid value (``P^3 / 3`` flops each,
+negligible next to forming ``A^T A``); the solution at the chosen value is then computed from the
+QR factorisation of the augmented system, which is stable.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+__all__ = [
+    "PENALTIES",
+    "DEFAULT_LAMBDAS",
+    "penalty_matrix",
+    "Regulariser",
+]
+
+#: Penalty kinds (see the module docstring).
+PENALTIES = ("smooth", "ridge", "none")
+#: The grid of dimensionless strengths searched by default.
+DEFAULT_LAMBDAS = tuple(10.0**k for k in range(-8, -1))
+
+
+def _box_moments(d: int) -> np.ndarray:
+    """``integral over [0,1]^d of X X^T dx`` for ``X = (1, x_1, ..., x_d)``, ``(d+1, d+1)``."""
+    M = np.full((d + 1, d + 1), 0.25)
+    M[0, :] = M[:, 0] = 0.5
+    M[0, 0] = 1.0
+    M[np.arange(1, d + 1), np.arange(1, d + 1)] = 1.0 / 3.0
+    return M
+
+
+def _lattice_differences(memberships: int, d: int) -> np.ndarray:
+    """Difference operator between neighbouring rules on the ``K^d`` rule lattice.
+
+    Returns ``(n_pairs, K^d)``: one row ``e_{l'} - e_l`` per pair of rules that differ by one
+    step along one input (row-major rule order, as :func:`problems.quadrotor.fuzzy.tsk_regressors`).
+    """
+    K = memberships
+    shape = (K,) * d
+    rows = []
+    for idx in itertools.product(range(K), repeat=d):
+        here = np.ravel_multi_index(idx, shape)
+        for axis in range(d):
+            if idx[axis] + 1 < K:
+                nxt = list(idx)
+                nxt[axis] += 1
+                row = np.zeros(K**d)
+                row[here] = -1.0
+                row[np.ravel_multi_index(tuple(nxt), shape)] = 1.0
+                rows.append(row)
+    return np.array(rows).reshape(-1, K**d)
+
+
+def penalty_matrix(kind: str, entries: Sequence, memberships: int) -> np.ndarray:
+    """The penalty ``L`` for a model structure, ``(n_rows, n_linear)``.
+
+    Args:
+        kind: one of :data:`PENALTIES`.
+        entries: the model's entries (:class:`problems.quadrotor.regression.Entry`), in column
+            order.
+        memberships: K, memberships per input.
+
+    Returns:
+        ``L``; ``(0, n_linear)`` for ``"none"``.
+    """
+    if kind not in PENALTIES:
+        raise ValueError(f"penalty must be one of {', '.join(PENALTIES)}; got {kind!r}")
+    sizes = [e.n_linear(memberships) for e in entries]
+    P = sum(sizes)
+    if kind == "none":
+        return np.zeros((0, P))
+    if kind == "ridge":
+        return np.eye(P)
+    blocks = []
+    for e, n in zip(entries, sizes, strict=True):
+        d = len(e.inputs)
+        if d == 0:
+            blocks.append(np.zeros((0, n)))
+            continue
+        # rows: for each neighbour pair, chol(M)^T (c_l' - c_l), so that the squared norm is the
+        # mean square over the unit box of the difference of the two local linear models
+        C = np.linalg.cholesky(_box_moments(d)).T  # upper, C^T C = M
+        blocks.append(np.kron(_lattice_differences(memberships, d), C))
+    return scipy.linalg.block_diag(*blocks)
+
+
+@dataclass(frozen=True)
+class Regulariser:
+    """A penalty kind with the grid its strength is chosen from.
+
+    Attributes:
+        penalty: one of :data:`PENALTIES`.
+        lambdas: dimensionless strengths to choose from (a single value fixes it).
+    """
+
+    penalty: str = "smooth"
+    lambdas: tuple[float, ...] = DEFAULT_LAMBDAS
+
+    def __post_init__(self) -> None:
+        if self.penalty not in PENALTIES:
+            raise ValueError(f"penalty must be one of {', '.join(PENALTIES)}; got {self.penalty!r}")
+        lams = tuple(float(v) for v in np.atleast_1d(np.asarray(self.lambdas, dtype=float)))
+        if not lams or not all(np.isfinite(v) and v > 0 for v in lams):
+            raise ValueError(
+                f"lambdas must be a non-empty sequence of positive numbers; got {self.lambdas!r}"
+            )
+        object.__setattr__(self, "lambdas", lams)
+
+    @property
+    def active(self) -> bool:
+        return self.penalty != "none"
+
+    def matrix(self, entries: Sequence, memberships: int) -> np.ndarray:
+        """``L`` for this structure (see :func:`penalty_matrix`)."""
+        return penalty_matrix(self.penalty, entries, memberships)
+
+
+def column_scale(A: np.ndarray) -> float:
+    """``s = trace(A^T A) / (M P)``: the mean squared entry of ``A``."""
+    return float(np.einsum("ij,ij->", A, A) / A.size)
+
+
+def augmented_weight(A: np.ndarray, lam: float) -> float:
+    """The factor ``sqrt(M s lambda)`` of ``L`` in the augmented system."""
+    return float(np.sqrt(A.shape[0] * column_scale(A) * lam))
+
+
+def _solve_normal(N: np.ndarray, rhs: np.ndarray, S: np.ndarray, w2: float) -> np.ndarray | None:
+    try:
+        cf = scipy.linalg.cho_factor(N + w2 * S, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    return scipy.linalg.cho_solve(cf, rhs, check_finite=False)
+
+
+def choose_lambda(
+    A: np.ndarray,
+    y: np.ndarray,
+    L: np.ndarray,
+    lambdas: Sequence[float],
+    A_sel: np.ndarray | None = None,
+    y_sel: np.ndarray | None = None,
+) -> tuple[float, np.ndarray]:
+    """Choose the strength from ``lambdas``: by the selection-part error, or by GCV.
+
+    Args:
+        A, y: the fit part, ``(M, P)`` and ``(M,)``.
+        L: ``(R, P)`` penalty.
+        lambdas: candidate dimensionless strengths.
+        A_sel, y_sel: the selection part; if None, generalised cross-validation on the fit part
+            (``M ||r||^2 / (M - trace H)^2``) is used.
+
+    Returns:
+        ``(lambda, scores)``: the chosen strength and the criterion at every candidate (``inf``
+        where the normal matrix was not positive definite).
+    """
+    N = A.T @ A
+    rhs = A.T @ y
+    S = L.T @ L
+    M = A.shape[0]
+    base = M * column_scale(A)
+    scores = np.full(len(lambdas), np.inf)
+    for i, lam in enumerate(lambdas):
+        w2 = base * lam
+        if A_sel is not None:
+            c = _solve_normal(N, rhs, S, w2)
+            if c is None:
+                continue
+            r = A_sel @ c - y_sel
+            scores[i] = float(r @ r)
+        else:
+            try:
+                cf = scipy.linalg.cho_factor(N + w2 * S, check_finite=False)
+            except np.linalg.LinAlgError:
+                continue
+            c = scipy.linalg.cho_solve(cf, rhs, check_finite=False)
+            H = scipy.linalg.cho_solve(cf, N, check_finite=False)
+            r = A @ c - y
+            dof = M - float(np.trace(H))
+            scores[i] = float(M * (r @ r) / dof**2) if dof > 0 else np.inf
+    if not np.any(np.isfinite(scores)):
+        return float(lambdas[-1]), scores
+    return float(lambdas[int(np.argmin(scores))]), scores
