@@ -1,0 +1,398 @@
+"""Identification cases with separate training and test data (issue 9, item 4).
+
+A case is a simulated flight (trajectory, physical parameters, sample spacing) with a training
+window and a test window. The test data are either a later window of the same flight or, for
+the paper's flat trajectory (a single 3 s curve), a different flight of the same manoeuvre.
+Noise, when a case has it, is added to the *training* torques only: the test torques are exact,
+so a test error measures the model and not the noise. Test windows are chosen to lie inside the
+training window's (phi, theta) range (a model is not asked to extrapolate); where a few test
+samples fall slightly outside, the case's description says by how much
+(:func:`range_coverage` measures it).
+
+The registry :data:`CASES` spans three inertia sets (the paper's equal 0.6 kg m^2; the unequal
+0.5 / 0.7 / 0.9 of issue 9; a small axisymmetric airframe, 0.0082 / 0.0082 / 0.0149 kg m^2,
+whose torques are about 70 times smaller, so nothing may depend on absolute torque levels),
+three excitation kinds (the paper's flat trajectory, the default sum-of-sines attitude
+excitation with |phi|, |theta| <= 0.5 rad, and a wider sum of sines reaching 0.75 rad)
+and noise-free and noisy (1 % of the torque RMS) training torques. Each training set has 301 or 401
+samples, so that one chromosome evaluation with refinement stays well under 0.1 s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.spatial import cKDTree
+
+from problems.quadrotor.data import TORQUE_COLUMNS, simulate_dataset
+from problems.quadrotor.model import QuadrotorParams
+from problems.quadrotor.trajectory import TRAJECTORIES
+
+__all__ = [
+    "Flight",
+    "IdentificationCase",
+    "RangeCoverage",
+    "range_coverage",
+    "CASES",
+    "get_case",
+]
+
+
+def _positive(name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"{name} must be a positive finite number; got {value!r}")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number; got {value!r}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class Flight:
+    """One simulated flight: a registered trajectory, its duration and its options.
+
+    Args:
+        trajectory: a name in :data:`problems.quadrotor.trajectory.TRAJECTORIES`.
+        duration: T [s], samples at ``t = 0, dt, ..., T``.
+        options: keyword arguments of the trajectory factory (e.g. ``amplitudes``).
+    """
+
+    trajectory: str
+    duration: float
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.trajectory not in TRAJECTORIES:
+            raise ValueError(
+                f"Flight.trajectory must be one of {sorted(TRAJECTORIES)}; got {self.trajectory!r}"
+            )
+        object.__setattr__(self, "duration", _positive("Flight.duration", self.duration))
+        object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+
+    def simulate(
+        self,
+        dt: float,
+        params: QuadrotorParams,
+        noise: float = 0.0,
+        seed: int | None = None,
+    ) -> pd.DataFrame:
+        """The flight's data set (see :func:`problems.quadrotor.data.simulate_dataset`)."""
+        return simulate_dataset(
+            self.trajectory,
+            dt=dt,
+            duration=self.duration,
+            params=params,
+            noise=noise,
+            seed=seed,
+            **dict(self.options),
+        )
+
+
+def _window(name: str, value: object, duration: float) -> tuple[float, float]:
+    try:
+        t0, t1 = (float(v) for v in value)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (t0, t1) of times in s; got {value!r}") from None
+    if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1 <= duration):
+        raise ValueError(
+            f"{name} must satisfy 0 <= t0 < t1 <= {duration} (the flight's duration); got {value!r}"
+        )
+    return t0, t1
+
+
+def _rows(df: pd.DataFrame, window: tuple[float, float], dt: float) -> pd.DataFrame:
+    """Rows with ``t0 <= t <= t1`` (to a rounding tolerance), re-indexed from 0."""
+    t = df["t"].to_numpy()
+    tol = 1e-9 * dt
+    keep = (t >= window[0] - tol) & (t <= window[1] + tol)
+    out = df.loc[keep].reset_index(drop=True)
+    out.attrs = dict(df.attrs)
+    return out
+
+
+@dataclass(frozen=True)
+class IdentificationCase:
+    """A simulated identification problem with separate training and test data.
+
+    Args:
+        name: registry name, e.g. ``"unequal-sines-noisy"``.
+        description: what the case tests, and any extrapolation of its test data.
+        params: the true physical parameters.
+        flight: the flight the training window is cut from.
+        dt: sample spacing [s].
+        train_window: ``(t0, t1)`` [s] of ``flight``, inclusive.
+        test_window: ``(t0, t1)`` [s], inclusive, of ``test_flight`` (or of ``flight`` when
+            ``test_flight`` is None, and then disjoint from ``train_window``).
+        test_flight: a different flight for the test data; None = the same flight.
+        noise: standard deviation of the Gaussian noise added to the training torques, as a
+            fraction of the RMS of the noise-free training torques (all three components).
+        seed: seed of that noise.
+    """
+
+    name: str
+    description: str
+    params: QuadrotorParams
+    flight: Flight
+    dt: float
+    train_window: tuple[float, float]
+    test_window: tuple[float, float]
+    test_flight: Flight | None = None
+    noise: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(
+                f"IdentificationCase.name must be a non-empty string; got {self.name!r}"
+            )
+        if not isinstance(self.params, QuadrotorParams):
+            raise ValueError(
+                f"IdentificationCase.params must be a QuadrotorParams; got "
+                f"{type(self.params).__name__}"
+            )
+        for attr in ("flight", "test_flight"):
+            value = getattr(self, attr)
+            if not (isinstance(value, Flight) or (attr == "test_flight" and value is None)):
+                raise ValueError(
+                    f"IdentificationCase.{attr} must be a Flight; got {type(value).__name__}"
+                )
+        object.__setattr__(self, "dt", _positive("IdentificationCase.dt", self.dt))
+        train = _window("IdentificationCase.train_window", self.train_window, self.flight.duration)
+        test_duration = (self.test_flight or self.flight).duration
+        test = _window("IdentificationCase.test_window", self.test_window, test_duration)
+        if self.test_flight is None and not (train[1] < test[0] or test[1] < train[0]):
+            raise ValueError(
+                f"IdentificationCase.test_window {test} overlaps train_window {train} of the "
+                "same flight; the windows must be disjoint"
+            )
+        object.__setattr__(self, "train_window", train)
+        object.__setattr__(self, "test_window", test)
+        if isinstance(self.noise, bool) or not isinstance(
+            self.noise, int | float | np.integer | np.floating
+        ):
+            raise ValueError(
+                f"IdentificationCase.noise must be a non-negative fraction; got {self.noise!r}"
+            )
+        if not (math.isfinite(self.noise) and self.noise >= 0):
+            raise ValueError(
+                f"IdentificationCase.noise must be a non-negative fraction; got {self.noise!r}"
+            )
+        object.__setattr__(self, "noise", float(self.noise))
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(
+                f"IdentificationCase.seed must be a non-negative int; got {self.seed!r}"
+            )
+
+    def datasets(self) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """Simulate the case: ``(train_df, test_df)``.
+
+        The training torques carry the case's noise (std ``noise`` times the RMS of the exact
+        training torques, drawn from ``seed``); the test torques are exact. Each table keeps
+        ``attrs["simulation"]`` from :func:`~problems.quadrotor.data.simulate_dataset` and gets
+        ``attrs["case"]`` (name, part, window, noise std).
+        """
+        exact = self.flight.simulate(self.dt, self.params)
+        train = _rows(exact, self.train_window, self.dt)
+        noise_std = 0.0
+        if self.noise > 0:
+            rms = float(np.sqrt(np.mean(train[list(TORQUE_COLUMNS)].to_numpy() ** 2)))
+            noise_std = self.noise * rms
+            noisy = self.flight.simulate(self.dt, self.params, noise=noise_std, seed=self.seed)
+            train = _rows(noisy, self.train_window, self.dt)
+        if self.test_flight is None:
+            test = _rows(exact, self.test_window, self.dt)
+        else:
+            test = _rows(self.test_flight.simulate(self.dt, self.params), self.test_window, self.dt)
+        for part, df, window, std in (
+            ("train", train, self.train_window, noise_std),
+            ("test", test, self.test_window, 0.0),
+        ):
+            df.attrs["case"] = {
+                "name": self.name,
+                "part": part,
+                "window": list(window),
+                "torque_noise_std": std,
+            }
+        return train, test
+
+
+@dataclass(frozen=True)
+class RangeCoverage:
+    """How well the training data cover the test data in the (phi, theta) plane.
+
+    Attributes:
+        fraction_outside: fraction of test samples with phi or theta outside the training range.
+        max_excess: largest distance outside the range, as a fraction of that coordinate's
+            training range (0 when every test sample is inside).
+        max_distance: largest distance from a test sample to its nearest training sample, in
+            coordinates normalised by the training range (0 when every test point is a training
+            point): how far off the training support the test data go.
+    """
+
+    fraction_outside: float
+    max_excess: float
+    max_distance: float
+
+
+def range_coverage(train: pd.DataFrame, test: pd.DataFrame) -> RangeCoverage:
+    """Measure how far ``test`` leaves the (phi, theta) range and support of ``train``."""
+    angles = ["phi", "theta"]
+    x_train, x_test = train[angles].to_numpy(), test[angles].to_numpy()
+    lo, hi = x_train.min(axis=0), x_train.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    excess = np.maximum(np.maximum(lo - x_test, x_test - hi), 0.0) / span
+    distance, _ = cKDTree((x_train - lo) / span).query((x_test - lo) / span, k=1)
+    return RangeCoverage(
+        fraction_outside=float(np.mean(np.any(excess > 0, axis=1))),
+        max_excess=float(excess.max(initial=0.0)),
+        max_distance=float(distance.max(initial=0.0)),
+    )
+
+
+# --------------------------------------------------------------------------------------------
+# the registry
+# --------------------------------------------------------------------------------------------
+
+PAPER_PARAMS = QuadrotorParams()
+UNEQUAL_PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+SMALL_PARAMS = QuadrotorParams(mass=1.0, Ix=0.0082, Iy=0.0082, Iz=0.0149)
+
+#: The default sum-of-sines attitude excitation (|phi|, |theta| <= 0.5 rad), 27 s. Its
+#: frequencies are odd multiples of 0.01 Hz, so it is symmetric in time about t = 25 s (the
+#: angles at 25 + s equal those at 25 - s, the rates are reversed and the torques identical):
+#: a test window must not mirror the training window, which (17, 27) against (0, 16) does not.
+SINES = Flight("excitation", 27.0)
+#: A wider sum of sines (|phi|, |theta| <= 0.75 rad, cos(theta) down to 0.73), 27 s, on
+#: frequencies off the 0.01 Hz grid (no time symmetry).
+WIDE_SINES = Flight(
+    "excitation",
+    27.0,
+    {
+        "amplitudes": ((0.5, 0.25), (0.5, 0.25), (1.5, 0.5)),
+        "frequencies": ((0.331, 0.787), (0.443, 1.009), (0.127, 0.452)),
+    },
+)
+SINES_DT = 0.04
+TRAIN_WINDOW = (0.0, 16.0)  # 401 samples at dt = 0.04
+TEST_WINDOW = (17.0, 27.0)  # 251 samples, 1 s after the training window
+
+_SINES_COVERAGE = (
+    "Test samples lie within 0.09 (normalised) of a training sample; 0.4 % of them are "
+    "outside the training range, by at most 0.1 % of it."
+)
+_WIDE_COVERAGE = (
+    "Test samples lie within 0.08 (normalised) of a training sample; 1.6 % of them are outside "
+    "the training range, by at most 0.9 % of it (slight extrapolation)."
+)
+
+_CASES = (
+    IdentificationCase(
+        name="paper-flat",
+        description=(
+            "The paper's protocol: equal inertias, the paper's flat trajectory (3 s, dt = 0.01, "
+            "301 samples). Test: the same manoeuvre flown 10 % slower (3.3 s, 331 samples), a "
+            "different flight whose (phi, theta) curve lies inside the training range, within "
+            "0.08 (normalised) of the training curve."
+        ),
+        params=PAPER_PARAMS,
+        flight=Flight("paper", 3.0),
+        dt=0.01,
+        train_window=(0.0, 3.0),
+        test_flight=Flight("paper", 3.3),
+        test_window=(0.0, 3.3),
+    ),
+    IdentificationCase(
+        name="paper-sines",
+        description=(
+            "Equal inertias (only D13 varies) under the default sum-of-sines excitation; train "
+            "on 0-16 s, test on 17-27 s. " + _SINES_COVERAGE
+        ),
+        params=PAPER_PARAMS,
+        flight=SINES,
+        dt=SINES_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+    ),
+    IdentificationCase(
+        name="unequal-sines",
+        description=(
+            "Issue 9's symptom: Ix, Iy, Iz = 0.5, 0.7, 0.9, default sum-of-sines excitation, "
+            "train on an early window (0-16 s), test on a later one (17-27 s). " + _SINES_COVERAGE
+        ),
+        params=UNEQUAL_PARAMS,
+        flight=SINES,
+        dt=SINES_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+    ),
+    IdentificationCase(
+        name="unequal-sines-noisy",
+        description=(
+            "unequal-sines with Gaussian noise of 1 % of the torque RMS on the training "
+            "torques. " + _SINES_COVERAGE
+        ),
+        params=UNEQUAL_PARAMS,
+        flight=SINES,
+        dt=SINES_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+        noise=0.01,
+        seed=9,
+    ),
+    IdentificationCase(
+        name="unequal-wide",
+        description=(
+            "Ix, Iy, Iz = 0.5, 0.7, 0.9 under the wider sum of sines (|phi|, |theta| up to "
+            "0.75 rad); train 0-16 s, test 17-27 s. " + _WIDE_COVERAGE
+        ),
+        params=UNEQUAL_PARAMS,
+        flight=WIDE_SINES,
+        dt=SINES_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+    ),
+    IdentificationCase(
+        name="small-sines-noisy",
+        description=(
+            "A small axisymmetric airframe (Ix = Iy = 0.0082, Iz = 0.0149 kg m^2; torques about "
+            "70 times smaller than the paper's), default sum of sines, 1 % torque noise. "
+            + _SINES_COVERAGE
+        ),
+        params=SMALL_PARAMS,
+        flight=SINES,
+        dt=SINES_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+        noise=0.01,
+        seed=10,
+    ),
+    IdentificationCase(
+        name="small-wide",
+        description="The small airframe under the wider sum of sines, noise-free. "
+        + _WIDE_COVERAGE,
+        params=SMALL_PARAMS,
+        flight=WIDE_SINES,
+        dt=SINES_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+    ),
+)
+
+#: The identification cases by name, in a fixed order.
+CASES: dict[str, IdentificationCase] = {case.name: case for case in _CASES}
+
+
+def get_case(name: str) -> IdentificationCase:
+    """The registered case ``name``.
+
+    Raises:
+        ValueError: unknown name (the message lists the valid ones).
+    """
+    if name not in CASES:
+        raise ValueError(f"unknown identification case {name!r}; valid: {', '.join(CASES)}")
+    return CASES[name]
