@@ -1,0 +1,199 @@
+"""Do identified models generalise? Test-window errors of each method on every case (issue 9).
+
+For every identification case of :mod:`problems.quadrotor.cases` (or ``--cases``), every
+registered method (:data:`METHODS`) fits a model on the case's training data; the model is then
+judged on independent truth (:mod:`problems.quadrotor.assessment`):
+
+* the relative RMS torque error on the training data and on the (noise-free) test data;
+* the worst entry's largest |D_ij(q) - J_ij(q)| over the training data's (phi, theta) support,
+  as a percentage of max |J| (the scale of the matrix);
+* the smallest eigenvalue of D(q) on that support (``NOT PD`` when it is <= 0), beside the
+  truth's;
+* the wall time of the fit;
+
+and the ratio of each method's test error to that of ``uniform+LS`` (and to ``paper``'s). With
+several ``--seeds`` the table shows the median over seeds; ``--csv`` writes one row per (case,
+method, seed).
+
+A method is one function ``(train_df, case, generations, seed) -> FuzzyInertiaModel`` in
+:data:`METHODS`; every registered method gets a column group and ratio columns.
+
+Run: ``python -m benchmarks.bench_generalisation [--cases unequal-sines paper-flat]
+[--generations 10] [--seeds 0 1] [--csv results/generalisation.csv]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from threadpoolctl import threadpool_limits
+
+import evo
+from evo.atomic import atomic_write
+from evo.config import Termination, preset
+from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
+from problems.quadrotor.cases import CASES, IdentificationCase, get_case
+from problems.quadrotor.identify import FuzzyInertiaModel, TrainingData, fit_model, uniform_genes
+from problems.quadrotor.problem import QuadrotorProblem
+
+Method = Callable[[pd.DataFrame, IdentificationCase, int, int], FuzzyInertiaModel]
+
+
+def uniform_least_squares(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Uniform partitions, plain least squares (minimum norm), no GA and no refinement."""
+    data = TrainingData.from_dataset(train, source=case.name)
+    genes = uniform_genes(data.n_partitions, data.memberships)
+    return fit_model(genes, data, refine=False)
+
+
+def paper_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Nemes (2016): GA with refinement on the whole training set, lowest training MSE."""
+    problem = QuadrotorProblem.from_dataset(train, source=case.name)
+    result = evo.run(problem, preset("nemes2016"), Termination(generations=generations), seed=seed)
+    mse = np.asarray(result.front_objectives)[:, list(problem.objective_names).index("mse")]
+    best = int(np.nanargmin(mse))
+    return fit_model(np.asarray(result.front_genes)[best], problem.data, refine=False)
+
+
+#: The compared methods, in table order; ``uniform+LS`` and ``paper`` are the baselines of the
+#: ratio columns.
+METHODS: dict[str, Method] = {
+    "uniform+LS": uniform_least_squares,
+    "paper": paper_method,
+}
+BASELINES = ("uniform+LS", "paper")
+
+
+def assess(
+    case: IdentificationCase, methods: dict[str, Method], generations: int, seeds: list[int]
+) -> list[dict]:
+    """One row per (method, seed) with the case's test and inertia errors and the wall time."""
+    train, test = case.datasets()
+    grid = inertia_grid(train)
+    rows = []
+    for name, method in methods.items():
+        for seed in seeds:
+            start = time.perf_counter()
+            model = method(train, case, generations, seed)
+            wall = time.perf_counter() - start
+            inertia = inertia_errors(model, case.params, grid)
+            test_errors = torque_errors(model, test)
+            rows.append(
+                {
+                    "case": case.name,
+                    "method": name,
+                    "seed": seed,
+                    "n_train": len(train),
+                    "n_test": len(test),
+                    "train_relative_rms": torque_errors(model, train).relative_rms,
+                    "test_relative_rms": test_errors.relative_rms,
+                    "test_mse": test_errors.mse,
+                    "test_max_abs": test_errors.max_abs,
+                    "worst_entry": inertia.worst_entry,
+                    "worst_scaled": inertia.worst_scaled,
+                    "min_eigenvalue": inertia.min_eigenvalue,
+                    "truth_min_eigenvalue": inertia.truth_min_eigenvalue,
+                    "positive_definite": inertia.positive_definite,
+                    "grid_points": inertia.n_points,
+                    "wall_seconds": wall,
+                }
+            )
+    return rows
+
+
+def ratio_pairs(methods: list[str]) -> list[tuple[str, str]]:
+    """(method, baseline) pairs of the ratio columns: every method against each baseline that
+    precedes it (``paper / uniform+LS``; a new method against both baselines)."""
+    pairs = []
+    for b in BASELINES:
+        if b not in methods:
+            continue
+        earlier = BASELINES[: BASELINES.index(b) + 1]
+        pairs += [(m, b) for m in methods if m not in earlier]
+    return pairs
+
+
+def _percent(x: float) -> str:
+    return f"{100 * x:.3g}"
+
+
+def markdown_table(rows: pd.DataFrame, methods: list[str]) -> str:
+    """Median over seeds, one line per case, one column group per method, then the ratios."""
+    numeric = [
+        "train_relative_rms",
+        "test_relative_rms",
+        "worst_scaled",
+        "min_eigenvalue",
+        "wall_seconds",
+    ]
+    med = rows.groupby(["case", "method"], sort=False)[numeric].median()
+    header = ["case", "N train/test", "min eig J"]
+    for m in methods:
+        header += [f"{m} train %", f"{m} test %", f"{m} D err %", f"{m} min eig", f"{m} s"]
+    ratios = ratio_pairs(methods)
+    header += [f"{m} / {b}" for m, b in ratios]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for case, group in rows.groupby("case", sort=False):
+        first = group.iloc[0]
+        cells = [case, f"{first.n_train}/{first.n_test}", f"{first.truth_min_eigenvalue:.3g}"]
+        for m in methods:
+            r = med.loc[(case, m)]
+            worst = group[group.method == m].worst_entry.mode().iloc[0]
+            eig = f"{r.min_eigenvalue:.3g}" + ("" if r.min_eigenvalue > 0 else " NOT PD")
+            cells += [
+                _percent(r.train_relative_rms),
+                _percent(r.test_relative_rms),
+                f"{_percent(r.worst_scaled)} ({worst})",
+                eig,
+                f"{r.wall_seconds:.1f}",
+            ]
+        for m, b in ratios:
+            cells.append(
+                f"{med.loc[(case, m)].test_relative_rms / med.loc[(case, b)].test_relative_rms:.3g}"
+            )
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--cases", nargs="+", default=list(CASES), help="case names (default: all)")
+    ap.add_argument("--generations", type=int, default=10, help="GA generations per run")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="GA seeds")
+    ap.add_argument("--csv", type=Path, default=None, help="write every row to this CSV file")
+    args = ap.parse_args(argv)
+    try:
+        cases = [get_case(name) for name in args.cases]
+    except ValueError as exc:
+        ap.error(f"--cases: {exc}")
+    if args.generations < 0:
+        ap.error(f"--generations must be >= 0; got {args.generations}")
+    rows: list[dict] = []
+    with threadpool_limits(1):
+        for case in cases:
+            start = time.perf_counter()
+            rows += assess(case, METHODS, args.generations, args.seeds)
+            print(f"{case.name}: {time.perf_counter() - start:.1f} s", flush=True)
+    table = pd.DataFrame(rows)
+    print(
+        f"\n{args.generations} generations, seeds {args.seeds}, 1 BLAS thread; errors in % "
+        "(relative RMS torque error; D err = worst entry's max |D - J| / max |J| on the training "
+        "data's (phi, theta) support); ratios are test errors\n"
+    )
+    print(markdown_table(table, list(METHODS)))
+    if args.csv is not None:
+        atomic_write(args.csv, lambda fh: table.to_csv(fh, index=False))
+        print(f"\nrows written to {args.csv}")
+
+
+if __name__ == "__main__":
+    main()
