@@ -154,7 +154,7 @@ def test_known_constant_perturbations_give_known_max_errors(sines):
     J = closed_form_inertia(grid.q, UNEQUAL)
     scale = np.abs(J).max()
     assert errors.scale == pytest.approx(scale, rel=1e-12)
-    for name, (r, s) in ENTRY_INDICES.items():
+    for name in ENTRY_INDICES:
         assert errors.max_abs[name] == pytest.approx(abs(delta[name]), abs=1e-12)
         assert errors.scaled[name] == pytest.approx(abs(delta[name]) / scale, abs=1e-12)
     assert errors.relative["D12"] is None  # identically zero in the truth

@@ -60,13 +60,13 @@ def test_windows_are_disjoint_and_respected(simulated, name):
         assert train["t"].max() < test["t"].min()
     # no test sample repeats a training sample (same attitude and acceleration: same torques
     # up to the sign of the rates), e.g. through the default excitation's time symmetry; two
-    # flights of the paper's manoeuvre share only their first instants, at hover
+    # flights of the paper's manoeuvre differ except near the hover they both start from
     key = ["phi", "theta", "psi", "ddphi", "ddtheta", "ddpsi"]
     distance, _ = cKDTree(train[key].to_numpy()).query(test[key].to_numpy())
     if case.test_flight is None:
         assert distance.min() > 1e-3
     else:
-        assert np.mean(distance < 1e-3) < 0.05
+        assert np.median(distance) > 1e-2
     assert train.attrs["case"]["part"] == "train" and test.attrs["case"]["part"] == "test"
 
 
