@@ -32,7 +32,7 @@ from scipy.spatial import cKDTree
 
 from problems.quadrotor.data import TORQUE_COLUMNS, simulate_dataset
 from problems.quadrotor.model import QuadrotorParams
-from problems.quadrotor.trajectory import TRAJECTORIES
+from problems.quadrotor.trajectory import make_trajectory, sample_times
 
 __all__ = [
     "Flight",
@@ -42,14 +42,6 @@ __all__ = [
     "CASES",
     "get_case",
 ]
-
-
-def _positive(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a positive finite number; got {value!r}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number; got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -67,12 +59,12 @@ class Flight:
     options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.trajectory not in TRAJECTORIES:
-            raise ValueError(
-                f"Flight.trajectory must be one of {sorted(TRAJECTORIES)}; got {self.trajectory!r}"
-            )
-        object.__setattr__(self, "duration", _positive("Flight.duration", self.duration))
         object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+        try:  # the trajectory's own validation: name, options, duration
+            make_trajectory(self.trajectory, self.duration, **self.options)
+        except ValueError as exc:
+            raise ValueError(f"Flight: {exc}") from None
+        object.__setattr__(self, "duration", float(self.duration))
 
     def simulate(
         self,
@@ -161,7 +153,11 @@ class IdentificationCase:
                 raise ValueError(
                     f"IdentificationCase.{attr} must be a Flight; got {type(value).__name__}"
                 )
-        object.__setattr__(self, "dt", _positive("IdentificationCase.dt", self.dt))
+        try:
+            sample_times(self.flight.duration, self.dt)
+        except ValueError as exc:
+            raise ValueError(f"IdentificationCase: {exc}") from None
+        object.__setattr__(self, "dt", float(self.dt))
         train = _window("IdentificationCase.train_window", self.train_window, self.flight.duration)
         test_duration = (self.test_flight or self.flight).duration
         test = _window("IdentificationCase.test_window", self.test_window, test_duration)
@@ -290,6 +286,30 @@ _WIDE_COVERAGE = (
     "the training range, by at most 0.9 % of it (slight extrapolation)."
 )
 
+
+def _sines_case(
+    name: str,
+    description: str,
+    params: QuadrotorParams,
+    flight: Flight,
+    noise: float = 0.0,
+    seed: int = 0,
+) -> IdentificationCase:
+    """A sum-of-sines case: dt = 0.04 s, train on 0-16 s, test on 17-27 s."""
+    coverage = _WIDE_COVERAGE if flight is WIDE_SINES else _SINES_COVERAGE
+    return IdentificationCase(
+        name=name,
+        description=f"{description} {coverage}",
+        params=params,
+        flight=flight,
+        dt=SINES_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+        noise=noise,
+        seed=seed,
+    )
+
+
 _CASES = (
     IdentificationCase(
         name="paper-flat",
@@ -306,80 +326,44 @@ _CASES = (
         test_flight=Flight("paper", 3.3),
         test_window=(0.0, 3.3),
     ),
-    IdentificationCase(
-        name="paper-sines",
-        description=(
-            "Equal inertias (only D13 varies) under the default sum-of-sines excitation; train "
-            "on 0-16 s, test on 17-27 s. " + _SINES_COVERAGE
-        ),
-        params=PAPER_PARAMS,
-        flight=SINES,
-        dt=SINES_DT,
-        train_window=TRAIN_WINDOW,
-        test_window=TEST_WINDOW,
+    _sines_case(
+        "paper-sines",
+        "Equal inertias (only D13 varies) under the default sum-of-sines excitation.",
+        PAPER_PARAMS,
+        SINES,
     ),
-    IdentificationCase(
-        name="unequal-sines",
-        description=(
-            "Issue 9's symptom: Ix, Iy, Iz = 0.5, 0.7, 0.9, default sum-of-sines excitation, "
-            "train on an early window (0-16 s), test on a later one (17-27 s). " + _SINES_COVERAGE
-        ),
-        params=UNEQUAL_PARAMS,
-        flight=SINES,
-        dt=SINES_DT,
-        train_window=TRAIN_WINDOW,
-        test_window=TEST_WINDOW,
+    _sines_case(
+        "unequal-sines",
+        "Issue 9's symptom: Ix, Iy, Iz = 0.5, 0.7, 0.9, default sum-of-sines excitation, "
+        "train on an early window, test on a later one.",
+        UNEQUAL_PARAMS,
+        SINES,
     ),
-    IdentificationCase(
-        name="unequal-sines-noisy",
-        description=(
-            "unequal-sines with Gaussian noise of 1 % of the torque RMS on the training "
-            "torques. " + _SINES_COVERAGE
-        ),
-        params=UNEQUAL_PARAMS,
-        flight=SINES,
-        dt=SINES_DT,
-        train_window=TRAIN_WINDOW,
-        test_window=TEST_WINDOW,
+    _sines_case(
+        "unequal-sines-noisy",
+        "unequal-sines with Gaussian noise of 1 % of the torque RMS on the training torques.",
+        UNEQUAL_PARAMS,
+        SINES,
         noise=0.01,
         seed=9,
     ),
-    IdentificationCase(
-        name="unequal-wide",
-        description=(
-            "Ix, Iy, Iz = 0.5, 0.7, 0.9 under the wider sum of sines (|phi|, |theta| up to "
-            "0.75 rad); train 0-16 s, test 17-27 s. " + _WIDE_COVERAGE
-        ),
-        params=UNEQUAL_PARAMS,
-        flight=WIDE_SINES,
-        dt=SINES_DT,
-        train_window=TRAIN_WINDOW,
-        test_window=TEST_WINDOW,
+    _sines_case(
+        "unequal-wide",
+        "Ix, Iy, Iz = 0.5, 0.7, 0.9 under the wider sum of sines (|phi|, |theta| up to 0.75 rad).",
+        UNEQUAL_PARAMS,
+        WIDE_SINES,
     ),
-    IdentificationCase(
-        name="small-sines-noisy",
-        description=(
-            "A small axisymmetric airframe (Ix = Iy = 0.0082, Iz = 0.0149 kg m^2; torques about "
-            "70 times smaller than the paper's), default sum of sines, 1 % torque noise. "
-            + _SINES_COVERAGE
-        ),
-        params=SMALL_PARAMS,
-        flight=SINES,
-        dt=SINES_DT,
-        train_window=TRAIN_WINDOW,
-        test_window=TEST_WINDOW,
+    _sines_case(
+        "small-sines-noisy",
+        "A small axisymmetric airframe (Ix = Iy = 0.0082, Iz = 0.0149 kg m^2; torques about 70 "
+        "times smaller than the paper's), default sum of sines, 1 % torque noise.",
+        SMALL_PARAMS,
+        SINES,
         noise=0.01,
         seed=10,
     ),
-    IdentificationCase(
-        name="small-wide",
-        description="The small airframe under the wider sum of sines, noise-free. "
-        + _WIDE_COVERAGE,
-        params=SMALL_PARAMS,
-        flight=WIDE_SINES,
-        dt=SINES_DT,
-        train_window=TRAIN_WINDOW,
-        test_window=TEST_WINDOW,
+    _sines_case(
+        "small-wide", "The small airframe under the wider sum of sines.", SMALL_PARAMS, WIDE_SINES
     ),
 )
 
