@@ -154,7 +154,7 @@ def markdown_table(rows: pd.DataFrame, methods: list[str]) -> str:
                 _percent(r.test_relative_rms),
                 f"{_percent(r.worst_scaled)} ({worst})",
                 eig,
-                f"{r.wall_seconds:.1f}",
+                f"{r.wall_seconds:.3g}",
             ]
         for m, b in ratios:
             cells.append(
