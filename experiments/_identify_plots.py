@@ -3,8 +3,12 @@
 * ``partitions.png``: the identified fuzzy partitions of every entry's inputs, over the
   coordinate's training range (the paper's Figs. 6-9);
 * ``torque_error.png``: the torque identification error of each coordinate over time (Fig. 10);
-* ``inertia_entries.png``: every inertia-matrix entry along the trajectory, identified and true;
-* ``convergence.png``: the best MSE of the population per generation (min over islands).
+* ``inertia_entries.png``: every inertia-matrix entry along the trajectory, identified (and true,
+  when the truth is known);
+* ``inertia_error.png`` (truth known): ``|D_ij - J_ij|`` over the (phi, theta) grid of the data's
+  support, as a percentage of ``max |J|``, with the training samples;
+* ``convergence.png``: the best value of the first objective per generation (min over islands):
+  the training MSE for the paper's method, the selection-part MSE for the generalising one.
 """
 
 from __future__ import annotations
@@ -20,8 +24,12 @@ __all__ = ["write_figures"]
 _NAMES = ("phi", "theta", "psi")
 
 
-def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
-    """Write the figures for ``model`` identified on ``data`` (a data-set DataFrame)."""
+def write_figures(model, data, history, out: Path, params=None, objective="mse") -> list[Path]:
+    """Write the figures for ``model`` identified on ``data`` (a data-set DataFrame).
+
+    ``params`` are the true physical parameters (None: unknown, no truth is drawn);
+    ``objective`` the GA objective whose convergence is drawn.
+    """
     from matplotlib.figure import Figure
 
     from problems.quadrotor.data import dataset_arrays
@@ -64,11 +72,12 @@ def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
 
     # inertia entries against the truth
     J = model.inertia_matrix(q)
-    J_true = inertia_matrix(q, params) if params is not None else inertia_matrix(q)
+    J_true = inertia_matrix(q, params) if params is not None else None
     fig = Figure(figsize=(10, 6))
     for k, (r, s) in enumerate([(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]):
         ax = fig.add_subplot(2, 3, k + 1)
-        ax.plot(t, J_true[:, r, s], "k-", label="true")
+        if J_true is not None:
+            ax.plot(t, J_true[:, r, s], "k-", label="true")
         ax.plot(t, J[:, r, s], "--", label="identified")
         ax.set_title(f"D{r + 1}{s + 1}")
         ax.set_xlabel("t (s)")
@@ -77,16 +86,47 @@ def write_figures(model, data, history, out: Path, params=None) -> list[Path]:
     fig.tight_layout()
     paths.append(atomic_write_figure(fig, out / "inertia_entries.png"))
 
+    if params is not None:
+        paths.append(_inertia_error_figure(model, data, params, q, out))
+
     # convergence
-    if history is not None and "best_mse" in history:
-        per_gen = history.groupby("generation")["best_mse"].min()
+    column = f"best_{objective}"
+    if history is not None and column in history:
+        per_gen = history.groupby("generation")[column].min()
         fig = Figure(figsize=(6, 4))
         ax = fig.add_subplot(1, 1, 1)
         ax.semilogy(per_gen.index, per_gen.to_numpy(), "-o", ms=3)
-        ax.axhline(5e-7, color="grey", ls=":", label="paper: MSE ~ 5e-7")
+        if objective == "mse":
+            ax.axhline(5e-7, color="grey", ls=":", label="paper: MSE ~ 5e-7")
+            ax.legend()
         ax.set_xlabel("generation")
-        ax.set_ylabel("best MSE of the population (Nm^2)")
-        ax.legend()
+        ax.set_ylabel(f"best {objective} of the population (Nm^2)")
         fig.tight_layout()
         paths.append(atomic_write_figure(fig, out / "convergence.png"))
     return paths
+
+
+def _inertia_error_figure(model, data, params, q, out: Path) -> Path:
+    """``|D - J| / max |J|`` per entry over the (phi, theta) grid of the data's support."""
+    from matplotlib.figure import Figure
+
+    from problems.quadrotor.assessment import ENTRY_INDICES, inertia_grid
+    from problems.quadrotor.model import inertia_matrix
+
+    grid = inertia_grid(data)
+    D = model.inertia_matrix(grid.q)
+    J = inertia_matrix(grid.q, params)
+    scale = float(np.max(np.abs(J)))
+    fig = Figure(figsize=(12, 7))
+    for k, (name, (r, s)) in enumerate(ENTRY_INDICES.items()):
+        ax = fig.add_subplot(2, 3, k + 1)
+        err = np.full(grid.on_support.shape, np.nan)
+        err[grid.on_support] = 100.0 * np.abs(D[:, r, s] - J[:, r, s]) / scale
+        mesh = ax.pcolormesh(grid.phi, grid.theta, err.T, shading="nearest", cmap="viridis")
+        ax.plot(q[:, 0], q[:, 1], ",", color="white", alpha=0.5)
+        fig.colorbar(mesh, ax=ax, label="% of max |J|")
+        ax.set_title(f"{name}: max {np.nanmax(err):.2f} %")
+        ax.set_xlabel("phi (rad)")
+        ax.set_ylabel("theta (rad)")
+    fig.tight_layout()
+    return atomic_write_figure(fig, out / "inertia_error.png")

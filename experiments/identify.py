@@ -1,9 +1,14 @@
 """``python -m experiments.identify``: one fuzzy-genetic identification run (Nemes 2016).
 
-Defaults reproduce the paper: its simulated data (paper trajectory and parameters, dt = 0.01 s),
-the ``nemes2016`` GA preset (5 islands of 25, quantity-dominance ranking, ...), variable-projection
-refinement with Lamarckian write-back, 50 generations. A user's data set (``--data``), a held-out
-validation set (``--validate``), another ranker, a TOML configuration and any backend can be given.
+Defaults: the paper's simulated data (paper trajectory and parameters, dt = 0.01 s), the
+``nemes2016`` GA preset (5 islands of 25, quantity-dominance ranking, ...), variable-projection
+refinement with Lamarckian write-back, 50 generations, and the *generalising* method: chromosomes
+are scored by the error on a hold-out selection part of the training data of a
+smoothness-regularised fit on the rest, and the final model is the front's best on the selection
+part, refitted on all the training data (:mod:`problems.quadrotor.generalising`).
+``--method paper`` scores by the training error with minimum-norm least squares instead, as
+Nemes (2016) does. A user's data set (``--data``), a test set (``--validate``: reported, never
+used for fitting or selection), another ranker, a TOML configuration and any backend can be given.
 
 Writes to ``--out`` (default ``results/identify``): ``summary.json``, ``model.json`` (loadable with
 ``problems.quadrotor.identify.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
@@ -14,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import platform
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -72,7 +78,47 @@ def build_parser() -> argparse.ArgumentParser:
         "--validate",
         type=existing_file,
         default=None,
-        help="held-out data set: validation errors of the identified model are reported",
+        help="test data set (e.g. a later window of the flight): the identified model's errors "
+        "on it are reported; it is never used for fitting, selection or tuning",
+    )
+    p.add_argument(
+        "--method",
+        choices=("generalising", "paper"),
+        default="generalising",
+        help="generalising: hold-out selection error of a regularised fit, final model refitted "
+        "on all training data; paper: Nemes (2016)'s training-error objectives with "
+        "minimum-norm least squares",
+    )
+    p.add_argument(
+        "--holdout",
+        type=_holdout_type,
+        default=None,
+        help="split of the training data into fit and selection parts (generalising method), "
+        "KIND[:key=value,...]: 'blocks' (time blocks spread over the flight; keys blocks, "
+        "fraction, guard [s]) or 'final' (the last fraction); 'none' scores on all training "
+        "data with the strength chosen by GCV; default blocks:blocks=8,fraction=0.25,guard=0.25",
+    )
+    p.add_argument(
+        "--regularisation",
+        choices=("smooth", "ridge", "none"),
+        default=None,
+        help="penalty of the linear step (generalising method): smooth (differences of "
+        "neighbouring rules' local models), ridge, or none; default smooth",
+    )
+    p.add_argument(
+        "--lambdas",
+        type=_lambdas_type,
+        default=None,
+        help="comma-separated dimensionless strengths the regularisation is chosen from "
+        "(one value fixes it); default 1e-8,1e-7,...,1e-1",
+    )
+    p.add_argument(
+        "--true-inertia",
+        type=_inertia_type,
+        default=None,
+        metavar="IX,IY,IZ",
+        help="true principal inertias [kg m^2] for the D(q) assessment, when the data file does "
+        "not record its simulation parameters (Parquet files from experiments.simulate do)",
     )
     p.add_argument(
         "--ranker",
@@ -123,6 +169,37 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _holdout_type(text: str):
+    from problems.quadrotor.holdout import parse_holdout
+
+    if text.strip().lower() == "none":
+        return "none"
+    try:
+        return parse_holdout(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _float_list(text: str, what: str, count: int | None = None) -> tuple[float, ...]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if (count is not None and len(values) != count) or not all(
+        np.isfinite(v) and v > 0 for v in values
+    ):
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+    return values
+
+
+def _lambdas_type(text: str) -> tuple[float, ...]:
+    return _float_list(text, "comma-separated positive numbers")
+
+
+def _inertia_type(text: str) -> tuple[float, ...]:
+    return _float_list(text, "three positive numbers IX,IY,IZ", 3)
+
+
 def _load_config(args):
     from evo.config import ConfigError, load_toml, preset
 
@@ -152,17 +229,10 @@ def _termination(args, term_cfg):
     return Termination.from_dict(d)
 
 
-def _errors(model, arrays) -> tuple[float, float]:
-    _, q, dq, ddq, tau = arrays
-    err = model.torque(q, dq, ddq) - tau
-    return float(np.mean(err**2)), float(np.max(np.abs(err)))
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
-    from problems.quadrotor.data import dataset_arrays, load_dataset, simulate_dataset
-    from problems.quadrotor.identify import fit_model
+    from problems.quadrotor.data import load_dataset, simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
     config, term_cfg = _load_config(args)
@@ -175,10 +245,15 @@ def main(argv: list[str] | None = None) -> int:
         data_source = f"simulated: paper trajectory, dt={args.dt}"
     validation = load_dataset(args.validate) if args.validate is not None else None
 
-    problem_kw: dict[str, Any] = {"refine": not args.no_refine}
+    problem_kw: dict[str, Any] = {"refine": not args.no_refine, "source": data_source}
     if args.max_nfev is not None:
         problem_kw["max_nfev"] = args.max_nfev
-    problem = QuadrotorProblem.from_dataset(train, **problem_kw)
+    problem_kw.update(_method_options(args))
+    try:
+        problem = QuadrotorProblem.from_dataset(train, **problem_kw)
+    except ValueError as exc:  # e.g. a hold-out split that leaves a part empty
+        raise UserError(f"{data_source}: {exc}") from None
+    truth = _true_params(args, train)
 
     out: Path = args.out
     ckpt = out / "checkpoint"
@@ -203,9 +278,10 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
         raise UserError(str(exc)) from None
     print(
-        f"identifying on {data_source} ({len(train)} samples): {config.islands} islands x "
-        f"{config.island_size}, ranker {config.ranker}, refine {'off' if args.no_refine else 'on'}, "
-        f"{termination.generations} generations, backend {backend.name} x {backend.workers}",
+        f"identifying on {data_source} ({len(train)} samples): method {_describe_method(problem)}, "
+        f"{config.islands} islands x {config.island_size}, ranker {config.ranker}, "
+        f"refine {'off' if args.no_refine else 'on'}, {termination.generations} generations, "
+        f"backend {backend.name} x {backend.workers}",
         flush=True,
     )
     start = time.perf_counter()
@@ -230,25 +306,34 @@ def main(argv: list[str] | None = None) -> int:
     names = list(problem.objective_names)
     front_obj = np.asarray(result.front_objectives)
     front_genes = np.asarray(result.front_genes)
-    best = int(np.nanargmin(front_obj[:, names.index("mse")]))
+    # the final model: the front's best on the first error objective (the selection-part MSE
+    # for the generalising method, the training MSE for the paper's)
+    best = int(np.nanargmin(front_obj[:, 0]))
     provenance = {
         "data": data_source,
         "seed": args.seed,
         "ranker": config.ranker,
+        "method": args.method,
         "generations": int(result.generations),
         "objectives": dict(zip(names, map(float, front_obj[best]), strict=True)),
         "genes": front_genes[best].tolist(),
         "python": platform.python_version(),
     }
-    model = fit_model(front_genes[best], problem.data, refine=False, provenance=provenance)
+    model, selection = _final_model(problem, front_genes[best], provenance)
     model.save(out / "model.json")
 
-    train_mse, train_max = _errors(model, dataset_arrays(train))
+    from problems.quadrotor.assessment import torque_errors
+
+    training = torque_errors(model, train)
     summary: dict[str, Any] = {
-        "mse": train_mse,
-        "max_abs_error": train_max,
+        "method": _method_summary(problem, selection),
+        "training": training.to_dict(),
+        "selection": selection,
+        "mse": training.mse,
+        "max_abs_error": training.max_abs,
         "condition_number": float(10.0 ** front_obj[best, names.index("log10_cond")]),
         "log10_condition_number": float(front_obj[best, names.index("log10_cond")]),
+        "objectives": dict(zip(names, map(float, front_obj[best]), strict=True)),
         "front_size": int(front_obj.shape[0]),
         "generations": int(result.generations),
         "evaluations": int(result.evaluations),
@@ -265,20 +350,48 @@ def main(argv: list[str] | None = None) -> int:
         "population_digest": result.population_digest(),
         "paper": PAPER_RESULTS,
     }
-    reached = _first_generation_reaching(result.history, "mse", PAPER_RESULTS["mse"])
-    summary["generation_reaching_paper_mse"] = reached
+    summary["generation_reaching_paper_mse"] = (
+        _first_generation_reaching(result.history, "mse", PAPER_RESULTS["mse"])
+        if args.method == "paper"
+        else None
+    )
     if validation is not None:
-        val_mse, val_max = _errors(model, dataset_arrays(validation))
+        test = torque_errors(model, validation)
+        summary["test_data"] = str(args.validate)
+        summary["test"] = test.to_dict()
         summary["validation_data"] = str(args.validate)
-        summary["validation_mse"] = val_mse
-        summary["validation_max_abs_error"] = val_max
+        summary["validation_mse"] = test.mse
+        summary["validation_max_abs_error"] = test.max_abs
+    inertia = None
+    if truth is not None:
+        from problems.quadrotor.assessment import inertia_errors, inertia_grid
+
+        params, truth_source = truth
+        grid = inertia_grid(train)
+        inertia = inertia_errors(model, params, grid)
+        summary["inertia"] = {"truth": truth_source, **inertia.to_dict()}
+        if not inertia.positive_definite:
+            print(
+                f"warning: the identified D(q) is not positive definite on the data's range "
+                f"(smallest eigenvalue {inertia.min_eigenvalue:.3g} kg m^2)",
+                file=sys.stderr,
+            )
+    else:
+        summary["inertia"] = None
 
     atomic_write_parquet(result.history, out / "history.parquet")
     atomic_write_parquet(result.front_frame(), out / "front.parquet")
     if args.plot:
         from experiments._identify_plots import write_figures
 
-        figs = write_figures(model, train, result.history, out)
+        figs = write_figures(
+            model,
+            train,
+            result.history,
+            out,
+            params=truth[0] if truth is not None else None,
+            objective=names[0],
+        )
         summary["figures"] = [str(f) for f in figs]
     atomic_write_json(summary, out / "summary.json")
     print(_comparison_table(summary))
@@ -287,6 +400,103 @@ def main(argv: list[str] | None = None) -> int:
         f"{', figures' if args.plot else ''})"
     )
     return 0
+
+
+def _method_options(args) -> dict[str, Any]:
+    """Problem options of ``--method`` and its sub-options."""
+    from problems.quadrotor.holdout import HoldoutSplit
+    from problems.quadrotor.regularisation import DEFAULT_LAMBDAS, Regulariser
+
+    if args.method == "paper":
+        given = [
+            flag
+            for flag, value in (
+                ("--holdout", args.holdout),
+                ("--regularisation", args.regularisation),
+                ("--lambdas", args.lambdas),
+            )
+            if value is not None
+        ]
+        if given:
+            raise UserError(f"{', '.join(given)}: only with --method generalising")
+        return {}
+    holdout = HoldoutSplit() if args.holdout is None else args.holdout
+    penalty = args.regularisation or "smooth"
+    if holdout == "none" and penalty == "none":
+        raise UserError(
+            "--holdout none with --regularisation none is the paper's method: use --method paper"
+        )
+    regulariser = Regulariser(penalty, args.lambdas or DEFAULT_LAMBDAS)
+    return {"holdout": None if holdout == "none" else holdout, "regulariser": regulariser}
+
+
+def _describe_method(problem) -> str:
+    if not problem.generalising_scores:
+        return "paper (training error, minimum-norm least squares)"
+    split = problem.holdout.spec() if problem.holdout is not None else "none (GCV)"
+    return f"generalising (holdout {split}, regularisation {problem.regulariser.penalty})"
+
+
+def _final_model(problem, genes, provenance):
+    """The identified model of ``genes`` and the errors of its selection step (or None)."""
+    from problems.quadrotor.fuzzy import breakpoints
+    from problems.quadrotor.generalising import evaluate_generalising, refit_model
+    from problems.quadrotor.identify import fit_model
+
+    if not problem.generalising_scores:
+        return fit_model(genes, problem.data, refine=False, provenance=provenance), None
+    data = problem.split_data
+    ev = evaluate_generalising(genes, data, refine=False)
+    if ev.degenerate:
+        raise UserError(f"the run found no usable chromosome: {ev.reason}")
+    selection = {"regularisation": ev.regularisation}
+    if data.selection is not None:
+        bs = list(
+            breakpoints(np.asarray(genes, dtype=np.float64).reshape(-1, data.memberships - 1))
+        )
+        r = data.selection.y - data.selection.matrix(bs) @ ev.c
+        selection.update(
+            relative_rms=float(np.linalg.norm(r) / np.linalg.norm(data.selection.y)),
+            mse=float(np.mean(r**2)),
+            max_abs=float(np.max(np.abs(r))),
+            n_samples=int(data.selection.regression.n_samples),
+            n_fit_samples=int(data.fit.regression.n_samples),
+        )
+    return refit_model(genes, data, ev.regularisation, provenance), selection
+
+
+def _method_summary(problem, selection) -> dict[str, Any]:
+    if not problem.generalising_scores:
+        return {"name": "paper", "objectives": list(problem.objective_names)}
+    return {
+        "name": "generalising",
+        "objectives": list(problem.objective_names),
+        "holdout": problem.holdout.to_dict() if problem.holdout is not None else None,
+        "regularisation": {
+            "penalty": problem.regulariser.penalty,
+            "lambdas": list(problem.regulariser.lambdas),
+            "chosen": selection["regularisation"] if selection else None,
+        },
+    }
+
+
+def _true_params(args, train):
+    """``(QuadrotorParams, source)`` of the truth, or None when it is not known."""
+    from problems.quadrotor.model import QuadrotorParams
+
+    if args.true_inertia is not None:
+        ix, iy, iz = args.true_inertia
+        try:
+            return QuadrotorParams(Ix=ix, Iy=iy, Iz=iz), "--true-inertia"
+        except ValueError as exc:
+            raise UserError(f"--true-inertia: {exc}") from None
+    sim = train.attrs.get("simulation") if hasattr(train, "attrs") else None
+    if isinstance(sim, dict) and isinstance(sim.get("params"), dict):
+        try:
+            return QuadrotorParams(**sim["params"]), "the data set's simulation parameters"
+        except (TypeError, ValueError):
+            return None
+    return None
 
 
 def _run(**kwargs):
@@ -309,31 +519,61 @@ def _first_generation_reaching(history, objective: str, target: float) -> int | 
     return int(hit.index[0]) if len(hit) else None
 
 
+def _pct(value: float | None) -> str:
+    return "-" if value is None else f"{100 * value:.2f} %"
+
+
 def _comparison_table(s: dict) -> str:
+    generalising = s["method"]["name"] == "generalising"
     rows = [
-        ("mean square error (Nm^2)", f"{s['mse']:.3e}", f"~{PAPER_RESULTS['mse']:.0e}"),
+        ("method", s["method"]["name"], "training error only"),
+        ("training MSE (Nm^2)", f"{s['training']['mse']:.3e}", f"~{PAPER_RESULTS['mse']:.0e}"),
         (
-            "max |torque error| (Nm)",
-            f"{s['max_abs_error']:.3e}",
+            "training max |torque error| (Nm)",
+            f"{s['training']['max_abs']:.3e}",
             f"< {PAPER_RESULTS['max_abs_error']}",
         ),
+        ("training relative RMS error", _pct(s["training"]["relative_rms"]), "< 0.1 %"),
+    ]
+    sel = s.get("selection") or {}
+    if generalising and "relative_rms" in sel:
+        rows.append(("selection-part relative RMS error", _pct(sel["relative_rms"]), "-"))
+    if generalising:
+        rows.append(("regularisation strength", f"{sel.get('regularisation', 0.0):.0e}", "-"))
+    if "test" in s:
+        rows += [
+            ("test relative RMS error", _pct(s["test"]["relative_rms"]), "not reported"),
+            ("test MSE (Nm^2)", f"{s['test']['mse']:.3e}", "not reported"),
+            ("test max |torque error| (Nm)", f"{s['test']['max_abs']:.3e}", "not reported"),
+        ]
+    inertia = s.get("inertia")
+    if inertia:
+        rows += [
+            (
+                "worst D(q) entry error (% of max |J|)",
+                f"{inertia['worst_entry']} {_pct(inertia['worst_scaled'])}",
+                "not reported",
+            ),
+            (
+                "smallest eigenvalue of D(q) (kg m^2)",
+                f"{inertia['min_eigenvalue']:.3g}"
+                + ("" if inertia["positive_definite"] else " NOT POSITIVE DEFINITE"),
+                "not reported",
+            ),
+        ]
+    rows += [
         ("condition number of A", f"1e{s['log10_condition_number']:.1f}", "~1e38"),
         ("generations", str(s["generations"]), "~50 to converge"),
-        (
-            "first generation with MSE <= 5e-7",
-            "never"
-            if s["generation_reaching_paper_mse"] is None
-            else str(s["generation_reaching_paper_mse"]),
-            "-",
-        ),
+    ]
+    if not generalising:
+        reached = s["generation_reaching_paper_mse"]
+        rows.append(
+            ("first generation with MSE <= 5e-7", "never" if reached is None else str(reached), "-")
+        )
+    rows += [
         ("evaluations (cache hits)", f"{s['evaluations']} ({s['cache_hits']})", "-"),
         ("wall time (s)", f"{s['wall_seconds']:.1f}", "-"),
     ]
-    if "validation_mse" in s:
-        rows.append(("validation MSE (Nm^2)", f"{s['validation_mse']:.3e}", "not reported"))
-        rows.append(
-            ("validation max |error| (Nm)", f"{s['validation_max_abs_error']:.3e}", "not reported")
-        )
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows + [("", "this run", "")])
     lines = [f"{'':{w0}}  {'this run':>{w1}}  Nemes (2016)"]

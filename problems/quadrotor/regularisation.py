@@ -56,7 +56,7 @@ __all__ = [
 #: Penalty kinds (see the module docstring).
 PENALTIES = ("smooth", "ridge", "none")
 #: The grid of dimensionless strengths searched by default.
-DEFAULT_LAMBDAS = tuple(10.0**k for k in range(-8, -1))
+DEFAULT_LAMBDAS = tuple(10.0**k for k in range(-8, 0))
 
 
 def _box_moments(d: int) -> np.ndarray:
