@@ -143,7 +143,7 @@ def relative_rms_torque_error(model: TorqueModel, df: pd.DataFrame) -> float:
 # --------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)  # array fields: identity, not element-wise, equality
 class InertiaGrid:
     """Points of a (phi, theta) grid over a data set's range that lie on the data's support.
 
