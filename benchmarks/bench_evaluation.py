@@ -29,13 +29,10 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.data import simulate_dataset
+from problems.quadrotor.evaluation import evaluate_chromosome
 from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.identify import (
-    TrainingData,
-    decode_genes,
-    evaluate_chromosome,
-    uniform_genes,
-)
+from problems.quadrotor.genes import decode_genes, uniform_genes
+from problems.quadrotor.training import TrainingData
 
 PAPER_GENES = np.array([
     61029, 8550, 10175, 18348, 6668, 22470, 11993, 57404, 608, 18024, 25310, 39946,

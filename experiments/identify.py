@@ -162,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
     from problems.quadrotor.data import dataset_arrays, load_dataset, simulate_dataset
-    from problems.quadrotor.identify import fit_model
+    from problems.quadrotor.fuzzy_model import fit_model
     from problems.quadrotor.problem import QuadrotorProblem
 
     config, term_cfg = _load_config(args)

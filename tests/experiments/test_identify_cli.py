@@ -14,7 +14,7 @@ import pytest
 
 from experiments import identify
 from problems.quadrotor.data import dataset_arrays, save_dataset, simulate_dataset
-from problems.quadrotor.identify import load_model
+from problems.quadrotor.fuzzy_model import load_model
 from problems.quadrotor.model import inverse_dynamics
 
 ROOT = Path(__file__).resolve().parents[2]

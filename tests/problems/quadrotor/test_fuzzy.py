@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.fuzzy import (
     TSKSystem,
@@ -13,31 +12,13 @@ from problems.quadrotor.fuzzy import (
     knots,
     partition,
     partition_derivatives,
+    replace_factor,
+    rule_product,
     tsk_breakpoint_derivatives,
     tsk_regressors,
     tsk_rule_derivatives,
     uniform_breakpoints,
 )
-
-PAPER_GENES = [
-    61029, 8550, 10175, 18348, 6668, 22470, 11993, 57404, 608, 18024, 25310, 39946,
-    26698, 53573, 39807, 47476, 1909, 46, 52007, 47288, 3712, 920, 50956, 5174,
-]  # fmt: skip
-PAPER_B = [
-    [0.6221, 0.7093, 0.8130],
-    [0.0677, 0.2957, 0.4174],
-    [0.0072, 0.2221, 0.5238],
-    [0.1593, 0.4791, 0.7167],
-    [0.0189, 0.0193, 0.5330],
-    [0.0611, 0.0762, 0.9148],
-]
-
-
-@pytest.fixture(autouse=True)
-def _one_blas_thread():
-    """Single-threaded BLAS, as in the evaluation backends (and faster on a shared machine)."""
-    with threadpool_limits(1):
-        yield
 
 
 def _zadeh_z(x, lo, hi):
@@ -68,10 +49,11 @@ def _reference_partition(x, b):
     return mu
 
 
-def test_paper_chromosome_gives_paper_breakpoints():
-    a = np.array(PAPER_GENES, dtype=float).reshape(6, 4)
-    np.testing.assert_allclose(breakpoints(a), PAPER_B, atol=5e-5)
-    for group, expected in zip(a, PAPER_B, strict=True):
+def test_paper_chromosome_gives_paper_breakpoints(paper_chromosome):
+    genes, paper_b = paper_chromosome
+    a = genes.astype(float).reshape(6, 4)
+    np.testing.assert_allclose(breakpoints(a), paper_b, atol=5e-5)
+    for group, expected in zip(a, paper_b, strict=True):
         np.testing.assert_allclose(breakpoints(group), expected, atol=5e-5)
 
 
@@ -248,3 +230,26 @@ def test_tsk_breakpoint_derivatives_match_finite_differences():
 def test_tsk_system_validates_consequents():
     with pytest.raises(ValueError, match=r"shape \(10,\)"):
         TSKSystem([np.array([0.25, 0.5, 0.75])], np.zeros(7))
+
+
+def test_rule_product_is_the_row_major_outer_product_on_any_axis():
+    rng = np.random.default_rng(11)
+    N, Ks = 4, (2, 3, 5)
+    f = [rng.normal(size=(N, K)) for K in Ks]
+    brute = np.empty((N, np.prod(Ks)))
+    for n in range(N):
+        brute[n] = [
+            f[0][n, i] * f[1][n, j] * f[2][n, k]
+            for i in range(2)
+            for j in range(3)
+            for k in range(5)
+        ]
+    np.testing.assert_array_equal(rule_product(f), brute)
+    np.testing.assert_array_equal(rule_product([x.T for x in f], axis=0), brute.T)
+    # a trailing axis broadcast against factors of length 1 there
+    g = rng.normal(size=(N, 3, 7))
+    mixed = rule_product(replace_factor([x[:, :, None] for x in f], 1, g))
+    expected = np.stack([rule_product(replace_factor(f, 1, g[:, :, k])) for k in range(7)], axis=2)
+    np.testing.assert_array_equal(mixed, expected)
+    assert replace_factor(f, 0, g)[0] is g and replace_factor(f, 0, g)[1:] == f[1:]
+    np.testing.assert_array_equal(rule_product(f[:1]), f[0])

@@ -4,18 +4,12 @@ import pickle
 
 import numpy as np
 import pytest
-from threadpoolctl import threadpool_limits
 
 from evo.problem import EvaluationResult, GenomeLayout, Problem, check_result
 from problems.quadrotor.data import simulate_dataset
-from problems.quadrotor.identify import WORST_OBJECTIVES, evaluate_chromosome, uniform_genes
+from problems.quadrotor.evaluation import WORST_OBJECTIVES, evaluate_chromosome
+from problems.quadrotor.genes import uniform_genes
 from problems.quadrotor.problem import QuadrotorProblem
-
-
-@pytest.fixture(autouse=True)
-def _one_blas_thread():
-    with threadpool_limits(1):
-        yield
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.fuzzy import TSKSystem
 from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
@@ -13,13 +12,6 @@ from problems.quadrotor.regression import (
     stack_torques,
     unstack_torques,
 )
-
-
-@pytest.fixture(autouse=True)
-def _one_blas_thread():
-    """Single-threaded BLAS, as in the evaluation backends (and faster on a shared machine)."""
-    with threadpool_limits(1):
-        yield
 
 
 def _smooth_states(n=80, seed=0):

@@ -1,0 +1,74 @@
+"""Shared data for the quadrotor identification tests: a well-excited training set and the paper's."""
+
+import numpy as np
+import pytest
+from threadpoolctl import threadpool_limits
+
+from problems.quadrotor.data import simulate_dataset
+from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.training import TrainingData
+
+#: the paper's non-dominated check chromosome (project note, section 3) and its breakpoints
+PAPER_GENES = (
+    61029, 8550, 10175, 18348, 6668, 22470, 11993, 57404, 608, 18024, 25310, 39946,
+    26698, 53573, 39807, 47476, 1909, 46, 52007, 47288, 3712, 920, 50956, 5174,
+)  # fmt: skip
+PAPER_B = (
+    (0.6221, 0.7093, 0.8130),
+    (0.0677, 0.2957, 0.4174),
+    (0.0072, 0.2221, 0.5238),
+    (0.1593, 0.4791, 0.7167),
+    (0.0189, 0.0193, 0.5330),
+    (0.0611, 0.0762, 0.9148),
+)
+
+#: unequal principal inertias: every entry of J(q) varies and D23 is non-zero
+UNEQUAL = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+
+
+@pytest.fixture(autouse=True)
+def _one_blas_thread():
+    """Single-threaded BLAS, as in the evaluation backends (and faster on a shared machine)."""
+    with threadpool_limits(1):
+        yield
+
+
+def sum_of_sines_motion(n=150, seed=0, params=UNEQUAL):
+    """Smooth sum-of-sines attitude over +-0.5 rad with exact torques (well conditioned)."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0, 6, n)
+    amp = rng.uniform(0.15, 0.3, (3, 2))
+    w = 2 * np.pi * rng.uniform(0.2, 0.8, (3, 2))
+    ph = rng.uniform(0, 2 * np.pi, (3, 2))
+    arg = w[None] * t[:, None, None] + ph[None]
+    q = (amp * np.sin(arg)).sum(-1)
+    dq = (amp * w * np.cos(arg)).sum(-1)
+    ddq = (-amp * w**2 * np.sin(arg)).sum(-1)
+    return q, dq, ddq, inverse_dynamics(q, dq, ddq, params)
+
+
+@pytest.fixture
+def sum_of_sines():
+    """:func:`sum_of_sines_motion`: ``(q, dq, ddq, tau)`` for ``(n, seed, params)``."""
+    return sum_of_sines_motion
+
+
+@pytest.fixture(scope="module")
+def paper_chromosome():
+    """``(genes (24,), breakpoints (6, 3))`` of the paper's check chromosome."""
+    return np.array(PAPER_GENES), np.array(PAPER_B)
+
+
+@pytest.fixture(scope="module")
+def unequal():
+    return UNEQUAL
+
+
+@pytest.fixture(scope="module")
+def excited():
+    return TrainingData(*sum_of_sines_motion(), source="test:excited")
+
+
+@pytest.fixture(scope="module")
+def paper_data():
+    return TrainingData.from_dataset(simulate_dataset("paper", dt=0.01), source="paper dt=0.01")

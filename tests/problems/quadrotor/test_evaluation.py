@@ -1,0 +1,91 @@
+"""Chromosome evaluation (steps 1-7): objectives, degenerate genes, refinement, write-back."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from problems.quadrotor.evaluation import WORST_OBJECTIVES, evaluate_chromosome
+from problems.quadrotor.fuzzy import breakpoints
+from problems.quadrotor.genes import GENE_MAX, decode_genes, uniform_genes
+from problems.quadrotor.regression import unstack_torques
+from problems.quadrotor.training import TrainingData
+
+
+def test_degenerate_chromosomes_get_finite_worst_objectives(excited):
+    genes = uniform_genes()
+    genes[4:8] = 0
+    ev = evaluate_chromosome(genes, excited)
+    np.testing.assert_array_equal(ev.objectives, WORST_OBJECTIVES)
+    assert "D22(phi)" in ev.reason and "all-zero" in ev.reason
+    np.testing.assert_array_equal(ev.genes, genes)
+    # collapsed (but valid) partitions: many memberships empty, A singular; still finite
+    collapsed = np.tile([0, 0, 0, 7], 6)
+    ev = evaluate_chromosome(collapsed, excited)
+    assert np.all(np.isfinite(ev.objectives)) and ev.reason == ""
+    assert ev.objectives[2] > 10  # log10 condition number of a singular A
+
+
+@settings(
+    max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    st.lists(
+        st.one_of(st.integers(0, GENE_MAX), st.sampled_from([0, 1, GENE_MAX])),
+        min_size=24,
+        max_size=24,
+    )
+)
+def test_any_genes_give_finite_objectives_and_never_raise(excited, genes):
+    ev = evaluate_chromosome(np.array(genes), excited, max_nfev=2)
+    assert np.all(np.isfinite(ev.objectives))
+    assert ev.objectives[0] <= ev.start_objectives[0]
+    assert ev.genes.shape == (24,) and 0 <= ev.genes.min() and ev.genes.max() <= GENE_MAX
+    assert bool(ev.reason) == any(not any(genes[4 * g : 4 * g + 4]) for g in range(6))
+
+
+def test_refinement_is_never_worse_and_write_back_is_consistent(excited):
+    rng = np.random.default_rng(4)
+    for genes in [uniform_genes(), rng.integers(0, GENE_MAX + 1, 24)]:
+        ev = evaluate_chromosome(genes, excited, max_nfev=6)
+        assert ev.objectives[0] <= ev.start_objectives[0]
+        assert ev.genes.dtype == np.int64
+        assert ev.genes.min() >= 0 and ev.genes.max() <= GENE_MAX
+        # the reported objectives are those of the returned genes (no hidden continuous state)
+        again = evaluate_chromosome(ev.genes, excited, refine=False)
+        np.testing.assert_array_equal(again.objectives, ev.objectives)
+        # deterministic
+        twice = evaluate_chromosome(genes, excited, max_nfev=6)
+        np.testing.assert_array_equal(twice.objectives, ev.objectives)
+        np.testing.assert_array_equal(twice.genes, ev.genes)
+    assert ev.refined and ev.objectives[0] < 0.9 * ev.start_objectives[0]
+
+
+def test_evaluation_is_exact_when_truth_is_in_the_model_class(sum_of_sines):
+    q, dq, ddq, _ = sum_of_sines(n=120, seed=9)
+    rng = np.random.default_rng(10)
+    genes = rng.integers(1, GENE_MAX + 1, 24)
+    reg = TrainingData(q, dq, ddq, np.zeros_like(q)).regression
+    bs = [breakpoints(a) for a in decode_genes(genes)]
+    tau = unstack_torques(reg.matrix(bs) @ rng.normal(size=reg.n_linear))
+    data = TrainingData(q, dq, ddq, tau)
+    ev = evaluate_chromosome(genes, data)
+    assert ev.objectives[0] <= 1e-20 * np.mean(tau**2)  # 1e-10 relative in RMS
+    np.testing.assert_array_equal(ev.genes, genes)  # nothing to improve: start returned
+
+
+def test_paper_data_reaches_paper_accuracy(paper_data):
+    ev = evaluate_chromosome(uniform_genes(), paper_data, refine=False)
+    assert ev.objectives[0] <= 5e-7 and ev.objectives[1] <= 0.005
+    ev = evaluate_chromosome(uniform_genes(), paper_data, max_nfev=5)
+    assert ev.objectives[0] <= 5e-7 and ev.objectives[1] <= 0.005
+    assert ev.objectives[0] < ev.start_objectives[0]
+
+
+def test_evaluate_rejects_bad_options(excited):
+    with pytest.raises(ValueError, match="jacobian"):
+        evaluate_chromosome(uniform_genes(), excited, jacobian="exact")
+    with pytest.raises(ValueError, match="max_nfev"):
+        evaluate_chromosome(uniform_genes(), excited, max_nfev=0)
+    with pytest.raises(ValueError, match="24 entries"):
+        evaluate_chromosome(uniform_genes()[:20], excited)
