@@ -38,6 +38,7 @@ from evo.atomic import atomic_write
 from evo.config import Termination, preset
 from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
 from problems.quadrotor.cases import CASES, IdentificationCase, get_case
+from problems.quadrotor.generalising import evaluate_generalising, refit_model
 from problems.quadrotor.identify import FuzzyInertiaModel, TrainingData, fit_model, uniform_genes
 from problems.quadrotor.problem import QuadrotorProblem
 
@@ -58,10 +59,34 @@ def paper_method(
 ) -> FuzzyInertiaModel:
     """Nemes (2016): GA with refinement on the whole training set, lowest training MSE."""
     problem = QuadrotorProblem.from_dataset(train, source=case.name)
-    result = evo.run(problem, preset("nemes2016"), Termination(generations=generations), seed=seed)
+    result = evo.run(
+        problem=problem,
+        config=preset("nemes2016"),
+        termination=Termination(generations=generations),
+        seed=seed,
+    )
     mse = np.asarray(result.front_objectives)[:, list(problem.objective_names).index("mse")]
     best = int(np.nanargmin(mse))
     return fit_model(np.asarray(result.front_genes)[best], problem.data, refine=False)
+
+
+def generalising_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """The default of ``experiments.identify``: the same GA, chromosomes scored by the
+    selection-part error of a smoothness-regularised fit on the rest of the training data,
+    the front's best on the selection part refitted on all the training data."""
+    problem = QuadrotorProblem.generalising(train, source=case.name)
+    result = evo.run(
+        problem=problem,
+        config=preset("nemes2016"),
+        termination=Termination(generations=generations),
+        seed=seed,
+    )
+    front = np.asarray(result.front_objectives)
+    genes = np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))]
+    chosen = evaluate_generalising(genes, problem.split_data, refine=False)
+    return refit_model(genes, problem.split_data, chosen.regularisation)
 
 
 #: The compared methods, in table order; ``uniform+LS`` and ``paper`` are the baselines of the
@@ -69,6 +94,7 @@ def paper_method(
 METHODS: dict[str, Method] = {
     "uniform+LS": uniform_least_squares,
     "paper": paper_method,
+    "generalising": generalising_method,
 }
 BASELINES = ("uniform+LS", "paper")
 

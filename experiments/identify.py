@@ -440,8 +440,8 @@ def _describe_method(problem) -> str:
 def _final_model(problem, genes, provenance):
     """The identified model of ``genes`` and the errors of its selection step (or None)."""
     from problems.quadrotor.fuzzy import breakpoints
-    from problems.quadrotor.generalising import evaluate_generalising, refit_model
     from problems.quadrotor.fuzzy_model import fit_model
+    from problems.quadrotor.generalising import evaluate_generalising, refit_model
 
     if not problem.generalising_scores:
         return fit_model(genes, problem.data, refine=False, provenance=provenance), None
