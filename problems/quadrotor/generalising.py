@@ -136,9 +136,21 @@ class SplitData:
             self.fit, self.selection = self.full, None
         else:
             fit_idx, sel_idx = split.indices(t)
-            self.fit = TrainingData(
-                q[fit_idx], dq[fit_idx], ddq[fit_idx], tau[fit_idx], memberships, entries, ranges
-            )
+            try:
+                self.fit = TrainingData(
+                    q[fit_idx],
+                    dq[fit_idx],
+                    ddq[fit_idx],
+                    tau[fit_idx],
+                    memberships,
+                    entries,
+                    ranges,
+                )
+            except ValueError as exc:
+                raise ValueError(
+                    f"the fit part of the hold-out split {split.spec()} ({fit_idx.size} of "
+                    f"{t.shape[0]} samples) is too small: {exc}"
+                ) from None
             self.selection = TrainingData(
                 q[sel_idx], dq[sel_idx], ddq[sel_idx], tau[sel_idx], memberships, entries, ranges
             )

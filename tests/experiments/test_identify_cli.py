@@ -15,7 +15,7 @@ import pytest
 from experiments import identify
 from problems.quadrotor.data import dataset_arrays, save_dataset, simulate_dataset
 from problems.quadrotor.fuzzy_model import load_model
-from problems.quadrotor.model import inverse_dynamics
+from problems.quadrotor.model import QuadrotorParams, inertia_matrix, inverse_dynamics
 
 ROOT = Path(__file__).resolve().parents[2]
 TOML = """
@@ -31,6 +31,13 @@ def files(tmp_path_factory):
     d = tmp_path_factory.mktemp("identify")
     (d / "tiny.toml").write_text(TOML)
     save_dataset(simulate_dataset("excitation", dt=0.05, duration=2.0), d / "validation.parquet")
+    # a flight with unequal inertias: training window 0-12 s, test windows after it
+    flight = simulate_dataset(
+        "excitation", dt=0.05, duration=18.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+    )
+    save_dataset(flight[flight.t <= 12.0].reset_index(drop=True), d / "train.parquet")
+    save_dataset(flight[flight.t >= 13.0].reset_index(drop=True), d / "test.parquet")
+    save_dataset(flight[flight.t >= 15.0].reset_index(drop=True), d / "test2.parquet")
     return d
 
 
@@ -69,12 +76,21 @@ def test_identify_writes_every_promised_output(files, tmp_path, capsys):
     out = tmp_path / "run"
     assert (
         identify.main(
-            _args(files, out, 2, "--validate", str(files / "validation.parquet"), "--plot")
+            _args(
+                files,
+                out,
+                2,
+                "--method",
+                "paper",
+                "--validate",
+                str(files / "validation.parquet"),
+                "--plot",
+            )
         )
         == 0
     )
     printed = capsys.readouterr().out
-    assert "Nemes (2016)" in printed and "mean square error" in printed
+    assert "Nemes (2016)" in printed and "training MSE" in printed
 
     s = json.loads((out / "summary.json").read_text())
     for key in (
@@ -116,11 +132,68 @@ def test_identify_writes_every_promised_output(files, tmp_path, capsys):
         assert Path(fig).stat().st_size > 1000
 
 
+def _generalising_args(files: Path, out: Path, generations: int, *extra: str) -> list[str]:
+    return [*_args(files, out, generations), "--data", str(files / "train.parquet"), *extra]
+
+
+def test_generalising_default_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
+    out = tmp_path / "gen"
+    test_file = files / "test.parquet"
+    assert identify.main(_generalising_args(files, out, 2, "--validate", str(test_file))) == 0
+    printed = capsys.readouterr().out
+    for row in ("selection-part relative RMS error", "test relative RMS error", "worst D(q)"):
+        assert row in printed, row
+    s = json.loads((out / "summary.json").read_text())
+    assert s["method"]["name"] == "generalising"
+    assert s["method"]["objectives"] == ["holdout_mse", "holdout_max_abs_error", "log10_cond"]
+    assert s["selection"]["n_samples"] + s["selection"]["n_fit_samples"] < len(
+        pd.read_parquet(files / "train.parquet")
+    )  # the guard gap leaves some training samples out of both parts
+    assert s["selection"]["regularisation"] in s["method"]["regularisation"]["lambdas"]
+    model = load_model(out / "model.json")
+    # training and test errors, recomputed from the files and the ground-truth dynamics
+    for key, name in (("training", "train.parquet"), ("test", "test.parquet")):
+        _, q, dq, ddq, _ = dataset_arrays(pd.read_parquet(files / name))
+        tau = inverse_dynamics(q, dq, ddq, QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
+        err = model.torque(q, dq, ddq) - tau
+        assert np.linalg.norm(err) / np.linalg.norm(tau) == pytest.approx(
+            s[key]["relative_rms"], rel=1e-6
+        )
+    # the truth was read from the data set's simulation parameters; on the training samples
+    # (inside the grid's support) the entry errors cannot exceed the grid's by much
+    assert s["inertia"]["truth"] == "the data set's simulation parameters"
+    _, q, *_ = dataset_arrays(pd.read_parquet(files / "train.parquet"))
+    J = inertia_matrix(q, QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
+    sample_err = np.max(np.abs(model.inertia_matrix(q) - J)) / np.max(np.abs(J))
+    assert sample_err <= 2 * s["inertia"]["worst_scaled"] + 1e-3
+    assert s["inertia"]["positive_definite"] == (s["inertia"]["min_eigenvalue"] > 0)
+
+
+def test_the_test_set_is_never_used_for_fitting_or_selection(files, tmp_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert (
+        identify.main(_generalising_args(files, a, 1, "--validate", str(files / "test.parquet")))
+        == 0
+    )
+    assert (
+        identify.main(_generalising_args(files, b, 1, "--validate", str(files / "test2.parquet")))
+        == 0
+    )
+    sa = json.loads((a / "summary.json").read_text())
+    sb = json.loads((b / "summary.json").read_text())
+    assert sa["population_digest"] == sb["population_digest"]
+    assert sa["test"] != sb["test"]
+    assert (
+        json.loads((a / "model.json").read_text())["consequents"]
+        == json.loads((b / "model.json").read_text())["consequents"]
+    )
+
+
 def test_resume_continues_to_the_same_result(files, tmp_path):
     straight, split = tmp_path / "straight", tmp_path / "split"
-    assert identify.main(_args(files, straight, 3)) == 0
-    assert identify.main(_args(files, split, 1)) == 0
-    assert identify.main(_args(files, split, 3, "--resume")) == 0
+    assert identify.main(_generalising_args(files, straight, 3)) == 0
+    assert identify.main(_generalising_args(files, split, 1)) == 0
+    assert identify.main(_generalising_args(files, split, 3, "--resume")) == 0
     a = json.loads((straight / "summary.json").read_text())
     b = json.loads((split / "summary.json").read_text())
     assert a["population_digest"] == b["population_digest"]
@@ -136,6 +209,11 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--config", str(d / "bad.toml")], "bad.toml"),
         (lambda d, o: ["--resume", "--out", str(o)], "--resume"),
         (lambda d, o: ["--generations", "-3"], "--generations"),
+        (lambda d, o: ["--method", "paper", "--holdout", "final"], "--holdout"),
+        (lambda d, o: ["--holdout", "last:fraction=0.2"], "--holdout"),
+        (lambda d, o: ["--lambdas", "1e-3,-1"], "--lambdas"),
+        (lambda d, o: ["--true-inertia", "0.5,0.7"], "--true-inertia"),
+        (lambda d, o: ["--dt", "0.05"], "fit part"),
     ],
 )
 def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle):
