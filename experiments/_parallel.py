@@ -5,6 +5,13 @@ serially. With Ray and no address, a private local Ray is started (loopback only
 ``workers`` CPUs) and shut down afterwards; with an address (``auto``, ``host:port``,
 ``ray://host:port``) the command connects to that cluster and leaves it running; a Ray already
 initialised in this process is reused and left alone. Results come back in submission order.
+
+Faults: a task whose worker process dies (killed, out of memory) is run again, up to
+:data:`MAX_RETRIES` times, on both parallel backends (Ray retries the task; a broken process pool
+is rebuilt and its unfinished tasks resubmitted), so tasks must be safe to run twice (the sweep's
+trial tasks are: a re-run finds and re-evaluates its own trial). On an interrupt in the driver
+the process-pool workers get SIGINT too, and the pool is shut down before the exception
+propagates; a private Ray is shut down by :func:`ray_session`.
 """
 
 from __future__ import annotations
@@ -12,9 +19,12 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterator, Sequence
 
-__all__ = ["TASK_BACKENDS", "map_tasks", "ray_session"]
+__all__ = ["MAX_RETRIES", "TASK_BACKENDS", "map_tasks", "ray_session"]
 
 TASK_BACKENDS = ("serial", "process", "ray")
+
+#: Times a task whose worker process died is run again (Ray task retries, process-pool rebuilds).
+MAX_RETRIES = 2
 
 
 @contextlib.contextmanager
@@ -61,16 +71,10 @@ def map_tasks(
             done(i, fn(*args))
         return results
     if backend == "process":
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            futures = {pool.submit(fn, *args): i for i, args in enumerate(calls)}
-            for f in as_completed(futures):
-                done(futures[f], f.result())
+        _map_on_processes(fn, calls, workers, done)
         return results
     with ray_session(workers=workers, address=address) as ray:
-        remote = ray.remote(num_cpus=1, max_retries=2)(fn)
+        remote = ray.remote(num_cpus=1, max_retries=MAX_RETRIES)(fn)
         refs = [remote.remote(*args) for args in calls]
         index = {ref: i for i, ref in enumerate(refs)}
         pending = list(refs)
@@ -79,3 +83,49 @@ def map_tasks(
             for ref in ready:
                 done(index[ref], ray.get(ref))
     return results
+
+
+def _map_on_processes(fn: Callable, calls: Sequence[tuple], workers: int, done) -> None:
+    import multiprocessing as mp
+    import os
+    import signal
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    remaining = set(range(len(calls)))
+    for attempt in range(MAX_RETRIES + 1):
+        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+        broken: BrokenProcessPool | None = None
+        try:
+            futures = {pool.submit(fn, *calls[i]): i for i in sorted(remaining)}
+            pending = set(futures)
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    try:
+                        value = f.result()
+                    except BrokenProcessPool as err:  # a worker died: its tasks run again
+                        broken = err
+                        continue
+                    remaining.discard(futures[f])
+                    done(futures[f], value)
+        except BaseException:
+            # Interrupted in the driver: interrupt the workers as well (the sweep's trials then
+            # record why they stopped), and do not wait for their tasks to finish.
+            for child in mp.active_children():
+                try:
+                    os.kill(child.pid, signal.SIGINT)
+                except (ProcessLookupError, TypeError):
+                    pass
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True, cancel_futures=True)
+        if not remaining:
+            return
+        if broken is None:  # pragma: no cover - every future either returned or broke
+            raise RuntimeError(f"{len(remaining)} task(s) neither finished nor failed")
+        if attempt == MAX_RETRIES:
+            raise BrokenProcessPool(
+                f"a worker process died {MAX_RETRIES + 1} times in a row; {len(remaining)} "
+                f"task(s) did not finish"
+            ) from broken

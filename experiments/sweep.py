@@ -25,9 +25,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import re
+import sys
 import time
+import uuid
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -36,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from experiments._budget import BudgetedProblem
 from experiments._cli import (
     ArgumentParser,
     UserError,
@@ -45,6 +47,7 @@ from experiments._cli import (
     positive_int,
     run_main,
 )
+from experiments._faults import FAULT_KINDS, inject_faults
 from experiments._parallel import map_tasks
 from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
 from experiments._results import (
@@ -53,6 +56,8 @@ from experiments._results import (
     atomic_write_parquet,
     atomic_write_text,
 )
+from experiments._storage import is_url, make_storage, redact_url
+from experiments._trial_liveness import fail_stale_trials, heartbeat, this_process, trial_id
 
 __all__ = [
     "SweepSettings",
@@ -62,6 +67,8 @@ __all__ = [
     "open_study",
     "write_outputs",
     "redact_url",
+    "make_storage",
+    "prepare_study",
     "main",
 ]
 
@@ -87,6 +94,7 @@ class SweepSettings:
         prune: prune single-objective trials from per-generation reports.
         problem_options: fixed options of the problem (e.g. ``{"dt": 0.01}``).
         fail_trials: trial numbers that must raise (for testing the failure path only).
+        faults: ``(kind, marker path)`` pairs of :mod:`experiments._faults` (for fault tests only).
     """
 
     study_name: str
@@ -100,52 +108,7 @@ class SweepSettings:
     prune: bool = True
     problem_options: Mapping[str, Any] = field(default_factory=dict)
     fail_trials: tuple[int, ...] = ()
-
-
-def redact_url(url: str) -> str:
-    """``url`` with any password replaced by ``***`` (safe to print or log)."""
-    return re.sub(r"(://[^/:@]*:)[^@/]*@", r"\1***@", str(url))
-
-
-def _is_url(storage: str) -> bool:
-    return "://" in storage
-
-
-def make_storage(storage: str):
-    """An Optuna storage for a URL (RDB) or a journal file path."""
-    import optuna
-    from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
-
-    if _is_url(storage):
-        # Several workers may create the schema of a fresh database at the same moment; the loser
-        # of that race sees a duplicate-key error, and simply retries against the finished schema.
-        for attempt in range(6):
-            try:
-                return optuna.storages.RDBStorage(
-                    storage, engine_kwargs={"pool_pre_ping": True}, heartbeat_interval=None
-                )
-            except Exception as exc:  # noqa: BLE001 - turn driver errors into one line
-                text = f"{type(exc).__name__} {exc}"
-                racing = any(
-                    k in text for k in ("duplicate key", "already exists", "IntegrityError")
-                )
-                if attempt < 5 and racing:
-                    time.sleep(0.2 * (attempt + 1))
-                    continue
-                detail = f"{type(exc).__name__}: {redact_url(str(exc)).splitlines()[0]}"
-                if isinstance(exc, ImportError):  # Optuna hides which driver is missing
-                    detail = f"its database driver is not installed: {exc.__cause__ or exc}"
-                    if storage.startswith("postgresql"):
-                        detail += (
-                            "; use a postgresql+psycopg2:// URL after pip install -e '.[postgres]'"
-                        )
-                raise UserError(
-                    f"--storage {redact_url(storage)}: cannot open the storage ({detail})"
-                ) from None
-    path = Path(storage)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return JournalStorage(JournalFileBackend(str(path)))
+    faults: tuple[tuple[str, str], ...] = ()
 
 
 # --------------------------------------------------------------------------- search space
@@ -215,6 +178,7 @@ def _objective(settings: SweepSettings) -> Callable:
             raise RuntimeError(f"trial {trial.number} was asked to fail (fail_trials)")
         config, options = suggest(trial, settings.problem)
         trial.set_user_attr("config", config.to_dict())
+        inject_faults(settings.faults, trial)
         problem = make_problem(settings.problem, {**settings.problem_options, **options})
         termination = Termination(generations=settings.generations, max_evaluations=settings.budget)
         scores, start = [], time.perf_counter()
@@ -233,9 +197,14 @@ def _objective(settings: SweepSettings) -> Callable:
                 return None
 
             callbacks = [report] if pruning else []
-            result = evo.run(problem, config, termination, seed=ga_seed, callbacks=callbacks)
+            budgeted = BudgetedProblem(problem, settings.budget)
+            with warnings.catch_warnings():  # genomes over the budget are failed on purpose
+                warnings.filterwarnings(
+                    "ignore", message=".*over the evaluation budget", category=RuntimeWarning
+                )
+                result = evo.run(budgeted, config, termination, seed=ga_seed, callbacks=callbacks)
             scores.append(score(settings.problem, problem, result.front_objectives))
-            trial.set_user_attr(f"evaluations_seed{ga_seed}", int(result.evaluations))
+            trial.set_user_attr(f"evaluations_seed{ga_seed}", int(budgeted.used))
         wall = time.perf_counter() - start
         trial.set_user_attr("scores", [float(s) for s in scores])
         trial.set_user_attr("wall_seconds", wall)
@@ -247,11 +216,15 @@ def _objective(settings: SweepSettings) -> Callable:
     return objective
 
 
-def open_study(settings: SweepSettings, create: bool = True, sampler=None):
-    """Open (or create) the study, checking that it was made for the same problem."""
+def open_study(settings: SweepSettings, create: bool = True, sampler=None, storage=None):
+    """Open (or create) the study, checking that it was made for the same problem.
+
+    ``storage`` is an Optuna storage from :func:`make_storage` (default: one for
+    ``settings.storage``).
+    """
     import optuna
 
-    storage = make_storage(settings.storage)
+    storage = make_storage(settings.storage) if storage is None else storage
     directions = ["minimize", "minimize"] if settings.multi_objective else ["minimize"]
     if create:
         study = optuna.create_study(
@@ -338,42 +311,127 @@ def make_sampler(settings: SweepSettings):
     return sampler
 
 
-def run_trial(settings: SweepSettings, task: int) -> str:
+def run_trial(settings: SweepSettings, task: int, run_id: str = "") -> str:
     """Task entry point: open the study, run one trial, return a one-line report of it.
 
     The command submits one task per trial and lets the backend run ``--workers`` of them at a
-    time, so a slow trial never leaves another worker idle.
+    time, so a slow trial never leaves another worker idle. A task is idempotent: its trial
+    carries the key ``<run_id>/<task>`` (user attribute ``task_key``), so when a backend re-runs
+    the task because its worker process died, the re-run finds that trial and evaluates the
+    *same* trial again (same number, same parameters) instead of asking for a new one; a trial
+    that had already finished is only reported.
     """
-    import socket
-
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = open_study(settings, create=False, sampler=make_sampler(settings))
+    storage = make_storage(settings.storage)
+    sampler = make_sampler(settings)
+    study = open_study(settings, create=False, sampler=sampler, storage=storage)
+    key = f"{run_id}/{task}" if run_id else ""
+    earlier = [
+        t for t in study.get_trials(deepcopy=False) if key and t.user_attrs.get("task_key") == key
+    ]
+    if earlier and earlier[-1].state.is_finished():
+        return _trial_line(earlier[-1])
+    if earlier:  # RUNNING: the process that ran this task died, and the backend re-ran it
+        sampler.before_trial(study, earlier[-1])
+        number = earlier[-1].number
+        trial = optuna.trial.Trial(study, trial_id(storage, study, number))
+        attempts = int(earlier[-1].user_attrs.get("attempts", 1)) + 1
+    else:
+        trial = study.ask()
+        attempts = 1
+    process = this_process()
+    trial.set_user_attr("task", task)
+    trial.set_user_attr("task_key", key)
+    trial.set_user_attr("worker", f"{process['host']}:{process['pid']}")
+    trial.set_user_attr("worker_process", process)
+    trial.set_user_attr("attempts", attempts)
     objective = _objective(settings)
-    where = f"{socket.gethostname()}:{os.getpid()}"
-    numbers = []
-
-    def tagged(trial):
-        numbers.append(trial.number)
-        trial.set_user_attr("task", task)
-        trial.set_user_attr("worker", where)
+    with heartbeat(storage, trial_id(storage, study, trial.number)):
         try:
-            return objective(trial)
+            value = objective(trial)
         except optuna.TrialPruned:
-            raise
-        except Exception as exc:
+            study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+        except Exception as exc:  # noqa: BLE001 - a failing trial is recorded, the study goes on
             trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        except BaseException as exc:  # KeyboardInterrupt, SystemExit: record why, then stop
+            trial.set_user_attr("error", f"interrupted ({type(exc).__name__}) before it finished")
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
             raise
+        else:
+            study.tell(trial, value)
+    return _trial_line(study.trials[trial.number])  # a study's trials are listed by number
 
-    study.optimize(tagged, n_trials=1, catch=(Exception,))
-    if not numbers:
-        raise RuntimeError(f"study {settings.study_name!r}: the trial did not start")
-    trial = study.trials[numbers[0]]  # a study's trials are listed by number
+
+def _trial_line(trial) -> str:
     value = "" if trial.values is None else f" value {', '.join(f'{v:.4g}' for v in trial.values)}"
     error = f" ({trial.user_attrs['error']})" if "error" in trial.user_attrs else ""
     seconds = trial.duration.total_seconds() if trial.duration else float("nan")
+    where = trial.user_attrs.get("worker", "?")
     return f"trial {trial.number} ({where}): {trial.state.name}{value}{error} in {seconds:.1f} s"
+
+
+def prepare_study(settings: SweepSettings) -> list[str]:
+    """Create the study (or check its stored settings) and fail its stale RUNNING trials.
+
+    Returns:
+        One line per stale trial failed (see :func:`experiments._trial_liveness.fail_stale_trials`).
+    """
+    storage = make_storage(settings.storage)
+    study = open_study(settings, create=True, storage=storage)
+    return fail_stale_trials(study, storage)
+
+
+def run_tasks(
+    settings: SweepSettings,
+    trials: int,
+    workers: int = 2,
+    backend: str = "ray",
+    address: str | None = None,
+    verbose: bool = False,
+) -> None:
+    """Run ``trials`` trial tasks, ``workers`` at a time, on an already prepared study.
+
+    If the run is interrupted (Ctrl-C, SIGTERM) or a backend gives up, the trials this run left
+    RUNNING are marked FAIL with the reason before the exception propagates, so the study holds
+    no trial that nothing is running.
+    """
+    if trials == 0:
+        return
+    run_id = uuid.uuid4().hex[:12]
+    calls = [(settings, k, run_id) for k in range(trials)]
+    try:
+        map_tasks(
+            run_trial,
+            calls,
+            backend,
+            workers=max(1, min(workers, trials)),
+            address=address,
+            on_result=lambda _i, line: print(line, flush=True) if verbose else None,
+        )
+    except BaseException as exc:
+        why = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
+        reason = f"the sweep was {why} ({type(exc).__name__}: {exc})".replace(": )", ")")
+        for line in _fail_unfinished(settings, run_id, reason):
+            print(line, file=sys.stderr, flush=True)
+        raise
+
+
+def _fail_unfinished(settings: SweepSettings, run_id: str, reason: str) -> list[str]:
+    import optuna
+
+    storage = make_storage(settings.storage)
+    study = open_study(settings, create=False, storage=storage)
+    lines = []
+    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    for t in running:
+        if str(t.user_attrs.get("task_key", "")).startswith(f"{run_id}/"):
+            storage.set_trial_user_attr(trial_id(storage, study, t.number), "error", reason)
+            study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+            lines.append(f"trial {t.number}: marked FAIL ({reason})")
+    return lines
 
 
 def run_sweep(
@@ -386,19 +444,12 @@ def run_sweep(
 ) -> Any:
     """Add ``trials`` trials to the study, ``workers`` at a time; returns the study.
 
-    With ``verbose``, a line per trial is printed as it finishes.
+    Stale RUNNING trials left by a killed driver or worker are failed first (their lines go to
+    stderr). With ``verbose``, a line per trial is printed as it finishes.
     """
-    open_study(settings, create=True)  # create it (or check the stored settings) once
-    calls = [(settings, k) for k in range(trials)]
-    if calls:
-        map_tasks(
-            run_trial,
-            calls,
-            backend,
-            workers=max(1, min(workers, trials)),
-            address=address,
-            on_result=lambda _i, line: print(line, flush=True) if verbose else None,
-        )
+    for line in prepare_study(settings):
+        print(line, file=sys.stderr, flush=True)
+    run_tasks(settings, trials, workers, backend, address, verbose)
     return open_study(settings, create=False)
 
 
@@ -432,8 +483,12 @@ def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
     atomic_write_parquet(df, out_dir / "trials.parquet")
 
     states = {s.name: 0 for s in optuna.trial.TrialState}
+    running = []
     for t in study.trials:
-        states[t.state.name] += 1
+        if t.state == optuna.trial.TrialState.RUNNING:  # not a result: never counted
+            running.append(t.number)
+        else:
+            states[t.state.name] += 1
     best: dict[str, Any] = {
         "study_name": settings.study_name,
         "storage": redact_url(settings.storage),
@@ -442,9 +497,11 @@ def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
         "generations": settings.generations,
         "budget": settings.budget,
         "ga_seeds": list(settings.ga_seeds),
-        "n_trials": len(study.trials),
+        "n_trials": sum(states.values()),
         "states": {k: v for k, v in states.items() if v},
     }
+    if running:  # trials of a concurrent sweep still running (stale ones were failed first)
+        best["running_trials_not_counted"] = running
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if settings.multi_objective:
         best["best_trials"] = [
@@ -587,7 +644,19 @@ def build_parser() -> argparse.ArgumentParser:
         help="Ray cluster to run on (auto, host:port, ray://host:port); default a "
         "private local Ray with --workers CPUs",
     )
+    p.add_argument(  # fault injection for the fault tests (experiments._faults); not for users
+        "--fault", type=_fault, action="append", default=[], help=argparse.SUPPRESS
+    )
     return p
+
+
+def _fault(text: str) -> tuple[str, str]:
+    kind, sep, path = text.partition("=")
+    if not sep or kind not in FAULT_KINDS or not path:
+        raise argparse.ArgumentTypeError(
+            f"expected KIND=PATH with KIND in {FAULT_KINDS}; got {text!r}"
+        )
+    return kind, path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -603,7 +672,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     out_dir = args.out / study_name
     storage = args.storage or str((out_dir / "journal.log").resolve())
-    if not _is_url(storage):
+    if not is_url(storage):
         storage = str(Path(storage).resolve())
     options: dict = {}
     if args.data is not None:
@@ -626,6 +695,7 @@ def main(argv: list[str] | None = None) -> int:
         multi_objective=args.multi_objective,
         prune=not args.no_prune,
         problem_options=options,
+        faults=tuple(args.fault),
     )
     print(
         f"study {study_name!r} on {args.problem}: adding {args.trials} trial(s) with "
@@ -633,19 +703,32 @@ def main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     start = time.perf_counter()
-    study = run_sweep(
-        settings, args.trials, args.workers, args.backend, args.ray_address, verbose=True
-    )
-    best = write_outputs(study, out_dir, settings)
+    for line in prepare_study(settings):
+        print(line, file=sys.stderr, flush=True)
+    try:
+        run_tasks(settings, args.trials, args.workers, args.backend, args.ray_address, verbose=True)
+    except BaseException:
+        # Interrupted (Ctrl-C, SIGTERM) or a backend gave up: the unfinished trials are marked
+        # FAIL already; write the outputs for the trials that did finish, then stop.
+        best = write_outputs(open_study(settings, create=False), out_dir, settings)
+        print(
+            f"stopped early: outputs for {best['n_trials']} finished trial(s) {best['states']} "
+            f"written to {out_dir}/",
+            file=sys.stderr,
+            flush=True,
+        )
+        raise
+    best = write_outputs(open_study(settings, create=False), out_dir, settings)
+    _print_summary(best, args.problem, out_dir, time.perf_counter() - start)
+    return 0
+
+
+def _print_summary(best: dict, problem: str, out_dir: Path, seconds: float) -> None:
     print(
-        f"{best['n_trials']} trial(s) in the study: {best['states']}; "
-        f"this run took {time.perf_counter() - start:.1f} s"
+        f"{best['n_trials']} trial(s) in the study: {best['states']}; this run took {seconds:.1f} s"
     )
     if "best_params" in best:
-        print(
-            f"best trial #{best['best_trial']}: {score_name(args.problem)} = "
-            f"{best['best_value']:.4f}"
-        )
+        print(f"best trial #{best['best_trial']}: {score_name(problem)} = {best['best_value']:.4f}")
         for k, v in best["best_params"].items():
             print(f"  {k:26s} {v}")
     elif "best_trials" in best:
@@ -658,7 +741,6 @@ def main(argv: list[str] | None = None) -> int:
         f"outputs in {out_dir}/ (trials.parquet, best.json, importances.csv, history.png, "
         "importances.png)"
     )
-    return 0
 
 
 if __name__ == "__main__":
