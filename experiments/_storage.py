@@ -84,20 +84,35 @@ def redact_url(url: str) -> str:
     return rendered.replace("=%2A%2A%2A", f"={_HIDDEN}")
 
 
+def _secrets(url: str) -> list[str]:
+    """Every string of ``url`` that is, or is part of, a secret (longest first)."""
+    from sqlalchemy.engine import make_url
+
+    if not is_url(url):
+        return []
+    secrets = []
+    try:
+        raw = make_url(url)
+    except Exception:  # noqa: BLE001 - unparseable: everything before the last '@'
+        raw = None
+    before_query = url.partition("://")[2].partition("?")[0]
+    if raw is None or (raw.host is not None and "@" in raw.host):
+        password = before_query.rpartition("@")[0].partition(":")[2]
+        # the whole password, and the part a naive parser takes for the host
+        secrets += [password, password.partition("@")[2]]
+    elif raw.password:
+        secrets.append(raw.password)
+    parsed = _parse(url)
+    for key in _secret_keys(parsed) if parsed is not None else []:
+        value = parsed.query[key]
+        secrets.extend([value] if isinstance(value, str) else list(value))
+    return sorted({s for s in secrets if s}, key=len, reverse=True)
+
+
 def redact_text(text: str, url: str) -> str:
     """``text`` (an error message, a log line) with every secret of ``url`` replaced by ``***``."""
     text = str(text).replace(str(url), redact_url(url))
-    parsed = _parse(str(url)) if is_url(str(url)) else None
-    if parsed is None:
-        return text
-    secrets = [parsed.password] if parsed.password else []
-    if parsed.host is not None and str(url).count("@") > 1:  # a raw '@' in the password
-        credentials = str(url).partition("://")[2].partition("?")[0].rpartition("@")[0]
-        secrets.append(credentials.partition(":")[2])
-    for key in _secret_keys(parsed):
-        value = parsed.query[key]
-        secrets.extend([value] if isinstance(value, str) else list(value))
-    for secret in sorted({s for s in secrets if s}, key=len, reverse=True):
+    for secret in _secrets(str(url)):
         text = text.replace(secret, _HIDDEN)
     return text
 
