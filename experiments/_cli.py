@@ -9,8 +9,10 @@ Two pieces:
 * :func:`run_main`, which runs a command's ``main(argv)`` and turns user mistakes found after
   parsing (:class:`UserError` and the classes in :data:`USER_ERRORS`) into one line
   ``"<prog>: error: <message>"`` on stderr with exit code 2, never a traceback.
-  ``KeyboardInterrupt`` exits with 130 and a one-line message. Any other exception is a bug and
-  keeps its traceback.
+  ``KeyboardInterrupt`` exits with 130 and a one-line message; SIGTERM is handled the same way
+  (raised as :class:`Terminated`, a ``KeyboardInterrupt``, so every clean-up path that runs on
+  Ctrl-C runs on SIGTERM too) and exits with 143. Any other exception is a bug and keeps its
+  traceback.
 
 This module imports nothing heavy at import time: the project's error classes
 (``DatasetError``, ``ConfigError``) are looked up only when an exception is being handled, and
@@ -23,13 +25,16 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
 __all__ = [
     "ArgumentParser",
+    "Terminated",
     "UserError",
     "USER_ERRORS",  # noqa: F822 (served lazily by __getattr__)
     "positive_int",
@@ -48,6 +53,14 @@ class UserError(Exception):
 
     The message is printed as ``"<prog>: error: <message>"`` by :func:`run_main` (exit code 2).
     """
+
+
+class Terminated(KeyboardInterrupt):
+    """The process received SIGTERM; handled like Ctrl-C (clean shutdown, outputs written)."""
+
+
+def _raise_terminated(signum: int, _frame: object) -> None:
+    raise Terminated(f"received signal {signum}")
 
 
 #: Standard-library exceptions that are user mistakes when they escape a command
@@ -235,17 +248,25 @@ def run_main(
 
     Exits with 2 and one line ``"<prog>: error: <message>"`` on stderr for a :class:`UserError`
     or any class in :data:`USER_ERRORS`; with 130 and ``"<prog>: interrupted"`` on
-    ``KeyboardInterrupt``. ``SystemExit`` (argparse errors, ``--help``) passes through.
+    ``KeyboardInterrupt``; with 143 and ``"<prog>: terminated"`` on SIGTERM. ``SystemExit`` (argparse errors, ``--help``) passes through.
     """
     name = prog or _default_prog(main)
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
         code = main(argv)
-    except KeyboardInterrupt:
-        print(f"{name}: interrupted", file=sys.stderr, flush=True)
-        sys.exit(130)
+    except KeyboardInterrupt as exc:
+        terminated = isinstance(exc, Terminated)
+        print(
+            f"{name}: {'terminated' if terminated else 'interrupted'}", file=sys.stderr, flush=True
+        )
+        sys.exit(128 + signal.SIGTERM if terminated else 130)
     except Exception as exc:
         if isinstance(exc, _BUILTIN_USER_ERRORS + _project_user_errors(import_missing=False)):
             print(f"{name}: error: {format_user_error(exc)}", file=sys.stderr, flush=True)
             sys.exit(2)
         raise
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     sys.exit(0 if code is None else int(code))

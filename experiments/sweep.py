@@ -459,6 +459,7 @@ def run_sweep(
 def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
     """Write trials.parquet, best.json, importances.csv and the figures; returns best.json's dict."""
     import optuna
+    import pandas as pd
 
     out_dir.mkdir(parents=True, exist_ok=True)
     df = study.trials_dataframe(
@@ -479,7 +480,8 @@ def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
                 lambda v: v if v is None or isinstance(v, str) else json.dumps(v, default=str)
             )
     if "duration" in df.columns:
-        df["duration"] = df["duration"].dt.total_seconds()
+        # (a column of None when no trial has finished yet)
+        df["duration"] = pd.to_timedelta(df["duration"]).dt.total_seconds()
     atomic_write_parquet(df, out_dir / "trials.parquet")
 
     states = {s.name: 0 for s in optuna.trial.TrialState}

@@ -24,7 +24,9 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
+import threading
 import warnings
 from collections import OrderedDict
 from typing import Any
@@ -67,6 +69,7 @@ def import_ray(loopback: bool = False) -> Any:
     """
     if loopback and "ray" not in sys.modules:
         os.environ.setdefault(LOOPBACK_ENV, "0")
+        _loopback_in_this_process(os.environ[LOOPBACK_ENV] == "0")
     try:
         import ray
     except ImportError as err:
@@ -83,7 +86,12 @@ def init_ray(workers: int | None = None, address: str | None = None) -> Any:
     initialised yet; whoever calls it owns the session and shuts it down.
     """
     ray = import_ray(loopback=address is None)
+    sigterm = signal.getsignal(signal.SIGTERM)
     if address is None:
+        # The child processes (GCS, raylet, agents, workers) read the loopback switch from their
+        # environment when they start, so it is set here too, for a Ray imported earlier.
+        os.environ.setdefault(LOOPBACK_ENV, "0")
+        _loopback_in_this_process(os.environ[LOOPBACK_ENV] == "0")
         ray.init(
             address="local",
             num_cpus=workers if workers is not None else 2,
@@ -94,7 +102,37 @@ def init_ray(workers: int | None = None, address: str | None = None) -> Any:
         )
     else:
         ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
+    _restore_sigterm_handler(sigterm)
     return ray
+
+
+def _loopback_in_this_process(loopback: bool) -> None:
+    """Make an already imported Ray use the loopback node address too.
+
+    Ray reads :data:`LOOPBACK_ENV` once, when it is imported, into
+    ``ray._private.ray_constants.ENABLE_RAY_CLUSTER``; the driver then derives every address it
+    gives the processes it starts (GCS, raylet, agents, workers) from it. If the user imported
+    Ray before setting it, the constant is set here so a private Ray listens on loopback
+    whichever module imported Ray first (checked by listening-socket tests; Ray has no public
+    switch for this).
+    """
+    constants = sys.modules.get("ray._private.ray_constants")
+    if loopback and constants is not None and getattr(constants, "ENABLE_RAY_CLUSTER", False):
+        constants.ENABLE_RAY_CLUSTER = False
+
+
+def _restore_sigterm_handler(handler: Any) -> None:
+    """Put back the application's Python SIGTERM handler, replaced by ``ray.init``.
+
+    A Ray driver installs a SIGTERM handler that exits at once (and its C++ core prints a
+    stack dump); an application that handles SIGTERM itself (the experiment commands shut down
+    cleanly on it, as on Ctrl-C) gets its handler back. Ray's handler is kept when the
+    application had none.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if callable(handler):
+        signal.signal(signal.SIGTERM, handler)
 
 
 def _evaluate_batch(problem_box: list, genes: np.ndarray, fail_fast: bool) -> EvaluationResult:

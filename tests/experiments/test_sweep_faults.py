@@ -1,0 +1,198 @@
+"""Sweep trials under faults: killed workers, a killed driver, SIGINT / SIGTERM, the budget.
+
+Faults are injected with marker files (:mod:`experiments._faults`): the first trial to claim the
+marker SIGKILLs its own process or hangs. Budgets are tiny (ZDT1, a few generations).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import optuna
+import pandas as pd
+import pytest
+
+from experiments import sweep
+
+ROOT = Path(__file__).resolve().parents[2]
+TINY = ["--problem", "zdt1", "--generations", "2", "--budget", "60", "--ga-seeds", "1"]
+COMPLETE, FAIL = optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL
+
+
+def _env():
+    return {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
+
+
+def _run(args):
+    return subprocess.run(
+        [sys.executable, "-m", "experiments.sweep", *args],
+        cwd=ROOT,
+        env=_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def _settings(tmp_path: Path, **kw) -> sweep.SweepSettings:
+    base = dict(
+        study_name=f"t-{uuid.uuid4().hex[:8]}",
+        storage=str(tmp_path / "journal.log"),
+        problem="zdt1",
+        generations=2,
+        budget=60,
+        ga_seeds=(0,),
+    )
+    return sweep.SweepSettings(**{**base, **kw})
+
+
+def _marker(tmp_path: Path, name: str = "fault") -> Path:
+    path = tmp_path / name
+    path.write_text("")
+    return path
+
+
+def _claimed(marker: Path) -> dict:
+    return json.loads(Path(f"{marker}.claimed").read_text())
+
+
+@pytest.mark.parametrize("backend", ["process", "ray"])
+def test_a_killed_worker_reruns_the_same_trial(tmp_path, backend, request):
+    if backend == "ray":
+        request.getfixturevalue("ray_session")
+    marker = _marker(tmp_path)
+    settings = _settings(tmp_path, faults=(("kill", str(marker)),))
+    study = sweep.run_sweep(settings, trials=3, workers=2, backend=backend)
+    killed = _claimed(marker)
+    assert len(study.trials) == 3, "a retried task must not add a trial"
+    assert [t.state for t in study.trials] == [COMPLETE] * 3
+    again = study.trials[killed["number"]]
+    assert again.params == killed["params"]  # the killed configuration itself was evaluated
+    assert again.user_attrs["attempts"] == 2
+    assert again.user_attrs["worker_process"]["pid"] != killed["pid"]
+    assert sorted(t.user_attrs["task"] for t in study.trials) == [0, 1, 2]
+
+
+def test_a_killed_driver_leaves_no_running_trial_behind(tmp_path):
+    marker = _marker(tmp_path)
+    common = [*TINY, "--backend", "serial", "--out", str(tmp_path)]
+    proc = _run([*common, "--trials", "2", "--fault", f"kill={marker}"])
+    assert proc.returncode == -signal.SIGKILL  # serial: the trial runs in the driver
+    killed = _claimed(marker)
+    proc = _run([*common, "--trials", "1"])
+    assert proc.returncode == 0, proc.stderr
+    assert f"trial {killed['number']} was left RUNNING" in proc.stderr
+    trials = pd.read_parquet(tmp_path / "ga-zdt1" / "trials.parquet")
+    assert list(trials["state"]) == ["FAIL", "COMPLETE"]
+    assert "worker process" in trials["user_attrs_error"].iloc[0]
+    assert "is gone" in trials["user_attrs_error"].iloc[0]
+    params = trials.filter(like="params_")
+    assert params.iloc[1].equals(params.iloc[0])  # re-queued with the same parameters
+    best = json.loads((tmp_path / "ga-zdt1" / "best.json").read_text())
+    assert best["n_trials"] == 2 and best["states"] == {"COMPLETE": 1, "FAIL": 1}
+    assert "running_trials_not_counted" not in best
+
+
+def test_a_live_running_trial_is_not_stale(tmp_path):
+    settings = _settings(tmp_path)
+    study = sweep.open_study(settings, create=True)
+    trial = study.ask()  # a trial this (live) process is running
+    trial.set_user_attr("worker_process", sweep.this_process())
+    assert sweep.prepare_study(settings) == []
+    best = sweep.write_outputs(sweep.open_study(settings, create=False), tmp_path / "o", settings)
+    assert best["n_trials"] == 0 and best["running_trials_not_counted"] == [0]
+
+
+@pytest.mark.parametrize(
+    ("backend", "sig"),
+    [("ray", signal.SIGINT), ("ray", signal.SIGTERM), ("process", signal.SIGINT)],
+)
+def test_an_interrupted_sweep_writes_outputs_for_finished_trials(tmp_path, backend, sig):
+    marker = _marker(tmp_path)
+    args = [*TINY, "--backend", backend, "--workers", "2", "--trials", "3"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "experiments.sweep", *args, "--out", str(tmp_path)]
+        + ["--fault", f"hang={marker}"],
+        cwd=ROOT,
+        env=_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        finished = 0
+        deadline = time.monotonic() + 120
+        while finished < 2 and time.monotonic() < deadline:  # one worker hangs, the other works
+            line = proc.stdout.readline()
+            finished += ": COMPLETE" in line or ": PRUNED" in line
+        assert finished == 2
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 128 + sig, err
+    assert "Traceback" not in err and "SIGTERM received" not in err and "*** " not in err
+    trials = pd.read_parquet(tmp_path / "ga-zdt1" / "trials.parquet")
+    assert sorted(trials["state"]) == ["COMPLETE", "COMPLETE", "FAIL"]
+    hung = trials[trials["number"] == _claimed(marker)["number"]].iloc[0]
+    assert hung["state"] == "FAIL" and "interrupted" in hung["user_attrs_error"]
+    best = json.loads((tmp_path / "ga-zdt1" / "best.json").read_text())
+    assert best["n_trials"] == 3 and "best_trial" in best
+
+
+def test_no_trial_evaluates_more_than_the_budget(tmp_path, monkeypatch):
+    """The smallest population the search space has (1 island of 10) exceeds a budget of 7."""
+    counts: dict[int, int] = {}
+
+    class Counting:
+        def __init__(self, inner):
+            self.inner = inner
+            self.rows = 0
+
+        def __getattr__(self, name):
+            return getattr(self.inner, name)
+
+        def evaluate(self, genes):
+            self.rows += len(genes)
+            counts[id(self)] = self.rows
+            return self.inner.evaluate(genes)
+
+    real = sweep.make_problem
+    monkeypatch.setattr(sweep, "make_problem", lambda *a, **k: Counting(real(*a, **k)))
+    settings = _settings(tmp_path, budget=7, generations=4, prune=False)
+    study = sweep.run_sweep(settings, trials=3, workers=1, backend="serial")
+    assert len(counts) == 3 and all(n == 7 for n in counts.values())
+    for t in study.trials:
+        assert t.state == COMPLETE
+        assert t.params["islands"] * t.params["island_size"] > 7
+        assert t.user_attrs["evaluations_seed0"] == 7
+
+
+def test_budget_larger_than_a_generation_stops_within_it(tmp_path, monkeypatch):
+    seen = []
+    real = sweep.make_problem
+
+    def spy(*a, **k):
+        problem = real(*a, **k)
+        original = problem.evaluate
+
+        def evaluate(genes):
+            seen.append(len(genes))
+            return original(genes)
+
+        problem.evaluate = evaluate
+        return problem
+
+    monkeypatch.setattr(sweep, "make_problem", spy)
+    settings = _settings(tmp_path, budget=95, generations=30, prune=False)
+    study = sweep.run_sweep(settings, trials=2, workers=1, backend="serial")
+    assert all(t.user_attrs["evaluations_seed0"] <= 95 for t in study.trials)
+    assert sum(seen) <= 2 * 95
