@@ -47,6 +47,20 @@ def interleaved_best(candidates: dict[str, Callable[[], object]], repeat: int) -
     return best
 
 
+def brute_force_fronts(f: np.ndarray) -> np.ndarray:
+    """1-based non-dominated front of each row of ``f`` ``(n, M)``, by repeated peeling (O(n^2))."""
+    dominates = np.all(f[:, None] <= f[None], axis=2) & np.any(f[:, None] < f[None], axis=2)
+    fronts = np.zeros(len(f))
+    left = np.ones(len(f), dtype=bool)
+    k = 0
+    while left.any():
+        k += 1
+        current = left & ~(dominates & left[:, None]).any(axis=0)
+        fronts[current] = k
+        left &= ~current
+    return fronts
+
+
 def pymoo_functions() -> dict[str, Callable[[np.ndarray], object]]:
     """pymoo's sorters, or an empty dict (with a note) when pymoo is not installed."""
     try:
@@ -95,9 +109,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.ties:
             f = np.round(f, 2)
         repeat = args.repeat if n <= 10_000 else 1
-        # correctness check: slice ranks are moocore's fronts + 1
-        if not np.array_equal(rank(f, "slice"), moocore.pareto_rank(f) + 1.0):
-            raise RuntimeError("slice ranks disagree with moocore.pareto_rank")
+        # correctness check against an independent brute-force non-dominated sort
+        check = f[: min(n, 2_000)]
+        if not np.array_equal(rank(check, "slice"), brute_force_fronts(check)):
+            raise RuntimeError("slice ranks disagree with a brute-force non-dominated sort")
         candidates: dict[str, Callable[[], object]] = {
             "pareto_rank": lambda f=f: moocore.pareto_rank(f)
         }

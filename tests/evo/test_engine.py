@@ -166,7 +166,13 @@ def test_zdt1_reaches_a_documented_fraction_of_the_true_hypervolume(ranker):
     true_hv = 1.21 - 1.0 / 3.0
     fraction = hypervolume(r.front_objectives, np.array([1.1, 1.1])) / true_hv
     assert fraction >= (0.30 if ranker == "weighted-sum" else 0.45)
-    assert fraction < 1.0
+    # the front's hypervolume, recomputed by brute force (a sweep over sorted f1), agrees
+    f = r.front_objectives[np.all(r.front_objectives < 1.1, axis=1)]
+    f = f[np.argsort(f[:, 0])]
+    edges = np.append(f[1:, 0], 1.1)
+    brute = float(np.sum((edges - f[:, 0]) * (1.1 - np.minimum.accumulate(f[:, 1]))))
+    assert brute / true_hv == pytest.approx(fraction, rel=1e-9)
+    assert fraction <= 1.0 - 1e-3  # 10 000 evaluations stay short of the true front
     # the population front is mutually non-dominated and duplicate-free
     f = r.front_objectives
     dominated = np.all(f[:, None] <= f[None], axis=2) & np.any(f[:, None] < f[None], axis=2)

@@ -189,7 +189,8 @@ def test_rest_to_rest_profile_end_conditions_and_derivatives():
         assert_allclose(d[k], ref[k], rtol=1e-8, atol=1e-9 * np.abs(ref[k]).max())
     # outside [0, T] the vehicle holds its end pose
     out = prof.derivatives(np.array([-1.0, 4.0]), 3)
-    assert_allclose(out[0], [0.0, 1.0]) and assert_allclose(out[1:], 0.0)
+    assert_allclose(out[0], [0.0, 1.0])
+    assert_allclose(out[1:], 0.0)
     # monotone position
     assert np.all(np.diff(prof.derivatives(np.linspace(0, 3, 301), 0)[0]) > 0)
 
