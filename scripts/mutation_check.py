@@ -1,0 +1,163 @@
+"""Plant known bugs one at a time in a temporary copy of the tree and check the tests catch each.
+
+Usage (from the repository root)::
+
+    python scripts/mutation_check.py            # every mutation
+    python scripts/mutation_check.py elitism    # the ones whose name contains "elitism"
+
+Each mutation replaces one exact piece of source text (which must occur exactly once, so a
+mutation that no longer applies is reported as such instead of silently passing), then runs the
+tests meant to catch it; "caught" means those tests failed. Reviewers run this for changes to
+the engine (``evo/``) and the experiments (``experiments/``); it is not a CI step. Add a
+mutation here whenever a review finds a bug the tests missed. Exit code 1 if any was missed.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+IGNORE = shutil.ignore_patterns(".git", ".venv*", "results", "__pycache__", "*.egg-info", ".*cache")
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+
+
+MUTATIONS = (
+    Mutation(
+        "engine passes elitism 0 instead of the configured value",
+        "evo/engine.py",
+        "parent_ranks[i], self.ranker(obj[i]), n_ins, rng, c.elitism",
+        "parent_ranks[i], self.ranker(obj[i]), n_ins, rng, 0",
+        ("tests/evo/test_wiring.py",),
+    ),
+    Mutation(
+        "experiments score inverted (hv / true_hv)",
+        "experiments/_problems.py",
+        "max(1.0 - hv / true_hypervolume(problem), 0.0)",
+        "max(hv / true_hypervolume(problem), 0.0)",
+        ("tests/experiments/test_scoring.py",),
+    ),
+    Mutation(
+        "extra immigrant always from the first sources",
+        "evo/migration.py",
+        "counts[rng.choice(s, size=extra, replace=False)] += 1",
+        "counts[np.arange(extra)] += 1",
+        ("tests/evo/test_wiring.py",),
+    ),
+    Mutation(
+        "SUS last-pointer clamp removed",
+        "evo/selection.py",
+        "np.minimum(idx, last_positive, out=idx)",
+        "pass",
+        ("tests/evo/test_selection_rounding.py",),
+    ),
+    Mutation(
+        "roulette last-pointer clamp removed",
+        "evo/selection.py",
+        "np.minimum(idx, int(np.flatnonzero(f > 0)[-1]), out=idx)",
+        "pass",
+        ("tests/evo/test_selection_rounding.py",),
+    ),
+    Mutation(
+        "sweep budget not enforced inside a generation",
+        "experiments/_budget.py",
+        "allowed = max(0, min(n, self.budget - self.used))",
+        "allowed = n",
+        ("tests/experiments/test_sweep_faults.py::test_no_trial_evaluates_more_than_the_budget",),
+    ),
+    Mutation(
+        "a retried sweep task asks for a new trial",
+        "experiments/sweep.py",
+        "    if earlier:  # RUNNING",
+        "    if False:  # RUNNING",
+        (
+            "tests/experiments/test_sweep_faults.py::"
+            "test_a_killed_worker_reruns_the_same_trial[process]",
+        ),
+    ),
+    Mutation(
+        "stale RUNNING trials never detected",
+        "experiments/_trial_liveness.py",
+        '    now = time.time() if now is None else now\n    worker = trial.user_attrs.get("worker_process")',
+        "    return None\n    worker = None",
+        (
+            "tests/experiments/test_sweep_faults.py::test_a_killed_driver_leaves_no_running_trial_behind",
+        ),
+    ),
+    Mutation(
+        "torn journal tail not repaired",
+        "experiments/_journal.py",
+        "    repair_torn_tail(path)\n    studies = trials = 0",
+        "    studies = trials = 0",
+        (
+            "tests/experiments/test_storage.py::test_sweep_recovers_from_a_torn_journal_and_rejects_garbage",
+        ),
+    ),
+    Mutation(
+        "query-string password not redacted",
+        "experiments/_storage.py",
+        "    if keys:\n        parsed = parsed.update_query_dict",
+        "    if False:\n        parsed = parsed.update_query_dict",
+        ("tests/experiments/test_storage.py",),
+    ),
+)
+
+
+def run_one(mutation: Mutation) -> tuple[str, float]:
+    with tempfile.TemporaryDirectory(prefix="mutation-") as tmp:
+        tree = Path(tmp) / "tree"
+        shutil.copytree(ROOT, tree, ignore=IGNORE)
+        target = tree / mutation.path
+        text = target.read_text()
+        if text.count(mutation.old) != 1:
+            return f"NOT APPLICABLE (source text found {text.count(mutation.old)} times)", 0.0
+        target.write_text(text.replace(mutation.old, mutation.new))
+        env = {**os.environ, "PYTHONPATH": str(tree), "RAY_USAGE_STATS_ENABLED": "0"}
+        env.setdefault("RAY_AUTH_MODE", "disabled")
+        env.setdefault("MPLBACKEND", "Agg")
+        start = time.perf_counter()
+        proc = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *mutation.tests],
+            cwd=tree,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        seconds = time.perf_counter() - start
+        if proc.returncode == 1:
+            return "caught", seconds
+        if proc.returncode == 0:
+            return "MISSED", seconds
+        return f"ERROR (pytest exit {proc.returncode}): {proc.stdout[-300:]}", seconds
+
+
+def main(argv: list[str] | None = None) -> int:
+    wanted = (sys.argv[1:] if argv is None else argv) or [""]
+    chosen = [m for m in MUTATIONS if any(w in m.name for w in wanted)]
+    missed = 0
+    for m in chosen:
+        outcome, seconds = run_one(m)
+        missed += outcome != "caught"
+        print(
+            f"{outcome:8s} {seconds:6.1f} s  {m.name}  ({m.path}; {', '.join(m.tests)})", flush=True
+        )
+    print(f"{len(chosen) - missed} of {len(chosen)} mutations caught")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
