@@ -47,7 +47,7 @@ from evo.problem import EvaluationResult, Problem
 
 __all__ = ["RayBackend", "import_ray", "init_ray"]
 
-INSTALL_HINT = 'the "ray" backend needs Ray: pip install "ray[default]>=2.9"'
+INSTALL_HINT = 'the "ray" backend needs Ray: pip install "ray[default]>=2.52"'
 
 #: Ray on Linux advertises and binds the node's network address even when asked for 127.0.0.1;
 #: with this variable at "0" (read when Ray is imported) it stays on the loopback interface.
