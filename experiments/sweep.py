@@ -87,7 +87,8 @@ class SweepSettings:
         storage: an Optuna storage URL, or a journal file path.
         problem: a name in :data:`experiments._problems.PROBLEM_NAMES`.
         generations: generation cap per GA run.
-        budget: evaluation budget per GA run (new unique genomes evaluated).
+        budget: evaluation budget per GA run (new unique genomes evaluated), enforced inside a
+            generation by :class:`experiments._budget.BudgetedProblem`.
         ga_seeds: the GA seeds every trial is run with.
         seed: base seed of the samplers (reseeded per trial from (seed, trial number)).
         multi_objective: minimise (score, wall seconds) instead of the score alone.
@@ -597,7 +598,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--budget",
         type=positive_int,
         default=300,
-        help="evaluation budget of each GA run (new unique genomes)",
+        help="evaluation budget of each GA run (new unique genomes), enforced inside a "
+        "generation: genomes past it count as failed evaluations and the run stops",
     )
     p.add_argument(
         "--ga-seeds",
