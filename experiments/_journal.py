@@ -31,12 +31,24 @@ from pathlib import Path
 
 from experiments._cli import UserError
 
-__all__ = ["CREATE_STUDY", "CREATE_TRIAL", "check_journal", "repair_torn_tail"]
+__all__ = [
+    "CREATE_STUDY",
+    "CREATE_TRIAL",
+    "LOCK_GRACE_SECONDS",
+    "check_journal",
+    "journal_lock",
+    "repair_torn_tail",
+]
 
 #: ``op_code`` of the line that creates a study (study ids count these lines from 0).
 CREATE_STUDY = 0
 #: ``op_code`` of the line that creates a trial (trial ids count these lines from 0).
 CREATE_TRIAL = 4
+
+#: Seconds after which a journal lock left by a killed process is broken (Optuna's default is 30;
+#: an append holds the lock for milliseconds, and a process pool that breaks terminates workers
+#: that may hold it, so a shorter wait keeps a retried sweep from stalling).
+LOCK_GRACE_SECONDS = 10
 
 _ADVICE = "restore the file from a backup, or move it away to start a new study"
 
@@ -47,12 +59,10 @@ def repair_torn_tail(path: Path) -> Path | None:
     Returns the backup's path, or None when the file ends with a complete line. Holds the
     journal's lock while checking and truncating, so an append in progress is never cut.
     """
-    from optuna.storages.journal import JournalFileSymlinkLock
-
     path = Path(path)
     if not _ends_torn(path):
         return None
-    lock = JournalFileSymlinkLock(str(path))
+    lock = journal_lock(path)
     lock.acquire()
     try:
         if not _ends_torn(path):  # it was an append in progress, now complete
@@ -74,6 +84,13 @@ def repair_torn_tail(path: Path) -> Path | None:
         flush=True,
     )
     return backup
+
+
+def journal_lock(path: Path):
+    """The lock Optuna's journal backend and this module share for ``path``."""
+    from optuna.storages.journal import JournalFileSymlinkLock
+
+    return JournalFileSymlinkLock(str(path), grace_period=LOCK_GRACE_SECONDS)
 
 
 def _ends_torn(path: Path) -> bool:

@@ -94,10 +94,12 @@ def _map_on_processes(fn: Callable, calls: Sequence[tuple], workers: int, done) 
 
     remaining = set(range(len(calls)))
     for attempt in range(MAX_RETRIES + 1):
-        pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+        pool = ProcessPoolExecutor(
+            workers, mp_context=mp.get_context("spawn"), initializer=_quiet_worker_interrupts
+        )
         broken: BrokenProcessPool | None = None
         try:
-            futures = {pool.submit(fn, *calls[i]): i for i in sorted(remaining)}
+            futures = {pool.submit(_call_in_worker, fn, calls[i]): i for i in sorted(remaining)}
             pending = set(futures)
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -129,3 +131,31 @@ def _map_on_processes(fn: Callable, calls: Sequence[tuple], workers: int, done) 
                 f"a worker process died {MAX_RETRIES + 1} times in a row; {len(remaining)} "
                 f"task(s) did not finish"
             ) from broken
+
+
+_TASK_RUNNING = False  # in a process-pool worker: is a task running right now?
+
+
+def _quiet_worker_interrupts() -> None:
+    """Pool initializer: SIGINT interrupts a running task (it records why) and ends an idle worker
+    silently (instead of a ``KeyboardInterrupt`` traceback from multiprocessing)."""
+    import signal
+
+    signal.signal(signal.SIGINT, _on_worker_interrupt)
+
+
+def _on_worker_interrupt(signum: int, _frame: object) -> None:
+    import os
+
+    if _TASK_RUNNING:
+        raise KeyboardInterrupt
+    os._exit(128 + signum)
+
+
+def _call_in_worker(fn: Callable, args: tuple) -> object:
+    global _TASK_RUNNING
+    _TASK_RUNNING = True
+    try:
+        return fn(*args)
+    finally:
+        _TASK_RUNNING = False

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from experiments._cli import UserError
-from experiments._journal import check_journal
+from experiments._journal import check_journal, journal_lock
 
 __all__ = ["SECRET_QUERY_KEYS", "is_url", "make_storage", "redact_text", "redact_url"]
 
@@ -153,4 +153,4 @@ def make_storage(storage: str):
     path = Path(storage)
     path.parent.mkdir(parents=True, exist_ok=True)
     check_journal(path)
-    return JournalStorage(JournalFileBackend(str(path)))
+    return JournalStorage(JournalFileBackend(str(path), lock_obj=journal_lock(path)))

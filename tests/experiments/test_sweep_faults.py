@@ -138,7 +138,9 @@ def test_an_interrupted_sweep_writes_outputs_for_finished_trials(tmp_path, backe
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 128 + sig, err
+    # SIGTERM: 143 when our handler sees it; Ray's core worker sometimes turns it into a
+    # KeyboardInterrupt first (then 130). Either way: a clean stop, outputs written.
+    assert proc.returncode in ({130, 128 + sig} if sig == signal.SIGTERM else {130}), err
     assert "Traceback" not in err and "SIGTERM received" not in err and "*** " not in err
     trials = pd.read_parquet(tmp_path / "ga-zdt1" / "trials.parquet")
     assert sorted(trials["state"]) == ["COMPLETE", "COMPLETE", "FAIL"]
