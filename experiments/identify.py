@@ -93,10 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--holdout",
         type=_holdout_type,
         default=None,
-        help="split of the training data into fit and selection parts (generalising method), "
-        "KIND[:key=value,...]: 'blocks' (time blocks spread over the flight; keys blocks, "
-        "fraction, guard [s]) or 'final' (the last fraction); 'none' scores on all training "
-        "data with the strength chosen by GCV; default blocks:blocks=8,fraction=0.25,guard=0.25",
+        help="which training samples score a chromosome (generalising method), "
+        "KIND[:key=value,...]: 'folds' (blocked cross-validation: each of `blocks` time blocks "
+        "predicted by the fit on the others; keys blocks, guard [s]), 'blocks' (one selection "
+        "part of time blocks spread over the flight; keys blocks, fraction, guard) or 'final' "
+        "(the last fraction); 'none' scores the fit on all training data, the strength chosen "
+        "by GCV; default folds:blocks=8,guard=0.25",
     )
     p.add_argument(
         "--regularisation",
@@ -439,7 +441,6 @@ def _describe_method(problem) -> str:
 
 def _final_model(problem, genes, provenance):
     """The identified model of ``genes`` and the errors of its selection step (or None)."""
-    from problems.quadrotor.fuzzy import breakpoints
     from problems.quadrotor.fuzzy_model import fit_model
     from problems.quadrotor.generalising import evaluate_generalising, refit_model
 
@@ -449,17 +450,17 @@ def _final_model(problem, genes, provenance):
     ev = evaluate_generalising(genes, data, refine=False)
     if ev.degenerate:
         raise UserError(f"the run found no usable chromosome: {ev.reason}")
-    selection = {"regularisation": ev.regularisation}
-    if data.selection is not None:
-        bs = list(
-            breakpoints(np.asarray(genes, dtype=np.float64).reshape(-1, data.memberships - 1))
-        )
-        r = data.selection.y - data.selection.matrix(bs) @ ev.c
+    selection: dict[str, Any] = {"regularisation": ev.regularisation}
+    held_y = data.selection.y if data.selection is not None else data.full.y
+    if data.folds is not None or data.selection is not None:
+        # the held-out errors of the GA's objectives: every sample predicted by the fit on the
+        # other blocks (cross-validation), or the selection part by the fit part
         selection.update(
-            relative_rms=float(np.linalg.norm(r) / np.linalg.norm(data.selection.y)),
-            mse=float(np.mean(r**2)),
-            max_abs=float(np.max(np.abs(r))),
-            n_samples=int(data.selection.regression.n_samples),
+            kind="cross-validation" if data.folds is not None else "selection part",
+            relative_rms=float(np.sqrt(ev.objectives[0] * held_y.size) / np.linalg.norm(held_y)),
+            mse=float(ev.objectives[0]),
+            max_abs=float(ev.objectives[1]),
+            n_samples=int(held_y.size // 3),
             n_fit_samples=int(data.fit.regression.n_samples),
         )
     return refit_model(genes, data, ev.regularisation, provenance), selection
@@ -537,7 +538,9 @@ def _comparison_table(s: dict) -> str:
     ]
     sel = s.get("selection") or {}
     if generalising and "relative_rms" in sel:
-        rows.append(("selection-part relative RMS error", _pct(sel["relative_rms"]), "-"))
+        rows.append(
+            (f"held-out relative RMS error ({sel['kind']})", _pct(sel["relative_rms"]), "-")
+        )
     if generalising:
         rows.append(("regularisation strength", f"{sel.get('regularisation', 0.0):.0e}", "-"))
     if "test" in s:

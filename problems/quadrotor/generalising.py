@@ -5,17 +5,18 @@ error, with the minimum-norm least-squares consequents. On realistic data that r
 partitions that fit the training torques through ill-determined consequents and predict unseen
 data badly (issue 9). This module scores a chromosome as follows:
 
-1. the training set is split into a fit part and a selection part by time blocks
-   (:class:`~problems.quadrotor.holdout.HoldoutSplit`);
-2. the consequents are fitted on the fit part by the regularised least squares of
-   :mod:`problems.quadrotor.regularisation`, with the strength chosen by the selection-part
-   error (or by GCV without a selection part);
-3. the objectives are the mean square and the largest absolute torque error on the selection
-   part, and log10 of the condition number of the augmented (regularised) fit matrix;
+1. time blocks of the training data are held out (:class:`~problems.quadrotor.holdout.HoldoutSplit`):
+   by default every block in turn (blocked cross-validation), or one selection part;
+2. the consequents are fitted on the rest by the regularised least squares of
+   :mod:`problems.quadrotor.regularisation`, with the strength chosen by the held-out error
+   (or by GCV without any hold-out);
+3. the objectives are the mean square and the largest absolute held-out torque error, and
+   log10 of the condition number of the augmented (regularised) fit matrix;
 4. the refinement (variable projection, Kaufman or Golub-Pereyra) minimises the regularised
-   fit-part residual over the partitions at the chosen strength (the penalty rows do not depend
-   on the breakpoints, so the projected Jacobian is the paper's with zero rows appended); the
-   refined genes are kept only if they lower the selection-part error.
+   fit residual over the partitions at the chosen strength (the penalty rows do not depend on
+   the breakpoints, so the projected Jacobian is the paper's with zero rows appended), on all the
+   training data for cross-validation, on the fit part for a single hold-out; the refined genes
+   are kept only if they lower the held-out error.
 
 The final model is refitted on all the training data with the chosen partitions and strength
 (:func:`refit_model`).
@@ -37,7 +38,12 @@ from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.linear import LinearSolution, solve_linear
 from problems.quadrotor.projection import PROJECTION_METHODS, Projection
 from problems.quadrotor.regression import PAPER_ENTRIES, Entry
-from problems.quadrotor.regularisation import Regulariser, augmented_weight, choose_lambda
+from problems.quadrotor.regularisation import (
+    Regulariser,
+    augmented_weight,
+    choose_lambda,
+    choose_lambda_cv,
+)
 from problems.quadrotor.training import TrainingData
 
 __all__ = [
@@ -110,8 +116,10 @@ class SplitData:
 
     Attributes:
         full: all the training data (the normalisation ranges of every part are its ranges).
-        fit: the fit part (``full`` without a split).
-        selection: the selection part, or None.
+        fit: the fit part (``full`` without a split or with cross-validation folds).
+        selection: the selection part of a single hold-out, or None.
+        folds: for cross-validation, per fold ``(held, excluded)`` *row* indices of the
+            regression matrix (each sample is 3 rows); otherwise None.
         L: the penalty matrix ``(R, P)``.
     """
 
@@ -132,8 +140,17 @@ class SplitData:
         self.split = split
         self.regulariser = regulariser
         ranges = self.full.regression.ranges
+        self.folds: list[tuple[np.ndarray, np.ndarray]] | None = None
         if split is None:
             self.fit, self.selection = self.full, None
+        elif split.cross_validation:
+            self.fit, self.selection = self.full, None
+            n = self.full.regression.n_samples
+
+            def rows(idx: np.ndarray) -> np.ndarray:  # the 3 torque rows of each sample
+                return np.concatenate([idx, idx + n, idx + 2 * n])
+
+            self.folds = [(rows(h), rows(e)) for h, e in split.fold_indices(t)]
         else:
             fit_idx, sel_idx = split.indices(t)
             try:
@@ -177,7 +194,14 @@ def _solve(
     A = data.fit.matrix(bs)
     y = data.fit.y
     A_sel = data.selection.matrix(bs) if data.selection is not None else None
-    if not data.regulariser.active:
+    r_held = None
+    if data.folds is not None:
+        lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
+        lam, _, r_held = choose_lambda_cv(
+            A, y, data.L, lambdas if lam is None else (lam,), data.folds
+        )
+        w = augmented_weight(A, lam) if lam > 0 else 0.0
+    elif not data.regulariser.active:
         lam, w = 0.0, 0.0
     else:
         if lam is None:
@@ -194,7 +218,9 @@ def _solve(
     M = A.shape[0]
     Aa = np.asfortranarray(np.vstack([A, system.penalty])) if w > 0 else A
     sol = solve_linear(Aa, system.y, overwrite_a=True)
-    if A_sel is not None:
+    if r_held is not None:
+        r = r_held
+    elif A_sel is not None:
         r = data.selection.y - A_sel @ sol.c
     else:
         r = sol.residual[:M]

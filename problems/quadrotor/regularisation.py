@@ -30,11 +30,12 @@ Penalties (``L``):
 - ``"ridge"``: ``L = I`` (classic ridge towards zero consequents).
 - ``"none"``: no penalty (the paper's minimum-norm least squares).
 
-``lambda`` is chosen from a log-spaced grid by the error on a selection part of the training
-data (hold-out) when one is given, and by generalised cross-validation (GCV) otherwise. Both use
-the normal equations with a Cholesky factorisation per grid value (``P^3 / 3`` flops each,
-negligible next to forming ``A^T A``); the solution at the chosen value is then computed from the
-QR factorisation of the augmented system, which is stable.
+``lambda`` is chosen from a log-spaced grid by blocked cross-validation (:func:`choose_lambda_cv`,
+every time block of the training data predicted by the fit on the others), by the error on a
+single selection part (:func:`choose_lambda`), or by generalised cross-validation (GCV) without
+any hold-out. All use the normal equations with a Cholesky factorisation per grid value and fold
+(``P^3 / 3`` flops each, small next to forming ``A^T A``); the solution at the chosen value is
+then computed from the QR factorisation of the augmented system, which is stable.
 """
 
 from __future__ import annotations
@@ -51,6 +52,10 @@ __all__ = [
     "DEFAULT_LAMBDAS",
     "penalty_matrix",
     "Regulariser",
+    "augmented_weight",
+    "choose_lambda",
+    "choose_lambda_cv",
+    "column_scale",
 ]
 
 #: Penalty kinds (see the module docstring).
@@ -220,3 +225,57 @@ def choose_lambda(
     if not np.any(np.isfinite(scores)):
         return float(lambdas[-1]), scores
     return float(lambdas[int(np.argmin(scores))]), scores
+
+
+def choose_lambda_cv(
+    A: np.ndarray,
+    y: np.ndarray,
+    L: np.ndarray,
+    lambdas: Sequence[float],
+    folds: Sequence[tuple[np.ndarray, np.ndarray]],
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Choose the strength by blocked cross-validation.
+
+    For every fold the consequents are fitted on the rows outside ``excluded`` (by the normal
+    equations, the rest's Gram matrix being the full one minus the excluded rows') and predict
+    the ``held`` rows. Every row is held out by exactly one fold.
+
+    Args:
+        A, y: all the training rows, ``(M, P)`` and ``(M,)``.
+        L: ``(R, P)`` penalty.
+        lambdas: candidate dimensionless strengths.
+        folds: per fold ``(held, excluded)`` row indices, ``held`` a subset of ``excluded``.
+
+    Returns:
+        ``(lambda, scores, residual)``: the chosen strength, the mean squared held-out residual
+        at every candidate (``inf`` where a normal matrix was not positive definite), and the
+        held-out residuals ``A c_fold - y`` of every row at the chosen strength, ``(M,)``.
+    """
+    N = A.T @ A
+    rhs = A.T @ y
+    S = L.T @ L
+    s = column_scale(A)
+    M = A.shape[0]
+    residuals = np.zeros((len(lambdas), M))
+    scores = np.zeros(len(lambdas))
+    for held, excluded in folds:
+        Ae = A[excluded]
+        Nk = N - Ae.T @ Ae
+        bk = rhs - Ae.T @ y[excluded]
+        base = (M - excluded.shape[0]) * s
+        A_held, y_held = A[held], y[held]
+        for i, lam in enumerate(lambdas):
+            if not np.isfinite(scores[i]):
+                continue
+            c = _solve_normal(Nk, bk, S, base * lam)
+            if c is None:
+                scores[i] = np.inf
+                continue
+            r = A_held @ c - y_held
+            residuals[i, held] = r
+            scores[i] += float(r @ r)
+    scores = np.where(np.isfinite(scores), scores / M, np.inf)
+    if not np.any(np.isfinite(scores)):
+        return float(lambdas[-1]), scores, residuals[-1]
+    best = int(np.argmin(scores))
+    return float(lambdas[best]), scores, residuals[best]

@@ -141,14 +141,18 @@ def test_generalising_default_reports_selection_test_and_inertia_errors(files, t
     test_file = files / "test.parquet"
     assert identify.main(_generalising_args(files, out, 2, "--validate", str(test_file))) == 0
     printed = capsys.readouterr().out
-    for row in ("selection-part relative RMS error", "test relative RMS error", "worst D(q)"):
+    for row in (
+        "held-out relative RMS error (cross-validation)",
+        "test relative RMS error",
+        "worst D(q)",
+    ):
         assert row in printed, row
     s = json.loads((out / "summary.json").read_text())
     assert s["method"]["name"] == "generalising"
     assert s["method"]["objectives"] == ["holdout_mse", "holdout_max_abs_error", "log10_cond"]
-    assert s["selection"]["n_samples"] + s["selection"]["n_fit_samples"] < len(
-        pd.read_parquet(files / "train.parquet")
-    )  # the guard gap leaves some training samples out of both parts
+    n_train = len(pd.read_parquet(files / "train.parquet"))
+    # cross-validation: every training sample is held out once, and the refit uses them all
+    assert s["selection"]["n_samples"] == s["selection"]["n_fit_samples"] == n_train
     assert s["selection"]["regularisation"] in s["method"]["regularisation"]["lambdas"]
     model = load_model(out / "model.json")
     # training and test errors, recomputed from the files and the ground-truth dynamics

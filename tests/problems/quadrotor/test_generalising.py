@@ -35,7 +35,14 @@ def flight():
 
 @pytest.fixture(scope="module")
 def split_data(flight):
-    return SplitData(*flight, HoldoutSplit(blocks=6, fraction=1 / 3, guard=0.2), Regulariser(), K)
+    return SplitData(
+        *flight, HoldoutSplit("blocks", blocks=6, fraction=1 / 3, guard=0.2), Regulariser(), K
+    )
+
+
+@pytest.fixture(scope="module")
+def fold_data(flight):
+    return SplitData(*flight, HoldoutSplit("folds", blocks=5, guard=0.2), Regulariser(), K)
 
 
 def _genes(rng, n):
@@ -67,6 +74,32 @@ def test_objectives_are_the_selection_errors_of_the_regularised_fit(split_data):
                 np.sum((split_data.selection.y - split_data.selection.matrix(bs) @ c_l) ** 2)
             )
         assert ev.regularisation == split_data.regulariser.lambdas[int(np.argmin(errors))]
+
+
+def test_cross_validation_objectives_are_brute_force_fold_fits(fold_data):
+    """Each block predicted by the regularised fit on the samples outside it and its guard."""
+    genes = _genes(np.random.default_rng(6), fold_data.n_genes)
+    ev = evaluate_generalising(genes, fold_data, refine=False)
+    bs = list(breakpoints(genes.reshape(-1, K - 1).astype(float)))
+    A, y, L = fold_data.full.matrix(bs), fold_data.full.y, fold_data.L
+    s = np.mean(A**2)
+    best = None
+    for lam in fold_data.regulariser.lambdas:
+        r = np.empty_like(y)
+        for held, excluded in fold_data.folds:
+            keep = np.setdiff1d(np.arange(y.size), excluded)
+            w = np.sqrt(keep.size * s * lam)
+            c = np.linalg.lstsq(
+                np.vstack([A[keep], w * L]), np.concatenate([y[keep], np.zeros(len(L))]), rcond=None
+            )[0]
+            r[held] = A[held] @ c - y[held]
+        score = np.mean(r**2)
+        if best is None or score < best[0]:
+            best = (score, lam, r)
+    assert ev.regularisation == best[1]
+    np.testing.assert_allclose(ev.objectives[:2], [best[0], np.max(np.abs(best[2]))], rtol=1e-6)
+    # the consequents are those of the regularised fit on all the training data
+    np.testing.assert_allclose(ev.c, _lstsq_fit(A, y, L, ev.regularisation), rtol=1e-6, atol=1e-9)
 
 
 def test_parts_are_disjoint_and_share_the_training_ranges(flight, split_data):
@@ -156,6 +189,7 @@ def test_problem_in_generalising_mode(flight):
     prob = QuadrotorProblem(
         t, q, dq, ddq, tau, memberships=K, holdout=HoldoutSplit(), regulariser="smooth", max_nfev=2
     )
+    assert prob.split_data.folds is not None  # cross-validation by default
     assert prob.objective_names == HOLDOUT_OBJECTIVE_NAMES
     genes = np.random.default_rng(5).integers(1, 65536, (3, prob.layout.n_genes))
     res = prob.evaluate(genes)

@@ -38,8 +38,11 @@ def test_final_split():
 def test_parse_round_trip_and_errors():
     for s in (HoldoutSplit(), HoldoutSplit("final", fraction=0.3, guard=0.0)):
         assert parse_holdout(s.spec()) == s
-    assert parse_holdout("blocks") == HoldoutSplit()
-    with pytest.raises(ValueError, match="holdout kind must be one of blocks, final; got 'last'"):
+    assert parse_holdout("folds") == HoldoutSplit()
+    assert parse_holdout("blocks") == HoldoutSplit("blocks")
+    with pytest.raises(
+        ValueError, match="holdout kind must be one of folds, blocks, final; got 'last'"
+    ):
         parse_holdout("last")
     with pytest.raises(
         ValueError, match=r"holdout fraction must be a number in \(0, 0.5\]; got 0.9"
@@ -49,3 +52,24 @@ def test_parse_round_trip_and_errors():
         parse_holdout("blocks:size=3")
     with pytest.raises(ValueError, match="leaves an empty fit part on 10 samples"):
         HoldoutSplit("blocks", blocks=2, fraction=0.5, guard=100.0).indices(np.arange(10.0))
+
+
+def test_folds_hold_out_every_block_once_with_guard_gaps():
+    t = np.arange(800) * 0.02
+    split = HoldoutSplit(blocks=5, guard=0.1)
+    folds = split.fold_indices(t)
+    assert len(folds) == 5
+    held_all = np.concatenate([held for held, _ in folds])
+    np.testing.assert_array_equal(np.sort(held_all), np.arange(t.size))  # a partition
+    for held, excluded in folds:
+        assert np.all(np.diff(held) == 1)  # one contiguous block
+        assert set(held) <= set(excluded)
+        fit = np.setdiff1d(np.arange(t.size), excluded)
+        # brute force: no fit sample within the guard of a held-out sample
+        gap = np.min(np.abs(t[fit][:, None] - t[held][None, :]), axis=1)
+        assert gap.min() > 0.1 - 0.02 - 1e-9
+        assert excluded.size - held.size <= 2 * 6  # at most two guard bands of 0.1 s
+    with pytest.raises(ValueError, match="single hold-out: use indices"):
+        HoldoutSplit("blocks").fold_indices(t)
+    with pytest.raises(ValueError, match="every block in turn: use fold_indices"):
+        split.indices(t)
