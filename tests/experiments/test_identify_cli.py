@@ -217,7 +217,7 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--holdout", "last:fraction=0.2"], "--holdout"),
         (lambda d, o: ["--lambdas", "1e-3,-1"], "--lambdas"),
         (lambda d, o: ["--true-inertia", "0.5,0.7"], "--true-inertia"),
-        (lambda d, o: ["--dt", "0.05"], "fit part"),
+        (lambda d, o: ["--holdout", "final:fraction=0.01,guard=100"], "leaves an empty fit part"),
     ],
 )
 def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle):

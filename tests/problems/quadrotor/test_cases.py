@@ -181,7 +181,7 @@ def test_bad_cases_are_rejected_with_the_field_named(changes, message):
 def test_a_different_test_flight_may_reuse_the_training_times():
     case = _case(test_flight=Flight("excitation", 10.0), test_window=(0.0, 10.0))
     assert case.test_window == (0.0, 10.0)
-    with pytest.raises(ValueError, match="trajectory must be one of"):
+    with pytest.raises(ValueError, match="unknown trajectory 'loop'; valid trajectories are"):
         Flight("loop", 3.0)
     with pytest.raises(ValueError, match="duration must be a positive finite number"):
         Flight("paper", -1.0)
