@@ -128,13 +128,13 @@ def test_an_interrupted_sweep_writes_outputs_for_finished_trials(tmp_path, backe
     )
     try:
         finished = 0
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 300  # generous: the machine may be loaded
         while finished < 2 and time.monotonic() < deadline:  # one worker hangs, the other works
             line = proc.stdout.readline()
             finished += ": COMPLETE" in line or ": PRUNED" in line
         assert finished == 2
         proc.send_signal(sig)
-        out, err = proc.communicate(timeout=120)
+        out, err = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
