@@ -40,8 +40,8 @@ MUTATIONS = (
     Mutation(
         "engine passes elitism 0 instead of the configured value",
         "evo/engine.py",
-        "parent_ranks[i], self.ranker(obj[i]), n_ins, rng, c.elitism",
-        "parent_ranks[i], self.ranker(obj[i]), n_ins, rng, 0",
+        "self.reinsert(ranks_parents, ranks_offspring, n_ins, rng, c.elitism)",
+        "self.reinsert(ranks_parents, ranks_offspring, n_ins, rng, 0)",
         ("tests/evo/test_wiring.py",),
     ),
     Mutation(
