@@ -521,7 +521,7 @@ def _first_generation_reaching(history, objective: str, target: float) -> int | 
 
 
 def _pct(value: float | None) -> str:
-    return "-" if value is None else f"{100 * value:.2f} %"
+    return "-" if value is None else f"{100 * value:.3g} %"
 
 
 def _comparison_table(s: dict) -> str:
