@@ -23,7 +23,7 @@ from collections.abc import Sequence
 __all__ = ["FAULT_KINDS", "HANG_SECONDS", "inject_faults"]
 
 FAULT_KINDS = ("kill", "hang")
-HANG_SECONDS = 900.0  # far longer than any test waits: the trial must be interrupted, not finish
+HANG_SECONDS = 120.0
 
 
 def inject_faults(faults: Sequence[tuple[str, str]], trial) -> None:
