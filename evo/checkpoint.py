@@ -9,10 +9,16 @@ log. The same JSON is also written beside it as ``checkpoint.json`` for people t
 writes. Each file is written to a temporary file in the same directory, flushed to disk and
 moved into place with :func:`os.replace` (:func:`evo.atomic.atomic_write`), so a reader sees
 either the old or the new checkpoint, never a torn one.
+
+The ``.npz`` also holds ``__sha256__``, a SHA-256 of every array and the metadata, checked on
+load: an empty, truncated, bit-flipped or hand-edited checkpoint is refused with one
+:class:`CheckpointError` naming the file (what the contents must satisfy against a run's
+configuration is checked by :mod:`evo.checkpoint_state`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,6 +29,7 @@ from evo.atomic import atomic_write
 
 __all__ = [
     "CHECKPOINT_NAME",
+    "CheckpointError",
     "save_checkpoint",
     "load_checkpoint",
     "generator_state",
@@ -31,6 +38,23 @@ __all__ = [
 
 CHECKPOINT_NAME = "checkpoint.npz"
 _META_KEY = "__meta__"
+_DIGEST_KEY = "__sha256__"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint cannot be used: damaged, edited, or not from this run; the message names
+    the file and the field."""
+
+
+def _digest(arrays: Mapping[str, np.ndarray], text: str) -> str:
+    """SHA-256 over every array (name, dtype, shape, bytes, in name order) and the metadata."""
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    h.update(text.encode())
+    return h.hexdigest()
 
 
 def save_checkpoint(directory: str | Path, arrays: Mapping[str, np.ndarray], meta: Mapping) -> Path:
@@ -41,8 +65,9 @@ def save_checkpoint(directory: str | Path, arrays: Mapping[str, np.ndarray], met
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    if _META_KEY in arrays:
-        raise ValueError(f"array name {_META_KEY!r} is reserved")
+    for reserved in (_META_KEY, _DIGEST_KEY):
+        if reserved in arrays:
+            raise ValueError(f"array name {reserved!r} is reserved")
     for name, a in arrays.items():
         if np.asarray(a).dtype.hasobject:
             raise ValueError(
@@ -50,6 +75,7 @@ def save_checkpoint(directory: str | Path, arrays: Mapping[str, np.ndarray], met
             )
     text = json.dumps(meta)
     payload = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
+    payload[_DIGEST_KEY] = np.array(_digest(payload, text))
     payload[_META_KEY] = np.array(text)
     path = directory / CHECKPOINT_NAME
     atomic_write(path, lambda fh: np.savez(fh, **payload))
@@ -64,13 +90,37 @@ def load_checkpoint(directory: str | Path) -> tuple[dict[str, np.ndarray], dict]
 
     Raises:
         FileNotFoundError: if there is no checkpoint in ``directory``.
+        CheckpointError: the file is empty, truncated, damaged (the zip CRC or the recorded
+            SHA-256 does not match) or not a checkpoint; the message names the file.
     """
     path = Path(directory) / CHECKPOINT_NAME
     if not path.is_file():
         raise FileNotFoundError(f"no checkpoint to resume from: {path} does not exist")
-    with np.load(path, allow_pickle=False) as data:
-        arrays = {name: data[name] for name in data.files if name != _META_KEY}
-        meta = json.loads(str(data[_META_KEY]))
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise ValueError("a bare .npy array, not an .npz archive")
+            names = set(data.files)
+            if _META_KEY not in names or _DIGEST_KEY not in names:
+                missing = sorted({_META_KEY, _DIGEST_KEY} - names)
+                raise ValueError(f"no {' or '.join(missing)} entry")
+            arrays = {n: data[n] for n in data.files if n not in (_META_KEY, _DIGEST_KEY)}
+            text = str(data[_META_KEY])
+            recorded = str(data[_DIGEST_KEY])
+    except Exception as exc:  # zipfile.BadZipFile, EOFError, ValueError, OSError...
+        detail = " ".join(str(exc).split()) or type(exc).__name__
+        raise CheckpointError(f"{path}: damaged or not a checkpoint ({detail})") from None
+    if _digest(arrays, text) != recorded:
+        raise CheckpointError(
+            f"{path}: its contents do not match the SHA-256 recorded when it was written "
+            "(edited or damaged)"
+        )
+    try:
+        meta = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise CheckpointError(f"{path}: __meta__ is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{path}: __meta__ must be a JSON object; got {type(meta).__name__}")
     return arrays, meta
 
 
@@ -80,11 +130,18 @@ def generator_state(rng: np.random.Generator) -> dict:
 
 
 def generator_from_state(state: Mapping) -> np.random.Generator:
-    """Rebuild a generator from :func:`generator_state` output (same bit generator, same state)."""
-    name = state["bit_generator"]
-    cls = getattr(np.random, name, None)
+    """Rebuild a generator from :func:`generator_state` output (same bit generator, same state).
+
+    Raises:
+        ValueError: ``state`` is not the state of a NumPy bit generator.
+    """
+    name = state.get("bit_generator") if isinstance(state, Mapping) else None
+    cls = getattr(np.random, name, None) if isinstance(name, str) else None
     if cls is None or not isinstance(cls, type) or not issubclass(cls, np.random.BitGenerator):
         raise ValueError(f"unknown bit generator {name!r} in checkpoint")
     bg = cls()
-    bg.state = dict(state)
+    try:
+        bg.state = dict(state)
+    except (TypeError, ValueError, KeyError, OverflowError) as exc:
+        raise ValueError(f"not a valid {name} state ({type(exc).__name__}: {exc})") from None
     return np.random.Generator(bg)

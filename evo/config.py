@@ -46,6 +46,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from evo.messages import shown
 from evo.registry import Registry
 
 __all__ = [
@@ -57,6 +58,7 @@ __all__ = [
     "preset",
     "load_toml",
     "WRITE_BACKS",
+    "MAX_POPULATION_SIZE",
 ]
 
 #: What the engine does with refined genes returned by a problem.
@@ -76,7 +78,7 @@ def _is_real(x: Any) -> bool:
 
 def _check_unit(owner: str, name: str, value: Any) -> float:
     if not _is_real(value) or not 0.0 <= value <= 1.0:
-        raise ConfigError(f"{owner}.{name} must be a float in [0, 1]; got {value!r}")
+        raise ConfigError(f"{owner}.{name} must be a float in [0, 1]; got {shown(value)}")
     return float(value)
 
 
@@ -86,13 +88,13 @@ def _check_int(owner: str, name: str, value: Any, low: int, high: int | None = N
         ok = value <= high
     if not ok:
         rng = f">= {low}" if high is None else f"in [{low}, {high}]"
-        raise ConfigError(f"{owner}.{name} must be an integer {rng}; got {value!r}")
+        raise ConfigError(f"{owner}.{name} must be an integer {rng}; got {shown(value)}")
     return int(value)
 
 
 def _check_name(owner: str, name: str, value: Any, valid: Sequence[str]) -> str:
     if not isinstance(value, str) or value not in valid:
-        raise ConfigError(f"{owner}.{name} must be one of {sorted(valid)}; got {value!r}")
+        raise ConfigError(f"{owner}.{name} must be one of {sorted(valid)}; got {shown(value)}")
     return value
 
 
@@ -108,7 +110,7 @@ def _check_params(
         value = {}
     if not isinstance(value, Mapping):
         raise ConfigError(
-            f"{owner}.{name} must be a mapping of parameter names to values; got {value!r}"
+            f"{owner}.{name} must be a mapping of parameter names to values; got {shown(value)}"
         )
     params = dict(value)
     for key in params:
@@ -216,7 +218,7 @@ class MigrationConfig:
         if isinstance(rate, bool) or not _is_real(rate):
             raise ConfigError(
                 f"{owner}.rate must be a float in [0, 1] (fraction of the island size) or an "
-                f"integer >= 0 (count); got {rate!r}"
+                f"integer >= 0 (count); got {shown(rate)}"
             )
         if isinstance(rate, float):
             _check_unit(owner, "rate", rate)
@@ -268,6 +270,13 @@ class MigrationConfig:
 
 
 # --------------------------------------------------------------------------- GA
+
+
+#: The largest population (islands * island_size) a configuration may ask for. A population
+#: of chromosomes of L bits needs about ``population * (L + 8 * n_genes + 8 * M)`` bytes, twice
+#: over for the offspring, plus the evaluation cache: a million individuals of the quadrotor
+#: problem (L = 384) take about 1.2 GB before the cache.
+MAX_POPULATION_SIZE = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -329,6 +338,13 @@ class GAConfig:
         owner = "GAConfig"
         _check_int(owner, "islands", self.islands, 1)
         _check_int(owner, "island_size", self.island_size, 2)
+        if self.islands * self.island_size > MAX_POPULATION_SIZE:
+            raise ConfigError(
+                f"{owner}.islands * island_size = {self.islands} * {self.island_size} = "
+                f"{self.islands * self.island_size:,} individuals; at most "
+                f"{MAX_POPULATION_SIZE:,} are supported (evo.config.MAX_POPULATION_SIZE: the "
+                "population, its offspring and the evaluation cache must fit in memory)"
+            )
         _check_name(owner, "ranker", self.ranker, list(ranking.RANKERS))
         params = _check_params(
             owner, "ranker_params", self.ranker_params, None, 0, f"ranker {self.ranker!r}"
@@ -341,7 +357,9 @@ class GAConfig:
         _check_name(owner, "selection", self.selection, list(selection.SELECTIONS))
         sp = self.selection_pressure
         if not _is_real(sp) or not 1.0 <= sp <= 2.0:
-            raise ConfigError(f"{owner}.selection_pressure must be a float in [1, 2]; got {sp!r}")
+            raise ConfigError(
+                f"{owner}.selection_pressure must be a float in [1, 2]; got {shown(sp)}"
+            )
         _check_name(owner, "crossover", self.crossover, list(operators.CROSSOVERS))
         _check_unit(owner, "crossover_rate", self.crossover_rate)
         crossover = operators.CROSSOVERS[self.crossover]
@@ -377,12 +395,12 @@ class GAConfig:
         _probe_operators(owner, crossover, self.crossover_params, mutation, self.mutation_params)
         gap = self.generation_gap
         if not _is_real(gap) or gap <= 0:
-            raise ConfigError(f"{owner}.generation_gap must be a float > 0; got {gap!r}")
+            raise ConfigError(f"{owner}.generation_gap must be a float > 0; got {shown(gap)}")
         n_off = self.n_offspring
         if n_off < 2:
             raise ConfigError(
                 f"{owner}.island_size={self.island_size} is too small for "
-                f"generation_gap={gap!r}: round(generation_gap * island_size) = {n_off} offspring; "
+                f"generation_gap={shown(gap)}: round(generation_gap * island_size) = {n_off} offspring; "
                 "at least 2 are needed"
             )
         _check_unit(owner, "insertion_rate", self.insertion_rate)
@@ -546,7 +564,7 @@ class Termination:
             _check_int(owner, "max_evaluations", self.max_evaluations, 1)
         if self.wall_time is not None and (not _is_real(self.wall_time) or self.wall_time <= 0):
             raise ConfigError(
-                f"{owner}.wall_time must be a number of seconds > 0; got {self.wall_time!r}"
+                f"{owner}.wall_time must be a number of seconds > 0; got {shown(self.wall_time)}"
             )
         if self.target is not None:
             if not isinstance(self.target, Mapping) or not self.target:
@@ -565,7 +583,9 @@ class Termination:
                         f"{owner}.target keys must be objective indices >= 0; got {k!r}"
                     )
                 if not _is_real(v):
-                    raise ConfigError(f"{owner}.target[{idx}] must be a finite number; got {v!r}")
+                    raise ConfigError(
+                        f"{owner}.target[{idx}] must be a finite number; got {shown(v)}"
+                    )
                 target[idx] = float(v)
             object.__setattr__(self, "target", MappingProxyType(target))
         if all(getattr(self, f.name) is None for f in dataclasses.fields(self)):

@@ -49,10 +49,12 @@ import pandas as pd
 
 from evo import checkpoint as ckpt
 from evo.cache import EvaluationCache
+from evo.checkpoint_state import ExpectedState, check_state
 from evo.config import GAConfig, Termination
 from evo.diversity import get_diversity, rank_with_diversity
 from evo.encoding import gray_decode, gray_encode, random_genomes
 from evo.history import history_frame, island_rows, population_front
+from evo.messages import shown
 from evo.migration import apply_migration, get_topology, plan_migration
 from evo.problem import EvaluationResult, Problem, check_result
 from evo.ranking import get_ranker, linear_ranking
@@ -65,8 +67,32 @@ _PACKAGE_DIR = str(Path(__file__).resolve().parent)
 _FORMAT = 1
 
 
-class CheckpointMismatchError(ValueError):
-    """``resume=True`` found a checkpoint written by a different run (config, seed or problem)."""
+class CheckpointMismatchError(ckpt.CheckpointError):
+    """``resume=True`` found a checkpoint written by a different run (config, seed or problem).
+
+    Attributes:
+        differences: ``(field, in the checkpoint, now)`` for every field of the run's identity
+            that differs, e.g. ``("problem_fingerprint.max_nfev", 1, 4)``.
+    """
+
+    def __init__(self, message: str, differences: Sequence[tuple[str, Any, Any]] = ()) -> None:
+        super().__init__(message)
+        self.differences = tuple(differences)
+
+
+def _problem_fingerprint(problem: Problem) -> Any:
+    """``problem.fingerprint()`` as plain JSON values, or None when the problem has none."""
+    method = getattr(problem, "fingerprint", None)
+    if method is None:
+        return None
+    fingerprint = method()
+    try:
+        return json.loads(json.dumps(fingerprint))
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"{type(problem).__name__}.fingerprint() must return JSON-able values; "
+            f"got {fingerprint!r}"
+        ) from None
 
 
 @dataclass(frozen=True)
@@ -113,7 +139,8 @@ class RunResult:
         migrations: the migration log, one row per migrant: generation, source, destination,
             source_index, destination_index, genome (hex of the packed chromosome bits),
             objectives (list of M floats).
-        failed_evaluations: how many of the evaluated genomes failed (NaN objectives).
+        failed_evaluations: how many of the evaluated genomes failed (declared failed, or NaN or
+            infinite objectives; all stored as NaN).
         failure_examples: the reasons given for the first (up to 10) distinct failures.
     """
 
@@ -168,7 +195,7 @@ def _seed_sequence(seed: int | np.random.SeedSequence) -> np.random.SeedSequence
         )
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(
-            f"seed must be an integer >= 0 or a numpy.random.SeedSequence; got {seed!r}"
+            f"seed must be an integer >= 0 or a numpy.random.SeedSequence; got {shown(seed)}"
         )
     return np.random.SeedSequence(int(seed))
 
@@ -242,6 +269,7 @@ class Engine:
         if self.m < 1:
             raise ValueError("problem.objective_names must name at least one objective")
         self.layout = problem.layout
+        self.fingerprint = _problem_fingerprint(problem)
         self.bits = int(self.layout.bits)
         self.length = int(self.layout.length)
         self.ref = None
@@ -249,7 +277,7 @@ class Engine:
             ref = np.asarray(reference_point, dtype=np.float64)
             if ref.shape != (self.m,) or not np.all(np.isfinite(ref)):
                 raise ValueError(
-                    f"reference_point must be {self.m} finite values (one per objective); got {reference_point!r}"
+                    f"reference_point must be {self.m} finite values (one per objective); got {shown(reference_point)}"
                 )
             self.ref = ref
         self.ranker = get_ranker(config.ranker, **config.ranker_params)
@@ -455,13 +483,17 @@ class Engine:
     def _store(self, p: _Pending, result: EvaluationResult) -> None:
         """Put a checked result for the pending batch in the cache and count it."""
         obj = result.objectives
-        failed = np.isnan(obj).any(axis=1)
+        infinite = np.isinf(obj).any(axis=1)  # an overflow: as useless as NaN
+        failed = np.isnan(obj).any(axis=1) | infinite
         if result.failed is not None:
             failed |= np.asarray(result.failed, dtype=bool)
         if failed.any():
             obj = obj.copy()
             obj[failed] = np.nan  # a declared failure ranks worst whatever it returned
-            self._note_failures(failed, result.reasons)
+            reasons = list(result.reasons or [""] * len(obj))
+            for j in np.flatnonzero(infinite):
+                reasons[j] = reasons[j] or "infinite objectives"
+            self._note_failures(failed, reasons)
         self.cache.store([p.keys[i] for i in p.missing], obj, result.genes)
         self.evaluations += len(p.missing)
         self.cache_hits += len(p.keys) - len(p.missing)
@@ -647,8 +679,12 @@ class Engine:
     # ------------------------------------------------------------------ checkpoints
 
     def _identity(self) -> dict:
-        """What must match for a checkpoint to be resumed (everything but the termination)."""
-        return json.loads(
+        """What must match for a checkpoint to be resumed (everything but the termination).
+
+        A problem with a ``fingerprint()`` method (see :class:`evo.problem.Problem`) adds it as
+        ``problem_fingerprint``, e.g. a digest of its data and its options.
+        """
+        identity = json.loads(
             json.dumps(
                 {
                     "format": _FORMAT,
@@ -661,6 +697,9 @@ class Engine:
                 }
             )
         )
+        if self.fingerprint is not None:
+            identity["problem_fingerprint"] = self.fingerprint
+        return identity
 
     def save_checkpoint(
         self, directory: str | Path, termination: Termination | None = None
@@ -702,7 +741,10 @@ class Engine:
 
         Raises:
             CheckpointMismatchError: the checkpoint comes from another configuration, seed,
-                problem, layout, objective names or reference point.
+                problem (its type or its ``fingerprint()``), layout, objective names or
+                reference point.
+            CheckpointError: the file is damaged or edited, or its contents are not a state of
+                this run (:mod:`evo.checkpoint_state`); the message names the file and field.
             FileNotFoundError: no checkpoint in ``directory``.
         """
         directory = Path(directory)
@@ -712,8 +754,24 @@ class Engine:
             diffs = _differences(stored, now)
             raise CheckpointMismatchError(
                 f"the checkpoint in {directory} was written by a different run; only the "
-                f"termination may change on resume. Differences (checkpoint vs now): {'; '.join(diffs)}"
+                f"termination may change on resume. Differences (checkpoint vs now): "
+                + "; ".join(f"{k}: {a!r} vs {b!r}" for k, a, b in diffs),
+                diffs,
             )
+        c = self.config
+        check_state(
+            arrays,
+            meta,
+            directory / ckpt.CHECKPOINT_NAME,
+            ExpectedState(
+                c.islands,
+                c.island_size,
+                self.length,
+                self.layout.n_genes,
+                self.m,
+                self.layout.max_value,
+            ),
+        )
         self.genomes = arrays["genomes"].astype(np.uint8)
         self.genes = arrays["genes"].astype(np.int64)
         self.objectives = arrays["objectives"].astype(np.float64)
@@ -744,13 +802,14 @@ class _Pending:
     decoded: np.ndarray  # (B, n_genes) decoded genes
 
 
-def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
+def _differences(a: Any, b: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
+    """``(dotted field, a's value, b's value)`` wherever two JSON documents differ."""
     if isinstance(a, dict) and isinstance(b, dict):
         out = []
         for key in sorted(set(a) | set(b)):
             out += _differences(a.get(key), b.get(key), f"{prefix}{key}.")
         return out
-    return [] if a == b else [f"{prefix.rstrip('.')}: {a!r} vs {b!r}"]
+    return [] if a == b else [(prefix.rstrip("."), a, b)]
 
 
 def run(
@@ -782,8 +841,9 @@ def run(
         checkpoint_dir: where to write ``checkpoint.npz`` (None: no checkpoints).
         checkpoint_every: write a checkpoint every this many generations (and always at the end).
         resume: continue from the checkpoint in ``checkpoint_dir`` (which must exist and come from
-            a run with the same configuration, seed, problem layout, objective names and reference
-            point; only the termination may differ). ``initial_genes`` is then ignored.
+            a run with the same configuration, seed, problem layout, problem fingerprint, objective
+            names and reference point; only the termination may differ, and its ``generations``
+            may not be fewer than the checkpoint's). ``initial_genes`` is then ignored.
         callbacks: called after each generation (after the checkpoint is written) with a
             :class:`GenerationReport`; returning True stops the run. Exceptions propagate.
         reference_point: ``(M,)``; when given the history gets a ``hypervolume`` column.
@@ -795,6 +855,8 @@ def run(
 
     Raises:
         CheckpointMismatchError: ``resume=True`` with a checkpoint of a different run.
+        CheckpointError: ``resume=True`` with a damaged or edited checkpoint, or one already
+            past ``termination.generations``.
         FileNotFoundError: ``resume=True`` and no checkpoint in ``checkpoint_dir``.
         ValueError: bad arguments (named in the message).
     """
@@ -831,6 +893,12 @@ def run(
         if resume:
             engine.load_checkpoint(directory)
             saved_at = engine.generation
+            if termination.generations is not None and engine.generation > termination.generations:
+                raise ckpt.CheckpointError(
+                    f"the checkpoint in {directory} is at generation {engine.generation}, past "
+                    f"the {termination.generations} generations asked for; resume with at "
+                    f"least {engine.generation} (the generations count from the start)"
+                )
         stopped = engine.stop_reason(termination)
         while stopped is None:
             engine.step()

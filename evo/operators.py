@@ -38,6 +38,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.messages import shown
 from evo.real_coded import polynomial_mutation, sbx_crossover
 from evo.registry import Registry
 
@@ -97,7 +98,7 @@ def _check_rate(name: str, rate: float) -> float:
         or not isinstance(rate, int | float | np.integer | np.floating)
         or not 0.0 <= float(rate) <= 1.0
     ):
-        raise ValueError(f"{name} must be a float in [0, 1]; got {rate!r}")
+        raise ValueError(f"{name} must be a float in [0, 1]; got {shown(rate)}")
     return float(rate)
 
 

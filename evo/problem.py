@@ -48,7 +48,8 @@ class EvaluationResult:
     """The outcome of evaluating a batch of B genomes.
 
     objectives : (B, M) float64, all minimised. A failed evaluation has NaN objectives (it then
-        ranks worst and can never become the best).
+        ranks worst and can never become the best); the engine treats an infinite objective
+        (an overflow) as a failure too.
     genes : (B, n_genes) int64 refined genes for write-back, or None when the problem does no
         local refinement.
     failed : (B,) bool, True where the evaluation failed (an exception, or a problem-declared failure).
@@ -111,6 +112,13 @@ class Problem(Protocol):
     evaluate(genes) : genes is an int64 array (B, n_genes) with values in [0, 2**bits); returns an
         EvaluationResult with B rows. It must be deterministic and must not depend on B or on the
         other rows of the batch (backends split batches freely).
+
+    Optional:
+    fingerprint() : JSON-able values (typically a dict) that identify what the problem
+        evaluates beyond its type: a digest of its data, its options. The engine records it in
+        every checkpoint and refuses to resume one whose fingerprint differs, naming the fields
+        (``CheckpointMismatchError``), so a run is never continued on other data or options.
+        A problem without it is identified by its type, layout and objective names only.
     """
 
     layout: GenomeLayout

@@ -50,6 +50,7 @@ from typing import Protocol, runtime_checkable
 import moocore
 import numpy as np
 
+from evo.messages import shown
 from evo.registry import Registry
 
 __all__ = [
@@ -373,7 +374,7 @@ class WeightedSumRanker:
             w = np.asarray(weights, dtype=np.float64)
             if w.ndim != 1 or w.size == 0 or not np.all(np.isfinite(w)) or np.any(w < 0):
                 raise ValueError(
-                    f"weights must be a 1-D sequence of finite non-negative floats; got {weights!r}"
+                    f"weights must be a 1-D sequence of finite non-negative floats; got {shown(weights)}"
                 )
             weights = w
         self.weights = weights
@@ -422,9 +423,9 @@ def linear_ranking(ranks: np.ndarray, pressure: float = 1.5) -> np.ndarray:
     if isinstance(pressure, bool) or not isinstance(
         pressure, int | float | np.floating | np.integer
     ):
-        raise ValueError(f"pressure must be a float in [1, 2]; got {pressure!r}")
+        raise ValueError(f"pressure must be a float in [1, 2]; got {shown(pressure)}")
     if not 1.0 <= float(pressure) <= 2.0:
-        raise ValueError(f"pressure must be a float in [1, 2]; got {pressure!r}")
+        raise ValueError(f"pressure must be a float in [1, 2]; got {shown(pressure)}")
     sp = float(pressure)
     r = np.asarray(ranks, dtype=np.float64)
     if r.ndim != 1:

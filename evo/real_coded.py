@@ -37,6 +37,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from evo.messages import shown
+
 __all__ = ["acts_on_genes", "sbx_crossover", "polynomial_mutation"]
 
 
@@ -54,7 +56,7 @@ def _check_genes(genes: np.ndarray, max_value: int) -> np.ndarray:
             f"{g.dtype} of shape {g.shape}"
         )
     if isinstance(max_value, bool) or not isinstance(max_value, int | np.integer) or max_value < 1:
-        raise ValueError(f"max_value must be an integer >= 1; got {max_value!r}")
+        raise ValueError(f"max_value must be an integer >= 1; got {shown(max_value)}")
     if g.size and (g.min() < 0 or g.max() > max_value):
         raise ValueError(
             f"genes must lie in [0, {max_value}]; got values in [{g.min()}, {g.max()}]"
@@ -64,15 +66,15 @@ def _check_genes(genes: np.ndarray, max_value: int) -> np.ndarray:
 
 def _check_probability(name: str, value: float) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-        raise ValueError(f"{name} must be a float in [0, 1]; got {value!r}")
+        raise ValueError(f"{name} must be a float in [0, 1]; got {shown(value)}")
     if not 0.0 <= float(value) <= 1.0:
-        raise ValueError(f"{name} must be a float in [0, 1]; got {value!r}")
+        raise ValueError(f"{name} must be a float in [0, 1]; got {shown(value)}")
     return float(value)
 
 
 def _check_eta(eta: float) -> float:
     if isinstance(eta, bool) or not isinstance(eta, int | float | np.floating) or not eta >= 0:
-        raise ValueError(f"eta (the distribution index) must be a float >= 0; got {eta!r}")
+        raise ValueError(f"eta (the distribution index) must be a float >= 0; got {shown(eta)}")
     return float(eta)
 
 

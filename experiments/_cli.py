@@ -15,9 +15,9 @@ Two pieces:
   traceback.
 
 This module imports nothing heavy at import time: the project's error classes
-(``DatasetError``, ``ConfigError``) are looked up only when an exception is being handled, and
-only in modules already imported (an exception of a class whose module was never imported
-cannot have been raised).
+(``DatasetError``, ``ConfigError``, ``CheckpointError``, ``ModelError``) are looked up only when
+an exception is being handled, and only in modules already imported (an exception of a class
+whose module was never imported cannot have been raised).
 """
 
 from __future__ import annotations
@@ -77,6 +77,8 @@ _BUILTIN_USER_ERRORS: tuple[type[BaseException], ...] = (
 _PROJECT_USER_ERRORS: tuple[tuple[str, str], ...] = (
     ("problems.quadrotor.data", "DatasetError"),
     ("evo.config", "ConfigError"),
+    ("evo.checkpoint", "CheckpointError"),
+    ("problems.quadrotor.model_document", "ModelError"),
 )
 
 
@@ -100,8 +102,9 @@ def __getattr__(name: str) -> object:
 
     ``USER_ERRORS`` is the tuple of every exception class :func:`run_main` reports as a
     one-line user error: :class:`UserError`, ``FileNotFoundError``, ``IsADirectoryError``,
-    ``NotADirectoryError``, ``PermissionError``, ``problems.quadrotor.data.DatasetError`` and
-    ``evo.config.ConfigError``.
+    ``NotADirectoryError``, ``PermissionError``, ``problems.quadrotor.data.DatasetError``,
+    ``evo.config.ConfigError``, ``evo.checkpoint.CheckpointError`` and
+    ``problems.quadrotor.model_document.ModelError``.
     """
     if name == "USER_ERRORS":
         return _BUILTIN_USER_ERRORS + _project_user_errors(import_missing=True)

@@ -31,8 +31,13 @@ def make_problem(name: str, options: Mapping[str, Any] | None = None):
     """Build problem ``name`` with ``options``.
 
     Quadrotor options: ``data`` (a DataFrame in the data-set schema) or ``data_path`` (a data-set
-    file; default the paper's simulated data), ``dt`` (paper data sample time, default 0.01), ``refine`` (bool) and ``max_nfev``.
-    Benchmark options are passed to the benchmark's constructor.
+    file; default the paper's simulated data), ``data_sha256`` (the
+    :func:`~problems.quadrotor.data.data_digest` the file's data must have: a file replaced
+    during a sweep is refused), ``dt`` (paper data sample time, default 0.01), ``refine``
+    (bool) and ``max_nfev``. Benchmark options are passed to the benchmark's constructor.
+
+    Raises:
+        ValueError: ``data_sha256`` is given and the data behind ``data_path`` differ.
     """
     options = dict(options or {})
     if name == "quadrotor":
@@ -41,10 +46,17 @@ def make_problem(name: str, options: Mapping[str, Any] | None = None):
         data = options.pop("data", None)
         path = options.pop("data_path", None)
         dt = options.pop("dt", 0.01)
+        expected = options.pop("data_sha256", None)
         if path is not None:
-            from problems.quadrotor.data import load_dataset
+            from problems.quadrotor.data import data_digest, dataset_arrays, load_dataset
 
             data = load_dataset(path)
+            digest = data_digest(*dataset_arrays(data))
+            if expected is not None and digest != expected:
+                raise ValueError(
+                    f"{path}: the data changed since the study recorded them (SHA-256 of t, q, "
+                    f"dq, ddq, tau {expected[:12]} recorded, {digest[:12]} now)"
+                )
         if data is not None:
             return QuadrotorProblem.from_dataset(data, **options)
         return QuadrotorProblem.paper(dt=dt, **options)

@@ -261,8 +261,8 @@ def main(argv: list[str] | None = None) -> int:
     ckpt = out / "checkpoint"
     if args.resume and not ckpt.exists():
         raise UserError(f"--resume: no checkpoint in {ckpt} (run once without --resume first)")
-    if not args.resume and (out / "summary.json").exists() and ckpt.exists():
-        print(f"note: {out} holds an earlier run; it is replaced (use --resume to continue it)")
+    if not args.resume:
+        _remove_previous_outputs(out)
     out.mkdir(parents=True, exist_ok=True)
 
     callbacks = []
@@ -352,13 +352,20 @@ def main(argv: list[str] | None = None) -> int:
         "population_digest": result.population_digest(),
         "paper": PAPER_RESULTS,
     }
+    # the paper's MSE target is an absolute number for the paper's data; on other data (other
+    # units, other torque scale) reaching it means nothing, so it is not claimed
     summary["generation_reaching_paper_mse"] = (
         _first_generation_reaching(result.history, "mse", PAPER_RESULTS["mse"])
-        if args.method == "paper"
+        if args.method == "paper" and args.data is None
         else None
     )
+    summary["paper_target_applies"] = args.method == "paper" and args.data is None
     if validation is not None:
-        test = torque_errors(model, validation)
+        try:
+            test = torque_errors(model, validation)
+        except ValueError as exc:  # e.g. a test set whose torques are all zero
+            raise UserError(f"--validate {args.validate}: {exc}") from None
+        summary["test_range_coverage"] = _test_range_coverage(train, validation, args.validate)
         summary["test_data"] = str(args.validate)
         summary["test"] = test.to_dict()
         summary["validation_data"] = str(args.validate)
@@ -500,15 +507,90 @@ def _true_params(args, train):
     return None
 
 
+#: What a fresh run (no ``--resume``) writes into ``--out``, removed before it starts so an
+#: interrupted run never leaves an earlier run's results beside its own checkpoint.
+OUTPUT_NAMES = (
+    "summary.json",
+    "model.json",
+    "history.parquet",
+    "front.parquet",
+    "partitions.png",
+    "torque_error.png",
+    "inertia_entries.png",
+    "inertia_error.png",
+    "convergence.png",
+    "checkpoint/checkpoint.npz",
+    "checkpoint/checkpoint.json",
+)
+
+
+def _remove_previous_outputs(out: Path) -> None:
+    """Remove an earlier run's outputs from ``out`` (only the files this command writes)."""
+    found = [out / name for name in OUTPUT_NAMES if (out / name).is_file()]
+    if not found:
+        return
+    for path in found:
+        path.unlink()
+    print(
+        f"note: {out} held an earlier run; its outputs ({', '.join(p.name for p in found)}) "
+        "were removed (use --resume to continue a run instead)",
+        flush=True,
+    )
+
+
+def _test_range_coverage(train, test, path) -> dict[str, float]:
+    """How far the test set leaves the training (phi, theta) range; warns when it does."""
+    from problems.quadrotor.cases import range_coverage
+
+    cov = range_coverage(train, test)
+    report = {
+        "fraction_outside": cov.fraction_outside,
+        "max_excess": cov.max_excess,
+        "max_distance": cov.max_distance,
+    }
+    if cov.fraction_outside > 0:
+        print(
+            f"warning: --validate {path}: {100 * cov.fraction_outside:.1f} % of the test samples "
+            f"lie outside the training (phi, theta) range, by up to {100 * cov.max_excess:.1f} % "
+            "of its width; the model extrapolates there (summary.json: test_range_coverage)",
+            file=sys.stderr,
+            flush=True,
+        )
+    return report
+
+
+def _mismatch_message(exc) -> str:
+    """One line saying what differs between a checkpoint and this run, in the user's terms."""
+    parts = []
+    for field, stored, now in exc.differences:
+        option = field.removeprefix("problem_fingerprint.")
+        if option == "data_sha256":
+            parts.append(
+                f"the training data differ (SHA-256 of t, q, dq, ddq, tau: {str(stored)[:12]} in "
+                f"the checkpoint, {str(now)[:12]} now)"
+            )
+        elif option != field:
+            parts.append(f"problem option {option}: {stored!r} in the checkpoint, {now!r} now")
+        else:
+            parts.append(f"{field}: {stored!r} in the checkpoint, {now!r} now")
+    return "; ".join(parts) or str(exc)
+
+
 def _run(**kwargs):
-    """``evo.run``, with a checkpoint from another run reported as a user error."""
+    """``evo.run``, with a checkpoint from another run, or a bad one, as a user error."""
     import evo
+    from evo.checkpoint import CheckpointError
     from evo.engine import CheckpointMismatchError
 
     try:
         return evo.run(**kwargs)
     except CheckpointMismatchError as exc:
-        raise UserError(f"--resume: the checkpoint is from a different run: {exc}") from None
+        raise UserError(
+            f"--resume: the checkpoint in {kwargs['checkpoint_dir']} is from a different run: "
+            f"{_mismatch_message(exc)}"
+        ) from None
+    except CheckpointError as exc:
+        raise UserError(f"--resume: {exc}") from None
 
 
 def _first_generation_reaching(history, objective: str, target: float) -> int | None:
@@ -570,9 +652,11 @@ def _comparison_table(s: dict) -> str:
     ]
     if not generalising:
         reached = s["generation_reaching_paper_mse"]
-        rows.append(
-            ("first generation with MSE <= 5e-7", "never" if reached is None else str(reached), "-")
-        )
+        if not s.get("paper_target_applies", True):
+            reached_text = "n/a (not the paper's data)"
+        else:
+            reached_text = "never" if reached is None else str(reached)
+        rows.append(("first generation with MSE <= 5e-7", reached_text, "-"))
     rows += [
         ("evaluations (cache hits)", f"{s['evaluations']} ({s['cache_hits']})", "-"),
         ("wall time (s)", f"{s['wall_seconds']:.1f}", "-"),

@@ -265,12 +265,26 @@ def open_study(settings: SweepSettings, create: bool = True, sampler=None, stora
     if stored is None:
         study.set_user_attr("settings", fixed)
     elif stored != fixed:
+        _refuse_changed_data(settings.study_name, stored, fixed)
         diff = {k: (stored.get(k), v) for k, v in fixed.items() if stored.get(k) != v}
         raise UserError(
             f"study {settings.study_name!r} was created with different settings "
             f"(stored, asked): {diff}; use another --study-name or the same settings"
         )
     return study
+
+
+def _refuse_changed_data(study_name: str, stored: Mapping, fixed: Mapping) -> None:
+    """A one-line error when the file behind the study's ``--data`` path now holds other data."""
+    before, now = stored.get("problem_options") or {}, fixed["problem_options"]
+    if before.get("data_path") == now.get("data_path") is not None and before.get(
+        "data_sha256"
+    ) != now.get("data_sha256"):
+        raise UserError(
+            f"study {study_name!r} was run on other data behind --data {now['data_path']}: "
+            f"SHA-256 of t, q, dq, ddq, tau {str(before.get('data_sha256'))[:12]} in the study, "
+            f"{str(now.get('data_sha256'))[:12]} now; restore the file or use another --study-name"
+        )
 
 
 def _pruner(settings: SweepSettings):
@@ -688,10 +702,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.data is not None:
         if args.problem != "quadrotor":
             raise UserError(f"--data is for the quadrotor problem; --problem is {args.problem!r}")
-        from problems.quadrotor.data import load_dataset
+        from problems.quadrotor.data import data_digest, dataset_arrays, load_dataset
 
-        load_dataset(args.data)  # a bad file is a one-line error here, not in every trial
+        data = load_dataset(args.data)  # a bad file is a one-line error here, not in every trial
         options["data_path"] = str(Path(args.data).resolve())
+        # recorded in the study: a different file behind the same path is refused
+        options["data_sha256"] = data_digest(*dataset_arrays(data))
     elif args.problem == "quadrotor":
         options["dt"] = args.dt
     settings = SweepSettings(

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from evo.history import hypervolume
+from evo.messages import shown
 from evo.problem import EvaluationResult, GenomeLayout
 
 __all__ = ["BenchmarkProblem", "check_positive_int"]
@@ -20,7 +21,7 @@ __all__ = ["BenchmarkProblem", "check_positive_int"]
 def check_positive_int(owner: str, name: str, value: int, minimum: int = 1) -> int:
     """``value`` as an int, or a ValueError naming ``owner.name`` when it is not an int >= minimum."""
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{owner}: {name} must be an integer >= {minimum}; got {value!r}")
+        raise ValueError(f"{owner}: {name} must be an integer >= {minimum}; got {shown(value)}")
     return int(value)
 
 
@@ -41,7 +42,7 @@ class BenchmarkProblem:
         if ref.shape != (m,) or not np.all(np.isfinite(ref)):
             raise ValueError(
                 f"{type(self).__name__}: reference_point must be {m} finite floats; got "
-                f"{reference_point!r}"
+                f"{shown(reference_point)}"
             )
         ref.flags.writeable = False
         self.reference_point = ref

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from evo.messages import shown
 from problems.quadrotor.data import TORQUE_COLUMNS, simulate_dataset
 from problems.quadrotor.model import QuadrotorParams
 from problems.quadrotor.trajectory import make_trajectory, sample_times
@@ -89,10 +90,12 @@ def _window(name: str, value: object, duration: float) -> tuple[float, float]:
     try:
         t0, t1 = (float(v) for v in value)  # type: ignore[union-attr]
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a pair (t0, t1) of times in s; got {value!r}") from None
+        raise ValueError(
+            f"{name} must be a pair (t0, t1) of times in s; got {shown(value)}"
+        ) from None
     if not (math.isfinite(t0) and math.isfinite(t1) and 0 <= t0 < t1 <= duration):
         raise ValueError(
-            f"{name} must satisfy 0 <= t0 < t1 <= {duration} (the flight's duration); got {value!r}"
+            f"{name} must satisfy 0 <= t0 < t1 <= {duration} (the flight's duration); got {shown(value)}"
         )
     return t0, t1
 
@@ -172,11 +175,11 @@ class IdentificationCase:
             self.noise, int | float | np.integer | np.floating
         ):
             raise ValueError(
-                f"IdentificationCase.noise must be a non-negative fraction; got {self.noise!r}"
+                f"IdentificationCase.noise must be a non-negative fraction; got {shown(self.noise)}"
             )
         if not (math.isfinite(self.noise) and self.noise >= 0):
             raise ValueError(
-                f"IdentificationCase.noise must be a non-negative fraction; got {self.noise!r}"
+                f"IdentificationCase.noise must be a non-negative fraction; got {shown(self.noise)}"
             )
         object.__setattr__(self, "noise", float(self.noise))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:

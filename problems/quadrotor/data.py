@@ -16,6 +16,7 @@ are atomic (temporary file in the target directory, then ``os.replace``).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -26,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from evo.atomic import atomic_write
+from evo.messages import shown
 from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
 from problems.quadrotor.trajectory import make_trajectory, sample_times
 
@@ -41,7 +43,10 @@ __all__ = [
     "save_dataset",
     "load_dataset",
     "dataset_arrays",
+    "data_digest",
     "MIN_ROWS",
+    "MAX_ANGLE",
+    "MAX_MAGNITUDE",
 ]
 
 ANGLE_COLUMNS = ("phi", "theta", "psi")
@@ -54,6 +59,12 @@ COLUMNS = ("t", *ANGLE_COLUMNS, *RATE_COLUMNS, *ACCELERATION_COLUMNS, *TORQUE_CO
 _SUFFIXES = (".parquet", ".csv")
 #: The fewest rows a valid data set may have (fewer cannot support an identification).
 MIN_ROWS = 5
+#: The largest |angle| [rad] accepted: larger is not an attitude in radians (degrees? a unit
+#: scaled by mistake?). 100 rad is about 16 turns of unwrapped yaw.
+MAX_ANGLE = 100.0
+#: The largest |value| accepted in the rate, acceleration and torque columns (SI units): far
+#: beyond any vehicle, and small enough that squares and sums of squares never overflow.
+MAX_MAGNITUDE = 1e6
 
 
 class DatasetError(ValueError):
@@ -99,9 +110,9 @@ def simulate_dataset(
     elif not isinstance(params, QuadrotorParams):
         raise ValueError(f"params must be a QuadrotorParams; got {type(params).__name__}")
     if isinstance(noise, bool) or not isinstance(noise, int | float | np.integer | np.floating):
-        raise ValueError(f"noise must be a non-negative finite number; got {noise!r}")
+        raise ValueError(f"noise must be a non-negative finite number; got {shown(noise)}")
     if not (math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise must be a non-negative finite number; got {noise!r}")
+        raise ValueError(f"noise must be a non-negative finite number; got {shown(noise)}")
     rng = _noise_generator(seed) if noise > 0 else None
     traj = make_trajectory(trajectory, duration, **options)
     t = sample_times(traj.duration, dt)
@@ -166,8 +177,10 @@ def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame
     Checks, in order: every column of :data:`COLUMNS` present (missing ones named), no other
     column (extra ones named), at least :data:`MIN_ROWS` rows, numeric columns, finite values
     (first offending column and row named), strictly increasing ``t`` (first offending row
-    named). Rows are numbered from 0 (data rows, header excluded). The result has exactly the
-    columns :data:`COLUMNS`, in that order, a fresh ``RangeIndex`` and a copy of ``df.attrs``.
+    named), physical magnitudes (``|angle| <=`` :data:`MAX_ANGLE` rad, rates, accelerations and
+    torques ``<=`` :data:`MAX_MAGNITUDE`; column and row named). Rows are numbered from 0 (data
+    rows, header excluded). The result has exactly the columns :data:`COLUMNS`, in that order, a
+    fresh ``RangeIndex`` and a copy of ``df.attrs``.
 
     Raises:
         DatasetError: with a message naming ``source`` and the column or row.
@@ -199,7 +212,7 @@ def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise DatasetError(
-                f"{source}: column {c!r} has a non-finite value ({values[bad[0]]!r}) at row "
+                f"{source}: column {c!r} has a non-finite value ({float(values[bad[0]])}) at row "
                 f"{bad[0]}" + (f" and {bad.size - 1} more row(s)" if bad.size > 1 else "")
             )
         out[c] = values
@@ -208,12 +221,41 @@ def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame
     if bad.size:
         r = bad[0] + 1
         raise DatasetError(
-            f"{source}: column 't' must be strictly increasing; row {r} has t = {out['t'][r]!r} "
-            f"after t = {out['t'][r - 1]!r} at row {r - 1}"
+            f"{source}: column 't' must be strictly increasing; row {r} has t = "
+            f"{float(out['t'][r])} after t = {float(out['t'][r - 1])} at row {r - 1}"
         )
+    _check_magnitudes(out, source)
     result = pd.DataFrame(out, index=pd.RangeIndex(len(df)))
     result.attrs = dict(df.attrs)
     return result
+
+
+def _check_magnitudes(columns: dict[str, np.ndarray], source: str) -> None:
+    """Refuse physically meaningless magnitudes: |angle| > MAX_ANGLE, |other| > MAX_MAGNITUDE."""
+    limits = [(c, MAX_ANGLE, "rad") for c in ANGLE_COLUMNS]
+    limits += [(c, MAX_MAGNITUDE, "in SI units") for c in COLUMNS[4:]]
+    for c, limit, unit in limits:
+        bad = np.flatnonzero(np.abs(columns[c]) > limit)
+        if bad.size:
+            raise DatasetError(
+                f"{source}: column {c!r} has {float(columns[c][bad[0]]):g} at row {bad[0]}"
+                + (f" and {bad.size - 1} more row(s)" if bad.size > 1 else "")
+                + f"; expected |{c}| <= {limit:g} {unit} (are the units right?)"
+            )
+
+
+def data_digest(*arrays: np.ndarray) -> str:
+    """SHA-256 (hex) identifying arrays of data, e.g. ``(t, q, dq, ddq, tau)``.
+
+    Each array enters as float64 in C order, preceded by its shape, so the digest changes with
+    any value, shape or order of the arrays and never with the file format or name.
+    """
+    h = hashlib.sha256()
+    for a in arrays:
+        a = np.ascontiguousarray(a, dtype=np.float64)
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
 
 
 def _suffix(path: Path) -> str:

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.optimize
 
+from evo.messages import shown
 from problems.quadrotor.fuzzy import breakpoints
 from problems.quadrotor.genes import check_genes, encode_groups
 from problems.quadrotor.linear import LOG10_COND_SINGULAR, LinearSolution, solve_linear
@@ -132,7 +133,7 @@ def evaluate_chromosome(
             f"jacobian must be 'golub-pereyra', 'kaufman' or '2-point'; got {jacobian!r}"
         )
     if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
-        raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
+        raise ValueError(f"max_nfev must be an integer >= 1; got {shown(max_nfev)}")
     per = data.memberships - 1
     groups = genes.reshape(-1, per).astype(np.float64)  # checked above: n_genes = k * per
     names = data.regression.partition_names

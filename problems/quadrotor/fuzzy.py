@@ -42,6 +42,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from evo.messages import shown
+
 __all__ = [
     "breakpoints",
     "breakpoints_jacobian",
@@ -123,9 +125,9 @@ def uniform_breakpoints(memberships: int) -> np.ndarray:
 def check_memberships(memberships: int) -> int:
     """``memberships`` (K, memberships per partition) as an int; ValueError unless an integer >= 2."""
     if isinstance(memberships, bool) or not isinstance(memberships, int | np.integer):
-        raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
+        raise ValueError(f"memberships must be an integer >= 2; got {shown(memberships)}")
     if memberships < 2:
-        raise ValueError(f"memberships must be an integer >= 2; got {memberships!r}")
+        raise ValueError(f"memberships must be an integer >= 2; got {shown(memberships)}")
     return int(memberships)
 
 

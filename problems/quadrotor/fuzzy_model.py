@@ -21,10 +21,11 @@ from evo.atomic import atomic_write
 from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
 from problems.quadrotor.fuzzy import TSKSystem, knots
 from problems.quadrotor.model import as_states, euler_lagrange_torques, motion_states
+from problems.quadrotor.model_document import ModelError, parse_document, read_document
 from problems.quadrotor.regression import COORDINATES, Entry
 from problems.quadrotor.training import TrainingData
 
-__all__ = ["FuzzyInertiaModel", "load_model", "fit_model"]
+__all__ = ["FuzzyInertiaModel", "ModelError", "load_model", "fit_model"]
 
 
 def _jsonable(value: Any) -> Any:
@@ -187,32 +188,16 @@ class FuzzyInertiaModel:
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "model") -> FuzzyInertiaModel:
-        """Inverse of :meth:`to_dict`; raises ValueError naming the missing or bad field."""
-        if not isinstance(d, dict) or d.get("format") != cls.FORMAT:
-            got = d.get("format") if isinstance(d, dict) else type(d).__name__
-            raise ValueError(f"{source}: not a {cls.FORMAT} document (format={got!r})")
+        """Inverse of :meth:`to_dict`, validated (:mod:`problems.quadrotor.model_document`).
+
+        Raises:
+            ModelError: a missing or bad field, named (a subclass of ValueError).
+        """
+        fields = parse_document(d, source, cls.FORMAT)
         try:
-            st = d["structure"]
-            entries = [
-                Entry(
-                    str(e["name"]),
-                    tuple(int(i) for i in e["index"]),
-                    tuple(int(i) for i in e["inputs"]),
-                )
-                for e in st["entries"]
-            ]
-            return cls(
-                entries,
-                int(st["memberships"]),
-                np.asarray(d["normalisation_ranges"], dtype=np.float64),
-                [np.asarray(b, dtype=np.float64) for b in d["breakpoints"]],
-                np.asarray(d["consequents"], dtype=np.float64),
-                d.get("provenance", {}),
-            )
-        except KeyError as exc:
-            raise ValueError(f"{source}: missing field {exc.args[0]!r}") from None
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{source}: {exc}") from None
+            return cls(**fields)
+        except ValueError as exc:  # a combination the field checks do not cover
+            raise ModelError(f"{source}: {exc}") from None
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as JSON, atomically (temporary file, then rename)."""
@@ -221,17 +206,17 @@ class FuzzyInertiaModel:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> FuzzyInertiaModel:
-        """Read a model written by :meth:`save`."""
-        path = Path(path)
-        try:
-            d = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{path}: not valid JSON ({exc})") from None
-        return cls.from_dict(d, source=str(path))
+        """Read a model written by :meth:`save`.
+
+        Raises:
+            ModelError: the file cannot be read, is not UTF-8 JSON, or is not a valid model
+                (the message names the file and the field).
+        """
+        return cls.from_dict(read_document(path), source=str(Path(path)))
 
 
 def load_model(path: str | os.PathLike) -> FuzzyInertiaModel:
-    """Load a :class:`FuzzyInertiaModel` from JSON."""
+    """Load a :class:`FuzzyInertiaModel` from JSON (validated; :class:`ModelError` if bad)."""
     return FuzzyInertiaModel.load(path)
 
 

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 import scipy.optimize
 
+from evo.messages import shown
 from problems.quadrotor.evaluation import WORST_OBJECTIVES, ChromosomeEvaluation
 from problems.quadrotor.fuzzy import breakpoints
 from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
@@ -254,7 +255,7 @@ def evaluate_generalising(
             f"jacobian must be one of {', '.join(map(repr, PROJECTION_METHODS))}; got {jacobian!r}"
         )
     if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
-        raise ValueError(f"max_nfev must be an integer >= 1; got {max_nfev!r}")
+        raise ValueError(f"max_nfev must be an integer >= 1; got {shown(max_nfev)}")
     per = data.memberships - 1
     groups = genes.reshape(-1, per).astype(np.float64)
     for name, a in zip(data.full.regression.partition_names, groups, strict=True):

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from evo.messages import shown
+
 __all__ = ["HOLDOUT_KINDS", "HoldoutSplit", "parse_holdout"]
 
 HOLDOUT_KINDS = ("folds", "blocks", "final")
@@ -59,17 +61,19 @@ class HoldoutSplit:
             )
         f = self.fraction
         if isinstance(f, bool) or not isinstance(f, int | float) or not (0 < f <= 0.5):
-            raise ValueError(f"holdout fraction must be a number in (0, 0.5]; got {f!r}")
+            raise ValueError(f"holdout fraction must be a number in (0, 0.5]; got {shown(f)}")
         b = self.blocks
         if isinstance(b, bool) or not isinstance(b, int) or b < 2:
-            raise ValueError(f"holdout blocks must be an integer >= 2; got {b!r}")
+            raise ValueError(f"holdout blocks must be an integer >= 2; got {shown(b)}")
         g = self.guard
         if (
             isinstance(g, bool)
             or not isinstance(g, int | float)
             or not (math.isfinite(g) and g >= 0)
         ):
-            raise ValueError(f"holdout guard must be a non-negative number of seconds; got {g!r}")
+            raise ValueError(
+                f"holdout guard must be a non-negative number of seconds; got {shown(g)}"
+            )
         object.__setattr__(self, "fraction", float(f))
         object.__setattr__(self, "guard", float(g))
 

@@ -19,6 +19,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from evo.messages import shown
+
 __all__ = [
     "QuadrotorParams",
     "euler_rate_matrix",
@@ -58,11 +60,11 @@ class QuadrotorParams:
                 value, int | float | np.floating | np.integer
             ):
                 raise ValueError(
-                    f"QuadrotorParams.{f.name} must be a positive finite number; got {value!r}"
+                    f"QuadrotorParams.{f.name} must be a positive finite number; got {shown(value)}"
                 )
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(
-                    f"QuadrotorParams.{f.name} must be a positive finite number; got {value!r}"
+                    f"QuadrotorParams.{f.name} must be a positive finite number; got {shown(value)}"
                 )
             object.__setattr__(self, f.name, float(value))
 
@@ -281,7 +283,7 @@ def body_torques(q: np.ndarray, tau: np.ndarray) -> np.ndarray:
     if singular.size:
         raise ValueError(
             f"body torques are undefined at theta = +-pi/2 (gimbal lock); row {singular[0]} has "
-            f"theta = {q[singular[0], 1]!r}"
+            f"theta = {float(q[singular[0], 1])}"
         )
     Wt = euler_rate_matrix(q).transpose(0, 2, 1)
     return np.linalg.solve(Wt, tau[:, :, None])[:, :, 0]

@@ -30,7 +30,12 @@ from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.regularisation import Regulariser
 from problems.quadrotor.training import TrainingData
 
-__all__ = ["QuadrotorProblem"]
+__all__ = ["QuadrotorProblem", "MIN_TORQUE"]
+
+#: The training torques must reach this magnitude [N m] somewhere: below it (e.g. data scaled
+#: by 1e-300) the fit is numerically meaningless and an absolute error target such as the
+#: paper's MSE would be met by any model.
+MIN_TORQUE = 1e-9
 
 
 class QuadrotorProblem:
@@ -83,6 +88,14 @@ class QuadrotorProblem:
         self.tau = np.ascontiguousarray(tau, dtype=np.float64)
         if self.t.shape != (self.q.shape[0],):
             raise ValueError(f"t must have shape ({self.q.shape[0]},) like q; got {self.t.shape}")
+        with np.errstate(invalid="ignore"):
+            largest = float(np.max(np.abs(self.tau), initial=0.0))
+        if largest < MIN_TORQUE:
+            raise ValueError(
+                f"tau: every torque is below {MIN_TORQUE:g} N m in magnitude (largest "
+                f"{largest:g}): nothing to identify, and any model's error would look "
+                "negligible; are the torques in N m?"
+            )
         self.refine = refine
         self.max_nfev = int(max_nfev)
         self.memberships = check_memberships(memberships)
@@ -188,6 +201,31 @@ class QuadrotorProblem:
         return evaluate_chromosome(
             genes, self.data, refine=self.refine, max_nfev=self.max_nfev, jacobian=self.jacobian
         )
+
+    def fingerprint(self) -> dict[str, Any]:
+        """What a checkpoint of a run on this problem must match (:class:`evo.problem.Problem`).
+
+        ``data_sha256``: :func:`~problems.quadrotor.data.data_digest` of ``(t, q, dq, ddq,
+        tau)``; and the options ``method`` (``"generalising"`` or ``"paper"``), ``refine``,
+        ``max_nfev``, ``memberships``, ``jacobian``, ``holdout`` and ``regulariser``. The
+        ``source`` text is not part of it: the same data under another file name is the same
+        problem.
+        """
+        from problems.quadrotor.data import data_digest
+
+        return {
+            "data_sha256": data_digest(self.t, self.q, self.dq, self.ddq, self.tau),
+            "method": "generalising" if self.generalising_scores else "paper",
+            "refine": self.refine,
+            "max_nfev": self.max_nfev,
+            "memberships": self.memberships,
+            "jacobian": self.jacobian,
+            "holdout": self.holdout.to_dict() if self.holdout is not None else None,
+            "regulariser": {
+                "penalty": self.regulariser.penalty,
+                "lambdas": [float(v) for v in self.regulariser.lambdas],
+            },
+        }
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()

@@ -191,7 +191,7 @@ class TorqueRegression:
             if not ranges[m, 1] > ranges[m, 0]:
                 raise ValueError(
                     f"the normalisation range of {COORDINATES[m]} must be non-empty; got "
-                    f"[{ranges[m, 0]!r}, {ranges[m, 1]!r}] (is it constant in the data?)"
+                    f"[{float(ranges[m, 0])}, {float(ranges[m, 1])}] (is it constant in the data?)"
                 )
         self.ranges = ranges
         self.n_samples = q.shape[0]

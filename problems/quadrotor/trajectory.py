@@ -47,6 +47,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.messages import shown
 from evo.registry import Registry
 
 __all__ = [
@@ -74,9 +75,9 @@ __all__ = [
 
 def _positive(name: str, value: float) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a positive finite number; got {value!r}")
+        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
     if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number; got {value!r}")
+        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
     return float(value)
 
 

@@ -77,7 +77,7 @@ def test_save_and_load_round_trip_without_pickle(tmp_path):
     assert meta2["big"] == 2**100
     # loadable with pickling forbidden; no temporary files left behind; readable JSON beside it
     with np.load(path, allow_pickle=False) as data:
-        assert set(data.files) == {"a", "b", "__meta__"}
+        assert set(data.files) == {"a", "b", "__meta__", "__sha256__"}
     assert sorted(p.name for p in path.parent.iterdir()) == ["checkpoint.json", "checkpoint.npz"]
     assert json.loads((path.parent / "checkpoint.json").read_text())["generation"] == 4
     with pytest.raises(ValueError, match="dtype object"):
