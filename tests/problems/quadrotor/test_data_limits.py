@@ -75,9 +75,8 @@ def test_the_fingerprint_names_the_data_and_every_option(df):
     assert base["data_sha256"] == data_digest(*dataset_arrays(df))
     nudged = df.copy()
     nudged.loc[10, "tau_theta"] = np.nextafter(nudged.loc[10, "tau_theta"], np.inf)
-    assert QuadrotorProblem.from_dataset(nudged).fingerprint()["data_sha256"] != (
-        base["data_sha256"]
-    )
+    nudged_digest = QuadrotorProblem.from_dataset(nudged).fingerprint()["data_sha256"]
+    assert nudged_digest != base["data_sha256"]
     variants = {
         "refine": {"refine": False},
         "max_nfev": {"max_nfev": 1},
