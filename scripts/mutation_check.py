@@ -114,6 +114,27 @@ MUTATIONS = (
         "    if False:\n        parsed = parsed.update_query_dict",
         ("tests/experiments/test_storage.py",),
     ),
+    Mutation(
+        "problem fingerprint left out of the checkpoint identity",
+        "evo/engine.py",
+        "        if self.fingerprint is not None:\n            identity[",
+        "        if False:\n            identity[",
+        ("tests/evo/test_checkpoint_validation.py",),
+    ),
+    Mutation(
+        "checkpoint digest not checked on load",
+        "evo/checkpoint.py",
+        "    if _digest(arrays, text) != recorded:",
+        "    if False:",
+        ("tests/evo/test_checkpoint_validation.py",),
+    ),
+    Mutation(
+        "infinite objectives not treated as failures",
+        "evo/engine.py",
+        "infinite = np.isinf(obj).any(axis=1)",
+        "infinite = np.zeros(len(obj), dtype=bool)",
+        ("tests/evo/test_checkpoint_validation.py",),
+    ),
 )
 
 

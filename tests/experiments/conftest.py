@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import random
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -37,3 +38,22 @@ def postgres_url():
         yield proc.stdout.strip().splitlines()[-1]
     finally:
         subprocess.run(["bash", script, "stop", pgdir], capture_output=True, timeout=120)
+
+
+def run_module(module: str, args: list[str], cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    """Run ``python -m <module> <args>`` as a user would (no Ray telemetry or auth), captured."""
+    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
+    return subprocess.run(
+        [sys.executable, "-m", module, *args],
+        cwd=cwd,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+@pytest.fixture
+def run_command():
+    """:func:`run_module` as a fixture: ``run_command("experiments.identify", [...])``."""
+    return run_module

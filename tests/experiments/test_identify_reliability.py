@@ -5,9 +5,6 @@ the paper's method, 2 islands of 10, 1-2 generations on coarse paper data."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -16,7 +13,6 @@ from experiments import identify
 from experiments._cli import UserError
 from problems.quadrotor.data import DatasetError, save_dataset, simulate_dataset
 
-ROOT = Path(__file__).resolve().parents[2]
 TORQUES = ["tau_phi", "tau_theta", "tau_psi"]
 
 
@@ -60,18 +56,6 @@ def _args(files: Path, out: Path, generations: int, *extra: str) -> list[str]:
     ]
 
 
-def _cli(args):
-    env = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
-    return subprocess.run(
-        [sys.executable, "-m", "experiments.identify", *args],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-
-
 def test_resume_on_other_data_is_refused_naming_the_data(files, tmp_path):
     out = tmp_path / "run"
     assert identify.main(_args(files, out, 1, "--data", str(files / "a.parquet"))) == 0
@@ -101,7 +85,7 @@ def test_resume_with_fewer_generations_than_the_checkpoint_is_refused(files, tmp
 
 
 @pytest.mark.parametrize("damage", ["empty", "truncated", "bit-flipped"])
-def test_a_damaged_checkpoint_is_a_one_line_error(files, tmp_path, damage):
+def test_a_damaged_checkpoint_is_a_one_line_error(files, tmp_path, damage, run_command):
     out = tmp_path / "run"
     assert identify.main(_args(files, out, 1)) == 0
     path = out / "checkpoint" / "checkpoint.npz"
@@ -114,7 +98,7 @@ def test_a_damaged_checkpoint_is_a_one_line_error(files, tmp_path, damage):
         flipped = bytearray(data)
         flipped[len(data) // 2] ^= 0x01
         path.write_bytes(bytes(flipped))
-    proc = _cli(_args(files, out, 2, "--resume"))
+    proc = run_command("experiments.identify", _args(files, out, 2, "--resume"))
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
@@ -144,8 +128,9 @@ def test_bad_training_data_is_refused_before_the_run(files, tmp_path, make, need
     assert not (tmp_path / "out" / "checkpoint").exists()  # refused before any GA work
 
 
-def test_an_oversized_config_is_a_one_line_error(files, tmp_path):
-    proc = _cli([*_args(files, tmp_path, 1), "--config", str(files / "huge.toml")])
+def test_an_oversized_config_is_a_one_line_error(files, tmp_path, run_command):
+    args = [*_args(files, tmp_path, 1), "--config", str(files / "huge.toml")]
+    proc = run_command("experiments.identify", args)
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert "at most 1,000,000" in proc.stderr and "Traceback" not in proc.stderr
 
