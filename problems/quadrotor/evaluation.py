@@ -44,6 +44,10 @@ __all__ = [
     "ChromosomeEvaluation",
     "objectives",
     "evaluate_chromosome",
+    "check_refinement_options",
+    "empty_partition",
+    "refine_partitions",
+    "rounded_genes",
 ]
 
 #: objectives of a degenerate chromosome: finite and worse than any real evaluation.
@@ -82,6 +86,30 @@ class ChromosomeEvaluation:
     rank: int = 0
     regularisation: float = 0.0
 
+    def refined_to(
+        self,
+        objectives: np.ndarray,
+        genes: np.ndarray,
+        breakpoints: list[np.ndarray],
+        c: np.ndarray,
+        rank: int,
+        regularisation: float = 0.0,
+    ) -> ChromosomeEvaluation:
+        """The evaluation of the refined point, keeping this one's start and refinement counts."""
+        return ChromosomeEvaluation(
+            objectives,
+            genes,
+            "",
+            breakpoints,
+            c,
+            self.start_objectives,
+            self.nfev,
+            self.njev,
+            bool(np.any(genes != self.genes)),
+            rank,
+            regularisation,
+        )
+
     @property
     def degenerate(self) -> bool:
         """Whether the chromosome is degenerate (``reason`` says why)."""
@@ -97,6 +125,57 @@ def objectives(sol: LinearSolution) -> np.ndarray:
 def _degenerate(genes: np.ndarray, reason: str) -> ChromosomeEvaluation:
     worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
     return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+
+
+def check_refinement_options(jacobian: str, max_nfev: int) -> None:
+    """Raise ValueError naming ``jacobian`` or ``max_nfev`` when it is not a valid option."""
+    if jacobian not in PROJECTION_METHODS:
+        raise ValueError(
+            f"jacobian must be 'golub-pereyra', 'kaufman' or '2-point'; got {jacobian!r}"
+        )
+    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
+        raise ValueError(f"max_nfev must be an integer >= 1; got {shown(max_nfev)}")
+
+
+def empty_partition(groups: np.ndarray, names) -> str:
+    """``""``, or why the chromosome is degenerate: the first partition whose genes are all 0."""
+    for name, a in zip(names, groups, strict=True):
+        if not np.any(a > 0):
+            return f"partition {name} has all-zero genes (no partition)"
+    return ""
+
+
+def refine_partitions(
+    proj: Projection, groups: np.ndarray, max_nfev: int, jacobian: str
+) -> tuple[int, int]:
+    """Step 5: minimise ``proj`` from the normalised ``groups`` with ``least_squares`` (trust-region
+    reflective, ``a >= 0``); ``proj`` must have been started (:meth:`Projection.start_at`) and
+    tracks the best point seen, which stays usable if the optimiser fails.
+
+    Returns:
+        ``(nfev, njev)`` of the optimiser (0, 0 if it failed).
+    """
+    x0 = np.concatenate([a / a.sum() for a in groups])
+    try:
+        res = scipy.optimize.least_squares(
+            proj.fun,
+            x0,
+            jac=proj.jac if jacobian != "2-point" else "2-point",
+            bounds=(0.0, np.inf),
+            method="trf",
+            max_nfev=int(max_nfev),
+            x_scale="jac",
+        )
+        return int(res.nfev), int(res.njev or 0)
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
+        return 0, 0  # the best point seen before the failure (tracked by proj) is still usable
+
+
+def rounded_genes(x: np.ndarray, n_groups: int, per: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Step 6: refined ``a`` -> integer genes (each group rescaled to a maximum of 65535, so never
+    all zero) and their breakpoints."""
+    genes = encode_groups(x.reshape(n_groups, per))
+    return genes, list(breakpoints(genes.reshape(-1, per).astype(np.float64)))
 
 
 def evaluate_chromosome(
@@ -128,18 +207,12 @@ def evaluate_chromosome(
         ValueError: for malformed genes (wrong shape, non-integers, out of range) or options.
     """
     genes = check_genes(genes, data.n_genes)
-    if jacobian not in PROJECTION_METHODS:
-        raise ValueError(
-            f"jacobian must be 'golub-pereyra', 'kaufman' or '2-point'; got {jacobian!r}"
-        )
-    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
-        raise ValueError(f"max_nfev must be an integer >= 1; got {shown(max_nfev)}")
+    check_refinement_options(jacobian, max_nfev)
     per = data.memberships - 1
     groups = genes.reshape(-1, per).astype(np.float64)  # checked above: n_genes = k * per
-    names = data.regression.partition_names
-    for name, a in zip(names, groups, strict=True):
-        if not np.any(a > 0):
-            return _degenerate(genes, f"partition {name} has all-zero genes (no partition)")
+    reason = empty_partition(groups, data.regression.partition_names)
+    if reason:
+        return _degenerate(genes, reason)
     bs = list(breakpoints(groups))
     try:
         sol = solve_linear(data.regression.matrix(bs), data.y, rcond, overwrite_a=True)
@@ -154,43 +227,17 @@ def evaluate_chromosome(
     if not refine:
         return result
 
-    x0 = np.concatenate([a / a.sum() for a in groups])
     proj = Projection(data, jacobian, rcond)
-    proj.start_at(x0, sol)
-    try:
-        res = scipy.optimize.least_squares(
-            proj.fun,
-            x0,
-            jac=proj.jac if jacobian != "2-point" else "2-point",
-            bounds=(0.0, np.inf),
-            method="trf",
-            max_nfev=int(max_nfev),
-            x_scale="jac",
-        )
-        result.nfev, result.njev = int(res.nfev), int(res.njev or 0)
-    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
-        pass  # the best point seen before the failure (tracked by proj) is still usable
+    proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
+    result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
     if proj.best_cost >= sol.cost:
         return result
-    best = proj.best_x.reshape(len(groups), per)
     try:
-        new_genes = encode_groups(best)  # each group rescaled to a maximum of 65535: never all zero
-        new_bs = list(breakpoints(new_genes.reshape(-1, per).astype(np.float64)))
+        new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
         new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond, overwrite_a=True)
     except (ValueError, np.linalg.LinAlgError):
         return result
     new = objectives(new_sol)
     if not (np.all(np.isfinite(new)) and new[0] < start[0]):
         return result
-    return ChromosomeEvaluation(
-        new,
-        new_genes,
-        "",
-        new_bs,
-        new_sol.c,
-        start,
-        result.nfev,
-        result.njev,
-        bool(np.any(new_genes != genes)),
-        new_sol.rank,
-    )
+    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank)

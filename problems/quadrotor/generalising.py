@@ -28,16 +28,21 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-import scipy.optimize
 
-from evo.messages import shown
-from problems.quadrotor.evaluation import WORST_OBJECTIVES, ChromosomeEvaluation
+from problems.quadrotor.evaluation import (
+    WORST_OBJECTIVES,
+    ChromosomeEvaluation,
+    check_refinement_options,
+    empty_partition,
+    refine_partitions,
+    rounded_genes,
+)
 from problems.quadrotor.fuzzy import breakpoints
 from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
-from problems.quadrotor.genes import check_genes, encode_groups
+from problems.quadrotor.genes import check_genes
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.linear import LinearSolution, solve_linear
-from problems.quadrotor.projection import PROJECTION_METHODS, Projection
+from problems.quadrotor.projection import Projection
 from problems.quadrotor.regression import PAPER_ENTRIES, Entry
 from problems.quadrotor.regularisation import (
     Regulariser,
@@ -250,17 +255,12 @@ def evaluate_generalising(
         :data:`HOLDOUT_OBJECTIVE_NAMES` and whose ``regularisation`` is the chosen strength.
     """
     genes = check_genes(genes, data.n_genes)
-    if jacobian not in PROJECTION_METHODS:
-        raise ValueError(
-            f"jacobian must be one of {', '.join(map(repr, PROJECTION_METHODS))}; got {jacobian!r}"
-        )
-    if isinstance(max_nfev, bool) or not isinstance(max_nfev, int | np.integer) or max_nfev < 1:
-        raise ValueError(f"max_nfev must be an integer >= 1; got {shown(max_nfev)}")
+    check_refinement_options(jacobian, max_nfev)
     per = data.memberships - 1
     groups = genes.reshape(-1, per).astype(np.float64)
-    for name, a in zip(data.full.regression.partition_names, groups, strict=True):
-        if not np.any(a > 0):
-            return _degenerate(genes, f"partition {name} has all-zero genes (no partition)")
+    reason = empty_partition(groups, data.full.regression.partition_names)
+    if reason:
+        return _degenerate(genes, reason)
     bs = list(breakpoints(groups))
     try:
         sol, lam, w, start = _solve(data, bs)
@@ -273,46 +273,20 @@ def evaluate_generalising(
     )
     if not refine:
         return result
-    x0 = np.concatenate([a / a.sum() for a in groups])
     system = PenalisedSystem(data.fit, w * data.L if w > 0 else data.L[:0])
     proj = Projection(system, jacobian)
-    proj.start_at(x0, sol)
-    try:
-        res = scipy.optimize.least_squares(
-            proj.fun,
-            x0,
-            jac=proj.jac if jacobian != "2-point" else "2-point",
-            bounds=(0.0, np.inf),
-            method="trf",
-            max_nfev=int(max_nfev),
-            x_scale="jac",
-        )
-        result.nfev, result.njev = int(res.nfev), int(res.njev or 0)
-    except (ValueError, np.linalg.LinAlgError, FloatingPointError):
-        pass  # the best point seen before the failure is still usable
+    proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
+    result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
     if proj.best_cost >= sol.cost:
         return result
     try:
-        new_genes = encode_groups(proj.best_x.reshape(len(groups), per))
-        new_bs = list(breakpoints(new_genes.reshape(-1, per).astype(np.float64)))
+        new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
         new_sol, new_lam, _, new = _solve(data, new_bs)
     except (ValueError, np.linalg.LinAlgError):
         return result
     if not (np.all(np.isfinite(new)) and new[0] < start[0]):
         return result  # kept only if it predicts the selection part better
-    return ChromosomeEvaluation(
-        new,
-        new_genes,
-        "",
-        new_bs,
-        new_sol.c,
-        start,
-        result.nfev,
-        result.njev,
-        bool(np.any(new_genes != genes)),
-        new_sol.rank,
-        regularisation=new_lam,
-    )
+    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank, new_lam)
 
 
 def refit_model(
