@@ -44,6 +44,10 @@ def ray_session(workers: int, address: str | None = None) -> Iterator[object]:
             ray.shutdown()
 
 
+#: seconds interrupted pool workers get to finish recording before they are killed
+INTERRUPT_GRACE_SECONDS = 10.0
+
+
 def map_tasks(
     fn: Callable,
     calls: Sequence[tuple],
@@ -89,6 +93,7 @@ def _map_on_processes(fn: Callable, calls: Sequence[tuple], workers: int, done) 
     import multiprocessing as mp
     import os
     import signal
+    import time
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -119,7 +124,15 @@ def _map_on_processes(fn: Callable, calls: Sequence[tuple], workers: int, done) 
                     os.kill(child.pid, signal.SIGINT)
                 except (ProcessLookupError, TypeError):
                     pass
-            pool.shutdown(wait=True, cancel_futures=True)
+            # Give the interrupted tasks a moment to record why they stopped, then make sure no
+            # worker is left: an idle worker that exits on SIGINT may die holding the call
+            # queue's lock, and a waiting shutdown would then block forever on the others.
+            deadline = time.monotonic() + INTERRUPT_GRACE_SECONDS
+            for child in mp.active_children():
+                child.join(max(0.0, deadline - time.monotonic()))
+            for child in mp.active_children():
+                child.kill()
+            pool.shutdown(wait=False, cancel_futures=True)
             raise
         pool.shutdown(wait=True, cancel_futures=True)
         if not remaining:
