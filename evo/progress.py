@@ -5,6 +5,8 @@
 :class:`evo.engine.GenerationReport`) and shows, with tqdm, the generation, the evaluation rate
 since the previous report, the cache hit rate and the best value of each objective. By default
 it is drawn only when standard error is a terminal, so logs and CI output stay clean.
+:class:`ProgressLine` prints instead a one-line report at intervals (every 30 s by default), for
+output that is not a terminal (a log file, ``nohup``, CI); :func:`progress_callback` picks one.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-__all__ = ["ProgressBar"]
+__all__ = ["ProgressBar", "ProgressLine", "progress_callback"]
 
 
 class ProgressBar:
@@ -100,3 +102,88 @@ class ProgressBar:
         if self._bar is not None:
             self._bar.close()
             self._bar = None
+
+
+class ProgressLine:
+    """Engine callback printing a one-line progress report at intervals (for logs and CI).
+
+    A line is printed for the first report, whenever ``interval`` seconds have passed since the
+    last line, and for the last generation: generation, evaluations, the best objectives, the
+    elapsed time and an estimate of the time left (from the mean time per generation so far).
+
+    Args:
+        total_generations: generations of the run, or None if unknown (no estimate then).
+        objective_names: labels of the best objectives (as :class:`ProgressBar`).
+        interval: seconds between lines (> 0).
+        file: the stream (default: standard error).
+    """
+
+    def __init__(
+        self,
+        total_generations: int | None = None,
+        objective_names: Sequence[str] | None = None,
+        interval: float = 30.0,
+        file: TextIO | None = None,
+    ) -> None:
+        if not (isinstance(interval, int | float) and np.isfinite(interval) and interval > 0):
+            raise ValueError(
+                f"The 'interval' parameter of ProgressLine must be a positive number of "
+                f"seconds; got {interval!r}."
+            )
+        self._bar = ProgressBar(total_generations, False, objective_names)
+        self.total_generations = self._bar.total_generations
+        self.interval = float(interval)
+        self.file = sys.stderr if file is None else file
+        self._first: tuple[int, float] | None = None  # (generation, wall) of the first report
+        self._printed_at: float | None = None
+
+    def format(self, report: Any) -> str:
+        """The line for ``report``."""
+        generation, wall = int(report.generation), float(report.wall_seconds)
+        if self._first is None:
+            self._first = (generation, wall)
+        stats = self._bar.describe(report)
+        best = ", ".join(f"{k} {v}" for k, v in stats.items() if k not in ("eval/s", "cache"))
+        total = self.total_generations
+        left = "?"
+        g0, w0 = self._first
+        if total is not None and generation > g0:
+            left = f"{(wall - w0) / (generation - g0) * max(total - generation, 0):.0f} s"
+        of = f"/{total}" if total is not None else ""
+        return (
+            f"generation {generation}{of}: {int(report.evaluations)} evaluations, best {best}, "
+            f"elapsed {wall:.0f} s, left ~{left}"
+        )
+
+    def __call__(self, report: Any) -> None:
+        """Print a line if one is due (class docstring)."""
+        line = self.format(report)
+        self._bar(report)  # keeps the evaluation-rate bookkeeping
+        wall = float(report.wall_seconds)
+        last = (
+            self.total_generations is not None and int(report.generation) >= self.total_generations
+        )
+        if self._printed_at is None or wall - self._printed_at >= self.interval or last:
+            print(line, file=self.file, flush=True)
+            self._printed_at = wall
+
+    def close(self) -> None:
+        """Nothing to release (the same interface as :class:`ProgressBar`)."""
+
+
+def progress_callback(
+    total_generations: int | None,
+    objective_names: Sequence[str] | None = None,
+    quiet: bool = False,
+    file: TextIO | None = None,
+    interval: float = 30.0,
+) -> ProgressBar | ProgressLine | None:
+    """A tqdm bar when ``file`` (default standard error) is a terminal, a :class:`ProgressLine`
+    otherwise, None when ``quiet``."""
+    if quiet:
+        return None
+    stream = sys.stderr if file is None else file
+    isatty = getattr(stream, "isatty", None)
+    if callable(isatty) and isatty():
+        return ProgressBar(total_generations, True, objective_names, stream)
+    return ProgressLine(total_generations, objective_names, interval, stream)

@@ -35,6 +35,7 @@ from experiments._cli import (
     positive_int,
     run_main,
 )
+from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
 from experiments._results import atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
@@ -65,8 +66,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--data",
         type=existing_file,
         default=None,
-        help="training data set (.parquet or .csv in the experiments.simulate schema); "
-        "default: the paper's simulated data",
+        help="training data (.parquet or .csv): a data set in the experiments.simulate schema, "
+        "or a flight log (t; phi, theta, psi or qw, qx, qy, qz; optional dphi.. or p, q, r; "
+        "tau_phi.., tau_x.. or rotor speeds w1..w4), whose missing derivatives are estimated "
+        "(--derivatives); default: the paper's simulated data",
     )
     p.add_argument(
         "--dt",
@@ -166,7 +169,15 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="write the paper's figures (partitions, torque error) and convergence curves",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--quiet",
+        "--no-progress",
+        dest="quiet",
+        action="store_true",
+        help="no progress report (a bar on a terminal, else a line every 30 s)",
+    )
+    add_derivative_arguments(p)
+    add_mixer_arguments(p)
     add_backend_arguments(p)
     return p
 
@@ -234,18 +245,35 @@ def _termination(args, term_cfg):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
-    from problems.quadrotor.data import load_dataset, simulate_dataset
+    from problems.quadrotor.data import simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
     config, term_cfg = _load_config(args)
     termination = _termination(args, term_cfg)
+    flight = None
     if args.data is not None:
-        train = load_dataset(args.data)
+        flight = load_flight_data(args.data, args)
+        train = flight.dataset
         data_source = str(args.data)
     else:
+        if args.derivatives is not None:
+            raise UserError("--derivatives: only with --data (a flight log)")
         train = simulate_dataset("paper", dt=args.dt)
         data_source = f"simulated: paper trajectory, dt={args.dt}"
-    validation = load_dataset(args.validate) if args.validate is not None else None
+    validation = None
+    if args.validate is not None:  # a test log gets the training log's derivative estimation
+        chosen = flight.derivatives if flight is not None and flight.derivatives else None
+        validation = load_flight_data(
+            args.validate, args, _settings(chosen) if chosen else None
+        ).dataset
+    if flight is not None and flight.derivatives is not None:
+        d = flight.derivatives
+        print(
+            f"derivatives: {d['spec']} ({d['chosen_by']}); {d['samples_in']} log samples, "
+            f"{d['samples_kept']} with an estimate, every {d['decimation']} kept: "
+            f"{d['samples_out']}",
+            flush=True,
+        )
 
     problem_kw: dict[str, Any] = {"refine": not args.no_refine, "source": data_source}
     if args.max_nfev is not None:
@@ -265,16 +293,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"note: {out} holds an earlier run; it is replaced (use --resume to continue it)")
     out.mkdir(parents=True, exist_ok=True)
 
-    callbacks = []
-    if not args.no_progress:
-        from evo.progress import ProgressBar
+    from evo.progress import progress_callback
 
-        callbacks.append(
-            ProgressBar(
-                total_generations=termination.generations,
-                objective_names=problem.objective_names,
-            )
-        )
+    progress = progress_callback(termination.generations, problem.objective_names, args.quiet)
+    callbacks = [progress] if progress is not None else []
     try:
         backend = backend_from_args(args)
     except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
@@ -351,6 +373,8 @@ def main(argv: list[str] | None = None) -> int:
         "termination": termination.to_dict(),
         "population_digest": result.population_digest(),
         "paper": PAPER_RESULTS,
+        "derivatives": flight.derivatives if flight is not None else None,
+        "noise": _noise_summary(flight, selection),
     }
     summary["generation_reaching_paper_mse"] = (
         _first_generation_reaching(result.history, "mse", PAPER_RESULTS["mse"])
@@ -402,6 +426,29 @@ def main(argv: list[str] | None = None) -> int:
         f"{', figures' if args.plot else ''})"
     )
     return 0
+
+
+def _settings(chosen: dict):
+    """The derivative settings recorded in a choice's summary."""
+    from problems.quadrotor.derivatives import DerivativeSettings
+
+    return DerivativeSettings(chosen["method"], chosen["window"], chosen["order"], chosen["lam"])
+
+
+#: The held-out error counts as at the noise floor up to this factor above it.
+NOISE_FLOOR_FACTOR = 1.1
+
+
+def _noise_summary(flight, selection) -> dict[str, Any] | None:
+    """The estimated noise of a flight log, and whether the held-out error has reached it."""
+    if flight is None or flight.noise is None:
+        return None
+    out = dict(flight.noise)
+    held = (selection or {}).get("relative_rms")
+    floor = out["relative_rms"]
+    out["held_out_over_floor"] = held / floor if held is not None and floor > 0 else None
+    out["reached"] = bool(held is not None and held <= NOISE_FLOOR_FACTOR * floor)
+    return out
 
 
 def _method_options(args) -> dict[str, Any]:
@@ -564,6 +611,39 @@ def _comparison_table(s: dict) -> str:
                 "not reported",
             ),
         ]
+    d = s.get("derivatives")
+    if d:
+        rows.append(
+            (f"derivatives ({d['chosen_by']})", d["spec"], "exact (simulated)"),
+        )
+        rows.append(
+            (
+                "samples: log / estimated / used",
+                f"{d['samples_in']} / {d['samples_kept']} / {d['samples_out']}",
+                "-",
+            )
+        )
+    noise = s.get("noise")
+    if noise:
+        if noise["angle_std"] is not None:
+            rows.append(
+                (
+                    "estimated attitude noise (mrad)",
+                    ", ".join(f"{1e3 * v:.3g}" for v in noise["angle_std"]),
+                    "-",
+                )
+            )
+        rows.append(("torque noise floor (relative RMS)", _pct(noise["relative_rms"]), "-"))
+        ratio = noise["held_out_over_floor"]
+        rows.append(
+            (
+                "held-out error / noise floor",
+                "-"
+                if ratio is None
+                else f"{ratio:.2f} ({'reached' if noise['reached'] else 'not reached'})",
+                "-",
+            )
+        )
     rows += [
         ("condition number of A", f"1e{s['log10_condition_number']:.1f}", "~1e38"),
         ("generations", str(s["generations"]), "~50 to converge"),

@@ -30,6 +30,7 @@ from experiments._cli import (
     positive_float,
     run_main,
 )
+from experiments._flight_data import add_mixer_arguments, mixer_from_args
 
 __all__ = ["build_parser", "main", "write_figures"]
 
@@ -107,6 +108,43 @@ def build_parser() -> argparse.ArgumentParser:
         "summary so the run can be repeated (ignored without --noise)",
     )
     p.add_argument(
+        "--window",
+        type=_window_type,
+        default=None,
+        metavar="T0,T1",
+        help="keep only the samples with T0 <= t <= T1 [s] (e.g. a test window of the flight)",
+    )
+    g = p.add_argument_group(
+        "flight-log form (what a real log holds; experiments.identify estimates the rest)"
+    )
+    g.add_argument(
+        "--log-form",
+        action="store_true",
+        help="write t, the attitude and the torques only, without the exact rates and "
+        "accelerations",
+    )
+    g.add_argument(
+        "--angle-noise",
+        type=non_negative_float,
+        default=0.0,
+        metavar="RAD",
+        help="standard deviation of Gaussian noise on each Euler angle (log form only; seeded "
+        "by --seed, a stream apart from the torque noise's)",
+    )
+    g.add_argument(
+        "--quaternions", action="store_true", help="attitude as qw, qx, qy, qz (log form only)"
+    )
+    g.add_argument(
+        "--body-rates", action="store_true", help="add the exact body rates p, q, r (log form only)"
+    )
+    g.add_argument(
+        "--rotor-speeds",
+        action="store_true",
+        help="rotor speeds w1..w4 [rad/s] instead of torques, through the mixer below; thrust "
+        "m g / (cos phi cos theta), raised where the torques need it (log form only)",
+    )
+    add_mixer_arguments(p)
+    p.add_argument(
         "--out",
         required=True,
         metavar="FILE",
@@ -125,6 +163,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _window_type(text: str) -> tuple[float, float]:
+    try:
+        t0, t1 = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected T0,T1 in seconds, got {text!r}") from None
+    if not (np.isfinite(t0) and np.isfinite(t1) and 0 <= t0 < t1):
+        raise argparse.ArgumentTypeError(f"expected 0 <= T0 < T1, got {text!r}")
+    return t0, t1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit code (user mistakes raise, see ``run_main``)."""
     args = build_parser().parse_args(argv)
@@ -141,9 +189,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.quadrotor.data import save_dataset, simulate_dataset
     from problems.quadrotor.model import QuadrotorParams
 
+    log_only = [
+        flag
+        for flag, on in (
+            ("--angle-noise", args.angle_noise > 0),
+            ("--quaternions", args.quaternions),
+            ("--body-rates", args.body_rates),
+            ("--rotor-speeds", args.rotor_speeds),
+        )
+        if on
+    ]
+    if log_only and not args.log_form:
+        raise UserError(f"{', '.join(log_only)}: only with --log-form")
     params = QuadrotorParams(Ix=args.Ix, Iy=args.Iy, Iz=args.Iz)
     seed = args.seed
-    if args.noise > 0 and seed is None:
+    if (args.noise > 0 or args.angle_noise > 0) and seed is None:
         seed = int(np.random.SeedSequence().entropy)
     try:
         df = simulate_dataset(
@@ -156,12 +216,37 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
     except ValueError as exc:  # simulate_dataset raises ValueError only for bad arguments
         raise UserError(f"cannot simulate: {exc}") from None
-    save_dataset(df, out)
+    if args.window is not None:
+        t = df["t"].to_numpy()
+        keep = (t >= args.window[0] - 1e-9 * args.dt) & (t <= args.window[1] + 1e-9 * args.dt)
+        if keep.sum() < 5:
+            raise UserError(f"--window {args.window[0]:g},{args.window[1]:g}: fewer than 5 samples")
+        attrs = dict(df.attrs)
+        df = df.loc[keep].reset_index(drop=True)
+        df.attrs = attrs
     duration = float(df["t"].iloc[-1])
+    if args.log_form:
+        from problems.quadrotor.flightlog import to_log_form
+
+        log = to_log_form(
+            df,
+            angle_noise=args.angle_noise,
+            seed=seed,
+            quaternions=args.quaternions,
+            rates="body" if args.body_rates else None,
+            rotor_speeds=args.rotor_speeds,
+            mixer=mixer_from_args(args),
+            params=params,
+        )
+        _save_log(log, out)
+    else:
+        save_dataset(df, out)
     summary = (
         f"wrote {len(df)} rows to {out} (trajectory {args.trajectory}, dt {args.dt:g} s, "
-        f"t 0..{duration:g} s, Ix {params.Ix:g} Iy {params.Iy:g} Iz {params.Iz:g} kg m^2, "
+        f"t {float(df['t'].iloc[0]):g}..{duration:g} s, Ix {params.Ix:g} Iy {params.Iy:g} Iz {params.Iz:g} kg m^2, "
         + (f"torque noise {args.noise:g} N m seed {seed}" if args.noise > 0 else "no noise")
+        + (f", log form: {', '.join(log.columns)}" if args.log_form else "")
+        + (f", angle noise {args.angle_noise:g} rad" if args.angle_noise > 0 else "")
         + ")"
     )
     if plot_dir is not None:
@@ -169,6 +254,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         summary += f"; {len(figures)} figures in {plot_dir}"
     print(summary, flush=True)
     return 0
+
+
+def _save_log(log: object, out: Path) -> None:
+    """Write a log-form table atomically (Parquet keeps its ``attrs``)."""
+
+    def write(fh) -> None:
+        if out.suffix.lower() == ".parquet":
+            log.to_parquet(fh, index=False, engine="pyarrow")  # type: ignore[attr-defined]
+        else:
+            log.to_csv(fh, index=False, float_format="%.17g")  # type: ignore[attr-defined]
+
+    atomic_write(out, write)
 
 
 # --------------------------------------------------------------------------------------------

@@ -40,6 +40,7 @@ __all__ = [
     "validate_dataset",
     "save_dataset",
     "load_dataset",
+    "read_table",
     "dataset_arrays",
     "MIN_ROWS",
 ]
@@ -266,6 +267,15 @@ def load_dataset(path: str | os.PathLike[str]) -> pd.DataFrame:
         DatasetError: the file is missing, unreadable, of unknown format, or not a valid data
             set; the message names the file and, where relevant, the column or row.
     """
+    return validate_dataset(read_table(path), source=str(path))
+
+
+def read_table(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """Read a Parquet or CSV table without validating its columns (e.g. a flight log).
+
+    Raises:
+        DatasetError: the file is missing, unreadable or of unknown format.
+    """
     path = Path(path)
     suffix = _suffix(path)
     if not path.exists():
@@ -280,7 +290,7 @@ def load_dataset(path: str | os.PathLike[str]) -> pd.DataFrame:
     except Exception as exc:  # any reader failure becomes a one-line, file-naming error
         detail = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise DatasetError(f"{path}: cannot read as {suffix[1:]}: {detail}") from exc
-    return validate_dataset(df, source=str(path))
+    return df
 
 
 def dataset_arrays(
