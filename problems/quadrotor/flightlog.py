@@ -489,9 +489,10 @@ def derive_log(
             q_k, dq = q, rates
             ddq = _numeric(df, ACCELERATION_COLUMNS, source)
         else:
+            # measured rates (a gyro) are used as they are; only their derivative is estimated
             smoothed = smooth_signal(t, rates, settings, max_order=1)
             keep = smoothed.keep
-            q_k, (dq, ddq) = q[keep], smoothed.values
+            q_k, dq, ddq = q[keep], rates[keep], smoothed.values[1]
     if content.torques == "generalised":
         tau = torques[keep]
     else:
