@@ -11,6 +11,10 @@ judged on independent truth (:mod:`problems.quadrotor.assessment`):
   truth's;
 * the wall time of the fit;
 
+flight-log cases (``*-angles``) are first turned into data sets with the derivative estimation
+chosen from the noisy angles (``--derivatives auto`` of ``experiments.identify``), shown in the
+``derivatives`` column (``exact`` for the other cases);
+
 and the ratio of each method's test error to that of ``uniform+LS`` (and to ``paper``'s). With
 several ``--seeds`` the table shows the median over seeds; ``--csv`` writes one row per (case,
 method, seed).
@@ -38,9 +42,14 @@ from evo.atomic import atomic_write
 from evo.config import Termination, preset
 from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
 from problems.quadrotor.cases import CASES, IdentificationCase, get_case
+from problems.quadrotor.derivative_choice import prepare_log
+from problems.quadrotor.derivatives import DerivativeSettings
 from problems.quadrotor.generalising import evaluate_generalising, refit_model
 from problems.quadrotor.identify import FuzzyInertiaModel, TrainingData, fit_model, uniform_genes
 from problems.quadrotor.problem import QuadrotorProblem
+
+#: Flight-log cases are decimated after differentiation to at most this many samples.
+LOG_MAX_SAMPLES = 500
 
 Method = Callable[[pd.DataFrame, IdentificationCase, int, int], FuzzyInertiaModel]
 
@@ -104,6 +113,12 @@ def assess(
 ) -> list[dict]:
     """One row per (method, seed) with the case's test and inertia errors and the wall time."""
     train, test = case.datasets()
+    derivatives = "exact"
+    if case.log_form:  # a flight log: derivatives chosen from the noisy angles, as identify does
+        train, choice, _ = prepare_log(
+            case.training_log(), DerivativeSettings("auto"), max_samples=LOG_MAX_SAMPLES
+        )
+        derivatives = choice.settings.spec()
     grid = inertia_grid(train)
     rows = []
     for name, method in methods.items():
@@ -120,6 +135,7 @@ def assess(
                     "seed": seed,
                     "n_train": len(train),
                     "n_test": len(test),
+                    "derivatives": derivatives,
                     "train_relative_rms": torque_errors(model, train).relative_rms,
                     "test_relative_rms": test_errors.relative_rms,
                     "test_mse": test_errors.mse,
@@ -162,7 +178,7 @@ def markdown_table(rows: pd.DataFrame, methods: list[str]) -> str:
         "wall_seconds",
     ]
     med = rows.groupby(["case", "method"], sort=False)[numeric].median()
-    header = ["case", "N train/test", "min eig J"]
+    header = ["case", "N train/test", "derivatives", "min eig J"]
     for m in methods:
         header += [f"{m} train %", f"{m} test %", f"{m} D err %", f"{m} min eig", f"{m} s"]
     ratios = ratio_pairs(methods)
@@ -170,7 +186,12 @@ def markdown_table(rows: pd.DataFrame, methods: list[str]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for case, group in rows.groupby("case", sort=False):
         first = group.iloc[0]
-        cells = [case, f"{first.n_train}/{first.n_test}", f"{first.truth_min_eigenvalue:.3g}"]
+        cells = [
+            case,
+            f"{first.n_train}/{first.n_test}",
+            first.derivatives,
+            f"{first.truth_min_eigenvalue:.3g}",
+        ]
         for m in methods:
             r = med.loc[(case, m)]
             worst = group[group.method == m].worst_entry.mode().iloc[0]

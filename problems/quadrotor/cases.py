@@ -15,7 +15,10 @@ whose torques are about 70 times smaller, so nothing may depend on absolute torq
 three excitation kinds (the paper's flat trajectory, the default sum-of-sines attitude
 excitation with |phi|, |theta| <= 0.5 rad, and a wider sum of sines reaching 0.75 rad)
 and noise-free and noisy (1 % of the torque RMS) training torques. Each training set has 301 or 401
-samples, so that one chromosome evaluation with refinement stays well under 0.1 s.
+samples, so that one chromosome evaluation with refinement stays well under 0.1 s. The
+``*-angles`` cases are flight logs (issue 13): 200 Hz, noisy angles and torques only
+(:meth:`IdentificationCase.training_log`); their derivatives are estimated and the data decimated
+after differentiation.
 """
 
 from __future__ import annotations
@@ -124,6 +127,9 @@ class IdentificationCase:
         noise: standard deviation of the Gaussian noise added to the training torques, as a
             fraction of the RMS of the noise-free training torques (all three components).
         seed: seed of that noise.
+        angle_noise: standard deviation [rad] of the attitude noise of the training *log*
+            (:meth:`training_log`): a case with it is identified from noisy angles and noisy
+            torques only, its derivatives estimated (:mod:`problems.quadrotor.derivative_choice`).
     """
 
     name: str
@@ -136,6 +142,7 @@ class IdentificationCase:
     test_flight: Flight | None = None
     noise: float = 0.0
     seed: int = 0
+    angle_noise: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -179,6 +186,16 @@ class IdentificationCase:
                 f"IdentificationCase.noise must be a non-negative fraction; got {self.noise!r}"
             )
         object.__setattr__(self, "noise", float(self.noise))
+        if not (
+            isinstance(self.angle_noise, int | float)
+            and math.isfinite(self.angle_noise)
+            and self.angle_noise >= 0
+        ):
+            raise ValueError(
+                f"IdentificationCase.angle_noise must be a non-negative number [rad]; got "
+                f"{self.angle_noise!r}"
+            )
+        object.__setattr__(self, "angle_noise", float(self.angle_noise))
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(
                 f"IdentificationCase.seed must be a non-negative int; got {self.seed!r}"
@@ -215,6 +232,19 @@ class IdentificationCase:
                 "torque_noise_std": std,
             }
         return train, test
+
+    @property
+    def log_form(self) -> bool:
+        """Whether the case is identified from a log with noisy angles (no derivatives)."""
+        return self.angle_noise > 0
+
+    def training_log(self) -> pd.DataFrame:
+        """The training data as a flight log: ``t``, the angles with ``angle_noise`` and the
+        noisy torques (:func:`problems.quadrotor.flightlog.to_log_form`, seeded by ``seed``)."""
+        from problems.quadrotor.flightlog import to_log_form
+
+        train, _ = self.datasets()
+        return to_log_form(train, angle_noise=self.angle_noise, seed=self.seed)
 
 
 @dataclass(frozen=True)
@@ -274,6 +304,7 @@ WIDE_SINES = Flight(
     },
 )
 SINES_DT = 0.04
+LOG_DT = 0.005  # 200 Hz, a flight controller's logging rate
 TRAIN_WINDOW = (0.0, 16.0)  # 401 samples at dt = 0.04
 TEST_WINDOW = (17.0, 27.0)  # 251 samples, 1 s after the training window
 
@@ -364,6 +395,37 @@ _CASES = (
     ),
     _sines_case(
         "small-wide", "The small airframe under the wider sum of sines.", SMALL_PARAMS, WIDE_SINES
+    ),
+    IdentificationCase(
+        name="unequal-sines-angles",
+        description=(
+            "Issue 13's flight log: unequal-sines sampled at 200 Hz (dt = 0.005), identified from "
+            "the angles with 1 mrad noise and the torques with 1 % noise only; rates and "
+            "accelerations are estimated (training_log). Test window exact. " + _SINES_COVERAGE
+        ),
+        params=UNEQUAL_PARAMS,
+        flight=SINES,
+        dt=LOG_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+        noise=0.01,
+        seed=13,
+        angle_noise=1e-3,
+    ),
+    IdentificationCase(
+        name="small-sines-angles",
+        description=(
+            "The small airframe's flight log at 200 Hz: angles with 1 mrad noise, torques with "
+            "1 % noise, derivatives estimated. " + _SINES_COVERAGE
+        ),
+        params=SMALL_PARAMS,
+        flight=SINES,
+        dt=LOG_DT,
+        train_window=TRAIN_WINDOW,
+        test_window=TEST_WINDOW,
+        noise=0.01,
+        seed=14,
+        angle_noise=1e-3,
     ),
 )
 

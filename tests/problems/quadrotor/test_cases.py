@@ -39,7 +39,7 @@ def test_the_registry_spans_inertias_excitations_and_noise():
     excitations = {(c.flight.trajectory, tuple(sorted(c.flight.options))) for c in CASES.values()}
     assert len(excitations) >= 3 and ("paper", ()) in excitations
     assert {c.noise > 0 for c in CASES.values()} == {True, False}
-    assert 6 <= len(CASES) <= 8
+    assert 6 <= len(CASES) <= 10
     symptom = get_case("unequal-sines")
     assert (symptom.params.Ix, symptom.params.Iy, symptom.params.Iz) == (0.5, 0.7, 0.9)
     assert symptom.flight.trajectory == "excitation" and symptom.test_flight is None
@@ -108,6 +108,19 @@ def test_the_seed_makes_the_noise_reproducible(simulated):
     other_train, other_test = dataclasses.replace(case, seed=case.seed + 1).datasets()
     assert not np.allclose(torques(other_train), torques(train))
     pd.testing.assert_frame_equal(other_test, test)
+
+
+def test_log_cases_give_noisy_angles_only():
+    case = get_case("unequal-sines-angles")
+    assert case.log_form and case.dt == 0.005
+    log = case.training_log()
+    train, _ = case.datasets()
+    assert list(log.columns) == ["t", "phi", "theta", "psi", *TORQUE_COLUMNS]
+    angle_error = (
+        log[["phi", "theta", "psi"]].to_numpy() - train[["phi", "theta", "psi"]].to_numpy()
+    )
+    assert np.std(angle_error) == pytest.approx(1e-3, rel=0.05)
+    np.testing.assert_array_equal(torques(log), torques(train))
 
 
 def test_the_default_excitation_is_symmetric_in_time_about_25_s():
