@@ -354,10 +354,12 @@ def _map_cells(cells, args) -> list[dict]:
     def progress(_index, r) -> None:
         nonlocal finished
         finished += 1
+        elapsed = time.perf_counter() - start
+        left = elapsed / finished * (len(cells) - finished)
         print(
             f"[{finished}/{len(cells)}] {r['problem']} {r['ranker']} seed {r['seed']}: "
             f"score {r['score']:.4g} ({r['wall_seconds']:.1f} s; "
-            f"{time.perf_counter() - start:.0f} s elapsed)",
+            f"{elapsed:.0f} s elapsed, ~{left:.0f} s left)",
             flush=True,
         )
 

@@ -76,3 +76,37 @@ def test_on_by_default_when_a_terminal():
 def test_bad_total_generations_named(bad):
     with pytest.raises(ValueError, match=f"'total_generations'.*got {bad!r}"):
         ProgressBar(total_generations=bad)
+
+
+def test_progress_line_prints_first_every_interval_and_last():
+    from evo.progress import ProgressLine
+
+    out = io.StringIO()
+    line = ProgressLine(total_generations=4, objective_names=["mse"], interval=30.0, file=out)
+    for gen, wall in enumerate([10.0, 20.0, 45.0, 50.0, 60.0]):
+        line(report(gen, 100 * (gen + 1), 0, wall, [1.0 / (gen + 1)]))
+    lines = out.getvalue().splitlines()
+    # generation 0 (first), 2 (35 s after the last line), 4 (the last); not 1 nor 3
+    assert [ln.split(":")[0] for ln in lines] == [
+        "generation 0/4",
+        "generation 2/4",
+        "generation 4/4",
+    ]
+    assert "300 evaluations, best mse 0.3333, elapsed 45 s" in lines[1]
+    # time left from the mean time per generation since the first report: (45 - 10) / 2 x 2
+    assert lines[1].endswith("left ~35 s")
+    assert lines[2].endswith("left ~0 s")
+
+
+def test_progress_callback_is_a_bar_on_a_terminal_a_line_elsewhere_and_none_when_quiet():
+    from evo.progress import ProgressLine, progress_callback
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    assert isinstance(progress_callback(3, file=Terminal()), ProgressBar)
+    assert isinstance(progress_callback(3, file=io.StringIO()), ProgressLine)
+    assert progress_callback(3, quiet=True, file=io.StringIO()) is None
+    with pytest.raises(ValueError, match="'interval' parameter of ProgressLine"):
+        ProgressLine(3, interval=0)
