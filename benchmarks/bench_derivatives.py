@@ -22,11 +22,9 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
 from threadpoolctl import threadpool_limits
 
-import evo
-from evo.config import Termination, preset
+from benchmarks.bench_generalisation import generalising_method
 from problems.quadrotor.assessment import torque_errors
 from problems.quadrotor.cases import get_case
 from problems.quadrotor.derivative_choice import choose_derivatives, prepare_log
@@ -53,21 +51,9 @@ def uniform_test_error(dataset, test) -> float:
     return torque_errors(model, test).relative_rms
 
 
-def ga_test_error(dataset, test, generations: int, seed: int) -> float:
+def ga_test_error(dataset, test, case, generations: int, seed: int) -> float:
     """Test error of the generalising method's GA run on ``dataset`` (as experiments.identify)."""
-    problem = QuadrotorProblem.generalising(dataset)
-    result = evo.run(
-        problem=problem,
-        config=preset("nemes2016"),
-        termination=Termination(generations=generations),
-        seed=seed,
-    )
-    front = np.asarray(result.front_objectives)
-    genes = np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))]
-    ev = evaluate_generalising(genes, problem.split_data, refine=False)
-    return torque_errors(
-        refit_model(genes, problem.split_data, ev.regularisation), test
-    ).relative_rms
+    return torque_errors(generalising_method(dataset, case, generations, seed), test).relative_rms
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -112,7 +98,7 @@ def main(argv: list[str] | None = None) -> None:
         for label, setting in (("auto", choice.settings), ("hand-tuned", best[0])):
             dataset, _, _ = prepare_log(log, setting, max_samples=MAX_SAMPLES)
             start = time.perf_counter()
-            errors[label] = ga_test_error(dataset, test, args.generations, args.seed)
+            errors[label] = ga_test_error(dataset, test, case, args.generations, args.seed)
             print(
                 f"GA {args.generations} generations, {label} ({setting.spec()}): test "
                 f"{100 * errors[label]:.3g} % ({time.perf_counter() - start:.0f} s)",

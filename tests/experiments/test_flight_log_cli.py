@@ -102,7 +102,7 @@ def test_identify_estimates_the_derivatives_and_reports_them(logs, tmp_path, cap
     np.testing.assert_allclose(noise["torque_std"], 0.03, rtol=0.15)
     assert isinstance(noise["reached"], bool) and noise["held_out_over_floor"] > 0
     out = capsys.readouterr()
-    assert f"derivatives (cross-validation)" in out.out and d["spec"] in out.out
+    assert "derivatives (cross-validation)" in out.out and d["spec"] in out.out
     assert "held-out error / noise floor" in out.out
     # not a terminal: one progress line per report (first and last here)
     assert "generation 1/1:" in out.err and "left ~" in out.err
