@@ -30,7 +30,14 @@ from problems.quadrotor.derivatives import (
     difference_noise_std,
     sampling_interval,
 )
-from problems.quadrotor.flightlog import DerivedLog, Mixer, decimation_step, derive_log
+from problems.quadrotor.flightlog import (
+    DerivedLog,
+    Mixer,
+    decimation_step,
+    derive_log,
+    log_content,
+    log_times,
+)
 from problems.quadrotor.generalising import SplitData, evaluate_generalising
 from problems.quadrotor.genes import uniform_genes
 from problems.quadrotor.holdout import HoldoutSplit
@@ -113,9 +120,11 @@ def choose_derivatives(
         The :class:`DerivativeChoice` (chosen settings and every candidate's score).
 
     Raises:
+        DatasetError: a malformed log (names the column or row).
         ValueError: no candidate could be applied (e.g. a log too short for any window).
     """
-    t = log["t"].to_numpy(dtype=np.float64)
+    log_content(log, source)  # a malformed log is named before any candidate is tried
+    t = log_times(log, source)
     if candidates is None:
         candidates = candidate_settings(len(t), sampling_interval(t))
     derived = {}

@@ -36,6 +36,7 @@ from problems.quadrotor.data import (
     ACCELERATION_COLUMNS,
     ANGLE_COLUMNS,
     COLUMNS,
+    MIN_ROWS,
     RATE_COLUMNS,
     TORQUE_COLUMNS,
     DatasetError,
@@ -67,6 +68,7 @@ __all__ = [
     "body_rates",
     "euler_rates",
     "to_log_form",
+    "log_times",
     "DerivedLog",
     "derive_log",
     "log_to_dataset",
@@ -443,6 +445,26 @@ class DerivedLog:
         return out
 
 
+def log_times(df: pd.DataFrame, source: str = "log") -> np.ndarray:
+    """The log's sample times ``(N,)``, checked: numeric, finite, strictly increasing, N >= 5.
+
+    Raises:
+        DatasetError: naming the column and the first offending row.
+    """
+    if "t" not in df.columns:
+        raise DatasetError(f"{source}: missing column 't' (sample times [s])")
+    t = _numeric(df, ("t",), source)[:, 0]
+    if len(t) < MIN_ROWS:
+        raise DatasetError(f"{source}: has {len(t)} row(s); a flight log needs at least {MIN_ROWS}")
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        raise DatasetError(
+            f"{source}: column 't' must be strictly increasing; row {bad[0] + 1} has "
+            f"t = {t[bad[0] + 1]!r} after t = {t[bad[0]]!r}"
+        )
+    return t
+
+
 def derive_log(
     df: pd.DataFrame,
     settings: DerivativeSettings,
@@ -463,13 +485,7 @@ def derive_log(
         ValueError: settings that cannot be applied (e.g. savgol on irregular sampling).
     """
     content = log_content(df, source)
-    t = _numeric(df, ("t",), source)[:, 0]
-    if len(t) < 5 or np.any(np.diff(t) <= 0):
-        bad = np.flatnonzero(np.diff(t) <= 0)
-        where = f"; row {bad[0] + 1} has t = {t[bad[0] + 1]!r}" if bad.size else ""
-        raise DatasetError(
-            f"{source}: column 't' must be strictly increasing with at least 5 rows{where}"
-        )
+    t = log_times(df, source)
     if content.attitude == "quaternion":
         q = quaternions_to_euler(_numeric(df, QUATERNION_COLUMNS, source), source)
     else:
