@@ -110,6 +110,16 @@ def test_a_live_running_trial_is_not_stale(tmp_path):
     assert best["n_trials"] == 0 and best["running_trials_not_counted"] == [0]
 
 
+def _as_in_a_terminal() -> None:
+    """Popen preexec: the default SIGINT / SIGTERM dispositions and no blocked signals, as a
+    command started from a terminal has. A test run started in the background (``cmd &``,
+    ``nohup``) ignores SIGINT, and that disposition is inherited across exec, so without this the
+    sweep would never see the Ctrl-C the test sends."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_SETMASK, [])
+
+
 @pytest.mark.parametrize(
     ("backend", "sig"),
     [("ray", signal.SIGINT), ("ray", signal.SIGTERM), ("process", signal.SIGINT)],
@@ -125,6 +135,7 @@ def test_an_interrupted_sweep_writes_outputs_for_finished_trials(tmp_path, backe
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_as_in_a_terminal,
     )
     try:
         finished = 0
