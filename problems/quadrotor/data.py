@@ -40,6 +40,7 @@ __all__ = [
     "DatasetError",
     "simulate_dataset",
     "validate_dataset",
+    "numeric_column",
     "save_dataset",
     "load_dataset",
     "read_table",
@@ -172,6 +173,26 @@ def _noise_generator(
     return np.random.default_rng(int(seed))
 
 
+def numeric_column(df: pd.DataFrame, column: str, source: str = "data set") -> np.ndarray:
+    """Column ``column`` of ``df`` as finite float64 values.
+
+    Raises:
+        DatasetError: the column is not numeric (booleans included) or has a non-finite value;
+            the message names ``source``, the column and the first bad row.
+    """
+    col = df[column]
+    if not (pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)):
+        raise DatasetError(f"{source}: column {column!r} must be numeric; got dtype {col.dtype}")
+    values = col.to_numpy(dtype=np.float64, na_value=np.nan)
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        raise DatasetError(
+            f"{source}: column {column!r} has a non-finite value ({float(values[bad[0]])}) at row "
+            f"{bad[0]}" + (f" and {bad.size - 1} more row(s)" if bad.size > 1 else "")
+        )
+    return values
+
+
 def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame:
     """Check a table is a valid data set; return it with the columns cast to float64.
 
@@ -204,19 +225,7 @@ def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame
         raise DatasetError(f"{source}: duplicated column(s) {', '.join(dup)}")
     if len(df) < MIN_ROWS:
         raise DatasetError(f"{source}: has {len(df)} row(s); a data set needs at least {MIN_ROWS}")
-    out = {}
-    for c in COLUMNS:
-        col = df[c]
-        if not (pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)):
-            raise DatasetError(f"{source}: column {c!r} must be numeric; got dtype {col.dtype}")
-        values = col.to_numpy(dtype=np.float64, na_value=np.nan)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise DatasetError(
-                f"{source}: column {c!r} has a non-finite value ({float(values[bad[0]])}) at row "
-                f"{bad[0]}" + (f" and {bad.size - 1} more row(s)" if bad.size > 1 else "")
-            )
-        out[c] = values
+    out = {c: numeric_column(df, c, source) for c in COLUMNS}
     steps = np.diff(out["t"])
     bad = np.flatnonzero(steps <= 0)
     if bad.size:

@@ -40,6 +40,7 @@ from problems.quadrotor.data import (
     RATE_COLUMNS,
     TORQUE_COLUMNS,
     DatasetError,
+    numeric_column,
     validate_dataset,
 )
 from problems.quadrotor.derivatives import DerivativeSettings, sampling_interval, smooth_signal
@@ -377,19 +378,8 @@ def decimation_step(n_samples: int, max_samples: int | None) -> int:
 
 
 def _numeric(df: pd.DataFrame, columns: tuple[str, ...], source: str) -> np.ndarray:
-    out = np.empty((len(df), len(columns)))
-    for i, c in enumerate(columns):
-        col = df[c]
-        if not (pd.api.types.is_numeric_dtype(col) and not pd.api.types.is_bool_dtype(col)):
-            raise DatasetError(f"{source}: column {c!r} must be numeric; got dtype {col.dtype}")
-        values = col.to_numpy(dtype=np.float64, na_value=np.nan)
-        bad = np.flatnonzero(~np.isfinite(values))
-        if bad.size:
-            raise DatasetError(
-                f"{source}: column {c!r} has a non-finite value ({values[bad[0]]!r}) at row {bad[0]}"
-            )
-        out[:, i] = values
-    return out
+    """``(N, len(columns))`` finite float64 values (:func:`~problems.quadrotor.data.numeric_column`)."""
+    return np.column_stack([numeric_column(df, c, source) for c in columns])
 
 
 @dataclass(frozen=True)
