@@ -83,12 +83,24 @@ class PenalisedSystem:
         self.n_partitions = data.n_partitions
         self.memberships = data.memberships
 
-    def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
-        """``(3N + R, P)`` Fortran-ordered augmented matrix."""
-        A = self.data.matrix(bs)
+    @classmethod
+    def at_strength(
+        cls, data: TrainingData, L: np.ndarray, A: np.ndarray, lam: float
+    ) -> PenalisedSystem:
+        """The system of ``data`` with penalty ``L`` at dimensionless strength ``lam`` (0: none),
+        weighted for its regression matrix ``A`` (:func:`~.regularisation.augmented_weight`)."""
+        w = augmented_weight(A, lam) if lam > 0 else 0.0
+        return cls(data, w * L if w > 0 else L[:0])
+
+    def augment(self, A: np.ndarray) -> np.ndarray:
+        """``[A; w L]``, Fortran-ordered (``A`` itself without penalty rows)."""
         if not self.penalty.shape[0]:
             return A
         return np.asfortranarray(np.vstack([A, self.penalty]))
+
+    def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
+        """``(3N + R, P)`` Fortran-ordered augmented matrix."""
+        return self.augment(self.data.matrix(bs))
 
     def derivatives(self, bs: Sequence[np.ndarray]) -> _PenalisedDerivatives:
         """Breakpoint derivatives of the augmented matrix (the penalty rows are constant)."""
@@ -194,36 +206,24 @@ def _degenerate(genes: np.ndarray, reason: str) -> ChromosomeEvaluation:
 
 
 def _solve(
-    data: SplitData, bs: list[np.ndarray], lam: float | None = None
-) -> tuple[LinearSolution, float, float, np.ndarray]:
-    """Fit at breakpoints ``bs``: ``(solution, lambda, weight, objectives)``."""
+    data: SplitData, bs: list[np.ndarray]
+) -> tuple[LinearSolution, float, PenalisedSystem, np.ndarray]:
+    """Fit at breakpoints ``bs``: ``(solution, lambda, fit system, objectives)``."""
     A = data.fit.matrix(bs)
     y = data.fit.y
     A_sel = data.selection.matrix(bs) if data.selection is not None else None
     r_held = None
     if data.folds is not None:
         lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
-        lam, _, r_held = choose_lambda_cv(
-            A, y, data.L, lambdas if lam is None else (lam,), data.folds
-        )
-        w = augmented_weight(A, lam) if lam > 0 else 0.0
+        lam, _, r_held = choose_lambda_cv(A, y, data.L, lambdas, data.folds)
     elif not data.regulariser.active:
-        lam, w = 0.0, 0.0
+        lam = 0.0
     else:
-        if lam is None:
-            lam, _ = choose_lambda(
-                A,
-                y,
-                data.L,
-                data.regulariser.lambdas,
-                A_sel,
-                data.selection.y if data.selection is not None else None,
-            )
-        w = augmented_weight(A, lam)
-    system = PenalisedSystem(data.fit, w * data.L if w > 0 else data.L[:0])
+        y_sel = data.selection.y if data.selection is not None else None
+        lam, _ = choose_lambda(A, y, data.L, data.regulariser.lambdas, A_sel, y_sel)
+    system = PenalisedSystem.at_strength(data.fit, data.L, A, lam)
     M = A.shape[0]
-    Aa = np.asfortranarray(np.vstack([A, system.penalty])) if w > 0 else A
-    sol = solve_linear(Aa, system.y, overwrite_a=True)
+    sol = solve_linear(system.augment(A), system.y, overwrite_a=True)
     if r_held is not None:
         r = r_held
     elif A_sel is not None:
@@ -231,7 +231,7 @@ def _solve(
     else:
         r = sol.residual[:M]
     obj = np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
-    return sol, lam, w, obj
+    return sol, lam, system, obj
 
 
 def evaluate_generalising(
@@ -263,7 +263,7 @@ def evaluate_generalising(
         return _degenerate(genes, reason)
     bs = list(breakpoints(groups))
     try:
-        sol, lam, w, start = _solve(data, bs)
+        sol, lam, system, start = _solve(data, bs)
     except (ValueError, np.linalg.LinAlgError) as exc:
         return _degenerate(genes, f"least squares failed: {exc}")
     if not np.all(np.isfinite(start)):
@@ -273,7 +273,6 @@ def evaluate_generalising(
     )
     if not refine:
         return result
-    system = PenalisedSystem(data.fit, w * data.L if w > 0 else data.L[:0])
     proj = Projection(system, jacobian)
     proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
     result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
@@ -306,16 +305,14 @@ def refit_model(
     genes = check_genes(genes, data.n_genes)
     per = data.memberships - 1
     groups = genes.reshape(-1, per).astype(np.float64)
-    if any(not np.any(a > 0) for a in groups):
-        raise ValueError("cannot fit a model from a chromosome with an all-zero partition")
+    reason = empty_partition(groups, data.full.regression.partition_names)
+    if reason:
+        raise ValueError(f"cannot fit a model from this chromosome: {reason}")
     bs = list(breakpoints(groups))
     A = data.full.matrix(bs)
-    y = data.full.y
-    if regularisation > 0 and data.regulariser.active:
-        w = augmented_weight(A, regularisation)
-        A = np.asfortranarray(np.vstack([A, w * data.L]))
-        y = np.concatenate([y, np.zeros(data.L.shape[0])])
-    sol = solve_linear(A, y, overwrite_a=True)
+    lam = regularisation if data.regulariser.active else 0.0
+    system = PenalisedSystem.at_strength(data.full, data.L, A, lam)
+    sol = solve_linear(system.augment(A), system.y, overwrite_a=True)
     reg = data.full.regression
     prov = {
         "genes": genes.tolist(),
