@@ -191,4 +191,8 @@ def parse_holdout(text: str) -> HoldoutSplit:
             kwargs[key] = int(value) if key == "blocks" else float(value)
         except ValueError:
             raise ValueError(f"holdout option {key}={value!r}: not a number") from None
-    return HoldoutSplit(kind=kind.strip(), **kwargs)  # type: ignore[arg-type]
+    kind = kind.strip()
+    unused = {"folds": "fraction", "final": "blocks"}.get(kind)
+    if unused in kwargs:
+        raise ValueError(f"holdout option {unused!r} does not apply to a {kind!r} split")
+    return HoldoutSplit(kind=kind, **kwargs)  # type: ignore[arg-type]

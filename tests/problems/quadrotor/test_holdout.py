@@ -48,6 +48,10 @@ def test_parse_round_trip_and_errors():
         ValueError, match=r"holdout fraction must be a number in \(0, 0.5\]; got 0.9"
     ):
         parse_holdout("final:fraction=0.9")
+    with pytest.raises(ValueError, match="'fraction' does not apply to a 'folds' split"):
+        parse_holdout("folds:fraction=0.3")
+    with pytest.raises(ValueError, match="'blocks' does not apply to a 'final' split"):
+        parse_holdout("final:blocks=4")
     with pytest.raises(ValueError, match="holdout option 'size=3'"):
         parse_holdout("blocks:size=3")
     with pytest.raises(ValueError, match="leaves an empty fit part on 10 samples"):
