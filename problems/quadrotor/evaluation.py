@@ -25,6 +25,7 @@ degenerate chromosome (an all-zero partition, a failed SVD, non-finite values) g
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,7 +33,7 @@ import scipy.optimize
 
 from evo.messages import shown
 from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.genes import check_genes, encode_groups
+from problems.quadrotor.genes import check_genes, encode_groups, split_groups
 from problems.quadrotor.linear import LOG10_COND_SINGULAR, LinearSolution, solve_linear
 from problems.quadrotor.projection import PROJECTION_METHODS, Projection
 from problems.quadrotor.training import TrainingData
@@ -171,11 +172,16 @@ def refine_partitions(
         return 0, 0  # the best point seen before the failure (tracked by proj) is still usable
 
 
-def rounded_genes(x: np.ndarray, n_groups: int, per: int) -> tuple[np.ndarray, list[np.ndarray]]:
+def group_breakpoints(groups: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """The breakpoints of each partition's ``a`` (eq. 18)."""
+    return [breakpoints(a) for a in groups]
+
+
+def rounded_genes(x: np.ndarray, sizes: Sequence[int]) -> tuple[np.ndarray, list[np.ndarray]]:
     """Step 6: refined ``a`` -> integer genes (each group rescaled to a maximum of 65535, so never
-    all zero) and their breakpoints."""
-    genes = encode_groups(x.reshape(n_groups, per))
-    return genes, list(breakpoints(genes.reshape(-1, per).astype(np.float64)))
+    all zero) and their breakpoints; ``sizes`` are the genes of each partition."""
+    genes = encode_groups(split_groups(x, sizes))
+    return genes, group_breakpoints(split_groups(genes, sizes))
 
 
 def evaluate_chromosome(
@@ -208,12 +214,11 @@ def evaluate_chromosome(
     """
     genes = check_genes(genes, data.n_genes)
     check_refinement_options(jacobian, max_nfev)
-    per = data.memberships - 1
-    groups = genes.reshape(-1, per).astype(np.float64)  # checked above: n_genes = k * per
+    groups = split_groups(genes, data.group_sizes)
     reason = empty_partition(groups, data.regression.partition_names)
     if reason:
         return _degenerate(genes, reason)
-    bs = list(breakpoints(groups))
+    bs = group_breakpoints(groups)
     try:
         sol = solve_linear(data.regression.matrix(bs), data.y, rcond, overwrite_a=True)
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -233,7 +238,7 @@ def evaluate_chromosome(
     if proj.best_cost >= sol.cost:
         return result
     try:
-        new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
+        new_genes, new_bs = rounded_genes(proj.best_x, data.group_sizes)
         new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond, overwrite_a=True)
     except (ValueError, np.linalg.LinAlgError):
         return result

@@ -22,7 +22,7 @@ from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
 from problems.quadrotor.fuzzy import TSKSystem, knots
 from problems.quadrotor.model import as_states, euler_lagrange_torques, motion_states
 from problems.quadrotor.model_document import ModelError, parse_document, read_document
-from problems.quadrotor.regression import COORDINATES, Entry
+from problems.quadrotor.regression import COORDINATES, Entry, check_structure, compact_structure
 from problems.quadrotor.training import TrainingData
 
 __all__ = ["FuzzyInertiaModel", "ModelError", "load_model", "fit_model"]
@@ -48,9 +48,9 @@ class FuzzyInertiaModel:
 
     Args:
         entries: the structure.
-        memberships: K.
+        memberships: K, or one K per partition (the entries' inputs in order).
         ranges: ``(3, 2)`` normalisation ranges ``[lo, hi]`` per coordinate.
-        breakpoints: one ``(K - 2,)`` array per partition (order of the entries' inputs).
+        breakpoints: one ``(K_p - 2,)`` array per partition (order of the entries' inputs).
         consequents: ``(n_linear,)`` in the column order of the regression matrix.
         provenance: free JSON-able metadata (data file, seed, objectives, genes ...).
     """
@@ -60,14 +60,17 @@ class FuzzyInertiaModel:
     def __init__(
         self,
         entries: Sequence[Entry],
-        memberships: int,
+        memberships: int | Sequence[int],
         ranges: np.ndarray,
         breakpoints: Sequence[np.ndarray],
         consequents: np.ndarray,
         provenance: dict | None = None,
     ) -> None:
         self.entries = tuple(entries)
-        self.memberships = int(memberships)
+        names = [f"{e.name}({COORDINATES[m]})" for e in self.entries for m in e.inputs]
+        #: memberships per partition; ``memberships`` is its compact form (one K, or the tuple)
+        self.structure = check_structure(memberships, names)
+        self.memberships = compact_structure(self.structure)
         self.ranges = np.asarray(ranges, dtype=np.float64)
         if self.ranges.shape != (3, 2):
             raise ValueError(f"ranges must have shape (3, 2); got {self.ranges.shape}")
@@ -75,13 +78,18 @@ class FuzzyInertiaModel:
         if len(breakpoints) != n_parts:
             raise ValueError(f"breakpoints must hold {n_parts} arrays; got {len(breakpoints)}")
         self.breakpoints = [knots(b)[1:-1] for b in breakpoints]
-        for b in self.breakpoints:
-            if b.shape != (self.memberships - 2,):
+        for name, k, b in zip(names, self.structure, self.breakpoints, strict=True):
+            if b.shape != (k - 2,):
                 raise ValueError(
-                    f"each breakpoint array must have shape ({self.memberships - 2},); got {b.shape}"
+                    f"the breakpoints of {name} must have shape ({k - 2},); got {b.shape}"
                 )
         c = np.asarray(consequents, dtype=np.float64)
-        sizes = [e.n_linear(self.memberships) for e in self.entries]
+        self.entry_structure: dict[str, tuple[int, ...]] = {}
+        p = 0
+        for e in self.entries:
+            self.entry_structure[e.name] = self.structure[p : p + len(e.inputs)]
+            p += len(e.inputs)
+        sizes = [e.n_linear(self.entry_structure[e.name]) for e in self.entries]
         if c.shape != (sum(sizes),):
             raise ValueError(f"consequents must have shape ({sum(sizes)},); got {c.shape}")
         self.consequents = c
@@ -101,6 +109,23 @@ class FuzzyInertiaModel:
     @property
     def entry_names(self) -> tuple[str, ...]:
         return tuple(e.name for e in self.entries)
+
+    @property
+    def n_linear(self) -> int:
+        """Number of consequent parameters."""
+        return int(self.consequents.shape[0])
+
+    def structure_summary(self) -> dict[str, dict[str, Any]]:
+        """Per entry: its inputs, the memberships of each and its number of consequents."""
+        out = {}
+        for e in self.entries:
+            ks = self.entry_structure[e.name]
+            out[e.name] = {
+                "inputs": [COORDINATES[m] for m in e.inputs],
+                "memberships": list(ks),
+                "n_linear": e.n_linear(ks),
+            }
+        return out
 
     def _normalise(self, q: np.ndarray, inputs: tuple[int, ...]) -> np.ndarray:
         idx = list(inputs)
@@ -173,7 +198,7 @@ class FuzzyInertiaModel:
         return {
             "format": self.FORMAT,
             "structure": {
-                "memberships": self.memberships,
+                "memberships": _jsonable(self.memberships),
                 "coordinates": list(COORDINATES),
                 "entries": [
                     {"name": e.name, "index": list(e.index), "inputs": list(e.inputs)}
@@ -255,4 +280,4 @@ def fit_model(
     }
     prov.update(provenance or {})
     reg = data.regression
-    return FuzzyInertiaModel(reg.entries, reg.memberships, reg.ranges, ev.breakpoints, ev.c, prov)
+    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, ev.breakpoints, ev.c, prov)

@@ -24,6 +24,7 @@ The final model is refitted on all the training data with the chosen partitions 
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
@@ -34,12 +35,12 @@ from problems.quadrotor.evaluation import (
     ChromosomeEvaluation,
     check_refinement_options,
     empty_partition,
+    group_breakpoints,
     refine_partitions,
     rounded_genes,
 )
-from problems.quadrotor.fuzzy import breakpoints
 from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
-from problems.quadrotor.genes import check_genes
+from problems.quadrotor.genes import check_genes, split_groups
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.linear import LinearSolution, solve_linear
 from problems.quadrotor.projection import Projection
@@ -68,7 +69,7 @@ class PenalisedSystem:
     """The augmented least-squares system ``[A(b); w L] c = [y; 0]`` of a training set.
 
     It offers what :class:`~problems.quadrotor.projection.Projection` needs (``matrix``,
-    ``derivatives``, ``y``, ``n_partitions``, ``memberships``); with ``w = 0`` or an empty
+    ``derivatives``, ``y``, ``group_sizes``); with ``w = 0`` or an empty
     ``L`` it is the training set's own system.
 
     Args:
@@ -80,8 +81,7 @@ class PenalisedSystem:
         self.data = data
         self.penalty = np.asarray(penalty, dtype=np.float64)
         self.y = np.concatenate([data.y, np.zeros(self.penalty.shape[0])])
-        self.n_partitions = data.n_partitions
-        self.memberships = data.memberships
+        self.group_sizes = data.group_sizes
 
     @classmethod
     def at_strength(
@@ -150,7 +150,7 @@ class SplitData:
         tau: np.ndarray,
         split: HoldoutSplit | None,
         regulariser: Regulariser,
-        memberships: int = 5,
+        memberships: int | Sequence[int] = 5,
         entries: Sequence[Entry] = PAPER_ENTRIES,
         source: str | None = None,
     ) -> None:
@@ -189,15 +189,33 @@ class SplitData:
             self.selection = TrainingData(
                 q[sel_idx], dq[sel_idx], ddq[sel_idx], tau[sel_idx], memberships, entries, ranges
             )
-        self.L = regulariser.matrix(self.full.regression.entries, memberships)
+        self.L = regulariser.matrix(self.full.regression.entries, self.full.structure)
+
+    def with_structure(self, memberships: int | Sequence[int]) -> SplitData:
+        """The same split data with other memberships per partition (data arrays shared)."""
+        other = copy.copy(self)
+        other.full = self.full.with_structure(memberships)
+        other.fit = other.full if self.fit is self.full else self.fit.with_structure(memberships)
+        if self.selection is not None:
+            other.selection = self.selection.with_structure(memberships)
+        other.L = self.regulariser.matrix(other.full.regression.entries, other.full.structure)
+        return other
 
     @property
     def n_genes(self) -> int:
         return self.full.n_genes
 
     @property
-    def memberships(self) -> int:
+    def memberships(self) -> int | tuple[int, ...]:
         return self.full.memberships
+
+    @property
+    def structure(self) -> tuple[int, ...]:
+        return self.full.structure
+
+    @property
+    def group_sizes(self) -> tuple[int, ...]:
+        return self.full.group_sizes
 
 
 def _degenerate(genes: np.ndarray, reason: str) -> ChromosomeEvaluation:
@@ -256,12 +274,11 @@ def evaluate_generalising(
     """
     genes = check_genes(genes, data.n_genes)
     check_refinement_options(jacobian, max_nfev)
-    per = data.memberships - 1
-    groups = genes.reshape(-1, per).astype(np.float64)
+    groups = split_groups(genes, data.group_sizes)
     reason = empty_partition(groups, data.full.regression.partition_names)
     if reason:
         return _degenerate(genes, reason)
-    bs = list(breakpoints(groups))
+    bs = group_breakpoints(groups)
     try:
         sol, lam, system, start = _solve(data, bs)
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -279,7 +296,7 @@ def evaluate_generalising(
     if proj.best_cost >= sol.cost:
         return result
     try:
-        new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
+        new_genes, new_bs = rounded_genes(proj.best_x, data.group_sizes)
         new_sol, new_lam, _, new = _solve(data, new_bs)
     except (ValueError, np.linalg.LinAlgError):
         return result
@@ -303,12 +320,11 @@ def refit_model(
         provenance: metadata recorded in the model.
     """
     genes = check_genes(genes, data.n_genes)
-    per = data.memberships - 1
-    groups = genes.reshape(-1, per).astype(np.float64)
+    groups = split_groups(genes, data.group_sizes)
     reason = empty_partition(groups, data.full.regression.partition_names)
     if reason:
         raise ValueError(f"cannot fit a model from this chromosome: {reason}")
-    bs = list(breakpoints(groups))
+    bs = group_breakpoints(groups)
     A = data.full.matrix(bs)
     lam = regularisation if data.regulariser.active else 0.0
     system = PenalisedSystem.at_strength(data.full, data.L, A, lam)
@@ -322,4 +338,4 @@ def refit_model(
         "data_source": data.full.source,
     }
     prov.update(provenance or {})
-    return FuzzyInertiaModel(reg.entries, reg.memberships, reg.ranges, bs, sol.c, prov)
+    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, bs, sol.c, prov)

@@ -21,6 +21,7 @@ __all__ = [
     "check_genes",
     "decode_genes",
     "encode_groups",
+    "split_groups",
     "uniform_genes",
 ]
 
@@ -73,6 +74,23 @@ def decode_genes(genes: np.ndarray, memberships: int = 5) -> list[np.ndarray]:
     return [g.astype(np.float64) for g in arr.reshape(-1, per)]
 
 
+def split_groups(genes: np.ndarray, sizes: Sequence[int]) -> list[np.ndarray]:
+    """Split a chromosome (or a refined ``x``) into its partitions' ``a`` vectors.
+
+    Args:
+        genes: ``(sum(sizes),)`` numbers.
+        sizes: ``K_p - 1`` for each partition, in order.
+
+    Returns:
+        One float array of shape ``(sizes[p],)`` per partition.
+    """
+    arr = np.asarray(genes)
+    if arr.shape != (sum(sizes),):
+        raise ValueError(f"genes must have shape ({sum(sizes)},); got {arr.shape}")
+    cuts = np.cumsum(sizes)[:-1]
+    return [g.astype(np.float64) for g in np.split(arr, cuts)]
+
+
 def encode_groups(groups: Sequence[np.ndarray]) -> np.ndarray:
     """Rescale each partition's ``a`` to a maximum of 65535 and round to integer genes.
 
@@ -93,6 +111,19 @@ def encode_groups(groups: Sequence[np.ndarray]) -> np.ndarray:
     return np.concatenate(out)
 
 
-def uniform_genes(n_partitions: int = 6, memberships: int = 5) -> np.ndarray:
-    """Genes of uniform partitions (all a equal, at the maximum)."""
-    return np.full(n_partitions * (memberships - 1), GENE_MAX, dtype=np.int64)
+def uniform_genes(n_partitions: int = 6, memberships: int | Sequence[int] = 5) -> np.ndarray:
+    """Genes of uniform partitions (all a equal, at the maximum).
+
+    Args:
+        n_partitions: number of partitions.
+        memberships: K of every partition, or one K per partition.
+    """
+    if isinstance(memberships, int | np.integer):
+        memberships = [int(memberships)] * n_partitions
+    if len(memberships) != n_partitions:
+        raise ValueError(
+            f"memberships must hold one count per partition ({n_partitions}); "
+            f"got {len(memberships)}"
+        )
+    n = sum(check_memberships(k) - 1 for k in memberships)
+    return np.full(n, GENE_MAX, dtype=np.int64)

@@ -156,17 +156,29 @@ def parse_document(d: Any, source: str, format_name: str) -> dict[str, Any]:
         got = d.get("format") if isinstance(d, dict) else type(d).__name__
         raise ModelError(f"{source}: not a {format_name} document (format={got!r})")
     structure = _get(d, "structure", source, "structure", dict)
-    memberships = _integer(
-        _get(structure, "memberships", source, "structure.memberships", int),
-        source,
-        "structure.memberships",
-        2,
-        64,
-    )
+    raw_memberships = structure.get("memberships")
+    if raw_memberships is None:
+        _fail(source, "structure.memberships", "is missing")
     coordinates = structure.get("coordinates", list(COORDINATES))
     if coordinates != list(COORDINATES):
         _fail(source, "structure.coordinates", f"must be {list(COORDINATES)}; got {coordinates!r}")
     entries = _entries(structure, source)
+    n_parts = sum(len(e.inputs) for e in entries)
+    if isinstance(raw_memberships, list):
+        if len(raw_memberships) != n_parts:
+            _fail(
+                source,
+                "structure.memberships",
+                f"must hold one count per partition ({n_parts}); got {len(raw_memberships)}",
+            )
+        structure_ks = [
+            _integer(k, source, f"structure.memberships[{p}]", 2, 64)
+            for p, k in enumerate(raw_memberships)
+        ]
+        memberships: int | list[int] = structure_ks
+    else:
+        memberships = _integer(raw_memberships, source, "structure.memberships", 2, 64)
+        structure_ks = [memberships] * n_parts
 
     ranges = _get(d, "normalisation_ranges", source, "normalisation_ranges", list)
     if len(ranges) != 3:
@@ -183,15 +195,14 @@ def parse_document(d: Any, source: str, format_name: str) -> dict[str, Any]:
         pairs.append(lo_hi)
 
     bps = _get(d, "breakpoints", source, "breakpoints", list)
-    n_parts = sum(len(e.inputs) for e in entries)
     if len(bps) != n_parts:
         _fail(source, "breakpoints", f"must hold {n_parts} lists (one per input); got {len(bps)}")
     breakpoints = []
     for k, b in enumerate(bps):
         field = f"breakpoints[{k}]"
         values = _numbers(b, source, field)
-        if len(values) != memberships - 2:
-            _fail(source, field, f"must hold {memberships - 2} values; got {len(values)}")
+        if len(values) != structure_ks[k] - 2:
+            _fail(source, field, f"must hold {structure_ks[k] - 2} values; got {len(values)}")
         if any(not 0.0 <= v <= 1.0 for v in values):
             _fail(source, field, f"must lie in [0, 1]; got {values}")
         if any(b1 < b0 for b0, b1 in zip(values, values[1:], strict=False)):
@@ -201,7 +212,11 @@ def parse_document(d: Any, source: str, format_name: str) -> dict[str, Any]:
     consequents = _numbers(
         _get(d, "consequents", source, "consequents", list), source, "consequents"
     )
-    n_linear = sum(e.n_linear(memberships) for e in entries)
+    shapes, p = [], 0
+    for e in entries:
+        shapes.append(tuple(structure_ks[p : p + len(e.inputs)]))
+        p += len(e.inputs)
+    n_linear = sum(e.n_linear(shape) for e, shape in zip(entries, shapes, strict=True))
     if len(consequents) != n_linear:
         _fail(source, "consequents", f"must hold {n_linear} values; got {len(consequents)}")
     big = [k for k, c in enumerate(consequents) if abs(c) > MAX_CONSEQUENT]

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from problems.quadrotor.fuzzy import breakpoints, breakpoints_jacobian
+from problems.quadrotor.genes import split_groups
 from problems.quadrotor.linear import LinearSolution, solve_linear
 from problems.quadrotor.training import TrainingData
 
@@ -37,9 +38,9 @@ class Projection:
 
     Args:
         data: the least-squares system: a training set, or any object with its ``matrix(bs)``,
-            ``derivatives(bs)``, ``y``, ``n_partitions`` and ``memberships`` (e.g. the
-            regularised :class:`~problems.quadrotor.generalising.PenalisedSystem`); ``x`` has
-            ``n_partitions * (memberships - 1)`` entries, ``K - 1`` per partition.
+            ``derivatives(bs)``, ``y`` (e.g. the
+            regularised :class:`~problems.quadrotor.generalising.PenalisedSystem`), and its
+            ``group_sizes``; ``x`` has ``K_p - 1`` entries per partition.
         method: one of :data:`PROJECTION_METHODS`; ``"golub-pereyra"`` solves by the SVD
             (exact Jacobian), the others by the cheaper rank-revealing QR.
         rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
@@ -63,8 +64,7 @@ class Projection:
                 f"method must be one of {', '.join(map(repr, PROJECTION_METHODS))}; got {method!r}"
             )
         self.data = data
-        self.n_groups = data.n_partitions
-        self.per = data.memberships - 1
+        self.sizes = tuple(data.group_sizes)
         self.rcond = rcond
         self.method = method
         self.rotate = method != "2-point" if rotate is None else rotate
@@ -81,7 +81,7 @@ class Projection:
     def _solve(self, x: np.ndarray) -> LinearSolution:
         key = x.tobytes()
         if key != self._key:
-            bs = breakpoints(x.reshape(self.n_groups, self.per))
+            bs = [breakpoints(a) for a in split_groups(x, self.sizes)]
             sol = solve_linear(
                 self.data.matrix(bs),
                 self.data.y,
@@ -104,17 +104,17 @@ class Projection:
         if self.method not in ("golub-pereyra", "kaufman"):
             raise ValueError(f"no analytic Jacobian for method {self.method!r}")
         sol = self._solve(x)
-        groups = x.reshape(self.n_groups, self.per)
-        der = self.data.derivatives(breakpoints(groups))
+        groups = split_groups(x, self.sizes)
+        der = self.data.derivatives([breakpoints(a) for a in groups])
         dAT_r = der.dAT_r(sol.residual) if self.method == "golub-pereyra" else None
         if self.rotate:
             Jb = sol.rotated_jacobian(der.dA_c(sol.c), dAT_r)
         else:
             Jb = sol.projected_jacobian(der.dA_c(sol.c), dAT_r)
-        nb = self.per - 1
         Ja = np.empty((Jb.shape[0], x.shape[0]))
-        for g in range(self.n_groups):
-            Ja[:, g * self.per : (g + 1) * self.per] = Jb[
-                :, g * nb : (g + 1) * nb
-            ] @ breakpoints_jacobian(groups[g])
+        col_a = col_b = 0
+        for a in groups:
+            n = a.shape[0]
+            Ja[:, col_a : col_a + n] = Jb[:, col_b : col_b + n - 1] @ breakpoints_jacobian(a)
+            col_a, col_b = col_a + n, col_b + n - 1
         return Ja

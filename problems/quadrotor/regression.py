@@ -30,6 +30,8 @@ are entry by entry in the order of the entries, each in the order of
 
 from __future__ import annotations
 
+import copy
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -51,6 +53,8 @@ __all__ = [
     "PAPER_ENTRIES",
     "TorqueRegression",
     "BreakpointDerivatives",
+    "check_structure",
+    "compact_structure",
     "stack_torques",
     "unstack_torques",
 ]
@@ -87,10 +91,19 @@ class Entry:
                 f"Entry.inputs must be distinct coordinate indices in (0, 1, 2); got {self.inputs!r}"
             )
 
-    def n_linear(self, memberships: int) -> int:
-        """Number of consequent parameters: 1 for a constant, K^d (d + 1) otherwise."""
+    def n_linear(self, memberships: int | Sequence[int]) -> int:
+        """Number of consequent parameters: 1 for a constant, K_1 ... K_d (d + 1) otherwise.
+
+        Args:
+            memberships: K for every input, or one K per input (in the order of ``inputs``).
+        """
         d = len(self.inputs)
-        return 1 if d == 0 else memberships**d * (d + 1)
+        if d == 0:
+            return 1
+        ks = (memberships,) * d if isinstance(memberships, int | np.integer) else memberships
+        if len(ks) != d:
+            raise ValueError(f"{self.name} has {d} inputs; got {len(ks)} membership counts")
+        return math.prod(int(k) for k in ks) * (d + 1)
 
 
 #: The paper's structure (eqs. 22-23).
@@ -148,12 +161,48 @@ def christoffel_pattern(index: tuple[int, int]) -> np.ndarray:
     return np.ascontiguousarray(christoffel_from_gradient(gradients).transpose(1, 2, 3, 0))
 
 
+def check_structure(memberships: int | Sequence[int], names: Sequence[str]) -> tuple[int, ...]:
+    """Memberships per partition as a tuple; ValueError naming the partition otherwise.
+
+    Args:
+        memberships: one K for every partition, or one K per partition (each an integer >= 2).
+        names: the partitions' names (e.g. ``"D23(phi)"``), in order.
+    """
+    if isinstance(memberships, int | np.integer) and not isinstance(memberships, bool):
+        return (check_memberships(memberships),) * len(names)
+    if isinstance(memberships, str) or not isinstance(memberships, Sequence | np.ndarray):
+        raise ValueError(
+            f"memberships must be an integer >= 2 or one per partition ({len(names)}); "
+            f"got {memberships!r}"
+        )
+    ks = list(memberships)
+    if len(ks) != len(names):
+        raise ValueError(
+            f"memberships must hold one count per partition ({len(names)}: {', '.join(names)}); "
+            f"got {len(ks)}"
+        )
+    out = []
+    for name, k in zip(names, ks, strict=True):
+        try:
+            out.append(check_memberships(k))
+        except ValueError as exc:
+            raise ValueError(f"memberships of {name}: {exc}") from None
+    return tuple(out)
+
+
+def compact_structure(structure: Sequence[int]) -> int | tuple[int, ...]:
+    """The single K when every partition has it, else the tuple (for display and JSON)."""
+    ks = tuple(int(k) for k in structure)
+    return ks[0] if ks and all(k == ks[0] for k in ks) else ks
+
+
 class TorqueRegression:
     """Data-dependent constants and the assembly of A(b) for one training set.
 
     Args:
         q, dq, ddq: ``(N, 3)`` attitude, rates and accelerations (phi, theta, psi), radians.
-        memberships: K, memberships per input partition (the paper: 5).
+        memberships: K, memberships per input partition (the paper: 5), or one K per partition
+            in the order of :attr:`partitions`.
         entries: the model structure (default :data:`PAPER_ENTRIES`).
         ranges: ``(3, 2)`` normalisation ranges ``[lo, hi]`` per coordinate; default the
             training range ``[min q, max q]``. Only the ranges of used inputs must be non-empty.
@@ -166,7 +215,7 @@ class TorqueRegression:
         q: np.ndarray,
         dq: np.ndarray,
         ddq: np.ndarray,
-        memberships: int = 5,
+        memberships: int | Sequence[int] = 5,
         entries: Sequence[Entry] = PAPER_ENTRIES,
         ranges: np.ndarray | None = None,
     ) -> None:
@@ -177,10 +226,12 @@ class TorqueRegression:
             )
         if q.shape[0] < 1:
             raise ValueError("q must hold at least one sample")
-        self.memberships = check_memberships(memberships)
         self.entries = tuple(entries)
         if not self.entries or not all(isinstance(e, Entry) for e in self.entries):
             raise ValueError("entries must be a non-empty sequence of Entry")
+        #: the partitions (gene groups), in order: (entry index, coordinate index)
+        self.partitions = tuple((i, m) for i, e in enumerate(self.entries) for m in e.inputs)
+        self._set_structure(memberships)
         if ranges is None:
             ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
         ranges = np.asarray(ranges, dtype=np.float64)
@@ -210,12 +261,28 @@ class TorqueRegression:
             self._coriolis.append(np.ascontiguousarray(Q[:, :, idx] / span[idx]))
             self._coriolis_t.append(np.ascontiguousarray(self._coriolis[-1].transpose(2, 0, 1)))
             self._xt.append(np.vstack([np.ones(q.shape[0]), self.x[:, idx].T]))
-        sizes = [e.n_linear(self.memberships) for e in self.entries]
+
+    def _set_structure(self, memberships: int | Sequence[int]) -> None:
+        #: memberships per partition, in the order of :attr:`partitions`
+        self.structure = check_structure(memberships, self.partition_names)
+        #: the compact form: the single K, or the tuple when partitions differ
+        self.memberships = compact_structure(self.structure)
+        sizes = [e.n_linear(self.entry_memberships(i)) for i, e in enumerate(self.entries)]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.columns = tuple(slice(int(offsets[i]), int(offsets[i + 1])) for i in range(len(sizes)))
         self.n_linear = int(offsets[-1])
-        #: the partitions (gene groups), in order: (entry index, coordinate index)
-        self.partitions = tuple((i, m) for i, e in enumerate(self.entries) for m in e.inputs)
+
+    def entry_memberships(self, i: int) -> tuple[int, ...]:
+        """Memberships of each input of entry ``i`` (``()`` for a constant)."""
+        return tuple(
+            k for (j, _m), k in zip(self.partitions, self.structure, strict=True) if j == i
+        )
+
+    def with_structure(self, memberships: int | Sequence[int]) -> TorqueRegression:
+        """The same data with other memberships per partition (the data constants are shared)."""
+        other = copy.copy(self)
+        other._set_structure(memberships)
+        return other
 
     @property
     def partition_names(self) -> tuple[str, ...]:
@@ -225,7 +292,7 @@ class TorqueRegression:
     @property
     def n_breakpoints(self) -> int:
         """Total number of interior breakpoints over all partitions."""
-        return len(self.partitions) * (self.memberships - 2)
+        return sum(k - 2 for k in self.structure)
 
     def _check_breakpoints(self, bs: Sequence[np.ndarray]) -> list[np.ndarray]:
         if len(bs) != len(self.partitions):
@@ -234,11 +301,11 @@ class TorqueRegression:
                 f"{', '.join(self.partition_names)}); got {len(bs)}"
             )
         out = []
-        for name, b in zip(self.partition_names, bs, strict=True):
+        for name, k, b in zip(self.partition_names, self.structure, bs, strict=True):
             arr = np.asarray(b, dtype=np.float64)
-            if arr.shape != (self.memberships - 2,):
+            if arr.shape != (k - 2,):
                 raise ValueError(
-                    f"breakpoints of {name} must have shape ({self.memberships - 2},); got {arr.shape}"
+                    f"breakpoints of {name} must have shape ({k - 2},); got {arr.shape}"
                 )
             out.append(arr)
         return out
@@ -258,7 +325,7 @@ class TorqueRegression:
         Returned in Fortran (column-major) order, as LAPACK factorises it.
 
         Args:
-            bs: one ``(K-2,)`` breakpoint array per partition, in the order of
+            bs: one ``(K_p - 2,)`` breakpoint array per partition, in the order of
                 :attr:`partitions`.
         """
         bs = self._check_breakpoints(bs)

@@ -41,6 +41,7 @@ then computed from the QR factorisation of the augmented system, which is stable
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -73,50 +74,69 @@ def _box_moments(d: int) -> np.ndarray:
     return M
 
 
-def _lattice_differences(memberships: int, d: int) -> np.ndarray:
-    """Difference operator between neighbouring rules on the ``K^d`` rule lattice.
+def _lattice_differences(shape: tuple[int, ...]) -> np.ndarray:
+    """Difference operator between neighbouring rules on the ``K_1 x ... x K_d`` rule lattice.
 
-    Returns ``(n_pairs, K^d)``: one row ``e_{l'} - e_l`` per pair of rules that differ by one
-    step along one input (row-major rule order, as :func:`problems.quadrotor.fuzzy.tsk_regressors`).
+    Returns ``(n_pairs, K_1 ... K_d)``: one row ``e_{l'} - e_l`` per pair of rules that differ by
+    one step along one input (row-major rule order, as
+    :func:`problems.quadrotor.fuzzy.tsk_regressors`).
     """
-    K = memberships
-    shape = (K,) * d
+    n = math.prod(shape)
     rows = []
-    for idx in itertools.product(range(K), repeat=d):
+    for idx in itertools.product(*(range(k) for k in shape)):
         here = np.ravel_multi_index(idx, shape)
-        for axis in range(d):
-            if idx[axis] + 1 < K:
+        for axis in range(len(shape)):
+            if idx[axis] + 1 < shape[axis]:
                 nxt = list(idx)
                 nxt[axis] += 1
-                row = np.zeros(K**d)
+                row = np.zeros(n)
                 row[here] = -1.0
                 row[np.ravel_multi_index(tuple(nxt), shape)] = 1.0
                 rows.append(row)
-    return np.array(rows).reshape(-1, K**d)
+    return np.array(rows).reshape(-1, n)
 
 
-def penalty_matrix(kind: str, entries: Sequence, memberships: int) -> np.ndarray:
+def _entry_shapes(entries: Sequence, memberships: int | Sequence[int]) -> list[tuple[int, ...]]:
+    """The rule-lattice shape of each entry: K of each of its inputs (``()`` for a constant)."""
+    if isinstance(memberships, int | np.integer):
+        return [(int(memberships),) * len(e.inputs) for e in entries]
+    ks = list(memberships)
+    n_parts = sum(len(e.inputs) for e in entries)
+    if len(ks) != n_parts:
+        raise ValueError(
+            f"memberships must hold one count per partition ({n_parts}); got {len(ks)}"
+        )
+    shapes, p = [], 0
+    for e in entries:
+        shapes.append(tuple(int(k) for k in ks[p : p + len(e.inputs)]))
+        p += len(e.inputs)
+    return shapes
+
+
+def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int]) -> np.ndarray:
     """The penalty ``L`` for a model structure, ``(n_rows, n_linear)``.
 
     Args:
         kind: one of :data:`PENALTIES`.
         entries: the model's entries (:class:`problems.quadrotor.regression.Entry`), in column
             order.
-        memberships: K, memberships per input.
+        memberships: K, memberships per input, or one K per partition (the entries' inputs in
+            order).
 
     Returns:
         ``L``; ``(0, n_linear)`` for ``"none"``.
     """
     if kind not in PENALTIES:
         raise ValueError(f"penalty must be one of {', '.join(PENALTIES)}; got {kind!r}")
-    sizes = [e.n_linear(memberships) for e in entries]
+    shapes = _entry_shapes(entries, memberships)
+    sizes = [e.n_linear(shape) for e, shape in zip(entries, shapes, strict=True)]
     P = sum(sizes)
     if kind == "none":
         return np.zeros((0, P))
     if kind == "ridge":
         return np.eye(P)
     blocks = []
-    for e, n in zip(entries, sizes, strict=True):
+    for e, n, shape in zip(entries, sizes, shapes, strict=True):
         d = len(e.inputs)
         if d == 0:
             blocks.append(np.zeros((0, n)))
@@ -124,7 +144,7 @@ def penalty_matrix(kind: str, entries: Sequence, memberships: int) -> np.ndarray
         # rows: for each neighbour pair, chol(M)^T (c_l' - c_l), so that the squared norm is the
         # mean square over the unit box of the difference of the two local linear models
         C = np.linalg.cholesky(_box_moments(d)).T  # upper, C^T C = M
-        blocks.append(np.kron(_lattice_differences(memberships, d), C))
+        blocks.append(np.kron(_lattice_differences(shape), C))
     return scipy.linalg.block_diag(*blocks)
 
 
@@ -154,7 +174,7 @@ class Regulariser:
     def active(self) -> bool:
         return self.penalty != "none"
 
-    def matrix(self, entries: Sequence, memberships: int) -> np.ndarray:
+    def matrix(self, entries: Sequence, memberships: int | Sequence[int]) -> np.ndarray:
         """``L`` for this structure (see :func:`penalty_matrix`)."""
         return penalty_matrix(self.penalty, entries, memberships)
 

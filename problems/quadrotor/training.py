@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
@@ -17,7 +18,7 @@ class TrainingData:
 
     Args:
         q, dq, ddq, tau: ``(N, 3)`` attitude, rates, accelerations and generalised torques.
-        memberships: K, memberships per partition.
+        memberships: K, memberships per partition, or one K per partition.
         entries: model structure (default the paper's).
         ranges: ``(3, 2)`` normalisation ranges (default the training range).
         source: free text (e.g. the data file) recorded in the provenance of fitted models.
@@ -35,7 +36,7 @@ class TrainingData:
         dq: np.ndarray,
         ddq: np.ndarray,
         tau: np.ndarray,
-        memberships: int = 5,
+        memberships: int | Sequence[int] = 5,
         entries: Sequence[Entry] = PAPER_ENTRIES,
         ranges: np.ndarray | None = None,
         source: str | None = None,
@@ -50,6 +51,9 @@ class TrainingData:
             raise ValueError("tau must be finite")
         self.y = stack_torques(tau)
         self.source = source
+        self._check_size()
+
+    def _check_size(self) -> None:
         reg = self.regression
         if 3 * reg.n_samples < reg.n_linear:
             raise ValueError(
@@ -74,10 +78,27 @@ class TrainingData:
         """Its breakpoint derivatives (:meth:`TorqueRegression.derivatives`)."""
         return self.regression.derivatives(bs)
 
+    def with_structure(self, memberships: int | Sequence[int]) -> TrainingData:
+        """The same training set with other memberships per partition (arrays shared)."""
+        other = copy.copy(self)
+        other.regression = self.regression.with_structure(memberships)
+        other._check_size()
+        return other
+
     @property
-    def memberships(self) -> int:
-        """K, memberships per partition."""
+    def memberships(self) -> int | tuple[int, ...]:
+        """K, memberships per partition (the tuple when partitions differ)."""
         return self.regression.memberships
+
+    @property
+    def structure(self) -> tuple[int, ...]:
+        """Memberships of each partition, in order."""
+        return self.regression.structure
+
+    @property
+    def group_sizes(self) -> tuple[int, ...]:
+        """Genes of each partition: ``K_p - 1``."""
+        return tuple(k - 1 for k in self.regression.structure)
 
     @property
     def n_partitions(self) -> int:
@@ -86,5 +107,5 @@ class TrainingData:
 
     @property
     def n_genes(self) -> int:
-        """Genes per chromosome: (K - 1) per partition."""
-        return self.n_partitions * (self.memberships - 1)
+        """Genes per chromosome: (K_p - 1) per partition."""
+        return sum(self.group_sizes)
