@@ -118,6 +118,16 @@ def build_parser() -> argparse.ArgumentParser:
         "(one value fixes it); default 1e-8,1e-7,...,1e-1",
     )
     p.add_argument(
+        "--structure",
+        type=_structure_type,
+        default=None,
+        metavar="MIN-MAX",
+        help="let the GA choose the memberships of each partition in [MIN, MAX] (generalising "
+        "method; e.g. 2-7), with the model's number of consequents as an extra objective; the "
+        "final model is still the one with the lowest held-out error; default: 5 memberships "
+        "everywhere, as in the paper",
+    )
+    p.add_argument(
         "--true-inertia",
         type=_inertia_type,
         default=None,
@@ -189,6 +199,15 @@ def _holdout_type(text: str):
         return "none"
     try:
         return parse_holdout(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _structure_type(text: str):
+    from problems.quadrotor.structure import StructureSearch
+
+    try:
+        return StructureSearch.parse(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -358,6 +377,8 @@ def main(argv: list[str] | None = None) -> int:
         "condition_number": float(10.0 ** front_obj[best, names.index("log10_cond")]),
         "log10_condition_number": float(front_obj[best, names.index("log10_cond")]),
         "objectives": dict(zip(names, map(float, front_obj[best]), strict=True)),
+        "structure": model.structure_summary(),
+        "n_linear": model.n_linear,
         "front_size": int(front_obj.shape[0]),
         "generations": int(result.generations),
         "evaluations": int(result.evaluations),
@@ -470,6 +491,7 @@ def _method_options(args) -> dict[str, Any]:
                 ("--holdout", args.holdout),
                 ("--regularisation", args.regularisation),
                 ("--lambdas", args.lambdas),
+                ("--structure", args.structure),
             )
             if value is not None
         ]
@@ -483,14 +505,21 @@ def _method_options(args) -> dict[str, Any]:
             "--holdout none with --regularisation none is the paper's method: use --method paper"
         )
     regulariser = Regulariser(penalty, args.lambdas or DEFAULT_LAMBDAS)
-    return {"holdout": None if holdout == "none" else holdout, "regulariser": regulariser}
+    return {
+        "holdout": None if holdout == "none" else holdout,
+        "regulariser": regulariser,
+        "structure": args.structure,
+    }
 
 
 def _describe_method(problem) -> str:
     if not problem.generalising_scores:
         return "paper (training error, minimum-norm least squares)"
     split = problem.holdout.spec() if problem.holdout is not None else "none (GCV)"
-    return f"generalising (holdout {split}, regularisation {problem.regulariser.penalty})"
+    structure = f", memberships chosen in {problem.structure.spec()}" if problem.structure else ""
+    return (
+        f"generalising (holdout {split}, regularisation {problem.regulariser.penalty}{structure})"
+    )
 
 
 def _final_model(problem, genes, provenance):
@@ -500,7 +529,7 @@ def _final_model(problem, genes, provenance):
 
     if not problem.generalising_scores:
         return fit_model(genes, problem.data, refine=False, provenance=provenance), None
-    data = problem.split_data
+    data, genes = problem.resolve(genes)
     ev = evaluate_generalising(genes, data, refine=False)
     if ev.degenerate:
         raise UserError(f"the run found no usable chromosome: {ev.reason}")
@@ -532,6 +561,7 @@ def _method_summary(problem, selection) -> dict[str, Any]:
             "lambdas": list(problem.regulariser.lambdas),
             "chosen": selection["regularisation"] if selection else None,
         },
+        "structure_search": problem.structure.to_dict() if problem.structure else None,
     }
 
 
@@ -653,6 +683,15 @@ def _pct(value: float | None) -> str:
     return "-" if value is None else f"{100 * value:.3g} %"
 
 
+def _structure_text(structure: dict) -> str:
+    """``D13 5, D22 3, D23 4x5, ...``: the memberships of each fuzzy entry."""
+    return ", ".join(
+        f"{name} {'x'.join(map(str, e['memberships']))}"
+        for name, e in structure.items()
+        if e["memberships"]
+    )
+
+
 def _comparison_table(s: dict) -> str:
     generalising = s["method"]["name"] == "generalising"
     rows = [
@@ -672,6 +711,13 @@ def _comparison_table(s: dict) -> str:
         )
     if generalising:
         rows.append(("regularisation strength", f"{sel.get('regularisation', 0.0):.0e}", "-"))
+    rows.append(
+        (
+            "memberships per entry (consequents)",
+            _structure_text(s["structure"]) + f" ({s['n_linear']})",
+            "D13 5, D22 5, D23 5x5, D33 5x5 (172)",
+        )
+    )
     if "test" in s:
         rows += [
             ("test relative RMS error", _pct(s["test"]["relative_rms"]), "not reported"),

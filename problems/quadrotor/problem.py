@@ -28,6 +28,7 @@ from problems.quadrotor.generalising import (
 from problems.quadrotor.genes import GENE_BITS, GENE_MAX
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.regularisation import Regulariser
+from problems.quadrotor.structure import COMPLEXITY_OBJECTIVE, StructuredEvaluator, StructureSearch
 from problems.quadrotor.training import TrainingData
 
 __all__ = ["QuadrotorProblem", "MIN_TORQUE"]
@@ -58,6 +59,10 @@ class QuadrotorProblem:
             recommended settings.
         regulariser: the penalty of the linear step and the strengths to choose from (a
             :class:`~problems.quadrotor.regularisation.Regulariser`, or a penalty name).
+        structure: a :class:`~problems.quadrotor.structure.StructureSearch` to let the
+            chromosome choose the memberships of each partition (generalising scoring only;
+            ``memberships`` is then ignored); objectives gain ``n_linear``, the model's number
+            of consequents.
     """
 
     def __init__(
@@ -74,6 +79,7 @@ class QuadrotorProblem:
         source: str | None = None,
         holdout: HoldoutSplit | None = None,
         regulariser: Regulariser | str | None = None,
+        structure: StructureSearch | None = None,
     ) -> None:
         if not isinstance(refine, bool):
             raise ValueError(f"refine must be a bool; got {refine!r}")
@@ -115,15 +121,27 @@ class QuadrotorProblem:
         self.regulariser = regulariser
         #: whether chromosomes are scored by the generalising evaluation
         self.generalising_scores = holdout is not None or regulariser.active
+        if structure is not None and not isinstance(structure, StructureSearch):
+            raise ValueError(f"structure must be a StructureSearch or None; got {structure!r}")
+        if structure is not None and not self.generalising_scores:
+            raise ValueError(
+                "structure: the structure search needs the generalising scoring (a holdout or "
+                "a regulariser): the training error alone always prefers the largest model"
+            )
+        self.structure = structure
         self.objective_names: tuple[str, ...] = (
             HOLDOUT_OBJECTIVE_NAMES if self.generalising_scores else OBJECTIVE_NAMES
         )
+        if structure is not None:
+            self.objective_names = (*self.objective_names, COMPLEXITY_OBJECTIVE)
         self._data: TrainingData | None = None
         self._split: SplitData | None = None
+        self._structured: StructuredEvaluator | None = None
         data = self.data  # validate now (shapes, finiteness, ranges, the split)
         if self.generalising_scores:
             self.split_data  # noqa: B018 (validates the split now)
-        self.layout = GenomeLayout(data.n_genes, GENE_BITS)
+        n_genes = structure.n_genes(data.n_partitions) if structure is not None else data.n_genes
+        self.layout = GenomeLayout(n_genes, GENE_BITS)
 
     # ---- constructors -------------------------------------------------------------------
 
@@ -188,8 +206,29 @@ class QuadrotorProblem:
             )
         return self._split
 
+    @property
+    def structured(self) -> StructuredEvaluator:
+        """The structure-search evaluator (only with ``structure``)."""
+        if self.structure is None:
+            raise ValueError("this problem has a fixed structure (no StructureSearch)")
+        if self._structured is None:
+            self._structured = StructuredEvaluator(self.split_data, self.structure)
+        return self._structured
+
+    def resolve(self, genes: np.ndarray) -> tuple[SplitData, np.ndarray]:
+        """``(split data, fixed-structure genes)`` of a genome of the generalising scoring: the
+        genome itself on :attr:`split_data`, or, with a structure search, its decoded
+        structure's data and active genes."""
+        if self.structure is not None:
+            return self.structured.resolve(genes)
+        return self.split_data, np.asarray(genes)
+
     def evaluate_one(self, genes: np.ndarray):
         """The full :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` of one genome."""
+        if self.structure is not None:
+            return self.structured.evaluate(
+                genes, refine=self.refine, max_nfev=self.max_nfev, jacobian=self.jacobian
+            )
         if self.generalising_scores:
             return evaluate_generalising(
                 genes,
@@ -213,7 +252,7 @@ class QuadrotorProblem:
         """
         from problems.quadrotor.data import data_digest
 
-        return {
+        out = {
             "data_sha256": data_digest(self.t, self.q, self.dq, self.ddq, self.tau),
             "method": "generalising" if self.generalising_scores else "paper",
             "refine": self.refine,
@@ -226,11 +265,15 @@ class QuadrotorProblem:
                 "lambdas": [float(v) for v in self.regulariser.lambdas],
             },
         }
+        if self.structure is not None:  # absent otherwise: earlier checkpoints stay valid
+            out["structure"] = self.structure.to_dict()
+        return out
 
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["_data"] = None  # arrays and options only; rebuilt lazily by the worker
         state["_split"] = None
+        state["_structured"] = None
         return state
 
     def evaluate(self, genes: np.ndarray) -> EvaluationResult:
@@ -274,5 +317,6 @@ class QuadrotorProblem:
             f"QuadrotorProblem(n_samples={self.q.shape[0]}, memberships={self.memberships}, "
             f"refine={self.refine}, max_nfev={self.max_nfev}, jacobian={self.jacobian!r}, "
             f"holdout={self.holdout.spec() if self.holdout else None!r}, "
-            f"regulariser={self.regulariser.penalty!r})"
+            f"regulariser={self.regulariser.penalty!r}, "
+            f"structure={self.structure.spec() if self.structure else None!r})"
         )
