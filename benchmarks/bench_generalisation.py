@@ -23,7 +23,8 @@ A method is one function ``(train_df, case, generations, seed) -> FuzzyInertiaMo
 :data:`METHODS`; every registered method gets a column group and ratio columns.
 
 Run: ``python -m benchmarks.bench_generalisation [--cases unequal-sines paper-flat]
-[--generations 10] [--seeds 0 1] [--csv results/generalisation.csv]``.
+[--generations 10] [--seeds 0 1] [--methods generalising structure]
+[--csv results/generalisation.csv]``.
 """
 
 from __future__ import annotations
@@ -47,6 +48,7 @@ from problems.quadrotor.derivatives import DerivativeSettings
 from problems.quadrotor.generalising import evaluate_generalising, refit_model
 from problems.quadrotor.identify import FuzzyInertiaModel, TrainingData, fit_model, uniform_genes
 from problems.quadrotor.problem import QuadrotorProblem
+from problems.quadrotor.structure import StructureSearch
 
 #: Flight-log cases are decimated after differentiation to at most this many samples.
 LOG_MAX_SAMPLES = 500
@@ -98,14 +100,35 @@ def generalising_method(
     return refit_model(genes, problem.split_data, chosen.regularisation)
 
 
-#: The compared methods, in table order; ``uniform+LS`` and ``paper`` are the baselines of the
-#: ratio columns.
+def structure_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """The generalising method with structure optimisation (``--structure 2-7``): the GA also
+    chooses the memberships of each partition; the same population and generations (the same
+    evaluation budget) as the fixed five-membership runs."""
+    problem = QuadrotorProblem.generalising(
+        train, source=case.name, structure=StructureSearch(2, 7)
+    )
+    result = evo.run(
+        problem=problem,
+        config=preset("nemes2016"),
+        termination=Termination(generations=generations),
+        seed=seed,
+    )
+    front = np.asarray(result.front_objectives)
+    data, genes = problem.resolve(np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))])
+    chosen = evaluate_generalising(genes, data, refine=False)
+    return refit_model(genes, data, chosen.regularisation)
+
+
+#: The compared methods, in table order; the :data:`BASELINES` are those of the ratio columns.
 METHODS: dict[str, Method] = {
     "uniform+LS": uniform_least_squares,
     "paper": paper_method,
     "generalising": generalising_method,
+    "structure": structure_method,
 }
-BASELINES = ("uniform+LS", "paper")
+BASELINES = ("uniform+LS", "paper", "generalising")
 
 
 def assess(
@@ -216,6 +239,13 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--cases", nargs="+", default=list(CASES), help="case names (default: all)")
     ap.add_argument("--generations", type=int, default=10, help="GA generations per run")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0], help="GA seeds")
+    ap.add_argument(
+        "--methods",
+        nargs="+",
+        default=list(METHODS),
+        choices=list(METHODS),
+        help="methods to compare (default: all)",
+    )
     ap.add_argument("--csv", type=Path, default=None, help="write every row to this CSV file")
     args = ap.parse_args(argv)
     try:
@@ -224,11 +254,12 @@ def main(argv: list[str] | None = None) -> None:
         ap.error(f"--cases: {exc}")
     if args.generations < 0:
         ap.error(f"--generations must be >= 0; got {args.generations}")
+    methods = {m: METHODS[m] for m in METHODS if m in args.methods}
     rows: list[dict] = []
     with threadpool_limits(1):
         for case in cases:
             start = time.perf_counter()
-            rows += assess(case, METHODS, args.generations, args.seeds)
+            rows += assess(case, methods, args.generations, args.seeds)
             print(f"{case.name}: {time.perf_counter() - start:.1f} s", flush=True)
     table = pd.DataFrame(rows)
     print(
@@ -236,7 +267,7 @@ def main(argv: list[str] | None = None) -> None:
         "(relative RMS torque error; D err = worst entry's max |D - J| / max |J| on the training "
         "data's (phi, theta) support); ratios are test errors\n"
     )
-    print(markdown_table(table, list(METHODS)))
+    print(markdown_table(table, list(methods)))
     if args.csv is not None:
         atomic_write(args.csv, lambda fh: table.to_csv(fh, index=False))
         print(f"\nrows written to {args.csv}")

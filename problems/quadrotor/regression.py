@@ -458,6 +458,8 @@ class BreakpointDerivatives:
         for i, X, (_w, _w_x, w_b, w_xb) in self._rule_derivatives():
             d = X.shape[1] - 1
             N_, R, _, kk = w_xb.shape
+            if kk == 0:  # two memberships on every input: no breakpoints
+                continue
             mr = np.einsum("in,in->n", reg._inertial[i], r3)  # (N,)
             qr = np.einsum("inm,in->nm", reg._coriolis[i], r3)  # (N, d)
             H = mr[:, None, None] * w_b

@@ -173,6 +173,31 @@ def test_generalising_default_reports_selection_test_and_inertia_errors(files, t
     assert s["inertia"]["positive_definite"] == (s["inertia"]["min_eigenvalue"] > 0)
 
 
+def test_structure_search_reports_and_saves_the_chosen_structure(files, tmp_path, capsys):
+    out = tmp_path / "structure"
+    args = _generalising_args(files, out, 1, "--structure", "2-4", "--no-refine")
+    assert identify.main(args) == 0
+    printed = capsys.readouterr().out
+    assert "memberships chosen in 2-4" in printed
+    s = json.loads((out / "summary.json").read_text())
+    assert s["method"]["objectives"][-1] == "n_linear"
+    assert s["method"]["structure_search"] == {"min_memberships": 2, "max_memberships": 4}
+    model = load_model(out / "model.json")
+    assert s["n_linear"] == model.n_linear == model.consequents.size
+    per_entry = s["structure"]
+    assert set(per_entry) == {"D11", "D12", "D13", "D22", "D23", "D33"}
+    counts = [k for e in per_entry.values() for k in e["memberships"]]
+    assert list(model.structure) == counts and all(2 <= k <= 4 for k in counts)
+    assert sum(e["n_linear"] for e in per_entry.values()) == model.n_linear
+    text = ", ".join(
+        f"{n} {'x'.join(map(str, e['memberships']))}" for n, e in per_entry.items() if e["inputs"]
+    )
+    assert f"{text} ({model.n_linear})" in printed
+    # the chosen model is the front's lowest held-out error, as without the search
+    front = pd.read_parquet(out / "front.parquet")
+    assert s["objectives"]["holdout_mse"] == pytest.approx(front["holdout_mse"].min())
+
+
 def test_the_test_set_is_never_used_for_fitting_or_selection(files, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert (
@@ -216,6 +241,8 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--method", "paper", "--holdout", "final"], "--holdout"),
         (lambda d, o: ["--holdout", "last:fraction=0.2"], "--holdout"),
         (lambda d, o: ["--lambdas", "1e-3,-1"], "--lambdas"),
+        (lambda d, o: ["--structure", "7-2"], "--structure"),
+        (lambda d, o: ["--method", "paper", "--structure", "2-5"], "--structure"),
         (lambda d, o: ["--true-inertia", "0.5,0.7"], "--true-inertia"),
         (lambda d, o: ["--holdout", "final:fraction=0.01,guard=100"], "leaves an empty fit part"),
     ],
