@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
@@ -23,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ray_processes import processes_mentioning, stop_process_group
 from toy_problems import ToyProblem, toy_genes
 
 from evo.backends.serial import SerialBackend
@@ -72,19 +72,6 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def processes_mentioning(text: str) -> list[int]:
-    """Pids whose command line contains ``text`` (read from /proc; nothing is signalled)."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                if text in (entry / "cmdline").read_bytes().decode(errors="replace"):
-                    pids.append(int(entry.name))
-            except OSError:
-                pass
-    return pids
-
-
 def head_logs(temp_dir: str, tail: int = 1500) -> str:
     """The end of the head's client-server and raylet logs, for a failure message."""
     logs = Path(temp_dir) / "session_latest" / "logs"
@@ -95,24 +82,6 @@ def head_logs(temp_dir: str, tail: int = 1500) -> str:
             if text.strip():
                 out.append(f"\n--- {path.name} ---\n{text}")
     return "".join(out)
-
-
-def stop_head(head: subprocess.Popen, temp_dir: str) -> None:
-    """Stop the head started by this test: SIGTERM its process group, then SIGKILL leftovers."""
-    # The head and the GCS ignore SIGTERM while blocking; SIGTERM lets the raylet stop its
-    # workers, SIGKILL then ends whatever of the group is left.
-    for sig, grace in ((signal.SIGTERM, 3.0), (signal.SIGKILL, 10.0)):
-        try:
-            os.killpg(head.pid, sig)
-        except ProcessLookupError:
-            pass
-        deadline = time.monotonic() + grace
-        while time.monotonic() < deadline and (
-            head.poll() is None or processes_mentioning(temp_dir)
-        ):
-            time.sleep(0.2)
-        if head.poll() is not None and not processes_mentioning(temp_dir):
-            return
 
 
 @pytest.mark.slow
@@ -149,7 +118,7 @@ def test_connect_by_address_to_a_ray_start_head_cluster():
         assert client.returncode == 0 and lines, client.stderr[-3000:] + head_logs(temp_dir)
         out = json.loads(lines[-1][len("RESULT ") :])
     finally:
-        stop_head(head, temp_dir)
+        stop_process_group(head, temp_dir)
         leftovers = processes_mentioning(temp_dir)
         shutil.rmtree(temp_dir, ignore_errors=True)
     assert leftovers == []  # the cluster this test started is gone
