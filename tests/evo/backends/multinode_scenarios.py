@@ -139,7 +139,7 @@ def identify_scenario(cluster: Cluster, workdir: Path) -> dict:
 
 def sweep_scenario(cluster: Cluster, workdir: Path) -> dict:
     cluster.add_node(num_cpus=1)  # back to three nodes
-    cluster.wait_for_nodes()
+    cluster.wait_for_nodes(timeout=120)
     log, marker = workdir / "sweep.log", workdir / "sweep-pause"
     marker.touch()  # the first task to start on a worker node pauses
     calls = [(i, 100 + i, str(log), str(marker), cluster.head_node.node_id) for i in range(6)]
@@ -166,7 +166,7 @@ def main(workdir: Path) -> None:
     try:
         for _ in range(2):
             cluster.add_node(num_cpus=1)
-        cluster.wait_for_nodes()
+        cluster.wait_for_nodes(timeout=120)
         out = {
             "head": cluster.head_node.node_id,
             "workers": [n.node_id for n in cluster.worker_nodes],

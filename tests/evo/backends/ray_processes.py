@@ -1,9 +1,11 @@
 """Finding and stopping the Ray processes a test started, and only those.
 
 Tests that start their own Ray (``ray start --head``, a ``ray.cluster_utils.Cluster`` in a
-subprocess) give it a private temporary directory; every process of that Ray names the directory
-on its command line, which is how leftovers are found. Nothing here uses ``ray stop``, which
-would stop every Ray on the machine, including other users'.
+subprocess) start it in a new process group (``start_new_session=True``) with a private
+temporary directory: Ray's servers name the directory on their command lines, and its agents and
+workers (which rename themselves ``ray::...``) stay in the group; that is how leftovers are
+found. Nothing here uses ``ray stop``, which would stop every Ray on the machine, including
+other users'.
 """
 
 from __future__ import annotations
@@ -28,11 +30,31 @@ def processes_mentioning(text: str) -> list[int]:
     return pids
 
 
+def processes_in_group(pgid: int) -> list[int]:
+    """Pids of the live (not zombie) processes in process group ``pgid`` (read from /proc)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != "Z" and int(fields[2]) == pgid:
+                pids.append(int(entry.name))
+    return pids
+
+
+def leftover_processes(leader: subprocess.Popen, temp_dir: str) -> list[int]:
+    """Processes of a Ray this test started that are still alive (see the module docstring)."""
+    return sorted(set(processes_in_group(leader.pid)) | set(processes_mentioning(temp_dir)))
+
+
 def stop_process_group(leader: subprocess.Popen, temp_dir: str) -> None:
     """Stop a process group this test started (``start_new_session=True``) and its Ray.
 
     SIGTERM to the group, then SIGKILL to the group and to any process still naming
-    ``temp_dir`` (a Ray process of this test that left the group).
+    ``temp_dir`` (a Ray server of this test that left the group); returns when none is left
+    (or after the grace periods).
     """
     # A blocking `ray start --head` and the GCS ignore SIGTERM; SIGTERM lets a raylet stop its
     # workers, SIGKILL then ends whatever is left.
@@ -42,15 +64,15 @@ def stop_process_group(leader: subprocess.Popen, temp_dir: str) -> None:
         except ProcessLookupError:
             pass
         if sig == signal.SIGKILL:
-            for pid in processes_mentioning(temp_dir):
+            for pid in leftover_processes(leader, temp_dir):
                 try:
                     os.kill(pid, signal.SIGKILL)
                 except ProcessLookupError:
                     pass
         deadline = time.monotonic() + grace
         while time.monotonic() < deadline and (
-            leader.poll() is None or processes_mentioning(temp_dir)
+            leader.poll() is None or leftover_processes(leader, temp_dir)
         ):
             time.sleep(0.2)
-        if leader.poll() is not None and not processes_mentioning(temp_dir):
+        if leader.poll() is not None and not leftover_processes(leader, temp_dir):
             return

@@ -14,8 +14,9 @@ runs the driver, and two worker nodes), each with its own raylet, object store a
 * sweep-style tasks (:func:`experiments._parallel.map_tasks`) lose no task when a node is
   removed while it runs one: the killed task is run again elsewhere, every result is right.
 
-Leftover processes of the cluster are found by the temporary directory on their command lines
-and stopped (never ``ray stop``, which would stop every Ray on the machine).
+The cluster's processes are found by their process group and the temporary directory on their
+command lines, and any left over are stopped (never ``ray stop``, which would stop every Ray on
+the machine).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from ray_processes import processes_mentioning, stop_process_group
+from ray_processes import leftover_processes, stop_process_group
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
@@ -60,13 +61,15 @@ def cluster_run():
     except subprocess.TimeoutExpired:
         stdout, stderr = "", "timed out"
     finally:
+        left_by_driver = leftover_processes(driver, temp_dir)
         stop_process_group(driver, temp_dir)
-        leftovers = processes_mentioning(temp_dir)
+        leftovers = leftover_processes(driver, temp_dir)
         shutil.rmtree(temp_dir, ignore_errors=True)
     lines = [ln for ln in stdout.splitlines() if ln.startswith("RESULT ")]
     assert driver.returncode == 0 and lines, stderr[-4000:]
     out = json.loads(lines[-1][len("RESULT ") :])
     out["leftovers"] = leftovers
+    out["left_by_driver"] = left_by_driver
     return out
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ray_processes import processes_mentioning, stop_process_group
+from ray_processes import leftover_processes, stop_process_group
 from toy_problems import ToyProblem, toy_genes
 
 from evo.backends.serial import SerialBackend
@@ -119,7 +119,7 @@ def test_connect_by_address_to_a_ray_start_head_cluster():
         out = json.loads(lines[-1][len("RESULT ") :])
     finally:
         stop_process_group(head, temp_dir)
-        leftovers = processes_mentioning(temp_dir)
+        leftovers = leftover_processes(head, temp_dir)
         shutil.rmtree(temp_dir, ignore_errors=True)
     assert leftovers == []  # the cluster this test started is gone
     genes = toy_genes(10, seed=11)
