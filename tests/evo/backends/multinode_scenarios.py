@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 import subprocess
 import sys
@@ -32,6 +33,7 @@ import numpy as np
 import ray
 from cluster_probes import NodeProbe, probe_task, read_events, zdt1_run_digest
 from ray.cluster_utils import Cluster
+from ray_processes import descendants
 
 import evo
 from evo.backends.ray import RayBackend
@@ -80,24 +82,15 @@ def run_digest(result: evo.RunResult) -> str:
     return h.hexdigest()
 
 
-def listening_addresses(pids: set[int]) -> list[str]:
-    """Local addresses of the TCP sockets on which any of ``pids`` listens (from ``ss``)."""
+def listening_sockets(pids: set[int]) -> list[list]:
+    """``[address, process name, pid]`` of each TCP socket on which one of ``pids`` listens."""
     found = []
-    for line in subprocess.run(
-        ["ss", "-ltnpH"], capture_output=True, text=True
-    ).stdout.splitlines():
-        if {int(p) for p in re.findall(r"pid=(\d+)", line)} & pids:
-            found.append(line.split()[3])
+    ss = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
+    for line in ss.splitlines():
+        for name, pid in re.findall(r'\("([^"]+)",pid=(\d+)', line):
+            if int(pid) in pids:
+                found.append([line.split()[3], name, int(pid)])
     return found
-
-
-def cluster_pids(cluster: Cluster) -> set[int]:
-    """Process ids of every Ray process the cluster's nodes started."""
-    pids = set()
-    for node in cluster.list_all_nodes():
-        for infos in node.all_processes.values():
-            pids.update(info.process.pid for info in infos)
-    return pids
 
 
 def identify_scenario(cluster: Cluster, workdir: Path) -> dict:
@@ -110,8 +103,15 @@ def identify_scenario(cluster: Cluster, workdir: Path) -> dict:
     serial = evo.run(problem=problem, **run)
     seconds = {"serial": serial.wall_seconds}
     clean_log, fault_log = workdir / "identify-clean.log", workdir / "identify-fault.log"
+    listening: list[list] = []
+
+    def record_listening(report: evo.GenerationReport) -> None:
+        if report.generation == 1:  # every node's servers and workers are up
+            listening.extend(listening_sockets(descendants(os.getpid())))
+
     with RayBackend(workers=3, address=cluster.address) as backend:
-        clean = evo.run(problem=NodeProbe(problem, str(clean_log)), backend=backend, **run)
+        probe = NodeProbe(problem, str(clean_log))
+        clean = evo.run(problem=probe, backend=backend, callbacks=[record_listening], **run)
     seconds["clean"] = clean.wall_seconds
 
     marker = workdir / "identify-pause"
@@ -134,6 +134,7 @@ def identify_scenario(cluster: Cluster, workdir: Path) -> dict:
         "events": {"clean": read_events(str(clean_log)), "faulty": read_events(str(fault_log))},
         "removed": remover.removed,
         "run_seconds": seconds,
+        "listening": listening,
     }
 
 
@@ -170,7 +171,6 @@ def main(workdir: Path) -> None:
         out = {
             "head": cluster.head_node.node_id,
             "workers": [n.node_id for n in cluster.worker_nodes],
-            "listening": listening_addresses(cluster_pids(cluster)),
             "seconds": {"cluster_up": time.monotonic() - start},
         }
         for name, scenario in (("identify", identify_scenario), ("sweep", sweep_scenario)):

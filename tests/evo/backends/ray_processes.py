@@ -30,6 +30,24 @@ def processes_mentioning(text: str) -> list[int]:
     return pids
 
 
+def descendants(root: int) -> set[int]:
+    """``root`` and every process descended from it (read from /proc)."""
+    children: dict[int, list[int]] = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            except OSError:
+                continue
+            children.setdefault(ppid, []).append(int(entry.name))
+    found, todo = {root}, [root]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.add(child)
+            todo.append(child)
+    return found
+
+
 def processes_in_group(pgid: int) -> list[int]:
     """Pids of the live (not zombie) processes in process group ``pgid`` (read from /proc)."""
     pids = []

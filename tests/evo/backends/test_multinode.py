@@ -81,9 +81,11 @@ def events_of(events: list[dict], kind: str) -> list[dict]:
 def test_the_simulated_cluster_is_three_loopback_nodes_and_leaves_nothing_behind(cluster_run):
     nodes = {cluster_run["head"], *cluster_run["workers"]}
     assert len(nodes) == 3
-    assert cluster_run["listening"]  # the check saw the nodes' servers
-    for address in cluster_run["listening"]:
-        assert address.rsplit(":", 1)[0] in LOOPBACK_HOSTS, address
+    listening = cluster_run["identify"]["listening"]  # mid-run: servers, agents, workers, driver
+    assert {name for _, name, _ in listening} >= {"gcs_server", "raylet"}
+    assert len({pid for _, name, pid in listening if name == "raylet"}) == 3  # one per node
+    for address, name, _ in listening:
+        assert address.rsplit(":", 1)[0] in LOOPBACK_HOSTS, (address, name)
     assert cluster_run["leftovers"] == []
 
 
