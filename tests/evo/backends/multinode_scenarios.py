@@ -22,8 +22,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import re
-import subprocess
 import sys
 import threading
 import time
@@ -33,7 +31,7 @@ import numpy as np
 import ray
 from cluster_probes import NodeProbe, probe_task, read_events, zdt1_run_digest
 from ray.cluster_utils import Cluster
-from ray_processes import descendants
+from ray_processes import descendants, listening_sockets
 
 import evo
 from evo.backends.ray import RayBackend
@@ -80,17 +78,6 @@ def run_digest(result: evo.RunResult) -> str:
                   result.front_objectives):  # fmt: skip
         h.update(np.ascontiguousarray(array).tobytes())
     return h.hexdigest()
-
-
-def listening_sockets(pids: set[int]) -> list[list]:
-    """``[address, process name, pid]`` of each TCP socket on which one of ``pids`` listens."""
-    found = []
-    ss = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
-    for line in ss.splitlines():
-        for name, pid in re.findall(r'\("([^"]+)",pid=(\d+)', line):
-            if int(pid) in pids:
-                found.append([line.split()[3], name, int(pid)])
-    return found
 
 
 def identify_scenario(cluster: Cluster, workdir: Path) -> dict:

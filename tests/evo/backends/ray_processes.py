@@ -11,35 +11,42 @@ other users'.
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import time
+from collections.abc import Iterator
 from pathlib import Path
+
+#: how ``ss`` shows a local address on the loopback interface (IPv4, IPv6, IPv4-mapped IPv6)
+LOOPBACK_HOSTS = ("127.0.0.1", "[::1]", "[::ffff:127.0.0.1]")
+
+
+def proc_files(name: str) -> Iterator[tuple[int, str]]:
+    """``(pid, text)`` of ``/proc/<pid>/<name>`` for every process still there."""
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                yield int(entry.name), (entry / name).read_bytes().decode(errors="replace")
+            except OSError:
+                pass
 
 
 def processes_mentioning(text: str) -> list[int]:
     """Pids whose command line contains ``text`` (read from /proc; nothing is signalled)."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                if text in (entry / "cmdline").read_bytes().decode(errors="replace"):
-                    pids.append(int(entry.name))
-            except OSError:
-                pass
-    return pids
+    return [pid for pid, cmdline in proc_files("cmdline") if text in cmdline]
+
+
+def stat_fields(stat: str) -> list[str]:
+    """The fields of a ``/proc/<pid>/stat`` line after the command name (state, ppid, pgrp...)."""
+    return stat.rsplit(")", 1)[1].split()
 
 
 def descendants(root: int) -> set[int]:
     """``root`` and every process descended from it (read from /proc)."""
     children: dict[int, list[int]] = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-            except OSError:
-                continue
-            children.setdefault(ppid, []).append(int(entry.name))
+    for pid, stat in proc_files("stat"):
+        children.setdefault(int(stat_fields(stat)[1]), []).append(pid)
     found, todo = {root}, [root]
     while todo:
         for child in children.get(todo.pop(), []):
@@ -48,18 +55,24 @@ def descendants(root: int) -> set[int]:
     return found
 
 
+def listening_sockets(pids: set[int]) -> list[list]:
+    """``[address, process name, pid]`` of each TCP socket on which one of ``pids`` listens."""
+    found = []
+    ss = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout
+    for line in ss.splitlines():
+        for name, pid in re.findall(r'\("([^"]+)",pid=(\d+)', line):
+            if int(pid) in pids:
+                found.append([line.split()[3], name, int(pid)])
+    return found
+
+
 def processes_in_group(pgid: int) -> list[int]:
     """Pids of the live (not zombie) processes in process group ``pgid`` (read from /proc)."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            if fields[0] != "Z" and int(fields[2]) == pgid:
-                pids.append(int(entry.name))
-    return pids
+    return [
+        pid
+        for pid, stat in proc_files("stat")
+        if stat_fields(stat)[0] != "Z" and int(stat_fields(stat)[2]) == pgid
+    ]
 
 
 def leftover_processes(leader: subprocess.Popen, temp_dir: str) -> list[int]:

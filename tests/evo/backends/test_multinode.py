@@ -31,11 +31,10 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
-from ray_processes import leftover_processes, stop_process_group
+from ray_processes import LOOPBACK_HOSTS, leftover_processes, stop_process_group
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[2]
-LOOPBACK_HOSTS = ("127.0.0.1", "[::1]", "[::ffff:127.0.0.1]")
 TIMEOUT_SECONDS = 420
 
 
@@ -77,6 +76,13 @@ def events_of(events: list[dict], kind: str) -> list[dict]:
     return [e for e in events if e["event"] == kind]
 
 
+def assert_one_pause_on_the_removed_node(events: list[dict], removed: dict | None) -> None:
+    """Exactly one task paused, on the node that was then removed."""
+    assert removed is not None, "no task paused on a worker node"
+    paused = events_of(events, "paused")
+    assert [(e["node"], e["key"]) for e in paused] == [(removed["node"], removed["key"])]
+
+
 @pytest.mark.slow
 def test_the_simulated_cluster_is_three_loopback_nodes_and_leaves_nothing_behind(cluster_run):
     nodes = {cluster_run["head"], *cluster_run["workers"]}
@@ -108,7 +114,7 @@ def test_evaluations_spread_over_the_nodes_and_each_node_loads_the_problem_once(
 def test_a_node_removed_mid_identification_costs_only_the_retry(cluster_run):
     run = cluster_run["identify"]
     removed = run["removed"]
-    assert removed is not None, "no batch paused on a worker node"
+    assert_one_pause_on_the_removed_node(run["events"]["faulty"], removed)
     assert removed["node"] in cluster_run["workers"]
     # the result: bit-identical to the run without the fault and to the serial run
     assert run["digest"]["faulty"] == run["digest"]["clean"] == run["digest"]["serial"]
@@ -118,8 +124,6 @@ def test_a_node_removed_mid_identification_costs_only_the_retry(cluster_run):
     # the cost: the one batch in flight on the removed node ran again, on a surviving node;
     # every other batch ran exactly as often as without the fault
     clean, faulty = run["events"]["clean"], run["events"]["faulty"]
-    paused = events_of(faulty, "paused")
-    assert [(e["node"], e["key"]) for e in paused] == [(removed["node"], removed["key"])]
     assert Counter(e["key"] for e in events_of(faulty, "batch")) == Counter(
         e["key"] for e in events_of(clean, "batch")
     )
@@ -136,13 +140,11 @@ def test_a_node_removed_mid_identification_costs_only_the_retry(cluster_run):
 def test_a_node_removed_mid_sweep_loses_no_task(cluster_run):
     sweep = cluster_run["sweep"]
     removed = sweep["removed"]
-    assert removed is not None, "no task paused on a worker node"
+    assert_one_pause_on_the_removed_node(sweep["events"], removed)
     assert removed["node"] != cluster_run["head"]
     assert removed["node"] not in sweep["nodes"]  # it is gone from the cluster
     assert sweep["results"] == sweep["expected"]  # every task's result, in submission order
     tasks = events_of(sweep["events"], "task")
     assert sorted(e["key"] for e in tasks) == list(range(len(sweep["expected"])))  # each once
-    paused = events_of(sweep["events"], "paused")
-    assert [(e["node"], e["key"]) for e in paused] == [(removed["node"], removed["key"])]
     rerun = next(e for e in tasks if e["key"] == removed["key"])
     assert rerun["node"] != removed["node"] and rerun["time"] > removed["at"]

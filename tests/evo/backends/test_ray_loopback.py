@@ -8,42 +8,26 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[3]
+from ray_processes import LOOPBACK_HOSTS
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parents[2]
 
 # Runs in a fresh interpreter: Ray imported first (as a library user might), then a private Ray
 # started by RayBackend; prints the listening TCP sockets of this process and its descendants.
 SCRIPT = r"""
-import json, os, re, subprocess
+import json, os
 import ray  # imported before the backend, and before anything sets the loopback switch
 import numpy as np
 from evo.backends.ray import RayBackend
 from problems.benchmarks import get_problem
-
-def descendants(root):
-    children = {}
-    for d in filter(str.isdigit, os.listdir("/proc")):
-        try:
-            ppid = int(open(f"/proc/{d}/stat").read().rsplit(")", 1)[1].split()[1])
-        except OSError:
-            continue
-        children.setdefault(ppid, []).append(int(d))
-    found, todo = {root}, [root]
-    while todo:
-        for c in children.get(todo.pop(), []):
-            found.add(c)
-            todo.append(c)
-    return found
+from ray_processes import descendants, listening_sockets
 
 problem = get_problem("zdt1")
 backend = RayBackend(workers=2)
 backend.start(problem)
 backend.evaluate(np.zeros((4, problem.layout.n_genes), dtype=np.int64))
-pids = descendants(os.getpid())
-listening = []
-for line in subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True).stdout.splitlines():
-    owners = {int(p) for p in re.findall(r"pid=(\d+)", line)}
-    if owners & pids:
-        listening.append([line.split()[3], re.findall(r'\("([^"]+)"', line)])
+listening = listening_sockets(descendants(os.getpid()))
 backend.close()
 print(json.dumps(listening))
 """
@@ -51,7 +35,8 @@ print(json.dumps(listening))
 
 def test_private_ray_started_after_import_ray_binds_loopback_only():
     env = {k: v for k, v in os.environ.items() if k != "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"}
-    env.update(RAY_AUTH_MODE="disabled", RAY_USAGE_STATS_ENABLED="0", PYTHONPATH=str(ROOT))
+    path = os.pathsep.join([str(ROOT), str(HERE)])  # HERE: ray_processes (no Ray import)
+    env.update(RAY_AUTH_MODE="disabled", RAY_USAGE_STATS_ENABLED="0", PYTHONPATH=path)
     proc = subprocess.run(
         [sys.executable, "-c", SCRIPT],
         cwd=ROOT,
@@ -62,8 +47,7 @@ def test_private_ray_started_after_import_ray_binds_loopback_only():
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
     listening = json.loads(proc.stdout.strip().splitlines()[-1])
-    names = {name for _, owners in listening for name in owners}
+    names = {name for _, name, _ in listening}
     assert {"gcs_server", "raylet"} <= names, listening  # the check saw Ray's processes
-    for address, owners in listening:
-        host = address.rsplit(":", 1)[0]
-        assert host in ("127.0.0.1", "[::1]", "[::ffff:127.0.0.1]"), (address, owners)
+    for address, name, _ in listening:
+        assert address.rsplit(":", 1)[0] in LOOPBACK_HOSTS, (address, name)
