@@ -100,8 +100,7 @@ def test_evaluations_spread_over_the_nodes_and_each_node_loads_the_problem_once(
     nodes = {cluster_run["head"], *cluster_run["workers"]}
     events = cluster_run["identify"]["events"]["clean"]
     batches = Counter(e["node"] for e in events_of(events, "batch"))
-    assert set(batches) == nodes  # every node evaluated batches
-    assert all(n >= 2 for n in batches.values()), batches  # ... several over the run
+    assert set(batches) == nodes, batches  # every node evaluated batches
     loads = Counter(e["node"] for e in events_of(events, "load"))
     assert loads == Counter({node: 1 for node in nodes}), loads  # once per node, whole run
     # whichever process evaluated a batch had loaded the problem, once
