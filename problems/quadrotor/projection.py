@@ -19,6 +19,9 @@ still yields it.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
+from typing import Any
+
 import numpy as np
 
 from problems.quadrotor.fuzzy import breakpoints, breakpoints_jacobian
@@ -45,6 +48,10 @@ class Projection:
         rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
         rotate: residual and Jacobian in the frame of the QR of ``A(x)`` (default: unless
             ``"2-point"``, whose finite differences compare residuals at different points).
+        solver: breakpoints -> the linear solution at them (default: ``solve_linear`` of
+            ``data.matrix(bs)``); any object with ``c``, ``cost``, ``residual``,
+            ``rotated_residual()``, ``rotated_jacobian`` and ``projected_jacobian`` will do,
+            e.g. :class:`~problems.quadrotor.normal_equations.NormalSolution`.
 
     Attributes:
         best_cost: the smallest ``r @ r`` seen (``inf`` before any).
@@ -57,6 +64,7 @@ class Projection:
         method: str = "kaufman",
         rcond: float | None = None,
         rotate: bool | None = None,
+        solver: Callable[[Sequence[np.ndarray]], Any] | None = None,
     ) -> None:
         if method not in PROJECTION_METHODS:
             raise ValueError(
@@ -68,6 +76,7 @@ class Projection:
         self.rcond = rcond
         self.method = method
         self.rotate = method != "2-point" if rotate is None else rotate
+        self.solver = self.solve_at if solver is None else solver
         self._key: bytes | None = None  # x of the cached solution
         self._sol: LinearSolution | None = None
         self.best_cost = np.inf
@@ -78,17 +87,21 @@ class Projection:
         self._key, self._sol = x.tobytes(), sol
         self.best_cost, self.best_x = sol.cost, x.copy()
 
+    def solve_at(self, bs: Sequence[np.ndarray]) -> LinearSolution:
+        """The default solver: ``solve_linear`` of ``data.matrix(bs)`` (SVD for Golub-Pereyra,
+        the rank-revealing QR of ``R`` otherwise)."""
+        return solve_linear(
+            self.data.matrix(bs),
+            self.data.y,
+            self.rcond,
+            exact=self.method == "golub-pereyra",
+            overwrite_a=True,
+        )
+
     def _solve(self, x: np.ndarray) -> LinearSolution:
         key = x.tobytes()
         if key != self._key:
-            bs = breakpoints(x.reshape(self.n_groups, self.per))
-            sol = solve_linear(
-                self.data.matrix(bs),
-                self.data.y,
-                self.rcond,
-                exact=self.method == "golub-pereyra",
-                overwrite_a=True,
-            )
+            sol = self.solver(breakpoints(x.reshape(self.n_groups, self.per)))
             self._key, self._sol = key, sol
             if sol.cost < self.best_cost:
                 self.best_cost, self.best_x = sol.cost, x.copy()

@@ -1,0 +1,249 @@
+"""The regularised linear step by the normal equations: the generalising evaluation's fast path.
+
+The generalising evaluation (:mod:`problems.quadrotor.generalising`) fits the consequents of the
+augmented system ``[A; w L] c = [y; 0]`` by Householder QR, about ``2 M P^2`` flops for ``M``
+rows and ``P`` columns, five times per evaluation (start, three refinement points, the rounded
+genes). The regularisation bounds the condition number of the augmented matrix (``log10 cond``
+2-5 on the identification cases), so the normal equations::
+
+    G c = A^T y,        G = A^T A + w^2 L^T L,
+
+give ``c`` to a relative accuracy of about ``eps cond(G)`` for a ninth of the cost (one
+``A^T A``, ``M P^2`` flops at BLAS-3 speed, and a Cholesky factorisation of the small ``G``).
+:class:`NormalSolution` refuses (raises :class:`numpy.linalg.LinAlgError`) when ``G`` is not
+positive definite or its estimated condition number exceeds ``10 ** (2 * LOG10_COND_LIMIT)``,
+so the caller falls back to the QR path exactly where the normal equations lose accuracy; the
+paper's unregularised, rank-deficient systems always take the QR path.
+
+:class:`NormalSolution` has the interface of :class:`~problems.quadrotor.linear.LinearSolution`
+that :class:`~problems.quadrotor.projection.Projection` uses, in the identity frame. Kaufman's
+variable-projection Jacobian of the augmented residual is formed explicitly::
+
+    E = G^-1 A^T D,      J = [-(D - A E); w L E],      D = (dA/db_k) c  (M, nb),
+
+(and the Golub-Pereyra term ``-[A; w L] G^-1 (dA/db_k)^T r`` when asked), ``M P nb`` flops
+instead of two applications of ``Q``.
+
+:func:`evaluate_generalising_normal` is :func:`~problems.quadrotor.generalising.evaluate_generalising`
+with this linear step (and the QR fallback); its objectives agree with it to about
+``1e-9`` relative on well-conditioned systems (tests/problems/quadrotor/test_normal_equations.py).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg
+import scipy.linalg.lapack
+
+from problems.quadrotor.evaluation import (
+    WORST_OBJECTIVES,
+    ChromosomeEvaluation,
+    check_refinement_options,
+    empty_partition,
+    refine_partitions,
+    rounded_genes,
+)
+from problems.quadrotor.fuzzy import breakpoints
+from problems.quadrotor.generalising import PenalisedSystem, SplitData
+from problems.quadrotor.genes import check_genes
+from problems.quadrotor.linear import LOG10_COND_SINGULAR, solve_linear
+from problems.quadrotor.projection import Projection
+from problems.quadrotor.regularisation import choose_lambda, choose_lambda_cv
+
+__all__ = [
+    "LOG10_COND_LIMIT",
+    "NormalSolution",
+    "solve_penalised",
+    "evaluate_generalising_normal",
+]
+
+#: The normal equations are used while ``log10 cond([A; w L])`` stays below this (so that
+#: ``cond(G) <= 1e10`` and ``c`` keeps about 6 significant digits); beyond, the QR path.
+LOG10_COND_LIMIT = 5.0
+
+
+class NormalSolution:
+    """``min ||A c - y||^2 + ||W c||^2`` by the normal equations (Cholesky of ``G``).
+
+    Args:
+        A: ``(M, P)`` finite regression matrix.
+        y: ``(M,)`` right-hand side.
+        penalty: ``(R, P)`` penalty rows ``W = w L`` (``R = 0``: plain least squares).
+        exact: compute the condition number from the eigenvalues of ``G`` (for the
+            objective); otherwise only the cheap LAPACK estimate that guards the accuracy.
+        gram: ``A^T A`` if already computed (it is not modified).
+
+    Attributes:
+        c: ``(P,)`` the solution.
+        residual: ``(M + R,)`` ``[y - A c; -W c]``, the augmented residual.
+        rank: ``P`` (the normal equations are only used at full rank).
+        log10_cond: ``log10 cond([A; W])`` (NaN if not ``exact``).
+
+    Raises:
+        numpy.linalg.LinAlgError: if ``G`` is not positive definite or too ill-conditioned
+            for the normal equations (see :data:`LOG10_COND_LIMIT`): use the QR path.
+    """
+
+    def __init__(
+        self,
+        A: np.ndarray,
+        y: np.ndarray,
+        penalty: np.ndarray,
+        exact: bool = True,
+        gram: np.ndarray | None = None,
+    ) -> None:
+        self.A, self.penalty = A, penalty
+        G = A.T @ A if gram is None else gram.copy()
+        if penalty.shape[0]:
+            G += penalty.T @ penalty
+        anorm = float(np.abs(G).sum(axis=0).max())
+        try:
+            self._cf = scipy.linalg.cho_factor(G, check_finite=False)
+        except np.linalg.LinAlgError:
+            raise np.linalg.LinAlgError("the normal matrix is not positive definite") from None
+        rcond, info = scipy.linalg.lapack.dpocon(self._cf[0], anorm, "L" if self._cf[1] else "U")
+        if info != 0 or not rcond > 10.0 ** (-2 * LOG10_COND_LIMIT):
+            raise np.linalg.LinAlgError(
+                f"the normal matrix is too ill-conditioned (1-norm rcond {rcond:.1e})"
+            )
+        self.c = scipy.linalg.cho_solve(self._cf, A.T @ y, check_finite=False)
+        self.residual = np.concatenate([y - A @ self.c, -(penalty @ self.c)])
+        self.rank = A.shape[1]
+        self.log10_cond = float("nan")
+        if exact:
+            ev = scipy.linalg.eigvalsh(G, check_finite=False)
+            self.log10_cond = (
+                min(0.5 * (math.log10(ev[-1]) - math.log10(ev[0])), LOG10_COND_SINGULAR)
+                if ev[0] > 0
+                else LOG10_COND_SINGULAR
+            )
+            if self.log10_cond > LOG10_COND_LIMIT:
+                raise np.linalg.LinAlgError(
+                    f"the normal matrix is too ill-conditioned (log10 cond {self.log10_cond:.1f})"
+                )
+
+    @property
+    def cost(self) -> float:
+        """The squared norm of the augmented residual."""
+        return float(self.residual @ self.residual)
+
+    def rotated_residual(self) -> np.ndarray:
+        """The augmented residual (the identity frame)."""
+        return self.residual
+
+    def projected_jacobian(self, dA_c: np.ndarray, dAT_r: np.ndarray | None = None) -> np.ndarray:
+        """``-(I - P) [D; 0] - [A; W] G^-1 dAT_r`` (the second term skipped if None).
+
+        Args:
+            dA_c: ``(M, nb)`` or ``(M + R, nb)`` (zero penalty rows) columns ``(dA/db_k) c``.
+            dAT_r: ``(P, nb)`` columns ``(dA/db_k)^T r`` (Golub-Pereyra), or None (Kaufman).
+
+        Returns:
+            ``(M + R, nb)`` Jacobian of :attr:`residual` with respect to the breakpoints.
+        """
+        M = self.A.shape[0]
+        D = dA_c[:M]
+        rhs = self.A.T @ D
+        if dAT_r is not None:
+            rhs = rhs - dAT_r  # the Golub-Pereyra term shares the solve: -[A; W] G^-1 dAT_r
+        E = scipy.linalg.cho_solve(self._cf, rhs, check_finite=False)
+        top = self.A @ E
+        top -= D
+        return np.vstack([top, self.penalty @ E])
+
+    rotated_jacobian = projected_jacobian
+
+
+def solve_penalised(
+    A: np.ndarray, system: PenalisedSystem, exact: bool = True, gram: np.ndarray | None = None
+):
+    """The fit of ``system`` at its matrix ``A``: :class:`NormalSolution`, or the QR solution of
+    the augmented matrix (:func:`~problems.quadrotor.linear.solve_linear`) where the normal
+    equations refuse (both have ``c``, ``residual`` (augmented), ``rank`` and ``log10_cond``)."""
+    try:
+        return NormalSolution(A, system.data.y, system.penalty, exact, gram)
+    except np.linalg.LinAlgError:
+        return solve_linear(system.augment(A), system.y, exact=exact, overwrite_a=True)
+
+
+def _fit(data: SplitData, bs: Sequence[np.ndarray]):
+    """Fit at breakpoints ``bs``: ``(solution, lambda, fit system, objectives)`` as in the
+    generalising evaluation, with the normal-equation linear step."""
+    A = data.fit.matrix(bs)
+    y = data.fit.y
+    A_sel = data.selection.matrix(bs) if data.selection is not None else None
+    r_held = None
+    if data.folds is not None:
+        lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
+        lam, _, r_held = choose_lambda_cv(A, y, data.L, lambdas, data.folds)
+    elif not data.regulariser.active:
+        lam = 0.0
+    else:
+        y_sel = data.selection.y if data.selection is not None else None
+        lam, _ = choose_lambda(A, y, data.L, data.regulariser.lambdas, A_sel, y_sel)
+    system = PenalisedSystem.at_strength(data.fit, data.L, A, lam)
+    sol = solve_penalised(A, system)
+    M = A.shape[0]
+    if r_held is not None:
+        r = r_held
+    elif A_sel is not None:
+        r = data.selection.y - A_sel @ sol.c
+    else:
+        r = sol.residual[:M]
+    obj = np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
+    return sol, lam, system, obj
+
+
+def evaluate_generalising_normal(
+    genes: np.ndarray,
+    data: SplitData,
+    refine: bool = True,
+    max_nfev: int = 4,
+    jacobian: str = "kaufman",
+) -> ChromosomeEvaluation:
+    """:func:`~problems.quadrotor.generalising.evaluate_generalising` with the normal-equation
+    linear step (same arguments, same objectives and result); the QR path where the normal
+    equations refuse."""
+    genes = check_genes(genes, data.n_genes)
+    check_refinement_options(jacobian, max_nfev)
+    per = data.memberships - 1
+    groups = genes.reshape(-1, per).astype(np.float64)
+    reason = empty_partition(groups, data.full.regression.partition_names)
+    if reason:
+        worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
+        return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+    bs = list(breakpoints(groups))
+    try:
+        sol, lam, system, start = _fit(data, bs)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
+        reason = f"least squares failed: {exc}"
+        return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+    if not np.all(np.isfinite(start)):
+        worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
+        reason = "non-finite objectives"
+        return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+    result = ChromosomeEvaluation(
+        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank, regularisation=lam
+    )
+    if not refine:
+        return result
+    exact = jacobian == "golub-pereyra"
+    proj = Projection(
+        system, jacobian, solver=lambda b: solve_penalised(system.data.matrix(b), system, exact)
+    )
+    proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
+    result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
+    if proj.best_cost >= sol.cost:
+        return result
+    try:
+        new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
+        new_sol, new_lam, _, new = _fit(data, new_bs)
+    except (ValueError, np.linalg.LinAlgError):
+        return result
+    if not (np.all(np.isfinite(new)) and new[0] < start[0]):
+        return result  # kept only if it predicts the selection part better
+    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank, new_lam)
