@@ -32,6 +32,7 @@ with this linear step (and the QR fallback); its objectives agree with it to abo
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Sequence
 
 import numpy as np
@@ -51,12 +52,14 @@ from problems.quadrotor.generalising import PenalisedSystem, SplitData
 from problems.quadrotor.genes import check_genes
 from problems.quadrotor.linear import LOG10_COND_SINGULAR, solve_linear
 from problems.quadrotor.projection import Projection
-from problems.quadrotor.regularisation import choose_lambda, choose_lambda_cv
+from problems.quadrotor.regularisation import choose_lambda
 
 __all__ = [
     "LOG10_COND_LIMIT",
     "NormalSolution",
     "solve_penalised",
+    "FoldPieces",
+    "choose_lambda_cv_normal",
     "evaluate_generalising_normal",
 ]
 
@@ -169,6 +172,109 @@ def solve_penalised(
         return solve_linear(system.augment(A), system.y, exact=exact, overwrite_a=True)
 
 
+class FoldPieces:
+    """The rows of cross-validation folds grouped into pieces that every fold treats alike.
+
+    Two rows are in the same piece when, for every fold, both or neither are held out and both
+    or neither are excluded from its fit. Each fold's held-out and excluded rows are then unions
+    of pieces, so its fit Gram matrix is the total one less its excluded pieces': one pass over
+    the rows (per-piece ``A_p^T A_p``, in total one ``A^T A``) serves every fold and the fit.
+
+    Args:
+        folds: per fold ``(held, excluded)`` row indices (as
+            :attr:`~problems.quadrotor.generalising.SplitData.folds`).
+        n_rows: ``M``.
+
+    Attributes:
+        order: ``(M,)`` the rows sorted by piece (stable).
+        bounds: ``(n_pieces + 1,)`` piece ``p`` is ``order[bounds[p]:bounds[p + 1]]``.
+        excluded, held: per fold, the indices of its excluded and held pieces.
+    """
+
+    def __init__(self, folds: Sequence[tuple[np.ndarray, np.ndarray]], n_rows: int) -> None:
+        signature = np.zeros((n_rows, 2 * len(folds)), dtype=bool)
+        for k, (held, excluded) in enumerate(folds):
+            signature[held, 2 * k] = True
+            signature[excluded, 2 * k + 1] = True
+        kinds, piece = np.unique(signature, axis=0, return_inverse=True)
+        piece = piece.reshape(-1)
+        self.order = np.argsort(piece, kind="stable")
+        self.bounds = np.searchsorted(piece[self.order], np.arange(kinds.shape[0] + 1))
+        self.held = [np.flatnonzero(kinds[:, 2 * k]) for k in range(len(folds))]
+        self.excluded = [np.flatnonzero(kinds[:, 2 * k + 1]) for k in range(len(folds))]
+        self.n_rows = n_rows
+
+    def rows(self, pieces: np.ndarray) -> np.ndarray:
+        """Positions in :attr:`order` of the rows of ``pieces``."""
+        return np.concatenate([np.arange(self.bounds[p], self.bounds[p + 1]) for p in pieces])
+
+
+def choose_lambda_cv_normal(
+    A: np.ndarray,
+    y: np.ndarray,
+    S: np.ndarray,
+    lambdas: Sequence[float],
+    pieces: FoldPieces,
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`~problems.quadrotor.regularisation.choose_lambda_cv` from per-piece Gram matrices.
+
+    Args:
+        A, y: all the training rows, ``(M, P)`` and ``(M,)``.
+        S: ``(P, P)`` ``L^T L`` of the penalty.
+        lambdas: candidate dimensionless strengths.
+        pieces: the folds' pieces of the rows of ``A``.
+
+    Returns:
+        ``(lambda, scores, residual, gram)``: as ``choose_lambda_cv`` (the chosen strength, the
+        mean squared held-out residual per candidate, the held-out residuals ``A c_fold - y`` of
+        every row at the chosen strength), and ``A^T A``.
+    """
+    M, P = A.shape
+    Ap, yp = A[pieces.order], y[pieces.order]
+    b = pieces.bounds
+    grams = np.stack([Ap[b[p] : b[p + 1]].T @ Ap[b[p] : b[p + 1]] for p in range(len(b) - 1)])
+    rhs = np.stack([yp[b[p] : b[p + 1]] @ Ap[b[p] : b[p + 1]] for p in range(len(b) - 1)])
+    G, g = grams.sum(axis=0), rhs.sum(axis=0)
+    s = float(np.trace(G)) / (M * P)  # the mean squared entry of A (column_scale)
+    residuals = np.zeros((len(lambdas), M))
+    scores = np.zeros(len(lambdas))
+    for held, excluded in zip(pieces.held, pieces.excluded, strict=True):
+        Nk = G - grams[excluded].sum(axis=0)
+        bk = g - rhs[excluded].sum(axis=0)
+        base = (M - int(np.sum(b[excluded + 1] - b[excluded]))) * s
+        rows = pieces.rows(held)
+        A_held, y_held = Ap[rows], yp[rows]
+        for i, lam in enumerate(lambdas):
+            if not np.isfinite(scores[i]):
+                continue
+            try:
+                cf = scipy.linalg.cho_factor(Nk + (base * lam) * S, check_finite=False)
+            except np.linalg.LinAlgError:
+                scores[i] = np.inf
+                continue
+            r = A_held @ scipy.linalg.cho_solve(cf, bk, check_finite=False) - y_held
+            residuals[i, pieces.order[rows]] = r
+            scores[i] += float(r @ r)
+    scores = np.where(np.isfinite(scores), scores / M, np.inf)
+    if not np.any(np.isfinite(scores)):
+        return float(lambdas[-1]), scores, residuals[-1], G
+    best = int(np.argmin(scores))
+    return float(lambdas[best]), scores, residuals[best], G
+
+
+#: per split data set: its FoldPieces and L^T L (built on first use)
+_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _plan(data: SplitData) -> tuple[FoldPieces | None, np.ndarray]:
+    if data not in _PLANS:
+        pieces = None
+        if data.folds is not None:
+            pieces = FoldPieces(data.folds, 3 * data.fit.regression.n_samples)
+        _PLANS[data] = (pieces, data.L.T @ data.L)
+    return _PLANS[data]
+
+
 def _fit(data: SplitData, bs: Sequence[np.ndarray]):
     """Fit at breakpoints ``bs``: ``(solution, lambda, fit system, objectives)`` as in the
     generalising evaluation, with the normal-equation linear step."""
@@ -176,16 +282,18 @@ def _fit(data: SplitData, bs: Sequence[np.ndarray]):
     y = data.fit.y
     A_sel = data.selection.matrix(bs) if data.selection is not None else None
     r_held = None
+    gram = None
     if data.folds is not None:
         lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
-        lam, _, r_held = choose_lambda_cv(A, y, data.L, lambdas, data.folds)
+        pieces, S = _plan(data)
+        lam, _, r_held, gram = choose_lambda_cv_normal(A, y, S, lambdas, pieces)
     elif not data.regulariser.active:
         lam = 0.0
     else:
         y_sel = data.selection.y if data.selection is not None else None
         lam, _ = choose_lambda(A, y, data.L, data.regulariser.lambdas, A_sel, y_sel)
     system = PenalisedSystem.at_strength(data.fit, data.L, A, lam)
-    sol = solve_penalised(A, system)
+    sol = solve_penalised(A, system, gram=gram)
     M = A.shape[0]
     if r_held is not None:
         r = r_held
