@@ -185,6 +185,7 @@ def evaluate_chromosome(
     max_nfev: int = 4,
     jacobian: str = "kaufman",
     rcond: float | None = None,
+    blocked_qr: bool = False,
 ) -> ChromosomeEvaluation:
     """Evaluate one chromosome (steps 1-7); never raises on a degenerate chromosome.
 
@@ -199,6 +200,11 @@ def evaluate_chromosome(
             paper's equal inertias: 5 singular values at 1e-17 s_max) amplifies rounding; it
             is cheaper and, on the paper's data, converges further per iteration.
         rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
+        blocked_qr: factorise by the compact-WY QR, about 1.5-2 times faster than ``geqrf``
+            (:class:`~problems.quadrotor.linear.HouseholderQR`). Off by default: on the paper's
+            noise-free, rank-deficient data the fits reach the rounding floor (mean square
+            error 1e-11 to 1e-13) and the refinement's path depends on the rounding, so the
+            paper protocol's populations are only reproduced bit for bit with ``geqrf``.
 
     Returns:
         A :class:`ChromosomeEvaluation`.
@@ -215,7 +221,7 @@ def evaluate_chromosome(
         return _degenerate(genes, reason)
     bs = list(breakpoints(groups))
     try:
-        sol = solve_linear(data.regression.matrix(bs), data.y, rcond, overwrite_a=True)
+        sol = solve_linear(data.matrix(bs), data.y, rcond, overwrite_a=True, blocked=blocked_qr)
     except (ValueError, np.linalg.LinAlgError) as exc:
         return _degenerate(genes, f"least squares failed: {exc}")
     start = objectives(sol)
@@ -227,14 +233,16 @@ def evaluate_chromosome(
     if not refine:
         return result
 
-    proj = Projection(data, jacobian, rcond)
+    proj = Projection(data, jacobian, rcond, blocked_qr=blocked_qr)
     proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
     result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
     if proj.best_cost >= sol.cost:
         return result
     try:
         new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
-        new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond, overwrite_a=True)
+        new_sol = solve_linear(
+            data.matrix(new_bs), data.y, rcond, overwrite_a=True, blocked=blocked_qr
+        )
     except (ValueError, np.linalg.LinAlgError):
         return result
     new = objectives(new_sol)

@@ -46,6 +46,8 @@ __all__ = [
 LOG10_COND_SINGULAR = 400.0
 #: the analytic variable-projection Jacobians.
 JACOBIAN_METHODS = ("golub-pereyra", "kaufman")
+#: block size of the compact-WY QR (``HouseholderQR(blocked=True)``).
+QRT_BLOCK = 32
 
 
 class HouseholderQR:
@@ -55,43 +57,57 @@ class HouseholderQR:
         A: ``(M, P)`` finite matrix, ``M >= P``.
         overwrite_a: let the factorisation destroy ``A`` (saves a copy when ``A`` is
             Fortran-ordered).
+        blocked: the compact-WY blocked QR (``geqrt``/``gemqrt``, block :data:`QRT_BLOCK`):
+            about 1.5 times faster on the identification's tall matrices, with other rounding
+            than ``geqrf`` (so the paper's minimum-norm solutions keep ``geqrf``).
 
     Attributes:
         R: ``(P, P)`` upper triangle.
         n_rows, n_columns: ``M`` and ``P``.
     """
 
-    def __init__(self, A: np.ndarray, overwrite_a: bool = False) -> None:
+    def __init__(self, A: np.ndarray, overwrite_a: bool = False, blocked: bool = False) -> None:
         if not np.all(np.isfinite(A)):
             raise ValueError("the regression matrix A has non-finite entries")
         M, P = A.shape
         if M < P:
             raise ValueError(f"A must have at least as many rows as columns; got shape {A.shape}")
-        (self._qr, self._tau), _ = scipy.linalg.qr(
-            A, mode="raw", check_finite=False, overwrite_a=overwrite_a
-        )
+        self.blocked = blocked
+        if blocked:
+            self._qr, self._t, info = scipy.linalg.lapack.dgeqrt(
+                min(QRT_BLOCK, P), A, overwrite_a=overwrite_a
+            )
+            if info != 0:
+                raise np.linalg.LinAlgError(f"dgeqrt failed (info={info})")
+        else:
+            (self._qr, self._tau), _ = scipy.linalg.qr(
+                A, mode="raw", check_finite=False, overwrite_a=overwrite_a
+            )
         self.n_rows, self.n_columns = M, P
         self.R = np.triu(self._qr[:P, :P])
 
+    def _apply(self, X: np.ndarray, trans: str) -> np.ndarray:
+        if self.blocked:
+            out, info = scipy.linalg.lapack.dgemqrt(self._qr, self._t, X, "L", trans)
+            name = "dgemqrt"
+        else:
+            out, _, info = scipy.linalg.lapack.dormqr(
+                "L", trans, self._qr, self._tau, X, lwork=max(1, 64 * X.shape[1])
+            )
+            name = "dormqr"
+        if info != 0:
+            raise np.linalg.LinAlgError(f"{name} failed (info={info})")
+        return out
+
     def apply_qt(self, X: np.ndarray) -> np.ndarray:
         """``Q^T X`` (full ``M x M`` ``Q``) for ``X`` ``(M, n)``."""
-        out, _, info = scipy.linalg.lapack.dormqr(
-            "L", "T", self._qr, self._tau, X, lwork=max(1, 64 * X.shape[1])
-        )
-        if info != 0:
-            raise np.linalg.LinAlgError(f"dormqr failed (info={info})")
-        return out
+        return self._apply(X, "T")
 
     def apply_q(self, top: np.ndarray) -> np.ndarray:
         """``Q [top; 0]`` ``(M, n)`` for ``top`` ``(P, n)``."""
         X = np.zeros((self.n_rows, top.shape[1]), order="F")
         X[: self.n_columns] = top
-        out, _, info = scipy.linalg.lapack.dormqr(
-            "L", "N", self._qr, self._tau, X, lwork=max(1, 64 * X.shape[1])
-        )
-        if info != 0:
-            raise np.linalg.LinAlgError(f"dormqr failed (info={info})")
-        return out
+        return self._apply(X, "N")
 
 
 def thin_svd(A: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -128,8 +144,9 @@ class LinearSolution:
         rcond: float | None = None,
         exact: bool = True,
         overwrite_a: bool = False,
+        blocked: bool = False,
     ) -> None:
-        self.qr = HouseholderQR(A, overwrite_a)
+        self.qr = HouseholderQR(A, overwrite_a, blocked)
         M, P = A.shape
         R = self.qr.R
         if rcond is None:
@@ -173,9 +190,17 @@ class LinearSolution:
         self.s = s
         self.rank = rank
         self.c = c
-        # A c = Q [R c; 0]: A itself may have been overwritten by the factorisation
         self._Rc = R @ c
-        self.residual = y - self.qr.apply_q(self._Rc[:, None])[:, 0]
+        self._y = y
+        self._residual: np.ndarray | None = None
+
+    @property
+    def residual(self) -> np.ndarray:
+        """``(M,)`` ``y - A c`` (computed on first use: the rotated frame does without it)."""
+        if self._residual is None:
+            # A c = Q [R c; 0]: A itself may have been overwritten by the factorisation
+            self._residual = self._y - self.qr.apply_q(self._Rc[:, None])[:, 0]
+        return self._residual
 
     @property
     def cost(self) -> float:
@@ -227,6 +252,7 @@ def solve_linear(
     rcond: float | None = None,
     exact: bool = True,
     overwrite_a: bool = False,
+    blocked: bool = False,
 ) -> LinearSolution:
     """``c = A^+ y`` (step 4) with the factors the VP Jacobian reuses.
 
@@ -240,13 +266,20 @@ def solve_linear(
             cheaper, for the refinement's inner iterations.
         overwrite_a: let the factorisation destroy ``A`` (saves a copy when ``A`` is
             Fortran-ordered, as :meth:`TorqueRegression.matrix` returns it).
+        blocked: factorise ``A`` by the faster compact-WY QR (:class:`HouseholderQR`); the
+            same solution in exact arithmetic, other rounding.
 
     Raises:
         numpy.linalg.LinAlgError: if the SVD does not converge.
         ValueError: if ``A`` is zero, not finite or wide.
     """
     return LinearSolution(
-        np.asarray(A, dtype=np.float64), np.asarray(y, dtype=np.float64), rcond, exact, overwrite_a
+        np.asarray(A, dtype=np.float64),
+        np.asarray(y, dtype=np.float64),
+        rcond,
+        exact,
+        overwrite_a,
+        blocked,
     )
 
 

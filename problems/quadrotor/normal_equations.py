@@ -169,7 +169,9 @@ def solve_penalised(
     try:
         return NormalSolution(A, system.data.y, system.penalty, exact, gram)
     except np.linalg.LinAlgError:
-        return solve_linear(system.augment(A), system.y, exact=exact, overwrite_a=True)
+        return solve_linear(
+            system.augment(A), system.y, exact=exact, overwrite_a=True, blocked=True
+        )
 
 
 class FoldPieces:

@@ -52,6 +52,8 @@ class Projection:
             ``data.matrix(bs)``); any object with ``c``, ``cost``, ``residual``,
             ``rotated_residual()``, ``rotated_jacobian`` and ``projected_jacobian`` will do,
             e.g. :class:`~problems.quadrotor.normal_equations.NormalSolution`.
+        blocked_qr: the default solver factorises by the faster compact-WY QR (see
+            :class:`~problems.quadrotor.linear.HouseholderQR`).
 
     Attributes:
         best_cost: the smallest ``r @ r`` seen (``inf`` before any).
@@ -65,6 +67,7 @@ class Projection:
         rcond: float | None = None,
         rotate: bool | None = None,
         solver: Callable[[Sequence[np.ndarray]], Any] | None = None,
+        blocked_qr: bool = False,
     ) -> None:
         if method not in PROJECTION_METHODS:
             raise ValueError(
@@ -76,6 +79,7 @@ class Projection:
         self.rcond = rcond
         self.method = method
         self.rotate = method != "2-point" if rotate is None else rotate
+        self.blocked_qr = blocked_qr
         self.solver = self.solve_at if solver is None else solver
         self._key: bytes | None = None  # x of the cached solution
         self._sol: LinearSolution | None = None
@@ -96,6 +100,7 @@ class Projection:
             self.rcond,
             exact=self.method == "golub-pereyra",
             overwrite_a=True,
+            blocked=self.blocked_qr,
         )
 
     def _solve(self, x: np.ndarray) -> LinearSolution:

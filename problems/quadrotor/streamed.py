@@ -83,7 +83,7 @@ class StreamedQR:
         X = np.asfortranarray(np.vstack([self.R, *(a for a, _ in self._pending)]))
         rhs = np.concatenate([self.z, *(b for _, b in self._pending)])
         self._pending = []
-        qr = HouseholderQR(X, overwrite_a=True)
+        qr = HouseholderQR(X, overwrite_a=True, blocked=True)
         qy = qr.apply_qt(rhs[:, None])[:, 0]
         P = self.n_columns
         self.R, self.z = qr.R, qy[:P]
@@ -105,7 +105,9 @@ class StreamedQR:
         if rcond is None:
             rcond = np.finfo(np.float64).eps * max(self.n_rows + pen.shape[0], P)
         X = np.asfortranarray(np.vstack([self.R, pen]))
-        return solve_linear(X, np.concatenate([self.z, np.zeros(pen.shape[0])]), rcond)
+        return solve_linear(
+            X, np.concatenate([self.z, np.zeros(pen.shape[0])]), rcond, overwrite_a=True, blocked=True
+        )
 
 
 def chunk_systems(
