@@ -38,9 +38,10 @@ from problems.quadrotor.flightlog import (
     log_content,
     log_times,
 )
-from problems.quadrotor.generalising import SplitData, evaluate_generalising
+from problems.quadrotor.generalising import SplitData
 from problems.quadrotor.genes import uniform_genes
 from problems.quadrotor.holdout import HoldoutSplit
+from problems.quadrotor.normal_equations import evaluate_generalising_normal
 from problems.quadrotor.regularisation import Regulariser
 
 __all__ = [
@@ -86,7 +87,8 @@ def score_derived(
     """Held-out relative RMS torque error of uniform partitions on the log rows ``index``.
 
     The consequents are fitted by the smoothness-regularised least squares (strength chosen by
-    the same cross-validation) on all blocks but one, and predict the held-out block.
+    the same cross-validation) on all blocks but one, and predict the held-out block (by the
+    normal equations, :mod:`problems.quadrotor.normal_equations`).
     """
     rows = derived.rows(index)
     t, q, dq, ddq, tau = rows[:, 0], rows[:, 1:4], rows[:, 4:7], rows[:, 7:10], rows[:, 10:13]
@@ -94,7 +96,7 @@ def score_derived(
         t, q, dq, ddq, tau, holdout or HoldoutSplit(), Regulariser("smooth"), memberships
     )
     genes = uniform_genes(data.full.n_partitions, memberships)
-    ev = evaluate_generalising(genes, data, refine=False)
+    ev = evaluate_generalising_normal(genes, data, refine=False)
     y = data.full.y
     return float(np.sqrt(ev.objectives[0] * y.size) / np.linalg.norm(y))
 

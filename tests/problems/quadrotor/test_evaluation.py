@@ -89,3 +89,60 @@ def test_evaluate_rejects_bad_options(excited):
         evaluate_chromosome(uniform_genes(), excited, max_nfev=0)
     with pytest.raises(ValueError, match="24 entries"):
         evaluate_chromosome(uniform_genes()[:20], excited)
+
+
+def _lstsq_objectives(data, genes):
+    """mse, max |error| and log10 cond of the minimum-norm fit at ``genes``, by numpy alone."""
+    A = data.regression.matrix(decode_genes_breakpoints(genes))
+    c = np.linalg.lstsq(A, data.y, rcond=None)[0]
+    r = data.y - A @ c
+    s = np.linalg.svd(A, compute_uv=False)
+    cond = np.log10(s[0] / s[-1]) if s[-1] > 0 else np.inf
+    return np.array([np.mean(r * r), np.max(np.abs(r)), cond]), c
+
+
+def decode_genes_breakpoints(genes):
+    return [breakpoints(a) for a in decode_genes(np.asarray(genes))]
+
+
+def test_objectives_and_refined_genes_of_fixed_chromosomes_match_numpy_lstsq(excited, paper_data):
+    """On a fixed set of chromosomes, start and refined objectives are numpy's lstsq at the start
+    and at the returned genes; the refinement never makes the fit worse."""
+    rng = np.random.default_rng(12)
+    fixed = [uniform_genes(), *rng.integers(1, GENE_MAX + 1, (3, 24))]
+    for data in (excited, paper_data):
+        for genes in fixed:
+            ev = evaluate_chromosome(genes, data)
+            start, _ = _lstsq_objectives(data, genes)
+            ref, c = _lstsq_objectives(data, ev.genes)
+            scale = np.abs(data.y).max()
+            np.testing.assert_allclose(ev.start_objectives[0], start[0], rtol=1e-6, atol=1e-20)
+            np.testing.assert_allclose(ev.start_objectives[1], start[1], rtol=1e-6, atol=1e-12)
+            np.testing.assert_allclose(ev.objectives[:2], ref[:2], rtol=1e-6, atol=1e-12 * scale)
+            assert ev.objectives[0] <= ev.start_objectives[0]
+            if ref[2] < 12:  # a well-determined condition number (the paper's A is singular)
+                assert ev.objectives[2] == pytest.approx(ref[2], abs=1e-6)
+                np.testing.assert_allclose(ev.c, c, rtol=1e-6, atol=1e-9 * np.abs(c).max())
+            else:
+                assert ev.objectives[2] > 12
+
+
+def test_blocked_qr_gives_the_same_evaluation_off_the_rounding_floor(sum_of_sines):
+    """The compact-WY QR is the same factorisation with other rounding: on noisy data (fits far
+    from the rounding floor) the refinement takes the same path."""
+    q, dq, ddq, tau = sum_of_sines(n=150, seed=3)
+    noisy = tau + np.random.default_rng(0).normal(0, 0.01 * np.abs(tau).max(), tau.shape)
+    data = TrainingData(q, dq, ddq, noisy)
+    rng = np.random.default_rng(5)
+    for genes in rng.integers(1, GENE_MAX + 1, (4, 24)):
+        ref = evaluate_chromosome(genes, data)
+        fast = evaluate_chromosome(genes, data, blocked_qr=True)
+        np.testing.assert_array_equal(fast.genes, ref.genes)
+        np.testing.assert_allclose(fast.objectives[:2], ref.objectives[:2], rtol=1e-7)
+        if ref.objectives[2] < 12:
+            assert fast.objectives[2] == pytest.approx(ref.objectives[2], abs=1e-6)
+        else:  # a numerically singular A: its smallest singular value is rounding
+            assert fast.objectives[2] > 12
+        # the fitted torques agree (ill-determined consequents may differ at their rounding)
+        A = data.regression.matrix(fast.breakpoints)
+        np.testing.assert_allclose(A @ fast.c, A @ ref.c, atol=1e-7 * np.abs(data.y).max())

@@ -68,3 +68,39 @@ def test_vp_jacobian_matches_finite_differences(excited):
     np.testing.assert_allclose(J, fd, atol=1e-4 * scale)
     # Kaufman drops the second term: a different (approximate) Jacobian
     assert np.abs(JK - fd).max() > 1e-2 * scale
+
+
+def test_blocked_qr_is_a_qr_factorisation_and_gives_the_same_solution():
+    from problems.quadrotor.linear import HouseholderQR
+
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(90, 40))
+    for blocked in (False, True):
+        qr = HouseholderQR(np.asfortranarray(A), blocked=blocked)
+        # Q^T A = [R; 0] and Q is orthogonal
+        QtA = qr.apply_qt(np.asfortranarray(A))
+        np.testing.assert_allclose(QtA[:40], qr.R, atol=1e-12)
+        np.testing.assert_allclose(QtA[40:], 0, atol=1e-12)
+        X = rng.normal(size=(40, 3))
+        np.testing.assert_allclose(np.linalg.norm(qr.apply_q(X), axis=0), np.linalg.norm(X, axis=0))
+        np.testing.assert_allclose(np.abs(qr.R), np.abs(np.linalg.qr(A, mode="r")), atol=1e-12)
+    # rank-deficient: the minimum-norm solution and residual, as with geqrf
+    B = rng.normal(size=(60, 7)) @ np.diag([1, 1, 1, 1, 1, 0, 0]) @ rng.normal(size=(7, 7))
+    y = rng.normal(size=60)
+    for exact in (True, False):
+        sol = solve_linear(B, y, exact=exact, blocked=True)
+        assert sol.rank == 5
+        np.testing.assert_allclose(B @ sol.c, B @ np.linalg.pinv(B) @ y, atol=1e-10)
+        np.testing.assert_allclose(sol.residual, y - B @ np.linalg.pinv(B) @ y, atol=1e-10)
+    np.testing.assert_allclose(solve_linear(B, y, blocked=True).c, np.linalg.pinv(B) @ y, atol=1e-10)
+
+
+def test_residual_is_computed_on_first_use_and_matches_the_rotated_one():
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(50, 6))
+    y = rng.normal(size=50)
+    sol = solve_linear(np.asfortranarray(A), y, overwrite_a=True)
+    rot = sol.rotated_residual()
+    assert np.linalg.norm(rot) == pytest.approx(np.linalg.norm(sol.residual))
+    np.testing.assert_allclose(sol.residual, y - A @ np.linalg.lstsq(A, y, rcond=None)[0])
+    assert sol.cost == pytest.approx(float(sol.residual @ sol.residual))
