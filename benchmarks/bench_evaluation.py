@@ -7,10 +7,13 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
 * ``eval-LS``: steps 1-4 only (assembly + SVD least squares, no refinement);
 * ``eval-K`` / ``eval-GP``: a full evaluation (assembly + LS + variable-projection refinement
   with the analytic Kaufman / Golub-Pereyra Jacobian + the final re-solve at the rounded genes);
+* ``eval-K-qrt``: ``eval-K`` with the compact-WY blocked QR (``blocked_qr=True``: the same
+  factorisation with other rounding, so not the paper protocol's default);
 * ``naive``: the same refinement with ``least_squares``' finite-difference Jacobian of the
   projected residual, which re-solves the linear least squares at every call;
 
-timed round-robin (best of the repeats) and averaged over the same start chromosomes (uniform
+timed in CPU seconds (``time.process_time``: with one BLAS thread the compute time, whatever else
+runs on the machine) round-robin (best of the repeats) and averaged over the same start chromosomes (uniform
 partitions, the paper's printed chromosome and random ones from a fixed seed), with the
 geometric mean of the final mean square error and the mean of the maximum absolute torque
 error. Every refinement gets the same
@@ -51,6 +54,7 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
         "lstsq": None,
         "eval-LS": {"refine": False},
         "eval-K": {"max_nfev": max_nfev, "jacobian": "kaufman"},
+        "eval-K-qrt": {"max_nfev": max_nfev, "jacobian": "kaufman", "blocked_qr": True},
         "eval-GP": {"max_nfev": max_nfev, "jacobian": "golub-pereyra"},
         "naive": {"max_nfev": max_nfev, "jacobian": "2-point"},
     }
@@ -64,12 +68,12 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
             for name, kw in methods.items():
                 if rep >= (naive_repeats if name == "naive" else repeats):
                     continue
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 if kw is None:
                     c = np.linalg.lstsq(A, data.y, rcond=None)[0]
                 else:
                     ev = evaluate_chromosome(g, data, **kw)
-                best[name][s] = min(best[name][s], time.perf_counter() - t0)
+                best[name][s] = min(best[name][s], time.process_time() - t0)
                 if kw is None:
                     r = data.y - A @ c
                     mse[name][s], maxe[name][s] = float(np.mean(r * r)), float(np.abs(r).max())

@@ -17,11 +17,11 @@ with the generalising objectives (blocked cross-validation, smoothness-regularis
   :func:`~problems.quadrotor.generalising.refit_model`), run only up to ``--exact-max``
   samples (at 100k it takes about half a minute per evaluation and 1.5 GB).
 
-Printed per method: CPU seconds per evaluation (``time.process_time``: with one BLAS thread it is
-the compute time, unaffected by other processes sharing the cores) (mean over the chromosomes), the peak memory of the
-evaluations and of the final refit (``tracemalloc``: NumPy's allocations, over what was allocated
-before), the refit time, and the test-window relative RMS torque error of the model of the
-chromosome each method ranks best (its smallest hold-out MSE); with the ratios exact / default.
+Printed per method: CPU seconds per evaluation (mean over the chromosomes; ``time.process_time``,
+which with one BLAS thread is the compute time whatever else runs on the machine), the peak memory
+of the evaluations and of the final refit (``tracemalloc``: NumPy's allocations, over what was
+allocated before), the refit time, and the test-window relative RMS torque error of the model of
+the chromosome each method ranks best (its smallest hold-out MSE); with the ratios exact / default.
 One BLAS thread, as in the evaluation backends.
 
 Run: ``python -m benchmarks.bench_scale [--sizes 1000 10000 100000 500000] [--exact-max 100000]``.
@@ -90,8 +90,9 @@ def run_method(name: str, train, test, chromosomes, subset: int, max_nfev: int) 
             idx = evaluation_subset(t, q, subset)
             return _split(t[idx], q[idx], dq[idx], ddq[idx], tau[idx])
 
-        evaluate, refit = evaluate_generalising_normal, (
-            lambda g, d, lam: streamed_refit(g, d, lam, q, dq, ddq, tau)
+        evaluate, refit = (
+            evaluate_generalising_normal,
+            (lambda g, d, lam: streamed_refit(g, d, lam, q, dq, ddq, tau)),
         )
     else:
 
@@ -121,7 +122,7 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[1000, 10_000, 100_000])
     ap.add_argument("--exact-max", type=int, default=10_000, help="largest log for 'exact'")
-    ap.add_argument("--subset", type=int, default=4000, help="samples the GA evaluates")
+    ap.add_argument("--subset", type=int, default=3000, help="samples the GA evaluates")
     ap.add_argument("--rate", type=float, default=100.0, help="log rate, Hz")
     ap.add_argument("--noise", type=float, default=0.01, help="torque noise / torque RMS")
     ap.add_argument("--test-seconds", type=float, default=30.0)

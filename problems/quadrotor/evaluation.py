@@ -25,7 +25,9 @@ degenerate chromosome (an all-zero partition, a failed SVD, non-finite values) g
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.optimize
@@ -44,6 +46,7 @@ __all__ = [
     "ChromosomeEvaluation",
     "objectives",
     "evaluate_chromosome",
+    "evaluate_with_fit",
     "check_refinement_options",
     "empty_partition",
     "refine_partitions",
@@ -212,40 +215,81 @@ def evaluate_chromosome(
     Raises:
         ValueError: for malformed genes (wrong shape, non-integers, out of range) or options.
     """
-    genes = check_genes(genes, data.n_genes)
+    data_matrix, y = data.matrix, data.y
+
+    def fit(bs: list[np.ndarray]) -> tuple[LinearSolution, np.ndarray, float, TrainingData]:
+        sol = solve_linear(data_matrix(bs), y, rcond, overwrite_a=True, blocked=blocked_qr)
+        return sol, objectives(sol), 0.0, data
+
+    return evaluate_with_fit(
+        genes,
+        data.memberships,
+        data.regression.partition_names,
+        fit,
+        lambda system: Projection(system, jacobian, rcond, blocked_qr=blocked_qr),
+        refine,
+        max_nfev,
+        jacobian,
+    )
+
+
+def evaluate_with_fit(
+    genes: np.ndarray,
+    memberships: int,
+    partition_names: Sequence[str],
+    fit: Callable[[list[np.ndarray]], tuple[Any, np.ndarray, float, Any]],
+    projection: Callable[[Any], Projection],
+    refine: bool = True,
+    max_nfev: int = 4,
+    jacobian: str = "kaufman",
+) -> ChromosomeEvaluation:
+    """Steps 1-7 around any linear step (the paper's, or a regularised hold-out fit).
+
+    Args:
+        genes: ``(len(partition_names) * (memberships - 1),)`` integers in [0, 65535].
+        memberships: K per partition.
+        partition_names: the partitions, in gene order (for the reason of an empty one).
+        fit: breakpoints -> ``(solution, objectives (3,), strength, system)``: the solution
+            (with ``c``, ``cost``, ``rank``) of the least-squares system that the refinement
+            minimises, the chromosome's objectives and the regularisation strength (0 for
+            none); may raise ValueError or LinAlgError (a degenerate chromosome).
+        projection: the system -> the :class:`~problems.quadrotor.projection.Projection` that
+            refines it (started at the solution).
+        refine, max_nfev, jacobian: as in :func:`evaluate_chromosome`.
+
+    Returns:
+        A :class:`ChromosomeEvaluation`: the refined genes are kept only if their first
+        objective is lower than the start's.
+    """
+    per = memberships - 1
+    genes = check_genes(genes, len(partition_names) * per)
     check_refinement_options(jacobian, max_nfev)
-    per = data.memberships - 1
     groups = genes.reshape(-1, per).astype(np.float64)  # checked above: n_genes = k * per
-    reason = empty_partition(groups, data.regression.partition_names)
+    reason = empty_partition(groups, partition_names)
     if reason:
         return _degenerate(genes, reason)
     bs = list(breakpoints(groups))
     try:
-        sol = solve_linear(data.matrix(bs), data.y, rcond, overwrite_a=True, blocked=blocked_qr)
+        sol, start, lam, system = fit(bs)
     except (ValueError, np.linalg.LinAlgError) as exc:
         return _degenerate(genes, f"least squares failed: {exc}")
-    start = objectives(sol)
     if not np.all(np.isfinite(start)):
         return _degenerate(genes, "non-finite objectives")
     result = ChromosomeEvaluation(
-        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank
+        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank, regularisation=lam
     )
     if not refine:
         return result
-
-    proj = Projection(data, jacobian, rcond, blocked_qr=blocked_qr)
+    proj = projection(system)
     proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
     result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
     if proj.best_cost >= sol.cost:
         return result
     try:
         new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
-        new_sol = solve_linear(
-            data.matrix(new_bs), data.y, rcond, overwrite_a=True, blocked=blocked_qr
-        )
+        new_sol, new, new_lam, _ = fit(new_bs)
     except (ValueError, np.linalg.LinAlgError):
         return result
-    new = objectives(new_sol)
     if not (np.all(np.isfinite(new)) and new[0] < start[0]):
-        return result
-    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank)
+        return result  # kept only if it fits (or predicts) better
+    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank, new_lam)

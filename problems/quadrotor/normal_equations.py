@@ -39,17 +39,8 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from problems.quadrotor.evaluation import (
-    WORST_OBJECTIVES,
-    ChromosomeEvaluation,
-    check_refinement_options,
-    empty_partition,
-    refine_partitions,
-    rounded_genes,
-)
-from problems.quadrotor.fuzzy import breakpoints
+from problems.quadrotor.evaluation import ChromosomeEvaluation, evaluate_with_fit
 from problems.quadrotor.generalising import PenalisedSystem, SplitData
-from problems.quadrotor.genes import check_genes
 from problems.quadrotor.linear import LOG10_COND_SINGULAR, solve_linear
 from problems.quadrotor.projection import Projection
 from problems.quadrotor.regularisation import choose_lambda
@@ -278,7 +269,7 @@ def _plan(data: SplitData) -> tuple[FoldPieces | None, np.ndarray]:
 
 
 def _fit(data: SplitData, bs: Sequence[np.ndarray]):
-    """Fit at breakpoints ``bs``: ``(solution, lambda, fit system, objectives)`` as in the
+    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)`` as in the
     generalising evaluation, with the normal-equation linear step."""
     A = data.fit.matrix(bs)
     y = data.fit.y
@@ -304,7 +295,7 @@ def _fit(data: SplitData, bs: Sequence[np.ndarray]):
     else:
         r = sol.residual[:M]
     obj = np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
-    return sol, lam, system, obj
+    return sol, obj, lam, system
 
 
 def evaluate_generalising_normal(
@@ -317,43 +308,21 @@ def evaluate_generalising_normal(
     """:func:`~problems.quadrotor.generalising.evaluate_generalising` with the normal-equation
     linear step (same arguments, same objectives and result); the QR path where the normal
     equations refuse."""
-    genes = check_genes(genes, data.n_genes)
-    check_refinement_options(jacobian, max_nfev)
-    per = data.memberships - 1
-    groups = genes.reshape(-1, per).astype(np.float64)
-    reason = empty_partition(groups, data.full.regression.partition_names)
-    if reason:
-        worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
-        return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
-    bs = list(breakpoints(groups))
-    try:
-        sol, lam, system, start = _fit(data, bs)
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
-        reason = f"least squares failed: {exc}"
-        return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
-    if not np.all(np.isfinite(start)):
-        worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
-        reason = "non-finite objectives"
-        return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
-    result = ChromosomeEvaluation(
-        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank, regularisation=lam
-    )
-    if not refine:
-        return result
     exact = jacobian == "golub-pereyra"
-    proj = Projection(
-        system, jacobian, solver=lambda b: solve_penalised(system.data.matrix(b), system, exact)
+
+    def projection(system: PenalisedSystem) -> Projection:
+        def solver(bs):
+            return solve_penalised(system.data.matrix(bs), system, exact)
+
+        return Projection(system, jacobian, solver=solver)
+
+    return evaluate_with_fit(
+        genes,
+        data.memberships,
+        data.full.regression.partition_names,
+        lambda bs: _fit(data, bs),
+        projection,
+        refine,
+        max_nfev,
+        jacobian,
     )
-    proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
-    result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
-    if proj.best_cost >= sol.cost:
-        return result
-    try:
-        new_genes, new_bs = rounded_genes(proj.best_x, len(groups), per)
-        new_sol, new_lam, _, new = _fit(data, new_bs)
-    except (ValueError, np.linalg.LinAlgError):
-        return result
-    if not (np.all(np.isfinite(new)) and new[0] < start[0]):
-        return result  # kept only if it predicts the selection part better
-    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank, new_lam)

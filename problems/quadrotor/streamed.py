@@ -89,7 +89,9 @@ class StreamedQR:
         self.R, self.z = qr.R, qy[:P]
         self.residual_ss += float(qy[P:] @ qy[P:])
 
-    def solve(self, penalty: np.ndarray | None = None, rcond: float | None = None) -> LinearSolution:
+    def solve(
+        self, penalty: np.ndarray | None = None, rcond: float | None = None
+    ) -> LinearSolution:
         """The minimum-norm solution of ``[A; penalty] c = [y; 0]`` from the rows seen.
 
         Returns:
@@ -106,7 +108,11 @@ class StreamedQR:
             rcond = np.finfo(np.float64).eps * max(self.n_rows + pen.shape[0], P)
         X = np.asfortranarray(np.vstack([self.R, pen]))
         return solve_linear(
-            X, np.concatenate([self.z, np.zeros(pen.shape[0])]), rcond, overwrite_a=True, blocked=True
+            X,
+            np.concatenate([self.z, np.zeros(pen.shape[0])]),
+            rcond,
+            overwrite_a=True,
+            blocked=True,
         )
 
 
@@ -172,9 +178,7 @@ def streamed_refit(
     arrays = [np.asarray(a, dtype=np.float64) for a in (q, dq, ddq, tau)]
     n = arrays[0].shape[0]
     if any(a.shape != (n, 3) for a in arrays):
-        raise ValueError(
-            f"q, dq, ddq and tau must all be (N, 3); got {[a.shape for a in arrays]}"
-        )
+        raise ValueError(f"q, dq, ddq and tau must all be (N, 3); got {[a.shape for a in arrays]}")
     acc = StreamedQR(reg.n_linear)
     for A, y in chunk_systems(reg, *arrays, bs, chunk):
         acc.add(A, y)

@@ -92,7 +92,9 @@ def test_blocked_qr_is_a_qr_factorisation_and_gives_the_same_solution():
         assert sol.rank == 5
         np.testing.assert_allclose(B @ sol.c, B @ np.linalg.pinv(B) @ y, atol=1e-10)
         np.testing.assert_allclose(sol.residual, y - B @ np.linalg.pinv(B) @ y, atol=1e-10)
-    np.testing.assert_allclose(solve_linear(B, y, blocked=True).c, np.linalg.pinv(B) @ y, atol=1e-10)
+    np.testing.assert_allclose(
+        solve_linear(B, y, blocked=True).c, np.linalg.pinv(B) @ y, atol=1e-10
+    )
 
 
 def test_residual_is_computed_on_first_use_and_matches_the_rotated_one():
