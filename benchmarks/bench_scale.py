@@ -1,6 +1,7 @@
 """Cost of one evaluation against the length of the flight log, and what it does to the test error.
 
-For each log length (default 1k, 10k and 100k samples; ``--sizes`` adds e.g. 500000), a flight
+For each log length (default 1k, 10k and 100k samples; ``--sizes`` adds 500000, left out of the
+default because its final streamed refit alone takes about 16 CPU seconds), a flight
 log is simulated: the default sum-of-sines excitation, unequal inertias (0.5 / 0.7 / 0.9), sampled
 at ``--rate`` Hz, with Gaussian noise of ``--noise`` times the torque RMS on the training torques;
 the test window is the exact torques of the ``--test-seconds`` that follow, 1 s after the log.
@@ -15,7 +16,7 @@ with the generalising objectives (blocked cross-validation, smoothness-regularis
 * ``exact``: the in-memory QR path on every sample
   (:func:`~problems.quadrotor.generalising.evaluate_generalising`, then
   :func:`~problems.quadrotor.generalising.refit_model`), run only up to ``--exact-max``
-  samples (at 100k it takes about half a minute per evaluation and 1.5 GB).
+  samples (issue 12 measured 41.8 s and a 2.35 GB peak per evaluation at 120k samples).
 
 Printed per method: CPU seconds per evaluation (mean over the chromosomes; ``time.process_time``,
 which with one BLAS thread is the compute time whatever else runs on the machine), the peak memory

@@ -172,6 +172,8 @@ class FoldPieces:
     or neither are excluded from its fit. Each fold's held-out and excluded rows are then unions
     of pieces, so its fit Gram matrix is the total one less its excluded pieces': one pass over
     the rows (per-piece ``A_p^T A_p``, in total one ``A^T A``) serves every fold and the fit.
+    Time-blocked folds make the pieces a few contiguous runs of rows (blocks and guard strips,
+    per torque component), which are used as views of ``A``, never copied.
 
     Args:
         folds: per fold ``(held, excluded)`` row indices (as
@@ -179,9 +181,11 @@ class FoldPieces:
         n_rows: ``M``.
 
     Attributes:
-        order: ``(M,)`` the rows sorted by piece (stable).
-        bounds: ``(n_pieces + 1,)`` piece ``p`` is ``order[bounds[p]:bounds[p + 1]]``.
-        excluded, held: per fold, the indices of its excluded and held pieces.
+        runs: ``(n_runs, 3)`` ``start, stop, piece`` of the maximal runs of consecutive rows
+            of one piece, in row order.
+        n_pieces: number of pieces.
+        excluded, held: per fold, the indices of its excluded pieces and of its held runs.
+        excluded_rows: per fold, the number of rows excluded from its fit.
     """
 
     def __init__(self, folds: Sequence[tuple[np.ndarray, np.ndarray]], n_rows: int) -> None:
@@ -191,15 +195,15 @@ class FoldPieces:
             signature[excluded, 2 * k + 1] = True
         kinds, piece = np.unique(signature, axis=0, return_inverse=True)
         piece = piece.reshape(-1)
-        self.order = np.argsort(piece, kind="stable")
-        self.bounds = np.searchsorted(piece[self.order], np.arange(kinds.shape[0] + 1))
-        self.held = [np.flatnonzero(kinds[:, 2 * k]) for k in range(len(folds))]
+        starts = np.flatnonzero(np.diff(piece, prepend=-1) != 0)
+        stops = np.append(starts[1:], n_rows)
+        self.runs = np.column_stack([starts, stops, piece[starts]])
+        self.n_pieces = kinds.shape[0]
+        held_pieces = [np.flatnonzero(kinds[:, 2 * k]) for k in range(len(folds))]
+        self.held = [np.flatnonzero(np.isin(self.runs[:, 2], h)) for h in held_pieces]
         self.excluded = [np.flatnonzero(kinds[:, 2 * k + 1]) for k in range(len(folds))]
+        self.excluded_rows = [int(np.asarray(e).size) for _, e in folds]
         self.n_rows = n_rows
-
-    def rows(self, pieces: np.ndarray) -> np.ndarray:
-        """Positions in :attr:`order` of the rows of ``pieces``."""
-        return np.concatenate([np.arange(self.bounds[p], self.bounds[p + 1]) for p in pieces])
 
 
 def choose_lambda_cv_normal(
@@ -223,20 +227,24 @@ def choose_lambda_cv_normal(
         every row at the chosen strength), and ``A^T A``.
     """
     M, P = A.shape
-    Ap, yp = A[pieces.order], y[pieces.order]
-    b = pieces.bounds
-    grams = np.stack([Ap[b[p] : b[p + 1]].T @ Ap[b[p] : b[p + 1]] for p in range(len(b) - 1)])
-    rhs = np.stack([yp[b[p] : b[p + 1]] @ Ap[b[p] : b[p + 1]] for p in range(len(b) - 1)])
+    grams = np.zeros((pieces.n_pieces, P, P))
+    rhs = np.zeros((pieces.n_pieces, P))
+    for start, stop, p in pieces.runs:
+        block = A[start:stop]  # a view
+        grams[p] += block.T @ block
+        rhs[p] += y[start:stop] @ block
     G, g = grams.sum(axis=0), rhs.sum(axis=0)
     s = float(np.trace(G)) / (M * P)  # the mean squared entry of A (column_scale)
-    residuals = np.zeros((len(lambdas), M))
-    scores = np.zeros(len(lambdas))
-    for held, excluded in zip(pieces.held, pieces.excluded, strict=True):
+    n_lam = len(lambdas)
+    residuals = np.zeros((n_lam, M))
+    scores = np.zeros(n_lam)
+    for held, excluded, n_excluded in zip(
+        pieces.held, pieces.excluded, pieces.excluded_rows, strict=True
+    ):
         Nk = G - grams[excluded].sum(axis=0)
         bk = g - rhs[excluded].sum(axis=0)
-        base = (M - int(np.sum(b[excluded + 1] - b[excluded]))) * s
-        rows = pieces.rows(held)
-        A_held, y_held = Ap[rows], yp[rows]
+        base = (M - n_excluded) * s
+        C = np.zeros((P, n_lam))
         for i, lam in enumerate(lambdas):
             if not np.isfinite(scores[i]):
                 continue
@@ -245,9 +253,11 @@ def choose_lambda_cv_normal(
             except np.linalg.LinAlgError:
                 scores[i] = np.inf
                 continue
-            r = A_held @ scipy.linalg.cho_solve(cf, bk, check_finite=False) - y_held
-            residuals[i, pieces.order[rows]] = r
-            scores[i] += float(r @ r)
+            C[:, i] = scipy.linalg.cho_solve(cf, bk, check_finite=False)
+        for start, stop, _ in pieces.runs[held]:
+            r = A[start:stop] @ C - y[start:stop, None]  # (rows, n_lam): every strength at once
+            residuals[:, start:stop] = r.T
+            scores += np.einsum("ij,ij->j", r, r)
     scores = np.where(np.isfinite(scores), scores / M, np.inf)
     if not np.any(np.isfinite(scores)):
         return float(lambdas[-1]), scores, residuals[-1], G

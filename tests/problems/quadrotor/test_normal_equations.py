@@ -47,6 +47,11 @@ def block_data(flight):
     return SplitData(*flight, split, Regulariser(), K)
 
 
+@pytest.fixture(scope="module")
+def gcv_data(flight):
+    return SplitData(*flight, None, Regulariser(), K)
+
+
 def _bs(genes):
     return list(breakpoints(np.asarray(genes, dtype=float).reshape(-1, K - 1)))
 
@@ -120,10 +125,19 @@ def test_fold_pieces_rebuild_every_fold(fold_data):
     folds = fold_data.folds
     M = fold_data.full.y.shape[0]
     pieces = FoldPieces(folds, M)
-    assert np.array_equal(np.sort(pieces.order), np.arange(M))
-    for (held, excluded), h, e in zip(folds, pieces.held, pieces.excluded, strict=True):
-        assert np.array_equal(np.sort(pieces.order[pieces.rows(h)]), np.sort(held))
-        assert np.array_equal(np.sort(pieces.order[pieces.rows(e)]), np.sort(excluded))
+    runs = pieces.runs
+    # the runs tile the rows in order
+    assert runs[0, 0] == 0 and runs[-1, 1] == M and np.all(runs[1:, 0] == runs[:-1, 1])
+    assert len(runs) < 3 * 4 * len(folds)  # blocks and guard strips per component, not rows
+
+    def rows_of(run_idx):
+        return np.concatenate([np.arange(a, b) for a, b, _ in runs[run_idx]])
+
+    for k, (held, excluded) in enumerate(folds):
+        assert np.array_equal(rows_of(pieces.held[k]), np.sort(held))
+        excluded_runs = np.flatnonzero(np.isin(runs[:, 2], pieces.excluded[k]))
+        assert np.array_equal(rows_of(excluded_runs), np.sort(excluded))
+        assert pieces.excluded_rows[k] == excluded.size
 
 
 def test_cross_validation_from_piece_grams_is_brute_force_cross_validation(fold_data):
@@ -149,7 +163,7 @@ def test_cross_validation_from_piece_grams_is_brute_force_cross_validation(fold_
     np.testing.assert_allclose(gram, A.T @ A, rtol=1e-12, atol=1e-12 * np.abs(A.T @ A).max())
 
 
-@pytest.mark.parametrize("which", ["fold_data", "block_data"])
+@pytest.mark.parametrize("which", ["fold_data", "block_data", "gcv_data"])
 def test_evaluation_agrees_with_the_qr_evaluation(which, request):
     """Same objectives (to the accuracy of the normal equations), strength and refined genes."""
     data = request.getfixturevalue(which)
