@@ -16,6 +16,9 @@
    error) than the start, the start is returned unchanged;
 7. the refined integers are returned for Lamarckian write-back.
 
+:func:`evaluate_with_fit` is the same sequence around any linear step (the generalising
+evaluation's regularised hold-out fit, :mod:`problems.quadrotor.normal_equations`).
+
 Objectives (all minimised, :data:`OBJECTIVE_NAMES`): the mean square torque error over all 3N
 residuals, the maximum absolute torque error and log10 of the condition number
 ``s_max / s_min`` of ``A`` (:data:`LOG10_COND_SINGULAR` when ``s_min`` is exactly 0). A

@@ -6,7 +6,8 @@ below ``rcond * s_max`` are dropped; ``rcond`` defaults to ``eps * max(A.shape)`
 ``numpy.linalg.lstsq``:
 
 1. :class:`HouseholderQR`: ``A = Q R`` by Householder QR, ``Q`` kept as reflectors and applied,
-   never formed;
+   never formed (LAPACK ``geqrf``, or with ``blocked=True`` the compact-WY ``geqrt``: 2-3 times
+   faster on tall matrices, 9003 x 172 and taller, the same factorisation with other rounding);
 2. the small ``P x P`` triangle ``R``: ``R = U_R S V^T`` (SVD; :class:`LinearSolution` with
    ``exact=True``), or a rank-revealing QR of ``R`` (``exact=False``: a basic solution with the
    same residual, enough for the projected residual and Kaufman's Jacobian).

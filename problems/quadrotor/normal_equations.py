@@ -25,8 +25,12 @@ variable-projection Jacobian of the augmented residual is formed explicitly::
 instead of two applications of ``Q``.
 
 :func:`evaluate_generalising_normal` is :func:`~problems.quadrotor.generalising.evaluate_generalising`
-with this linear step (and the QR fallback); its objectives agree with it to about
-``1e-9`` relative on well-conditioned systems (tests/problems/quadrotor/test_normal_equations.py).
+with this linear step (and the QR fallback), and the cross-validation's fold fits from per-piece
+Gram matrices (:class:`FoldPieces`, :func:`choose_lambda_cv_normal`). Measured (one BLAS thread,
+CPU time): 1.2-1.4 times faster on the 301-401-sample identification cases, 2.3 times on 3,001
+samples; hold-out errors equal to 1e-10 relative, log10 condition numbers to 1e-4 (eigenvalues of
+``G`` instead of singular values), the same strengths and refined genes on 20 chromosomes x 4
+data sets (tests/problems/quadrotor/test_normal_equations.py checks against brute-force lstsq).
 """
 
 from __future__ import annotations
@@ -57,6 +61,20 @@ __all__ = [
 #: The normal equations are used while ``log10 cond([A; w L])`` stays below this (so that
 #: ``cond(G) <= 1e10`` and ``c`` keeps about 6 significant digits); beyond, the QR path.
 LOG10_COND_LIMIT = 5.0
+
+
+def _cholesky(G: np.ndarray) -> np.ndarray | None:
+    """The upper Cholesky factor of ``G`` (LAPACK ``potrf``), or None if not positive definite."""
+    factor, info = scipy.linalg.lapack.dpotrf(G, lower=0, clean=0)
+    return factor if info == 0 else None
+
+
+def _cho_solve(factor: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``G^-1 b`` from the factor of :func:`_cholesky` (LAPACK ``potrs``)."""
+    x, info = scipy.linalg.lapack.dpotrs(factor, b, lower=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dpotrs failed (info={info})")
+    return x
 
 
 class NormalSolution:
@@ -94,21 +112,21 @@ class NormalSolution:
         if penalty.shape[0]:
             G += penalty.T @ penalty
         anorm = float(np.abs(G).sum(axis=0).max())
-        try:
-            self._cf = scipy.linalg.cho_factor(G, check_finite=False)
-        except np.linalg.LinAlgError:
-            raise np.linalg.LinAlgError("the normal matrix is not positive definite") from None
-        rcond, info = scipy.linalg.lapack.dpocon(self._cf[0], anorm, "L" if self._cf[1] else "U")
+        factor = _cholesky(G)
+        if factor is None:
+            raise np.linalg.LinAlgError("the normal matrix is not positive definite")
+        self._factor = factor
+        rcond, info = scipy.linalg.lapack.dpocon(factor, anorm)
         if info != 0 or not rcond > 10.0 ** (-2 * LOG10_COND_LIMIT):
             raise np.linalg.LinAlgError(
                 f"the normal matrix is too ill-conditioned (1-norm rcond {rcond:.1e})"
             )
-        self.c = scipy.linalg.cho_solve(self._cf, A.T @ y, check_finite=False)
+        self.c = _cho_solve(factor, A.T @ y)
         self.residual = np.concatenate([y - A @ self.c, -(penalty @ self.c)])
         self.rank = A.shape[1]
         self.log10_cond = float("nan")
         if exact:
-            ev = scipy.linalg.eigvalsh(G, check_finite=False)
+            ev = scipy.linalg.eigvalsh(G, lower=False, check_finite=False)
             self.log10_cond = (
                 min(0.5 * (math.log10(ev[-1]) - math.log10(ev[0])), LOG10_COND_SINGULAR)
                 if ev[0] > 0
@@ -143,7 +161,7 @@ class NormalSolution:
         rhs = self.A.T @ D
         if dAT_r is not None:
             rhs = rhs - dAT_r  # the Golub-Pereyra term shares the solve: -[A; W] G^-1 dAT_r
-        E = scipy.linalg.cho_solve(self._cf, rhs, check_finite=False)
+        E = _cho_solve(self._factor, rhs)
         top = self.A @ E
         top -= D
         return np.vstack([top, self.penalty @ E])
@@ -248,12 +266,11 @@ def choose_lambda_cv_normal(
         for i, lam in enumerate(lambdas):
             if not np.isfinite(scores[i]):
                 continue
-            try:
-                cf = scipy.linalg.cho_factor(Nk + (base * lam) * S, check_finite=False)
-            except np.linalg.LinAlgError:
+            factor = _cholesky(Nk + (base * lam) * S)
+            if factor is None:
                 scores[i] = np.inf
                 continue
-            C[:, i] = scipy.linalg.cho_solve(cf, bk, check_finite=False)
+            C[:, i] = _cho_solve(factor, bk)
         for start, stop, _ in pieces.runs[held]:
             r = A[start:stop] @ C - y[start:stop, None]  # (rows, n_lam): every strength at once
             residuals[:, start:stop] = r.T
