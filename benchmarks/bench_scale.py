@@ -16,7 +16,7 @@ with the generalising objectives (blocked cross-validation, smoothness-regularis
 * ``exact``: the in-memory QR path on every sample
   (:func:`~problems.quadrotor.generalising.evaluate_generalising`, then
   :func:`~problems.quadrotor.generalising.refit_model`), run only up to ``--exact-max``
-  samples (issue 12 measured 41.8 s and a 2.35 GB peak per evaluation at 120k samples).
+  samples (at 100k: 49.5 CPU s and a 2.7 GB peak per evaluation, against 0.35 s and 51 MB).
 
 Printed per method: CPU seconds per evaluation (mean over the chromosomes; ``time.process_time``,
 which with one BLAS thread is the compute time whatever else runs on the machine), the peak memory
