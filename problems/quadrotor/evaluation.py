@@ -16,6 +16,9 @@
    error) than the start, the start is returned unchanged;
 7. the refined integers are returned for Lamarckian write-back.
 
+:func:`evaluate_with_fit` is the same sequence around any linear step (the generalising
+evaluation's regularised hold-out fit, :mod:`problems.quadrotor.normal_equations`).
+
 Objectives (all minimised, :data:`OBJECTIVE_NAMES`): the mean square torque error over all 3N
 residuals, the maximum absolute torque error and log10 of the condition number
 ``s_max / s_min`` of ``A`` (:data:`LOG10_COND_SINGULAR` when ``s_min`` is exactly 0). A
@@ -25,8 +28,9 @@ degenerate chromosome (an all-zero partition, a failed SVD, non-finite values) g
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.optimize
@@ -45,6 +49,7 @@ __all__ = [
     "ChromosomeEvaluation",
     "objectives",
     "evaluate_chromosome",
+    "evaluate_with_fit",
     "check_refinement_options",
     "empty_partition",
     "refine_partitions",
@@ -191,6 +196,7 @@ def evaluate_chromosome(
     max_nfev: int = 4,
     jacobian: str = "kaufman",
     rcond: float | None = None,
+    blocked_qr: bool = False,
 ) -> ChromosomeEvaluation:
     """Evaluate one chromosome (steps 1-7); never raises on a degenerate chromosome.
 
@@ -205,6 +211,11 @@ def evaluate_chromosome(
             paper's equal inertias: 5 singular values at 1e-17 s_max) amplifies rounding; it
             is cheaper and, on the paper's data, converges further per iteration.
         rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
+        blocked_qr: factorise by the compact-WY QR, about 1.5-2 times faster than ``geqrf``
+            (:class:`~problems.quadrotor.linear.HouseholderQR`). Off by default: on the paper's
+            noise-free, rank-deficient data the fits reach the rounding floor (mean square
+            error 1e-11 to 1e-13) and the refinement's path depends on the rounding, so the
+            paper protocol's populations are only reproduced bit for bit with ``geqrf``.
 
     Returns:
         A :class:`ChromosomeEvaluation`.
@@ -212,37 +223,80 @@ def evaluate_chromosome(
     Raises:
         ValueError: for malformed genes (wrong shape, non-integers, out of range) or options.
     """
-    genes = check_genes(genes, data.n_genes)
+    data_matrix, y = data.matrix, data.y
+
+    def fit(bs: list[np.ndarray]) -> tuple[LinearSolution, np.ndarray, float, TrainingData]:
+        sol = solve_linear(data_matrix(bs), y, rcond, overwrite_a=True, blocked=blocked_qr)
+        return sol, objectives(sol), 0.0, data
+
+    return evaluate_with_fit(
+        genes,
+        data.group_sizes,
+        data.regression.partition_names,
+        fit,
+        lambda system: Projection(system, jacobian, rcond, blocked_qr=blocked_qr),
+        refine,
+        max_nfev,
+        jacobian,
+    )
+
+
+def evaluate_with_fit(
+    genes: np.ndarray,
+    group_sizes: Sequence[int],
+    partition_names: Sequence[str],
+    fit: Callable[[list[np.ndarray]], tuple[Any, np.ndarray, float, Any]],
+    projection: Callable[[Any], Projection],
+    refine: bool = True,
+    max_nfev: int = 4,
+    jacobian: str = "kaufman",
+) -> ChromosomeEvaluation:
+    """Steps 1-7 around any linear step (the paper's, or a regularised hold-out fit).
+
+    Args:
+        genes: ``(sum(group_sizes),)`` integers in [0, 65535].
+        group_sizes: the genes of each partition, ``K_p - 1``.
+        partition_names: the partitions, in gene order (for the reason of an empty one).
+        fit: breakpoints -> ``(solution, objectives (3,), strength, system)``: the solution
+            (with ``c``, ``cost``, ``rank``) of the least-squares system that the refinement
+            minimises, the chromosome's objectives and the regularisation strength (0 for
+            none); may raise ValueError or LinAlgError (a degenerate chromosome).
+        projection: the system -> the :class:`~problems.quadrotor.projection.Projection` that
+            refines it (started at the solution).
+        refine, max_nfev, jacobian: as in :func:`evaluate_chromosome`.
+
+    Returns:
+        A :class:`ChromosomeEvaluation`: the refined genes are kept only if their first
+        objective is lower than the start's.
+    """
+    genes = check_genes(genes, sum(group_sizes))
     check_refinement_options(jacobian, max_nfev)
-    groups = split_groups(genes, data.group_sizes)
-    reason = empty_partition(groups, data.regression.partition_names)
+    groups = split_groups(genes, group_sizes)
+    reason = empty_partition(groups, partition_names)
     if reason:
         return _degenerate(genes, reason)
     bs = group_breakpoints(groups)
     try:
-        sol = solve_linear(data.regression.matrix(bs), data.y, rcond, overwrite_a=True)
+        sol, start, lam, system = fit(bs)
     except (ValueError, np.linalg.LinAlgError) as exc:
         return _degenerate(genes, f"least squares failed: {exc}")
-    start = objectives(sol)
     if not np.all(np.isfinite(start)):
         return _degenerate(genes, "non-finite objectives")
     result = ChromosomeEvaluation(
-        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank
+        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank, regularisation=lam
     )
     if not refine:
         return result
-
-    proj = Projection(data, jacobian, rcond)
+    proj = projection(system)
     proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
     result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
     if proj.best_cost >= sol.cost:
         return result
     try:
-        new_genes, new_bs = rounded_genes(proj.best_x, data.group_sizes)
-        new_sol = solve_linear(data.regression.matrix(new_bs), data.y, rcond, overwrite_a=True)
+        new_genes, new_bs = rounded_genes(proj.best_x, group_sizes)
+        new_sol, new, new_lam, _ = fit(new_bs)
     except (ValueError, np.linalg.LinAlgError):
         return result
-    new = objectives(new_sol)
     if not (np.all(np.isfinite(new)) and new[0] < start[0]):
-        return result
-    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank)
+        return result  # kept only if it fits (or predicts) better
+    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank, new_lam)
