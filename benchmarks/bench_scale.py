@@ -10,11 +10,11 @@ with the generalising objectives (blocked cross-validation, smoothness-regularis
 
 * ``default``: the GA's evaluations on an evenly spread subset of at most ``--subset`` samples
   (:func:`problems.quadrotor.sample_subset.evaluation_subset`) by the normal-equation linear
-  step (:func:`problems.quadrotor.normal_equations.evaluate_generalising_normal`); the chosen
+  step (:func:`~problems.quadrotor.generalising.evaluate_generalising`, ``linear="normal"``); the chosen
   chromosome's model refitted on every sample in chunks
   (:func:`problems.quadrotor.streamed.streamed_refit`);
 * ``exact``: the in-memory QR path on every sample
-  (:func:`~problems.quadrotor.generalising.evaluate_generalising`, then
+  (:func:`~problems.quadrotor.generalising.evaluate_generalising`, ``linear="qr"``, then
   :func:`~problems.quadrotor.generalising.refit_model`), run only up to ``--exact-max``
   samples (at 100k: 49.5 CPU s and a 2.7 GB peak per evaluation, against 0.35 s and 51 MB).
 
@@ -43,7 +43,6 @@ from problems.quadrotor.data import TORQUE_COLUMNS, dataset_arrays, simulate_dat
 from problems.quadrotor.generalising import SplitData, evaluate_generalising, refit_model
 from problems.quadrotor.genes import uniform_genes
 from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.normal_equations import evaluate_generalising_normal
 from problems.quadrotor.regularisation import Regulariser
 from problems.quadrotor.sample_subset import evaluation_subset
 from problems.quadrotor.streamed import streamed_refit
@@ -91,19 +90,19 @@ def run_method(name: str, train, test, chromosomes, subset: int, max_nfev: int) 
             idx = evaluation_subset(t, q, subset)
             return _split(t[idx], q[idx], dq[idx], ddq[idx], tau[idx])
 
-        evaluate, refit = (
-            evaluate_generalising_normal,
-            (lambda g, d, lam: streamed_refit(g, d, lam, q, dq, ddq, tau)),
-        )
+        linear = "normal"
+        refit = lambda g, d, lam: streamed_refit(g, d, lam, q, dq, ddq, tau)  # noqa: E731
     else:
 
         def setup():
             return _split(t, q, dq, ddq, tau)
 
-        evaluate, refit = evaluate_generalising, refit_model
+        linear, refit = "qr", refit_model
     data, setup_s, setup_peak = _measure(setup)
     evs, eval_s, eval_peak = _measure(
-        lambda: [evaluate(g, data, max_nfev=max_nfev) for g in chromosomes]
+        lambda: [
+            evaluate_generalising(g, data, max_nfev=max_nfev, linear=linear) for g in chromosomes
+        ]
     )
     best = min(evs, key=lambda ev: ev.objectives[0])
     model, refit_s, refit_peak = _measure(lambda: refit(best.genes, data, best.regularisation))

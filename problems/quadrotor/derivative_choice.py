@@ -38,10 +38,9 @@ from problems.quadrotor.flightlog import (
     log_content,
     log_times,
 )
-from problems.quadrotor.generalising import SplitData
+from problems.quadrotor.generalising import SplitData, evaluate_generalising
 from problems.quadrotor.genes import uniform_genes
 from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.normal_equations import evaluate_generalising_normal
 from problems.quadrotor.regularisation import Regulariser
 
 __all__ = [
@@ -96,7 +95,7 @@ def score_derived(
         t, q, dq, ddq, tau, holdout or HoldoutSplit(), Regulariser("smooth"), memberships
     )
     genes = uniform_genes(data.full.n_partitions, memberships)
-    ev = evaluate_generalising_normal(genes, data, refine=False)
+    ev = evaluate_generalising(genes, data, refine=False)
     y = data.full.y
     return float(np.sqrt(ev.objectives[0] * y.size) / np.linalg.norm(y))
 

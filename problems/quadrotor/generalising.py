@@ -31,18 +31,15 @@ from typing import Any
 import numpy as np
 
 from problems.quadrotor.evaluation import (
-    WORST_OBJECTIVES,
     ChromosomeEvaluation,
-    check_refinement_options,
     empty_partition,
+    evaluate_with_fit,
     group_breakpoints,
-    refine_partitions,
-    rounded_genes,
 )
 from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
 from problems.quadrotor.genes import check_genes, split_groups
 from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.linear import LinearSolution, solve_linear
+from problems.quadrotor.linear import solve_linear
 from problems.quadrotor.projection import Projection
 from problems.quadrotor.regression import PAPER_ENTRIES, Entry
 from problems.quadrotor.regularisation import (
@@ -218,22 +215,27 @@ class SplitData:
         return self.full.group_sizes
 
 
-def _degenerate(genes: np.ndarray, reason: str) -> ChromosomeEvaluation:
-    worst = np.array(WORST_OBJECTIVES, dtype=np.float64)
-    return ChromosomeEvaluation(worst, genes.copy(), reason, start_objectives=worst.copy())
+#: Linear steps of the generalising evaluation: ``"normal"`` (Cholesky of the normal equations,
+#: :mod:`problems.quadrotor.normal_equations`, with the QR path where they would lose accuracy;
+#: the default) or ``"qr"`` (Householder QR of the augmented system: the reference).
+LINEAR_STEPS = ("normal", "qr")
 
 
-def _solve(
-    data: SplitData, bs: list[np.ndarray]
-) -> tuple[LinearSolution, float, PenalisedSystem, np.ndarray]:
-    """Fit at breakpoints ``bs``: ``(solution, lambda, fit system, objectives)``."""
+def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
+    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``."""
     A = data.fit.matrix(bs)
     y = data.fit.y
     A_sel = data.selection.matrix(bs) if data.selection is not None else None
-    r_held = None
+    r_held, gram = None, None
     if data.folds is not None:
         lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
-        lam, _, r_held = choose_lambda_cv(A, y, data.L, lambdas, data.folds)
+        if linear == "normal":
+            from problems.quadrotor.normal_equations import choose_lambda_cv_normal, fold_plan
+
+            pieces, S = fold_plan(data)
+            lam, _, r_held, gram = choose_lambda_cv_normal(A, y, S, lambdas, pieces)
+        else:
+            lam, _, r_held = choose_lambda_cv(A, y, data.L, lambdas, data.folds)
     elif not data.regulariser.active:
         lam = 0.0
     else:
@@ -241,7 +243,12 @@ def _solve(
         lam, _ = choose_lambda(A, y, data.L, data.regulariser.lambdas, A_sel, y_sel)
     system = PenalisedSystem.at_strength(data.fit, data.L, A, lam)
     M = A.shape[0]
-    sol = solve_linear(system.augment(A), system.y, overwrite_a=True)
+    if linear == "normal":
+        from problems.quadrotor.normal_equations import solve_penalised
+
+        sol = solve_penalised(A, system, gram=gram)
+    else:
+        sol = solve_linear(system.augment(A), system.y, overwrite_a=True)
     if r_held is not None:
         r = r_held
     elif A_sel is not None:
@@ -249,7 +256,20 @@ def _solve(
     else:
         r = sol.residual[:M]
     obj = np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
-    return sol, lam, system, obj
+    return sol, obj, lam, system
+
+
+def _projection(system: PenalisedSystem, jacobian: str, linear: str) -> Projection:
+    if linear == "qr":
+        return Projection(system, jacobian)
+    from problems.quadrotor.normal_equations import solve_penalised
+
+    exact = jacobian == "golub-pereyra"
+
+    def solver(bs):
+        return solve_penalised(system.data.matrix(bs), system, exact)
+
+    return Projection(system, jacobian, solver=solver)
 
 
 def evaluate_generalising(
@@ -258,6 +278,7 @@ def evaluate_generalising(
     refine: bool = True,
     max_nfev: int = 4,
     jacobian: str = "kaufman",
+    linear: str = "normal",
 ) -> ChromosomeEvaluation:
     """Evaluate one chromosome by its regularised fit's hold-out error (module docstring).
 
@@ -267,42 +288,24 @@ def evaluate_generalising(
         refine: run the variable-projection refinement.
         max_nfev: residual evaluations allowed to the refinement.
         jacobian: ``"kaufman"`` or ``"golub-pereyra"`` (or ``"2-point"``, finite differences).
+        linear: one of :data:`LINEAR_STEPS` (the same objectives to about 1e-10).
 
     Returns:
         A :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` whose objectives are
         :data:`HOLDOUT_OBJECTIVE_NAMES` and whose ``regularisation`` is the chosen strength.
     """
-    genes = check_genes(genes, data.n_genes)
-    check_refinement_options(jacobian, max_nfev)
-    groups = split_groups(genes, data.group_sizes)
-    reason = empty_partition(groups, data.full.regression.partition_names)
-    if reason:
-        return _degenerate(genes, reason)
-    bs = group_breakpoints(groups)
-    try:
-        sol, lam, system, start = _solve(data, bs)
-    except (ValueError, np.linalg.LinAlgError) as exc:
-        return _degenerate(genes, f"least squares failed: {exc}")
-    if not np.all(np.isfinite(start)):
-        return _degenerate(genes, "non-finite objectives")
-    result = ChromosomeEvaluation(
-        start.copy(), genes.copy(), "", bs, sol.c, start.copy(), rank=sol.rank, regularisation=lam
+    if linear not in LINEAR_STEPS:
+        raise ValueError(f"linear must be one of {', '.join(LINEAR_STEPS)}; got {linear!r}")
+    return evaluate_with_fit(
+        genes,
+        data.group_sizes,
+        data.full.regression.partition_names,
+        lambda bs: _fit(data, bs, linear),
+        lambda system: _projection(system, jacobian, linear),
+        refine,
+        max_nfev,
+        jacobian,
     )
-    if not refine:
-        return result
-    proj = Projection(system, jacobian)
-    proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
-    result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
-    if proj.best_cost >= sol.cost:
-        return result
-    try:
-        new_genes, new_bs = rounded_genes(proj.best_x, data.group_sizes)
-        new_sol, new_lam, _, new = _solve(data, new_bs)
-    except (ValueError, np.linalg.LinAlgError):
-        return result
-    if not (np.all(np.isfinite(new)) and new[0] < start[0]):
-        return result  # kept only if it predicts the selection part better
-    return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank, new_lam)
 
 
 def refit_model(

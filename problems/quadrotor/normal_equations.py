@@ -24,8 +24,8 @@ variable-projection Jacobian of the augmented residual is formed explicitly::
 (and the Golub-Pereyra term ``-[A; w L] G^-1 (dA/db_k)^T r`` when asked), ``M P nb`` flops
 instead of two applications of ``Q``.
 
-:func:`evaluate_generalising_normal` is :func:`~problems.quadrotor.generalising.evaluate_generalising`
-with this linear step (and the QR fallback), and the cross-validation's fold fits from per-piece
+:func:`~problems.quadrotor.generalising.evaluate_generalising` uses this linear step by default
+(``linear="normal"``, with the QR fallback), and the cross-validation's fold fits from per-piece
 Gram matrices (:class:`FoldPieces`, :func:`choose_lambda_cv_normal`). Measured (one BLAS thread,
 CPU time): 1.2-1.4 times faster on the 301-401-sample identification cases, 2.3 times on 3,001
 samples; hold-out errors equal to 1e-10 relative, log10 condition numbers to 1e-4 (eigenvalues of
@@ -43,11 +43,8 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from problems.quadrotor.evaluation import ChromosomeEvaluation, evaluate_with_fit
 from problems.quadrotor.generalising import PenalisedSystem, SplitData
 from problems.quadrotor.linear import LOG10_COND_SINGULAR, solve_linear
-from problems.quadrotor.projection import Projection
-from problems.quadrotor.regularisation import choose_lambda
 
 __all__ = [
     "LOG10_COND_LIMIT",
@@ -55,7 +52,7 @@ __all__ = [
     "solve_penalised",
     "FoldPieces",
     "choose_lambda_cv_normal",
-    "evaluate_generalising_normal",
+    "fold_plan",
 ]
 
 #: The normal equations are used while ``log10 cond([A; w L])`` stays below this (so that
@@ -286,70 +283,12 @@ def choose_lambda_cv_normal(
 _PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _plan(data: SplitData) -> tuple[FoldPieces | None, np.ndarray]:
+def fold_plan(data: SplitData) -> tuple[FoldPieces | None, np.ndarray]:
+    """The cross-validation pieces of ``data``'s folds (None without folds) and ``L^T L``,
+    built once per split data set."""
     if data not in _PLANS:
         pieces = None
         if data.folds is not None:
             pieces = FoldPieces(data.folds, 3 * data.fit.regression.n_samples)
         _PLANS[data] = (pieces, data.L.T @ data.L)
     return _PLANS[data]
-
-
-def _fit(data: SplitData, bs: Sequence[np.ndarray]):
-    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)`` as in the
-    generalising evaluation, with the normal-equation linear step."""
-    A = data.fit.matrix(bs)
-    y = data.fit.y
-    A_sel = data.selection.matrix(bs) if data.selection is not None else None
-    r_held = None
-    gram = None
-    if data.folds is not None:
-        lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
-        pieces, S = _plan(data)
-        lam, _, r_held, gram = choose_lambda_cv_normal(A, y, S, lambdas, pieces)
-    elif not data.regulariser.active:
-        lam = 0.0
-    else:
-        y_sel = data.selection.y if data.selection is not None else None
-        lam, _ = choose_lambda(A, y, data.L, data.regulariser.lambdas, A_sel, y_sel)
-    system = PenalisedSystem.at_strength(data.fit, data.L, A, lam)
-    sol = solve_penalised(A, system, gram=gram)
-    M = A.shape[0]
-    if r_held is not None:
-        r = r_held
-    elif A_sel is not None:
-        r = data.selection.y - A_sel @ sol.c
-    else:
-        r = sol.residual[:M]
-    obj = np.array([float(np.mean(r * r)), float(np.max(np.abs(r))), sol.log10_cond])
-    return sol, obj, lam, system
-
-
-def evaluate_generalising_normal(
-    genes: np.ndarray,
-    data: SplitData,
-    refine: bool = True,
-    max_nfev: int = 4,
-    jacobian: str = "kaufman",
-) -> ChromosomeEvaluation:
-    """:func:`~problems.quadrotor.generalising.evaluate_generalising` with the normal-equation
-    linear step (same arguments, same objectives and result); the QR path where the normal
-    equations refuse."""
-    exact = jacobian == "golub-pereyra"
-
-    def projection(system: PenalisedSystem) -> Projection:
-        def solver(bs):
-            return solve_penalised(system.data.matrix(bs), system, exact)
-
-        return Projection(system, jacobian, solver=solver)
-
-    return evaluate_with_fit(
-        genes,
-        data.group_sizes,
-        data.full.regression.partition_names,
-        lambda bs: _fit(data, bs),
-        projection,
-        refine,
-        max_nfev,
-        jacobian,
-    )

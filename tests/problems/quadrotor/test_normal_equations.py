@@ -17,7 +17,6 @@ from problems.quadrotor.normal_equations import (
     FoldPieces,
     NormalSolution,
     choose_lambda_cv_normal,
-    evaluate_generalising_normal,
     solve_penalised,
 )
 from problems.quadrotor.projection import Projection
@@ -170,12 +169,14 @@ def test_evaluation_agrees_with_the_qr_evaluation(which, request):
     rng = np.random.default_rng(3)
     for _ in range(3):
         genes = rng.integers(1, 65536, data.n_genes)
-        ref = evaluate_generalising(genes, data, max_nfev=3)
-        ev = evaluate_generalising_normal(genes, data, max_nfev=3)
+        ref = evaluate_generalising(genes, data, max_nfev=3, linear="qr")
+        ev = evaluate_generalising(genes, data, max_nfev=3, linear="normal")
         np.testing.assert_allclose(ev.start_objectives, ref.start_objectives, rtol=1e-7)
         np.testing.assert_allclose(ev.objectives, ref.objectives, rtol=1e-7)
         assert ev.regularisation == ref.regularisation
         np.testing.assert_array_equal(ev.genes, ref.genes)
         np.testing.assert_allclose(ev.c, ref.c, rtol=1e-6, atol=1e-9 * np.abs(ref.c).max())
     zero = np.zeros(data.n_genes, dtype=np.int64)
-    assert "all-zero" in evaluate_generalising_normal(zero, data).reason
+    assert "all-zero" in evaluate_generalising(zero, data).reason
+    with pytest.raises(ValueError, match="linear must be one of normal, qr"):
+        evaluate_generalising(genes, data, linear="lu")
