@@ -51,6 +51,10 @@ PAPER_RESULTS = {
 }
 
 
+#: Chromosomes of the generalising method are scored on at most this many training samples.
+DEFAULT_EVALUATION_SAMPLES = 3000
+
+
 def build_parser() -> argparse.ArgumentParser:
     from evo.backends.cli import add_backend_arguments
 
@@ -126,6 +130,16 @@ def build_parser() -> argparse.ArgumentParser:
         "method; e.g. 2-7), with the model's number of consequents as an extra objective; the "
         "final model is still the one with the lowest held-out error; default: 5 memberships "
         "everywhere, as in the paper",
+    )
+    p.add_argument(
+        "--evaluation-samples",
+        type=non_negative_int,
+        default=None,
+        metavar="N",
+        help="generalising method: score chromosomes on an evenly spread subset of at most N "
+        "training samples (keeping the attitude range), so a long log costs no more per "
+        "evaluation than N samples; the final model is refitted on every sample; 0 = every "
+        f"sample; default {DEFAULT_EVALUATION_SAMPLES}",
     )
     p.add_argument(
         "--true-inertia",
@@ -492,6 +506,7 @@ def _method_options(args) -> dict[str, Any]:
                 ("--regularisation", args.regularisation),
                 ("--lambdas", args.lambdas),
                 ("--structure", args.structure),
+                ("--evaluation-samples", args.evaluation_samples),
             )
             if value is not None
         ]
@@ -505,10 +520,16 @@ def _method_options(args) -> dict[str, Any]:
             "--holdout none with --regularisation none is the paper's method: use --method paper"
         )
     regulariser = Regulariser(penalty, args.lambdas or DEFAULT_LAMBDAS)
+    n_eval = (
+        DEFAULT_EVALUATION_SAMPLES if args.evaluation_samples is None else args.evaluation_samples
+    )
+    if 0 < n_eval < 6:
+        raise UserError(f"--evaluation-samples must be 0 (every sample) or >= 6; got {n_eval}")
     return {
         "holdout": None if holdout == "none" else holdout,
         "regulariser": regulariser,
         "structure": args.structure,
+        "evaluation_samples": n_eval or None,
     }
 
 
@@ -525,12 +546,12 @@ def _describe_method(problem) -> str:
 def _final_model(problem, genes, provenance):
     """The identified model of ``genes`` and the errors of its selection step (or None)."""
     from problems.quadrotor.fuzzy_model import fit_model
-    from problems.quadrotor.generalising import evaluate_generalising, refit_model
+    from problems.quadrotor.generalising import evaluate_generalising
 
     if not problem.generalising_scores:
         return fit_model(genes, problem.data, refine=False, provenance=provenance), None
-    data, genes = problem.resolve(genes)
-    ev = evaluate_generalising(genes, data, refine=False)
+    data, fixed_genes = problem.resolve(genes)
+    ev = evaluate_generalising(fixed_genes, data, refine=False)
     if ev.degenerate:
         raise UserError(f"the run found no usable chromosome: {ev.reason}")
     selection: dict[str, Any] = {"regularisation": ev.regularisation}
@@ -546,7 +567,7 @@ def _final_model(problem, genes, provenance):
             n_samples=int(held_y.size // 3),
             n_fit_samples=int(data.fit.regression.n_samples),
         )
-    return refit_model(genes, data, ev.regularisation, provenance), selection
+    return problem.refit(genes, ev.regularisation, provenance), selection
 
 
 def _method_summary(problem, selection) -> dict[str, Any]:
@@ -562,6 +583,9 @@ def _method_summary(problem, selection) -> dict[str, Any]:
             "chosen": selection["regularisation"] if selection else None,
         },
         "structure_search": problem.structure.to_dict() if problem.structure else None,
+        "evaluation_samples": (
+            len(problem.evaluation_rows) if problem.evaluation_rows is not None else None
+        ),
     }
 
 

@@ -28,6 +28,7 @@ from problems.quadrotor.generalising import (
 from problems.quadrotor.genes import GENE_BITS, GENE_MAX
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.regularisation import Regulariser
+from problems.quadrotor.sample_subset import evaluation_subset
 from problems.quadrotor.structure import COMPLEXITY_OBJECTIVE, StructuredEvaluator, StructureSearch
 from problems.quadrotor.training import TrainingData
 
@@ -63,6 +64,11 @@ class QuadrotorProblem:
             chromosome choose the memberships of each partition (generalising scoring only;
             ``memberships`` is then ignored); objectives gain ``n_linear``, the model's number
             of consequents.
+        evaluation_samples: with the generalising scoring, chromosomes are scored on an evenly
+            spread subset of at most this many samples
+            (:func:`~problems.quadrotor.sample_subset.evaluation_subset`, which keeps the
+            attitude range), so an evaluation's cost does not grow with a long log; the final
+            model (:meth:`refit`) is fitted on every sample. None: every sample.
     """
 
     def __init__(
@@ -80,6 +86,7 @@ class QuadrotorProblem:
         holdout: HoldoutSplit | None = None,
         regulariser: Regulariser | str | None = None,
         structure: StructureSearch | None = None,
+        evaluation_samples: int | None = None,
     ) -> None:
         if not isinstance(refine, bool):
             raise ValueError(f"refine must be a bool; got {refine!r}")
@@ -129,6 +136,22 @@ class QuadrotorProblem:
                 "a regulariser): the training error alone always prefers the largest model"
             )
         self.structure = structure
+        if evaluation_samples is not None:
+            if (
+                isinstance(evaluation_samples, bool)
+                or not isinstance(evaluation_samples, int | np.integer)
+                or evaluation_samples < 6
+            ):
+                raise ValueError(
+                    f"evaluation_samples must be an integer >= 6 or None; got "
+                    f"{evaluation_samples!r}"
+                )
+            if not self.generalising_scores:
+                raise ValueError(
+                    "evaluation_samples: only with the generalising scoring (the paper's method "
+                    "scores the training error of every sample)"
+                )
+        self.evaluation_samples = None if evaluation_samples is None else int(evaluation_samples)
         self.objective_names: tuple[str, ...] = (
             HOLDOUT_OBJECTIVE_NAMES if self.generalising_scores else OBJECTIVE_NAMES
         )
@@ -190,15 +213,26 @@ class QuadrotorProblem:
         return self._data
 
     @property
+    def evaluation_rows(self) -> np.ndarray | None:
+        """The rows the chromosomes are scored on (None: every row)."""
+        n = self.q.shape[0]
+        if self.evaluation_samples is None or self.evaluation_samples >= n:
+            return None
+        return evaluation_subset(self.t, self.q, self.evaluation_samples)
+
+    @property
     def split_data(self) -> SplitData:
-        """The training set split into fit and selection parts, with its regulariser."""
+        """The training set (or its evaluation subset) split into fit and selection parts,
+        with its regulariser."""
         if self._split is None:
+            rows = self.evaluation_rows
+            pick = (lambda a: a) if rows is None else (lambda a: a[rows])
             self._split = SplitData(
-                self.t,
-                self.q,
-                self.dq,
-                self.ddq,
-                self.tau,
+                pick(self.t),
+                pick(self.q),
+                pick(self.dq),
+                pick(self.ddq),
+                pick(self.tau),
                 self.holdout,
                 self.regulariser,
                 memberships=self.memberships,
@@ -222,6 +256,22 @@ class QuadrotorProblem:
         if self.structure is not None:
             return self.structured.resolve(genes)
         return self.split_data, np.asarray(genes)
+
+    def refit(self, genes: np.ndarray, regularisation: float, provenance: dict | None = None):
+        """The final model of a genome of the generalising scoring: its partitions, the
+        consequents refitted on every training sample at strength ``regularisation`` (in
+        chunks, without the full regression matrix, when the chromosomes were scored on a
+        subset)."""
+        from problems.quadrotor.generalising import refit_model
+        from problems.quadrotor.streamed import streamed_refit
+
+        data, genes = self.resolve(genes)
+        if self.evaluation_rows is None:
+            return refit_model(genes, data, regularisation, provenance)
+        prov = {"evaluation_samples": data.full.regression.n_samples, **(provenance or {})}
+        return streamed_refit(
+            genes, data, regularisation, self.q, self.dq, self.ddq, self.tau, provenance=prov
+        )
 
     def evaluate_one(self, genes: np.ndarray):
         """The full :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` of one genome."""
@@ -267,6 +317,8 @@ class QuadrotorProblem:
         }
         if self.structure is not None:  # absent otherwise: earlier checkpoints stay valid
             out["structure"] = self.structure.to_dict()
+        if self.evaluation_samples is not None:
+            out["evaluation_samples"] = self.evaluation_samples
         return out
 
     def __getstate__(self) -> dict:

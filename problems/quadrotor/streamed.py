@@ -26,11 +26,10 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.evaluation import empty_partition
-from problems.quadrotor.fuzzy import breakpoints
+from problems.quadrotor.evaluation import empty_partition, group_breakpoints
 from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
 from problems.quadrotor.generalising import SplitData
-from problems.quadrotor.genes import check_genes
+from problems.quadrotor.genes import check_genes, split_groups
 from problems.quadrotor.linear import HouseholderQR, LinearSolution, solve_linear
 from problems.quadrotor.regression import TorqueRegression, stack_torques
 
@@ -170,11 +169,11 @@ def streamed_refit(
     """
     genes = check_genes(genes, data.n_genes)
     reg = data.full.regression
-    groups = genes.reshape(-1, data.memberships - 1).astype(np.float64)
+    groups = split_groups(genes, data.group_sizes)
     reason = empty_partition(groups, reg.partition_names)
     if reason:
         raise ValueError(f"cannot fit a model from this chromosome: {reason}")
-    bs = list(breakpoints(groups))
+    bs = group_breakpoints(groups)
     arrays = [np.asarray(a, dtype=np.float64) for a in (q, dq, ddq, tau)]
     n = arrays[0].shape[0]
     if any(a.shape != (n, 3) for a in arrays):
@@ -194,4 +193,4 @@ def streamed_refit(
         "data_source": data.full.source,
     }
     prov.update(provenance or {})
-    return FuzzyInertiaModel(reg.entries, reg.memberships, reg.ranges, bs, sol.c, prov)
+    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, bs, sol.c, prov)

@@ -243,6 +243,8 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--lambdas", "1e-3,-1"], "--lambdas"),
         (lambda d, o: ["--structure", "7-2"], "--structure"),
         (lambda d, o: ["--method", "paper", "--structure", "2-5"], "--structure"),
+        (lambda d, o: ["--method", "paper", "--evaluation-samples", "500"], "--evaluation-samples"),
+        (lambda d, o: ["--evaluation-samples", "3"], "--evaluation-samples"),
         (lambda d, o: ["--true-inertia", "0.5,0.7"], "--true-inertia"),
         (lambda d, o: ["--holdout", "final:fraction=0.01,guard=100"], "leaves an empty fit part"),
     ],

@@ -63,3 +63,44 @@ def test_extremes_sharing_a_bucket_keep_the_subset_within_size():
     idx = evaluation_subset(t, q, 20)
     assert idx.size <= 20
     assert set(range(500, 506)) <= set(idx.tolist())
+
+
+def test_problem_scores_on_the_subset_and_refits_on_every_sample():
+    """``QuadrotorProblem(evaluation_samples=n)``: the split data hold the subset's rows; the
+    final model's consequents are those of the in-memory refit on all the samples (an
+    independent path: ``refit_model`` on split data built from every sample)."""
+    from problems.quadrotor.data import dataset_arrays, simulate_dataset
+    from problems.quadrotor.generalising import SplitData, evaluate_generalising, refit_model
+    from problems.quadrotor.holdout import HoldoutSplit
+    from problems.quadrotor.model import QuadrotorParams
+    from problems.quadrotor.problem import QuadrotorProblem
+    from problems.quadrotor.regularisation import Regulariser
+
+    df = simulate_dataset(
+        "excitation", dt=0.02, duration=16.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+    )
+    t, q, dq, ddq, tau = dataset_arrays(df)
+    problem = QuadrotorProblem.generalising(df, evaluation_samples=300, memberships=3)
+    rows = problem.evaluation_rows
+    assert rows.shape == (300,) and problem.split_data.full.regression.n_samples == 300
+    np.testing.assert_array_equal(
+        problem.split_data.full.regression.ranges[:2],
+        [[q[:, 0].min(), q[:, 0].max()], [q[:, 1].min(), q[:, 1].max()]],
+    )
+    genes = np.random.default_rng(0).integers(1, 65536, problem.layout.n_genes)
+    ev = evaluate_generalising(genes, problem.split_data, refine=False)
+    model = problem.refit(genes, ev.regularisation)
+    assert model.provenance["n_samples"] == len(df)
+    assert model.provenance["evaluation_samples"] == 300
+    # the same chromosome and strength refitted in memory on split data of every sample (the
+    # subset's normalisation ranges are the full log's, so the systems are the same)
+    full = SplitData(t, q, dq, ddq, tau, HoldoutSplit(), Regulariser("smooth"), 3)
+    reference = refit_model(genes, full, ev.regularisation)
+    np.testing.assert_allclose(
+        model.consequents,
+        reference.consequents,
+        rtol=1e-6,
+        atol=1e-9 * np.abs(reference.consequents).max(),
+    )
+    with pytest.raises(ValueError, match="generalising scoring"):
+        QuadrotorProblem.from_dataset(df, evaluation_samples=300)
