@@ -3,7 +3,7 @@
 :func:`evo.checkpoint.load_checkpoint` refuses a damaged or edited file; this module checks that
 the arrays and counters it holds are a state the engine could have written for *this* run:
 every array present with the shape of the configuration and genome layout and the right kind
-of dtype, 0/1 chromosomes, genes in range, objectives finite or NaN (the engine stores every
+of dtype, 0/1 chromosomes, genes in range, constraint violations >= 0, objectives finite or NaN (the engine stores every
 failed evaluation as NaN, so an infinite objective can only come from outside), one cache row
 per evaluated genome, counters that add up and generator states NumPy accepts. (Under
 Lamarckian write-back a population genome need not be in the cache: it is keyed by the genome
@@ -132,6 +132,12 @@ def check_state(
     if cache_genes.size and (cache_genes.min() < 0 or cache_genes.max() > e.max_gene):
         _fail(path, "cache_genes", f"values outside [0, {e.max_gene}]")
     _array(arrays, path, "cache_has_genes", (k,), "b")
+    # constraint violations: absent in checkpoints written before constraints existed
+    for name, shape in (("violations", pop), ("cache_violations", (k,))):
+        if name in arrays:
+            v = _array(arrays, path, name, shape, "f")
+            if (v < 0).any():
+                _fail(path, name, f"holds {float(v[v < 0].min())}; violations are >= 0 or NaN")
 
     generation = meta.get("generation")
     if isinstance(generation, bool) or not isinstance(generation, int) or generation < 0:

@@ -4,7 +4,9 @@ One generation, for every island ``i`` with its own random stream (method notes,
 
 1. rank the island's objectives with ``config.ranker`` (lower is better, failed evaluations
    worst), refined within each rank by ``config.diversity`` when one is set
-   (:func:`evo.diversity.rank_with_diversity`), and turn the ranks into linear-ranking fitness with selection pressure SP
+   (:func:`evo.diversity.rank_with_diversity`), with feasibility first when the problem reports
+   constraint violations (:mod:`evo.constraints`, Deb 2000), and turn the ranks into
+   linear-ranking fitness with selection pressure SP
    (``fitness = 2 - SP + 2 (SP - 1)(pos - 1)/(N - 1)``, notes section 7);
 2. select ``n_offspring = round(GGAP * N)`` parents by ``config.selection`` (stochastic
    universal sampling in the paper), recombine them (``config.crossover``, rate ``crossover_rate``)
@@ -51,6 +53,7 @@ from evo import checkpoint as ckpt
 from evo.cache import EvaluationCache
 from evo.checkpoint_state import ExpectedState, check_state
 from evo.config import GAConfig, Termination
+from evo.constraints import feasibility_first_ranks, feasible_mask
 from evo.diversity import get_diversity, rank_with_diversity
 from evo.encoding import gray_decode, gray_encode, random_genomes
 from evo.history import history_frame, island_rows, population_front
@@ -104,9 +107,11 @@ class GenerationReport:
         evaluations: cumulative number of new unique genomes evaluated.
         cache_hits: cumulative number of genomes answered from the cache.
         wall_seconds: cumulative wall time of the run (over resumes).
-        best: ``(M,)`` per-objective minima over the whole population (NaN if all failed).
+        best: ``(M,)`` per-objective minima over the population's feasible individuals (NaN if
+            none succeeded and is feasible).
         history: this generation's history rows (one dict per island).
-        front_objectives: ``(K, M)`` objectives of the population's non-dominated set.
+        front_objectives: ``(K, M)`` objectives of the non-dominated set of the population's
+            feasible individuals.
     """
 
     generation: int
@@ -133,8 +138,9 @@ class RunResult:
         genes: ``(n_islands, island_size, n_genes)`` int64 phenotype (refined genes under the
             Baldwinian write-back, the decoded chromosome otherwise).
         objectives: ``(n_islands, island_size, M)`` float64.
-        front_genes, front_objectives: the final non-dominated set of the whole population,
-            duplicates removed, sorted by objectives (:func:`evo.history.population_front`).
+        front_genes, front_objectives: the final non-dominated set of the whole population's
+            feasible individuals, duplicates removed, sorted by objectives
+            (:func:`evo.history.population_front`).
         history: one row per generation and island (:mod:`evo.history`).
         migrations: the migration log, one row per migrant: generation, source, destination,
             source_index, destination_index, genome (hex of the packed chromosome bits),
@@ -142,6 +148,8 @@ class RunResult:
         failed_evaluations: how many of the evaluated genomes failed (declared failed, or NaN or
             infinite objectives; all stored as NaN).
         failure_examples: the reasons given for the first (up to 10) distinct failures.
+        violations: ``(n_islands, island_size)`` float64 constraint violations of the final
+            population (0 = feasible; all 0 for a problem without constraints).
     """
 
     config: GAConfig
@@ -162,6 +170,7 @@ class RunResult:
     migrations: pd.DataFrame = field(repr=False)
     failed_evaluations: int = 0
     failure_examples: tuple[str, ...] = ()
+    violations: np.ndarray | None = None
 
     def population_digest(self) -> str:
         """SHA-256 (hex) of the final genomes' bytes (uint8, C order)."""
@@ -239,7 +248,9 @@ class Engine:
     Attributes:
         generation: the last completed generation (-1 before the initial population is told).
         evaluations, cache_hits, failed_evaluations, wall_seconds: cumulative counters.
-        genomes, genes, objectives: the current population, ``(n_islands, island_size, ...)``.
+        genomes, genes, objectives, violations: the current population,
+            ``(n_islands, island_size, ...)``; violations are 0 where feasible (always, for a
+            problem without constraints).
     """
 
     def __init__(
@@ -312,6 +323,7 @@ class Engine:
         self.genomes = np.zeros((*shape, self.length), dtype=np.uint8)
         self.genes = np.zeros((*shape, self.layout.n_genes), dtype=np.int64)
         self.objectives = np.full((*shape, self.m), np.nan)
+        self.violations = np.zeros(shape)
         self.cache = EvaluationCache(self.length, self.layout.n_genes, self.m)
         self.generation = -1
         self.evaluations = 0
@@ -386,14 +398,16 @@ class Engine:
         result = check_result(result, len(p.missing), self.problem)
         self._store(p, result)
         genomes, genes, obj = self._phenotype(p)
+        violations = self.cache.lookup_violations(p.keys)
         if self.generation < 0:
             shape = (self.config.islands, self.config.island_size)
             self.genomes = genomes.reshape(*shape, self.length)
             self.genes = genes.reshape(*shape, -1)
             self.objectives = obj.reshape(*shape, self.m)
+            self.violations = violations.reshape(shape)
             self.generation = 0
         else:
-            self._survive(p.parent_ranks, genomes, genes, obj)
+            self._survive(p.parent_ranks, genomes, genes, obj, violations)
         self._pending = None
         start, wall0 = self._clock
         self.wall_seconds = wall0 + (time.perf_counter() - start)
@@ -413,8 +427,15 @@ class Engine:
 
     # ------------------------------------------------------------------ ranking and variation
 
-    def ranks(self, objectives: np.ndarray) -> np.ndarray:
-        """Ranks ``(N,)`` of ``(N, M)`` objectives: the ranker's, refined by the diversity."""
+    def ranks(self, objectives: np.ndarray, violations: np.ndarray | None = None) -> np.ndarray:
+        """Ranks ``(N,)`` of ``(N, M)`` objectives: the ranker's, refined by the diversity.
+
+        With constraint violations ``(N,)``, feasibility first (:mod:`evo.constraints`): the
+        feasible individuals ranked so among themselves, then the infeasible by violation.
+        """
+        return feasibility_first_ranks(objectives, violations, self._unconstrained_ranks)
+
+    def _unconstrained_ranks(self, objectives: np.ndarray) -> np.ndarray:
         return rank_with_diversity(self.ranker(objectives), objectives, self.diversity)
 
     def _initial_genomes(self, initial_genes: np.ndarray | None) -> np.ndarray:
@@ -466,7 +487,7 @@ class Engine:
         offspring = np.empty((c.islands, n_off, self.length), dtype=np.uint8)
         parent_ranks = []
         for i, rng in enumerate(self.island_rngs):
-            ranks = self.ranks(self.objectives[i])
+            ranks = self.ranks(self.objectives[i], self.violations[i])
             parent_ranks.append(ranks)
             fitness = linear_ranking(ranks, c.selection_pressure)
             chosen = self._check_plugin_output(
@@ -485,16 +506,25 @@ class Engine:
         obj = result.objectives
         infinite = np.isinf(obj).any(axis=1)  # an overflow: as useless as NaN
         failed = np.isnan(obj).any(axis=1) | infinite
+        violation = result.violation
+        no_violation = np.zeros(len(obj), dtype=bool)
+        if violation is not None:
+            no_violation = np.isnan(violation)
+            failed |= no_violation
         if result.failed is not None:
             failed |= np.asarray(result.failed, dtype=bool)
         if failed.any():
             obj = obj.copy()
             obj[failed] = np.nan  # a declared failure ranks worst whatever it returned
+            if violation is not None:
+                violation = np.where(failed, 0.0, violation)
             reasons = list(result.reasons or [""] * len(obj))
             for j in np.flatnonzero(infinite):
                 reasons[j] = reasons[j] or "infinite objectives"
+            for j in np.flatnonzero(no_violation):
+                reasons[j] = reasons[j] or "NaN constraint violation"
             self._note_failures(failed, reasons)
-        self.cache.store([p.keys[i] for i in p.missing], obj, result.genes)
+        self.cache.store([p.keys[i] for i in p.missing], obj, result.genes, violation)
         self.evaluations += len(p.missing)
         self.cache_hits += len(p.keys) - len(p.missing)
 
@@ -541,22 +571,29 @@ class Engine:
         genomes: np.ndarray,
         genes: np.ndarray,
         obj: np.ndarray,
+        violations: np.ndarray,
     ) -> None:
         c = self.config
         n_off, n_ins, n = c.n_offspring, c.n_inserted, c.island_size
         genomes = genomes.reshape(c.islands, n_off, self.length)
         genes = genes.reshape(c.islands, n_off, -1)
         obj = obj.reshape(c.islands, n_off, self.m)
+        violations = violations.reshape(c.islands, n_off)
         for i, rng in enumerate(self.island_rngs):
             if self.joint_ranking:  # (mu + lambda): parents and offspring ranked together
-                joint = self.ranks(np.concatenate([self.objectives[i], obj[i]]))
+                joint = self.ranks(
+                    np.concatenate([self.objectives[i], obj[i]]),
+                    np.concatenate([self.violations[i], violations[i]]),
+                )
                 ranks_parents, ranks_offspring = joint[:n], joint[n:]
             else:
-                ranks_parents, ranks_offspring = parent_ranks[i], self.ranks(obj[i])
+                ranks_parents = parent_ranks[i]
+                ranks_offspring = self.ranks(obj[i], violations[i])
             slots, chosen = self.reinsert(ranks_parents, ranks_offspring, n_ins, rng, c.elitism)
             apply_reinsertion(slots, chosen, self.genomes[i], genomes[i])
             apply_reinsertion(slots, chosen, self.genes[i], genes[i])
             apply_reinsertion(slots, chosen, self.objectives[i], obj[i])
+            apply_reinsertion(slots, chosen, self.violations[i], violations[i])
         self.generation += 1
         mig = c.migration
         if (
@@ -569,7 +606,9 @@ class Engine:
 
     def _migrate(self) -> None:
         mig = self.config.migration
-        ranks = np.stack([self.ranks(o) for o in self.objectives])
+        ranks = np.stack(
+            [self.ranks(o, v) for o, v in zip(self.objectives, self.violations, strict=True)]
+        )
         plan = plan_migration(
             ranks,
             self.adjacency,
@@ -594,7 +633,7 @@ class Engine:
                     "objectives": [float(v) for v in moved_obj[t]],
                 }
             )
-        apply_migration(plan, self.genomes, self.genes, self.objectives)
+        apply_migration(plan, self.genomes, self.genes, self.objectives, self.violations)
 
     # ------------------------------------------------------------------ reports and results
 
@@ -607,13 +646,17 @@ class Engine:
             self.cache_hits,
             self.wall_seconds,
             self.ref,
+            self.violations,
         )
 
     def report(self) -> GenerationReport:
         """What a callback sees about the last completed generation."""
-        _, front = population_front(self.genes, self.objectives)
+        _, front = population_front(self.genes, self.objectives, self.violations)
         with np.errstate(invalid="ignore"):
             flat = self.objectives.reshape(-1, self.m)
+            flat = np.where(
+                feasible_mask(flat, self.violations.reshape(-1))[:, None], flat, np.nan
+            )
             best = np.where(np.isnan(flat), np.inf, flat).min(axis=0)
             best[np.all(np.isnan(flat), axis=0)] = np.nan
         rows = [r for r in self.history if r["generation"] == self.generation]
@@ -639,7 +682,7 @@ class Engine:
         if t.wall_time is not None and self.wall_seconds >= t.wall_time:
             return "wall_time"
         if t.target is not None:
-            ok = np.ones(self.objectives.shape[:2], dtype=bool)
+            ok = self.violations == 0  # only a feasible individual meets a target
             for k, v in t.target.items():
                 with np.errstate(invalid="ignore"):
                     ok &= self.objectives[..., k] <= v
@@ -653,7 +696,7 @@ class Engine:
         """The run so far as a :class:`RunResult` (``termination`` defaults to the generations run)."""
         if termination is None:
             termination = Termination(generations=max(self.generation, 0))
-        front_genes, front_obj = population_front(self.genes, self.objectives)
+        front_genes, front_obj = population_front(self.genes, self.objectives, self.violations)
         columns = ["generation", "island", "evaluations", "cache_hits", "wall_seconds"]
         return RunResult(
             config=self.config,
@@ -674,6 +717,7 @@ class Engine:
             migrations=history_frame(self.migration_log, _MIGRATION_COLUMNS),
             failed_evaluations=self.failed_evaluations,
             failure_examples=tuple(self.failure_examples),
+            violations=self.violations.copy(),
         )
 
     # ------------------------------------------------------------------ checkpoints
@@ -717,6 +761,7 @@ class Engine:
             "genomes": self.genomes,
             "genes": self.genes,
             "objectives": self.objectives,
+            "violations": self.violations,
             **self.cache.to_arrays(),
         }
         meta = {
@@ -775,6 +820,10 @@ class Engine:
         self.genomes = arrays["genomes"].astype(np.uint8)
         self.genes = arrays["genes"].astype(np.int64)
         self.objectives = arrays["objectives"].astype(np.float64)
+        shape = (c.islands, c.island_size)
+        self.violations = (
+            arrays["violations"].astype(np.float64) if "violations" in arrays else np.zeros(shape)
+        )
         self.cache = EvaluationCache.from_arrays(arrays, self.length, self.layout.n_genes, self.m)
         self.generation = int(meta["generation"])
         self.evaluations = int(meta["evaluations"])

@@ -6,7 +6,8 @@ island, the run's cumulative ``evaluations`` (new unique genomes evaluated) and 
 ``wall_seconds``, ``best_<name>`` and ``median_<name>`` of every objective over the island's
 individuals (failed evaluations, NaN, ignored; NaN when all failed), ``n_failed``,
 ``n_nondominated`` (individuals of the island that no other individual of the island dominates)
-and, when a reference point is given, the island's ``hypervolume`` (Lebesgue measure, via
+and, when constraint violations are given, ``n_infeasible`` (the statistics, the non-dominated
+count and the hypervolume then concern the feasible individuals only) and, when a reference point is given, the island's ``hypervolume`` (Lebesgue measure, via
 :func:`moocore.hypervolume`, of the points that strictly dominate the reference point).
 
 All values are plain Python ints and floats, so the rows survive a JSON round trip exactly
@@ -21,6 +22,7 @@ import moocore
 import numpy as np
 import pandas as pd
 
+from evo.constraints import feasible_mask
 from evo.ranking import non_dominated
 
 __all__ = ["hypervolume", "island_rows", "history_frame", "population_front"]
@@ -69,6 +71,7 @@ def island_rows(
     cache_hits: int,
     wall_seconds: float,
     reference_point: np.ndarray | None = None,
+    violations: np.ndarray | None = None,
 ) -> list[dict]:
     """History rows of one generation, one per island.
 
@@ -78,12 +81,19 @@ def island_rows(
         objective_names: M names (the columns are ``best_<name>`` and ``median_<name>``).
         evaluations, cache_hits, wall_seconds: the run's cumulative counters.
         reference_point: ``(M,)`` or None (then no ``hypervolume`` column).
+        violations: ``(n_islands, island_size)`` constraint violations, or None (then no
+            ``n_infeasible`` column and every individual counts).
 
     Returns:
         A list of ``n_islands`` dicts of plain Python scalars.
     """
     rows = []
     for i, obj in enumerate(np.asarray(objectives, dtype=np.float64)):
+        n_failed = int(np.isnan(obj).any(axis=1).sum())
+        if violations is not None:
+            feasible = feasible_mask(obj, violations[i])
+            n_infeasible = obj.shape[0] - n_failed - int(feasible.sum())
+            obj = np.where(feasible[:, None], obj, np.nan)
         row: dict = {
             "generation": int(generation),
             "island": int(i),
@@ -95,7 +105,9 @@ def island_rows(
         for k, name in enumerate(objective_names):
             row[f"best_{name}"] = float(best[k])
             row[f"median_{name}"] = float(median[k])
-        row["n_failed"] = int(np.isnan(obj).any(axis=1).sum())
+        row["n_failed"] = n_failed
+        if violations is not None:
+            row["n_infeasible"] = n_infeasible
         row["n_nondominated"] = int(non_dominated(obj).sum())
         if reference_point is not None:
             row["hypervolume"] = hypervolume(obj, reference_point)
@@ -110,22 +122,29 @@ def history_frame(rows: Sequence[dict], columns: Sequence[str] | None = None) ->
     return pd.DataFrame.from_records(list(rows))
 
 
-def population_front(genes: np.ndarray, objectives: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def population_front(
+    genes: np.ndarray, objectives: np.ndarray, violations: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The non-dominated set of a whole population, duplicates removed, in a deterministic order.
 
     Args:
         genes: ``(..., n_genes)`` phenotype genes (any leading shape, e.g. islands x size).
         objectives: ``(..., M)`` objectives with the same leading shape.
+        violations: ``(...)`` constraint violations with the same leading shape, or None; only
+            feasible individuals (violation 0) can be in the front (it is empty when none is).
 
     Returns:
         ``(front_genes (K, n_genes) int64, front_objectives (K, M) float64)``: individuals that no
-        other dominates (failed ones excluded), one per distinct gene vector, sorted by the
+        other dominates (failed and infeasible ones excluded), one per distinct gene vector, sorted by the
         objectives (first objective first), ties by the genes.
     """
     g = np.asarray(genes, dtype=np.int64)
     f = np.asarray(objectives, dtype=np.float64)
     g = g.reshape(-1, g.shape[-1])
     f = f.reshape(-1, f.shape[-1])
+    if violations is not None:
+        feasible = feasible_mask(f, np.asarray(violations, dtype=np.float64).reshape(-1))
+        g, f = g[feasible], f[feasible]
     mask = non_dominated(f)
     g, f = g[mask], f[mask]
     if g.shape[0] == 0:

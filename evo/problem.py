@@ -16,6 +16,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from evo.constraints import check_violation
+
 __all__ = ["GenomeLayout", "EvaluationResult", "Problem", "check_result"]
 
 
@@ -54,12 +56,17 @@ class EvaluationResult:
         local refinement.
     failed : (B,) bool, True where the evaluation failed (an exception, or a problem-declared failure).
     reasons : B strings ("" when fine): why an evaluation failed or was degenerate.
+    violation : (B,) float64 constraint violations, or None for a problem without constraints.
+        0 means feasible, a positive value infeasible by that much (typically the sum of the
+        normalised amounts by which the constraints are exceeded), NaN a failed evaluation.
+        The engine ranks by feasibility first (:mod:`evo.constraints`, Deb 2000).
     """
 
     objectives: np.ndarray
     genes: np.ndarray | None = None
     failed: np.ndarray | None = None
     reasons: list[str] | None = None
+    violation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.objectives = np.asarray(self.objectives, dtype=np.float64)
@@ -76,6 +83,8 @@ class EvaluationResult:
             self.reasons = [""] * b
         if self.genes is not None:
             self.genes = np.asarray(self.genes, dtype=np.int64)
+        if self.violation is not None:
+            self.violation = np.asarray(self.violation, dtype=np.float64)
 
     def __len__(self) -> int:
         return self.objectives.shape[0]
@@ -90,11 +99,18 @@ class EvaluationResult:
             genes = np.concatenate([p.genes for p in parts])
         elif any(p.genes is not None for p in parts):
             raise ValueError("either every batch or none returns refined genes")
+        violation = None
+        if any(p.violation is not None for p in parts):
+            # a batch without violations (e.g. a failed one built by a backend) is feasible
+            violation = np.concatenate(
+                [np.zeros(len(p)) if p.violation is None else p.violation for p in parts]
+            )
         return EvaluationResult(
             objectives=np.concatenate([p.objectives for p in parts]),
             genes=genes,
             failed=np.concatenate([p.failed for p in parts]),
             reasons=[r for p in parts for r in p.reasons],
+            violation=violation,
         )
 
 
@@ -112,6 +128,9 @@ class Problem(Protocol):
     evaluate(genes) : genes is an int64 array (B, n_genes) with values in [0, 2**bits); returns an
         EvaluationResult with B rows. It must be deterministic and must not depend on B or on the
         other rows of the batch (backends split batches freely).
+
+    The result may carry a constraint violation per genome (``EvaluationResult.violation``);
+    the engine then ranks feasible genomes first (:mod:`evo.constraints`).
 
     Optional:
     fingerprint() : JSON-able values (typically a dict) that identify what the problem
@@ -152,4 +171,6 @@ def check_result(result: EvaluationResult, n: int, problem: Problem) -> Evaluati
                 f"{type(problem).__name__}.evaluate returned refined genes outside "
                 f"[0, {problem.layout.max_value}] (got values in [{g.min()}, {g.max()}])"
             )
+    if result.violation is not None:
+        result.violation = check_violation(result.violation, n, f"{type(problem).__name__}.evaluate")
     return result
