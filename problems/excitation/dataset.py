@@ -1,0 +1,47 @@
+"""The data set of an excitation: the same table ``experiments.simulate`` writes.
+
+One function, used by ``experiments.design_excitation`` (the designed flight) and by
+``experiments.simulate --excitation-params`` (the same flight from the saved parameters), so
+both write the same rows and the same ``attrs["simulation"]`` (trajectory ``"excitation"``
+with the amplitudes, frequencies and phases as its options).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from problems.excitation.design import SineExcitation
+from problems.quadrotor.data import simulate_dataset
+from problems.quadrotor.model import QuadrotorParams
+
+__all__ = ["excitation_dataset"]
+
+
+def excitation_dataset(
+    excitation: SineExcitation,
+    params: QuadrotorParams | None = None,
+    noise: float = 0.0,
+    seed: int | np.random.SeedSequence | np.random.Generator | None = None,
+    dt: float | None = None,
+    duration: float | None = None,
+) -> pd.DataFrame:
+    """Simulate ``excitation`` (:func:`problems.quadrotor.data.simulate_dataset`).
+
+    Args:
+        excitation: the sum of sines; its ``dt`` and ``duration`` unless overridden.
+        params: the rigid body (default: the paper's).
+        noise, seed: torque measurement noise and its seed, as in ``simulate_dataset``.
+        dt, duration: override the excitation's sampling and length.
+    """
+    return simulate_dataset(
+        "excitation",
+        dt=excitation.dt if dt is None else dt,
+        duration=excitation.duration if duration is None else duration,
+        params=params,
+        noise=noise,
+        seed=seed,
+        amplitudes=excitation.amplitudes.tolist(),
+        frequencies=excitation.frequencies.tolist(),
+        phases=excitation.phases.tolist(),
+    )

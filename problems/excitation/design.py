@@ -1,0 +1,233 @@
+"""The search space of the excitation design: limits, and sum-of-sines parameters <-> genes.
+
+An excitation is an attitude trajectory given directly as sums of sines (the ``"excitation"``
+trajectory of :mod:`problems.quadrotor.trajectory`)::
+
+    angle_i(t) = sum_k A_ik sin(2 pi f_ik t + p_ik),     i in (phi, theta, psi), k = 1..K,
+
+flown for ``duration`` seconds and sampled every ``dt``. :class:`ExcitationLimits` bounds it
+(angles, rates, frequencies, duration); :class:`SineCodec` maps ``9 K`` integer genes, three per
+term (amplitude, frequency, phase) and angle by angle, linearly onto
+
+    A_ik in [0, angle limit],   f_ik in [min_frequency, max_frequency],   p_ik in [0, 2 pi).
+
+The amplitude range alone does not keep a sum of K terms within the angle limit: that, the
+rate limit and the rotors' authority are constraints of the problem
+(:mod:`problems.excitation.problem`), so the search may use large amplitudes where the phases
+keep the peaks apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from evo.messages import shown
+from problems.quadrotor.trajectory import ExcitationTrajectory, sample_times
+
+__all__ = ["AXES", "ExcitationLimits", "SineExcitation", "SineCodec", "GENES_PER_TERM"]
+
+#: The excited angles, in gene order.
+AXES = ("phi", "theta", "psi")
+#: Genes per sine term: amplitude, frequency, phase.
+GENES_PER_TERM = 3
+
+
+def _positive(owner: str, name: str, value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ValueError(f"{owner}.{name} must be a positive finite number; got {shown(value)}")
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name} must be a positive finite number; got {shown(value)}")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class ExcitationLimits:
+    """What a designed excitation must respect (SI units, radians).
+
+    Attributes:
+        duration: flight time T [s] (fixed, not searched).
+        dt: sample spacing [s]; samples ``0, dt, ..., T``.
+        terms: K, sine terms per angle.
+        max_angle: limit on |phi| and |theta| [rad].
+        max_yaw: limit on |psi| [rad].
+        max_rate: limit on |dphi|, |dtheta|, |dpsi| [rad/s].
+        min_frequency, max_frequency: the frequency band [Hz] of every term.
+    """
+
+    duration: float = 10.0
+    dt: float = 0.02
+    terms: int = 3
+    max_angle: float = 0.5
+    max_yaw: float = 1.0
+    max_rate: float = 2.0
+    min_frequency: float = 0.1
+    max_frequency: float = 1.0
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name in ("duration", "dt", "max_angle", "max_yaw", "max_rate"):
+            object.__setattr__(self, name, _positive(owner, name, getattr(self, name)))
+        for name in ("min_frequency", "max_frequency"):
+            object.__setattr__(self, name, _positive(owner, name, getattr(self, name)))
+        if isinstance(self.terms, bool) or not isinstance(self.terms, int | np.integer):
+            raise ValueError(f"{owner}.terms must be an integer in [1, 8]; got {shown(self.terms)}")
+        if not 1 <= self.terms <= 8:
+            raise ValueError(f"{owner}.terms must be an integer in [1, 8]; got {shown(self.terms)}")
+        object.__setattr__(self, "terms", int(self.terms))
+        if self.min_frequency >= self.max_frequency:
+            raise ValueError(
+                f"{owner}.min_frequency ({self.min_frequency:g} Hz) must be below max_frequency "
+                f"({self.max_frequency:g} Hz)"
+            )
+        if self.max_angle >= math.pi / 2:
+            raise ValueError(
+                f"{owner}.max_angle must be below pi/2 (the Z-Y-X gimbal lock at theta = +-pi/2); "
+                f"got {self.max_angle:g}"
+            )
+        if self.dt >= self.duration:
+            raise ValueError(
+                f"{owner}.dt ({self.dt:g} s) must be shorter than the duration ({self.duration:g} s)"
+            )
+
+    @property
+    def angle_limits(self) -> np.ndarray:
+        """``(3,)`` the limit on |phi|, |theta|, |psi|."""
+        return np.array([self.max_angle, self.max_angle, self.max_yaw])
+
+    def times(self) -> np.ndarray:
+        """The sample times ``(N,)``."""
+        return sample_times(self.duration, self.dt)
+
+    def to_dict(self) -> dict:
+        """JSON-able fields."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SineExcitation:
+    """One sum-of-sines excitation: ``(3, K)`` amplitudes [rad], frequencies [Hz], phases [rad].
+
+    Rows are (phi, theta, psi), columns the K terms.
+    """
+
+    amplitudes: np.ndarray
+    frequencies: np.ndarray
+    phases: np.ndarray
+    duration: float
+    dt: float
+
+    def __post_init__(self) -> None:
+        shape = None
+        for name in ("amplitudes", "frequencies", "phases"):
+            a = np.array(getattr(self, name), dtype=np.float64)
+            if a.ndim != 2 or a.shape[0] != 3 or a.shape[1] < 1 or not np.all(np.isfinite(a)):
+                raise ValueError(
+                    f"SineExcitation.{name} must be finite numbers, one row per angle (phi, "
+                    f"theta, psi) and one column per term; got shape {a.shape}"
+                )
+            if shape is not None and a.shape != shape:
+                raise ValueError(
+                    f"SineExcitation.{name} has shape {a.shape}; the amplitudes have {shape}"
+                )
+            shape = a.shape
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        if np.any(self.amplitudes < 0):
+            raise ValueError("SineExcitation.amplitudes must be >= 0")
+        if np.any(self.frequencies <= 0):
+            raise ValueError("SineExcitation.frequencies must be > 0 (Hz)")
+        object.__setattr__(self, "duration", _positive("SineExcitation", "duration", self.duration))
+        object.__setattr__(self, "dt", _positive("SineExcitation", "dt", self.dt))
+
+    @property
+    def terms(self) -> int:
+        """K, terms per angle."""
+        return int(self.amplitudes.shape[1])
+
+    def trajectory(self) -> ExcitationTrajectory:
+        """The :class:`~problems.quadrotor.trajectory.ExcitationTrajectory` it describes."""
+        return ExcitationTrajectory(
+            duration=self.duration,
+            amplitudes=tuple(tuple(row) for row in self.amplitudes.tolist()),
+            frequencies=tuple(tuple(row) for row in self.frequencies.tolist()),
+            phases=tuple(tuple(row) for row in self.phases.tolist()),
+        )
+
+    def times(self) -> np.ndarray:
+        """The sample times ``(N,)``."""
+        return sample_times(self.duration, self.dt)
+
+    def motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, dq, ddq)`` at the sample times, each ``(N, 3)``."""
+        return self.trajectory().angles(self.times())
+
+
+class SineCodec:
+    """Integer genes ``(B, 9 K)`` <-> sum-of-sines parameters within :class:`ExcitationLimits`.
+
+    Gene order: for each angle (phi, theta, psi), for each term k, (amplitude, frequency,
+    phase). A gene g of ``bits`` bits maps to ``lo + (hi - lo) g / (2**bits - 1)``; phases use
+    ``[0, 2 pi)`` (``2 pi g / 2**bits``, so 0 and 2 pi are not both representable).
+
+    Args:
+        limits: the ranges.
+        bits: bits per gene.
+    """
+
+    def __init__(self, limits: ExcitationLimits, bits: int = 12) -> None:
+        if isinstance(bits, bool) or not isinstance(bits, int) or not 2 <= bits <= 30:
+            raise ValueError(f"bits must be an integer in [2, 30]; got {shown(bits)}")
+        self.limits = limits
+        self.bits = bits
+        self.top = (1 << bits) - 1
+        self.n_genes = len(AXES) * limits.terms * GENES_PER_TERM
+
+    def _shape(self, genes: np.ndarray) -> np.ndarray:
+        g = np.asarray(genes)
+        if g.ndim == 1:
+            g = g[None, :]
+        if g.ndim != 2 or g.shape[1] != self.n_genes:
+            raise ValueError(
+                f"genes must have shape (batch, {self.n_genes}) (3 angles x {self.limits.terms} "
+                f"terms x amplitude, frequency, phase); got shape {np.shape(genes)}"
+            )
+        if g.size and (g.min() < 0 or g.max() > self.top):
+            raise ValueError(f"genes must be integers in [0, {self.top}]")
+        return g.astype(np.float64).reshape(g.shape[0], len(AXES), self.limits.terms, 3)
+
+    def decode(self, genes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(amplitudes, frequencies, phases)``, each ``(B, 3, K)``, of genes ``(B, 9 K)``."""
+        g = self._shape(genes)
+        u = g / self.top
+        lim = self.limits
+        amplitudes = u[..., 0] * lim.angle_limits[None, :, None]
+        frequencies = lim.min_frequency + u[..., 1] * (lim.max_frequency - lim.min_frequency)
+        phases = 2.0 * math.pi * g[..., 2] / (self.top + 1)
+        return amplitudes, frequencies, phases
+
+    def excitation(self, genes: np.ndarray) -> SineExcitation:
+        """The excitation of one gene vector ``(9 K,)``."""
+        a, f, p = self.decode(np.asarray(genes)[None, :] if np.ndim(genes) == 1 else genes)
+        if a.shape[0] != 1:
+            raise ValueError(f"excitation() takes one gene vector; got {a.shape[0]}")
+        return SineExcitation(a[0], f[0], p[0], self.limits.duration, self.limits.dt)
+
+    def encode(self, excitation: SineExcitation) -> np.ndarray:
+        """The nearest genes ``(9 K,)`` of an excitation (values outside the ranges are clipped)."""
+        if excitation.terms != self.limits.terms:
+            raise ValueError(
+                f"the excitation has {excitation.terms} terms per angle; the codec {self.limits.terms}"
+            )
+        lim = self.limits
+        u = np.empty((len(AXES), lim.terms, 3))
+        u[..., 0] = excitation.amplitudes / lim.angle_limits[:, None]
+        u[..., 1] = (excitation.frequencies - lim.min_frequency) / (
+            lim.max_frequency - lim.min_frequency
+        )
+        genes = np.rint(np.clip(u, 0.0, 1.0) * self.top)
+        genes[..., 2] = np.rint(np.mod(excitation.phases, 2 * math.pi) / (2 * math.pi) * (self.top + 1))
+        genes[..., 2] = np.mod(genes[..., 2], self.top + 1)
+        return genes.astype(np.int64).reshape(-1)

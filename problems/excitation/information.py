@@ -1,0 +1,131 @@
+"""How much a trajectory tells the identification: information criteria at reference partitions.
+
+The identification fits ``tau = A(b) c`` (:mod:`problems.quadrotor.regression`), so the
+trajectory decides ``A``. At *reference partitions* (uniform breakpoints, the paper's five
+memberships per partition, its 172-parameter structure, inputs normalised to the trajectory's
+range given: the admissible angle box of the design's limits, or the trajectory's own range as
+the identification normalises) two criteria judge it:
+
+``d_criterion`` (D-optimality, minimised)
+    ``-log det(A^T A / M + lambda s L^T L) / P``: minus the mean log eigenvalue of the
+    regularised normal matrix of the identification's linear step
+    (:mod:`problems.quadrotor.regularisation`: ``M`` rows, ``P`` parameters, ``s`` the mean
+    squared entry of ``A``, ``L`` the smoothness penalty). ``det`` of the inverse is the volume
+    of the parameters' confidence ellipsoid (for white torque noise), so a lower value is a
+    smaller ellipsoid; the penalty keeps it finite when ``A`` is rank deficient, and dividing by
+    ``P`` makes it a per-parameter value.
+``log10_cond`` (minimised)
+    ``log10`` of the condition number ``sigma_max / sigma_min`` of ``A`` itself (unregularised),
+    capped at ``log10(1 / eps)`` (about 15.65) for a numerically singular ``A``.
+
+``rank`` is the numerical rank of ``A`` (NumPy's default tolerance ``sigma_max max(M, P) eps``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from problems.quadrotor.fuzzy import uniform_breakpoints
+from problems.quadrotor.regression import PAPER_ENTRIES, Entry, TorqueRegression
+from problems.quadrotor.regularisation import column_scale, penalty_matrix
+
+__all__ = [
+    "REFERENCE_MEMBERSHIPS",
+    "REFERENCE_LAMBDA",
+    "MAX_LOG10_COND",
+    "Information",
+    "reference_matrix",
+    "reference_penalty",
+    "information",
+]
+
+#: Memberships per partition of the reference partitions (the paper's).
+REFERENCE_MEMBERSHIPS = 5
+#: The dimensionless strength of the smoothness penalty in the D-criterion.
+REFERENCE_LAMBDA = 1e-4
+#: ``log10_cond`` of a numerically singular matrix.
+MAX_LOG10_COND = float(-np.log10(np.finfo(np.float64).eps))
+
+
+@dataclass(frozen=True)
+class Information:
+    """The criteria of one trajectory (module docstring).
+
+    Attributes:
+        d_criterion: minus the mean log eigenvalue of the regularised normal matrix.
+        log10_cond: log10 of the condition number of ``A``.
+        rank: numerical rank of ``A``.
+        n_linear: P, its number of columns.
+    """
+
+    d_criterion: float
+    log10_cond: float
+    rank: int
+    n_linear: int
+
+    @property
+    def full_rank(self) -> bool:
+        return self.rank == self.n_linear
+
+    def to_dict(self) -> dict:
+        return {
+            "d_criterion": self.d_criterion,
+            "log10_cond": self.log10_cond,
+            "condition_number": float(10.0**self.log10_cond),
+            "rank": self.rank,
+            "n_linear": self.n_linear,
+        }
+
+
+def reference_matrix(
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+    memberships: int = REFERENCE_MEMBERSHIPS,
+    entries: Sequence[Entry] = PAPER_ENTRIES,
+    ranges: np.ndarray | None = None,
+) -> np.ndarray:
+    """``A`` ``(3N, P)`` of a trajectory at uniform partitions.
+
+    Args:
+        q, dq, ddq: ``(N, 3)`` the trajectory.
+        memberships: K per partition.
+        entries: the model structure.
+        ranges: ``(3, 2)`` the normalisation ``[lo, hi]`` per angle; None: the trajectory's own
+            range (as the identification does).
+    """
+    regression = TorqueRegression(q, dq, ddq, memberships, entries, ranges)
+    breakpoints = [uniform_breakpoints(memberships)] * len(regression.partitions)
+    return regression.matrix(breakpoints)
+
+
+def reference_penalty(
+    memberships: int = REFERENCE_MEMBERSHIPS, entries: Sequence[Entry] = PAPER_ENTRIES
+) -> np.ndarray:
+    """The smoothness penalty ``L`` of the reference structure."""
+    return penalty_matrix("smooth", entries, memberships)
+
+
+def information(A: np.ndarray, penalty: np.ndarray, lam: float = REFERENCE_LAMBDA) -> Information:
+    """The criteria of a regression matrix ``A`` ``(M, P)`` with penalty ``L`` ``(R, P)``."""
+    A = np.asarray(A, dtype=np.float64)
+    m, p = A.shape
+    sv = scipy.linalg.svdvals(A)
+    tol = sv[0] * max(m, p) * np.finfo(np.float64).eps
+    rank = int(np.count_nonzero(sv > tol))
+    smallest = sv[-1] if sv.shape[0] == p else 0.0
+    if sv[0] == 0.0:
+        log10_cond = MAX_LOG10_COND
+    else:
+        log10_cond = float(min(np.log10(sv[0] / max(smallest, 1e-300)), MAX_LOG10_COND))
+    normal = A.T @ A / m + lam * column_scale(A) * (penalty.T @ penalty)
+    try:
+        factor = scipy.linalg.cholesky(normal, lower=True)
+        log_det = 2.0 * float(np.sum(np.log(np.diag(factor))))
+    except np.linalg.LinAlgError:  # singular even with the penalty: no information at all
+        log_det = -np.inf
+    return Information(-log_det / p, log10_cond, rank, p)

@@ -1,0 +1,132 @@
+"""The excitation-design problem on the generic engine (issue 15, the paper's second open problem).
+
+Nemes (2016) ends by asking for a trajectory that excites the inertia better. Here the GA
+searches the amplitudes, frequencies and phases of a sum-of-sines attitude excitation
+(:class:`~problems.excitation.design.SineCodec`) for the information it gives the
+identification at reference partitions (:mod:`problems.excitation.information`), subject to
+limits on angles and rates and to the rotors being able to fly every sample
+(:mod:`problems.excitation.assessment`). The constraints are reported to the engine as a
+violation per genome (``EvaluationResult.violation``), which it ranks feasibility first
+(:mod:`evo.constraints`, Deb 2000) whatever the ranker.
+
+Objectives (all minimised; ``objectives`` chooses which, in order):
+
+``"d-optimal"`` -> ``d_criterion``, ``"condition"`` -> ``log10_cond``.
+
+The reference partitions are laid over the admissible angle box (see
+:mod:`problems.excitation.assessment`), so a design must cover the box to get a well-posed
+``A``. A candidate whose phi or theta amplitudes are all zero is a failed evaluation with that
+reason (it cannot identify anything that depends on that angle).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from evo.problem import EvaluationResult, GenomeLayout
+from problems.excitation.assessment import ExcitationAssessment, Vehicle, assess_motion
+from problems.excitation.design import ExcitationLimits, SineCodec, SineExcitation
+from problems.excitation.information import (
+    REFERENCE_LAMBDA,
+    REFERENCE_MEMBERSHIPS,
+    reference_penalty,
+)
+
+__all__ = ["OBJECTIVES", "ExcitationProblem"]
+
+#: Objective choices -> objective names.
+OBJECTIVES = {"d-optimal": "d_criterion", "condition": "log10_cond"}
+
+
+class ExcitationProblem:
+    """Design a sum-of-sines attitude excitation (see the module docstring).
+
+    Args:
+        limits: duration, sampling, terms and the limits on angles, rates and frequencies.
+        vehicle: inertias, mass, rotor mixer and optional rotor speed limit.
+        objectives: names from :data:`OBJECTIVES`, in objective order.
+        bits: bits per gene.
+        lam: the penalty strength of the D-criterion.
+        memberships: of the reference partitions.
+    """
+
+    def __init__(
+        self,
+        limits: ExcitationLimits | None = None,
+        vehicle: Vehicle | None = None,
+        objectives: Sequence[str] = ("d-optimal", "condition"),
+        bits: int = 12,
+        lam: float = REFERENCE_LAMBDA,
+        memberships: int = REFERENCE_MEMBERSHIPS,
+    ) -> None:
+        self.limits = limits or ExcitationLimits()
+        self.vehicle = vehicle or Vehicle()
+        objectives = tuple(objectives)
+        unknown = [o for o in objectives if o not in OBJECTIVES]
+        if not objectives or unknown or len(set(objectives)) != len(objectives):
+            raise ValueError(
+                f"objectives must be distinct names among {', '.join(OBJECTIVES)}; got "
+                f"{list(objectives)}"
+            )
+        if not (isinstance(lam, int | float) and np.isfinite(lam) and lam > 0):
+            raise ValueError(f"lam must be a positive number; got {lam!r}")
+        self.objectives = objectives
+        self.objective_names = tuple(OBJECTIVES[o] for o in objectives)
+        self.lam = float(lam)
+        self.memberships = int(memberships)
+        self.codec = SineCodec(self.limits, bits)
+        self.layout = GenomeLayout(self.codec.n_genes, bits)
+        self.penalty = reference_penalty(self.memberships)
+        self.limits.times()  # refuse too many samples now, not in the first evaluation
+
+    def excitation(self, genes: np.ndarray) -> SineExcitation:
+        """The excitation of one gene vector."""
+        return self.codec.excitation(genes)
+
+    def assess(self, excitation: SineExcitation) -> ExcitationAssessment:
+        """An excitation judged against this problem's limits and vehicle."""
+        q, dq, ddq = excitation.motion()
+        return assess_motion(
+            q, dq, ddq, self.limits, self.vehicle, self.penalty, self.lam, self.memberships
+        )
+
+    def fingerprint(self) -> dict[str, Any]:
+        """What a checkpoint must match: limits, vehicle, objectives and criterion settings."""
+        return {
+            "limits": self.limits.to_dict(),
+            "vehicle": self.vehicle.to_dict(),
+            "objectives": list(self.objectives),
+            "lam": self.lam,
+            "memberships": self.memberships,
+        }
+
+    def evaluate(self, genes: np.ndarray) -> EvaluationResult:
+        """Objectives ``(B, M)`` and constraint violations ``(B,)`` of genes ``(B, n_genes)``."""
+        genes = np.asarray(genes, dtype=np.int64)
+        b = genes.shape[0]
+        objectives = np.full((b, len(self.objectives)), np.nan)
+        violation = np.zeros(b)
+        failed = np.zeros(b, dtype=bool)
+        reasons = [""] * b
+        for j in range(b):  # one trajectory, one regression matrix and one SVD per genome
+            excitation = self.excitation(genes[j])
+            if not (excitation.amplitudes[:2].sum(axis=1) > 0).all():
+                failed[j] = True
+                reasons[j] = "phi or theta is constant (all its amplitudes are 0)"
+                continue
+            a = self.assess(excitation)
+            values = a.information.to_dict()
+            objectives[j] = [values[name] for name in self.objective_names]
+            violation[j] = a.violation
+        return EvaluationResult(
+            objectives=objectives, failed=failed, reasons=reasons, violation=violation
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"ExcitationProblem(terms={self.limits.terms}, duration={self.limits.duration:g}, "
+            f"dt={self.limits.dt:g}, objectives={list(self.objectives)})"
+        )
