@@ -654,9 +654,7 @@ class Engine:
         _, front = population_front(self.genes, self.objectives, self.violations)
         with np.errstate(invalid="ignore"):
             flat = self.objectives.reshape(-1, self.m)
-            flat = np.where(
-                feasible_mask(flat, self.violations.reshape(-1))[:, None], flat, np.nan
-            )
+            flat = np.where(feasible_mask(flat, self.violations.reshape(-1))[:, None], flat, np.nan)
             best = np.where(np.isnan(flat), np.inf, flat).min(axis=0)
             best[np.all(np.isnan(flat), axis=0)] = np.nan
         rows = [r for r in self.history if r["generation"] == self.generation]

@@ -172,5 +172,7 @@ def check_result(result: EvaluationResult, n: int, problem: Problem) -> Evaluati
                 f"[0, {problem.layout.max_value}] (got values in [{g.min()}, {g.max()}])"
             )
     if result.violation is not None:
-        result.violation = check_violation(result.violation, n, f"{type(problem).__name__}.evaluate")
+        result.violation = check_violation(
+            result.violation, n, f"{type(problem).__name__}.evaluate"
+        )
     return result

@@ -228,6 +228,8 @@ class SineCodec:
             lim.max_frequency - lim.min_frequency
         )
         genes = np.rint(np.clip(u, 0.0, 1.0) * self.top)
-        genes[..., 2] = np.rint(np.mod(excitation.phases, 2 * math.pi) / (2 * math.pi) * (self.top + 1))
+        genes[..., 2] = np.rint(
+            np.mod(excitation.phases, 2 * math.pi) / (2 * math.pi) * (self.top + 1)
+        )
         genes[..., 2] = np.mod(genes[..., 2], self.top + 1)
         return genes.astype(np.int64).reshape(-1)

@@ -18,7 +18,13 @@ from typing import Any
 from evo.atomic import atomic_write
 from problems.excitation.design import SineExcitation
 
-__all__ = ["FORMAT", "ExcitationDocumentError", "excitation_document", "save_excitation", "load_excitation"]
+__all__ = [
+    "FORMAT",
+    "ExcitationDocumentError",
+    "excitation_document",
+    "save_excitation",
+    "load_excitation",
+]
 
 #: The document's ``format`` field.
 FORMAT = "fuzzygenetic-excitation-1"
@@ -74,7 +80,9 @@ def load_excitation(path: str | os.PathLike[str]) -> SineExcitation:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ExcitationDocumentError(f"{path}: not JSON ({exc.msg} at line {exc.lineno})") from None
+        raise ExcitationDocumentError(
+            f"{path}: not JSON ({exc.msg} at line {exc.lineno})"
+        ) from None
     if not isinstance(doc, dict):
         _fail(path, "(document)", f"must be a JSON object; got {type(doc).__name__}")
     if doc.get("format") != FORMAT:

@@ -84,7 +84,9 @@ def flyability(
     params = params or QuadrotorParams()
     mixer = mixer or Mixer()
     if max_rotor_speed is not None and not (np.isfinite(max_rotor_speed) and max_rotor_speed > 0):
-        raise ValueError(f"max_rotor_speed must be a positive number [rad/s]; got {max_rotor_speed!r}")
+        raise ValueError(
+            f"max_rotor_speed must be a positive number [rad/s]; got {max_rotor_speed!r}"
+        )
     tau = inverse_dynamics(q, dq, ddq, params)
     squared = squared_rotor_speeds(q, tau, params, mixer)
     hover = params.mass * params.gravity / (4.0 * mixer.thrust_factor)

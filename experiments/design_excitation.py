@@ -1,0 +1,269 @@
+"""Design an attitude excitation for the identification: ``python -m experiments.design_excitation``.
+
+Runs the GA on :class:`problems.excitation.problem.ExcitationProblem`: the amplitudes,
+frequencies and phases of a sum-of-sines attitude excitation, searched for the information it
+gives the identification at reference partitions (D-criterion and/or condition number of the
+regression matrix), within limits on angles and rates, over a fixed duration and sampling, under
+the constraint that the rotors can fly every sample (feasibility first, Deb 2000). Writes to
+``--out``:
+
+* ``excitation.json``: the designed parameters (``experiments.simulate --excitation-params``
+  rebuilds the flight from it), the limits, the vehicle and the assessment;
+* ``excitation.parquet``: the designed flight as a data set (the table ``experiments.simulate``
+  writes);
+* ``front.parquet``, ``history.parquet``: the GA's final feasible front and its history;
+
+and prints the design beside the default sum of sines of the same duration and samples.
+
+Example::
+
+    python -m experiments.design_excitation --generations 30 --out results/excitation
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from evo.backends.cli import add_backend_arguments, backend_from_args
+from experiments._cli import (
+    ArgumentParser,
+    UserError,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    run_main,
+)
+from experiments._flight_data import add_mixer_arguments, mixer_from_args
+
+__all__ = ["build_parser", "main"]
+
+PROG = "python -m experiments.design_excitation"
+
+
+def _objectives_type(text: str) -> tuple[str, ...]:
+    from problems.excitation.problem import OBJECTIVES
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in OBJECTIVES]
+    if not names or unknown or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(
+            f"expected distinct names among {', '.join(OBJECTIVES)} separated by commas, got {text!r}"
+        )
+    return names
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command's argument parser (every option documented in ``--help``)."""
+    from evo.config import PRESETS
+    from problems.excitation.design import ExcitationLimits
+    from problems.excitation.problem import OBJECTIVES
+
+    d = ExcitationLimits()
+    p = ArgumentParser(
+        prog=PROG,
+        description=(
+            "Design a sum-of-sines attitude excitation (amplitudes, frequencies and phases per "
+            "angle) that makes the quadrotor identification well posed: minimal D-criterion "
+            "and/or condition number of the regression matrix at uniform 5-membership "
+            "partitions over the admissible angle box, within angle and rate limits, flyable "
+            "by the rotors at every sample. Prints the design beside the default sum of sines "
+            "of the same duration and samples."
+        ),
+        epilog=f"Example: {PROG} --generations 30 --out results/excitation",
+    )
+    g = p.add_argument_group("excitation and limits")
+    g.add_argument("--duration", type=positive_float, default=d.duration, help="flight time T [s]")
+    g.add_argument("--dt", type=positive_float, default=d.dt, help="sample spacing [s]")
+    g.add_argument("--terms", type=positive_int, default=d.terms, help="sine terms per angle (1-8)")
+    g.add_argument(
+        "--max-angle", type=positive_float, default=d.max_angle, help="|phi|, |theta| limit [rad]"
+    )
+    g.add_argument("--max-yaw", type=positive_float, default=d.max_yaw, help="|psi| limit [rad]")
+    g.add_argument(
+        "--max-rate",
+        type=positive_float,
+        default=d.max_rate,
+        help="limit on every angle rate [rad/s]",
+    )
+    g.add_argument(
+        "--min-frequency",
+        type=positive_float,
+        default=d.min_frequency,
+        help="lowest term frequency [Hz]",
+    )
+    g.add_argument(
+        "--max-frequency",
+        type=positive_float,
+        default=d.max_frequency,
+        help="highest term frequency [Hz]",
+    )
+    g = p.add_argument_group("vehicle")
+    for axis, value in (("x", 0.5), ("y", 0.7), ("z", 0.9)):
+        g.add_argument(
+            f"--I{axis}",
+            type=positive_float,
+            default=value,
+            metavar="KG_M2",
+            help=f"principal moment of inertia about the body {axis} axis",
+        )
+    g.add_argument(
+        "--mass", type=positive_float, default=6.0, help="m [kg] (the thrust holds the altitude)"
+    )
+    g.add_argument(
+        "--max-rotor-speed",
+        type=positive_float,
+        default=None,
+        metavar="RAD_S",
+        help="upper limit on every rotor speed [rad/s] (default: none; only w^2 >= 0 is required)",
+    )
+    add_mixer_arguments(p)
+    g = p.add_argument_group("search")
+    g.add_argument(
+        "--objectives",
+        type=_objectives_type,
+        default=("d-optimal", "condition"),
+        metavar="NAMES",
+        help="objectives, comma-separated: d-optimal, condition (default: both)",
+    )
+    g.add_argument(
+        "--select",
+        choices=sorted(OBJECTIVES),
+        default="condition",
+        help="which member of the final front is the design: the lowest condition number or "
+        "the lowest D-criterion (it must be among --objectives)",
+    )
+    g.add_argument("--generations", type=positive_int, default=30, help="GA generations")
+    g.add_argument("--seed", type=non_negative_int, default=0, help="GA seed")
+    g.add_argument("--preset", choices=sorted(PRESETS), default="general", help="GA preset")
+    g.add_argument("--bits", type=positive_int, default=12, help="bits per gene")
+    add_backend_arguments(p)
+    p.add_argument(
+        "--out",
+        default="results/excitation",
+        metavar="DIR",
+        help="output directory (created if missing); files are written atomically",
+    )
+    return p
+
+
+def _problem(args: argparse.Namespace):
+    from problems.excitation.assessment import Vehicle
+    from problems.excitation.design import ExcitationLimits
+    from problems.excitation.problem import ExcitationProblem
+    from problems.quadrotor.model import QuadrotorParams
+
+    try:
+        limits = ExcitationLimits(
+            duration=args.duration,
+            dt=args.dt,
+            terms=args.terms,
+            max_angle=args.max_angle,
+            max_yaw=args.max_yaw,
+            max_rate=args.max_rate,
+            min_frequency=args.min_frequency,
+            max_frequency=args.max_frequency,
+        )
+        vehicle = Vehicle(
+            QuadrotorParams(mass=args.mass, Ix=args.Ix, Iy=args.Iy, Iz=args.Iz),
+            mixer_from_args(args),
+            args.max_rotor_speed,
+        )
+        return ExcitationProblem(limits, vehicle, args.objectives, bits=args.bits)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def _row(name: str, a) -> str:
+    i = a.information
+    return (
+        f"{name:<22} {i.d_criterion:>11.4f} {10.0**i.log10_cond:>12.4g} {i.rank:>4d}/{i.n_linear:<4d} "
+        f"{100 * a.flyable_fraction:>8.1f} % {a.violation:>10.4g}"
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command; returns the exit code (user mistakes raise, see ``run_main``)."""
+    args = build_parser().parse_args(argv)
+    if args.select not in args.objectives:
+        raise UserError(
+            f"--select {args.select}: not among --objectives {','.join(args.objectives)}"
+        )
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UserError(f"--out {args.out}: exists and is not a directory")
+    problem = _problem(args)
+
+    from evo.config import Termination, preset
+    from experiments._results import atomic_write_parquet
+    from problems.excitation.assessment import assess_motion
+    from problems.excitation.dataset import excitation_dataset
+    from problems.excitation.document import save_excitation
+    from problems.excitation.search import NoFeasibleDesign, design_excitation
+    from problems.quadrotor.data import save_dataset
+    from problems.quadrotor.trajectory import excitation_trajectory
+
+    start = time.perf_counter()
+    try:
+        chosen = design_excitation(
+            problem,
+            config=preset(args.preset),
+            termination=Termination(generations=args.generations),
+            seed=args.seed,
+            select=args.select,
+            backend=backend_from_args(args),
+        )
+    except NoFeasibleDesign as exc:
+        raise UserError(str(exc)) from None
+    seconds = time.perf_counter() - start
+    result, excitation, designed = chosen.result, chosen.excitation, chosen.assessment
+    limits = problem.limits
+    q, dq, ddq = excitation_trajectory(limits.duration).angles(limits.times())
+    default = assess_motion(q, dq, ddq, limits, problem.vehicle, problem.penalty, problem.lam)
+
+    out.mkdir(parents=True, exist_ok=True)
+    save_excitation(
+        excitation,
+        out / "excitation.json",
+        limits=limits.to_dict(),
+        vehicle=problem.vehicle.to_dict(),
+        design={
+            "objectives": list(problem.objectives),
+            "select": args.select,
+            "generations": args.generations,
+            "seed": args.seed,
+            "preset": args.preset,
+            "evaluations": result.evaluations,
+            "genes": [int(v) for v in chosen.genes],
+        },
+        assessment=designed.to_dict(),
+        default_sum_of_sines=default.to_dict(),
+    )
+    save_dataset(excitation_dataset(excitation, problem.vehicle.params), out / "excitation.parquet")
+    atomic_write_parquet(result.front_frame(), out / "front.parquet")
+    atomic_write_parquet(result.history, out / "history.parquet")
+
+    n = limits.times().shape[0]
+    print(
+        f"designed in {seconds:.1f} s ({result.evaluations} evaluations, {args.generations} "
+        f"generations, {len(result.front_genes)} feasible designs on the front; {args.select} chosen); "
+        f"{limits.duration:g} s, {n} samples, reference partitions: 5 memberships, uniform, "
+        f"over |phi|, |theta| <= {limits.max_angle:g}, |psi| <= {limits.max_yaw:g} rad"
+    )
+    print(
+        f"{'excitation':<22} {'D-criterion':>11} {'cond(A)':>12} {'rank':>9} {'flyable':>10} {'violation':>10}"
+    )
+    print(_row("designed", designed))
+    print(_row("default sum of sines", default))
+    ratio = 10.0 ** (default.information.log10_cond - designed.information.log10_cond)
+    print(
+        f"condition number {ratio:.3g}x lower than the default's; wrote excitation.json, "
+        f"excitation.parquet, front.parquet, history.parquet to {out}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    run_main(main)
