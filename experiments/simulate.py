@@ -17,7 +17,9 @@ from __future__ import annotations
 import argparse
 import os
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -61,16 +63,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--trajectory",
         choices=_TRAJECTORY_NAMES,
-        default="paper",
-        help="reference trajectory (default: %(default)s)",
+        default=None,
+        help="reference trajectory (default: paper; excitation with --excitation-params)",
+    )
+    p.add_argument(
+        "--excitation-params",
+        default=None,
+        metavar="FILE",
+        help="the sum of sines of a parameters file written by experiments.design_excitation "
+        "(its excitation.json): the same data set that command wrote, unless --dt, --duration "
+        "or the inertias are given (their defaults are then the file's)",
     )
     p.add_argument(
         "--dt",
         type=positive_float,
-        default=0.01,
+        default=None,
         metavar="SECONDS",
-        help="sample spacing; samples t = 0, dt, ..., T inclusive (default: %(default)s, which "
-        "gives 301 rows for the paper trajectory)",
+        help="sample spacing; samples t = 0, dt, ..., T inclusive (default: 0.01, which "
+        "gives 301 rows for the paper trajectory; the file's with --excitation-params)",
     )
     p.add_argument(
         "--duration",
@@ -78,17 +88,18 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="SECONDS",
         help="flight time T; the flat trajectories are rescaled so they still end at the cube's "
-        "far corner (default: 3 for paper and rest-to-rest, 10 for excitation)",
+        "far corner (default: 3 for paper and rest-to-rest, 10 for excitation, the file's with "
+        "--excitation-params)",
     )
     for axis in ("x", "y", "z"):
         p.add_argument(
             f"--I{axis}",
             type=positive_float,
-            default=0.6,
+            default=None,
             metavar="KG_M2",
-            help=f"principal moment of inertia about the body {axis} axis (default: %(default)s, "
-            "the paper's value; unequal values such as 0.5/0.7/0.9 make the identification "
-            "meaningful)",
+            help=f"principal moment of inertia about the body {axis} axis (default: 0.6, "
+            "the paper's value, or the file's with --excitation-params; unequal values such as "
+            "0.5/0.7/0.9 make the identification meaningful)",
         )
     p.add_argument(
         "--noise",
@@ -189,6 +200,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.quadrotor.data import save_dataset, simulate_dataset
     from problems.quadrotor.model import QuadrotorParams
 
+    excitation, designed_for = _excitation_params(args)
+    if args.trajectory is None:
+        args.trajectory = "paper" if excitation is None else "excitation"
+    if args.dt is None:
+        args.dt = 0.01 if excitation is None else excitation.dt
+
     log_only = [
         flag
         for flag, on in (
@@ -201,19 +218,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]
     if log_only and not args.log_form:
         raise UserError(f"{', '.join(log_only)}: only with --log-form")
-    params = QuadrotorParams(Ix=args.Ix, Iy=args.Iy, Iz=args.Iz)
+    base = designed_for or QuadrotorParams()
+    params = replace(
+        base,
+        Ix=base.Ix if args.Ix is None else args.Ix,
+        Iy=base.Iy if args.Iy is None else args.Iy,
+        Iz=base.Iz if args.Iz is None else args.Iz,
+    )
     seed = args.seed
     if (args.noise > 0 or args.angle_noise > 0) and seed is None:
         seed = int(np.random.SeedSequence().entropy)
     try:
-        df = simulate_dataset(
-            args.trajectory,
-            dt=args.dt,
-            duration=args.duration,
-            params=params,
-            noise=args.noise,
-            seed=seed,
-        )
+        if excitation is not None:
+            from problems.excitation.dataset import excitation_dataset
+
+            df = excitation_dataset(excitation, params, args.noise, seed, args.dt, args.duration)
+        else:
+            df = simulate_dataset(
+                args.trajectory,
+                dt=args.dt,
+                duration=args.duration,
+                params=params,
+                noise=args.noise,
+                seed=seed,
+            )
     except ValueError as exc:  # simulate_dataset raises ValueError only for bad arguments
         raise UserError(f"cannot simulate: {exc}") from None
     if args.window is not None:
@@ -254,6 +282,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         summary += f"; {len(figures)} figures in {plot_dir}"
     print(summary, flush=True)
     return 0
+
+
+def _excitation_params(args: argparse.Namespace) -> tuple[Any, Any]:
+    """The file's ``(SineExcitation, QuadrotorParams or None)``, or ``(None, None)``."""
+    if args.excitation_params is None:
+        return None, None
+    if args.trajectory not in (None, "excitation"):
+        raise UserError(
+            f"--excitation-params: a sum-of-sines excitation; not with --trajectory {args.trajectory}"
+        )
+    from problems.excitation.document import (
+        ExcitationDocumentError,
+        load_excitation,
+        load_vehicle_params,
+    )
+
+    try:
+        return load_excitation(args.excitation_params), load_vehicle_params(args.excitation_params)
+    except ExcitationDocumentError as exc:
+        raise UserError(f"--excitation-params {exc}") from None
 
 
 def _save_log(log: object, out: Path) -> None:

@@ -12,11 +12,13 @@ from __future__ import annotations
 import json
 import math
 import os
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 from evo.atomic import atomic_write
 from problems.excitation.design import SineExcitation
+from problems.quadrotor.model import QuadrotorParams
 
 __all__ = [
     "FORMAT",
@@ -24,6 +26,7 @@ __all__ = [
     "excitation_document",
     "save_excitation",
     "load_excitation",
+    "load_vehicle_params",
 ]
 
 #: The document's ``format`` field.
@@ -67,12 +70,8 @@ def _number(path: object, field: str, value: object) -> float:
     return float(value)
 
 
-def load_excitation(path: str | os.PathLike[str]) -> SineExcitation:
-    """Read the excitation of a document written by :func:`save_excitation`.
-
-    Raises:
-        ExcitationDocumentError: the file is missing, not JSON, or a field is missing or bad.
-    """
+def _read(path: str | os.PathLike[str]) -> dict:
+    """The document as a JSON object of the right format."""
     try:
         text = Path(path).read_text()
     except OSError as exc:
@@ -87,7 +86,38 @@ def load_excitation(path: str | os.PathLike[str]) -> SineExcitation:
         _fail(path, "(document)", f"must be a JSON object; got {type(doc).__name__}")
     if doc.get("format") != FORMAT:
         _fail(path, "format", f"must be {FORMAT!r}; got {doc.get('format')!r}")
-    body = doc.get("excitation")
+    return doc
+
+
+def load_vehicle_params(path: str | os.PathLike[str]) -> QuadrotorParams | None:
+    """The rigid body a document was designed for (``vehicle.params``), or None if absent.
+
+    Raises:
+        ExcitationDocumentError: as :func:`load_excitation`, or a bad ``vehicle.params``.
+    """
+    vehicle = _read(path).get("vehicle")
+    if vehicle is None:
+        return None
+    params = vehicle.get("params") if isinstance(vehicle, dict) else None
+    if not isinstance(params, dict):
+        _fail(path, "vehicle.params", "must be an object of physical parameters")
+    names = {f.name for f in fields(QuadrotorParams)}
+    unknown = sorted(set(params) - names)
+    if unknown:
+        _fail(path, "vehicle.params", f"unknown field(s) {unknown}; valid: {sorted(names)}")
+    try:
+        return QuadrotorParams(**params)
+    except (TypeError, ValueError) as exc:
+        raise ExcitationDocumentError(f"{path}: vehicle.params: {exc}") from None
+
+
+def load_excitation(path: str | os.PathLike[str]) -> SineExcitation:
+    """Read the excitation of a document written by :func:`save_excitation`.
+
+    Raises:
+        ExcitationDocumentError: the file is missing, not JSON, or a field is missing or bad.
+    """
+    body = _read(path).get("excitation")
     if not isinstance(body, dict):
         _fail(path, "excitation", "missing or not an object")
     values: dict[str, Any] = {}
