@@ -1,0 +1,143 @@
+"""``python -m experiments.design_excitation``: outputs, reproduction by simulate, bad input."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from threadpoolctl import threadpool_limits
+
+from experiments import design_excitation, simulate
+from experiments._cli import run_main
+from problems.excitation.assessment import Vehicle, assess_motion
+from problems.excitation.design import ExcitationLimits
+from problems.excitation.document import load_excitation
+from problems.quadrotor.data import dataset_arrays, load_dataset
+from problems.quadrotor.model import QuadrotorParams
+
+SMALL = [
+    "--generations", "1", "--duration", "3", "--dt", "0.1", "--terms", "1",
+    "--max-yaw", "0.05", "--max-frequency", "0.4", "--Iz", "0.8",
+]  # fmt: skip
+
+
+def _run(main, argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        run_main(main, argv)
+    out, err = capsys.readouterr()
+    return info.value.code, out, err
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """One small design: (output directory, printed text)."""
+    out = tmp_path_factory.mktemp("design")
+    printed = io.StringIO()
+    with threadpool_limits(1), contextlib.redirect_stdout(printed):
+        code = design_excitation.main([*SMALL, "--out", str(out)])
+    assert code == 0
+    return out, printed.getvalue()
+
+
+@pytest.fixture(scope="module")
+def designed(run):
+    return run[0]
+
+
+def test_writes_the_parameters_the_data_set_and_the_front(designed):
+    for name in ("excitation.json", "excitation.parquet", "front.parquet", "history.parquet"):
+        assert (designed / name).is_file()
+    doc = json.loads((designed / "excitation.json").read_text())
+    assert doc["vehicle"]["params"]["Iz"] == 0.8
+    assert doc["assessment"]["violation"] == 0.0 and doc["assessment"]["flyable_fraction"] == 1.0
+    # the recorded assessment is that of the written trajectory, recomputed independently here
+    _, q, dq, ddq, _ = dataset_arrays(load_dataset(designed / "excitation.parquet"))
+    limits = ExcitationLimits(duration=3, dt=0.1, terms=1, max_yaw=0.05, max_frequency=0.4)
+    a = assess_motion(q, dq, ddq, limits, Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)))
+    np.testing.assert_allclose(doc["assessment"]["log10_cond"], a.information.log10_cond)
+    assert a.violation == 0.0
+    e = load_excitation(designed / "excitation.json")
+    assert np.all(np.abs(q).max(axis=0) <= [0.5, 0.5, 0.05])
+    assert e.terms == 1 and len(q) == 31
+
+
+def test_simulate_reproduces_the_data_set_from_the_parameters(designed, tmp_path, capsys):
+    out = tmp_path / "again.parquet"
+    code, stdout, _ = _run(
+        simulate.main,
+        ["--excitation-params", str(designed / "excitation.json"), "--out", str(out)],
+        capsys,
+    )
+    assert code == 0 and "trajectory excitation" in stdout and "Iz 0.8" in stdout
+    pd.testing.assert_frame_equal(load_dataset(out), load_dataset(designed / "excitation.parquet"))
+    # an explicit option overrides the file's
+    code, _, _ = _run(
+        simulate.main,
+        [
+            "--excitation-params",
+            str(designed / "excitation.json"),
+            "--dt",
+            "0.05",
+            "--out",
+            str(out),
+        ],
+        capsys,
+    )
+    assert code == 0 and len(load_dataset(out)) == 61
+
+
+def test_prints_the_design_beside_the_default_sines(run):
+    lines = run[1].splitlines()
+    assert lines[0].startswith("designed in") and "31 samples" in lines[0]
+    assert lines[2].startswith("designed") and lines[3].startswith("default sum of sines")
+    assert "100.0 %" in lines[2] and lines[4].startswith("condition number")
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (
+            ["--objectives", "condition", "--select", "d-optimal"],
+            "--select d-optimal: not among --objectives condition",
+        ),
+        (
+            ["--objectives", "e-optimal"],
+            "argument --objectives: expected distinct names among d-optimal, condition",
+        ),
+        (["--min-frequency", "2"], "min_frequency (2 Hz) must be below max_frequency (1 Hz)"),
+        (["--terms", "9"], "terms must be an integer in [1, 8]; got 9"),
+        (["--dt", "0"], "argument --dt: expected a positive finite number"),
+    ],
+)
+def test_bad_input_is_one_line(argv, message, capsys, tmp_path):
+    code, out, err = _run(design_excitation.main, [*argv, "--out", str(tmp_path)], capsys)
+    assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_no_feasible_design_and_out_being_a_file(capsys, tmp_path):
+    with threadpool_limits(1):
+        code, _, err = _run(
+            design_excitation.main,
+            [*SMALL[:-2], "--max-rate", "0.001", "--generations", "1", "--out", str(tmp_path)],
+            capsys,
+        )
+    assert code == 2 and "no feasible excitation after 1 generations" in err
+    target = tmp_path / "file"
+    target.write_text("")
+    code, _, err = _run(design_excitation.main, ["--out", str(target)], capsys)
+    assert code == 2 and "exists and is not a directory" in err
+
+
+def test_simulate_refuses_a_bad_parameters_file(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "fuzzygenetic-excitation-1", "excitation": {"dt": 0.1}}')
+    code, _, err = _run(
+        simulate.main,
+        ["--excitation-params", str(bad), "--out", str(tmp_path / "x.parquet")],
+        capsys,
+    )
+    assert code == 2 and "bad.json: excitation.duration: missing" in err
