@@ -13,7 +13,7 @@ For each: rank and condition number of ``A`` at the reference partitions (unifor
 memberships), over the admissible angle box (the design's criterion) and over the flight's own
 range (what the identification sees); the fraction of samples the rotors can fly; and the
 errors of models identified on it, all tested on the same held-out flight (another sum of
-sines, inside the box, noise-free; the training torques carry ``--noise``): the relative RMS torque error and the worst entry of
+sines, inside the box, noise-free; the training torques carry ``--noise``, a fraction of each flight's torque RMS): the relative RMS torque error and the worst entry of
 ``|D(q) - J(q)|`` in % of max |J| on the test flight's (phi, theta) support. Identification
 methods: uniform partitions with plain least squares (``uniform+LS``), uniform partitions with
 the generalising method's regularised fit (``uniform+smooth``), and the generalising method's
@@ -112,17 +112,27 @@ def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle
         seconds = time.perf_counter() - start
         designed = design.excitation
     params = vehicle.params
-    noise = {"noise": args.noise, "seed": args.seed}
-    flights = {
-        "designed": excitation_dataset(designed, params, **noise),
+    exact = {
+        "designed": excitation_dataset(designed, params),
         "default sines": simulate_dataset(
-            "excitation", dt=limits.dt, duration=limits.duration, params=params, **noise
+            "excitation", dt=limits.dt, duration=limits.duration, params=params
         ),
-        "paper": simulate_dataset(
-            "paper", dt=limits.dt, duration=limits.duration, params=params, **noise
-        ),
+        "paper": simulate_dataset("paper", dt=limits.dt, duration=limits.duration, params=params),
     }
-    return flights, seconds
+    return {name: _with_noise(df, args.noise, args.seed) for name, df in exact.items()}, seconds
+
+
+def _with_noise(df: pd.DataFrame, fraction: float, seed: int) -> pd.DataFrame:
+    """Gaussian noise of ``fraction`` times the flight's own torque RMS on its torques."""
+    if fraction == 0:
+        return df
+    columns = ["tau_phi", "tau_theta", "tau_psi"]
+    tau = df[columns].to_numpy()
+    rms = float(np.sqrt(np.mean(tau**2)))
+    noisy = df.copy()
+    noisy[columns] = tau + np.random.default_rng(seed).normal(0.0, fraction * rms, tau.shape)
+    noisy.attrs = dict(df.attrs)
+    return noisy
 
 
 def main() -> None:
@@ -137,8 +147,8 @@ def main() -> None:
         "--noise",
         type=float,
         default=0.0,
-        help="std [N m] of the torque noise of every training flight (the same sensor); the "
-        "test flight stays exact",
+        help="std of the torque noise of every training flight as a fraction of its own torque "
+        "RMS (0.01 = 1 %%, the identification cases' convention); the test flight stays exact",
     )
     args = p.parse_args()
     limits = ExcitationLimits(duration=args.duration, dt=args.dt)
@@ -155,7 +165,7 @@ def main() -> None:
         grid = inertia_grid(test)
         print(
             f"{limits.duration:g} s, dt {limits.dt:g} s ({len(test)} samples); design search "
-            f"{design_seconds:.0f} s; training torque noise {args.noise:g} N m; test flight: sum of sines, |phi| <= "
+            f"{design_seconds:.0f} s; training torque noise {100 * args.noise:g} % of each flight's RMS; test flight: sum of sines, |phi| <= "
             f"{np.abs(test['phi']).max():.2f}, |theta| <= {np.abs(test['theta']).max():.2f} rad"
         )
         rows = []
