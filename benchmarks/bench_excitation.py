@@ -27,12 +27,13 @@ from __future__ import annotations
 
 import argparse
 import time
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
-import evo
+from benchmarks.bench_generalisation import generalising_method, uniform_least_squares
 from evo.config import Termination, preset
 from problems.excitation.assessment import Vehicle, assess_motion
 from problems.excitation.dataset import excitation_dataset
@@ -43,7 +44,7 @@ from problems.excitation.search import design_excitation
 from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.generalising import evaluate_generalising, refit_model
-from problems.quadrotor.identify import TrainingData, fit_model, uniform_genes
+from problems.quadrotor.identify import uniform_genes
 from problems.quadrotor.model import QuadrotorParams
 from problems.quadrotor.problem import QuadrotorProblem
 
@@ -55,39 +56,27 @@ TEST_FLIGHT = {
 }
 
 
-def uniform_least_squares(train: pd.DataFrame, generations: int, seed: int):
-    """Uniform partitions, minimum-norm least squares."""
-    data = TrainingData.from_dataset(train)
-    return fit_model(uniform_genes(data.n_partitions, data.memberships), data, refine=False)
+class _Flight(NamedTuple):
+    """What the methods of :mod:`benchmarks.bench_generalisation` read of a case: its name."""
+
+    name: str
 
 
-def uniform_smooth(train: pd.DataFrame, generations: int, seed: int):
+def uniform_smooth(train: pd.DataFrame, case: _Flight, generations: int, seed: int):
     """Uniform partitions, the generalising method's regularised fit (strength by hold-out)."""
-    problem = QuadrotorProblem.generalising(train)
+    problem = QuadrotorProblem.generalising(train, source=case.name)
     genes = uniform_genes(problem.split_data.full.n_partitions, problem.memberships)
     chosen = evaluate_generalising(genes, problem.split_data, refine=False)
     return refit_model(genes, problem.split_data, chosen.regularisation)
 
 
-def generalising(train: pd.DataFrame, generations: int, seed: int):
-    """The generalising method (experiments.identify's default) with a small budget."""
-    problem = QuadrotorProblem.generalising(train)
-    result = evo.run(
-        problem=problem,
-        config=preset("nemes2016"),
-        termination=Termination(generations=generations),
-        seed=seed,
-    )
-    front = np.asarray(result.front_objectives)
-    genes = np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))]
-    chosen = evaluate_generalising(genes, problem.split_data, refine=False)
-    return refit_model(genes, problem.split_data, chosen.regularisation)
-
-
+#: Identification methods: uniform partitions with plain or regularised least squares, and the
+#: generalising method's GA (``experiments.identify``'s default), as the generalisation
+#: benchmark runs them.
 METHODS = {
     "uniform+LS": uniform_least_squares,
     "uniform+smooth": uniform_smooth,
-    "generalising": generalising,
+    "generalising": generalising_method,
 }
 
 
@@ -184,7 +173,7 @@ def main() -> None:
             }
             for method, fit in METHODS.items():
                 start = time.perf_counter()
-                model = fit(train, args.generations, args.seed)
+                model = fit(train, _Flight(name), args.generations, args.seed)
                 row[f"{method} test %"] = 100 * torque_errors(model, test).relative_rms
                 row[f"{method} D err %"] = (
                     100 * inertia_errors(model, vehicle.params, grid).worst_scaled
