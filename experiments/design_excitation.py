@@ -131,9 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--select",
         choices=sorted(OBJECTIVES),
-        default="condition",
-        help="which member of the final front is the design: the lowest condition number or "
-        "the lowest D-criterion (it must be among --objectives)",
+        default="d-optimal",
+        help="which member of the final front is the design: the lowest D-criterion "
+        "(d-optimal) or the lowest condition number (condition); it must be among --objectives",
     )
     g.add_argument("--generations", type=positive_int, default=30, help="GA generations")
     g.add_argument("--seed", type=non_negative_int, default=0, help="GA seed")

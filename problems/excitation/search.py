@@ -43,7 +43,7 @@ def design_excitation(
     config: GAConfig,
     termination: Termination,
     seed: int = 0,
-    select: str = "condition",
+    select: str = "d-optimal",
     backend: Any | None = None,
 ) -> Design:
     """Evolve ``problem`` and choose the front member that minimises objective ``select``.
