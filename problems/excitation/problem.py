@@ -34,6 +34,7 @@ from problems.excitation.information import (
     REFERENCE_MEMBERSHIPS,
     reference_penalty,
 )
+from problems.quadrotor.fuzzy import check_memberships
 
 __all__ = ["OBJECTIVES", "ExcitationProblem"]
 
@@ -76,7 +77,7 @@ class ExcitationProblem:
         self.objectives = objectives
         self.objective_names = tuple(OBJECTIVES[o] for o in objectives)
         self.lam = float(lam)
-        self.memberships = int(memberships)
+        self.memberships = check_memberships(memberships)
         self.codec = SineCodec(self.limits, bits)
         self.layout = GenomeLayout(self.codec.n_genes, bits)
         self.penalty = reference_penalty(self.memberships)
