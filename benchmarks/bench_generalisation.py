@@ -45,7 +45,7 @@ from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_e
 from problems.quadrotor.cases import CASES, IdentificationCase, get_case
 from problems.quadrotor.derivative_choice import prepare_log
 from problems.quadrotor.derivatives import DerivativeSettings
-from problems.quadrotor.generalising import evaluate_generalising, refit_model
+from problems.quadrotor.generalising import evaluate_generalising
 from problems.quadrotor.identify import FuzzyInertiaModel, TrainingData, fit_model, uniform_genes
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.structure import StructureSearch
@@ -88,6 +88,13 @@ def generalising_method(
     selection-part error of a smoothness-regularised fit on the rest of the training data,
     the front's best on the selection part refitted on all the training data."""
     problem = QuadrotorProblem.generalising(train, source=case.name)
+    return _lowest_held_out_error(problem, generations, seed)
+
+
+def _lowest_held_out_error(
+    problem: QuadrotorProblem, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """The GA on ``problem``; the front's lowest held-out error, refitted on all the data."""
     result = evo.run(
         problem=problem,
         config=preset("nemes2016"),
@@ -96,8 +103,9 @@ def generalising_method(
     )
     front = np.asarray(result.front_objectives)
     genes = np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))]
-    chosen = evaluate_generalising(genes, problem.split_data, refine=False)
-    return refit_model(genes, problem.split_data, chosen.regularisation)
+    data, fixed = problem.resolve(genes)
+    chosen = evaluate_generalising(fixed, data, refine=False)
+    return problem.refit(genes, chosen.regularisation)
 
 
 def structure_method(
@@ -109,16 +117,7 @@ def structure_method(
     problem = QuadrotorProblem.generalising(
         train, source=case.name, structure=StructureSearch(2, 7)
     )
-    result = evo.run(
-        problem=problem,
-        config=preset("nemes2016"),
-        termination=Termination(generations=generations),
-        seed=seed,
-    )
-    front = np.asarray(result.front_objectives)
-    data, genes = problem.resolve(np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))])
-    chosen = evaluate_generalising(genes, data, refine=False)
-    return refit_model(genes, data, chosen.regularisation)
+    return _lowest_held_out_error(problem, generations, seed)
 
 
 #: The compared methods, in table order; the :data:`BASELINES` are those of the ratio columns.

@@ -5,6 +5,7 @@ import pickle
 
 import numpy as np
 import pytest
+from jacobian_check import central_differences
 
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.evaluation import WORST_OBJECTIVES
@@ -126,12 +127,7 @@ def test_regularised_refinement_jacobian_matches_finite_differences(split_data, 
     system = PenalisedSystem(split_data.fit, w * split_data.L)
     proj = Projection(system, "golub-pereyra", rotate=False)
     J = proj.jac(x)
-    h = 1e-6
-    fd = np.empty_like(J)
-    for k in range(x.size):
-        e = np.zeros_like(x)
-        e[k] = h
-        fd[:, k] = (proj.fun(x + e) - proj.fun(x - e)) / (2 * h)
+    fd = central_differences(proj.fun, x)
     scale = np.abs(fd).max()
     np.testing.assert_allclose(J, fd, atol=1e-6 * scale)
     # the penalty rows take part: the residual has them, and so does its derivative

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from jacobian_check import central_differences
 
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.fuzzy import breakpoints
@@ -111,12 +112,7 @@ def test_projection_with_the_normal_solver_matches_the_qr_projection(fold_data, 
     J, J_ref = fast.jac(x), ref.jac(x)
     np.testing.assert_allclose(J, J_ref, atol=1e-7 * np.abs(J_ref).max())
     if exact:
-        h = 1e-6
-        fd = np.empty_like(J)
-        for k in range(x.size):
-            e = np.zeros_like(x)
-            e[k] = h
-            fd[:, k] = (fast.fun(x + e) - fast.fun(x - e)) / (2 * h)
+        fd = central_differences(fast.fun, x)
         np.testing.assert_allclose(J, fd, atol=1e-6 * np.abs(fd).max())
 
 

@@ -5,6 +5,7 @@ import json
 
 import numpy as np
 import pytest
+from jacobian_check import central_differences
 
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.fuzzy import breakpoints, uniform_breakpoints
@@ -123,12 +124,7 @@ def test_refinement_jacobian_of_a_mixed_structure_matches_finite_differences(fli
     x = rng.uniform(0.2, 1.0, data.n_genes)
     proj = Projection(data, "golub-pereyra", rotate=False)
     J = proj.jac(x)
-    h = 1e-6
-    fd = np.empty_like(J)
-    for k in range(x.size):
-        e = np.zeros_like(x)
-        e[k] = h
-        fd[:, k] = (proj.fun(x + e) - proj.fun(x - e)) / (2 * h)
+    fd = central_differences(proj.fun, x)
     np.testing.assert_allclose(J, fd, atol=1e-6 * np.abs(fd).max())
     # a two-membership partition has one gene with no effect (b depends on ratios only)
     assert np.abs(J[:, 0]).max() == 0.0
