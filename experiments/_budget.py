@@ -13,12 +13,15 @@ than ``--budget`` genomes, whatever population the trial samples.
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Sequence
+
 import numpy as np
 
 from evo.backends.base import merge_batches
 from evo.problem import EvaluationResult
 
-__all__ = ["BudgetedProblem"]
+__all__ = ["BudgetedProblem", "run_within_budget"]
 
 
 class BudgetedProblem:
@@ -65,3 +68,37 @@ class BudgetedProblem:
         self.used += allowed
         inside = self.problem.evaluate(genes[:allowed])
         return merge_batches([inside, over], genes, [slice(0, allowed), slice(allowed, n)])
+
+
+def run_within_budget(
+    problem, config, generations: int, budget: int, seed: int, callbacks: Sequence = ()
+) -> tuple[object, int]:
+    """One GA run of ``config`` on ``problem`` that evaluates at most ``budget`` genomes.
+
+    Args:
+        problem: any :class:`evo.problem.Problem`.
+        config: an :class:`evo.config.GAConfig`.
+        generations: generation cap.
+        budget: evaluations allowed (see :class:`BudgetedProblem`).
+        seed: the GA seed.
+        callbacks: per-generation callbacks of :func:`evo.run`.
+
+    Returns:
+        ``(evo.RunResult, genomes evaluated)``.
+    """
+    import evo
+    from evo.config import Termination
+
+    budgeted = BudgetedProblem(problem, budget)
+    with warnings.catch_warnings():  # genomes over the budget are failed on purpose
+        warnings.filterwarnings(
+            "ignore", message=".*over the evaluation budget", category=RuntimeWarning
+        )
+        result = evo.run(
+            problem=budgeted,
+            config=config,
+            termination=Termination(generations=generations, max_evaluations=budget),
+            seed=seed,
+            callbacks=list(callbacks),
+        )
+    return result, budgeted.used

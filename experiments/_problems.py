@@ -1,77 +1,253 @@
-"""Problems the experiment commands can run, and the scalar score each one is judged by.
+"""Problems the experiment commands run, each described by one :class:`ProblemSpec`.
 
-``quadrotor`` is the paper's identification problem on its simulated data (or a user's data set);
-the others are the engine's standard test problems from :mod:`problems.benchmarks`. Every problem
-gets one scalar *score*, minimised, computed from a set of objective vectors (a front):
+A spec is plain, picklable data (a name and fixed options) that knows how to build its problem,
+how to score a front of it, and what it measures. Three kinds:
 
-* quadrotor: ``log10`` of the lowest mean square torque error in the set;
-* a benchmark: the hypervolume gap ``1 - HV(front) / HV(true front)`` in [0, 1], with the
-  problem's reference point (1 when no point of the front dominates the reference point).
+* ``quadrotor`` (:class:`QuadrotorSpec`): the identification where the GA matters. An
+  identification case of :mod:`problems.quadrotor.cases` (default
+  :data:`DEFAULT_CASE`: unequal inertias, a sum-of-sines excitation, 1 % training-torque
+  noise), simulated on the fly, or a user's data set (``data_path``); scored by the
+  generalising method (:meth:`problems.quadrotor.problem.QuadrotorProblem.generalising`) with a
+  single selection part (:data:`HOLDOUT`). Score: ``log10`` of the front's lowest held-out
+  (selection-part) MSE. A case also has a test window, never used for tuning, on which an
+  identified model is judged afterwards (:mod:`experiments._test_window`).
+* ``quadrotor-paper`` (:class:`PaperQuadrotorSpec`): the paper's data and training-error
+  objectives: a *training-fit benchmark* (random partitions already beat the paper's target in
+  generation 0), kept for reproducing earlier results. Score: ``log10`` lowest training MSE.
+* a benchmark of :mod:`problems.benchmarks` (:class:`BenchmarkSpec`): score the hypervolume gap
+  ``1 - HV(front) / HV(true front)`` in [0, 1] with the problem's reference point (1 when no
+  point of the front dominates it).
 
-The score is what the sweep minimises and what the ablation tables call "score".
+Every score is minimised; failed evaluations (NaN rows) are ignored, and an empty or all-failed
+front scores ``+inf``. :func:`problem_spec` builds a spec from a ``--problem`` name.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-__all__ = ["PROBLEM_NAMES", "make_problem", "score", "score_name", "true_hypervolume"]
+__all__ = [
+    "BENCHMARK_NAMES",
+    "DEFAULT_CASE",
+    "HOLDOUT",
+    "PROBLEM_NAMES",
+    "BenchmarkSpec",
+    "PaperQuadrotorSpec",
+    "ProblemSpec",
+    "QuadrotorSpec",
+    "problem_spec",
+    "true_hypervolume",
+]
 
-#: Problem names accepted by ``--problem`` (the benchmarks come from problems.benchmarks).
-PROBLEM_NAMES = ("quadrotor", "zdt1", "zdt2", "zdt3", "dtlz2", "deceptive-trap")
+BENCHMARK_NAMES = ("zdt1", "zdt2", "zdt3", "dtlz2", "deceptive-trap")
+#: Names accepted by ``--problem``.
+PROBLEM_NAMES = ("quadrotor", "quadrotor-paper", *BENCHMARK_NAMES)
+#: The case the quadrotor problem tunes on when neither ``case`` nor ``data_path`` is given.
+DEFAULT_CASE = "unequal-sines-noisy"
+#: The generalising score's hold-out: a single selection part of 4 time blocks holding 25 % of
+#: the training samples (about 2x cheaper than the 8-fold cross-validation of identify).
+HOLDOUT = "blocks:fraction=0.25"
 
 _TRUE_HV_CACHE: dict[str, float] = {}
 
 
-def make_problem(name: str, options: Mapping[str, Any] | None = None):
-    """Build problem ``name`` with ``options``.
+def _front(front: np.ndarray) -> np.ndarray:
+    front = np.asarray(front, dtype=float)
+    if front.ndim != 2:
+        raise ValueError(f"front must have shape (n, n_objectives); got shape {front.shape}")
+    return front[np.all(np.isfinite(front), axis=1)]
 
-    Quadrotor options: ``data`` (a DataFrame in the data-set schema) or ``data_path`` (a data-set
-    file; default the paper's simulated data), ``data_sha256`` (the
-    :func:`~problems.quadrotor.data.data_digest` the file's data must have: a file replaced
-    during a sweep is refused), ``dt`` (paper data sample time, default 0.01), ``refine``
-    (bool) and ``max_nfev``. Benchmark options are passed to the benchmark's constructor.
 
-    Raises:
-        ValueError: ``data_sha256`` is given and the data behind ``data_path`` differ.
+def _log10_lowest(front: np.ndarray) -> float:
+    front = _front(front)
+    if front.shape[0] == 0:
+        return math.inf
+    return float(np.log10(max(front[:, 0].min(), 1e-300)))
+
+
+@dataclass(frozen=True)
+class ProblemSpec:
+    """A problem by name and fixed options (see the module docstring); subclasses say how to
+    build and score it.
+
+    Attributes:
+        name: the ``--problem`` name.
+        options: fixed options, JSON-able (recorded in a sweep's study: a study is never
+            continued on another problem).
     """
-    options = dict(options or {})
-    if name == "quadrotor":
+
+    name: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    #: what :meth:`score` measures (tables, axis labels)
+    score_name = "score"
+    #: whether the problem has a local refinement the sweep tunes (``refine``, ``max_nfev``)
+    tunes_refinement = False
+    #: whether a front's members can be judged on a test window never used for tuning
+    has_test_window = False
+    #: a note printed and written beside results (e.g. what kind of benchmark this is)
+    label = ""
+    #: the ablation's target score ("evaluations to reach the target")
+    target = math.nan
+    #: generations per ablation run when ``--generations`` is not given
+    ablation_generations = 200
+
+    def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
+        """The problem, with ``tuned`` options (e.g. ``refine``) on top of the fixed ones."""
+        raise NotImplementedError
+
+    def score(self, problem: Any, front: np.ndarray) -> float:
+        """The scalar score (lower is better) of a set of objective vectors ``(n, M)``."""
+        raise NotImplementedError
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"problem": name, "problem_options": options}``, JSON-able."""
+        return {"problem": self.name, "problem_options": dict(self.options)}
+
+
+@dataclass(frozen=True)
+class BenchmarkSpec(ProblemSpec):
+    """A benchmark of :mod:`problems.benchmarks`; options go to its constructor."""
+
+    score_name = "hypervolume gap"
+    target = 0.5  # half the true front's hypervolume
+
+    def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
+        from problems import benchmarks
+
+        return benchmarks.get_problem(self.name, **{**self.options, **(tuned or {})})
+
+    def score(self, problem: Any, front: np.ndarray) -> float:
+        front = _front(front)
+        if front.shape[0] == 0:
+            return math.inf
+        hv = float(problem.hypervolume(front))
+        return float(max(1.0 - hv / true_hypervolume(problem), 0.0))
+
+
+@dataclass(frozen=True)
+class PaperQuadrotorSpec(ProblemSpec):
+    """The paper's data (``dt`` option, default 0.01 s) and training-error objectives."""
+
+    score_name = "log10 training MSE"
+    tunes_refinement = True
+    label = (
+        "training-fit benchmark: the paper's data scored by the training error, which random "
+        "partitions already bring below the paper's target in generation 0"
+    )
+    target = math.log10(5e-7)  # the paper's MSE
+    ablation_generations = 50
+
+    def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
         from problems.quadrotor.problem import QuadrotorProblem
 
-        data = options.pop("data", None)
-        path = options.pop("data_path", None)
+        options = {**self.options, **(tuned or {})}
         dt = options.pop("dt", 0.01)
-        expected = options.pop("data_sha256", None)
-        if path is not None:
-            from problems.quadrotor.data import data_digest, dataset_arrays, load_dataset
-
-            data = load_dataset(path)
-            digest = data_digest(*dataset_arrays(data))
-            if expected is not None and digest != expected:
-                raise ValueError(
-                    f"{path}: the data changed since the study recorded them (SHA-256 of t, q, "
-                    f"dq, ddq, tau {expected[:12]} recorded, {digest[:12]} now)"
-                )
-        if data is not None:
-            return QuadrotorProblem.from_dataset(data, **options)
         return QuadrotorProblem.paper(dt=dt, **options)
-    from problems import benchmarks
 
-    if name not in PROBLEM_NAMES:
-        raise ValueError(f"problem must be one of {list(PROBLEM_NAMES)}; got {name!r}")
-    return benchmarks.get_problem(name, **options)
+    def score(self, problem: Any, front: np.ndarray) -> float:
+        return _log10_lowest(front)
 
 
-def score_name(problem_name: str) -> str:
-    """What :func:`score` measures, for tables and axis labels."""
-    if problem_name == "quadrotor":
-        return "log10 best MSE"
-    return "hypervolume gap"
+@dataclass(frozen=True)
+class QuadrotorSpec(ProblemSpec):
+    """An identification case (option ``case``) or a data set (``data_path``, with the
+    ``data_sha256`` its data must have), scored by the generalising method's held-out error.
+
+    Raises (from :meth:`build`):
+        ValueError: unknown case, or ``data_sha256`` is given and the file's data differ.
+    """
+
+    score_name = "log10 held-out MSE"
+    tunes_refinement = True
+    ablation_generations = 15
+
+    @property
+    def has_test_window(self) -> bool:  # type: ignore[override]
+        return "data_path" not in self.options
+
+    @property
+    def label(self) -> str:  # type: ignore[override]
+        if "data_path" in self.options:
+            return f"held-out error on {self.options['data_path']} (no test window)"
+        return f"held-out error on case {self.case_name}; its test window is never used for tuning"
+
+    @property
+    def case_name(self) -> str | None:
+        """The identification case, or None for a data set."""
+        if "data_path" in self.options:
+            return None
+        return str(self.options.get("case", DEFAULT_CASE))
+
+    def datasets(self) -> tuple[Any, Any]:
+        """``(train_df, test_df)``; ``test_df`` is None for a data set."""
+        if self.case_name is None:
+            return _load_checked(self.options["data_path"], self.options.get("data_sha256")), None
+        return _case_datasets(self.case_name)
+
+    def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
+        from problems.quadrotor.holdout import parse_holdout
+        from problems.quadrotor.problem import QuadrotorProblem
+
+        train, _ = self.datasets()
+        extra = {k: v for k, v in self.options.items() if k not in _QUADROTOR_DATA_KEYS}
+        return QuadrotorProblem.generalising(
+            train,
+            holdout=parse_holdout(HOLDOUT),
+            source=self.case_name or str(self.options["data_path"]),
+            **{**extra, **(tuned or {})},
+        )
+
+    def score(self, problem: Any, front: np.ndarray) -> float:
+        return _log10_lowest(front)
+
+
+_QUADROTOR_DATA_KEYS = ("case", "data_path", "data_sha256")
+
+
+@functools.lru_cache(maxsize=4)
+def _case_datasets(name: str) -> tuple[Any, Any]:
+    from problems.quadrotor.cases import get_case
+
+    return get_case(name).datasets()
+
+
+def _load_checked(path: str, expected: str | None) -> Any:
+    from problems.quadrotor.data import data_digest, dataset_arrays, load_dataset
+
+    data = load_dataset(path)
+    digest = data_digest(*dataset_arrays(data))
+    if expected is not None and digest != expected:
+        raise ValueError(
+            f"{path}: the data changed since the study recorded them (SHA-256 of t, q, "
+            f"dq, ddq, tau {expected[:12]} recorded, {digest[:12]} now)"
+        )
+    return data
+
+
+def problem_spec(name: str, **options: Any) -> ProblemSpec:
+    """The spec of ``--problem name`` with fixed ``options``.
+
+    Raises:
+        ValueError: unknown name (the message lists the valid ones), or an unknown case.
+    """
+    if name == "quadrotor":
+        if "case" in options:
+            from problems.quadrotor.cases import get_case
+
+            get_case(options["case"])  # an unknown case is an error here, not in every trial
+        return QuadrotorSpec(name, options)
+    if name == "quadrotor-paper":
+        return PaperQuadrotorSpec(name, options)
+    if name in BENCHMARK_NAMES:
+        return BenchmarkSpec(name, options)
+    raise ValueError(f"problem must be one of {list(PROBLEM_NAMES)}; got {name!r}")
 
 
 def true_hypervolume(problem) -> float:
@@ -80,20 +256,3 @@ def true_hypervolume(problem) -> float:
     if key not in _TRUE_HV_CACHE:
         _TRUE_HV_CACHE[key] = float(problem.hypervolume(problem.true_front(2000)))
     return _TRUE_HV_CACHE[key]
-
-
-def score(problem_name: str, problem, front: np.ndarray) -> float:
-    """The scalar score (lower is better) of a set of objective vectors ``(n, M)``.
-
-    Failed evaluations (NaN rows) are ignored; an empty or all-failed set scores ``+inf``.
-    """
-    front = np.asarray(front, dtype=float)
-    if front.ndim != 2:
-        raise ValueError(f"front must have shape (n, n_objectives); got shape {front.shape}")
-    front = front[np.all(np.isfinite(front), axis=1)]
-    if front.shape[0] == 0:
-        return math.inf
-    if problem_name == "quadrotor":
-        return float(np.log10(max(front[:, 0].min(), 1e-300)))
-    hv = float(problem.hypervolume(front))
-    return float(max(1.0 - hv / true_hypervolume(problem), 0.0))

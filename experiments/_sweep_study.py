@@ -1,0 +1,171 @@
+"""The sweep's study: its settings, opening it in its storage, and preparing it for a run.
+
+A study records the settings it was made with (problem and its options, generations, budget,
+GA seeds) and refuses to be continued with others; :func:`prepare_study` fails the trials a
+killed driver or worker left RUNNING and enqueues the default configuration
+(:func:`experiments._search_space.baseline_params`) as the study's first trial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from experiments._cli import UserError
+from experiments._problems import ProblemSpec, problem_spec
+from experiments._search_space import BASELINE_PRESET, baseline_params
+from experiments._storage import make_storage
+from experiments._trial_liveness import fail_stale_trials
+
+__all__ = ["SweepSettings", "open_study", "prepare_study"]
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """Everything a trial needs (plain, picklable data: it travels to Ray and process workers).
+
+    Attributes:
+        study_name: the Optuna study.
+        storage: an Optuna storage URL, or a journal file path.
+        problem: a :class:`~experiments._problems.ProblemSpec`, or a ``--problem`` name (made
+            into its spec with default options).
+        generations: generation cap per GA run.
+        budget: evaluation budget per GA run (new unique genomes evaluated), enforced inside a
+            generation by :class:`experiments._budget.BudgetedProblem`.
+        ga_seeds: the GA seeds every trial is run with.
+        seed: base seed of the samplers (seeded per trial from (seed, trial number)).
+        multi_objective: minimise (score, wall seconds) instead of the score alone.
+        prune: prune single-objective trials from per-generation reports (never the default
+            configuration's trial, whose models are the reference of the test-window report).
+        fail_trials: trial numbers that must raise (for testing the failure path only).
+        faults: ``(kind, marker path)`` pairs of :mod:`experiments._faults` (for fault tests only).
+    """
+
+    study_name: str
+    storage: str
+    problem: ProblemSpec | str = "quadrotor"
+    generations: int = 15
+    budget: int = 300
+    ga_seeds: tuple[int, ...] = (0, 1)
+    seed: int = 0
+    multi_objective: bool = False
+    prune: bool = True
+    fail_trials: tuple[int, ...] = ()
+    faults: tuple[tuple[str, str], ...] = ()
+
+    def __post_init__(self) -> None:
+        if isinstance(self.problem, str):
+            object.__setattr__(self, "problem", problem_spec(self.problem))
+        elif not isinstance(self.problem, ProblemSpec):
+            raise ValueError(
+                f"SweepSettings.problem must be a ProblemSpec or a problem name; got "
+                f"{type(self.problem).__name__}"
+            )
+
+    @property
+    def spec(self) -> ProblemSpec:
+        """The problem's spec (``problem`` after ``__post_init__``)."""
+        assert isinstance(self.problem, ProblemSpec)  # noqa: S101 - set by __post_init__
+        return self.problem
+
+    def fixed(self) -> dict[str, Any]:
+        """What the study records and a later run must match (JSON-able)."""
+        return {
+            **self.spec.to_dict(),
+            "generations": self.generations,
+            "budget": self.budget,
+            "ga_seeds": list(self.ga_seeds),
+        }
+
+
+def _pruner(settings: SweepSettings):
+    import optuna
+
+    if settings.multi_objective or not settings.prune:
+        return optuna.pruners.NopPruner()
+    return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=3)
+
+
+def open_study(settings: SweepSettings, create: bool = True, sampler=None, storage=None):
+    """Open (or create) the study, checking that it was made with the same settings.
+
+    ``storage`` is an Optuna storage from :func:`~experiments._storage.make_storage` (default:
+    one for ``settings.storage``).
+
+    Raises:
+        UserError: the study has another number of objectives or other settings.
+    """
+    import optuna
+
+    storage = make_storage(settings.storage) if storage is None else storage
+    directions = ["minimize", "minimize"] if settings.multi_objective else ["minimize"]
+    if create:
+        study = optuna.create_study(
+            study_name=settings.study_name,
+            storage=storage,
+            directions=directions,
+            load_if_exists=True,
+            sampler=sampler,
+            pruner=_pruner(settings),
+        )
+    else:
+        study = optuna.load_study(
+            study_name=settings.study_name,
+            storage=storage,
+            sampler=sampler,
+            pruner=_pruner(settings),
+        )
+    if len(study.directions) != len(directions):
+        raise UserError(
+            f"study {settings.study_name!r} has {len(study.directions)} objective(s); "
+            f"--multi-objective {'asks for 2' if settings.multi_objective else 'is off (1)'}"
+        )
+    fixed = settings.fixed()
+    stored = study.user_attrs.get("settings")
+    if stored is None:
+        study.set_user_attr("settings", fixed)
+    elif stored != fixed:
+        _refuse_changed_data(settings.study_name, stored, fixed)
+        diff = {k: (stored.get(k), v) for k, v in fixed.items() if stored.get(k) != v}
+        raise UserError(
+            f"study {settings.study_name!r} was created with different settings "
+            f"(stored, asked): {diff}; use another --study-name or the same settings"
+        )
+    return study
+
+
+def _refuse_changed_data(study_name: str, stored: Mapping, fixed: Mapping) -> None:
+    """A one-line error when the file behind the study's ``--data`` path now holds other data."""
+    before, now = stored.get("problem_options") or {}, fixed["problem_options"]
+    if before.get("data_path") == now.get("data_path") is not None and before.get(
+        "data_sha256"
+    ) != now.get("data_sha256"):
+        raise UserError(
+            f"study {study_name!r} was run on other data behind --data {now['data_path']}: "
+            f"SHA-256 of t, q, dq, ddq, tau {str(before.get('data_sha256'))[:12]} in the study, "
+            f"{str(now.get('data_sha256'))[:12]} now; restore the file or use another --study-name"
+        )
+
+
+def prepare_study(settings: SweepSettings, baseline: bool = True) -> list[str]:
+    """Create the study (or check its stored settings), fail its stale RUNNING trials, and
+    enqueue the default configuration when the study has no trial of it yet.
+
+    Args:
+        settings: the sweep.
+        baseline: enqueue the :data:`~experiments._search_space.BASELINE_PRESET` trial.
+
+    Returns:
+        One line per stale trial failed (see :func:`experiments._trial_liveness.fail_stale_trials`).
+    """
+    storage = make_storage(settings.storage)
+    study = open_study(settings, create=True, storage=storage)
+    lines = fail_stale_trials(study, storage)
+    if baseline and not any(
+        t.user_attrs.get("baseline") == BASELINE_PRESET for t in study.get_trials(deepcopy=False)
+    ):
+        study.enqueue_trial(
+            baseline_params(settings.spec), user_attrs={"baseline": BASELINE_PRESET}
+        )
+    return lines

@@ -1,0 +1,231 @@
+"""Running the sweep's trials: the objective, one idempotent trial task, and many of them.
+
+Each trial samples a configuration (:mod:`experiments._search_space`), runs the GA on the
+problem for each GA seed within the evaluation budget, and returns the mean score over the
+seeds (the same GA seeds in every trial: common random numbers). For problems with a test
+window it also records, per seed, the genes of the front's best member on the problem's first
+objective (the held-out error): the identified models that are judged on the test window after
+the study (:mod:`experiments._test_window`), never during it.
+
+Trials run as tasks (:func:`experiments._parallel.map_tasks`), ``workers`` at a time; each task
+opens the study in the storage and runs one trial with :func:`run_trial`.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+import uuid
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from experiments._budget import run_within_budget
+from experiments._faults import inject_faults
+from experiments._parallel import map_tasks
+from experiments._search_space import suggest
+from experiments._storage import make_storage
+from experiments._sweep_sampler import sweep_sampler
+from experiments._sweep_study import SweepSettings, open_study, prepare_study
+from experiments._trial_liveness import heartbeat, this_process, trial_id
+from experiments.model_assessment import front_best_genes
+
+__all__ = ["build_problem", "run_sweep", "run_tasks", "run_trial", "trial_line"]
+
+
+def build_problem(settings: SweepSettings, tuned: dict) -> Any:
+    """The problem of a trial: the settings' spec built with the trial's tuned options."""
+    return settings.spec.build(tuned)
+
+
+def _objective(settings: SweepSettings) -> Callable:
+    import optuna
+
+    spec = settings.spec
+
+    def objective(trial):
+        if trial.number in settings.fail_trials:
+            raise RuntimeError(f"trial {trial.number} was asked to fail (fail_trials)")
+        config, options = suggest(trial, spec)
+        trial.set_user_attr("config", config.to_dict())
+        inject_faults(settings.faults, trial)
+        problem = build_problem(settings, options)
+        scores, genes, start = [], [], time.perf_counter()
+        pruning = (
+            settings.prune and not settings.multi_objective and "baseline" not in trial.user_attrs
+        )
+        for k, ga_seed in enumerate(settings.ga_seeds):
+            offset = k * (settings.generations + 1)
+
+            def report(gen_report, offset=offset, ga_seed=ga_seed):
+                value = spec.score(problem, gen_report.front_objectives)
+                if math.isfinite(value):
+                    trial.report(value, offset + int(gen_report.generation))
+                    if trial.should_prune():
+                        raise optuna.TrialPruned(
+                            f"pruned at seed {ga_seed}, generation {gen_report.generation}"
+                        )
+                return None
+
+            result, used = run_within_budget(
+                problem,
+                config,
+                settings.generations,
+                settings.budget,
+                ga_seed,
+                callbacks=[report] if pruning else [],
+            )
+            scores.append(spec.score(problem, result.front_objectives))
+            trial.set_user_attr(f"evaluations_seed{ga_seed}", int(used))
+            if spec.has_test_window:
+                genes.append(front_best_genes(result))
+        wall = time.perf_counter() - start
+        trial.set_user_attr("scores", [float(s) for s in scores])
+        trial.set_user_attr("wall_seconds", wall)
+        if spec.has_test_window:
+            trial.set_user_attr("model_genes", genes)  # judged on the test window afterwards
+        value = float(np.mean(scores))
+        if settings.multi_objective:
+            return value, wall
+        return value
+
+    return objective
+
+
+def run_trial(settings: SweepSettings, task: int, run_id: str = "") -> str:
+    """Task entry point: open the study, run one trial, return a one-line report of it.
+
+    The command submits one task per trial and lets the backend run ``workers`` of them at a
+    time, so a slow trial never leaves another worker idle. A task is idempotent: its trial
+    carries the key ``<run_id>/<task>`` (user attribute ``task_key``), so when a backend re-runs
+    the task because its worker process died, the re-run finds that trial and evaluates the
+    *same* trial again (same number, same parameters) instead of asking for a new one; a trial
+    that had already finished is only reported.
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = make_storage(settings.storage)
+    sampler = sweep_sampler(settings.seed, settings.multi_objective)
+    study = open_study(settings, create=False, sampler=sampler, storage=storage)
+    key = f"{run_id}/{task}" if run_id else ""
+    earlier = [
+        t for t in study.get_trials(deepcopy=False) if key and t.user_attrs.get("task_key") == key
+    ]
+    if earlier and earlier[-1].state.is_finished():
+        return trial_line(earlier[-1])
+    if earlier:  # RUNNING: the process that ran this task died, and the backend re-ran it
+        sampler.before_trial(study, earlier[-1])
+        number = earlier[-1].number
+        trial = optuna.trial.Trial(study, trial_id(storage, study, number))
+        attempts = int(earlier[-1].user_attrs.get("attempts", 1)) + 1
+    else:
+        trial = study.ask()
+        attempts = 1
+    process = this_process()
+    trial.set_user_attr("task", task)
+    trial.set_user_attr("task_key", key)
+    trial.set_user_attr("worker", f"{process['host']}:{process['pid']}")
+    trial.set_user_attr("worker_process", process)
+    trial.set_user_attr("attempts", attempts)
+    objective = _objective(settings)
+    with heartbeat(storage, trial_id(storage, study, trial.number)):
+        try:
+            value = objective(trial)
+        except optuna.TrialPruned:
+            study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+        except Exception as exc:  # noqa: BLE001 - a failing trial is recorded, the study goes on
+            trial.set_user_attr("error", f"{type(exc).__name__}: {exc}")
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        except BaseException as exc:  # KeyboardInterrupt, SystemExit: record why, then stop
+            trial.set_user_attr("error", f"interrupted ({type(exc).__name__}) before it finished")
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            raise
+        else:
+            study.tell(trial, value)
+    return trial_line(study.trials[trial.number])  # a study's trials are listed by number
+
+
+def trial_line(trial) -> str:
+    """One line about a finished trial: number, worker, state, value, error, duration."""
+    value = "" if trial.values is None else f" value {', '.join(f'{v:.4g}' for v in trial.values)}"
+    error = f" ({trial.user_attrs['error']})" if "error" in trial.user_attrs else ""
+    seconds = trial.duration.total_seconds() if trial.duration else float("nan")
+    where = trial.user_attrs.get("worker", "?")
+    baseline = f" [{trial.user_attrs['baseline']}]" if "baseline" in trial.user_attrs else ""
+    return (
+        f"trial {trial.number}{baseline} ({where}): {trial.state.name}{value}{error} "
+        f"in {seconds:.1f} s"
+    )
+
+
+def run_tasks(
+    settings: SweepSettings,
+    trials: int,
+    workers: int = 2,
+    backend: str = "ray",
+    address: str | None = None,
+    verbose: bool = False,
+) -> None:
+    """Run ``trials`` trial tasks, ``workers`` at a time, on an already prepared study.
+
+    If the run is interrupted (Ctrl-C, SIGTERM) or a backend gives up, the trials this run left
+    RUNNING are marked FAIL with the reason before the exception propagates, so the study holds
+    no trial that nothing is running.
+    """
+    if trials == 0:
+        return
+    run_id = uuid.uuid4().hex[:12]
+    calls = [(settings, k, run_id) for k in range(trials)]
+    try:
+        map_tasks(
+            run_trial,
+            calls,
+            backend,
+            workers=max(1, min(workers, trials)),
+            address=address,
+            on_result=lambda _i, line: print(line, flush=True) if verbose else None,
+        )
+    except BaseException as exc:
+        why = "interrupted" if isinstance(exc, KeyboardInterrupt) else "stopped"
+        reason = f"the sweep was {why} ({type(exc).__name__}: {exc})".replace(": )", ")")
+        for line in _fail_unfinished(settings, run_id, reason):
+            print(line, file=sys.stderr, flush=True)
+        raise
+
+
+def _fail_unfinished(settings: SweepSettings, run_id: str, reason: str) -> list[str]:
+    import optuna
+
+    storage = make_storage(settings.storage)
+    study = open_study(settings, create=False, storage=storage)
+    lines = []
+    running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    for t in running:
+        if str(t.user_attrs.get("task_key", "")).startswith(f"{run_id}/"):
+            storage.set_trial_user_attr(trial_id(storage, study, t.number), "error", reason)
+            study.tell(t.number, state=optuna.trial.TrialState.FAIL)
+            lines.append(f"trial {t.number}: marked FAIL ({reason})")
+    return lines
+
+
+def run_sweep(
+    settings: SweepSettings,
+    trials: int,
+    workers: int = 2,
+    backend: str = "ray",
+    address: str | None = None,
+    verbose: bool = False,
+) -> Any:
+    """Add ``trials`` trials to the study, ``workers`` at a time; returns the study.
+
+    Stale RUNNING trials left by a killed driver or worker are failed first (their lines go to
+    stderr), and the default configuration is enqueued as the first trial of a new study. With
+    ``verbose``, a line per trial is printed as it finishes.
+    """
+    for line in prepare_study(settings):
+        print(line, file=sys.stderr, flush=True)
+    run_tasks(settings, trials, workers, backend, address, verbose)
+    return open_study(settings, create=False)
