@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-import warnings
 
 import numpy as np
 
@@ -36,6 +35,7 @@ import evo
 from evo.config import Termination, preset
 from evo.history import hypervolume
 from problems.benchmarks import get_problem
+from problems.benchmarks.pymoo_reference import run_pymoo_nsga2
 
 PROBLEMS = {
     "zdt1": {"n_vars": 30},
@@ -48,28 +48,6 @@ RANKERS = ("block", "slice", "quantity", "weighted-sum")
 
 def reference_point(problem) -> np.ndarray:
     return np.full(problem.n_objectives, 1.1)
-
-
-def run_pymoo(name: str, problem, evaluations: int, seed: int) -> tuple[np.ndarray, float, int]:
-    """pymoo NSGA-II with its defaults: ``(front objectives, wall seconds, generations)``."""
-    from pymoo.algorithms.moo.nsga2 import NSGA2
-    from pymoo.optimize import minimize
-    from pymoo.problems import get_problem as pymoo_problem
-
-    options = {"n_var": problem.layout.n_genes}
-    if name == "dtlz2":
-        options["n_obj"] = problem.n_objectives
-    start = time.perf_counter()
-    res = minimize(
-        pymoo_problem(name, **options),
-        NSGA2(pop_size=100),
-        ("n_eval", evaluations),
-        seed=seed,
-        verbose=False,
-    )
-    wall = time.perf_counter() - start
-    x = np.atleast_2d(res.X)
-    return problem.objectives_of_x(x), wall, int(res.algorithm.n_gen)
 
 
 def run_engine(problem, config, evaluations: int, seed: int) -> tuple[np.ndarray, float, int]:
@@ -122,9 +100,7 @@ def main(argv: list[str] | None = None) -> int:
             ratios, walls, per_gen, gens = [], [], [], []
             for seed in seeds:
                 if method == "pymoo":
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore")
-                        front, wall, n_gen = run_pymoo(name, problem, args.evaluations, seed)
+                    front, wall, n_gen = run_pymoo_nsga2(name, problem, args.evaluations, seed)
                 else:
                     front, wall, n_gen = run_engine(problem, preset(method), args.evaluations, seed)
                 ratios.append(hypervolume(front, ref) / true_hv)

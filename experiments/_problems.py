@@ -50,8 +50,9 @@ BENCHMARK_NAMES = ("zdt1", "zdt2", "zdt3", "dtlz2", "deceptive-trap")
 PROBLEM_NAMES = ("quadrotor", "quadrotor-paper", *BENCHMARK_NAMES)
 #: The case the quadrotor problem tunes on when neither ``case`` nor ``data_path`` is given.
 DEFAULT_CASE = "unequal-sines-noisy"
-#: The generalising score's hold-out: a single selection part of 4 time blocks holding 25 % of
-#: the training samples (about 2x cheaper than the 8-fold cross-validation of identify).
+#: The generalising score's hold-out: a single selection part, 2 of 8 time blocks spread over
+#: the flight (25 % of the training samples), the consequents fitted on the rest (about 2x
+#: cheaper than the 8-fold cross-validation identify uses by default).
 HOLDOUT = "blocks:fraction=0.25"
 
 _TRUE_HV_CACHE: dict[str, float] = {}

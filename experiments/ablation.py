@@ -1,16 +1,30 @@
-"""``python -m experiments.ablation``: rankers x problems x seeds, with significance tests.
+"""``python -m experiments.ablation``: ranker x diversity x problem x seeds, with corrected tests.
 
-Every cell runs the ``nemes2016`` GA preset with one ranker changed, on one problem, for each
-seed, and records: the hypervolume of the final non-dominated set (problems with a reference
-point), the problem's score (:mod:`experiments._problems`: log10 best MSE for the quadrotor, log10
-hypervolume gap for the benchmarks), the best MSE (quadrotor), the evaluations needed to reach the
-problem's target score (``inf`` when never reached), and wall time. The table gives median [IQR]
-per cell and the two-sided Mann-Whitney U p-value of each ranker against quantity-dominance
-(``scipy.stats.mannwhitneyu``).
+Every *arm* is the ``nemes2016`` GA preset with its ranker (block, slice, quantity,
+weighted-sum) and its diversity measure (``off``, or a name of :mod:`evo.diversity`: by
+default ``crowding``, the secondary key within a rank) changed; the baseline arm is the preset
+itself (``quantity``, ``off``). Each arm runs on each problem for each seed. Where pymoo is
+installed, benchmarks with a pymoo twin also get a reference arm, pymoo's NSGA-II
+(:mod:`problems.benchmarks.pymoo_reference`), with the median evaluation count of the GA arms
+on that problem as its budget.
 
-Writes to ``--out`` (default ``results/ablation``): ``ablation.md``, ``ablation.csv`` (the table),
-``ablation.parquet`` (one row per run), ``convergence.parquet`` (score per generation and run)
-and ``convergence_<problem>.png`` (median score against evaluations with an IQR band).
+Metrics (lower is better except hypervolume):
+
+* quadrotor (an identification case, :class:`experiments._problems.QuadrotorSpec`, scored by
+  the held-out error): the identified model's relative RMS torque error on the case's test
+  window and the D(q) error (worst entry's max ``|D - J|`` over the training support, as a
+  fraction of max ``|J|``) (:mod:`experiments.model_assessment`), the held-out score, the
+  evaluations and wall time;
+* benchmarks: the hypervolume of the final front, the hypervolume gap (score), the
+  evaluations to reach half the true front's hypervolume (``inf`` when never), wall time.
+
+Tables give median [IQR] per arm and the two-sided Mann-Whitney U p-value against the
+baseline arm, Holm-adjusted within each (problem, metric) family
+(:mod:`experiments._significance`); ``*`` marks adjusted p < 0.05.
+
+Writes to ``--out`` (default ``results/ablation``): ``ablation.md``, ``ablation.csv`` (the
+long table: one row per problem, arm and metric), ``ablation.parquet`` (one row per run),
+``convergence.parquet`` (score per generation and GA run) and ``convergence_<problem>.png``.
 """
 
 from __future__ import annotations
@@ -23,48 +37,74 @@ from pathlib import Path
 
 import numpy as np
 
-from experiments._cli import ArgumentParser, UserError, positive_float, positive_int, run_main
+from evo.backends.cli import add_backend_arguments, task_parallelism_from_args
+from experiments._cli import ArgumentParser, UserError, positive_int, run_main
 from experiments._parallel import map_tasks
-from experiments._problems import PROBLEM_NAMES, make_problem, score, score_name
+from experiments._problems import DEFAULT_CASE, PROBLEM_NAMES, ProblemSpec, problem_spec
 from experiments._results import atomic_write_figure, atomic_write_parquet, atomic_write_text
+from experiments._significance import holm, mann_whitney_p
 
-__all__ = ["RANKER_NAMES", "TARGETS", "run_cell", "summarise", "main"]
+__all__ = [
+    "BASELINE",
+    "DIVERSITY_NAMES",
+    "RANKER_NAMES",
+    "REFERENCE",
+    "run_cell",
+    "run_reference_cell",
+    "summarise",
+    "main",
+]
 
 DEFAULT_OUT = Path("results") / "ablation"
 RANKER_NAMES = ("block", "slice", "quantity", "weighted-sum")
-BASELINE = "quantity"
+DIVERSITY_NAMES = ("off", "crowding", "reference-directions", "hv-contribution")
+#: The baseline arm: the nemes2016 preset unchanged.
+BASELINE = ("quantity", "off")
+#: The reference arm's name (pymoo NSGA-II): ranker column "pymoo-nsga2", diversity "-".
+REFERENCE = ("pymoo-nsga2", "-")
+DEFAULT_PROBLEMS = ("quadrotor", "zdt1", "zdt2", "zdt3", "dtlz2", "deceptive-trap")
 
-#: Target score per problem for "evaluations to reach a target": the paper's MSE for the quadrotor
-#: (log10 5e-7); half the true front's hypervolume (a gap of 0.5) for the benchmarks.
-TARGETS = {"quadrotor": math.log10(5e-7)} | {
-    name: 0.5 for name in PROBLEM_NAMES if name != "quadrotor"
-}
+#: Metrics per kind of problem, in table order; the first is the headline.
+QUADROTOR_METRICS = ("test_relative_rms", "inertia_error", "score", "evaluations", "wall_seconds")
+BENCHMARK_METRICS = ("hypervolume", "score", "evaluations_to_target", "wall_seconds")
+HIGHER_IS_BETTER = ("hypervolume",)
 
-#: Generations per run when ``--generations`` is not given: the paper's 50 for the quadrotor;
-#: 200 for the benchmarks, whose 480-bit genomes need more than 50 generations of the paper's
-#: settings to get near their fronts.
-DEFAULT_GENERATIONS = {"quadrotor": 50} | {
-    name: 200 for name in PROBLEM_NAMES if name != "quadrotor"
-}
 
-METRICS = ("score", "hypervolume", "best_mse", "evaluations_to_target", "wall_seconds")
+def _metrics(spec: ProblemSpec) -> tuple[str, ...]:
+    return QUADROTOR_METRICS if spec.has_test_window else BENCHMARK_METRICS
+
+
+def _arm(ranker: str, diversity: str) -> str:
+    return f"{ranker}/{diversity}"
 
 
 def run_cell(
-    problem_name: str,
+    spec: ProblemSpec | str,
     ranker: str,
+    diversity: str,
     seed: int,
     generations: int,
-    dt: float = 0.01,
-    refine: bool = True,
+    refine: bool = False,
 ) -> dict:
-    """One GA run; returns the run's metrics and its convergence trace."""
+    """One GA run of the arm (``ranker``, ``diversity``) on ``spec``: its metrics and trace.
+
+    Args:
+        spec: the problem (a spec, or a ``--problem`` name with default options).
+        ranker: a name in :data:`RANKER_NAMES`.
+        diversity: ``"off"`` or a name of :mod:`evo.diversity`.
+        seed: the GA seed.
+        generations: generations of the run.
+        refine: the quadrotor's variable-projection refinement (off: about 5x cheaper).
+    """
     import evo
     from evo.config import Termination, preset
+    from experiments.model_assessment import assess_genes, front_best_genes
 
-    options = {"dt": dt, "refine": refine} if problem_name == "quadrotor" else {}
-    problem = make_problem(problem_name, options)
-    config = preset("nemes2016").replace(ranker=ranker)
+    spec = problem_spec(spec) if isinstance(spec, str) else spec
+    problem = spec.build({"refine": refine} if spec.tunes_refinement else None)
+    config = preset("nemes2016").replace(
+        ranker=ranker, diversity=None if diversity == "off" else diversity
+    )
     trace: list[tuple[int, int, float]] = []
 
     def record(report):
@@ -72,7 +112,7 @@ def run_cell(
             (
                 int(report.generation),
                 int(report.evaluations),
-                score(problem_name, problem, report.front_objectives),
+                spec.score(problem, report.front_objectives),
             )
         )
 
@@ -86,36 +126,51 @@ def run_cell(
     )
     wall = time.perf_counter() - start
     front = np.asarray(result.front_objectives)
+    row = _row(spec, problem, ranker, diversity, seed, front, wall)
+    row.update(
+        generations=int(result.generations),
+        evaluations=int(result.evaluations),
+        population_digest=result.population_digest(),
+        trace=trace,
+    )
+    reached = [e for _, e, s in trace if s <= spec.target]
+    row["evaluations_to_target"] = (
+        math.nan if math.isnan(spec.target) else float(reached[0]) if reached else math.inf
+    )
+    if spec.has_test_window:
+        assessed = assess_genes(spec, [front_best_genes(result)], {"refine": refine})
+        row["test_relative_rms"] = assessed["test_relative_rms"][0]
+        row["inertia_error"] = assessed["inertia_worst_scaled"][0]
+    return row
+
+
+def _row(spec, problem, ranker, diversity, seed, front, wall) -> dict:
     ref = getattr(problem, "reference_point", None)
-    hv = float(problem.hypervolume(front)) if ref is not None else math.nan
-    target = TARGETS[problem_name]
-    reached = [e for _, e, s in trace if s <= target]
-    best_mse = math.nan
-    if problem_name == "quadrotor":
-        finite = front[np.all(np.isfinite(front), axis=1)]
-        best_mse = float(finite[:, 0].min()) if len(finite) else math.nan
     return {
-        "problem": problem_name,
+        "problem": spec.name,
         "ranker": ranker,
+        "diversity": diversity,
+        "arm": _arm(ranker, diversity),
         "seed": seed,
-        "generations": int(result.generations),
-        "evaluations": int(result.evaluations),
-        "score": score(problem_name, problem, front),
-        "hypervolume": hv,
-        "best_mse": best_mse,
-        "evaluations_to_target": float(reached[0]) if reached else math.inf,
+        "score": spec.score(problem, front),
+        "hypervolume": float(problem.hypervolume(front)) if ref is not None else math.nan,
+        "test_relative_rms": math.nan,
+        "inertia_error": math.nan,
+        "evaluations_to_target": math.nan,
         "wall_seconds": wall,
-        "population_digest": result.population_digest(),
-        "trace": trace,
     }
 
 
-def _iqr_text(values: np.ndarray) -> str:
-    v = values[~np.isnan(values)]
-    if v.size == 0:
-        return "n/a"
-    q1, med, q3 = _percentiles(v, [25, 50, 75])
-    return f"{_fmt(med)} [{_fmt(q1)}, {_fmt(q3)}]"
+def run_reference_cell(spec: ProblemSpec | str, seed: int, evaluations: int) -> dict:
+    """One pymoo NSGA-II run (the reference arm) on a benchmark with a pymoo twin."""
+    from problems.benchmarks.pymoo_reference import run_pymoo_nsga2
+
+    spec = problem_spec(spec) if isinstance(spec, str) else spec
+    problem = spec.build()
+    front, wall, n_gen = run_pymoo_nsga2(spec.name, problem, evaluations, seed)
+    row = _row(spec, problem, *REFERENCE, seed, front, wall)
+    row.update(generations=n_gen, evaluations=int(evaluations), population_digest="", trace=[])
+    return row
 
 
 def _percentiles(values: np.ndarray, q) -> np.ndarray:
@@ -137,83 +192,116 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}"
 
 
-def summarise(runs, rankers: Sequence[str]):
-    """The table: one row per (problem, metric), one median [IQR] column and one p column per ranker."""
+def summarise(runs, arms: Sequence[str] | None = None):
+    """The long table: one row per (problem, metric, arm) with ``n``, ``median``, ``q1``,
+    ``q3``, ``cell`` (median [IQR] text), ``p`` (two-sided Mann-Whitney U against the
+    baseline arm), ``p_holm`` (Holm-adjusted within the (problem, metric) family) and
+    ``significant`` (``p_holm < 0.05``)."""
     import pandas as pd
-    from scipy.stats import mannwhitneyu
 
+    baseline = _arm(*BASELINE)
     rows = []
     for problem in dict.fromkeys(runs["problem"]):
         sub = runs[runs["problem"] == problem]
-        for metric in METRICS:
-            values = {r: sub.loc[sub["ranker"] == r, metric].to_numpy(float) for r in rankers}
+        order = [a for a in (arms or dict.fromkeys(sub["arm"])) if a in set(sub["arm"])]
+        for metric in [m for m in _metrics(problem_spec(problem)) if m in sub]:
+            values = {a: sub.loc[sub["arm"] == a, metric].to_numpy(float) for a in order}
             if all(np.all(np.isnan(v)) for v in values.values()):
                 continue
-            row = {"problem": problem, "metric": metric}
-            for r in rankers:
-                row[r] = _iqr_text(values[r])
-                row[f"p_{r}"] = math.nan
-                base = values.get(BASELINE)
-                if r != BASELINE and base is not None:
-                    a, b = values[r][~np.isnan(values[r])], base[~np.isnan(base)]
-                    if a.size and b.size and not (np.all(a == a[0]) and np.all(b == a[0])):
-                        row[f"p_{r}"] = float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
-                    elif a.size and b.size:
-                        row[f"p_{r}"] = 1.0
-            rows.append(row)
+            family = []
+            for a in order:
+                v = values[a][~np.isnan(values[a])]
+                first = sub.loc[sub["arm"] == a].iloc[0]
+                row = {
+                    "problem": problem,
+                    "metric": metric,
+                    "arm": a,
+                    "ranker": first["ranker"],
+                    "diversity": first["diversity"],
+                    "n": int(v.size),
+                    "median": math.nan,
+                    "q1": math.nan,
+                    "q3": math.nan,
+                    "cell": "n/a",
+                    "p": math.nan,
+                }
+                if v.size:
+                    q1, med, q3 = _percentiles(v, [25, 50, 75])
+                    row.update(
+                        median=med, q1=q1, q3=q3, cell=f"{_fmt(med)} [{_fmt(q1)}, {_fmt(q3)}]"
+                    )
+                if a != baseline and baseline in values:
+                    row["p"] = mann_whitney_p(values[a], values[baseline])
+                family.append(row)
+            adjusted = holm([r["p"] for r in family])
+            for r, p in zip(family, adjusted, strict=True):
+                r["p_holm"] = float(p)
+                r["significant"] = bool(p < 0.05) if not math.isnan(p) else False
+            rows += family
     return pd.DataFrame(rows)
 
 
-def _markdown(table, rankers: Sequence[str], args, runs) -> str:
+def _metric_title(metric: str) -> str:
+    return {
+        "test_relative_rms": "test-window error",
+        "inertia_error": "D(q) error",
+        "score": "score",
+        "evaluations": "evaluations",
+        "hypervolume": "hypervolume",
+        "evaluations_to_target": "evals to target",
+        "wall_seconds": "wall s",
+    }[metric]
+
+
+def markdown(table, runs, command: str) -> str:
+    """One table per problem: a row per arm, median [IQR] and Holm-adjusted p per metric."""
+    baseline = _arm(*BASELINE)
     lines = [
-        "# Ranker ablation",
+        "# Ranker x diversity ablation",
         "",
-        f"Command: `{_command(args)}`",
+        f"Command: `{command}`",
         "",
-        f"nemes2016 preset with the ranker changed; {args.seeds} seeds per cell; generations: "
-        + ", ".join(f"{p}: {_generations(args, p)}" for p in dict.fromkeys(runs["problem"]))
-        + ". Cells: median [IQR]; p: two-sided Mann-Whitney U against "
-        f"`{BASELINE}` (quantity-dominance). Lower is better for every metric except hypervolume.",
-        "Score: "
-        + "; ".join(f"{p}: {score_name(p)}" for p in dict.fromkeys(runs["problem"]))
-        + ".",
-        "evaluations_to_target: evaluations until the score reached "
-        + ", ".join(f"{p}: {TARGETS[p]:.2f}" for p in dict.fromkeys(runs["problem"]))
-        + " (inf: never).",
+        "Arms: the nemes2016 preset with the ranker and the diversity measure (secondary key "
+        f"within a rank) changed; baseline `{baseline}` (the preset itself); `pymoo-nsga2/-`: "
+        "pymoo's NSGA-II at the GA arms' median evaluation count (benchmarks with a pymoo "
+        "twin, where pymoo is installed). Cells: median [IQR] over seeds; p: two-sided "
+        f"Mann-Whitney U against `{baseline}`, Holm-adjusted within each problem and metric; "
+        "`*`: adjusted p < 0.05. Lower is better except hypervolume. Quadrotor: "
+        "test-window error = relative RMS torque error of the identified model on the case's "
+        "test window (never used by the GA); D(q) error = worst entry's max |D - J| over the "
+        "training support / max |J|; score = log10 held-out MSE. Benchmarks: score = "
+        "hypervolume gap; evals to target: evaluations until the gap reached 0.5 (inf: never).",
         "",
     ]
-    cols = ["problem", "metric"] + [
-        c for r in rankers for c in (r, f"p_{r}") if c != f"p_{BASELINE}"
-    ]
-    lines.append("| " + " | ".join(cols) + " |")
-    lines.append("|" + "---|" * len(cols))
-    for _, row in table.iterrows():
-        cells = []
-        for c in cols:
-            v = row[c]
-            if c.startswith("p_"):
-                v = "" if v != v else f"{v:.3g}"
-            cells.append(str(v))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    for problem in dict.fromkeys(table["problem"]):
+        sub = table[table["problem"] == problem]
+        metrics = list(dict.fromkeys(sub["metric"]))
+        seeds = int(runs.loc[runs["problem"] == problem, "seed"].nunique())
+        gens = runs.loc[(runs["problem"] == problem) & (runs["ranker"] != REFERENCE[0])]
+        lines.append(
+            f"## {problem} ({seeds} seeds, {int(gens['generations'].median())} generations)"
+        )
+        lines.append("")
+        header = ["ranker", "diversity"]
+        for m in metrics:
+            header += [_metric_title(m), "p"]
+        lines.append("| " + " | ".join(header) + " |")
+        lines.append("|" + "---|" * len(header))
+        for arm in dict.fromkeys(sub["arm"]):
+            rows = sub[sub["arm"] == arm].set_index("metric")
+            first = rows.iloc[0]
+            cells = [first["ranker"], first["diversity"]]
+            for m in metrics:
+                r = rows.loc[m]
+                cells.append(r["cell"])
+                p = r["p_holm"]
+                cells.append("" if p != p else f"{p:.2g}{'*' if r['significant'] else ''}")
+            lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
 
 
-def _generations(args, problem: str) -> int:
-    return args.generations if args.generations is not None else DEFAULT_GENERATIONS[problem]
-
-
-def _command(args) -> str:
-    parts = ["python -m experiments.ablation", f"--seeds {args.seeds}"]
-    if args.generations is not None:
-        parts.append(f"--generations {args.generations}")
-    parts.append("--problems " + " ".join(args.problems))
-    parts.append("--rankers " + " ".join(args.rankers))
-    if args.no_refine:
-        parts.append("--no-refine")
-    return " ".join(parts)
-
-
-def _plots(conv, out: Path, rankers: Sequence[str]) -> list[Path]:
+def _plots(conv, out: Path) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -222,20 +310,19 @@ def _plots(conv, out: Path, rankers: Sequence[str]) -> list[Path]:
     paths = []
     for problem in dict.fromkeys(conv["problem"]):
         fig, ax = plt.subplots(figsize=(6, 4))
-        for r in rankers:
-            sub = conv[(conv["problem"] == problem) & (conv["ranker"] == r)]
-            if sub.empty:
-                continue
+        sub_problem = conv[conv["problem"] == problem]
+        for arm in dict.fromkeys(sub_problem["arm"]):
+            sub = sub_problem[sub_problem["arm"] == arm]
             g = sub.groupby("generation")
             evals = g["evaluations"].median()
             q = g["score"].quantile([0.25, 0.5, 0.75]).unstack()
             q = q.replace([np.inf, -np.inf], np.nan)
-            ax.plot(evals.to_numpy(), q[0.5].to_numpy(), label=r)
+            ax.plot(evals.to_numpy(), q[0.5].to_numpy(), label=arm)
             ax.fill_between(evals.to_numpy(), q[0.25].to_numpy(), q[0.75].to_numpy(), alpha=0.2)
         ax.set_xlabel("evaluations (median over seeds)")
-        ax.set_ylabel(score_name(problem))
+        ax.set_ylabel(problem_spec(problem).score_name)
         ax.set_title(f"{problem}: median and IQR over seeds")
-        ax.legend()
+        ax.legend(fontsize="small")
         fig.tight_layout()
         path = atomic_write_figure(fig, out / f"convergence_{problem}.png")
         plt.close(fig)
@@ -246,21 +333,28 @@ def _plots(conv, out: Path, rankers: Sequence[str]) -> list[Path]:
 def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(
         prog="python -m experiments.ablation",
-        description="Ranker ablation: rankers x problems x seeds with the nemes2016 preset.",
+        description="Ranker x diversity ablation: arms of the nemes2016 preset x problems x "
+        "seeds, with Holm-corrected Mann-Whitney tests against the preset itself.",
     )
     p.add_argument("--seeds", type=positive_int, default=10, help="seeds per cell (0..N-1)")
     p.add_argument(
         "--generations",
         type=positive_int,
         default=None,
-        help="generations per run (default: 50 for the quadrotor, 200 for the benchmarks)",
+        help="generations per run (default: 15 for the quadrotor case, 50 for quadrotor-paper, "
+        "200 for the benchmarks)",
     )
     p.add_argument(
         "--problems",
         nargs="+",
-        default=list(PROBLEM_NAMES),
+        default=list(DEFAULT_PROBLEMS),
         metavar="PROBLEM",
         help=f"problems, from {list(PROBLEM_NAMES)}",
+    )
+    p.add_argument(
+        "--case",
+        default=DEFAULT_CASE,
+        help="identification case of the quadrotor problem",
     )
     p.add_argument(
         "--rankers",
@@ -270,58 +364,114 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"rankers, from {list(RANKER_NAMES)}",
     )
     p.add_argument(
-        "--dt", type=positive_float, default=0.01, help="sample time of the quadrotor data, s"
+        "--diversity",
+        nargs="+",
+        default=["off", "crowding"],
+        metavar="DIVERSITY",
+        help=f"diversity settings, from {list(DIVERSITY_NAMES)}",
     )
     p.add_argument(
-        "--no-refine",
+        "--refine",
         action="store_true",
-        help="quadrotor: score chromosomes by least squares only (about 10x cheaper)",
+        help="quadrotor: run the variable-projection refinement in every evaluation (about "
+        "5x dearer)",
+    )
+    p.add_argument(
+        "--no-reference",
+        action="store_true",
+        help="no pymoo NSGA-II reference arm",
     )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output directory")
-    p.add_argument(
-        "--backend",
-        choices=["serial", "process", "ray"],
-        default="ray",
-        help="how runs are distributed (each run evaluates serially)",
-    )
-    p.add_argument("--workers", type=positive_int, default=2, help="parallel runs")
-    p.add_argument("--ray-address", default=None, help="Ray cluster address (default: local Ray)")
+    add_backend_arguments(p, level="task")
     return p
+
+
+def _command(args) -> str:
+    parts = ["python -m experiments.ablation", f"--seeds {args.seeds}"]
+    if args.generations is not None:
+        parts.append(f"--generations {args.generations}")
+    parts.append("--problems " + " ".join(args.problems))
+    if "quadrotor" in args.problems and args.case != DEFAULT_CASE:
+        parts.append(f"--case {args.case}")
+    parts.append("--rankers " + " ".join(args.rankers))
+    parts.append("--diversity " + " ".join(args.diversity))
+    if args.refine:
+        parts.append("--refine")
+    if args.no_reference:
+        parts.append("--no-reference")
+    return " ".join(parts)
+
+
+def _check_names(flag: str, names: Sequence[str], valid: Sequence[str]) -> list[str]:
+    for name in names:
+        if name not in valid:
+            raise UserError(f"{flag}: unknown name {name!r}; valid: {list(valid)}")
+    return list(dict.fromkeys(names))
 
 
 def main(argv: list[str] | None = None) -> int:
     import pandas as pd
 
+    from problems.benchmarks.pymoo_reference import PYMOO_TWINS, pymoo_available
+
     args = build_parser().parse_args(argv)
-    for name in args.problems:
-        if name not in PROBLEM_NAMES:
-            raise UserError(f"--problems: unknown problem {name!r}; valid: {list(PROBLEM_NAMES)}")
-    for name in args.rankers:
-        if name not in RANKER_NAMES:
-            raise UserError(f"--rankers: unknown ranker {name!r}; valid: {list(RANKER_NAMES)}")
-    rankers = list(dict.fromkeys(args.rankers))
-    if BASELINE not in rankers:
-        rankers.append(BASELINE)
+    try:
+        tasks = task_parallelism_from_args(args)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    problems = _check_names("--problems", args.problems, PROBLEM_NAMES)
+    rankers = _check_names("--rankers", args.rankers, RANKER_NAMES)
+    diversities = _check_names("--diversity", args.diversity, DIVERSITY_NAMES)
+    try:
+        specs = {
+            name: problem_spec(name, case=args.case) if name == "quadrotor" else problem_spec(name)
+            for name in problems
+        }
+    except ValueError as exc:
+        raise UserError(f"--case: {exc}") from None
+    arms = [(r, d) for r in rankers for d in diversities]
+    if BASELINE not in arms:
+        arms.insert(0, BASELINE)
     cells = [
-        (problem, ranker, seed, _generations(args, problem), args.dt, not args.no_refine)
-        for problem in dict.fromkeys(args.problems)
-        for ranker in rankers
+        (
+            specs[name],
+            ranker,
+            diversity,
+            seed,
+            args.generations or specs[name].ablation_generations,
+            args.refine,
+        )
+        for name in problems
+        for ranker, diversity in arms
         for seed in range(args.seeds)
     ]
+    reference = [
+        name
+        for name in problems
+        if name in PYMOO_TWINS and not args.no_reference and pymoo_available()
+    ]
     print(
-        f"ablation: {len(cells)} runs ({len(args.problems)} problems x {len(rankers)} rankers x "
-        f"{args.seeds} seeds) on {1 if args.backend == 'serial' else args.workers} "
-        f"{args.backend} worker(s)",
+        f"ablation: {len(cells)} GA runs ({len(problems)} problems x {len(arms)} arms x "
+        f"{args.seeds} seeds)"
+        + (f" and {len(reference) * args.seeds} pymoo NSGA-II runs" if reference else "")
+        + f" on {tasks.workers} {tasks.backend} worker(s)",
         flush=True,
     )
     start = time.perf_counter()
-    results = _map_cells(cells, args)
+    results = _map_cells(run_cell, cells, tasks)
+    if reference:
+        budgets = {
+            name: int(np.median([r["evaluations"] for r in results if r["problem"] == name]))
+            for name in reference
+        }
+        calls = [(specs[n], seed, budgets[n]) for n in reference for seed in range(args.seeds)]
+        results += _map_cells(run_reference_cell, calls, tasks)
     runs = pd.DataFrame([{k: v for k, v in r.items() if k != "trace"} for r in results])
     conv = pd.DataFrame(
         [
             {
                 "problem": r["problem"],
-                "ranker": r["ranker"],
+                "arm": r["arm"],
                 "seed": r["seed"],
                 "generation": g,
                 "evaluations": e,
@@ -331,21 +481,22 @@ def main(argv: list[str] | None = None) -> int:
             for g, e, s in r["trace"]
         ]
     )
-    table = summarise(runs, rankers)
+    arm_order = [_arm(*a) for a in arms] + [_arm(*REFERENCE)]
+    table = summarise(runs, arm_order)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_parquet(runs, out / "ablation.parquet")
     atomic_write_parquet(conv, out / "convergence.parquet")
     atomic_write_text(table.to_csv(index=False), out / "ablation.csv")
-    md = _markdown(table, rankers, args, runs)
+    md = markdown(table, runs, _command(args))
     atomic_write_text(md, out / "ablation.md")
-    _plots(conv, out, rankers)
+    _plots(conv, out)
     print(md)
-    print(f"{len(cells)} runs in {time.perf_counter() - start:.1f} s; outputs in {out}/")
+    print(f"{len(results)} runs in {time.perf_counter() - start:.1f} s; outputs in {out}/")
     return 0
 
 
-def _map_cells(cells, args) -> list[dict]:
+def _map_cells(fn, cells, tasks) -> list[dict]:
     """Run every cell, one per task (a run takes from a fraction of a second to minutes; a task
     costs ~5 ms), reporting each as it finishes; results in the order of ``cells``."""
     start = time.perf_counter()
@@ -357,14 +508,13 @@ def _map_cells(cells, args) -> list[dict]:
         elapsed = time.perf_counter() - start
         left = elapsed / finished * (len(cells) - finished)
         print(
-            f"[{finished}/{len(cells)}] {r['problem']} {r['ranker']} seed {r['seed']}: "
+            f"[{finished}/{len(cells)}] {r['problem']} {r['arm']} seed {r['seed']}: "
             f"score {r['score']:.4g} ({r['wall_seconds']:.1f} s; "
             f"{elapsed:.0f} s elapsed, ~{left:.0f} s left)",
             flush=True,
         )
 
-    backend = "serial" if args.workers == 1 else args.backend
-    return map_tasks(run_cell, cells, backend, args.workers, args.ray_address, on_result=progress)
+    return map_tasks(fn, cells, tasks.backend, tasks.workers, tasks.address, on_result=progress)
 
 
 if __name__ == "__main__":

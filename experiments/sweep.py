@@ -196,7 +196,12 @@ def _spec(args):
         }
         if args.problem == "quadrotor-paper":
             raise UserError("--data with --problem quadrotor-paper: use --problem quadrotor")
-        return problem_spec("quadrotor", **options)
+        spec = problem_spec("quadrotor", **options)
+        try:
+            spec.build()  # e.g. too few samples for the held-out split: one line, not per trial
+        except ValueError as exc:
+            raise UserError(f"--data {args.data}: {exc}") from None
+        return spec
     if args.problem == "quadrotor-paper":
         return problem_spec("quadrotor-paper", dt=args.dt)
     try:

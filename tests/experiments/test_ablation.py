@@ -7,6 +7,8 @@ import pandas as pd
 import pytest
 
 from experiments import ablation
+from experiments._problems import problem_spec
+from problems.benchmarks.pymoo_reference import pymoo_available
 
 
 def test_ablation_writes_tables_and_plots(tmp_path):
@@ -17,63 +19,133 @@ def test_ablation_writes_tables_and_plots(tmp_path):
         "--rankers",
         "block",
         "quantity",
+        "--diversity",
+        "off",
+        "crowding",
         "--seeds",
         "3",
         "--generations",
         "3",
-        "--backend",
+        "--task-backend",
         "serial",
         "--out",
         str(tmp_path),
     ]
     assert ablation.main(args) == 0
     runs = pd.read_parquet(tmp_path / "ablation.parquet")
-    assert len(runs) == 2 * 2 * 3
-    assert set(runs["ranker"]) == {"block", "quantity"}
-    assert (runs["generations"] == 3).all()
+    engine = runs[runs["ranker"] != "pymoo-nsga2"]
+    assert len(engine) == 2 * 2 * 2 * 3
+    assert set(engine["arm"]) == {
+        "block/off",
+        "block/crowding",
+        "quantity/off",
+        "quantity/crowding",
+    }
+    assert (engine["generations"] == 3).all()
+    # pymoo's NSGA-II is the reference arm on zdt1 (it has no twin of the deceptive trap),
+    # with the GA arms' median evaluation count
+    reference = runs[runs["ranker"] == "pymoo-nsga2"]
+    assert pymoo_available() and set(reference["problem"]) == {"zdt1"} and len(reference) == 3
+    zdt1 = engine[engine["problem"] == "zdt1"]
+    assert (reference["evaluations"] == int(np.median(zdt1["evaluations"]))).all()
     table = pd.read_csv(tmp_path / "ablation.csv")
-    assert {"problem", "metric", "block", "quantity", "p_block"} <= set(table.columns)
+    assert {"problem", "metric", "arm", "cell", "p", "p_holm", "significant"} <= set(table.columns)
     assert set(table["problem"]) == {"zdt1", "deceptive-trap"}
-    p = table["p_block"].dropna()
+    p = table["p_holm"].dropna()
     assert len(p) and ((p >= 0) & (p <= 1)).all()
+    assert (table["p_holm"].dropna() >= table.loc[table["p_holm"].notna(), "p"]).all()
+    assert table.loc[table["arm"] == "quantity/off", "p"].isna().all()  # the baseline
     md = (tmp_path / "ablation.md").read_text()
-    assert "| problem | metric |" in md and "Mann-Whitney" in md
+    assert "## zdt1" in md and "| ranker | diversity | hypervolume | p |" in md
+    assert "Holm" in md and "pymoo-nsga2" in md
     conv = pd.read_parquet(tmp_path / "convergence.parquet")
     assert set(conv["generation"]) == {0, 1, 2, 3}
     for problem in ("zdt1", "deceptive-trap"):
         assert (tmp_path / f"convergence_{problem}.png").stat().st_size > 1000
     # same seed, same run
-    again = ablation.run_cell("zdt1", "block", 0, 3, 0.01)
-    row = runs[(runs["problem"] == "zdt1") & (runs["ranker"] == "block") & (runs["seed"] == 0)]
+    again = ablation.run_cell("zdt1", "block", "crowding", 0, 3)
+    row = engine[(engine["problem"] == "zdt1") & (engine["arm"] == "block/crowding")]
+    row = row[row["seed"] == 0]
     assert again["population_digest"] == row["population_digest"].item()
     assert again["score"] == row["score"].item()
 
 
-def test_median_iqr_cells_match_numpy():
+def test_crowding_changes_the_run():
+    off = ablation.run_cell("zdt1", "quantity", "off", 0, 3)
+    crowding = ablation.run_cell("zdt1", "quantity", "crowding", 0, 3)
+    assert off["population_digest"] != crowding["population_digest"]
+
+
+def test_a_quadrotor_cell_measures_the_test_window_and_the_inertia_error():
+    from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
+    from problems.quadrotor.cases import get_case
+
+    spec = problem_spec("quadrotor")
+    row = ablation.run_cell(spec, "quantity", "crowding", 0, 0)
+    assert row["evaluations"] == 125  # generation 0 of the nemes2016 preset
+    assert 0 < row["test_relative_rms"] < 1 and 0 < row["inertia_error"] < 1
+    assert np.isnan(row["hypervolume"])
+    # the row's numbers are the assessment functions' on the case's own data and model
+    case = get_case(spec.case_name)
+    train, test = case.datasets()
+    from experiments.model_assessment import identified_model
+
+    problem = spec.build({"refine": False})
+    import evo
+    from evo.config import Termination, preset
+
+    result = evo.run(
+        problem=problem,
+        config=preset("nemes2016").replace(diversity="crowding"),
+        termination=Termination(generations=0),
+        seed=0,
+    )
+    front = np.asarray(result.front_objectives)
+    model = identified_model(problem, np.asarray(result.front_genes)[np.nanargmin(front[:, 0])])
+    assert row["test_relative_rms"] == pytest.approx(torque_errors(model, test).relative_rms)
+    expected = inertia_errors(model, case.params, inertia_grid(train)).worst_scaled
+    assert row["inertia_error"] == pytest.approx(expected)
+
+
+def test_summary_cells_and_holm_adjusted_p_values():
     runs = pd.DataFrame(
         {
-            "problem": ["zdt1"] * 8,
-            "ranker": ["block"] * 4 + ["quantity"] * 4,
-            "score": [1.0, 2.0, 3.0, 4.0, 10.0, 20.0, 30.0, 40.0],
+            "problem": ["zdt1"] * 12,
+            "ranker": ["block"] * 4 + ["quantity"] * 4 + ["slice"] * 4,
+            "diversity": ["off"] * 12,
+            "arm": ["block/off"] * 4 + ["quantity/off"] * 4 + ["slice/off"] * 4,
+            "score": [1.0, 2.0, 3.0, 4.0, 10.0, 20.0, 30.0, 40.0, 9.0, 11.0, 19.0, 21.0],
             "hypervolume": np.nan,
-            "best_mse": np.nan,
-            "evaluations_to_target": [np.inf] * 8,
-            "wall_seconds": [1.0] * 8,
+            "evaluations_to_target": [np.inf] * 12,
+            "wall_seconds": [1.0] * 12,
         }
     )
-    table = ablation.summarise(runs, ["block", "quantity"]).set_index("metric")
-    assert table.loc["score", "block"] == "2.5 [1.75, 3.25]"
-    assert table.loc["score", "quantity"] == "25 [17.5, 32.5]"
+    table = ablation.summarise(runs).set_index(["metric", "arm"])
+    assert table.loc[("score", "block/off"), "cell"] == "2.5 [1.75, 3.25]"
+    assert table.loc[("score", "quantity/off"), "cell"] == "25 [17.5, 32.5]"
     # fully separated samples of 4 and 4: exact two-sided U p-value is 2 / C(8, 4)
-    assert table.loc["score", "p_block"] == pytest.approx(2 / 70)
-    assert "hypervolume" not in table.index
-    assert table.loc["evaluations_to_target", "block"].startswith("inf")
+    assert table.loc[("score", "block/off"), "p"] == pytest.approx(2 / 70)
+    p_slice = table.loc[("score", "slice/off"), "p"]
+    assert p_slice > 2 / 70
+    # Holm over the family of two comparisons: the smaller doubled, the larger kept (>= it)
+    assert table.loc[("score", "block/off"), "p_holm"] == pytest.approx(2 * 2 / 70)
+    assert table.loc[("score", "slice/off"), "p_holm"] == pytest.approx(max(p_slice, 4 / 70))
+    assert ("hypervolume", "block/off") not in table.index
+    assert table.loc[("evaluations_to_target", "block/off"), "cell"].startswith("inf")
 
 
-def test_unknown_ranker_is_a_user_error(capsys):
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--rankers", "nope"], "nope"),
+        (["--diversity", "lots"], "lots"),
+        (["--case", "nowhere"], "nowhere"),
+    ],
+)
+def test_bad_names_are_user_errors(capsys, args, needle):
+    from experiments._cli import run_main
+
     with pytest.raises(SystemExit) as exc:
-        from experiments._cli import run_main
-
-        run_main(ablation.main, ["--rankers", "nope"])
+        run_main(ablation.main, args)
     assert exc.value.code == 2
-    assert "nope" in capsys.readouterr().err
+    assert needle in capsys.readouterr().err

@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from experiments._problems import make_problem, score
+from experiments._problems import problem_spec
+
+
+def score(name, problem, front):
+    return problem_spec(name).score(problem, front)
+
+
+def make_problem(name):
+    return problem_spec(name).build()
 
 
 def _hv_2d(front: np.ndarray, ref: np.ndarray) -> float:

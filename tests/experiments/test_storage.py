@@ -23,7 +23,7 @@ from experiments._storage import redact_text, redact_url
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--problem", "zdt1", "--generations", "2", "--budget", "60", "--ga-seeds", "1"]
-TINY += ["--backend", "serial", "--workers", "1"]
+TINY += ["--task-backend", "serial", "--task-workers", "1"]
 
 
 def _run(args):

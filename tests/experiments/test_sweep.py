@@ -43,8 +43,8 @@ def _settings(tmp_path: Path, **kw) -> sweep.SweepSettings:
     return sweep.SweepSettings(**{**base, **kw})
 
 
-def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path):
-    args = [*TINY, "--trials", "3", "--backend", "serial", "--workers", "1", "--out", str(tmp_path)]
+def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path, capsys):
+    args = [*TINY, "--trials", "3", "--task-backend", "serial", "--out", str(tmp_path)]
     assert sweep.main(args) == 0
     study_dir = tmp_path / "ga-zdt1"
     trials = pd.read_parquet(study_dir / "trials.parquet")
@@ -52,6 +52,14 @@ def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path):
     assert set(trials["state"]) == {"COMPLETE"}
     best = json.loads((study_dir / "best.json").read_text())
     assert best["n_trials"] == 3 and best["problem"] == "zdt1"
+    # a new study starts from the default configuration: trial 0 is the nemes2016 preset
+    assert best["default_trial"] == 0
+    assert trials["user_attrs_baseline"].iloc[0] == "nemes2016"
+    assert best["best_so_far"][-1][1] == pytest.approx(best["best_value"])
+    values = list(trials["value"])
+    assert [v for _, v in best["best_so_far"]] == pytest.approx(
+        [min(values[: k + 1]) for k in range(3)]
+    )
     assert best["best_value"] == pytest.approx(trials["value"].min())
     assert set(best["best_params"]) >= {"ranker", "islands", "island_size", "crossover"}
     for name in ("importances.csv", "history.png", "importances.png", "journal.log"):
@@ -59,22 +67,20 @@ def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path):
     assert (study_dir / "importances.csv").read_text().startswith("parameter,importance")
 
     # the same command again adds trials to the same study
-    assert (
-        sweep.main(
-            [
-                *args[:-6],
-                "--trials",
-                "2",
-                "--backend",
-                "serial",
-                "--workers",
-                "1",
-                "--out",
-                str(tmp_path),
-            ]
-        )
-        == 0
-    )
+    # (with the task-level flags' old spellings, which still work)
+    again = [
+        *TINY,
+        "--trials",
+        "2",
+        "--backend",
+        "serial",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path),
+    ]
+    assert sweep.main(again) == 0
+    assert "--backend is deprecated here; use --task-backend" in capsys.readouterr().err
     trials = pd.read_parquet(study_dir / "trials.parquet")
     assert list(trials["number"]) == [0, 1, 2, 3, 4]
     params = trials.filter(like="params_").astype(str).agg("|".join, axis=1)
@@ -127,11 +133,19 @@ def test_ray_workers_run_trials(tmp_path, ray_session):
 
 def test_sampler_draws_depend_on_trial_number_not_worker(tmp_path):
     # two separate studies, same seed: trial k proposes the same startup parameters in both
-    a = sweep.run_sweep(_settings(tmp_path, seed=7), trials=2, workers=1, backend="serial")
-    b = sweep.run_sweep(_settings(tmp_path, seed=7), trials=2, workers=1, backend="serial")
-    c = sweep.run_sweep(_settings(tmp_path, seed=8), trials=1, workers=1, backend="serial")
+    # (trial 0 is the default configuration in every study)
+    a = sweep.run_sweep(_settings(tmp_path, seed=7), trials=3, workers=1, backend="serial")
+    b = sweep.run_sweep(_settings(tmp_path, seed=7), trials=3, workers=1, backend="serial")
+    c = sweep.run_sweep(_settings(tmp_path, seed=8), trials=2, workers=1, backend="serial")
     assert [t.params for t in a.trials] == [t.params for t in b.trials]
-    assert a.trials[0].params != c.trials[0].params
+    assert a.trials[0].params == c.trials[0].params == sweep.baseline_params(a_spec())
+    assert a.trials[1].params != c.trials[1].params
+
+
+def a_spec():
+    from experiments._problems import problem_spec
+
+    return problem_spec("zdt1")
 
 
 def test_redact_url_hides_the_password():
@@ -165,10 +179,8 @@ def test_changed_settings_on_an_existing_study_is_a_user_error(tmp_path):
         "1",
         "--trials",
         "1",
-        "--backend",
+        "--task-backend",
         "serial",
-        "--workers",
-        "1",
         "--out",
         str(tmp_path),
     ]
@@ -210,7 +222,7 @@ def test_sweep_on_a_users_data_set(tmp_path):
     from problems.quadrotor.model import QuadrotorParams
 
     hard = simulate_dataset(
-        "excitation", dt=0.04, duration=3.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+        "excitation", dt=0.04, duration=16.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
     )
     path = save_dataset(hard, tmp_path / "hard.parquet")
     args = [
@@ -219,23 +231,24 @@ def test_sweep_on_a_users_data_set(tmp_path):
         "--generations",
         "1",
         "--budget",
-        "40",
+        "30",
         "--ga-seeds",
         "1",
         "--trials",
         "2",
-        "--backend",
+        "--task-backend",
         "serial",
-        "--workers",
-        "1",
         "--out",
         str(tmp_path),
     ]
     assert sweep.main(args) == 0
     best = json.loads((tmp_path / "ga-quadrotor" / "best.json").read_text())
     assert best["n_trials"] == 2 and best["problem"] == "quadrotor"
+    assert best["score"] == "log10 held-out MSE"
     assert best["best_value"] < 0  # log10 of an MSE well below 1 Nm^2
-    # the study remembers its data set: the paper data on the same study is refused
+    assert "test_window" not in best  # a data set has no test window
+    assert "no test window" in best["problem_label"]
+    # the study remembers its data set: the default case on the same study is refused
     proc = _run(
         [
             "--trials",
@@ -246,13 +259,22 @@ def test_sweep_on_a_users_data_set(tmp_path):
             "40",
             "--ga-seeds",
             "1",
-            "--backend",
+            "--task-backend",
             "serial",
             "--out",
             str(tmp_path),
         ]
     )
     assert proc.returncode == 2 and "problem_options" in proc.stderr
+
+
+def test_a_data_set_too_short_for_the_held_out_split_is_one_line(tmp_path):
+    from problems.quadrotor.data import save_dataset, simulate_dataset
+
+    path = save_dataset(simulate_dataset("paper", dt=0.05), tmp_path / "short.parquet")
+    proc = _run(["--data", str(path), "--trials", "1", "--out", str(tmp_path)])
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "short.parquet" in proc.stderr and "samples" in proc.stderr
 
 
 def test_data_with_a_benchmark_or_a_bad_file_is_a_user_error(tmp_path):
@@ -262,6 +284,10 @@ def test_data_with_a_benchmark_or_a_bad_file_is_a_user_error(tmp_path):
     assert proc.returncode == 2 and "bad.csv" in proc.stderr and "Traceback" not in proc.stderr
     proc = _run(["--problem", "zdt1", "--data", str(bad), "--out", str(tmp_path)])
     assert proc.returncode == 2 and "--data" in proc.stderr
+    proc = _run(["--case", "nope", "--out", str(tmp_path)])
+    assert proc.returncode == 2 and "--case" in proc.stderr and "unequal-sines" in proc.stderr
+    proc = _run(["--task-backend", "process", "--ray-address", "auto", "--out", str(tmp_path)])
+    assert proc.returncode == 2 and "--ray-address needs --task-backend ray" in proc.stderr
 
 
 def test_unreachable_storage_is_one_line_and_never_shows_the_password(tmp_path):

@@ -10,7 +10,7 @@ import pytest
 
 from experiments import sweep
 from experiments._cli import UserError
-from experiments._problems import make_problem
+from experiments._problems import problem_spec
 from problems.quadrotor.data import data_digest, dataset_arrays, save_dataset, simulate_dataset
 
 TORQUES = ["tau_phi", "tau_theta", "tau_psi"]
@@ -28,17 +28,15 @@ def _args(path, out):
         "1",
         "--trials",
         "1",
-        "--backend",
+        "--task-backend",
         "serial",
-        "--workers",
-        "1",
         "--out",
         str(out),
     ]
 
 
 def test_other_data_behind_the_same_path_is_refused(tmp_path):
-    df = simulate_dataset("paper", dt=0.05)
+    df = simulate_dataset("excitation", dt=0.04, duration=16.0)
     path = save_dataset(df, tmp_path / "flight.parquet")
     assert sweep.main(_args(path, tmp_path)) == 0
     study = optuna.load_study(
@@ -59,12 +57,13 @@ def test_other_data_behind_the_same_path_is_refused(tmp_path):
 
 
 def test_a_trial_refuses_a_file_replaced_during_the_sweep(tmp_path):
-    df = simulate_dataset("paper", dt=0.05)
+    df = simulate_dataset("excitation", dt=0.04, duration=16.0)
     path = save_dataset(df, tmp_path / "flight.parquet")
     digest = data_digest(*dataset_arrays(df))
-    make_problem("quadrotor", {"data_path": str(path), "data_sha256": digest})
+    spec = problem_spec("quadrotor", data_path=str(path), data_sha256=digest)
+    spec.build()
     other = df.copy()
     other[TORQUES] *= 1.01
     save_dataset(other, path)
     with pytest.raises(ValueError, match="the data changed since the study recorded them"):
-        make_problem("quadrotor", {"data_path": str(path), "data_sha256": digest})
+        spec.build()

@@ -19,7 +19,7 @@ import optuna
 import pandas as pd
 import pytest
 
-from experiments import sweep
+from experiments import _sweep_trials, sweep
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--problem", "zdt1", "--generations", "2", "--budget", "60", "--ga-seeds", "1"]
@@ -82,7 +82,7 @@ def test_a_killed_worker_reruns_the_same_trial(tmp_path, backend, request):
 
 def test_a_killed_driver_leaves_no_running_trial_behind(tmp_path):
     marker = _marker(tmp_path)
-    common = [*TINY, "--backend", "serial", "--out", str(tmp_path)]
+    common = [*TINY, "--task-backend", "serial", "--out", str(tmp_path)]
     proc = _run([*common, "--trials", "2", "--fault", f"kill={marker}"])
     assert proc.returncode == -signal.SIGKILL  # serial: the trial runs in the driver
     killed = _claimed(marker)
@@ -126,7 +126,7 @@ def _as_in_a_terminal() -> None:
 )
 def test_an_interrupted_sweep_writes_outputs_for_finished_trials(tmp_path, backend, sig):
     marker = _marker(tmp_path)
-    args = [*TINY, "--backend", backend, "--workers", "2", "--trials", "3"]
+    args = [*TINY, "--task-backend", backend, "--task-workers", "2", "--trials", "3"]
     proc = subprocess.Popen(
         [sys.executable, "-m", "experiments.sweep", *args, "--out", str(tmp_path)]
         + ["--fault", f"hang={marker}"],
@@ -178,8 +178,8 @@ def test_no_trial_evaluates_more_than_the_budget(tmp_path, monkeypatch):
             counts[id(self)] = self.rows
             return self.inner.evaluate(genes)
 
-    real = sweep.make_problem
-    monkeypatch.setattr(sweep, "make_problem", lambda *a, **k: Counting(real(*a, **k)))
+    real = _sweep_trials.build_problem
+    monkeypatch.setattr(_sweep_trials, "build_problem", lambda *a, **k: Counting(real(*a, **k)))
     settings = _settings(tmp_path, budget=7, generations=4, prune=False)
     study = sweep.run_sweep(settings, trials=3, workers=1, backend="serial")
     assert len(counts) == 3 and all(n == 7 for n in counts.values())
@@ -191,7 +191,7 @@ def test_no_trial_evaluates_more_than_the_budget(tmp_path, monkeypatch):
 
 def test_budget_larger_than_a_generation_stops_within_it(tmp_path, monkeypatch):
     seen = []
-    real = sweep.make_problem
+    real = _sweep_trials.build_problem
 
     def spy(*a, **k):
         problem = real(*a, **k)
@@ -204,7 +204,7 @@ def test_budget_larger_than_a_generation_stops_within_it(tmp_path, monkeypatch):
         problem.evaluate = evaluate
         return problem
 
-    monkeypatch.setattr(sweep, "make_problem", spy)
+    monkeypatch.setattr(_sweep_trials, "build_problem", spy)
     settings = _settings(tmp_path, budget=95, generations=30, prune=False)
     study = sweep.run_sweep(settings, trials=2, workers=1, backend="serial")
     assert all(t.user_attrs["evaluations_seed0"] <= 95 for t in study.trials)

@@ -7,7 +7,12 @@ import argparse
 import pytest
 
 from evo.backends import BACKENDS, make_backend
-from evo.backends.cli import add_backend_arguments, backend_from_args
+from evo.backends.cli import (
+    TaskParallelism,
+    add_backend_arguments,
+    backend_from_args,
+    task_parallelism_from_args,
+)
 from evo.backends.process import ProcessBackend
 from evo.backends.ray import RayBackend
 from evo.backends.serial import SerialBackend
@@ -74,3 +79,38 @@ def test_help_under_argument_defaults_formatter_has_no_none_defaults():
     text = add_backend_arguments(parser).format_help()
     assert "(default: None)" not in text
     assert "--ray-address ADDR" in text and "(default: serial, or" in text
+
+
+def parse_task(*argv, workers=2):
+    parser = add_backend_arguments(argparse.ArgumentParser(prog="cmd"), "task", workers)
+    return parser.parse_args(list(argv))
+
+
+def test_task_level_flags_have_their_own_names():
+    args = parse_task()
+    assert task_parallelism_from_args(args) == TaskParallelism("ray", 2, None)
+    args = parse_task("--task-backend", "process", "--task-workers", "3")
+    assert task_parallelism_from_args(args) == TaskParallelism("process", 3, None)
+    assert task_parallelism_from_args(parse_task("--task-backend", "serial")).workers == 1
+    args = parse_task("--ray-address", "auto")
+    assert task_parallelism_from_args(args) == TaskParallelism("ray", 2, "auto")
+    with pytest.raises(ValueError, match="--ray-address needs --task-backend ray"):
+        task_parallelism_from_args(parse_task("--task-backend", "serial", "--ray-address", "x"))
+    help_text = add_backend_arguments(argparse.ArgumentParser(), "task").format_help()
+    assert "--task-backend" in help_text and "--fail-fast" not in help_text
+    assert "--backend " not in help_text  # the old spelling is hidden
+
+
+def test_the_old_task_level_spellings_still_work_with_a_note(capsys):
+    args = parse_task("--backend", "process", "--workers", "4")
+    assert task_parallelism_from_args(args) == TaskParallelism("process", 4, None)
+    err = capsys.readouterr().err
+    assert "--backend is deprecated here; use --task-backend" in err
+    assert "--workers is deprecated here; use --task-workers" in err
+    with pytest.raises(SystemExit):
+        parse_task("--workers", "0")
+
+
+def test_an_unknown_level_is_refused():
+    with pytest.raises(ValueError, match="level must be one of"):
+        add_backend_arguments(argparse.ArgumentParser(), "island")
