@@ -53,9 +53,10 @@ def _objective(settings: SweepSettings) -> Callable:
         inject_faults(settings.faults, trial)
         problem = build_problem(settings, options)
         scores, genes, start = [], [], time.perf_counter()
-        pruning = (
-            settings.prune and not settings.multi_objective and "baseline" not in trial.user_attrs
-        )
+        reporting = settings.prune and not settings.multi_objective
+        # the default configuration reports (the pruner compares with it) but is never pruned:
+        # its models are the reference of the test-window report
+        prunable = reporting and "baseline" not in trial.user_attrs
         for k, ga_seed in enumerate(settings.ga_seeds):
             offset = k * (settings.generations + 1)
 
@@ -63,7 +64,7 @@ def _objective(settings: SweepSettings) -> Callable:
                 value = spec.score(problem, gen_report.front_objectives)
                 if math.isfinite(value):
                     trial.report(value, offset + int(gen_report.generation))
-                    if trial.should_prune():
+                    if prunable and trial.should_prune():
                         raise optuna.TrialPruned(
                             f"pruned at seed {ga_seed}, generation {gen_report.generation}"
                         )
@@ -75,7 +76,7 @@ def _objective(settings: SweepSettings) -> Callable:
                 settings.generations,
                 settings.budget,
                 ga_seed,
-                callbacks=[report] if pruning else [],
+                callbacks=[report] if reporting else [],
             )
             scores.append(spec.score(problem, result.front_objectives))
             trial.set_user_attr(f"evaluations_seed{ga_seed}", int(used))

@@ -61,6 +61,7 @@ __all__ = [
     "run_tasks",
     "run_trial",
     "open_study",
+    "problem_spec",
     "write_outputs",
     "redact_url",
     "make_storage",

@@ -1,0 +1,132 @@
+"""Does a sweep earn its keep? Its best configuration against the presets, on cases it never saw.
+
+Reads a sweep's ``best.json`` (``python -m experiments.sweep`` writes it; default
+``results/sweep/ga-quadrotor/best.json``) and runs, at the sweep's budget and generation cap,
+
+* the sweep's best configuration (its GA configuration and refinement options),
+* the ``nemes2016`` preset (the sweep's default configuration: refinement on, ``max_nfev`` 4),
+* the engine's recommended ``general`` preset (same refinement),
+
+on identification cases *not used for tuning* (default ``unequal-wide``: the same inertias under
+another excitation; ``small-sines-noisy``: another inertia set), for several GA seeds. Each run's
+model (the front's best on the held-out error, refitted) is judged on the case's test window
+(:mod:`experiments.model_assessment`). Printed: per case and configuration the mean and
+per-seed test-window error, the D(q) error, the held-out score, and the ratio of the mean test
+error to each preset's; then how the sweep's best value fell with the number of trials.
+
+Run: ``python -m benchmarks.bench_sweep_transfer [--best-json PATH] [--cases ...] [--seeds 0 1 2]
+[--workers 2]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from evo.config import GAConfig, preset
+from experiments.model_assessment import run_configuration
+from experiments.sweep import problem_spec
+
+DEFAULT_BEST = Path("results") / "sweep" / "ga-quadrotor" / "best.json"
+DEFAULT_CASES = ("unequal-wide", "small-sines-noisy")
+PRESET_TUNED = {"refine": True, "max_nfev": 4}  # QuadrotorProblem's defaults
+
+
+def configurations(best: dict) -> dict[str, tuple[GAConfig, dict]]:
+    """``{name: (GAConfig, problem options)}`` of the compared configurations."""
+    tuned = {k: best["best_params"][k] for k in ("refine", "max_nfev") if k in best["best_params"]}
+    return {
+        f"sweep best (trial {best['best_trial']})": (
+            GAConfig.from_dict(best["best_config"]),
+            tuned,
+        ),
+        "nemes2016": (preset("nemes2016"), dict(PRESET_TUNED)),
+        "general": (preset("general"), dict(PRESET_TUNED)),
+    }
+
+
+def _run(case: str, name: str, config: GAConfig, tuned: dict, generations, budget, seed) -> dict:
+    with threadpool_limits(1):
+        start = time.perf_counter()
+        spec = problem_spec("quadrotor", case=case)
+        out = run_configuration(spec, config, tuned, generations, budget, [seed])
+    return {
+        "case": case,
+        "config": name,
+        "seed": seed,
+        "test": out["test_relative_rms"][0],
+        "inertia": out["inertia_worst_scaled"][0],
+        "holdout": out["holdout_log10_mse"][0],
+        "seconds": time.perf_counter() - start,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--best-json", type=Path, default=DEFAULT_BEST, help="the sweep's best.json")
+    ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), help="cases to test on")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="GA seeds")
+    ap.add_argument("--workers", type=int, default=2, help="runs in parallel (processes)")
+    args = ap.parse_args(argv)
+    best = json.loads(args.best_json.read_text())
+    if "best_config" not in best:
+        ap.error(f"{args.best_json} has no best trial (a single-objective study with results)")
+    tuned_case = best.get("problem_options", {}).get("case")
+    if tuned_case in args.cases:
+        ap.error(f"--cases: {tuned_case} is the case the sweep was tuned on")
+    generations, budget = best["generations"], best["budget"]
+    configs = configurations(best)
+    calls = [
+        (case, name, config, tuned, generations, budget, seed)
+        for case in args.cases
+        for name, (config, tuned) in configs.items()
+        for seed in args.seeds
+    ]
+    start = time.perf_counter()
+    with ProcessPoolExecutor(args.workers) as pool:
+        rows = list(pool.map(_run, *zip(*calls, strict=True)))
+    print(
+        f"sweep {args.best_json} (tuned on {tuned_case}, {best['n_trials']} trials); "
+        f"budget {budget} evaluations, at most {generations} generations, seeds {args.seeds}; "
+        f"{len(rows)} runs in {time.perf_counter() - start:.0f} s on {args.workers} processes"
+    )
+    print(
+        "test = relative RMS torque error on the case's test window (%); D(q) = worst entry's "
+        "max |D - J| / max |J| (%); held-out = log10 held-out MSE (what the sweep minimises)\n"
+    )
+    header = (
+        "| case | configuration | mean test % | test % per seed | mean D(q) % | mean held-out | "
+        "test / nemes2016 | test / general | seeds better than nemes2016 |"
+    )
+    print(header)
+    print("|" + "---|" * (header.count("|") - 1))
+    for case in args.cases:
+        by = {n: [r for r in rows if r["case"] == case and r["config"] == n] for n in configs}
+        mean = {n: float(np.mean([r["test"] for r in v])) for n, v in by.items()}
+        for name, runs in by.items():
+            wins = sum(r["test"] < q["test"] for r, q in zip(runs, by["nemes2016"], strict=True))
+            print(
+                f"| {case} | {name} | {100 * mean[name]:.3g} | "
+                + ", ".join(f"{100 * r['test']:.3g}" for r in runs)
+                + f" | {100 * np.mean([r['inertia'] for r in runs]):.3g} | "
+                f"{np.mean([r['holdout'] for r in runs]):.4f} | "
+                f"{mean[name] / mean['nemes2016']:.3g} | {mean[name] / mean['general']:.3g} | "
+                f"{wins}/{len(runs)} |"
+            )
+    curve = best.get("best_so_far", [])
+    if curve:
+        print("\nbest value of the sweep after k finished trials (log10 held-out MSE):")
+        print("| k | " + " | ".join(str(int(k)) for k, _ in curve) + " |")
+        print("|---|" + "---|" * len(curve))
+        print("| best | " + " | ".join(f"{v:.4f}" for _, v in curve) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
