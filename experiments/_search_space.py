@@ -20,6 +20,9 @@ __all__ = ["BASELINE_PRESET", "baseline_params", "suggest"]
 BASELINE_PRESET = "nemes2016"
 #: The refinement's iteration budget of the problem's default (QuadrotorProblem's max_nfev).
 DEFAULT_MAX_NFEV = 4
+#: The largest refinement budget sampled: an evaluation with 8 costs about 120 ms of CPU on the
+#: default case (16: 200 ms; no refinement: 15 ms), which bounds the default sweep's wall time.
+MAX_NFEV = 8
 
 
 def suggest(trial: Any, spec: ProblemSpec) -> tuple[Any, dict]:
@@ -80,7 +83,7 @@ def suggest(trial: Any, spec: ProblemSpec) -> tuple[Any, dict]:
         refine = trial.suggest_categorical("refine", [True, False])
         options["refine"] = refine
         if refine:
-            options["max_nfev"] = trial.suggest_int("max_nfev", 1, 16, log=True)
+            options["max_nfev"] = trial.suggest_int("max_nfev", 1, MAX_NFEV, log=True)
     return config, options
 
 

@@ -74,7 +74,7 @@ DEFAULT_OUT = Path("results") / "sweep"
 
 #: The default study size, chosen so that ``python -m experiments.sweep`` takes at most about
 #: 5 minutes on 2 cores (README: measured wall time).
-DEFAULTS = {"trials": 12, "generations": 15, "budget": 300, "ga_seeds": 2}
+DEFAULTS = {"trials": 10, "generations": 15, "budget": 250, "ga_seeds": 2}
 
 
 # --------------------------------------------------------------------------- CLI
