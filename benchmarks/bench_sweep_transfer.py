@@ -51,11 +51,14 @@ def configurations(best: dict) -> dict[str, tuple[GAConfig, dict]]:
     }
 
 
-def _run(case: str, name: str, config: GAConfig, tuned: dict, generations, budget, seed) -> dict:
+def _run(case: str, name: str, config: dict, tuned: dict, generations, budget, seed) -> dict:
+    """One run (``config`` as a dict: GAConfig holds read-only mappings, which do not pickle)."""
     with threadpool_limits(1):
         start = time.perf_counter()
         spec = problem_spec("quadrotor", case=case)
-        out = run_configuration(spec, config, tuned, generations, budget, [seed])
+        out = run_configuration(
+            spec, GAConfig.from_dict(config), tuned, generations, budget, [seed]
+        )
     return {
         "case": case,
         "config": name,
@@ -83,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     generations, budget = best["generations"], best["budget"]
     configs = configurations(best)
     calls = [
-        (case, name, config, tuned, generations, budget, seed)
+        (case, name, config.to_dict(), tuned, generations, budget, seed)
         for case in args.cases
         for name, (config, tuned) in configs.items()
         for seed in args.seeds
