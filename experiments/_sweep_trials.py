@@ -52,7 +52,7 @@ def _objective(settings: SweepSettings) -> Callable:
         trial.set_user_attr("config", config.to_dict())
         inject_faults(settings.faults, trial)
         problem = build_problem(settings, options)
-        scores, genes, start = [], [], time.perf_counter()
+        scores, genes, start, cpu = [], [], time.perf_counter(), time.process_time()
         reporting = settings.prune and not settings.multi_objective
         # the default configuration reports (the pruner compares with it) but is never pruned:
         # its models are the reference of the test-window report
@@ -85,6 +85,7 @@ def _objective(settings: SweepSettings) -> Callable:
         wall = time.perf_counter() - start
         trial.set_user_attr("scores", [float(s) for s in scores])
         trial.set_user_attr("wall_seconds", wall)
+        trial.set_user_attr("cpu_seconds", time.process_time() - cpu)  # this worker's CPU
         if spec.has_test_window:
             trial.set_user_attr("model_genes", genes)  # judged on the test window afterwards
         value = float(np.mean(scores))
