@@ -81,7 +81,7 @@ MUTATIONS = (
     ),
     Mutation(
         "a retried sweep task asks for a new trial",
-        "experiments/sweep.py",
+        "experiments/_sweep_trials.py",
         "    if earlier:  # RUNNING",
         "    if False:  # RUNNING",
         (
