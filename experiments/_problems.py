@@ -42,6 +42,7 @@ __all__ = [
     "ProblemSpec",
     "QuadrotorSpec",
     "problem_spec",
+    "spec_class",
     "true_hypervolume",
 ]
 
@@ -96,6 +97,8 @@ class ProblemSpec:
     label = ""
     #: the ablation's target score ("evaluations to reach the target")
     target = math.nan
+    #: the fixed options this kind of problem takes (None: any, passed to the constructor)
+    accepts = None
     #: generations per ablation run when ``--generations`` is not given
     ablation_generations = 200
 
@@ -144,6 +147,7 @@ class PaperQuadrotorSpec(ProblemSpec):
     )
     target = math.log10(5e-7)  # the paper's MSE
     ablation_generations = 50
+    accepts = ("dt",)
 
     def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
         from problems.quadrotor.problem import QuadrotorProblem
@@ -168,6 +172,7 @@ class QuadrotorSpec(ProblemSpec):
     score_name = "log10 held-out MSE"
     tunes_refinement = True
     ablation_generations = 15
+    accepts = ("case", "data_path", "data_sha256")
 
     @property
     def has_test_window(self) -> bool:  # type: ignore[override]
@@ -232,23 +237,44 @@ def _load_checked(path: str, expected: str | None) -> Any:
     return data
 
 
+def spec_class(name: str) -> type[ProblemSpec]:
+    """The :class:`ProblemSpec` subclass of ``--problem name``.
+
+    Raises:
+        ValueError: unknown name (the message lists the valid ones).
+    """
+    if name == "quadrotor":
+        return QuadrotorSpec
+    if name == "quadrotor-paper":
+        return PaperQuadrotorSpec
+    if name in BENCHMARK_NAMES:
+        return BenchmarkSpec
+    raise ValueError(f"problem must be one of {list(PROBLEM_NAMES)}; got {name!r}")
+
+
 def problem_spec(name: str, **options: Any) -> ProblemSpec:
     """The spec of ``--problem name`` with fixed ``options``.
 
     Raises:
-        ValueError: unknown name (the message lists the valid ones), or an unknown case.
+        ValueError: unknown name (the message lists the valid ones), an option this problem
+            does not take, or an unknown case.
     """
-    if name == "quadrotor":
-        if "case" in options:
-            from problems.quadrotor.cases import get_case
+    cls = spec_class(name)
+    if cls.accepts is not None:
+        for key in options:
+            if key not in cls.accepts:
+                raise ValueError(
+                    f"problem {name!r} takes the options {list(cls.accepts)}; got {key!r}"
+                )
+    if "case" in options:
+        from problems.quadrotor.cases import get_case
 
-            get_case(options["case"])  # an unknown case is an error here, not in every trial
-        return QuadrotorSpec(name, options)
-    if name == "quadrotor-paper":
-        return PaperQuadrotorSpec(name, options)
-    if name in BENCHMARK_NAMES:
-        return BenchmarkSpec(name, options)
-    raise ValueError(f"problem must be one of {list(PROBLEM_NAMES)}; got {name!r}")
+        if get_case(options["case"]).log_form:  # an unknown case is an error here too
+            raise ValueError(
+                f"case {options['case']!r} is a flight log (its derivatives are estimated from "
+                "noisy angles); the experiments take the cases with exact derivatives"
+            )
+    return cls(name, options)
 
 
 def true_hypervolume(problem) -> float:

@@ -66,8 +66,7 @@ class SweepSettings:
     @property
     def spec(self) -> ProblemSpec:
         """The problem's spec (``problem`` after ``__post_init__``)."""
-        assert isinstance(self.problem, ProblemSpec)  # noqa: S101 - set by __post_init__
-        return self.problem
+        return self.problem  # type: ignore[return-value]
 
     def fixed(self) -> dict[str, Any]:
         """What the study records and a later run must match (JSON-able)."""

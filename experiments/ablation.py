@@ -40,7 +40,13 @@ import numpy as np
 from evo.backends.cli import add_backend_arguments, task_parallelism_from_args
 from experiments._cli import ArgumentParser, UserError, positive_int, run_main
 from experiments._parallel import map_tasks
-from experiments._problems import DEFAULT_CASE, PROBLEM_NAMES, ProblemSpec, problem_spec
+from experiments._problems import (
+    DEFAULT_CASE,
+    PROBLEM_NAMES,
+    ProblemSpec,
+    problem_spec,
+    spec_class,
+)
 from experiments._results import atomic_write_figure, atomic_write_parquet, atomic_write_text
 from experiments._significance import holm, mann_whitney_p
 
@@ -391,7 +397,7 @@ def _command(args) -> str:
     if args.generations is not None:
         parts.append(f"--generations {args.generations}")
     parts.append("--problems " + " ".join(args.problems))
-    if "quadrotor" in args.problems and args.case != DEFAULT_CASE:
+    if args.case != DEFAULT_CASE:
         parts.append(f"--case {args.case}")
     parts.append("--rankers " + " ".join(args.rankers))
     parts.append("--diversity " + " ".join(args.diversity))
@@ -424,7 +430,9 @@ def main(argv: list[str] | None = None) -> int:
     diversities = _check_names("--diversity", args.diversity, DIVERSITY_NAMES)
     try:
         specs = {
-            name: problem_spec(name, case=args.case) if name == "quadrotor" else problem_spec(name)
+            name: problem_spec(
+                name, **({"case": args.case} if "case" in (spec_class(name).accepts or ()) else {})
+            )
             for name in problems
         }
     except ValueError as exc:

@@ -41,7 +41,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._faults import FAULT_KINDS
-from experiments._problems import DEFAULT_CASE, PROBLEM_NAMES, problem_spec
+from experiments._problems import DEFAULT_CASE, PROBLEM_NAMES, problem_spec, spec_class
 from experiments._search_space import baseline_params, suggest
 from experiments._storage import is_url, make_storage, redact_url
 from experiments._sweep_outputs import print_summary, write_outputs
@@ -149,8 +149,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--dt",
         type=positive_float,
-        default=0.01,
-        help="quadrotor-paper: sample time of the paper's data, s",
+        default=None,
+        help="quadrotor-paper: sample time of the paper's data, s (default 0.01)",
     )
     p.add_argument(
         "--data",
@@ -176,39 +176,41 @@ def _fault(text: str) -> tuple[str, str]:
     return kind, path
 
 
+#: The flag that sets each fixed problem option.
+_OPTION_FLAGS = {"case": "--case", "data_path": "--data", "dt": "--dt"}
+
+
 def _spec(args):
-    if args.problem not in ("quadrotor", "quadrotor-paper"):
-        for flag, value in (("--data", args.data), ("--case", args.case)):
-            if value is not None:
-                raise UserError(
-                    f"{flag} is for the quadrotor problems; --problem is {args.problem!r}"
-                )
-        return problem_spec(args.problem)
-    if args.case is not None and (args.data is not None or args.problem == "quadrotor-paper"):
-        raise UserError("--case is for --problem quadrotor without --data")
-    if args.data is not None:
+    """The problem spec the flags ask for (a bad combination is a one-line error)."""
+    given = {k: getattr(args, f.removeprefix("--")) for k, f in _OPTION_FLAGS.items()}
+    options = {k: v for k, v in given.items() if v is not None}
+    accepts = spec_class(args.problem).accepts or ()
+    for key in options:
+        if key not in accepts:
+            takes = " or ".join(_OPTION_FLAGS[k] for k in accepts if k in _OPTION_FLAGS)
+            raise UserError(
+                f"{_OPTION_FLAGS[key]} is not an option of --problem {args.problem}"
+                + (f" (it takes {takes})" if takes else "")
+            )
+    if "case" in options and "data_path" in options:
+        raise UserError("--case and --data are alternatives: give one")
+    if "data_path" in options:
         from problems.quadrotor.data import data_digest, dataset_arrays, load_dataset
 
         data = load_dataset(args.data)  # a bad file is a one-line error here, not in every trial
-        options = {
-            "data_path": str(Path(args.data).resolve()),
-            # recorded in the study: a different file behind the same path is refused
-            "data_sha256": data_digest(*dataset_arrays(data)),
-        }
-        if args.problem == "quadrotor-paper":
-            raise UserError("--data with --problem quadrotor-paper: use --problem quadrotor")
-        spec = problem_spec("quadrotor", **options)
-        try:
-            spec.build()  # e.g. too few samples for the held-out split: one line, not per trial
-        except ValueError as exc:
-            raise UserError(f"--data {args.data}: {exc}") from None
-        return spec
-    if args.problem == "quadrotor-paper":
-        return problem_spec("quadrotor-paper", dt=args.dt)
+        options["data_path"] = str(Path(args.data).resolve())
+        # recorded in the study: a different file behind the same path is refused
+        options["data_sha256"] = data_digest(*dataset_arrays(data))
+    elif "case" in accepts:
+        options.setdefault("case", DEFAULT_CASE)
     try:
-        return problem_spec("quadrotor", case=args.case or DEFAULT_CASE)
+        spec = problem_spec(args.problem, **options)
+        if "data_path" in options:
+            spec.build()  # e.g. too few samples for the held-out split: one line, not per trial
     except ValueError as exc:
-        raise UserError(f"--case: {exc}") from None
+        flag = "--data" if "data_path" in options else "--case"
+        raise UserError(f"{flag}: {exc}") from None
+    return spec
 
 
 def main(argv: list[str] | None = None) -> int:
