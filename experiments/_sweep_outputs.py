@@ -71,8 +71,6 @@ def test_window_report(study, settings: SweepSettings) -> dict[str, Any] | None:
     (None for a problem without a test window or a multi-objective study)."""
     import optuna
 
-    from experiments.model_assessment import assess_genes
-
     spec = settings.spec
     if not spec.has_test_window or settings.multi_objective:
         return None
@@ -84,25 +82,28 @@ def test_window_report(study, settings: SweepSettings) -> dict[str, Any] | None:
         "case": spec.case_name,
         "note": "the test window was not used for tuning; errors are relative RMS torque "
         "errors on it and the worst D(q) entry's error in fractions of max |J|, per GA seed",
-        "best": {
-            "trial": best.number,
-            **assess_genes(spec, best.user_attrs["model_genes"], _tuned(best)),
-        },
+        "best": _assessed(spec, best),
     }
     baseline = _baseline_trial(study, settings)
     if baseline is None:
         report["default"] = None
         report["default_missing"] = f"no completed trial of the {BASELINE_PRESET} configuration"
         return report
-    report["default"] = {
-        "trial": baseline.number,
-        "preset": BASELINE_PRESET,
-        **assess_genes(spec, baseline.user_attrs["model_genes"], _tuned(baseline)),
-    }
-    report["ratio_best_to_default"] = (
-        report["best"]["mean_test_relative_rms"] / report["default"]["mean_test_relative_rms"]
-    )
+    report["default"] = {"preset": BASELINE_PRESET, **_assessed(spec, baseline)}
+    if "mean_test_relative_rms" in report["best"] and "mean_test_relative_rms" in report["default"]:
+        report["ratio_best_to_default"] = (
+            report["best"]["mean_test_relative_rms"] / report["default"]["mean_test_relative_rms"]
+        )
     return report
+
+
+def _assessed(spec, trial) -> dict[str, Any]:
+    from experiments.model_assessment import assess_genes
+
+    genes = trial.user_attrs.get("model_genes")
+    if genes is None:  # a trial recorded before the models were kept
+        return {"trial": trial.number, "missing": "the trial recorded no model genes"}
+    return {"trial": trial.number, **assess_genes(spec, genes, _tuned(trial))}
 
 
 def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
@@ -258,22 +259,21 @@ def print_summary(best: dict, settings: SweepSettings, out_dir: Path, seconds: f
         for k, v in best["best_params"].items():
             print(f"  {k:26s} {v}")
         report = best.get("test_window")
-        if report is not None:
+        if report is not None and "ratio_best_to_default" in report:
             b = report["best"]
             print(
                 f"test window of case {report['case']} (not used for tuning), mean over GA seeds: "
                 f"best trial {_percent(b['mean_test_relative_rms'])} relative RMS torque error, "
                 f"D(q) error {_percent(b['mean_inertia_worst_scaled'])} of max |J|"
             )
-            d = report.get("default")
-            if d is not None:
-                print(
-                    f"  default ({BASELINE_PRESET}) {_percent(d['mean_test_relative_rms'])}, "
-                    f"D(q) error {_percent(d['mean_inertia_worst_scaled'])}; ratio best / "
-                    f"default {report['ratio_best_to_default']:.3g}"
-                )
-            else:
-                print(f"  default: {report['default_missing']}")
+            d = report["default"]
+            print(
+                f"  default ({BASELINE_PRESET}) {_percent(d['mean_test_relative_rms'])}, "
+                f"D(q) error {_percent(d['mean_inertia_worst_scaled'])}; ratio best / "
+                f"default {report['ratio_best_to_default']:.3g}"
+            )
+        elif report is not None:
+            print(f"test window: {report.get('default_missing', 'no comparison available')}")
     elif "best_trials" in best:
         print(f"{len(best['best_trials'])} Pareto-optimal trial(s) (score, wall seconds):")
         for t in best["best_trials"]:
