@@ -45,9 +45,13 @@ def test_ablation_writes_tables_and_plots(tmp_path):
     # pymoo's NSGA-II is the reference arm on zdt1 (it has no twin of the deceptive trap),
     # with the GA arms' median evaluation count
     reference = runs[runs["ranker"] == "pymoo-nsga2"]
-    assert pymoo_available() and set(reference["problem"]) == {"zdt1"} and len(reference) == 3
-    zdt1 = engine[engine["problem"] == "zdt1"]
-    assert (reference["evaluations"] == int(np.median(zdt1["evaluations"]))).all()
+    if pymoo_available():  # (pymoo is the optional "bench" extra)
+        assert set(reference["problem"]) == {"zdt1"} and len(reference) == 3
+        zdt1 = engine[engine["problem"] == "zdt1"]
+        assert (reference["evaluations"] == int(np.median(zdt1["evaluations"]))).all()
+        assert (reference["hypervolume"] > 0).all()
+    else:
+        assert reference.empty
     table = pd.read_csv(tmp_path / "ablation.csv")
     assert {"problem", "metric", "arm", "cell", "p", "p_holm", "significant"} <= set(table.columns)
     assert set(table["problem"]) == {"zdt1", "deceptive-trap"}
@@ -57,7 +61,7 @@ def test_ablation_writes_tables_and_plots(tmp_path):
     assert table.loc[table["arm"] == "quantity/off", "p"].isna().all()  # the baseline
     md = (tmp_path / "ablation.md").read_text()
     assert "## zdt1" in md and "| ranker | diversity | hypervolume | p |" in md
-    assert "Holm" in md and "pymoo-nsga2" in md
+    assert "Holm" in md and ("pymoo-nsga2" in md) == pymoo_available()
     conv = pd.read_parquet(tmp_path / "convergence.parquet")
     assert set(conv["generation"]) == {0, 1, 2, 3}
     for problem in ("zdt1", "deceptive-trap"):
