@@ -61,7 +61,7 @@ def test_ablation_writes_tables_and_plots(tmp_path):
     assert table.loc[table["arm"] == "quantity/off", "p"].isna().all()  # the baseline
     md = (tmp_path / "ablation.md").read_text()
     assert "## zdt1" in md and "| ranker | diversity | hypervolume | p |" in md
-    assert "Holm" in md and ("pymoo-nsga2" in md) == pymoo_available()
+    assert "Holm" in md and ("| pymoo-nsga2 | - |" in md) == pymoo_available()
     conv = pd.read_parquet(tmp_path / "convergence.parquet")
     assert set(conv["generation"]) == {0, 1, 2, 3}
     for problem in ("zdt1", "deceptive-trap"):
