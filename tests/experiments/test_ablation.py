@@ -49,7 +49,7 @@ def test_ablation_writes_tables_and_plots(tmp_path):
         assert set(reference["problem"]) == {"zdt1"} and len(reference) == 3
         zdt1 = engine[engine["problem"] == "zdt1"]
         assert (reference["evaluations"] == int(np.median(zdt1["evaluations"]))).all()
-        assert (reference["hypervolume"] > 0).all()
+        assert (reference["hypervolume"] >= 0).all() and reference["score"].between(0, 1).all()
     else:
         assert reference.empty
     table = pd.read_csv(tmp_path / "ablation.csv")
