@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from evo.atomic import atomic_write
 from evo.config import GAConfig, preset
 from experiments.model_assessment import run_configuration
 from experiments.sweep import problem_spec
@@ -70,12 +71,38 @@ def _run(case: str, name: str, config: dict, tuned: dict, generations, budget, s
     }
 
 
+def _known_rows(path: Path | None, budget: int, generations: int) -> dict:
+    """Rows of an earlier run with the same budget and generations, keyed by (case, config, seed)."""
+    if path is None or not path.exists():
+        return {}
+    import pandas as pd
+
+    table = pd.read_csv(path)
+    same = table[(table["budget"] == budget) & (table["generations"] == generations)]
+    return {(r["case"], r["config"], int(r["seed"])): r for r in same.to_dict("records")}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--best-json", type=Path, default=DEFAULT_BEST, help="the sweep's best.json")
     ap.add_argument("--cases", nargs="+", default=list(DEFAULT_CASES), help="cases to test on")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="GA seeds")
     ap.add_argument("--workers", type=int, default=2, help="runs in parallel (processes)")
+    ap.add_argument(
+        "--rows",
+        type=Path,
+        default=None,
+        help="CSV of per-run rows: rows already in it (same case, configuration, seed, budget "
+        "and generations) are reused, new ones are added",
+    )
+    ap.add_argument(
+        "--only",
+        nargs="+",
+        default=None,
+        metavar="NAME",
+        help="run only these configurations (best, nemes2016, general); with --rows, to "
+        "compute the presets' runs before the sweep has finished",
+    )
     args = ap.parse_args(argv)
     best = json.loads(args.best_json.read_text())
     if "best_config" not in best:
@@ -85,19 +112,38 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--cases: {tuned_case} is the case the sweep was tuned on")
     generations, budget = best["generations"], best["budget"]
     configs = configurations(best)
-    calls = [
+    known = _known_rows(args.rows, budget, generations)
+    wanted = [
         (case, name, config.to_dict(), tuned, generations, budget, seed)
         for case in args.cases
         for name, (config, tuned) in configs.items()
         for seed in args.seeds
+        if args.only is None or name.split(" ")[0] in args.only
     ]
+    calls = [c for c in wanted if (c[0], c[1], c[6]) not in known]
     start = time.perf_counter()
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(_run, *zip(*calls, strict=True)))
+        new = list(pool.map(_run, *zip(*calls, strict=True))) if calls else []
+    for r in new:
+        known[(r["case"], r["config"], r["seed"])] = {
+            **r,
+            "budget": budget,
+            "generations": generations,
+        }
+    if args.rows is not None:
+        import pandas as pd
+
+        table = pd.DataFrame(list(known.values()))
+        atomic_write(args.rows, lambda fh: table.to_csv(fh, index=False))
+    rows = [known[(c[0], c[1], c[6])] for c in wanted]
+    if args.only is not None:
+        print(f"{len(new)} runs computed (--only {' '.join(args.only)}); rows in {args.rows}")
+        return 0
     print(
         f"sweep {args.best_json} (tuned on {tuned_case}, {best['n_trials']} trials); "
         f"budget {budget} evaluations, at most {generations} generations, seeds {args.seeds}; "
-        f"{len(rows)} runs in {time.perf_counter() - start:.0f} s on {args.workers} processes"
+        f"{len(new)} runs computed in {time.perf_counter() - start:.0f} s on {args.workers} "
+        f"processes ({len(rows) - len(new)} reused from --rows)"
     )
     print(
         "test = relative RMS torque error on the case's test window (%); D(q) = worst entry's "
