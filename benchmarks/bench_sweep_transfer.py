@@ -43,7 +43,7 @@ def configurations(best: dict) -> dict[str, tuple[GAConfig, dict]]:
     """``{name: (GAConfig, problem options)}`` of the compared configurations."""
     tuned = {k: best["best_params"][k] for k in ("refine", "max_nfev") if k in best["best_params"]}
     return {
-        f"sweep best (trial {best['best_trial']})": (
+        f"best (sweep trial {best['best_trial']})": (
             GAConfig.from_dict(best["best_config"]),
             tuned,
         ),
