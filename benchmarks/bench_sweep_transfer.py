@@ -15,7 +15,8 @@ per-seed test-window error, the D(q) error, the held-out score, and the ratio of
 error to each preset's; then how the sweep's best value fell with the number of trials.
 
 Run: ``python -m benchmarks.bench_sweep_transfer [--best-json PATH] [--cases ...] [--seeds 0 1 2]
-[--workers 2]``.
+[--workers 2] [--rows runs.csv] [--only nemes2016 general]`` (``--rows`` keeps every run's row and
+reuses it, so the presets' runs can be made with ``--only`` while the sweep is still running).
 """
 
 from __future__ import annotations
