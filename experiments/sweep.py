@@ -208,7 +208,7 @@ def _spec(args):
         if "data_path" in options:
             spec.build()  # e.g. too few samples for the held-out split: one line, not per trial
     except ValueError as exc:
-        flag = "--data" if "data_path" in options else "--case"
+        flag = f"--data {args.data}" if "data_path" in options else "--case"
         raise UserError(f"{flag}: {exc}") from None
     return spec
 
