@@ -77,9 +77,11 @@ def add_derivative_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--max-samples",
         type=positive_int,
-        default=500,
+        default=3000,
         help="a flight log is decimated after differentiation (every k-th sample kept) to at "
-        "most this many samples, which bounds the cost of an evaluation",
+        "most this many samples (the derivative candidates are scored on them too); the "
+        "generalising method then scores chromosomes on at most --evaluation-samples of them "
+        "and fits the final model on all",
     )
 
 
