@@ -95,19 +95,37 @@ def open_study(settings: SweepSettings, create: bool = True, sampler=None, stora
     Raises:
         UserError: the study has another number of objectives or other settings.
     """
+    study, _ = _open(settings, create, storage, sampler)
+    return study
+
+
+def _open(settings: SweepSettings, create: bool, storage: Any, sampler: Any) -> tuple[Any, bool]:
+    """``(study, whether this call created it)``, checked against the settings."""
     import optuna
 
     storage = make_storage(settings.storage) if storage is None else storage
     directions = ["minimize", "minimize"] if settings.multi_objective else ["minimize"]
+    created = False
     if create:
-        study = optuna.create_study(
-            study_name=settings.study_name,
-            storage=storage,
-            directions=directions,
-            load_if_exists=True,
-            sampler=sampler,
-            pruner=_pruner(settings),
-        )
+        # created here or by another worker at the same moment: the storage decides atomically
+        # (a unique study name), so exactly one of concurrent workers sees created = True
+        try:
+            study = optuna.create_study(
+                study_name=settings.study_name,
+                storage=storage,
+                directions=directions,
+                load_if_exists=False,
+                sampler=sampler,
+                pruner=_pruner(settings),
+            )
+            created = True
+        except optuna.exceptions.DuplicatedStudyError:
+            study = optuna.load_study(
+                study_name=settings.study_name,
+                storage=storage,
+                sampler=sampler,
+                pruner=_pruner(settings),
+            )
     else:
         study = optuna.load_study(
             study_name=settings.study_name,
@@ -131,7 +149,7 @@ def open_study(settings: SweepSettings, create: bool = True, sampler=None, stora
             f"study {settings.study_name!r} was created with different settings "
             f"(stored, asked): {diff}; use another --study-name or the same settings"
         )
-    return study
+    return study, created
 
 
 def _refuse_changed_data(study_name: str, stored: Mapping, fixed: Mapping) -> None:
@@ -149,7 +167,7 @@ def _refuse_changed_data(study_name: str, stored: Mapping, fixed: Mapping) -> No
 
 def prepare_study(settings: SweepSettings, baseline: bool = True) -> list[str]:
     """Create the study (or check its stored settings), fail its stale RUNNING trials, and
-    enqueue the default configuration when the study has no trial of it yet.
+    enqueue the default configuration when this call created the study.
 
     Args:
         settings: the sweep.
@@ -159,11 +177,11 @@ def prepare_study(settings: SweepSettings, baseline: bool = True) -> list[str]:
         One line per stale trial failed (see :func:`experiments._trial_liveness.fail_stale_trials`).
     """
     storage = make_storage(settings.storage)
-    study = open_study(settings, create=True, storage=storage)
+    study, created = _open(settings, True, storage, None)
     lines = fail_stale_trials(study, storage)
-    if baseline and not any(
-        t.user_attrs.get("baseline") == BASELINE_PRESET for t in study.get_trials(deepcopy=False)
-    ):
+    # only the worker that created the study enqueues it: several workers starting a new study
+    # at once would otherwise each see no baseline trial and enqueue one
+    if baseline and created:
         study.enqueue_trial(
             baseline_params(settings.spec), user_attrs={"baseline": BASELINE_PRESET}
         )
