@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import uuid
 from pathlib import Path
 
@@ -85,6 +86,30 @@ def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path, capsys):
     assert list(trials["number"]) == [0, 1, 2, 3, 4]
     params = trials.filter(like="params_").astype(str).agg("|".join, axis=1)
     assert params.nunique() == 5, "every trial proposes its own parameters"
+
+
+def test_workers_preparing_a_new_study_at_once_enqueue_the_default_once(tmp_path):
+    """Every worker opens the study through its own storage object (as separate processes do);
+    whichever creates it enqueues the default configuration, the others only load it."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    settings = _settings(tmp_path)
+    barrier = threading.Barrier(4)
+
+    def prepare(_):
+        barrier.wait()
+        return sweep.prepare_study(settings)
+
+    with ThreadPoolExecutor(4) as pool:
+        list(pool.map(prepare, range(4)))
+    study = optuna.load_study(
+        study_name=settings.study_name, storage=sweep.make_storage(settings.storage)
+    )
+    waiting = study.get_trials(states=(optuna.trial.TrialState.WAITING,))
+    assert len(waiting) == 1
+    assert waiting[0].user_attrs["baseline"] == "nemes2016"
+    sweep.prepare_study(settings)  # a later run of an existing study adds no second one
+    assert len(study.get_trials()) == 1
 
 
 def test_trial_values_are_mean_scores_with_per_generation_reports(tmp_path):
