@@ -36,6 +36,8 @@ import numpy as np
 import scipy.interpolate
 import scipy.ndimage
 
+from problems.quadrotor.option_text import parse_option_text
+
 __all__ = [
     "DERIVATIVE_METHODS",
     "SPLINE_EDGE_FRACTION",
@@ -124,20 +126,10 @@ def parse_derivatives(text: str) -> DerivativeSettings:
     Raises:
         ValueError: naming the bad part and what is expected.
     """
-    method, _, rest = str(text).strip().partition(":")
-    kwargs: dict[str, object] = {}
-    for item in filter(None, (s.strip() for s in rest.split(","))):
-        key, eq, value = item.partition("=")
-        key = key.strip()
-        if not eq or key not in ("window", "order", "lam"):
-            raise ValueError(
-                f"derivatives option {item!r}: expected key=value with key window, order or lam"
-            )
-        try:
-            kwargs[key] = float(value) if key == "lam" else int(value)
-        except ValueError:
-            raise ValueError(f"derivatives option {key}={value!r}: not a number") from None
-    return DerivativeSettings(method=method.strip(), **kwargs)  # type: ignore[arg-type]
+    method, kwargs = parse_option_text(
+        text, "derivatives", {"window": int, "order": int, "lam": float}
+    )
+    return DerivativeSettings(method=method, **kwargs)  # type: ignore[arg-type]
 
 
 def sampling_interval(t: np.ndarray) -> float | None:

@@ -22,7 +22,14 @@ from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
 from problems.quadrotor.fuzzy import TSKSystem, knots
 from problems.quadrotor.model import as_states, euler_lagrange_torques, motion_states
 from problems.quadrotor.model_document import ModelError, parse_document, read_document
-from problems.quadrotor.regression import COORDINATES, Entry, check_structure, compact_structure
+from problems.quadrotor.regression import (
+    COORDINATES,
+    Entry,
+    check_structure,
+    compact_structure,
+    entry_shapes,
+    partition_names,
+)
 from problems.quadrotor.training import TrainingData
 
 __all__ = ["FuzzyInertiaModel", "ModelError", "load_model", "fit_model"]
@@ -67,7 +74,7 @@ class FuzzyInertiaModel:
         provenance: dict | None = None,
     ) -> None:
         self.entries = tuple(entries)
-        names = [f"{e.name}({COORDINATES[m]})" for e in self.entries for m in e.inputs]
+        names = partition_names(self.entries)
         #: memberships per partition; ``memberships`` is its compact form (one K, or the tuple)
         self.structure = check_structure(memberships, names)
         self.memberships = compact_structure(self.structure)
@@ -84,11 +91,9 @@ class FuzzyInertiaModel:
                     f"the breakpoints of {name} must have shape ({k - 2},); got {b.shape}"
                 )
         c = np.asarray(consequents, dtype=np.float64)
-        self.entry_structure: dict[str, tuple[int, ...]] = {}
-        p = 0
-        for e in self.entries:
-            self.entry_structure[e.name] = self.structure[p : p + len(e.inputs)]
-            p += len(e.inputs)
+        self.entry_structure: dict[str, tuple[int, ...]] = dict(
+            zip(self.entry_names, entry_shapes(self.entries, self.structure), strict=True)
+        )
         sizes = [e.n_linear(self.entry_structure[e.name]) for e in self.entries]
         if c.shape != (sum(sizes),):
             raise ValueError(f"consequents must have shape ({sum(sizes)},); got {c.shape}")

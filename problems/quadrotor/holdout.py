@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evo.messages import shown
+from problems.quadrotor.option_text import parse_option_text
 
 __all__ = ["HOLDOUT_KINDS", "HoldoutSplit", "parse_holdout"]
 
@@ -178,20 +179,9 @@ def parse_holdout(text: str) -> HoldoutSplit:
     Raises:
         ValueError: naming the bad part and what is expected.
     """
-    kind, _, rest = str(text).strip().partition(":")
-    kwargs: dict[str, object] = {}
-    for item in filter(None, (s.strip() for s in rest.split(","))):
-        key, eq, value = item.partition("=")
-        key = key.strip()
-        if not eq or key not in ("fraction", "blocks", "guard"):
-            raise ValueError(
-                f"holdout option {item!r}: expected key=value with key fraction, blocks or guard"
-            )
-        try:
-            kwargs[key] = int(value) if key == "blocks" else float(value)
-        except ValueError:
-            raise ValueError(f"holdout option {key}={value!r}: not a number") from None
-    kind = kind.strip()
+    kind, kwargs = parse_option_text(
+        text, "holdout", {"fraction": float, "blocks": int, "guard": float}
+    )
     unused = {"folds": "fraction", "final": "blocks"}.get(kind)
     if unused in kwargs:
         raise ValueError(f"holdout option {unused!r} does not apply to a {kind!r} split")

@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from problems.quadrotor.regression import COORDINATES, Entry
+from problems.quadrotor.regression import COORDINATES, Entry, entry_shapes
 
 __all__ = ["ModelError", "MAX_CONSEQUENT", "MAX_DEPTH", "read_document", "parse_document"]
 
@@ -212,10 +212,7 @@ def parse_document(d: Any, source: str, format_name: str) -> dict[str, Any]:
     consequents = _numbers(
         _get(d, "consequents", source, "consequents", list), source, "consequents"
     )
-    shapes, p = [], 0
-    for e in entries:
-        shapes.append(tuple(structure_ks[p : p + len(e.inputs)]))
-        p += len(e.inputs)
+    shapes = entry_shapes(entries, structure_ks)
     n_linear = sum(e.n_linear(shape) for e, shape in zip(entries, shapes, strict=True))
     if len(consequents) != n_linear:
         _fail(source, "consequents", f"must hold {n_linear} values; got {len(consequents)}")

@@ -152,6 +152,10 @@ class QuadrotorProblem:
                     "scores the training error of every sample)"
                 )
         self.evaluation_samples = None if evaluation_samples is None else int(evaluation_samples)
+        #: the rows the chromosomes are scored on (None: every row)
+        self.evaluation_rows: np.ndarray | None = None
+        if self.evaluation_samples is not None and self.evaluation_samples < self.q.shape[0]:
+            self.evaluation_rows = evaluation_subset(self.t, self.q, self.evaluation_samples)
         self.objective_names: tuple[str, ...] = (
             HOLDOUT_OBJECTIVE_NAMES if self.generalising_scores else OBJECTIVE_NAMES
         )
@@ -212,13 +216,6 @@ class QuadrotorProblem:
             )
         return self._data
 
-    @property
-    def evaluation_rows(self) -> np.ndarray | None:
-        """The rows the chromosomes are scored on (None: every row)."""
-        n = self.q.shape[0]
-        if self.evaluation_samples is None or self.evaluation_samples >= n:
-            return None
-        return evaluation_subset(self.t, self.q, self.evaluation_samples)
 
     @property
     def split_data(self) -> SplitData:

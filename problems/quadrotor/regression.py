@@ -55,6 +55,8 @@ __all__ = [
     "BreakpointDerivatives",
     "check_structure",
     "compact_structure",
+    "entry_shapes",
+    "partition_names",
     "stack_torques",
     "unstack_torques",
 ]
@@ -190,6 +192,22 @@ def check_structure(memberships: int | Sequence[int], names: Sequence[str]) -> t
     return tuple(out)
 
 
+def partition_names(entries: Sequence[Entry]) -> tuple[str, ...]:
+    """``"D13(theta)"``-style names of the partitions (each entry's inputs, in order)."""
+    return tuple(f"{e.name}({COORDINATES[m]})" for e in entries for m in e.inputs)
+
+
+def entry_shapes(entries: Sequence[Entry], structure: Sequence[int]) -> list[tuple[int, ...]]:
+    """The rule-lattice shape of each entry: the memberships of each of its inputs, taken in
+    order from ``structure`` (one count per partition, as :func:`check_structure` returns);
+    ``()`` for a constant."""
+    shapes, p = [], 0
+    for e in entries:
+        shapes.append(tuple(int(k) for k in structure[p : p + len(e.inputs)]))
+        p += len(e.inputs)
+    return shapes
+
+
 def compact_structure(structure: Sequence[int]) -> int | tuple[int, ...]:
     """The single K when every partition has it, else the tuple (for display and JSON)."""
     ks = tuple(int(k) for k in structure)
@@ -267,16 +285,15 @@ class TorqueRegression:
         self.structure = check_structure(memberships, self.partition_names)
         #: the compact form: the single K, or the tuple when partitions differ
         self.memberships = compact_structure(self.structure)
-        sizes = [e.n_linear(self.entry_memberships(i)) for i, e in enumerate(self.entries)]
+        sizes = [
+            e.n_linear(shape)
+            for e, shape in zip(
+                self.entries, entry_shapes(self.entries, self.structure), strict=True
+            )
+        ]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.columns = tuple(slice(int(offsets[i]), int(offsets[i + 1])) for i in range(len(sizes)))
         self.n_linear = int(offsets[-1])
-
-    def entry_memberships(self, i: int) -> tuple[int, ...]:
-        """Memberships of each input of entry ``i`` (``()`` for a constant)."""
-        return tuple(
-            k for (j, _m), k in zip(self.partitions, self.structure, strict=True) if j == i
-        )
 
     def with_structure(self, memberships: int | Sequence[int]) -> TorqueRegression:
         """The same data with other memberships per partition (the data constants are shared)."""
@@ -287,7 +304,7 @@ class TorqueRegression:
     @property
     def partition_names(self) -> tuple[str, ...]:
         """``"D13(theta)"``-style names of the partitions, in order."""
-        return tuple(f"{self.entries[i].name}({COORDINATES[m]})" for i, m in self.partitions)
+        return partition_names(self.entries)
 
     @property
     def n_breakpoints(self) -> int:

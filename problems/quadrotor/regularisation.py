@@ -48,6 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from problems.quadrotor.regression import check_structure, entry_shapes, partition_names
+
 __all__ = [
     "PENALTIES",
     "DEFAULT_LAMBDAS",
@@ -96,23 +98,6 @@ def _lattice_differences(shape: tuple[int, ...]) -> np.ndarray:
     return np.array(rows).reshape(-1, n)
 
 
-def _entry_shapes(entries: Sequence, memberships: int | Sequence[int]) -> list[tuple[int, ...]]:
-    """The rule-lattice shape of each entry: K of each of its inputs (``()`` for a constant)."""
-    if isinstance(memberships, int | np.integer):
-        return [(int(memberships),) * len(e.inputs) for e in entries]
-    ks = list(memberships)
-    n_parts = sum(len(e.inputs) for e in entries)
-    if len(ks) != n_parts:
-        raise ValueError(
-            f"memberships must hold one count per partition ({n_parts}); got {len(ks)}"
-        )
-    shapes, p = [], 0
-    for e in entries:
-        shapes.append(tuple(int(k) for k in ks[p : p + len(e.inputs)]))
-        p += len(e.inputs)
-    return shapes
-
-
 def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int]) -> np.ndarray:
     """The penalty ``L`` for a model structure, ``(n_rows, n_linear)``.
 
@@ -128,7 +113,7 @@ def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int
     """
     if kind not in PENALTIES:
         raise ValueError(f"penalty must be one of {', '.join(PENALTIES)}; got {kind!r}")
-    shapes = _entry_shapes(entries, memberships)
+    shapes = entry_shapes(entries, check_structure(memberships, partition_names(entries)))
     sizes = [e.n_linear(shape) for e, shape in zip(entries, shapes, strict=True)]
     P = sum(sizes)
     if kind == "none":
