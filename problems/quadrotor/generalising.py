@@ -40,6 +40,7 @@ from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
 from problems.quadrotor.genes import check_genes, split_groups
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.linear import solve_linear
+from problems.quadrotor.normal_equations import choose_lambda_cv_normal, fold_plan, solve_penalised
 from problems.quadrotor.projection import Projection
 from problems.quadrotor.regression import PAPER_ENTRIES, Entry
 from problems.quadrotor.regularisation import (
@@ -230,8 +231,6 @@ def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
     if data.folds is not None:
         lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
         if linear == "normal":
-            from problems.quadrotor.normal_equations import choose_lambda_cv_normal, fold_plan
-
             pieces, S = fold_plan(data)
             lam, _, r_held, gram = choose_lambda_cv_normal(A, y, S, lambdas, pieces)
         else:
@@ -244,8 +243,6 @@ def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
     system = PenalisedSystem.at_strength(data.fit, data.L, A, lam)
     M = A.shape[0]
     if linear == "normal":
-        from problems.quadrotor.normal_equations import solve_penalised
-
         sol = solve_penalised(A, system, gram=gram)
     else:
         sol = solve_linear(system.augment(A), system.y, overwrite_a=True)
@@ -262,8 +259,6 @@ def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
 def _projection(system: PenalisedSystem, jacobian: str, linear: str) -> Projection:
     if linear == "qr":
         return Projection(system, jacobian)
-    from problems.quadrotor.normal_equations import solve_penalised
-
     exact = jacobian == "golub-pereyra"
 
     def solver(bs):

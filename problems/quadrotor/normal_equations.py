@@ -38,13 +38,16 @@ from __future__ import annotations
 import math
 import weakref
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from problems.quadrotor.generalising import PenalisedSystem, SplitData
 from problems.quadrotor.linear import LOG10_COND_SINGULAR, solve_linear
+
+if TYPE_CHECKING:  # annotations only: generalising builds on this module
+    from problems.quadrotor.generalising import PenalisedSystem, SplitData
 
 __all__ = [
     "LOG10_COND_LIMIT",

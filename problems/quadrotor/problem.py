@@ -216,7 +216,6 @@ class QuadrotorProblem:
             )
         return self._data
 
-
     @property
     def split_data(self) -> SplitData:
         """The training set (or its evaluation subset) split into fit and selection parts,
