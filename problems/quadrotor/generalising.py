@@ -40,7 +40,7 @@ from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
 from problems.quadrotor.genes import check_genes, split_groups
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.linear import solve_linear
-from problems.quadrotor.normal_equations import choose_lambda_cv_normal, fold_plan, solve_penalised
+from problems.quadrotor.normal_equations import solve_penalised
 from problems.quadrotor.projection import Projection
 from problems.quadrotor.regression import PAPER_ENTRIES, Entry
 from problems.quadrotor.regularisation import (
@@ -73,22 +73,37 @@ class PenalisedSystem:
     Args:
         data: the (fit) training set.
         penalty: ``(R, P)`` the rows ``w L``.
+        penalty_gram: ``(P, P)`` their ``w^2 L^T L``, if known (else computed here).
+
+    Attributes:
+        penalty_gram: ``W^T W`` of the penalty rows ``W`` (for the normal equations).
     """
 
-    def __init__(self, data: TrainingData, penalty: np.ndarray) -> None:
+    def __init__(
+        self, data: TrainingData, penalty: np.ndarray, penalty_gram: np.ndarray | None = None
+    ) -> None:
         self.data = data
         self.penalty = np.asarray(penalty, dtype=np.float64)
+        self.penalty_gram = self.penalty.T @ self.penalty if penalty_gram is None else penalty_gram
         self.y = np.concatenate([data.y, np.zeros(self.penalty.shape[0])])
         self.group_sizes = data.group_sizes
 
     @classmethod
     def at_strength(
-        cls, data: TrainingData, L: np.ndarray, A: np.ndarray, lam: float
+        cls,
+        data: TrainingData,
+        L: np.ndarray,
+        A: np.ndarray,
+        lam: float,
+        S: np.ndarray | None = None,
     ) -> PenalisedSystem:
-        """The system of ``data`` with penalty ``L`` at dimensionless strength ``lam`` (0: none),
-        weighted for its regression matrix ``A`` (:func:`~.regularisation.augmented_weight`)."""
+        """The system of ``data`` with penalty ``L`` (``S = L^T L`` if known) at dimensionless
+        strength ``lam`` (0: none), weighted for its regression matrix ``A``
+        (:func:`~.regularisation.augmented_weight`)."""
         w = augmented_weight(A, lam) if lam > 0 else 0.0
-        return cls(data, w * L if w > 0 else L[:0])
+        if not w > 0:
+            return cls(data, L[:0])
+        return cls(data, w * L, None if S is None else (w * w) * S)
 
     def augment(self, A: np.ndarray) -> np.ndarray:
         """``[A; w L]``, Fortran-ordered (``A`` itself without penalty rows)."""
@@ -188,6 +203,14 @@ class SplitData:
                 q[sel_idx], dq[sel_idx], ddq[sel_idx], tau[sel_idx], memberships, entries, ranges
             )
         self.L = regulariser.matrix(self.full.regression.entries, self.full.structure)
+        self._S: np.ndarray | None = None
+
+    @property
+    def S(self) -> np.ndarray:
+        """``L^T L``, ``(P, P)`` (computed once)."""
+        if self._S is None:
+            self._S = self.L.T @ self.L
+        return self._S
 
     def with_structure(self, memberships: int | Sequence[int]) -> SplitData:
         """The same split data with other memberships per partition (data arrays shared)."""
@@ -197,6 +220,7 @@ class SplitData:
         if self.selection is not None:
             other.selection = self.selection.with_structure(memberships)
         other.L = self.regulariser.matrix(other.full.regression.entries, other.full.structure)
+        other._S = None
         return other
 
     @property
@@ -222,25 +246,31 @@ class SplitData:
 LINEAR_STEPS = ("normal", "qr")
 
 
-def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
-    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``."""
+def _fit(data: SplitData, bs: list[np.ndarray], linear: str, strength: float | None = None):
+    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``.
+
+    ``strength``: None to choose the strength from the regulariser's grid, or the strength to
+    score the breakpoints at (the refined point is scored at the strength its refinement
+    minimised, the start's).
+    """
     A = data.fit.matrix(bs)
     y = data.fit.y
     A_sel = data.selection.matrix(bs) if data.selection is not None else None
     r_held, gram = None, None
+    if not data.regulariser.active:
+        lambdas: tuple[float, ...] = (0.0,)
+    elif strength is not None:
+        lambdas = (float(strength),)
+    else:
+        lambdas = data.regulariser.lambdas
     if data.folds is not None:
-        lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
-        if linear == "normal":
-            pieces, S = fold_plan(data)
-            lam, _, r_held, gram = choose_lambda_cv_normal(A, y, S, lambdas, pieces)
-        else:
-            lam, _, r_held = choose_lambda_cv(A, y, data.L, lambdas, data.folds)
-    elif not data.regulariser.active:
-        lam = 0.0
+        lam, _, r_held, gram = choose_lambda_cv(A, y, data.S, lambdas, data.folds)
+    elif len(lambdas) == 1:
+        lam = lambdas[0]
     else:
         y_sel = data.selection.y if data.selection is not None else None
-        lam, _ = choose_lambda(A, y, data.L, data.regulariser.lambdas, A_sel, y_sel)
-    system = PenalisedSystem.at_strength(data.fit, data.L, A, lam)
+        lam, _ = choose_lambda(A, y, data.L, lambdas, A_sel, y_sel)
+    system = PenalisedSystem.at_strength(data.fit, data.L, A, lam, data.S)
     M = A.shape[0]
     if linear == "normal":
         sol = solve_penalised(A, system, gram=gram)
@@ -295,7 +325,7 @@ def evaluate_generalising(
         genes,
         data.group_sizes,
         data.full.regression.partition_names,
-        lambda bs: _fit(data, bs, linear),
+        lambda bs, strength=None: _fit(data, bs, linear, strength),
         lambda system: _projection(system, jacobian, linear),
         refine,
         max_nfev,

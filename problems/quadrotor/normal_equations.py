@@ -25,8 +25,8 @@ variable-projection Jacobian of the augmented residual is formed explicitly::
 instead of two applications of ``Q``.
 
 :func:`~problems.quadrotor.generalising.evaluate_generalising` uses this linear step by default
-(``linear="normal"``, with the QR fallback), and the cross-validation's fold fits from per-piece
-Gram matrices (:class:`FoldPieces`, :func:`choose_lambda_cv_normal`). Measured (one BLAS thread,
+(``linear="normal"``, with the QR fallback); the cross-validation's fold fits are normal
+equations in either case (:func:`~problems.quadrotor.regularisation.choose_lambda_cv`). Measured (one BLAS thread,
 CPU time): 1.2-1.4 times faster on the 301-401-sample identification cases, 2.3 times on 3,001
 samples; hold-out errors equal to 1e-10 relative, log10 condition numbers to 1e-4 (eigenvalues of
 ``G`` instead of singular values), the same strengths and refined genes on 20 chromosomes x 4
@@ -36,8 +36,6 @@ data sets (tests/problems/quadrotor/test_normal_equations.py checks against brut
 from __future__ import annotations
 
 import math
-import weakref
-from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -45,36 +43,20 @@ import scipy.linalg
 import scipy.linalg.lapack
 
 from problems.quadrotor.linear import LOG10_COND_SINGULAR, solve_linear
+from problems.quadrotor.regularisation import cholesky_lower, cholesky_solve
 
 if TYPE_CHECKING:  # annotations only: generalising builds on this module
-    from problems.quadrotor.generalising import PenalisedSystem, SplitData
+    from problems.quadrotor.generalising import PenalisedSystem
 
 __all__ = [
     "LOG10_COND_LIMIT",
     "NormalSolution",
     "solve_penalised",
-    "FoldPieces",
-    "choose_lambda_cv_normal",
-    "fold_plan",
 ]
 
 #: The normal equations are used while ``log10 cond([A; w L])`` stays below this (so that
 #: ``cond(G) <= 1e10`` and ``c`` keeps about 6 significant digits); beyond, the QR path.
 LOG10_COND_LIMIT = 5.0
-
-
-def _cholesky(G: np.ndarray) -> np.ndarray | None:
-    """The upper Cholesky factor of ``G`` (LAPACK ``potrf``), or None if not positive definite."""
-    factor, info = scipy.linalg.lapack.dpotrf(G, lower=0, clean=0)
-    return factor if info == 0 else None
-
-
-def _cho_solve(factor: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``G^-1 b`` from the factor of :func:`_cholesky` (LAPACK ``potrs``)."""
-    x, info = scipy.linalg.lapack.dpotrs(factor, b, lower=0)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"dpotrs failed (info={info})")
-    return x
 
 
 class NormalSolution:
@@ -87,6 +69,7 @@ class NormalSolution:
         exact: compute the condition number from the eigenvalues of ``G`` (for the
             objective); otherwise only the cheap LAPACK estimate that guards the accuracy.
         gram: ``A^T A`` if already computed (it is not modified).
+        penalty_gram: ``W^T W`` if already computed (it is not modified).
 
     Attributes:
         c: ``(P,)`` the solution.
@@ -106,22 +89,23 @@ class NormalSolution:
         penalty: np.ndarray,
         exact: bool = True,
         gram: np.ndarray | None = None,
+        penalty_gram: np.ndarray | None = None,
     ) -> None:
         self.A, self.penalty = A, penalty
         G = A.T @ A if gram is None else gram.copy()
         if penalty.shape[0]:
-            G += penalty.T @ penalty
+            G += penalty.T @ penalty if penalty_gram is None else penalty_gram
         anorm = float(np.abs(G).sum(axis=0).max())
-        factor = _cholesky(G)
+        factor = cholesky_lower(G.copy() if exact else G)
         if factor is None:
             raise np.linalg.LinAlgError("the normal matrix is not positive definite")
         self._factor = factor
-        rcond, info = scipy.linalg.lapack.dpocon(factor, anorm)
+        rcond, info = scipy.linalg.lapack.dpocon(factor, anorm, uplo="L")
         if info != 0 or not rcond > 10.0 ** (-2 * LOG10_COND_LIMIT):
             raise np.linalg.LinAlgError(
                 f"the normal matrix is too ill-conditioned (1-norm rcond {rcond:.1e})"
             )
-        self.c = _cho_solve(factor, A.T @ y)
+        self.c = cholesky_solve(factor, A.T @ y)
         self.residual = np.concatenate([y - A @ self.c, -(penalty @ self.c)])
         self.rank = A.shape[1]
         self.log10_cond = float("nan")
@@ -161,7 +145,7 @@ class NormalSolution:
         rhs = self.A.T @ D
         if dAT_r is not None:
             rhs = rhs - dAT_r  # the Golub-Pereyra term shares the solve: -[A; W] G^-1 dAT_r
-        E = _cho_solve(self._factor, rhs)
+        E = cholesky_solve(self._factor, rhs)
         top = self.A @ E
         top -= D
         return np.vstack([top, self.penalty @ E])
@@ -176,122 +160,8 @@ def solve_penalised(
     the augmented matrix (:func:`~problems.quadrotor.linear.solve_linear`) where the normal
     equations refuse (both have ``c``, ``residual`` (augmented), ``rank`` and ``log10_cond``)."""
     try:
-        return NormalSolution(A, system.data.y, system.penalty, exact, gram)
+        return NormalSolution(A, system.data.y, system.penalty, exact, gram, system.penalty_gram)
     except np.linalg.LinAlgError:
         return solve_linear(
             system.augment(A), system.y, exact=exact, overwrite_a=True, blocked=True
         )
-
-
-class FoldPieces:
-    """The rows of cross-validation folds grouped into pieces that every fold treats alike.
-
-    Two rows are in the same piece when, for every fold, both or neither are held out and both
-    or neither are excluded from its fit. Each fold's held-out and excluded rows are then unions
-    of pieces, so its fit Gram matrix is the total one less its excluded pieces': one pass over
-    the rows (per-piece ``A_p^T A_p``, in total one ``A^T A``) serves every fold and the fit.
-    Time-blocked folds make the pieces a few contiguous runs of rows (blocks and guard strips,
-    per torque component), which are used as views of ``A``, never copied.
-
-    Args:
-        folds: per fold ``(held, excluded)`` row indices (as
-            :attr:`~problems.quadrotor.generalising.SplitData.folds`).
-        n_rows: ``M``.
-
-    Attributes:
-        runs: ``(n_runs, 3)`` ``start, stop, piece`` of the maximal runs of consecutive rows
-            of one piece, in row order.
-        n_pieces: number of pieces.
-        excluded, held: per fold, the indices of its excluded pieces and of its held runs.
-        excluded_rows: per fold, the number of rows excluded from its fit.
-    """
-
-    def __init__(self, folds: Sequence[tuple[np.ndarray, np.ndarray]], n_rows: int) -> None:
-        signature = np.zeros((n_rows, 2 * len(folds)), dtype=bool)
-        for k, (held, excluded) in enumerate(folds):
-            signature[held, 2 * k] = True
-            signature[excluded, 2 * k + 1] = True
-        kinds, piece = np.unique(signature, axis=0, return_inverse=True)
-        piece = piece.reshape(-1)
-        starts = np.flatnonzero(np.diff(piece, prepend=-1) != 0)
-        stops = np.append(starts[1:], n_rows)
-        self.runs = np.column_stack([starts, stops, piece[starts]])
-        self.n_pieces = kinds.shape[0]
-        held_pieces = [np.flatnonzero(kinds[:, 2 * k]) for k in range(len(folds))]
-        self.held = [np.flatnonzero(np.isin(self.runs[:, 2], h)) for h in held_pieces]
-        self.excluded = [np.flatnonzero(kinds[:, 2 * k + 1]) for k in range(len(folds))]
-        self.excluded_rows = [int(np.asarray(e).size) for _, e in folds]
-        self.n_rows = n_rows
-
-
-def choose_lambda_cv_normal(
-    A: np.ndarray,
-    y: np.ndarray,
-    S: np.ndarray,
-    lambdas: Sequence[float],
-    pieces: FoldPieces,
-) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`~problems.quadrotor.regularisation.choose_lambda_cv` from per-piece Gram matrices.
-
-    Args:
-        A, y: all the training rows, ``(M, P)`` and ``(M,)``.
-        S: ``(P, P)`` ``L^T L`` of the penalty.
-        lambdas: candidate dimensionless strengths.
-        pieces: the folds' pieces of the rows of ``A``.
-
-    Returns:
-        ``(lambda, scores, residual, gram)``: as ``choose_lambda_cv`` (the chosen strength, the
-        mean squared held-out residual per candidate, the held-out residuals ``A c_fold - y`` of
-        every row at the chosen strength), and ``A^T A``.
-    """
-    M, P = A.shape
-    grams = np.zeros((pieces.n_pieces, P, P))
-    rhs = np.zeros((pieces.n_pieces, P))
-    for start, stop, p in pieces.runs:
-        block = A[start:stop]  # a view
-        grams[p] += block.T @ block
-        rhs[p] += y[start:stop] @ block
-    G, g = grams.sum(axis=0), rhs.sum(axis=0)
-    s = float(np.trace(G)) / (M * P)  # the mean squared entry of A (column_scale)
-    n_lam = len(lambdas)
-    residuals = np.zeros((n_lam, M))
-    scores = np.zeros(n_lam)
-    for held, excluded, n_excluded in zip(
-        pieces.held, pieces.excluded, pieces.excluded_rows, strict=True
-    ):
-        Nk = G - grams[excluded].sum(axis=0)
-        bk = g - rhs[excluded].sum(axis=0)
-        base = (M - n_excluded) * s
-        C = np.zeros((P, n_lam))
-        for i, lam in enumerate(lambdas):
-            if not np.isfinite(scores[i]):
-                continue
-            factor = _cholesky(Nk + (base * lam) * S)
-            if factor is None:
-                scores[i] = np.inf
-                continue
-            C[:, i] = _cho_solve(factor, bk)
-        for start, stop, _ in pieces.runs[held]:
-            r = A[start:stop] @ C - y[start:stop, None]  # (rows, n_lam): every strength at once
-            residuals[:, start:stop] = r.T
-            scores += np.einsum("ij,ij->j", r, r)
-    scores = np.where(np.isfinite(scores), scores / M, np.inf)
-    if not np.any(np.isfinite(scores)):
-        return float(lambdas[-1]), scores, residuals[-1], G
-    best = int(np.argmin(scores))
-    return float(lambdas[best]), scores, residuals[best], G
-
-
-#: per split data set: its FoldPieces and L^T L (built on first use)
-_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def fold_plan(data: SplitData) -> tuple[FoldPieces | None, np.ndarray]:
-    """The cross-validation pieces of ``data``'s folds (None without folds) and ``L^T L``,
-    built once per split data set."""
-    if data not in _PLANS:
-        pieces = None
-        if data.folds is not None:
-            pieces = FoldPieces(data.folds, 3 * data.fit.regression.n_samples)
-        _PLANS[data] = (pieces, data.L.T @ data.L)
-    return _PLANS[data]

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 
 from problems.quadrotor.regression import check_structure, entry_shapes, partition_names
 
@@ -58,6 +59,8 @@ __all__ = [
     "augmented_weight",
     "choose_lambda",
     "choose_lambda_cv",
+    "cholesky_lower",
+    "cholesky_solve",
     "column_scale",
 ]
 
@@ -174,12 +177,29 @@ def augmented_weight(A: np.ndarray, lam: float) -> float:
     return float(np.sqrt(A.shape[0] * column_scale(A) * lam))
 
 
+def cholesky_lower(H: np.ndarray) -> np.ndarray | None:
+    """The lower Cholesky factor of the symmetric ``H`` (LAPACK ``potrf``, ``H`` destroyed: it
+    must be a temporary), or None if ``H`` is not positive definite.
+
+    ``H.T`` is handed to LAPACK: for a symmetric C-ordered array it is the same matrix in the
+    Fortran order ``potrf`` wants, so nothing is copied.
+    """
+    factor, info = scipy.linalg.lapack.dpotrf(H.T, lower=1, clean=0, overwrite_a=1)
+    return factor if info == 0 else None
+
+
+def cholesky_solve(factor: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``H^-1 b`` from the factor of :func:`cholesky_lower` (LAPACK ``potrs``)."""
+    x, info = scipy.linalg.lapack.dpotrs(factor, b, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"dpotrs failed (info={info})")
+    return x
+
+
 def _solve_normal(N: np.ndarray, rhs: np.ndarray, S: np.ndarray, w2: float) -> np.ndarray | None:
-    try:
-        cf = scipy.linalg.cho_factor(N + w2 * S, check_finite=False)
-    except np.linalg.LinAlgError:
-        return None
-    return scipy.linalg.cho_solve(cf, rhs, check_finite=False)
+    """``(N + w2 S)^-1 rhs``, or None if that matrix is not positive definite."""
+    factor = cholesky_lower(N + w2 * S)
+    return None if factor is None else cholesky_solve(factor, rhs)
 
 
 def choose_lambda(
@@ -235,40 +255,43 @@ def choose_lambda(
 def choose_lambda_cv(
     A: np.ndarray,
     y: np.ndarray,
-    L: np.ndarray,
+    S: np.ndarray,
     lambdas: Sequence[float],
     folds: Sequence[tuple[np.ndarray, np.ndarray]],
-) -> tuple[float, np.ndarray, np.ndarray]:
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Choose the strength by blocked cross-validation.
 
-    For every fold the consequents are fitted on the rows outside ``excluded`` (by the normal
-    equations, the rest's Gram matrix being the full one minus the excluded rows') and predict
-    the ``held`` rows. Every row is held out by exactly one fold.
+    For every fold the consequents are fitted on the rows outside ``excluded`` by the normal
+    equations (the rest's Gram matrix being the full one minus the excluded rows', one Cholesky
+    factorisation per fold and candidate) and predict the ``held`` rows. Every row is held out
+    by exactly one fold.
 
     Args:
         A, y: all the training rows, ``(M, P)`` and ``(M,)``.
-        L: ``(R, P)`` penalty.
-        lambdas: candidate dimensionless strengths.
+        S: ``(P, P)`` ``L^T L`` of the penalty ``L``.
+        lambdas: candidate dimensionless strengths (a single one: the held-out residuals at it).
         folds: per fold ``(held, excluded)`` row indices, ``held`` a subset of ``excluded``.
 
     Returns:
-        ``(lambda, scores, residual)``: the chosen strength, the mean squared held-out residual
-        at every candidate (``inf`` where a normal matrix was not positive definite), and the
-        held-out residuals ``A c_fold - y`` of every row at the chosen strength, ``(M,)``.
+        ``(lambda, scores, residual, gram)``: the chosen strength, the mean squared held-out
+        residual at every candidate (``inf`` where a normal matrix was not positive definite),
+        the held-out residuals ``A c_fold - y`` of every row at the chosen strength, ``(M,)``,
+        and ``A^T A``.
     """
-    N = A.T @ A
+    M, P = A.shape
+    G = A.T @ A
     rhs = A.T @ y
-    S = L.T @ L
-    s = column_scale(A)
-    M = A.shape[0]
-    residuals = np.zeros((len(lambdas), M))
-    scores = np.zeros(len(lambdas))
+    s = float(np.trace(G)) / (M * P)  # column_scale(A)
+    n_lam = len(lambdas)
+    residuals = np.zeros((n_lam, M))
+    scores = np.zeros(n_lam)
+    C = np.zeros((P, n_lam))
     for held, excluded in folds:
         Ae = A[excluded]
-        Nk = N - Ae.T @ Ae
-        bk = rhs - Ae.T @ y[excluded]
+        Nk = G - Ae.T @ Ae
+        bk = rhs - y[excluded] @ Ae
         base = (M - excluded.shape[0]) * s
-        A_held, y_held = A[held], y[held]
+        C[:] = 0.0
         for i, lam in enumerate(lambdas):
             if not np.isfinite(scores[i]):
                 continue
@@ -276,11 +299,12 @@ def choose_lambda_cv(
             if c is None:
                 scores[i] = np.inf
                 continue
-            r = A_held @ c - y_held
-            residuals[i, held] = r
-            scores[i] += float(r @ r)
+            C[:, i] = c
+        r = A[held] @ C - y[held, None]  # (rows, n_lam): every strength at once
+        residuals[:, held] = r.T
+        scores += np.einsum("ij,ij->j", r, r)
     scores = np.where(np.isfinite(scores), scores / M, np.inf)
     if not np.any(np.isfinite(scores)):
-        return float(lambdas[-1]), scores, residuals[-1]
+        return float(lambdas[-1]), scores, residuals[-1], G
     best = int(np.argmin(scores))
-    return float(lambdas[best]), scores, residuals[best]
+    return float(lambdas[best]), scores, residuals[best], G

@@ -14,14 +14,9 @@ from problems.quadrotor.generalising import (
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.linear import LinearSolution
 from problems.quadrotor.model import QuadrotorParams
-from problems.quadrotor.normal_equations import (
-    FoldPieces,
-    NormalSolution,
-    choose_lambda_cv_normal,
-    solve_penalised,
-)
+from problems.quadrotor.normal_equations import NormalSolution, solve_penalised
 from problems.quadrotor.projection import Projection
-from problems.quadrotor.regularisation import Regulariser, augmented_weight
+from problems.quadrotor.regularisation import Regulariser, augmented_weight, choose_lambda_cv
 
 K = 3  # small systems, fast tests
 
@@ -86,6 +81,7 @@ def test_ill_conditioned_systems_fall_back_to_the_qr_path():
     class System:  # the part of PenalisedSystem that solve_penalised uses
         data = type("Data", (), {"y": y})()
         penalty = np.zeros((0, 5))
+        penalty_gram = np.zeros((5, 5))
         augment = staticmethod(lambda M: M)
 
     System.y = y
@@ -116,32 +112,11 @@ def test_projection_with_the_normal_solver_matches_the_qr_projection(fold_data, 
         np.testing.assert_allclose(J, fd, atol=1e-6 * np.abs(fd).max())
 
 
-def test_fold_pieces_rebuild_every_fold(fold_data):
-    folds = fold_data.folds
-    M = fold_data.full.y.shape[0]
-    pieces = FoldPieces(folds, M)
-    runs = pieces.runs
-    # the runs tile the rows in order
-    assert runs[0, 0] == 0 and runs[-1, 1] == M and np.all(runs[1:, 0] == runs[:-1, 1])
-    assert len(runs) < 3 * 4 * len(folds)  # blocks and guard strips per component, not rows
-
-    def rows_of(run_idx):
-        return np.concatenate([np.arange(a, b) for a, b, _ in runs[run_idx]])
-
-    for k, (held, excluded) in enumerate(folds):
-        assert np.array_equal(rows_of(pieces.held[k]), np.sort(held))
-        excluded_runs = np.flatnonzero(np.isin(runs[:, 2], pieces.excluded[k]))
-        assert np.array_equal(rows_of(excluded_runs), np.sort(excluded))
-        assert pieces.excluded_rows[k] == excluded.size
-
-
-def test_cross_validation_from_piece_grams_is_brute_force_cross_validation(fold_data):
+def test_cross_validation_by_normal_equations_is_brute_force_cross_validation(fold_data):
     bs = _bs(np.random.default_rng(6).integers(1, 65536, fold_data.n_genes))
     A, y, L = fold_data.full.matrix(bs), fold_data.full.y, fold_data.L
     lambdas = fold_data.regulariser.lambdas
-    lam, scores, r_best, gram = choose_lambda_cv_normal(
-        A, y, L.T @ L, lambdas, FoldPieces(fold_data.folds, y.size)
-    )
+    lam, scores, r_best, gram = choose_lambda_cv(A, y, L.T @ L, lambdas, fold_data.folds)
     s = np.mean(A**2)
     brute = []
     for lam_i in lambdas:
