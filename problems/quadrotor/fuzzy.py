@@ -72,6 +72,11 @@ def _check_a(a: np.ndarray) -> np.ndarray:
         raise ValueError(
             f"a must have shape (..., K-1) with K-1 >= 1 non-negative numbers; got shape {arr.shape}"
         )
+    # the common case in three reductions: non-negative (NaN fails the comparison), finite
+    # (a sum of non-negative numbers is finite only if every one is) and not all zero
+    sums = arr.sum(axis=-1)
+    if arr.size == 0 or (arr.min() >= 0 and np.isfinite(sums).all() and (sums > 0).all()):
+        return arr
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"a must be finite; got {np.asarray(a).tolist()!r}")
     if np.any(arr < 0):
@@ -81,7 +86,7 @@ def _check_a(a: np.ndarray) -> np.ndarray:
             "a must not be all zero (a zero sum defines no partition); "
             f"got {np.asarray(a).tolist()!r}"
         )
-    return arr
+    raise ValueError(f"a must be finite (its sum overflows); got {np.asarray(a).tolist()!r}")
 
 
 def breakpoints(a: np.ndarray) -> np.ndarray:
@@ -111,7 +116,8 @@ def breakpoints_jacobian(a: np.ndarray) -> np.ndarray:
     if arr.ndim != 1:
         raise ValueError(f"a must have shape (K-1,); got shape {arr.shape}")
     n = arr.shape[0]
-    b = breakpoints(arr)
+    s = np.cumsum(arr)
+    b = s[:-1] / s[-1:]  # breakpoints(arr), already checked
     lower = np.tri(n - 1, n, k=0)  # [m <= k] for k = 0..K-3, m = 0..K-2
     return (lower - b[:, None]) / arr.sum()
 
@@ -140,14 +146,14 @@ def knots(b: np.ndarray) -> np.ndarray:
     arr = np.asarray(b, dtype=np.float64)
     if arr.ndim != 1:
         raise ValueError(f"b must have shape (K-2,); got shape {arr.shape}")
+    full = np.concatenate([[0.0], arr, [1.0]])
+    if (np.diff(full) >= 0).all():  # in [0, 1], non-decreasing and finite (NaN compares False)
+        return full
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"b must be finite; got {arr.tolist()!r}")
     if arr.size and (arr.min() < 0 or arr.max() > 1):
         raise ValueError(f"b must lie in [0, 1]; got {arr.tolist()!r}")
-    full = np.concatenate([[0.0], arr, [1.0]])
-    if np.any(np.diff(full) < 0):
-        raise ValueError(f"b must be non-decreasing; got {arr.tolist()!r}")
-    return full
+    raise ValueError(f"b must be non-decreasing; got {arr.tolist()!r}")
 
 
 # --------------------------------------------------------------------------------------------

@@ -56,7 +56,7 @@ __all__ = [
 
 #: The normal equations are used while ``log10 cond([A; w L])`` stays below this (so that
 #: ``cond(G) <= 1e10`` and ``c`` keeps about 6 significant digits); beyond, the QR path.
-LOG10_COND_LIMIT = 5.0
+LOG10_COND_LIMIT = 7.0
 
 
 class NormalSolution:

@@ -83,12 +83,13 @@ class Projection:
         self.solver = self.solve_at if solver is None else solver
         self._key: bytes | None = None  # x of the cached solution
         self._sol: LinearSolution | None = None
+        self._bs: list[np.ndarray] | None = None  # its breakpoints
         self.best_cost = np.inf
         self.best_x: np.ndarray | None = None
 
     def start_at(self, x: np.ndarray, sol: LinearSolution) -> None:
         """Take ``sol``, already solved at ``x``, as the cached solution and the best point."""
-        self._key, self._sol = x.tobytes(), sol
+        self._key, self._sol, self._bs = x.tobytes(), sol, None
         self.best_cost, self.best_x = sol.cost, x.copy()
 
     def solve_at(self, bs: Sequence[np.ndarray]) -> LinearSolution:
@@ -106,11 +107,18 @@ class Projection:
     def _solve(self, x: np.ndarray) -> LinearSolution:
         key = x.tobytes()
         if key != self._key:
-            sol = self.solver([breakpoints(a) for a in split_groups(x, self.sizes)])
-            self._key, self._sol = key, sol
+            bs = [breakpoints(a) for a in split_groups(x, self.sizes)]
+            sol = self.solver(bs)
+            self._key, self._sol, self._bs = key, sol, bs
             if sol.cost < self.best_cost:
                 self.best_cost, self.best_x = sol.cost, x.copy()
         return self._sol
+
+    def _breakpoints(self, x: np.ndarray) -> list[np.ndarray]:
+        """The breakpoints of ``x`` (that of the cached solution, after :meth:`_solve`)."""
+        if self._bs is None:
+            self._bs = [breakpoints(a) for a in split_groups(x, self.sizes)]
+        return self._bs
 
     def fun(self, x: np.ndarray) -> np.ndarray:
         """The (rotated) projected residual at ``x``, ``(3N,)``."""
@@ -123,7 +131,7 @@ class Projection:
             raise ValueError(f"no analytic Jacobian for method {self.method!r}")
         sol = self._solve(x)
         groups = split_groups(x, self.sizes)
-        der = self.data.derivatives([breakpoints(a) for a in groups])
+        der = self.data.derivatives(self._breakpoints(x))
         dAT_r = der.dAT_r(sol.residual) if self.method == "golub-pereyra" else None
         if self.rotate:
             Jb = sol.rotated_jacobian(der.dA_c(sol.c), dAT_r)
