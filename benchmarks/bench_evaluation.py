@@ -11,6 +11,11 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
   factorisation with other rounding, so not the paper protocol's default);
 * ``naive``: the same refinement with ``least_squares``' finite-difference Jacobian of the
   projected residual, which re-solves the linear least squares at every call;
+* ``gen-LS`` / ``gen-K`` / ``gen-K-qr``: the generalising evaluation, what
+  ``python -m experiments.identify`` runs by default (blocked cross-validation over 8 time
+  blocks, the smoothness penalty's strength chosen from 8 candidates): without refinement; with
+  the default refinement on the normal-equation linear step (the default); and with the
+  Householder-QR linear step (the reference it is tested against);
 
 timed in CPU seconds (``time.process_time``: with one BLAS thread the compute time, whatever else
 runs on the machine) round-robin (best of the repeats) and averaged over the same start chromosomes (uniform
@@ -31,10 +36,13 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from problems.quadrotor.data import simulate_dataset
+from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.evaluation import evaluate_chromosome
 from problems.quadrotor.fuzzy import breakpoints
+from problems.quadrotor.generalising import SplitData, evaluate_generalising
 from problems.quadrotor.genes import decode_genes, uniform_genes
+from problems.quadrotor.holdout import HoldoutSplit
+from problems.quadrotor.regularisation import Regulariser
 from problems.quadrotor.training import TrainingData
 
 PAPER_GENES = np.array([
@@ -45,7 +53,9 @@ PAPER_GENES = np.array([
 
 def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: int) -> dict:
     """Time every method on every start, interleaved (round-robin), best of the repeats."""
-    data = TrainingData.from_dataset(simulate_dataset("paper", dt=dt))
+    df = simulate_dataset("paper", dt=dt)
+    data = TrainingData.from_dataset(df)
+    split = SplitData(*dataset_arrays(df), HoldoutSplit(), Regulariser("smooth"))
     rng = np.random.default_rng(2016)
     starts = [uniform_genes(), PAPER_GENES] + [
         rng.integers(1, 1 << 16, 24) for _ in range(n_random)
@@ -57,6 +67,9 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
         "eval-K-qrt": {"max_nfev": max_nfev, "jacobian": "kaufman", "blocked_qr": True},
         "eval-GP": {"max_nfev": max_nfev, "jacobian": "golub-pereyra"},
         "naive": {"max_nfev": max_nfev, "jacobian": "2-point"},
+        "gen-LS": {"refine": False, "generalising": True},
+        "gen-K": {"max_nfev": max_nfev, "generalising": True},
+        "gen-K-qr": {"max_nfev": max_nfev, "generalising": True, "linear": "qr"},
     }
     best = {m: np.full(len(starts), np.inf) for m in methods}
     mse = {m: np.zeros(len(starts)) for m in methods}
@@ -71,6 +84,9 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
                 t0 = time.process_time()
                 if kw is None:
                     c = np.linalg.lstsq(A, data.y, rcond=None)[0]
+                elif "generalising" in kw:
+                    opts = {k: v for k, v in kw.items() if k != "generalising"}
+                    ev = evaluate_generalising(g, split, **opts)
                 else:
                     ev = evaluate_chromosome(g, data, **kw)
                 best[name][s] = min(best[name][s], time.process_time() - t0)
@@ -79,7 +95,8 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
                     mse[name][s], maxe[name][s] = float(np.mean(r * r)), float(np.abs(r).max())
                 else:
                     mse[name][s], maxe[name][s] = ev.objectives[0], ev.objectives[1]
-                    start_mse[s] = ev.start_objectives[0]
+                    if "generalising" not in kw:
+                        start_mse[s] = ev.start_objectives[0]
     rows = {
         m: (float(best[m].mean()), float(np.exp(np.log(mse[m]).mean())), float(maxe[m].mean()))
         for m in methods
@@ -127,10 +144,12 @@ def main(argv: list[str] | None = None) -> None:
                 f"{mse:10.3e} {maxe:10.3e}"
             )
         print(f"{'start':9s} {'':9s} {'':8s} {'':8s} {res['start_mse']:10.3e}  (before refinement)")
+        print("(gen-* rows: mse and max|err| are the cross-validation's held-out errors)")
         print(
             f"ratios: naive / Kaufman = {rows['naive'][0] / ref:.1f}x, "
             f"naive / Golub-Pereyra = {rows['naive'][0] / rows['eval-GP'][0]:.1f}x, "
-            f"eval-K / lstsq = {ref / floor:.1f}x, eval-LS / lstsq = {rows['eval-LS'][0] / floor:.1f}x"
+            f"eval-K / lstsq = {ref / floor:.1f}x, eval-LS / lstsq = {rows['eval-LS'][0] / floor:.1f}x; "
+            f"default (gen-K) / lstsq = {rows['gen-K'][0] / floor:.1f}x"
         )
 
 

@@ -16,7 +16,9 @@ data badly (issue 9). This module scores a chromosome as follows:
    fit residual over the partitions at the chosen strength (the penalty rows do not depend on
    the breakpoints, so the projected Jacobian is the paper's with zero rows appended), on all the
    training data for cross-validation, on the fit part for a single hold-out; the refined genes
-   are kept only if they lower the held-out error.
+   are scored at that same strength (the one their refinement minimised at: 8 fold
+   factorisations instead of 64 for the default grid) and kept only if they lower the held-out
+   error.
 
 The final model is refitted on all the training data with the chosen partitions and strength
 (:func:`refit_model`).

@@ -12,8 +12,8 @@ give ``c`` to a relative accuracy of about ``eps cond(G)`` for a ninth of the co
 ``A^T A``, ``M P^2`` flops at BLAS-3 speed, and a Cholesky factorisation of the small ``G``).
 :class:`NormalSolution` refuses (raises :class:`numpy.linalg.LinAlgError`) when ``G`` is not
 positive definite or its estimated condition number exceeds ``10 ** (2 * LOG10_COND_LIMIT)``,
-so the caller falls back to the QR path exactly where the normal equations lose accuracy; the
-paper's unregularised, rank-deficient systems always take the QR path.
+so the caller falls back to the QR path where the normal equations would lose the residual's
+accuracy; the paper's unregularised, rank-deficient systems always take the QR path.
 
 :class:`NormalSolution` has the interface of :class:`~problems.quadrotor.linear.LinearSolution`
 that :class:`~problems.quadrotor.projection.Projection` uses, in the identity frame. Kaufman's
@@ -54,8 +54,13 @@ __all__ = [
     "solve_penalised",
 ]
 
-#: The normal equations are used while ``log10 cond([A; w L])`` stays below this (so that
-#: ``cond(G) <= 1e10`` and ``c`` keeps about 6 significant digits); beyond, the QR path.
+#: The normal equations are used while ``log10 cond([A; w L])`` stays below this; beyond, the QR
+#: path. At ``cond(A) = 1e7`` the solution ``c`` keeps only about two digits along the weakest
+#: singular direction, but the residual ``y - A c``, the fold predictions and the Jacobian, which
+#: are all the evaluation uses of it, keep a relative accuracy of about ``eps cond(A)`` (1e-9):
+#: on the paper's data (log10 cond 3.3-5.6) 29 of 30 random chromosomes get the QR path's
+#: refined genes, the 30th a point 3e-5 away in held-out error. The final model is always
+#: refitted by QR (:func:`~problems.quadrotor.generalising.refit_model`).
 LOG10_COND_LIMIT = 7.0
 
 

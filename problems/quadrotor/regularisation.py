@@ -286,20 +286,24 @@ def choose_lambda_cv(
     residuals = np.zeros((n_lam, M))
     scores = np.zeros(n_lam)
     C = np.zeros((P, n_lam))
+    lams = np.asarray(lambdas, dtype=np.float64)
+    H = np.empty((n_lam, P, P))  # the fold's normal matrices at every strength, factored in place
     for held, excluded in folds:
         Ae = A[excluded]
         Nk = G - Ae.T @ Ae
         bk = rhs - y[excluded] @ Ae
         base = (M - excluded.shape[0]) * s
+        np.multiply((base * lams)[:, None, None], S, out=H)
+        H += Nk
         C[:] = 0.0
-        for i, lam in enumerate(lambdas):
+        for i in range(n_lam):
             if not np.isfinite(scores[i]):
                 continue
-            c = _solve_normal(Nk, bk, S, base * lam)
-            if c is None:
+            factor = cholesky_lower(H[i])
+            if factor is None:
                 scores[i] = np.inf
                 continue
-            C[:, i] = c
+            C[:, i] = cholesky_solve(factor, bk)
         r = A[held] @ C - y[held, None]  # (rows, n_lam): every strength at once
         residuals[:, held] = r.T
         scores += np.einsum("ij,ij->j", r, r)

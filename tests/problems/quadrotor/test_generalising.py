@@ -1,6 +1,7 @@
 """Tests of the generalising evaluation: hold-out objectives of a regularised fit, its analytic
 refinement Jacobian, and the refit of the final model, against independent computations."""
 
+import copy
 import pickle
 
 import numpy as np
@@ -77,29 +78,36 @@ def test_objectives_are_the_selection_errors_of_the_regularised_fit(split_data):
         assert ev.regularisation == split_data.regulariser.lambdas[int(np.argmin(errors))]
 
 
+def _brute_cross_validation(data, genes, lam):
+    """``(mean square, held-out residuals)`` of every fold's lstsq fit at strength ``lam``."""
+    bs = list(breakpoints(np.asarray(genes).reshape(-1, K - 1).astype(float)))
+    A, y, L = data.full.matrix(bs), data.full.y, data.L
+    s = np.mean(A**2)
+    r = np.empty_like(y)
+    for held, excluded in data.folds:
+        keep = np.setdiff1d(np.arange(y.size), excluded)
+        w = np.sqrt(keep.size * s * lam)
+        c = np.linalg.lstsq(
+            np.vstack([A[keep], w * L]), np.concatenate([y[keep], np.zeros(len(L))]), rcond=None
+        )[0]
+        r[held] = A[held] @ c - y[held]
+    return float(np.mean(r**2)), r
+
+
 def test_cross_validation_objectives_are_brute_force_fold_fits(fold_data):
     """Each block predicted by the regularised fit on the samples outside it and its guard."""
     genes = _genes(np.random.default_rng(6), fold_data.n_genes)
     ev = evaluate_generalising(genes, fold_data, refine=False)
-    bs = list(breakpoints(genes.reshape(-1, K - 1).astype(float)))
-    A, y, L = fold_data.full.matrix(bs), fold_data.full.y, fold_data.L
-    s = np.mean(A**2)
     best = None
     for lam in fold_data.regulariser.lambdas:
-        r = np.empty_like(y)
-        for held, excluded in fold_data.folds:
-            keep = np.setdiff1d(np.arange(y.size), excluded)
-            w = np.sqrt(keep.size * s * lam)
-            c = np.linalg.lstsq(
-                np.vstack([A[keep], w * L]), np.concatenate([y[keep], np.zeros(len(L))]), rcond=None
-            )[0]
-            r[held] = A[held] @ c - y[held]
-        score = np.mean(r**2)
+        score, r = _brute_cross_validation(fold_data, genes, lam)
         if best is None or score < best[0]:
             best = (score, lam, r)
     assert ev.regularisation == best[1]
     np.testing.assert_allclose(ev.objectives[:2], [best[0], np.max(np.abs(best[2]))], rtol=1e-6)
     # the consequents are those of the regularised fit on all the training data
+    bs = list(breakpoints(genes.reshape(-1, K - 1).astype(float)))
+    A, y, L = fold_data.full.matrix(bs), fold_data.full.y, fold_data.L
     np.testing.assert_allclose(ev.c, _lstsq_fit(A, y, L, ev.regularisation), rtol=1e-6, atol=1e-9)
 
 
@@ -135,19 +143,32 @@ def test_regularised_refinement_jacobian_matches_finite_differences(split_data, 
     assert np.abs(J[split_data.fit.y.shape[0] :]).max() > 1e-8 * scale
 
 
-def test_refinement_is_kept_only_when_it_lowers_the_selection_error(split_data):
+@pytest.mark.parametrize("which", ["split_data", "fold_data"])
+def test_refinement_is_kept_only_when_it_lowers_the_selection_error(which, request):
+    """The refined genes are scored at the start's strength (the one their refinement minimised
+    at) and kept only if that held-out error is lower than the start's."""
+    data = request.getfixturevalue(which)
     rng = np.random.default_rng(2)
+    refined = 0
     for _ in range(4):
-        genes = _genes(rng, split_data.n_genes)
-        start = evaluate_generalising(genes, split_data, refine=False)
-        ev = evaluate_generalising(genes, split_data, refine=True, max_nfev=6)
+        genes = _genes(rng, data.n_genes)
+        start = evaluate_generalising(genes, data, refine=False)
+        ev = evaluate_generalising(genes, data, refine=True, max_nfev=6)
         assert ev.objectives[0] <= start.objectives[0]
         np.testing.assert_array_equal(ev.start_objectives, start.objectives)
-        if ev.refined:
-            again = evaluate_generalising(ev.genes, split_data, refine=False)
-            np.testing.assert_array_equal(again.objectives, ev.objectives)
-        else:
+        if not ev.refined:
             np.testing.assert_array_equal(ev.genes, genes)
+            continue
+        refined += 1
+        assert ev.regularisation == start.regularisation
+        fixed = copy.copy(data)
+        fixed.regulariser = Regulariser(data.regulariser.penalty, (start.regularisation,))
+        again = evaluate_generalising(ev.genes, fixed, refine=False)
+        np.testing.assert_array_equal(again.objectives, ev.objectives)
+        if data.folds is not None:  # and that score is the brute-force cross-validation's
+            score, _ = _brute_cross_validation(data, ev.genes, start.regularisation)
+            np.testing.assert_allclose(ev.objectives[0], score, rtol=1e-6)
+    assert refined > 0
 
 
 def test_refit_uses_all_the_training_data(split_data):
