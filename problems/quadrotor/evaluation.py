@@ -225,9 +225,7 @@ def evaluate_chromosome(
     """
     data_matrix, y = data.matrix, data.y
 
-    def fit(
-        bs: list[np.ndarray], strength: float | None = None
-    ) -> tuple[LinearSolution, np.ndarray, float, TrainingData]:
+    def fit(bs: list[np.ndarray]) -> tuple[LinearSolution, np.ndarray, float, TrainingData]:
         sol = solve_linear(data_matrix(bs), y, rcond, overwrite_a=True, blocked=blocked_qr)
         return sol, objectives(sol), 0.0, data
 
@@ -247,7 +245,7 @@ def evaluate_with_fit(
     genes: np.ndarray,
     group_sizes: Sequence[int],
     partition_names: Sequence[str],
-    fit: Callable[..., tuple[Any, np.ndarray, float, Any]],
+    fit: Callable[[list[np.ndarray]], tuple[Any, np.ndarray, float, Any]],
     projection: Callable[[Any], Projection],
     refine: bool = True,
     max_nfev: int = 4,
@@ -259,12 +257,12 @@ def evaluate_with_fit(
         genes: ``(sum(group_sizes),)`` integers in [0, 65535].
         group_sizes: the genes of each partition, ``K_p - 1``.
         partition_names: the partitions, in gene order (for the reason of an empty one).
-        fit: ``(breakpoints, strength)`` -> ``(solution, objectives (3,), strength, system)``:
-            the solution (with ``c``, ``cost``, ``rank``) of the least-squares system that the
-            refinement minimises, the chromosome's objectives and the regularisation strength
-            (0 for none); may raise ValueError or LinAlgError (a degenerate chromosome). The
-            start is fitted with ``strength=None`` (the fit chooses it); the refined point with
-            the start's strength, the one its refinement minimised at.
+        fit: breakpoints -> ``(solution, objectives (3,), strength, system)``: the solution
+            (with ``c``, ``cost``, ``rank``) of the least-squares system that the refinement
+            minimises, the chromosome's objectives and the regularisation strength (0 for
+            none); may raise ValueError or LinAlgError (a degenerate chromosome). The same
+            function scores the start and the refined point, so a chromosome's objectives
+            depend on its genes alone.
         projection: the system -> the :class:`~problems.quadrotor.projection.Projection` that
             refines it (started at the solution).
         refine, max_nfev, jacobian: as in :func:`evaluate_chromosome`.
@@ -298,7 +296,7 @@ def evaluate_with_fit(
         return result
     try:
         new_genes, new_bs = rounded_genes(proj.best_x, group_sizes)
-        new_sol, new, new_lam, _ = fit(new_bs, lam)
+        new_sol, new, new_lam, _ = fit(new_bs)
     except (ValueError, np.linalg.LinAlgError):
         return result
     if not (np.all(np.isfinite(new)) and new[0] < start[0]):

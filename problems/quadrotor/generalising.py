@@ -16,9 +16,8 @@ data badly (issue 9). This module scores a chromosome as follows:
    fit residual over the partitions at the chosen strength (the penalty rows do not depend on
    the breakpoints, so the projected Jacobian is the paper's with zero rows appended), on all the
    training data for cross-validation, on the fit part for a single hold-out; the refined genes
-   are scored at that same strength (the one their refinement minimised at: 8 fold
-   factorisations instead of 64 for the default grid) and kept only if they lower the held-out
-   error.
+   are scored like any chromosome (their strength chosen again) and kept only if they lower
+   the held-out error.
 
 The final model is refitted on all the training data with the chosen partitions and strength
 (:func:`refit_model`).
@@ -248,23 +247,13 @@ class SplitData:
 LINEAR_STEPS = ("normal", "qr")
 
 
-def _fit(data: SplitData, bs: list[np.ndarray], linear: str, strength: float | None = None):
-    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``.
-
-    ``strength``: None to choose the strength from the regulariser's grid, or the strength to
-    score the breakpoints at (the refined point is scored at the strength its refinement
-    minimised, the start's).
-    """
+def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
+    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``."""
     A = data.fit.matrix(bs)
     y = data.fit.y
     A_sel = data.selection.matrix(bs) if data.selection is not None else None
     r_held, gram = None, None
-    if not data.regulariser.active:
-        lambdas: tuple[float, ...] = (0.0,)
-    elif strength is not None:
-        lambdas = (float(strength),)
-    else:
-        lambdas = data.regulariser.lambdas
+    lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
     if data.folds is not None:
         lam, _, r_held, gram = choose_lambda_cv(A, y, data.S, lambdas, data.folds)
     elif len(lambdas) == 1:
@@ -327,7 +316,7 @@ def evaluate_generalising(
         genes,
         data.group_sizes,
         data.full.regression.partition_names,
-        lambda bs, strength=None: _fit(data, bs, linear, strength),
+        lambda bs: _fit(data, bs, linear),
         lambda system: _projection(system, jacobian, linear),
         refine,
         max_nfev,

@@ -1,7 +1,6 @@
 """Tests of the generalising evaluation: hold-out objectives of a regularised fit, its analytic
 refinement Jacobian, and the refit of the final model, against independent computations."""
 
-import copy
 import pickle
 
 import numpy as np
@@ -145,8 +144,8 @@ def test_regularised_refinement_jacobian_matches_finite_differences(split_data, 
 
 @pytest.mark.parametrize("which", ["split_data", "fold_data"])
 def test_refinement_is_kept_only_when_it_lowers_the_selection_error(which, request):
-    """The refined genes are scored at the start's strength (the one their refinement minimised
-    at) and kept only if that held-out error is lower than the start's."""
+    """The refined genes are scored like any chromosome (a fresh evaluation of them gives the
+    same objectives) and kept only if their held-out error is lower than the start's."""
     data = request.getfixturevalue(which)
     rng = np.random.default_rng(2)
     refined = 0
@@ -160,13 +159,11 @@ def test_refinement_is_kept_only_when_it_lowers_the_selection_error(which, reque
             np.testing.assert_array_equal(ev.genes, genes)
             continue
         refined += 1
-        assert ev.regularisation == start.regularisation
-        fixed = copy.copy(data)
-        fixed.regulariser = Regulariser(data.regulariser.penalty, (start.regularisation,))
-        again = evaluate_generalising(ev.genes, fixed, refine=False)
+        again = evaluate_generalising(ev.genes, data, refine=False)
         np.testing.assert_array_equal(again.objectives, ev.objectives)
+        assert again.regularisation == ev.regularisation
         if data.folds is not None:  # and that score is the brute-force cross-validation's
-            score, _ = _brute_cross_validation(data, ev.genes, start.regularisation)
+            score, _ = _brute_cross_validation(data, ev.genes, ev.regularisation)
             np.testing.assert_allclose(ev.objectives[0], score, rtol=1e-6)
     assert refined > 0
 
