@@ -19,6 +19,7 @@ of flags, never of code or results.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import dataclass
 
@@ -31,6 +32,7 @@ __all__ = [
     "add_backend_arguments",
     "backend_from_args",
     "task_parallelism_from_args",
+    "usable_cpus",
 ]
 
 #: The levels :func:`add_backend_arguments` adds flags for.
@@ -45,6 +47,14 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {value}")
     return value
+
+
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity mask where the OS has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # macOS, Windows
+        return os.cpu_count() or 1
 
 
 #: Renders as nothing; its presence stops ``ArgumentDefaultsHelpFormatter`` from appending
@@ -76,16 +86,17 @@ def add_backend_arguments(
         "--backend",
         choices=sorted(BACKENDS),
         default=None,
-        help="where chromosome evaluations run (default: serial, or ray with --ray-address)"
-        + _NO_DEFAULT_SUFFIX,
+        help="where chromosome evaluations run (default: process, on every usable CPU, or "
+        "serial on a single CPU; ray with --ray-address); the results are the same on every "
+        "backend" + _NO_DEFAULT_SUFFIX,
     )
     group.add_argument(
         "--workers",
         type=_positive_int,
         default=None,
         metavar="N",
-        help="parallel workers for the process and ray backends (default: 2; for ray with "
-        "--ray-address, the cluster's CPU count)" + _NO_DEFAULT_SUFFIX,
+        help="parallel workers for the process and ray backends (default: the usable CPUs; "
+        "for ray with --ray-address, the cluster's CPU count)" + _NO_DEFAULT_SUFFIX,
     )
     group.add_argument(
         "--ray-address",
@@ -190,24 +201,30 @@ def backend_from_args(args: argparse.Namespace) -> Backend:
     """Build the backend the parsed flags ask for (``args`` from a parser given
     :func:`add_backend_arguments`).
 
-    Without ``--backend``, ``--ray-address`` selects ray and anything else serial; the choice is
-    written back to ``args.backend``.
+    Without ``--backend``: ray with ``--ray-address``; otherwise a process pool of
+    ``--workers`` (default: :func:`usable_cpus`) workers, or serial when that is one. The
+    choice is written back to ``args.backend`` (and the process pool's size to
+    ``args.workers``). Every backend gives the same results.
 
     Raises:
         ValueError: ``--workers`` other than 1 with the serial backend, or ``--ray-address``
             with a backend other than ray.
     """
     name = args.backend
+    workers = args.workers
     if name is None:
-        name = "ray" if args.ray_address is not None else "serial"
-        args.backend = name  # so that callers reporting args.backend see the resolved name
-    if name == "serial" and args.workers not in (None, 1):
+        if args.ray_address is not None:
+            name = "ray"
+        else:
+            workers = usable_cpus() if workers is None else workers
+            name = "process" if workers > 1 else "serial"
+            workers = None if name == "serial" else workers
+        args.backend, args.workers = name, workers  # what callers report is what runs
+    if name == "serial" and workers not in (None, 1):
         raise ValueError(
-            f"--workers {args.workers} needs a parallel backend; add --backend process or "
+            f"--workers {workers} needs a parallel backend; add --backend process or "
             "--backend ray"
         )
     if args.ray_address is not None and name != "ray":
         raise ValueError(f"--ray-address needs --backend ray; got --backend {name}")
-    return make_backend(
-        name, workers=args.workers, address=args.ray_address, fail_fast=args.fail_fast
-    )
+    return make_backend(name, workers=workers, address=args.ray_address, fail_fast=args.fail_fast)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 
 import pytest
 
-from evo.backends import BACKENDS, make_backend
+from evo.backends import BACKENDS, cli, make_backend
 from evo.backends.cli import (
     TaskParallelism,
     add_backend_arguments,
@@ -35,11 +36,26 @@ def test_address_only_for_ray():
         make_backend("process", address="auto")
 
 
-def test_default_is_serial():
+@pytest.mark.parametrize(("cpus", "kind", "workers"), [(1, SerialBackend, 1), (3, ProcessBackend, 3)])
+def test_default_is_a_process_pool_on_every_usable_cpu(monkeypatch, cpus, kind, workers):
+    monkeypatch.setattr(cli, "usable_cpus", lambda: cpus)
     args = parse()
     backend = backend_from_args(args)
-    assert isinstance(backend, SerialBackend) and args.backend == "serial"
+    assert isinstance(backend, kind) and backend.workers == workers
+    assert args.backend == ("serial" if cpus == 1 else "process")
     assert backend.fail_fast is False
+
+
+def test_workers_alone_ask_for_a_process_pool(monkeypatch):
+    monkeypatch.setattr(cli, "usable_cpus", lambda: 1)
+    backend = backend_from_args(parse("--workers", "4"))
+    assert isinstance(backend, ProcessBackend) and backend.workers == 4
+    assert isinstance(backend_from_args(parse("--workers", "1")), SerialBackend)
+
+
+def test_usable_cpus_is_the_affinity_mask():
+    expected = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    assert cli.usable_cpus() == expected >= 1
 
 
 def test_process_with_workers_and_fail_fast():
@@ -60,7 +76,7 @@ def test_ray_local_and_by_address():
 
 def test_inconsistent_flags_are_rejected():
     with pytest.raises(ValueError, match="--workers 4 needs a parallel backend"):
-        backend_from_args(parse("--workers", "4"))
+        backend_from_args(parse("--backend", "serial", "--workers", "4"))
     with pytest.raises(
         ValueError, match="--ray-address needs --backend ray; got --backend process"
     ):
@@ -78,7 +94,8 @@ def test_help_under_argument_defaults_formatter_has_no_none_defaults():
     parser = argparse.ArgumentParser(formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     text = add_backend_arguments(parser).format_help()
     assert "(default: None)" not in text
-    assert "--ray-address ADDR" in text and "(default: serial, or" in text
+    flat = " ".join(text.split())
+    assert "--ray-address ADDR" in flat and "(default: process, on every usable CPU" in flat
 
 
 def parse_task(*argv, workers=2):
