@@ -8,7 +8,9 @@ objective (the held-out error): the identified models that are judged on the tes
 the study (:mod:`experiments._test_window`), never during it.
 
 Trials run as tasks (:func:`experiments._parallel.map_tasks`), ``workers`` at a time; each task
-opens the study in the storage and runs one trial with :func:`run_trial`.
+opens the study in the storage and runs one trial with :func:`run_trial`: a queued trial the
+driver handed it, or one it creates (:mod:`experiments._sweep_claims`: either way the trial's
+task is known from the moment the trial exists, so a re-run of the task finds it).
 """
 
 from __future__ import annotations
@@ -27,6 +29,13 @@ from experiments._faults import inject_faults
 from experiments._parallel import map_tasks
 from experiments._search_space import suggest
 from experiments._storage import make_storage
+from experiments._sweep_claims import (
+    claim_queued_trial,
+    create_task_trial,
+    set_labels,
+    task_trial,
+    trial_task_key,
+)
 from experiments._sweep_sampler import sweep_sampler
 from experiments._sweep_study import SweepSettings, open_study, prepare_study
 from experiments._trial_liveness import heartbeat, this_process, trial_id
@@ -96,15 +105,25 @@ def _objective(settings: SweepSettings) -> Callable:
     return objective
 
 
-def run_trial(settings: SweepSettings, task: int, run_id: str = "") -> str:
+def run_trial(
+    settings: SweepSettings, task: int, run_id: str = "", queued: int | None = None
+) -> str:
     """Task entry point: open the study, run one trial, return a one-line report of it.
 
     The command submits one task per trial and lets the backend run ``workers`` of them at a
     time, so a slow trial never leaves another worker idle. A task is idempotent: its trial
     carries the key ``<run_id>/<task>`` (user attribute ``task_key``), so when a backend re-runs
     the task because its worker process died, the re-run finds that trial and evaluates the
-    *same* trial again (same number, same parameters) instead of asking for a new one; a trial
-    that had already finished is only reported.
+    *same* trial again (same number, same parameters) instead of creating a new one; a trial
+    that had already finished is only reported. The trial never exists without its key being
+    known, whenever the worker dies (:mod:`experiments._sweep_claims`).
+
+    Args:
+        settings: the sweep.
+        task: the task's index in its run.
+        run_id: the run's id (``""``: no key, the task is not idempotent).
+        queued: number of a queued (WAITING) trial the driver handed to this task: the task
+            claims it, or creates a trial of its own if another sweep claimed it first.
     """
     import optuna
 
@@ -113,27 +132,34 @@ def run_trial(settings: SweepSettings, task: int, run_id: str = "") -> str:
     sampler = sweep_sampler(settings.seed, settings.multi_objective)
     study = open_study(settings, create=False, sampler=sampler, storage=storage)
     key = f"{run_id}/{task}" if run_id else ""
-    earlier = [
-        t for t in study.get_trials(deepcopy=False) if key and t.user_attrs.get("task_key") == key
-    ]
-    if earlier and earlier[-1].state.is_finished():
-        return trial_line(earlier[-1])
-    if earlier:  # RUNNING: the process that ran this task died, and the backend re-ran it
-        sampler.before_trial(study, earlier[-1])
-        number = earlier[-1].number
-        trial = optuna.trial.Trial(study, trial_id(storage, study, number))
-        attempts = int(earlier[-1].user_attrs.get("attempts", 1)) + 1
-    else:
-        trial = study.ask()
-        attempts = 1
     process = this_process()
-    trial.set_user_attr("task", task)
-    trial.set_user_attr("task_key", key)
-    trial.set_user_attr("worker", f"{process['host']}:{process['pid']}")
-    trial.set_user_attr("worker_process", process)
-    trial.set_user_attr("attempts", attempts)
+    labels = {
+        "task_key": key,
+        "task": task,
+        "worker": f"{process['host']}:{process['pid']}",
+        "worker_process": process,
+        "attempts": 1,
+    }
+    earlier = task_trial(study.get_trials(deepcopy=False), key)
+    if earlier is not None and earlier.state.is_finished():
+        return trial_line(earlier)
+    if earlier:  # RUNNING: the process that ran this task died, and the backend re-ran it
+        sampler.before_trial(study, earlier)
+        storage_id = trial_id(storage, study, earlier.number)
+        labels["attempts"] = int(earlier.user_attrs.get("attempts", 1)) + 1
+        set_labels(storage, storage_id, labels)
+    else:
+        storage_id = None
+        if queued is not None:
+            storage_id = trial_id(storage, study, queued)
+            if not claim_queued_trial(storage, storage_id, labels):
+                storage_id = None
+        if storage_id is None:
+            study_id = storage.get_study_id_from_name(study.study_name)
+            storage_id = create_task_trial(storage, study_id, labels)
+    trial = optuna.trial.Trial(study, storage_id)
     objective = _objective(settings)
-    with heartbeat(storage, trial_id(storage, study, trial.number)):
+    with heartbeat(storage, storage_id):
         try:
             value = objective(trial)
         except optuna.TrialPruned:
@@ -179,8 +205,16 @@ def run_tasks(
     """
     if trials == 0:
         return
+    import optuna
+
     run_id = uuid.uuid4().hex[:12]
-    calls = [(settings, k, run_id) for k in range(trials)]
+    # each queued trial (the default configuration, re-queued parameters) is handed to one task
+    # of this run, in number order, as Study.ask would pop them (experiments._sweep_claims)
+    waiting = open_study(settings, create=False).get_trials(
+        deepcopy=False, states=(optuna.trial.TrialState.WAITING,)
+    )
+    queued = sorted(t.number for t in waiting)
+    calls = [(settings, k, run_id, queued[k] if k < len(queued) else None) for k in range(trials)]
     try:
         map_tasks(
             run_trial,
@@ -206,7 +240,7 @@ def _fail_unfinished(settings: SweepSettings, run_id: str, reason: str) -> list[
     lines = []
     running = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
     for t in running:
-        if str(t.user_attrs.get("task_key", "")).startswith(f"{run_id}/"):
+        if str(trial_task_key(t)).startswith(f"{run_id}/"):
             storage.set_trial_user_attr(trial_id(storage, study, t.number), "error", reason)
             study.tell(t.number, state=optuna.trial.TrialState.FAIL)
             lines.append(f"trial {t.number}: marked FAIL ({reason})")
