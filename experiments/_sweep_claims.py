@@ -13,8 +13,8 @@ a way to tell which task it belongs to:
 * a queued trial (WAITING: the default configuration, re-queued parameters) can only be claimed
   by Optuna's compare-and-set from WAITING to RUNNING (what ``Study.ask`` does), and no storage
   call claims a trial and sets an attribute at once. So the claimant writes its key on the trial
-  *before* claiming it, under a system attribute of its own (``sweep:claim:<key>``; several
-  claimants never overwrite each other), and a claimant that loses records so (value ``lost``)
+  *before* claiming it, under a system attribute of its own (``sweep:claim:<key>``: several
+  claimants never overwrite each other, and trials.parquet shows user attributes only), and a claimant that loses records so (value ``lost``)
   (:func:`claim_queued_trial`). The driver hands each queued trial to one task of its run, so
   within a run a queued trial has one claimant; :func:`trial_task_key` then names the owner of a
   claimed trial even before its ``task_key`` is written.

@@ -157,6 +157,9 @@ def run_trial(
         if storage_id is None:
             study_id = storage.get_study_id_from_name(study.study_name)
             storage_id = create_task_trial(storage, study_id, labels)
+    # the study reads an RDB storage through a cache of its own, which must know the trial
+    # before a parameter is set on it: one read of the study's trials fills it
+    study.get_trials(deepcopy=False)
     trial = optuna.trial.Trial(study, storage_id)
     objective = _objective(settings)
     with heartbeat(storage, storage_id):

@@ -80,6 +80,94 @@ def test_a_killed_worker_reruns_the_same_trial(tmp_path, backend, request):
     assert sorted(t.user_attrs["task"] for t in study.trials) == [0, 1, 2]
 
 
+class _WorkerDied(BaseException):
+    """The worker's death: nothing after the point where it is raised runs in that attempt."""
+
+
+class _DiesAfterStartingATrial:
+    """A storage whose worker dies right after the one call that makes a trial RUNNING returns:
+    creating a trial (``kind="create"``) or claiming a queued one (``kind="claim"``), the first
+    time only. This is the moment when a rebuilt process pool terminated the other worker in
+    CI (4 trials instead of 3)."""
+
+    def __init__(self, inner, armed: dict, died=_WorkerDied):
+        self._inner, self._armed, self._died = inner, armed, died
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+    def _maybe_die(self, kind: str) -> None:
+        if self._armed.pop(kind, False):
+            raise self._died
+
+    def create_new_trial(self, study_id, template_trial=None):
+        trial_id = self._inner.create_new_trial(study_id, template_trial)
+        if template_trial is None or template_trial.state == optuna.trial.TrialState.RUNNING:
+            self._maybe_die("create")
+        return trial_id
+
+    def set_trial_state_values(self, trial_id, state, values=None):
+        changed = self._inner.set_trial_state_values(trial_id, state, values)
+        if state == optuna.trial.TrialState.RUNNING and changed:
+            self._maybe_die("claim")
+        return changed
+
+
+def _retrying_map_tasks(fn, calls, backend="serial", workers=1, address=None, on_result=None):
+    """map_tasks as the process pool and Ray behave when a worker dies: the task runs again."""
+    results = []
+    for args in calls:
+        try:
+            results.append(fn(*args))
+        except _WorkerDied:
+            results.append(fn(*args))
+    return results
+
+
+def _dying_storages(monkeypatch, kind: str, died=_WorkerDied) -> None:
+    armed = {kind: True}
+    real = _sweep_trials.make_storage
+    monkeypatch.setattr(
+        _sweep_trials,
+        "make_storage",
+        lambda url: _DiesAfterStartingATrial(real(url), armed, died),
+    )
+
+
+@pytest.mark.parametrize("storage", ["journal", "sqlite"])
+@pytest.mark.parametrize("kind", ["create", "claim"])
+def test_a_worker_dying_as_its_trial_starts_reruns_that_trial(tmp_path, monkeypatch, kind, storage):
+    """A task's trial is never in the storage without its task being known: the re-run of a
+    worker that died right after its trial was created (or the queued default configuration
+    claimed) evaluates that trial, and no trial is left RUNNING."""
+    url = f"sqlite:///{tmp_path}/optuna.db" if storage == "sqlite" else str(tmp_path / "j.log")
+    settings = _settings(tmp_path, storage=url)
+    _dying_storages(monkeypatch, kind)
+    monkeypatch.setattr(_sweep_trials, "map_tasks", _retrying_map_tasks)
+    study = sweep.run_sweep(settings, trials=3, workers=1, backend="serial")
+    assert len(study.trials) == 3, "a re-run task must not add a trial"
+    assert [t.state for t in study.trials] == [COMPLETE] * 3
+    assert sorted(t.user_attrs["task"] for t in study.trials) == [0, 1, 2]
+    assert len({t.user_attrs["task_key"] for t in study.trials}) == 3
+    # serial: task 0 claims the queued default configuration (trial 0), task 1 creates trial 1
+    died = 0 if kind == "claim" else 1
+    assert [t.user_attrs["attempts"] for t in study.trials] == [
+        2 if n == died else 1 for n in range(3)
+    ]
+    assert study.trials[0].user_attrs["baseline"] == "nemes2016"
+    assert study.trials[0].params == sweep.baseline_params(settings.spec)
+
+
+def test_a_sweep_interrupted_as_a_trial_is_claimed_leaves_no_running_trial(tmp_path, monkeypatch):
+    settings = _settings(tmp_path)
+    _dying_storages(monkeypatch, "claim", died=KeyboardInterrupt)
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(settings, trials=2, workers=1, backend="serial")
+    (trial,) = sweep.open_study(settings, create=False).trials
+    assert trial.state == FAIL and "interrupted" in trial.user_attrs["error"]
+    assert trial.user_attrs["baseline"] == "nemes2016"
+
+
 def test_a_killed_driver_leaves_no_running_trial_behind(tmp_path):
     marker = _marker(tmp_path)
     common = [*TINY, "--task-backend", "serial", "--out", str(tmp_path)]
