@@ -45,6 +45,7 @@ from problems.quadrotor.normal_equations import solve_penalised
 from problems.quadrotor.projection import Projection
 from problems.quadrotor.regression import PAPER_ENTRIES, Entry
 from problems.quadrotor.regularisation import (
+    FoldPlan,
     Regulariser,
     augmented_weight,
     choose_lambda,
@@ -205,6 +206,7 @@ class SplitData:
             )
         self.L = regulariser.matrix(self.full.regression.entries, self.full.structure)
         self._S: np.ndarray | None = None
+        self._fold_plan: FoldPlan | None = None
 
     @property
     def S(self) -> np.ndarray:
@@ -212,6 +214,14 @@ class SplitData:
         if self._S is None:
             self._S = self.L.T @ self.L
         return self._S
+
+    @property
+    def fold_plan(self) -> FoldPlan | None:
+        """The cross-validation folds' :class:`~.regularisation.FoldPlan` (None without folds;
+        computed once)."""
+        if self.folds is not None and self._fold_plan is None:
+            self._fold_plan = FoldPlan(self.folds, 3 * self.fit.regression.n_samples)
+        return self._fold_plan
 
     def with_structure(self, memberships: int | Sequence[int]) -> SplitData:
         """The same split data with other memberships per partition (data arrays shared)."""
@@ -255,7 +265,7 @@ def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
     r_held, gram = None, None
     lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
     if data.folds is not None:
-        lam, _, r_held, gram = choose_lambda_cv(A, y, data.S, lambdas, data.folds)
+        lam, _, r_held, gram = choose_lambda_cv(A, y, data.S, lambdas, data.fold_plan)
     elif len(lambdas) == 1:
         lam = lambdas[0]
     else:
