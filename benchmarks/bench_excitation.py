@@ -1,32 +1,72 @@
 """Does a designed excitation identify better? Designed vs default sum of sines vs paper (issue 15).
 
-Three training flights of the same duration and samples (default 10 s at dt = 0.02 s, 501
-samples), flown by the same vehicle (inertias 0.5 / 0.7 / 0.9 kg m^2, the default mixer):
+Training flights of the same duration and samples (default 10 s at dt = 0.02 s, 501 samples),
+for the same vehicle (inertias 0.5 / 0.7 / 0.9 kg m^2, the default mixer):
 
-* ``designed``: the excitation designed by :func:`problems.excitation.search.design_excitation`
-  (or read from ``--params``, a file written by ``experiments.design_excitation``);
+* ``designed``: the excitation designed by :func:`problems.excitation.search.design_excitation`,
+  or one row per ``--params`` file (written by ``experiments.design_excitation``);
 * ``default sines``: the default sum of sines of ``experiments.simulate --trajectory
-  excitation``;
+  excitation``, which the rotors cannot fly (17.8 % of its samples): the issue's comparison;
+* ``flyable default``: the same sum of sines with its amplitudes times the largest factor the
+  rotors fly (:func:`problems.excitation.scaling.flyable_scale`, 0.18): the default's shape as
+  the vehicle can fly it;
+* ``slow flyable default``: the same with every frequency halved first (factor 0.71), the rule
+  of the ``slow sines`` held-out flight below: the default's path flown at half speed;
 * ``paper``: the paper's flat-output flight, rescaled to the same duration.
 
-For each: rank and condition number of ``A`` at the reference partitions (uniform, 5
-memberships), over the admissible angle box (the design's criterion) and over the flight's own
-range (what the identification sees); the fraction of samples the rotors can fly; and the
-errors of models identified on it, all tested on the same held-out flight (another sum of
-sines, inside the box, noise-free; the training torques carry ``--noise``, a fraction of each flight's torque RMS): the relative RMS torque error and the worst entry of
-``|D(q) - J(q)|`` in % of max |J| on the test flight's (phi, theta) support. Identification
-methods: uniform partitions with plain least squares (``uniform+LS``), uniform partitions with
-the generalising method's regularised fit (``uniform+smooth``), and the generalising method's
-GA (``generalising``, ``--generations``).
+The training torques carry ``--noise``, a fraction of each flight's own torque RMS (the
+identification cases' convention); each ``--seed`` draws that noise and seeds the GA, one
+comparison per seed, summarised at the end per method (held-out error per seed and flight, the
+medians, and in how many seeds each design beats each other training flight).
 
-Run: ``python -m benchmarks.bench_excitation [--generations 5] [--design-generations 30]
-[--params results/excitation/excitation.json]``.
+Held-out flights (noise free), built by a rule fixed before any comparison was made, each flown
+by the same vehicle at every sample (:mod:`problems.excitation.flyability`):
+
+* ``sines``: :data:`TEST_SINES` (frequencies and phases of no training flight) with its
+  amplitudes times the largest factor the rotors fly with |phi|, |theta| within the design's
+  angle limit (:func:`~problems.excitation.scaling.flyable_scale`);
+* ``slow sines``: the same sum of sines with every frequency halved, scaled by the same rule:
+  the rotors bound the accelerations, about ``A (2 pi f)^2``, so a slower flight reaches larger
+  angles and the two together probe the fast-and-small and the slow-and-large ends of what can
+  be flown;
+* ``paper``: the paper's flight (a 2 pi yaw turn near hover, at yaw rates the sums of sines
+  do not reach) over the shortest whole-second duration, from the training duration on, that
+  the rotors fly (:func:`~problems.excitation.scaling.shortest_flyable_duration`).
+
+``--held-out validation`` replaces them by flights built by the same rules from
+:data:`VALIDATION_SINES` and from the paper's path on the rest-to-rest profile
+(``rest-to-rest``): the flights on which design settings are compared, so that the test flights
+serve for testing only.
+
+(The single test flight used before, :data:`TEST_SINES` at its full amplitudes, is flown at
+83.4 % of its samples only: a benchmark on an unflyable test flight rewards unflyable training
+flights.)
+
+Reported per training flight: the D-criterion (``D box``), rank and condition number of ``A``
+at the reference partitions (uniform, 5 memberships) over the admissible angle box (the
+design's criterion), rank and condition number over the flight's own range (what the
+identification sees), the fraction of flyable samples and the design's constraint violation
+(against the default limits). ``D box at noise`` is ``D box + 2 ln(torque RMS)``, the
+D-criterion of ``A / RMS``: the information per unit of this benchmark's noise, whose standard
+deviation is proportional to the flight's torque RMS (a flight twice as large carries twice the
+noise, so its size alone no longer counts). Per training flight and identification method: the relative RMS
+torque error on each held-out flight, on all of them together (``held-out %``:
+``||tau_model - tau||_F / ||tau||_F`` over their samples joined) and the worst entry of
+``|D(q) - J(q)|`` in % of max |J| on their joint (phi, theta) support (``D err %``, the entry
+``worst``). Methods:
+uniform partitions with plain least squares (``uniform+LS``), uniform partitions with the
+generalising method's regularised fit (``uniform+smooth``), and the generalising method's GA
+(``generalising``, ``--generations``).
+
+Run: ``python -m benchmarks.bench_excitation [--params a/excitation.json ...] [--noise 0.01]
+[--seed 0 1 2 3 4] [--generations 5] [--held-out test|validation] [--csv rows.csv]``.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -37,23 +77,43 @@ from benchmarks.bench_generalisation import generalising_method, uniform_least_s
 from evo.config import Termination, preset
 from problems.excitation.assessment import Vehicle, assess_motion
 from problems.excitation.dataset import excitation_dataset
-from problems.excitation.design import ExcitationLimits
+from problems.excitation.design import ExcitationLimits, SineExcitation
 from problems.excitation.document import load_excitation
+from problems.excitation.flyability import flyability
 from problems.excitation.problem import ExcitationProblem
+from problems.excitation.scaling import flyable_scale, scaled, shortest_flyable_duration
 from problems.excitation.search import design_excitation
-from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
+from problems.quadrotor.assessment import inertia_errors, inertia_grid
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.generalising import evaluate_generalising, refit_model
 from problems.quadrotor.identify import uniform_genes
 from problems.quadrotor.model import QuadrotorParams
 from problems.quadrotor.problem import QuadrotorProblem
+from problems.quadrotor.trajectory import ExcitationTrajectory
 
-#: The held-out test flight: a sum of sines on other frequencies and phases, inside the box.
-TEST_FLIGHT = {
+#: The held-out sum of sines (rows phi, theta, psi): frequencies and phases of no training flight.
+TEST_SINES = {
     "amplitudes": ((0.25, 0.15), (0.22, 0.18), (0.3, 0.1)),
     "frequencies": ((0.23, 0.61), (0.37, 0.83), (0.11, 0.29)),
     "phases": ((0.4, 1.9), (2.2, 0.7), (1.1, 3.0)),
 }
+#: The validation sum of sines, for comparing design settings without the test flights.
+VALIDATION_SINES = {
+    "amplitudes": ((0.2, 0.2), (0.25, 0.15), (0.2, 0.2)),
+    "frequencies": ((0.19, 0.67), (0.29, 0.89), (0.13, 0.41)),
+    "phases": ((1.3, 0.2), (0.5, 2.6), (2.9, 1.7)),
+}
+#: Held-out flight sets: (sum of sines, flat-output trajectory whose path is the paper's).
+HELD_OUT = {"test": (TEST_SINES, "paper"), "validation": (VALIDATION_SINES, "rest-to-rest")}
+#: ``--train`` choices -> training flight names.
+TRAINING = {
+    "designed": "designed",
+    "default": "default sines",
+    "flyable-default": "flyable default",
+    "slow-flyable-default": "slow flyable default",
+    "paper": "paper",
+}
+TORQUES = ["tau_phi", "tau_theta", "tau_psi"]
 
 
 class _Flight(NamedTuple):
@@ -80,116 +140,252 @@ METHODS = {
 }
 
 
+def _sines(shape: dict, limits: ExcitationLimits, slow: float = 1.0) -> SineExcitation:
+    return SineExcitation(
+        np.array(shape["amplitudes"]),
+        np.array(shape["frequencies"]) / slow,
+        np.array(shape["phases"]),
+        limits.duration,
+        limits.dt,
+    )
+
+
+def held_out_flights(
+    kind: str, limits: ExcitationLimits, vehicle: Vehicle
+) -> dict[str, pd.DataFrame]:
+    """``{name: exact data set}`` of the ``kind`` (``"test"`` or ``"validation"``) flights."""
+    shape, path = HELD_OUT[kind]
+    flights = {}
+    for name, slow in (("sines", 1.0), ("slow sines", 2.0)):
+        sines = _sines(shape, limits, slow)
+        factor = flyable_scale(sines, vehicle, max_angle=limits.max_angle)
+        flights[name] = excitation_dataset(scaled(sines, factor), vehicle.params)
+        flights[name].attrs["amplitude factor"] = factor
+    duration = shortest_flyable_duration(path, vehicle, limits.dt, start=limits.duration)
+    flights[path] = simulate_dataset(path, dt=limits.dt, duration=duration, params=vehicle.params)
+    return flights
+
+
 def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle: Vehicle):
-    """``{name: data set}`` of the three training flights (and the design's search time)."""
-    if args.params:
-        designed = load_excitation(args.params)
-        if (designed.duration, designed.dt) != (limits.duration, limits.dt):
-            raise SystemExit(
-                f"{args.params}: duration {designed.duration:g} s, dt {designed.dt:g} s; the "
-                f"benchmark uses --duration {limits.duration:g} --dt {limits.dt:g}"
-            )
-        seconds = 0.0
-    else:
-        start = time.perf_counter()
-        design = design_excitation(
-            ExcitationProblem(limits, vehicle),
-            config=preset("general"),
-            termination=Termination(generations=args.design_generations),
-            seed=args.seed,
-        )
-        seconds = time.perf_counter() - start
-        designed = design.excitation
+    """``{name: exact data set}`` of the training flights (and the design's search time)."""
     params = vehicle.params
-    exact = {
-        "designed": excitation_dataset(designed, params),
-        "default sines": simulate_dataset(
-            "excitation", dt=limits.dt, duration=limits.duration, params=params
-        ),
-        "paper": simulate_dataset("paper", dt=limits.dt, duration=limits.duration, params=params),
+    exact: dict[str, pd.DataFrame] = {}
+    seconds = 0.0
+    if "designed" in args.train:
+        if args.params:
+            for path in args.params:
+                designed = load_excitation(path)
+                if (designed.duration, designed.dt) != (limits.duration, limits.dt):
+                    raise SystemExit(
+                        f"{path}: duration {designed.duration:g} s, dt {designed.dt:g} s; the "
+                        f"benchmark uses --duration {limits.duration:g} --dt {limits.dt:g}"
+                    )
+                name = "designed" if len(args.params) == 1 else f"designed:{Path(path).parent.name}"
+                exact[name] = excitation_dataset(designed, params)
+        else:
+            start = time.perf_counter()
+            design = design_excitation(
+                ExcitationProblem(limits, vehicle),
+                config=preset("general"),
+                termination=Termination(generations=args.design_generations),
+                seed=args.design_seed,
+            )
+            seconds = time.perf_counter() - start
+            exact["designed"] = excitation_dataset(design.excitation, params)
+    default = ExcitationTrajectory(duration=limits.duration)
+    default_shape = {
+        "amplitudes": default.amplitudes,
+        "frequencies": default.frequencies,
+        "phases": default.phases,
     }
-    return {name: _with_noise(df, args.noise, args.seed) for name, df in exact.items()}, seconds
+    if "default" in args.train:
+        exact["default sines"] = excitation_dataset(_sines(default_shape, limits), params)
+    for key, slow in (("flyable-default", 1.0), ("slow-flyable-default", 2.0)):
+        if key in args.train:
+            sines = _sines(default_shape, limits, slow)
+            factor = flyable_scale(sines, vehicle, max_angle=limits.max_angle)
+            exact[TRAINING[key]] = excitation_dataset(scaled(sines, factor), params)
+            exact[TRAINING[key]].attrs["amplitude factor"] = factor
+    if "paper" in args.train:
+        exact["paper"] = simulate_dataset(
+            "paper", dt=limits.dt, duration=limits.duration, params=params
+        )
+    return exact, seconds
 
 
-def _with_noise(df: pd.DataFrame, fraction: float, seed: int) -> pd.DataFrame:
+def with_noise(df: pd.DataFrame, fraction: float, seed: int) -> pd.DataFrame:
     """Gaussian noise of ``fraction`` times the flight's own torque RMS on its torques."""
     if fraction == 0:
         return df
-    columns = ["tau_phi", "tau_theta", "tau_psi"]
-    tau = df[columns].to_numpy()
+    tau = df[TORQUES].to_numpy()
     rms = float(np.sqrt(np.mean(tau**2)))
     noisy = df.copy()
-    noisy[columns] = tau + np.random.default_rng(seed).normal(0.0, fraction * rms, tau.shape)
+    noisy[TORQUES] = tau + np.random.default_rng(seed).normal(0.0, fraction * rms, tau.shape)
     noisy.attrs = dict(df.attrs)
     return noisy
 
 
-def main() -> None:
+def joined(flights: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The flights one after another as one data set (each shifted to start 1 s after the last)."""
+    parts, start = [], 0.0
+    for df in flights.values():
+        part = df.copy()
+        part["t"] = part["t"] - part["t"].iloc[0] + start
+        start = float(part["t"].iloc[-1]) + 1.0
+        parts.append(part)
+    return pd.concat(parts, ignore_index=True)
+
+
+def _describe(name: str, df: pd.DataFrame, vehicle: Vehicle) -> str:
+    _, q, dq, ddq, tau = dataset_arrays(df)
+    rotors = flyability(q, dq, ddq, vehicle.params, vehicle.mixer, vehicle.max_rotor_speed)
+    factor = df.attrs.get("amplitude factor")
+    return (
+        f"  {name}: {float(df['t'].iloc[-1]):g} s, {len(df)} samples, flyable "
+        f"{100 * rotors.fraction:.1f} %, max |phi|, |theta|, |psi| "
+        f"{', '.join(f'{v:.2f}' for v in np.abs(q).max(axis=0))} rad, max |rates| "
+        f"{', '.join(f'{v:.2f}' for v in np.abs(dq).max(axis=0))} rad/s, torque RMS "
+        f"{', '.join(f'{v:.2f}' for v in np.sqrt(np.mean(tau**2, axis=0)))} N m"
+        + ("" if factor is None else f" (amplitudes x {factor:.2f})")
+    )
+
+
+def _held_out_errors(model, flights: dict[str, pd.DataFrame]) -> dict[str, float]:
+    errors, squares, norms = {}, 0.0, 0.0
+    for name, df in flights.items():
+        _, q, dq, ddq, tau = dataset_arrays(df)
+        error = np.asarray(model.torque(q, dq, ddq)) - tau
+        errors[f"{name} %"] = 100 * float(np.linalg.norm(error) / np.linalg.norm(tau))
+        squares += float(np.sum(error**2))
+        norms += float(np.sum(tau**2))
+    errors["held-out %"] = 100 * (squares / norms) ** 0.5
+    return errors
+
+
+def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=10.0)
     p.add_argument("--dt", type=float, default=0.02)
     p.add_argument("--generations", type=int, default=5, help="of the generalising GA")
-    p.add_argument("--design-generations", type=int, default=30)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--params", default=None, help="a designed excitation.json instead of a run")
+    p.add_argument("--design-generations", type=int, default=60)
+    p.add_argument("--design-seed", type=int, default=0, help="of the design run (no --params)")
+    p.add_argument(
+        "--seed",
+        type=int,
+        nargs="+",
+        default=[0],
+        help="seeds of the training noise and the identification GAs, one comparison each",
+    )
+    p.add_argument(
+        "--params", nargs="+", default=None, help="designed excitation.json files instead of a run"
+    )
     p.add_argument(
         "--noise",
         type=float,
         default=0.0,
         help="std of the torque noise of every training flight as a fraction of its own torque "
-        "RMS (0.01 = 1 %%, the identification cases' convention); the test flight stays exact",
+        "RMS (0.01 = 1 %%, the identification cases' convention); held-out flights stay exact",
     )
-    args = p.parse_args()
+    p.add_argument("--held-out", choices=sorted(HELD_OUT), default="test")
+    p.add_argument(
+        "--train",
+        nargs="+",
+        choices=list(TRAINING),
+        default=list(TRAINING),
+        help="training flights",
+    )
+    p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
+    p.add_argument("--csv", default=None, help="also write the result rows to this CSV file")
+    return p
+
+
+def _flight_row(name: str, df: pd.DataFrame, limits: ExcitationLimits, vehicle: Vehicle) -> dict:
+    _, q, dq, ddq, tau = dataset_arrays(df)
+    box = assess_motion(q, dq, ddq, limits, vehicle, normalisation="box")
+    own = assess_motion(q, dq, ddq, limits, vehicle, normalisation="data")
+    return {
+        "flight": name,
+        "D box": box.information.d_criterion,
+        "D box at noise": box.information.d_criterion + 2 * np.log(np.sqrt(np.mean(tau**2))),
+        "rank box": f"{box.information.rank}/{box.information.n_linear}",
+        "cond box": 10.0**box.information.log10_cond,
+        "rank own": f"{own.information.rank}/{own.information.n_linear}",
+        "cond own": 10.0**own.information.log10_cond,
+        "flyable %": 100 * box.flyable_fraction,
+        "violation": box.violation,
+    }
+
+
+def _print(table: pd.DataFrame) -> None:
+    with pd.option_context("display.width", 250, "display.max_columns", 40):
+        print(table.to_string(float_format=lambda v: f"{v:.3g}"), flush=True)
+
+
+def _summary(table: pd.DataFrame, methods: list[str]) -> None:
+    """Per method: held-out % by seed and flight, medians, and each design's wins per baseline."""
+    held = table.pivot_table(index=["method", "seed"], columns="flight", values="held-out %")
+    designs = [n for n in held.columns if n.startswith("designed")]
+    baselines = [n for n in held.columns if not n.startswith("designed")]
+    for method in methods:
+        by_seed = held.loc[method]
+        print(f"{method}: held-out % per seed (median last)")
+        _print(pd.concat([by_seed, by_seed.median().to_frame("median").T]))
+        for name in designs:
+            wins = ", ".join(
+                f"{b} {int((by_seed[name] < by_seed[b]).sum())}/{len(by_seed)}" for b in baselines
+            )
+            print(f"  {name} better than: {wins}")
+
+
+def main() -> None:
+    args = _parser().parse_args()
     limits = ExcitationLimits(duration=args.duration, dt=args.dt)
     vehicle = Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
     with threadpool_limits(1):
-        flights, design_seconds = training_flights(args, limits, vehicle)
-        test = simulate_dataset(
-            "excitation",
-            dt=limits.dt,
-            duration=limits.duration,
-            params=vehicle.params,
-            **TEST_FLIGHT,
-        )
-        grid = inertia_grid(test)
+        exact, design_seconds = training_flights(args, limits, vehicle)
+        held_out = held_out_flights(args.held_out, limits, vehicle)
+        grid = inertia_grid(joined(held_out))
         print(
-            f"{limits.duration:g} s, dt {limits.dt:g} s ({len(test)} samples); design search "
-            f"{design_seconds:.0f} s; training torque noise {100 * args.noise:g} % of each flight's RMS; test flight: sum of sines, |phi| <= "
-            f"{np.abs(test['phi']).max():.2f}, |theta| <= {np.abs(test['theta']).max():.2f} rad"
+            f"{limits.duration:g} s, dt {limits.dt:g} s ({limits.times().shape[0]} samples); "
+            f"design search {design_seconds:.0f} s; training torque noise "
+            f"{100 * args.noise:g} % of each flight's RMS, seeds "
+            f"{', '.join(map(str, args.seed))}; {args.held_out} flights:"
         )
-        rows = []
-        for name, train in flights.items():
-            _, q, dq, ddq, _ = dataset_arrays(train)
-            box = assess_motion(q, dq, ddq, limits, vehicle, normalisation="box")
-            own = assess_motion(q, dq, ddq, limits, vehicle, normalisation="data")
-            row = {
-                "flight": name,
-                "rank box": f"{box.information.rank}/{box.information.n_linear}",
-                "cond box": 10.0**box.information.log10_cond,
-                "rank own": f"{own.information.rank}/{own.information.n_linear}",
-                "cond own": 10.0**own.information.log10_cond,
-                "flyable %": 100 * box.flyable_fraction,
-                "violation": box.violation,
-            }
-            for method, fit in METHODS.items():
-                start = time.perf_counter()
-                model = fit(train, _Flight(name), args.generations, args.seed)
-                row[f"{method} test %"] = 100 * torque_errors(model, test).relative_rms
-                row[f"{method} D err %"] = (
-                    100 * inertia_errors(model, vehicle.params, grid).worst_scaled
-                )
-                row[f"{method} s"] = time.perf_counter() - start
-            rows.append(row)
-            print(f"  {name}: done", flush=True)
-    table = pd.DataFrame(rows)
-    with pd.option_context("display.width", 250, "display.max_columns", 40):
-        print(table.to_string(index=False, float_format=lambda v: f"{v:.3g}"))
-    d, s = rows[0], rows[1]
-    print(
-        f"designed vs default sines: cond (box) {s['cond box'] / d['cond box']:.3g}x lower, "
-        f"cond (own range) {s['cond own'] / d['cond own']:.3g}x lower; test error ratio "
-        + ", ".join(f"{m} {d[f'{m} test %'] / s[f'{m} test %']:.3g}" for m in METHODS)
-    )
+        for name, df in held_out.items():
+            print(_describe(name, df, vehicle))
+        print("training flights:")
+        for name, df in exact.items():
+            print(_describe(name, df, vehicle))
+        _print(pd.DataFrame([_flight_row(n, df, limits, vehicle) for n, df in exact.items()]))
+        results = []
+        for seed in args.seed:
+            for name, df in exact.items():
+                train = with_noise(df, args.noise, seed)
+                for method in args.methods:
+                    start = time.perf_counter()
+                    model = METHODS[method](train, _Flight(name), args.generations, seed)
+                    inertia = inertia_errors(model, vehicle.params, grid)
+                    results.append(
+                        {
+                            "seed": seed,
+                            "flight": name,
+                            "method": method,
+                            **_held_out_errors(model, held_out),
+                            "D err %": 100 * inertia.worst_scaled,
+                            "worst": inertia.worst_entry,
+                            "s": time.perf_counter() - start,
+                        }
+                    )
+            print(f"seed {seed}:")
+            _print(pd.DataFrame([r for r in results if r["seed"] == seed]).set_index("seed"))
+    table = pd.DataFrame(results)
+    _summary(table, args.methods)
+    if args.csv:
+        from experiments._results import atomic_write_text
+
+        table.insert(1, "noise", args.noise)
+        table.insert(2, "held_out", args.held_out)
+        atomic_write_text(table.to_csv(index=False), args.csv)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,8 @@ Two pieces:
   traceback.
 
 This module imports nothing heavy at import time: the project's error classes
-(``DatasetError``, ``ConfigError``, ``CheckpointError``, ``ModelError``) are looked up only when
+(``DatasetError``, ``ConfigError``, ``CheckpointError``, ``ModelError``,
+``ExcitationDocumentError``, ``NoFeasibleDesign``) are looked up only when
 an exception is being handled, and only in modules already imported (an exception of a class
 whose module was never imported cannot have been raised).
 """
@@ -79,6 +80,8 @@ _PROJECT_USER_ERRORS: tuple[tuple[str, str], ...] = (
     ("evo.config", "ConfigError"),
     ("evo.checkpoint", "CheckpointError"),
     ("problems.quadrotor.model_document", "ModelError"),
+    ("problems.excitation.document", "ExcitationDocumentError"),
+    ("problems.excitation.search", "NoFeasibleDesign"),
 )
 
 
@@ -103,8 +106,10 @@ def __getattr__(name: str) -> object:
     ``USER_ERRORS`` is the tuple of every exception class :func:`run_main` reports as a
     one-line user error: :class:`UserError`, ``FileNotFoundError``, ``IsADirectoryError``,
     ``NotADirectoryError``, ``PermissionError``, ``problems.quadrotor.data.DatasetError``,
-    ``evo.config.ConfigError``, ``evo.checkpoint.CheckpointError`` and
-    ``problems.quadrotor.model_document.ModelError``.
+    ``evo.config.ConfigError``, ``evo.checkpoint.CheckpointError``,
+    ``problems.quadrotor.model_document.ModelError``,
+    ``problems.excitation.document.ExcitationDocumentError`` and
+    ``problems.excitation.search.NoFeasibleDesign``.
     """
     if name == "USER_ERRORS":
         return _BUILTIN_USER_ERRORS + _project_user_errors(import_missing=True)

@@ -17,7 +17,7 @@ and prints the design beside the default sum of sines of the same duration and s
 
 Example::
 
-    python -m experiments.design_excitation --generations 30 --out results/excitation
+    python -m experiments.design_excitation --out results/excitation
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
             "by the rotors at every sample. Prints the design beside the default sum of sines "
             "of the same duration and samples."
         ),
-        epilog=f"Example: {PROG} --generations 30 --out results/excitation",
+        epilog=f"Example: {PROG} --out results/excitation",
     )
     g = p.add_argument_group("excitation and limits")
     g.add_argument("--duration", type=positive_float, default=d.duration, help="flight time T [s]")
@@ -135,7 +135,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="which member of the final front is the design: the lowest D-criterion "
         "(d-optimal) or the lowest condition number (condition); it must be among --objectives",
     )
-    g.add_argument("--generations", type=positive_int, default=30, help="GA generations")
+    g.add_argument(
+        "--generations",
+        type=positive_int,
+        default=60,
+        help="GA generations (docs/excitation.md says why 60)",
+    )
     g.add_argument("--seed", type=non_negative_int, default=0, help="GA seed")
     g.add_argument("--preset", choices=sorted(PRESETS), default="general", help="GA preset")
     g.add_argument("--bits", type=positive_int, default=12, help="bits per gene")
@@ -201,22 +206,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.excitation.assessment import assess_motion
     from problems.excitation.dataset import excitation_dataset
     from problems.excitation.document import save_excitation
-    from problems.excitation.search import NoFeasibleDesign, design_excitation
+    from problems.excitation.search import design_excitation
     from problems.quadrotor.data import save_dataset
     from problems.quadrotor.trajectory import excitation_trajectory
 
     start = time.perf_counter()
-    try:
-        chosen = design_excitation(
-            problem,
-            config=preset(args.preset),
-            termination=Termination(generations=args.generations),
-            seed=args.seed,
-            select=args.select,
-            backend=backend_from_args(args),
-        )
-    except NoFeasibleDesign as exc:
-        raise UserError(str(exc)) from None
+    chosen = design_excitation(  # NoFeasibleDesign is a user error (experiments._cli)
+        problem,
+        config=preset(args.preset),
+        termination=Termination(generations=args.generations),
+        seed=args.seed,
+        select=args.select,
+        backend=backend_from_args(args),
+    )
     seconds = time.perf_counter() - start
     result, excitation, designed = chosen.result, chosen.excitation, chosen.assessment
     limits = problem.limits

@@ -292,16 +292,10 @@ def _excitation_params(args: argparse.Namespace) -> tuple[Any, Any]:
         raise UserError(
             f"--excitation-params: a sum-of-sines excitation; not with --trajectory {args.trajectory}"
         )
-    from problems.excitation.document import (
-        ExcitationDocumentError,
-        load_excitation,
-        load_vehicle_params,
-    )
+    from problems.excitation.document import load_excitation, load_vehicle_params
 
-    try:
-        return load_excitation(args.excitation_params), load_vehicle_params(args.excitation_params)
-    except ExcitationDocumentError as exc:
-        raise UserError(f"--excitation-params {exc}") from None
+    # a bad file raises ExcitationDocumentError naming the file and field: a user error (_cli)
+    return load_excitation(args.excitation_params), load_vehicle_params(args.excitation_params)
 
 
 def _save_log(log: object, out: Path) -> None:

@@ -141,3 +141,11 @@ def test_simulate_refuses_a_bad_parameters_file(tmp_path, capsys):
         capsys,
     )
     assert code == 2 and "bad.json: excitation.duration: missing" in err
+
+
+def test_excitation_errors_are_user_errors():
+    from experiments import _cli
+    from problems.excitation.document import ExcitationDocumentError
+    from problems.excitation.search import NoFeasibleDesign
+
+    assert ExcitationDocumentError in _cli.USER_ERRORS and NoFeasibleDesign in _cli.USER_ERRORS
