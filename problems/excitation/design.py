@@ -27,7 +27,14 @@ import numpy as np
 from evo.messages import shown
 from problems.quadrotor.trajectory import ExcitationTrajectory, sample_times
 
-__all__ = ["AXES", "ExcitationLimits", "SineExcitation", "SineCodec", "GENES_PER_TERM"]
+__all__ = [
+    "AXES",
+    "ExcitationLimits",
+    "SineExcitation",
+    "SineCodec",
+    "GENES_PER_TERM",
+    "positive_number",
+]
 
 #: The excited angles, in gene order.
 AXES = ("phi", "theta", "psi")
@@ -35,11 +42,12 @@ AXES = ("phi", "theta", "psi")
 GENES_PER_TERM = 3
 
 
-def _positive(owner: str, name: str, value: object) -> float:
+def positive_number(name: str, value: object) -> float:
+    """``value`` as a float if it is a positive finite number; otherwise a ValueError naming it."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{owner}.{name} must be a positive finite number; got {shown(value)}")
+        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
     if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{owner}.{name} must be a positive finite number; got {shown(value)}")
+        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
     return float(value)
 
 
@@ -69,9 +77,9 @@ class ExcitationLimits:
     def __post_init__(self) -> None:
         owner = type(self).__name__
         for name in ("duration", "dt", "max_angle", "max_yaw", "max_rate"):
-            object.__setattr__(self, name, _positive(owner, name, getattr(self, name)))
+            object.__setattr__(self, name, positive_number(f"{owner}.{name}", getattr(self, name)))
         for name in ("min_frequency", "max_frequency"):
-            object.__setattr__(self, name, _positive(owner, name, getattr(self, name)))
+            object.__setattr__(self, name, positive_number(f"{owner}.{name}", getattr(self, name)))
         if isinstance(self.terms, bool) or not isinstance(self.terms, int | np.integer):
             raise ValueError(f"{owner}.terms must be an integer in [1, 8]; got {shown(self.terms)}")
         if not 1 <= self.terms <= 8:
@@ -139,8 +147,10 @@ class SineExcitation:
             raise ValueError("SineExcitation.amplitudes must be >= 0")
         if np.any(self.frequencies <= 0):
             raise ValueError("SineExcitation.frequencies must be > 0 (Hz)")
-        object.__setattr__(self, "duration", _positive("SineExcitation", "duration", self.duration))
-        object.__setattr__(self, "dt", _positive("SineExcitation", "dt", self.dt))
+        object.__setattr__(
+            self, "duration", positive_number("SineExcitation.duration", self.duration)
+        )
+        object.__setattr__(self, "dt", positive_number("SineExcitation.dt", self.dt))
 
     @property
     def terms(self) -> int:

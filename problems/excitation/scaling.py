@@ -24,19 +24,11 @@ import numpy as np
 
 from evo.messages import shown
 from problems.excitation.assessment import Vehicle
-from problems.excitation.design import SineExcitation
+from problems.excitation.design import SineExcitation, positive_number
 from problems.excitation.flyability import flyability
 from problems.quadrotor.trajectory import make_trajectory, sample_times
 
 __all__ = ["scaled", "flyable_scale", "shortest_flyable_duration"]
-
-
-def _positive(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
-    return float(value)
 
 
 def scaled(excitation: SineExcitation, factor: float) -> SineExcitation:
@@ -82,10 +74,10 @@ def flyable_scale(
         The factor, 0 when even ``step`` is not flyable, ``max_scale`` rounded down to the grid
         when every factor tried is.
     """
-    step = _positive("step", step)
-    max_scale = _positive("max_scale", max_scale)
+    step = positive_number("step", step)
+    max_scale = positive_number("max_scale", max_scale)
     if max_angle is not None:
-        max_angle = _positive("max_angle", max_angle)
+        max_angle = positive_number("max_angle", max_angle)
     q, dq, ddq = excitation.motion()  # linear in the amplitudes: scale the motion, not the sines
     best = 0.0
     for n in range(1, int(math.floor(max_scale / step + 1e-9)) + 1):
@@ -112,8 +104,12 @@ def shortest_flyable_duration(
     Raises:
         ValueError: bad numbers, or no duration up to ``max_duration`` is flyable.
     """
-    dt, start, step = _positive("dt", dt), _positive("start", start), _positive("step", step)
-    max_duration = _positive("max_duration", max_duration)
+    dt, start, step = (
+        positive_number("dt", dt),
+        positive_number("start", start),
+        positive_number("step", step),
+    )
+    max_duration = positive_number("max_duration", max_duration)
     for n in range(int(math.floor((max_duration - start) / step + 1e-9)) + 1):
         duration = start + n * step
         times = sample_times(duration, dt)
