@@ -21,7 +21,7 @@ from problems.quadrotor.model import QuadrotorParams
 
 SMALL = [
     "--generations", "1", "--duration", "3", "--dt", "0.1", "--terms", "1",
-    "--max-yaw", "0.05", "--max-frequency", "0.4", "--Iz", "0.8",
+    "--max-yaw", "0.05", "--max-frequency", "0.4", "--Iz", "0.8", "--backend", "serial",
 ]  # fmt: skip
 
 
@@ -141,3 +141,11 @@ def test_simulate_refuses_a_bad_parameters_file(tmp_path, capsys):
         capsys,
     )
     assert code == 2 and "bad.json: excitation.duration: missing" in err
+
+
+def test_excitation_errors_are_user_errors():
+    from experiments import _cli
+    from problems.excitation.document import ExcitationDocumentError
+    from problems.excitation.search import NoFeasibleDesign
+
+    assert ExcitationDocumentError in _cli.USER_ERRORS and NoFeasibleDesign in _cli.USER_ERRORS
