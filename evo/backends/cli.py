@@ -222,8 +222,7 @@ def backend_from_args(args: argparse.Namespace) -> Backend:
         args.backend, args.workers = name, workers  # what callers report is what runs
     if name == "serial" and workers not in (None, 1):
         raise ValueError(
-            f"--workers {workers} needs a parallel backend; add --backend process or "
-            "--backend ray"
+            f"--workers {workers} needs a parallel backend; add --backend process or --backend ray"
         )
     if args.ray_address is not None and name != "ray":
         raise ValueError(f"--ray-address needs --backend ray; got --backend {name}")

@@ -36,7 +36,9 @@ def test_address_only_for_ray():
         make_backend("process", address="auto")
 
 
-@pytest.mark.parametrize(("cpus", "kind", "workers"), [(1, SerialBackend, 1), (3, ProcessBackend, 3)])
+@pytest.mark.parametrize(
+    ("cpus", "kind", "workers"), [(1, SerialBackend, 1), (3, ProcessBackend, 3)]
+)
 def test_default_is_a_process_pool_on_every_usable_cpu(monkeypatch, cpus, kind, workers):
     monkeypatch.setattr(cli, "usable_cpus", lambda: cpus)
     args = parse()
