@@ -191,27 +191,20 @@ def _zfun(u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return z, dz, d2z
 
 
-def _pair(shape: tuple[int, ...], at: np.ndarray, first: np.ndarray, second: np.ndarray, step: int):
-    """Zeros of ``shape`` holding ``first`` at the flat positions ``at`` and ``second`` at
-    ``at + step``."""
-    out = np.zeros(shape)
-    flat = out.reshape(-1)
-    flat[at] = first
-    flat[at + step] = second
-    return out
-
-
 def _memberships(x: np.ndarray, B: np.ndarray):
-    """``(mu, dmu)`` of :func:`partition` at knots ``B``, with the interval data
-    ``(j, u, w, inside, dz, d2z, at)`` (``at``: flat position of ``mu[n, j]``)."""
+    """``(mu, dmu)`` of :func:`partition` at knots ``B``, and the interval data
+    ``(j, u, w, inside, dz, d2z)`` that :func:`partition_derivatives` builds on."""
     K = B.shape[0]
     j, u, w, inside = _locate(x, B)
     z, dz, d2z = _zfun(u)
-    N = j.shape[0]
-    at = np.arange(N) * K + j
-    mu = _pair((N, K), at, z, 1.0 - z, 1)
+    n = np.arange(j.shape[0])
+    mu = np.zeros((j.shape[0], K))
+    dmu = np.zeros((j.shape[0], K))
+    mu[n, j] = z
+    mu[n, j + 1] = 1.0 - z
     g = np.where(inside, dz / np.where(w > 0, w, 1.0), 0.0)
-    dmu = _pair((N, K), at, g, -g, 1)
+    dmu[n, j] = g
+    dmu[n, j + 1] = -g
     return mu, dmu, (j, u, w, inside, dz, d2z)
 
 
@@ -257,15 +250,17 @@ def partition_derivatives(
     # d/dB of dz/dx = z'(u)/w:  z'' du/dB / w - z' (dw/dB) / w^2 with dw/dB_j = -1, dw/dB_{j+1} = 1
     dg_lo = np.where(inside, d2z * du_lo / sw + dz / sw**2, 0.0)
     dg_hi = np.where(inside, d2z * du_hi / sw - dz / sw**2, 0.0)
-    # derivatives wrt every knot B_0..B_{K-1}: rows j, j+1 and columns j, j+1 of (K, K)
-    at = np.arange(N) * (K * K) + j * (K + 1)  # flat position of [n, j, j]
-    lo, hi = dz * du_lo, dz * du_hi
-    full_mu = _pair((N, K, K), at, lo, hi, 1)
-    full_mu.reshape(-1)[at + K] = -lo
-    full_mu.reshape(-1)[at + K + 1] = -hi
-    full_dmu = _pair((N, K, K), at, dg_lo, dg_hi, 1)
-    full_dmu.reshape(-1)[at + K] = -dg_lo
-    full_dmu.reshape(-1)[at + K + 1] = -dg_hi
+    n = np.arange(N)
+    full_mu = np.zeros((N, K, K))  # derivative wrt every knot B_0..B_{K-1}
+    full_dmu = np.zeros((N, K, K))
+    full_mu[n, j, j] = dz * du_lo
+    full_mu[n, j, j + 1] = dz * du_hi
+    full_mu[n, j + 1, j] = -dz * du_lo
+    full_mu[n, j + 1, j + 1] = -dz * du_hi
+    full_dmu[n, j, j] = dg_lo
+    full_dmu[n, j, j + 1] = dg_hi
+    full_dmu[n, j + 1, j] = -dg_lo
+    full_dmu[n, j + 1, j + 1] = -dg_hi
     return mu, dmu, full_mu[:, :, 1:-1], full_dmu[:, :, 1:-1]
 
 

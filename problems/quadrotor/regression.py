@@ -363,19 +363,14 @@ class TorqueRegression:
             Q = self._coriolis_t[i]  # (d, 3, N)
             Xt = self._xt[i]  # (d + 1, N): 1, x_1, ..., x_d
             wx = [rule_product(replace_factor(mus, m, dmus[m]), axis=0) for m in range(d)]
-            wX = np.empty((R, N))  # buffers, so the loop allocates nothing
-            Gm = np.empty((R, N))
-            term = np.empty((R, 3, N))
             for j in range(d + 1):
                 # regressor w_l X_j and its x_m-derivatives (eq. 21)
-                np.multiply(w, Xt[j], out=wX)
-                np.multiply(wX[:, None, :], M, out=block[:, j])
+                np.multiply((w * Xt[j])[:, None, :], M, out=block[:, j])
                 for m in range(d):
-                    np.multiply(wx[m], Xt[j], out=Gm)
+                    Gm = wx[m] * Xt[j]
                     if j == m + 1:
                         Gm += w
-                    np.multiply(Gm[:, None, :], Q[m][None], out=term)
-                    block[:, j] += term
+                    block[:, j] += Gm[:, None, :] * Q[m][None]
         return At.reshape(self.n_linear, 3 * N).T
 
     def derivatives(self, bs: Sequence[np.ndarray]) -> BreakpointDerivatives:
