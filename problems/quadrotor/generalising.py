@@ -231,7 +231,7 @@ class SplitData:
         if self.selection is not None:
             other.selection = self.selection.with_structure(memberships)
         other.L = self.regulariser.matrix(other.full.regression.entries, other.full.structure)
-        other._S = None
+        other._S = None  # L^T L changes with the structure; the fold plan (rows) does not
         return other
 
     @property

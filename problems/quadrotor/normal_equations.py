@@ -26,11 +26,11 @@ instead of two applications of ``Q``.
 
 :func:`~problems.quadrotor.generalising.evaluate_generalising` uses this linear step by default
 (``linear="normal"``, with the QR fallback); the cross-validation's fold fits are normal
-equations in either case (:func:`~problems.quadrotor.regularisation.choose_lambda_cv`). Measured (one BLAS thread,
-CPU time): 1.2-1.4 times faster on the 301-401-sample identification cases, 2.3 times on 3,001
-samples; hold-out errors equal to 1e-10 relative, log10 condition numbers to 1e-4 (eigenvalues of
-``G`` instead of singular values), the same strengths and refined genes on 20 chromosomes x 4
-data sets (tests/problems/quadrotor/test_normal_equations.py checks against brute-force lstsq).
+equations with either linear step (:func:`~problems.quadrotor.regularisation.choose_lambda_cv`).
+Measured (one BLAS thread, CPU time, ``python -m benchmarks.bench_evaluation --dts 0.01``, rows
+``gen-K`` and ``gen-K-qr``): 53 ms against 83 ms per evaluation on the paper's data;
+tests/problems/quadrotor/test_normal_equations.py checks the objectives, strengths and refined
+genes against the QR path and the fold fits against brute-force lstsq.
 """
 
 from __future__ import annotations

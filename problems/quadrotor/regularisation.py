@@ -34,8 +34,10 @@ Penalties (``L``):
 every time block of the training data predicted by the fit on the others), by the error on a
 single selection part (:func:`choose_lambda`), or by generalised cross-validation (GCV) without
 any hold-out. All use the normal equations with a Cholesky factorisation per grid value and fold
-(``P^3 / 3`` flops each, small next to forming ``A^T A``); the solution at the chosen value is
-then computed from the QR factorisation of the augmented system, which is stable.
+(:func:`cholesky_lower`; with cross-validation these are half of an evaluation's cost); the
+solution at the chosen value is then computed by :mod:`problems.quadrotor.normal_equations`
+where that keeps the residual's accuracy, and by the QR factorisation of the augmented system
+otherwise.
 """
 
 from __future__ import annotations
@@ -239,12 +241,11 @@ def choose_lambda(
             r = A_sel @ c - y_sel
             scores[i] = float(r @ r)
         else:
-            try:
-                cf = scipy.linalg.cho_factor(N + w2 * S, check_finite=False)
-            except np.linalg.LinAlgError:
+            factor = cholesky_lower(N + w2 * S)
+            if factor is None:
                 continue
-            c = scipy.linalg.cho_solve(cf, rhs, check_finite=False)
-            H = scipy.linalg.cho_solve(cf, N, check_finite=False)
+            c = cholesky_solve(factor, rhs)
+            H = cholesky_solve(factor, N)
             r = A @ c - y
             dof = M - float(np.trace(H))
             scores[i] = float(M * (r @ r) / dof**2) if dof > 0 else np.inf
