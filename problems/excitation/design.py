@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.trajectory import ExcitationTrajectory, sample_times
+from problems.quadrotor.trajectory import ExcitationTrajectory, positive_number, sample_times
 
 __all__ = [
     "AXES",
@@ -33,22 +33,12 @@ __all__ = [
     "SineExcitation",
     "SineCodec",
     "GENES_PER_TERM",
-    "positive_number",
 ]
 
 #: The excited angles, in gene order.
 AXES = ("phi", "theta", "psi")
 #: Genes per sine term: amplitude, frequency, phase.
 GENES_PER_TERM = 3
-
-
-def positive_number(name: str, value: object) -> float:
-    """``value`` as a float if it is a positive finite number; otherwise a ValueError naming it."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
-    return float(value)
 
 
 @dataclass(frozen=True)

@@ -24,9 +24,9 @@ import numpy as np
 
 from evo.messages import shown
 from problems.excitation.assessment import Vehicle
-from problems.excitation.design import SineExcitation, positive_number
+from problems.excitation.design import SineExcitation
 from problems.excitation.flyability import flyability
-from problems.quadrotor.trajectory import make_trajectory, sample_times
+from problems.quadrotor.trajectory import make_trajectory, positive_number, sample_times
 
 __all__ = ["scaled", "flyable_scale", "shortest_flyable_duration"]
 

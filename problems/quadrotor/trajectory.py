@@ -63,6 +63,7 @@ __all__ = [
     "excitation_trajectory",
     "TRAJECTORIES",
     "make_trajectory",
+    "positive_number",
     "sample_times",
     "MAX_SAMPLES",
 ]
@@ -73,7 +74,8 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 
 
-def _positive(name: str, value: float) -> float:
+def positive_number(name: str, value: object) -> float:
+    """``value`` as a float if it is a positive finite number; otherwise a ValueError naming it."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
         raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
     if not (math.isfinite(value) and value > 0):
@@ -108,8 +110,8 @@ def sample_times(duration: float, dt: float) -> np.ndarray:
     ``N = floor(duration / dt) + 1`` with a tolerance of 1e-9 samples, so ``duration = 3``,
     ``dt = 0.01`` gives the 301 samples ``0, 0.01, ..., 3``.
     """
-    duration = _positive("duration", duration)
-    dt = _positive("dt", dt)
+    duration = positive_number("duration", duration)
+    dt = positive_number("dt", dt)
     n = int(math.floor(duration / dt + 1e-9)) + 1
     if n > MAX_SAMPLES:
         raise ValueError(
@@ -152,9 +154,9 @@ class CrackleProfile:
     gain: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "duration", _positive("duration", self.duration))
+        object.__setattr__(self, "duration", positive_number("duration", self.duration))
         w = 2.0 * math.pi / self.duration if self.omega is None else self.omega
-        object.__setattr__(self, "omega", _positive("omega", w))
+        object.__setattr__(self, "omega", positive_number("omega", w))
         unit = self._unit_derivatives(np.array([self.duration]), 0)[0, 0]
         if not (math.isfinite(unit) and unit != 0.0):
             raise ValueError(
@@ -204,7 +206,7 @@ class RestToRestProfile:
     duration: float = 3.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "duration", _positive("duration", self.duration))
+        object.__setattr__(self, "duration", positive_number("duration", self.duration))
 
     def derivatives(self, t: np.ndarray, max_order: int = 4) -> np.ndarray:
         """d^k r / dt^k for k = 0..max_order, shape ``(max_order + 1, N)``."""
@@ -296,7 +298,7 @@ def flatness_attitude(
             f"yaw_derivatives must have shape (K >= 3, {p.shape[1]}) holding psi, dpsi, ddpsi; "
             f"got shape {y.shape}"
         )
-    g = _positive("gravity", gravity)
+    g = positive_number("gravity", gravity)
     ax: _Jet = (p[2, :, 0], p[3, :, 0], p[4, :, 0])
     ay: _Jet = (p[2, :, 1], p[3, :, 1], p[4, :, 1])
     az: _Jet = (p[2, :, 2] + g, p[3, :, 2], p[4, :, 2])  # ddz + g
@@ -413,7 +415,7 @@ class ExcitationTrajectory:
     phases: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "duration", _positive("duration", self.duration))
+        object.__setattr__(self, "duration", positive_number("duration", self.duration))
         for name in ("amplitudes", "frequencies", "phases"):
             value = getattr(self, name)
             if value is None:
