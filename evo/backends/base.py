@@ -22,6 +22,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from evo.backends.allocator import retain_freed_memory
 from evo.problem import EvaluationResult, Problem, check_result
 
 __all__ = [
@@ -151,7 +152,10 @@ def pinned_blas_threads(n_threads: int = BLAS_THREADS) -> Iterator[None]:
 def evaluate_pinned(
     problem: Problem, genes: np.ndarray, fail_fast: bool = False
 ) -> EvaluationResult:
-    """:func:`evaluate_safely` with the BLAS threads pinned: what every backend runs per batch."""
+    """:func:`evaluate_safely` with the BLAS threads pinned: what every backend runs per batch
+    (the first call in a process also keeps freed memory for reuse:
+    :func:`~evo.backends.allocator.retain_freed_memory`)."""
+    retain_freed_memory()
     with pinned_blas_threads():
         return evaluate_safely(problem, genes, fail_fast)
 

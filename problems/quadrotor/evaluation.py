@@ -290,7 +290,7 @@ def evaluate_with_fit(
     if not refine:
         return result
     proj = projection(system)
-    proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol)
+    proj.start_at(np.concatenate([a / a.sum() for a in groups]), sol, max_nfev)
     result.nfev, result.njev = refine_partitions(proj, groups, max_nfev, jacobian)
     if proj.best_cost >= sol.cost:
         return result

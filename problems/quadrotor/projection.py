@@ -15,6 +15,13 @@ fewer) and, for Kaufman, ``R`` is factored by a rank-revealing QR instead of the
 solution has the same residual, and the same Kaufman Jacobian since ``(I - P) dA z = 0`` for a
 null vector ``z``). The best point seen is tracked, so a failed or interrupted optimisation
 still yields it.
+
+With a budget of residual evaluations (:meth:`Projection.start_at`), the Jacobian asked for after
+the last one is not computed: ``least_squares`` evaluates the Jacobian at every accepted point,
+also after its last allowed residual evaluation, where nothing uses it any more (no residual
+follows, and the result is the best point seen, not the optimiser's gradient). Zeros are returned
+instead, one Jacobian (about 5 % of a default evaluation) saved whenever the last step is
+accepted, with every residual evaluated, and so the refined point, unchanged.
 """
 
 from __future__ import annotations
@@ -86,11 +93,22 @@ class Projection:
         self._bs: list[np.ndarray] | None = None  # its breakpoints
         self.best_cost = np.inf
         self.best_x: np.ndarray | None = None
+        self.nfev = 0  # calls to fun
+        self._n_residuals = 0  # the length of its last result
+        self.max_nfev: int | None = None
 
-    def start_at(self, x: np.ndarray, sol: LinearSolution) -> None:
-        """Take ``sol``, already solved at ``x``, as the cached solution and the best point."""
+    def start_at(self, x: np.ndarray, sol: LinearSolution, max_nfev: int | None = None) -> None:
+        """Take ``sol``, already solved at ``x``, as the cached solution and the best point.
+
+        Args:
+            x: ``(n_genes,)`` the start.
+            sol: the linear solution at ``x``.
+            max_nfev: the optimiser's budget of :meth:`fun` calls (its first is at ``x``), if
+                any: a :meth:`jac` call after the last is answered by zeros (module docstring).
+        """
         self._key, self._sol, self._bs = x.tobytes(), sol, None
         self.best_cost, self.best_x = sol.cost, x.copy()
+        self.nfev, self.max_nfev = 0, max_nfev
 
     def solve_at(self, bs: Sequence[np.ndarray]) -> LinearSolution:
         """The default solver: ``solve_linear`` of ``data.matrix(bs)`` (SVD for Golub-Pereyra,
@@ -122,13 +140,18 @@ class Projection:
 
     def fun(self, x: np.ndarray) -> np.ndarray:
         """The (rotated) projected residual at ``x``, ``(3N,)``."""
+        self.nfev += 1
         sol = self._solve(x)
-        return sol.rotated_residual() if self.rotate else sol.residual
+        r = sol.rotated_residual() if self.rotate else sol.residual
+        self._n_residuals = r.shape[0]
+        return r
 
     def jac(self, x: np.ndarray) -> np.ndarray:
         """Its Jacobian with respect to ``x``, ``(3N, n_genes)`` (an analytic method only)."""
         if self.method not in ("golub-pereyra", "kaufman"):
             raise ValueError(f"no analytic Jacobian for method {self.method!r}")
+        if self.max_nfev is not None and self.nfev >= self.max_nfev:
+            return np.zeros((self._n_residuals, x.shape[0]))
         sol = self._solve(x)
         groups = split_groups(x, self.sizes)
         der = self.data.derivatives(self._breakpoints(x))
