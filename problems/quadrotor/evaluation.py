@@ -225,7 +225,9 @@ def evaluate_chromosome(
     """
     data_matrix, y = data.matrix, data.y
 
-    def fit(bs: list[np.ndarray]) -> tuple[LinearSolution, np.ndarray, float, TrainingData]:
+    def fit(
+        bs: list[np.ndarray], above: float | None = None
+    ) -> tuple[LinearSolution, np.ndarray, float, TrainingData]:
         sol = solve_linear(data_matrix(bs), y, rcond, overwrite_a=True, blocked=blocked_qr)
         return sol, objectives(sol), 0.0, data
 
@@ -245,7 +247,7 @@ def evaluate_with_fit(
     genes: np.ndarray,
     group_sizes: Sequence[int],
     partition_names: Sequence[str],
-    fit: Callable[[list[np.ndarray]], tuple[Any, np.ndarray, float, Any]],
+    fit: Callable[..., tuple[Any, np.ndarray, float, Any] | None],
     projection: Callable[[Any], Projection],
     refine: bool = True,
     max_nfev: int = 4,
@@ -262,7 +264,9 @@ def evaluate_with_fit(
             minimises, the chromosome's objectives and the regularisation strength (0 for
             none); may raise ValueError or LinAlgError (a degenerate chromosome). The same
             function scores the start and the refined point, so a chromosome's objectives
-            depend on its genes alone.
+            depend on its genes alone. For the refined point it is called with the keyword
+            ``above``, the start's first objective, and may return None as soon as it knows
+            that its own is not lower (the refined point is then rejected, as it would be).
         projection: the system -> the :class:`~problems.quadrotor.projection.Projection` that
             refines it (started at the solution).
         refine, max_nfev, jacobian: as in :func:`evaluate_chromosome`.
@@ -296,9 +300,12 @@ def evaluate_with_fit(
         return result
     try:
         new_genes, new_bs = rounded_genes(proj.best_x, group_sizes)
-        new_sol, new, new_lam, _ = fit(new_bs)
+        refitted = fit(new_bs, above=start[0])
     except (ValueError, np.linalg.LinAlgError):
         return result
+    if refitted is None:
+        return result
+    new_sol, new, new_lam, _ = refitted
     if not (np.all(np.isfinite(new)) and new[0] < start[0]):
         return result  # kept only if it fits (or predicts) better
     return result.refined_to(new, new_genes, new_bs, new_sol.c, new_sol.rank, new_lam)

@@ -257,8 +257,10 @@ class SplitData:
 LINEAR_STEPS = ("normal", "qr")
 
 
-def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
-    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``."""
+def _fit(data: SplitData, bs: list[np.ndarray], linear: str, above: float | None = None):
+    """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``; None if the
+    cross-validation's mean square error is not below ``above`` (the final solve, with its exact
+    condition number, is then skipped: a refined point that would be rejected)."""
     A = data.fit.matrix(bs)
     y = data.fit.y
     A_sel = data.selection.matrix(bs) if data.selection is not None else None
@@ -266,6 +268,8 @@ def _fit(data: SplitData, bs: list[np.ndarray], linear: str):
     lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
     if data.folds is not None:
         lam, _, r_held, gram = choose_lambda_cv(A, y, data.S, lambdas, data.fold_plan)
+        if above is not None and not float(np.mean(r_held * r_held)) < above:
+            return None
     elif len(lambdas) == 1:
         lam = lambdas[0]
     else:
@@ -326,7 +330,7 @@ def evaluate_generalising(
         genes,
         data.group_sizes,
         data.full.regression.partition_names,
-        lambda bs: _fit(data, bs, linear),
+        lambda bs, above=None: _fit(data, bs, linear, above),
         lambda system: _projection(system, jacobian, linear),
         refine,
         max_nfev,

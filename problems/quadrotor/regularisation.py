@@ -345,7 +345,7 @@ def choose_lambda_cv(
     scores = np.zeros(n_lam)
     C = np.zeros((P, n_lam))
     lams = np.asarray(lambdas, dtype=np.float64)
-    H = np.empty((n_lam, P, P))  # the fold's normal matrices at every strength, factored in place
+    H = np.empty((P, P))  # a fold's normal matrix at one strength, factored in place
     folds_ = zip(plan.held_positions, plan.excluded, plan.excluded_rows, strict=True)
     for held, excluded, n_excluded in folds_:
         Nk = G.copy()
@@ -353,14 +353,14 @@ def choose_lambda_cv(
         for p in excluded:
             Nk -= grams[p]
             bk -= rhs[p]
-        base = (M - n_excluded) * s
-        np.multiply((base * lams)[:, None, None], S, out=H)
-        H += Nk
+        w2 = (M - n_excluded) * s * lams
         C[:] = 0.0
         for i in range(n_lam):
             if not np.isfinite(scores[i]):
                 continue
-            factor = cholesky_lower(H[i])
+            np.multiply(S, w2[i], out=H)  # formed just before its factorisation: still in cache
+            H += Nk
+            factor = cholesky_lower(H)
             if factor is None:
                 scores[i] = np.inf
                 continue

@@ -168,6 +168,38 @@ def test_refinement_is_kept_only_when_it_lowers_the_selection_error(which, reque
     assert refined > 0
 
 
+def test_a_refined_point_that_would_be_rejected_skips_its_final_solve(fold_data, monkeypatch):
+    """With cross-validation the refined point's held-out error is known before its final solve
+    (the one with the cross-validation's Gram matrix and the exact condition number): a point
+    that the acceptance rule rejects skips it, one that it keeps gets it."""
+    import problems.quadrotor.generalising as generalising
+
+    final_solves = []
+    real = generalising.solve_penalised
+
+    def counted(*args, **kwargs):
+        if kwargs.get("gram") is not None:  # the start's and the refined point's fits
+            final_solves.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(generalising, "solve_penalised", counted)
+    rng = np.random.default_rng(4)
+    seen = set()
+    for _ in range(12):
+        genes = _genes(rng, fold_data.n_genes)
+        start = evaluate_generalising(genes, fold_data, refine=False)
+        final_solves.clear()
+        ev = evaluate_generalising(genes, fold_data, refine=True, max_nfev=4)
+        if ev.refined:
+            assert ev.objectives[0] < start.objectives[0]
+            assert len(final_solves) == 2
+        else:
+            np.testing.assert_array_equal(ev.objectives, start.objectives)
+            assert len(final_solves) == 1
+        seen.add(ev.refined)
+    assert seen == {True, False}  # both branches ran
+
+
 def test_refit_uses_all_the_training_data(split_data):
     rng = np.random.default_rng(3)
     genes = _genes(rng, split_data.n_genes)
