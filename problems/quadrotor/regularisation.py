@@ -336,7 +336,7 @@ def choose_lambda_cv(
     grams = np.empty((plan.n_pieces, P, P))
     rhs = np.empty((plan.n_pieces, P))
     for p, (a, b) in enumerate(zip(plan.bounds[:-1], plan.bounds[1:], strict=True)):
-        grams[p] = As[a:b].T @ As[a:b]
+        np.matmul(As[a:b].T, As[a:b], out=grams[p])  # no temporary
         rhs[p] = ys[a:b] @ As[a:b]
     G, g = grams.sum(axis=0), rhs.sum(axis=0)
     s = float(np.trace(G)) / (M * P)  # column_scale(A)
