@@ -17,7 +17,10 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
   the default refinement on the normal-equation linear step (the default); and with the
   Householder-QR linear step (the reference it is tested against);
 
-timed in CPU seconds (``time.process_time``: with one BLAS thread the compute time, whatever else
+timed in the allocator setting every backend evaluates in
+(:func:`evo.backends.allocator.retain_freed_memory`; ``--default-malloc`` leaves the C library's
+defaults, whose page faults show as system time), in CPU seconds (``time.process_time``: user
+plus system; with one BLAS thread the compute time, whatever else
 runs on the machine) round-robin (best of the repeats) and averaged over the same start chromosomes (uniform
 partitions, the paper's printed chromosome and random ones from a fixed seed), with the
 geometric mean of the final mean square error and the mean of the maximum absolute torque
@@ -36,6 +39,7 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from evo.backends.allocator import retain_freed_memory
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.evaluation import evaluate_chromosome
 from problems.quadrotor.fuzzy import breakpoints
@@ -118,14 +122,22 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--random", type=int, default=2, help="random start chromosomes")
     ap.add_argument("--repeats", type=int, default=3, help="best-of repeats (analytic, lstsq)")
     ap.add_argument("--naive-repeats", type=int, default=2)
+    ap.add_argument(
+        "--default-malloc",
+        action="store_true",
+        help="keep the C library's allocator defaults (the backends' setting otherwise)",
+    )
     args = ap.parse_args(argv)
+    allocator = "C library defaults"
+    if not args.default_malloc:
+        allocator = "freed memory kept" if retain_freed_memory() else "C library defaults"
     with threadpool_limits(1):
         results = [
             run(dt, args.max_nfev, args.random, args.repeats, args.naive_repeats) for dt in args.dts
         ]
     print(
         f"max_nfev = {args.max_nfev}; best of {args.repeats} ({args.naive_repeats} for naive); "
-        "1 BLAS thread"
+        f"1 BLAS thread; allocator: {allocator}"
     )
     for res in results:
         rows = res["rows"]
