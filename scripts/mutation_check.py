@@ -135,6 +135,34 @@ MUTATIONS = (
         "infinite = np.zeros(len(obj), dtype=bool)",
         ("tests/evo/test_checkpoint_validation.py",),
     ),
+    Mutation(
+        "evaluations run in the C library's default allocator setting",
+        "evo/backends/base.py",
+        "    retain_freed_memory()\n    with pinned_blas_threads():",
+        "    with pinned_blas_threads():",
+        ("tests/evo/backends/test_allocator.py",),
+    ),
+    Mutation(
+        "a lost queued-trial claim not recorded as lost",
+        "experiments/_sweep_claims.py",
+        "            storage.set_trial_system_attr(trial_id, name, LOST)\n",
+        "",
+        ("tests/experiments/test_sweep_claims.py",),
+    ),
+    Mutation(
+        "the refinement's Jacobian skipped one residual evaluation too early",
+        "problems/quadrotor/projection.py",
+        "self.nfev >= self.max_nfev:",
+        "self.nfev >= self.max_nfev - 1:",
+        ("tests/problems/quadrotor/test_projection.py",),
+    ),
+    Mutation(
+        "a refined point that would be kept skips its final solve",
+        "problems/quadrotor/generalising.py",
+        "if above is not None and not float(np.mean(r_held * r_held)) < above:",
+        "if above is not None:",
+        ("tests/problems/quadrotor/test_generalising.py",),
+    ),
 )
 
 
