@@ -300,9 +300,11 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _flight_row(name: str, df: pd.DataFrame, limits: ExcitationLimits, vehicle: Vehicle) -> dict:
-    _, q, dq, ddq, tau = dataset_arrays(df)
-    box = assess_motion(q, dq, ddq, limits, vehicle, normalisation="box")
-    own = assess_motion(q, dq, ddq, limits, vehicle, normalisation="data")
+    t, q, dq, ddq, tau = dataset_arrays(df)
+    rate = df.attrs.get("simulation", {}).get("options", {}).get("yaw_rate", 0.0)
+    ramp = rate * (t - t[0]) if rate else None  # psi's ramp is not bound by max_yaw
+    box = assess_motion(q, dq, ddq, limits, vehicle, normalisation="box", yaw_ramp=ramp)
+    own = assess_motion(q, dq, ddq, limits, vehicle, normalisation="data", yaw_ramp=ramp)
     return {
         "flight": name,
         "D box": box.information.d_criterion,

@@ -1,7 +1,8 @@
 """Design an attitude excitation for the identification: ``python -m experiments.design_excitation``.
 
 Runs the GA on :class:`problems.excitation.problem.ExcitationProblem`: the amplitudes,
-frequencies and phases of a sum-of-sines attitude excitation, searched for the information it
+frequencies and phases of a sum-of-sines attitude excitation (and with ``--yaw-ramp`` a
+constant yaw rate added to psi), searched for the information it
 gives the identification at reference partitions (D-criterion and/or condition number of the
 regression matrix), within limits on angles and rates, over a fixed duration and sampling, under
 the constraint that the rotors can fly every sample (feasibility first, Deb 2000). Writes to
@@ -86,7 +87,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-rate",
         type=positive_float,
         default=d.max_rate,
-        help="limit on every angle rate [rad/s]",
+        help="limit on the roll and pitch rates |dphi|, |dtheta| [rad/s]",
+    )
+    g.add_argument(
+        "--max-yaw-rate",
+        type=positive_float,
+        default=d.max_yaw_rate,
+        help="limit on the yaw rate |dpsi|, ramp included [rad/s] (docs/excitation.md says why "
+        f"{d.max_yaw_rate:g})",
+    )
+    g.add_argument(
+        "--yaw-ramp",
+        action=argparse.BooleanOptionalAction,
+        default=d.yaw_ramp,
+        help="search a constant yaw rate in [0, --max-yaw-rate] added to psi (one more gene); "
+        "--max-yaw then bounds the sines' part of psi only",
     )
     g.add_argument(
         "--min-frequency",
@@ -168,6 +183,8 @@ def _problem(args: argparse.Namespace):
             max_angle=args.max_angle,
             max_yaw=args.max_yaw,
             max_rate=args.max_rate,
+            max_yaw_rate=args.max_yaw_rate,
+            yaw_ramp=args.yaw_ramp,
             min_frequency=args.min_frequency,
             max_frequency=args.max_frequency,
         )
@@ -252,7 +269,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"designed in {seconds:.1f} s ({result.evaluations} evaluations, {args.generations} "
         f"generations, {len(result.front_genes)} feasible designs on the front; {args.select} chosen); "
         f"{limits.duration:g} s, {n} samples, reference partitions: 5 memberships, uniform, "
-        f"over |phi|, |theta| <= {limits.max_angle:g}, |psi| <= {limits.max_yaw:g} rad"
+        f"over |phi|, |theta| <= {limits.max_angle:g}, |psi| <= {limits.max_yaw:g} rad; "
+        + (
+            f"yaw ramp {excitation.yaw_rate:.3g} rad/s (at most {limits.max_yaw_rate:g})"
+            if limits.yaw_ramp
+            else "no yaw ramp"
+        )
     )
     print(
         f"{'excitation':<22} {'D-criterion':>11} {'cond(A)':>12} {'rank':>9} {'flyable':>10} {'violation':>10}"

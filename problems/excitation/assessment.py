@@ -5,8 +5,10 @@ trajectory (a design, the default sum of sines, the paper's flight). The constra
 is the sum of three normalised parts, each 0 when its limit holds:
 
 * angles: ``sum_i max(0, max_t |q_i| / limit_i - 1)`` over phi, theta (``max_angle``) and psi
-  (``max_yaw``);
-* rates: ``sum_i max(0, max_t |dq_i| / max_rate - 1)``;
+  without its constant-rate ramp, if any (``max_yaw``: a heading is no constraint of the
+  vehicle, and psi is no input of D(q));
+* rates: ``sum_i max(0, max_t |dq_i| / rate_limit_i - 1)`` (``max_rate`` for phi and theta,
+  ``max_yaw_rate`` for psi, ramp included);
 * rotors: :func:`problems.excitation.flyability.flyability`'s violation.
 
 The reference partitions are laid over the admissible angle box of the limits
@@ -65,8 +67,8 @@ class ExcitationAssessment:
 
     Attributes:
         information: the criteria at the reference partitions.
-        max_angles: ``(3,)`` max |phi|, |theta|, |psi| [rad].
-        max_rates: ``(3,)`` max |dphi|, |dtheta|, |dpsi| [rad/s].
+        max_angles: ``(3,)`` max |phi|, |theta|, |psi - yaw ramp| [rad].
+        max_rates: ``(3,)`` max |dphi|, |dtheta|, |dpsi| [rad/s] (ramp included).
         angle_violation, rate_violation, rotor_violation: the parts of the violation.
         flyable_fraction: the fraction of samples the rotors can fly.
     """
@@ -107,10 +109,13 @@ def assess_motion(
     lam: float = REFERENCE_LAMBDA,
     memberships: int = REFERENCE_MEMBERSHIPS,
     normalisation: str = "box",
+    yaw_ramp: np.ndarray | None = None,
 ) -> ExcitationAssessment:
     """Judge the trajectory ``(q, dq, ddq)`` (each ``(N, 3)``) against ``limits``.
 
     Args:
+        yaw_ramp: ``(N,)`` the constant-rate part of psi (``yaw_rate * t``), not bound by
+            ``max_yaw``; None: none. Flyability and the criteria see the whole trajectory.
         penalty: the smoothness penalty ``L`` (computed when None; pass it to save the work).
         lam: the penalty strength of the D-criterion.
         memberships: of the reference partitions.
@@ -126,9 +131,16 @@ def assess_motion(
         )
     q, dq = np.asarray(q, dtype=np.float64), np.asarray(dq, dtype=np.float64)
     max_angles = np.abs(q).max(axis=0)
+    if yaw_ramp is not None:
+        ramp = np.asarray(yaw_ramp, dtype=np.float64)
+        if ramp.shape != q.shape[:1]:
+            raise ValueError(
+                f"yaw_ramp must have shape ({q.shape[0]},), one value per sample; got {ramp.shape}"
+            )
+        max_angles[2] = np.abs(q[:, 2] - ramp).max()
     max_rates = np.abs(dq).max(axis=0)
     angle_violation = float(np.sum(np.maximum(0.0, max_angles / limits.angle_limits - 1.0)))
-    rate_violation = float(np.sum(np.maximum(0.0, max_rates / limits.max_rate - 1.0)))
+    rate_violation = float(np.sum(np.maximum(0.0, max_rates / limits.rate_limits - 1.0)))
     rotors = flyability(q, dq, ddq, vehicle.params, vehicle.mixer, vehicle.max_rotor_speed)
     if penalty is None:
         penalty = reference_penalty(memberships)

@@ -3,7 +3,7 @@
 One function, used by ``experiments.design_excitation`` (the designed flight) and by
 ``experiments.simulate --excitation-params`` (the same flight from the saved parameters), so
 both write the same rows and the same ``attrs["simulation"]`` (trajectory ``"excitation"``
-with the amplitudes, frequencies and phases as its options).
+with the amplitudes, frequencies and phases, and a nonzero yaw rate, as its options).
 """
 
 from __future__ import annotations
@@ -44,4 +44,6 @@ def excitation_dataset(
         amplitudes=excitation.amplitudes.tolist(),
         frequencies=excitation.frequencies.tolist(),
         phases=excitation.phases.tolist(),
+        # only a ramp is recorded, so data sets without one keep their former attrs
+        **({"yaw_rate": excitation.yaw_rate} if excitation.yaw_rate else {}),
     )

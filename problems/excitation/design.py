@@ -5,11 +5,21 @@ trajectory of :mod:`problems.quadrotor.trajectory`)::
 
     angle_i(t) = sum_k A_ik sin(2 pi f_ik t + p_ik),     i in (phi, theta, psi), k = 1..K,
 
-flown for ``duration`` seconds and sampled every ``dt``. :class:`ExcitationLimits` bounds it
-(angles, rates, frequencies, duration); :class:`SineCodec` maps ``9 K`` integer genes, three per
-term (amplitude, frequency, phase) and angle by angle, linearly onto
+and psi optionally plus a constant-rate ramp ``r t`` (``yaw_ramp``), flown for ``duration``
+seconds and sampled every ``dt``. :class:`ExcitationLimits` bounds it (angles, rates,
+frequencies, duration); :class:`SineCodec` maps ``9 K`` integer genes, three per term
+(amplitude, frequency, phase) and angle by angle, and with the ramp one more gene at the end,
+linearly onto
 
-    A_ik in [0, angle limit],   f_ik in [min_frequency, max_frequency],   p_ik in [0, 2 pi).
+    A_ik in [0, angle limit],   f_ik in [min_frequency, max_frequency],   p_ik in [0, 2 pi),
+    r in [0, max_yaw_rate].
+
+Why a ramp: psi is no input of the inertia matrix D(q), so a steady turn needs no yaw torque
+by itself, while the yaw rate enters the Coriolis and centripetal torques the identification
+fits; a sum of sines reaches a yaw rate only with a yaw torque about ``A (2 pi f)^2``, which
+the rotors bound. Only ``r >= 0`` is searched: the mirror image in the body's x-z plane
+(``phi, psi -> -phi, -psi``, a phase shift of pi of their sines) turns the other way and is
+the same flight for the rigid body, the rotors and the symmetric reference partitions.
 
 The amplitude range alone does not keep a sum of K terms within the angle limit: that, the
 rate limit and the rotors' authority are constraints of the problem
@@ -25,7 +35,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.trajectory import ExcitationTrajectory, positive_number, sample_times
+from problems.quadrotor.trajectory import (
+    ExcitationTrajectory,
+    finite_number,
+    positive_number,
+    sample_times,
+)
 
 __all__ = [
     "AXES",
@@ -50,9 +65,13 @@ class ExcitationLimits:
         dt: sample spacing [s]; samples ``0, dt, ..., T``.
         terms: K, sine terms per angle.
         max_angle: limit on |phi| and |theta| [rad].
-        max_yaw: limit on |psi| [rad].
-        max_rate: limit on |dphi|, |dtheta|, |dpsi| [rad/s].
+        max_yaw: limit on |psi| without the ramp (the sines' part of psi) [rad].
+        max_rate: limit on |dphi|, |dtheta| [rad/s].
+        max_yaw_rate: limit on |dpsi|, ramp included [rad/s]; None: ``max_rate`` (the former
+            limit, under which the sines' psi rate was bound like the others).
         min_frequency, max_frequency: the frequency band [Hz] of every term.
+        yaw_ramp: whether the search has the ramp gene (r in [0, max_yaw_rate]); without it
+            the genome is the ``9 K`` sine genes alone.
     """
 
     duration: float = 10.0
@@ -63,11 +82,21 @@ class ExcitationLimits:
     max_rate: float = 2.0
     min_frequency: float = 0.1
     max_frequency: float = 1.0
+    max_yaw_rate: float | None = None
+    yaw_ramp: bool = False
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
         for name in ("duration", "dt", "max_angle", "max_yaw", "max_rate"):
             object.__setattr__(self, name, positive_number(f"{owner}.{name}", getattr(self, name)))
+        if self.max_yaw_rate is None:
+            object.__setattr__(self, "max_yaw_rate", self.max_rate)
+        object.__setattr__(
+            self, "max_yaw_rate", positive_number(f"{owner}.max_yaw_rate", self.max_yaw_rate)
+        )
+        if not isinstance(self.yaw_ramp, bool | np.bool_):
+            raise ValueError(f"{owner}.yaw_ramp must be True or False; got {shown(self.yaw_ramp)}")
+        object.__setattr__(self, "yaw_ramp", bool(self.yaw_ramp))
         for name in ("min_frequency", "max_frequency"):
             object.__setattr__(self, name, positive_number(f"{owner}.{name}", getattr(self, name)))
         if isinstance(self.terms, bool) or not isinstance(self.terms, int | np.integer):
@@ -95,6 +124,11 @@ class ExcitationLimits:
         """``(3,)`` the limit on |phi|, |theta|, |psi|."""
         return np.array([self.max_angle, self.max_angle, self.max_yaw])
 
+    @property
+    def rate_limits(self) -> np.ndarray:
+        """``(3,)`` the limit on |dphi|, |dtheta|, |dpsi|."""
+        return np.array([self.max_rate, self.max_rate, self.max_yaw_rate])
+
     def times(self) -> np.ndarray:
         """The sample times ``(N,)``."""
         return sample_times(self.duration, self.dt)
@@ -106,7 +140,8 @@ class ExcitationLimits:
 
 @dataclass(frozen=True)
 class SineExcitation:
-    """One sum-of-sines excitation: ``(3, K)`` amplitudes [rad], frequencies [Hz], phases [rad].
+    """One sum-of-sines excitation: ``(3, K)`` amplitudes [rad], frequencies [Hz], phases [rad],
+    and a constant yaw rate ``yaw_rate`` [rad/s] added to psi (default 0: none).
 
     Rows are (phi, theta, psi), columns the K terms.
     """
@@ -116,6 +151,7 @@ class SineExcitation:
     phases: np.ndarray
     duration: float
     dt: float
+    yaw_rate: float = 0.0
 
     def __post_init__(self) -> None:
         shape = None
@@ -141,6 +177,9 @@ class SineExcitation:
             self, "duration", positive_number("SineExcitation.duration", self.duration)
         )
         object.__setattr__(self, "dt", positive_number("SineExcitation.dt", self.dt))
+        object.__setattr__(
+            self, "yaw_rate", finite_number("SineExcitation.yaw_rate", self.yaw_rate)
+        )
 
     @property
     def terms(self) -> int:
@@ -154,7 +193,12 @@ class SineExcitation:
             amplitudes=tuple(tuple(row) for row in self.amplitudes.tolist()),
             frequencies=tuple(tuple(row) for row in self.frequencies.tolist()),
             phases=tuple(tuple(row) for row in self.phases.tolist()),
+            yaw_rate=self.yaw_rate,
         )
+
+    def yaw_ramp(self) -> np.ndarray:
+        """``(N,)`` the ramp's part of psi, ``yaw_rate * t``, at the sample times."""
+        return self.yaw_rate * self.times()
 
     def times(self) -> np.ndarray:
         """The sample times ``(N,)``."""
@@ -166,11 +210,13 @@ class SineExcitation:
 
 
 class SineCodec:
-    """Integer genes ``(B, 9 K)`` <-> sum-of-sines parameters within :class:`ExcitationLimits`.
+    """Integer genes ``(B, n_genes)`` <-> sum-of-sines parameters within :class:`ExcitationLimits`.
 
     Gene order: for each angle (phi, theta, psi), for each term k, (amplitude, frequency,
-    phase). A gene g of ``bits`` bits maps to ``lo + (hi - lo) g / (2**bits - 1)``; phases use
-    ``[0, 2 pi)`` (``2 pi g / 2**bits``, so 0 and 2 pi are not both representable).
+    phase); then, with ``limits.yaw_ramp``, the yaw rate (``n_genes = 9 K + 1``, else ``9 K``).
+    A gene g of ``bits`` bits maps to ``lo + (hi - lo) g / (2**bits - 1)``; phases use
+    ``[0, 2 pi)`` (``2 pi g / 2**bits``, so 0 and 2 pi are not both representable), the yaw
+    rate ``[0, max_yaw_rate]``.
 
     Args:
         limits: the ranges.
@@ -183,24 +229,27 @@ class SineCodec:
         self.limits = limits
         self.bits = bits
         self.top = (1 << bits) - 1
-        self.n_genes = len(AXES) * limits.terms * GENES_PER_TERM
+        self.n_sine_genes = len(AXES) * limits.terms * GENES_PER_TERM
+        self.n_genes = self.n_sine_genes + int(limits.yaw_ramp)
 
-    def _shape(self, genes: np.ndarray) -> np.ndarray:
+    def _checked(self, genes: np.ndarray) -> np.ndarray:
         g = np.asarray(genes)
         if g.ndim == 1:
             g = g[None, :]
         if g.ndim != 2 or g.shape[1] != self.n_genes:
+            ramp = " + the yaw rate" if self.limits.yaw_ramp else ""
             raise ValueError(
                 f"genes must have shape (batch, {self.n_genes}) (3 angles x {self.limits.terms} "
-                f"terms x amplitude, frequency, phase); got shape {np.shape(genes)}"
+                f"terms x amplitude, frequency, phase{ramp}); got shape {np.shape(genes)}"
             )
         if g.size and (g.min() < 0 or g.max() > self.top):
             raise ValueError(f"genes must be integers in [0, {self.top}]")
-        return g.astype(np.float64).reshape(g.shape[0], len(AXES), self.limits.terms, 3)
+        return g.astype(np.float64)
 
     def decode(self, genes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(amplitudes, frequencies, phases)``, each ``(B, 3, K)``, of genes ``(B, 9 K)``."""
-        g = self._shape(genes)
+        """``(amplitudes, frequencies, phases)``, each ``(B, 3, K)``, of genes ``(B, n_genes)``."""
+        g = self._checked(genes)[:, : self.n_sine_genes]
+        g = g.reshape(g.shape[0], len(AXES), self.limits.terms, GENES_PER_TERM)
         u = g / self.top
         lim = self.limits
         amplitudes = u[..., 0] * lim.angle_limits[None, :, None]
@@ -208,15 +257,25 @@ class SineCodec:
         phases = 2.0 * math.pi * g[..., 2] / (self.top + 1)
         return amplitudes, frequencies, phases
 
+    def yaw_rates(self, genes: np.ndarray) -> np.ndarray:
+        """``(B,)`` the ramp's yaw rates [rad/s] of genes ``(B, n_genes)`` (0 without the gene)."""
+        g = self._checked(genes)
+        if not self.limits.yaw_ramp:
+            return np.zeros(g.shape[0])
+        return g[:, -1] / self.top * self.limits.max_yaw_rate
+
     def excitation(self, genes: np.ndarray) -> SineExcitation:
-        """The excitation of one gene vector ``(9 K,)``."""
-        a, f, p = self.decode(np.asarray(genes)[None, :] if np.ndim(genes) == 1 else genes)
+        """The excitation of one gene vector ``(n_genes,)``."""
+        genes = np.asarray(genes)[None, :] if np.ndim(genes) == 1 else genes
+        a, f, p = self.decode(genes)
         if a.shape[0] != 1:
             raise ValueError(f"excitation() takes one gene vector; got {a.shape[0]}")
-        return SineExcitation(a[0], f[0], p[0], self.limits.duration, self.limits.dt)
+        rate = float(self.yaw_rates(genes)[0])
+        return SineExcitation(a[0], f[0], p[0], self.limits.duration, self.limits.dt, rate)
 
     def encode(self, excitation: SineExcitation) -> np.ndarray:
-        """The nearest genes ``(9 K,)`` of an excitation (values outside the ranges are clipped)."""
+        """The nearest genes ``(n_genes,)`` of an excitation (values outside the ranges are
+        clipped; a yaw rate without the ramp gene is an error)."""
         if excitation.terms != self.limits.terms:
             raise ValueError(
                 f"the excitation has {excitation.terms} terms per angle; the codec {self.limits.terms}"
@@ -232,4 +291,13 @@ class SineCodec:
             np.mod(excitation.phases, 2 * math.pi) / (2 * math.pi) * (self.top + 1)
         )
         genes[..., 2] = np.mod(genes[..., 2], self.top + 1)
-        return genes.astype(np.int64).reshape(-1)
+        genes = genes.astype(np.int64).reshape(-1)
+        if not lim.yaw_ramp:
+            if excitation.yaw_rate != 0:
+                raise ValueError(
+                    f"the excitation has yaw_rate {excitation.yaw_rate:g} rad/s; the codec has no "
+                    "ramp gene (ExcitationLimits.yaw_ramp is False)"
+                )
+            return genes
+        rate = np.rint(np.clip(excitation.yaw_rate / lim.max_yaw_rate, 0.0, 1.0) * self.top)
+        return np.append(genes, np.int64(rate))

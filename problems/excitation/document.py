@@ -1,7 +1,8 @@
 """The designed excitation as a JSON document: written atomically, validated field by field.
 
 The document holds what reproduces the trajectory (``excitation``: duration, dt and the
-``(3, K)`` amplitudes, frequencies and phases, rows phi, theta, psi) plus its context (the
+``(3, K)`` amplitudes, frequencies and phases, rows phi, theta, psi, and the constant
+``yaw_rate`` of the yaw ramp, 0 when absent as in documents written before it) plus its context (the
 limits, the vehicle, the design's settings and assessment) for the reader. Only
 ``excitation`` is needed to rebuild the trajectory; :func:`load_excitation` checks it and names
 the first bad field.
@@ -47,6 +48,7 @@ def excitation_document(excitation: SineExcitation, **context: Any) -> dict:
             "amplitudes": excitation.amplitudes.tolist(),
             "frequencies": excitation.frequencies.tolist(),
             "phases": excitation.phases.tolist(),
+            "yaw_rate": excitation.yaw_rate,
         },
         **context,
     }
@@ -141,6 +143,8 @@ def load_excitation(path: str | os.PathLike[str]) -> SineExcitation:
             for k, v in enumerate(row):
                 _number(path, f"excitation.{name}[{i}][{k}]", v)
         values[name] = rows
+    if "yaw_rate" in body:  # documents before the yaw ramp have none: no ramp
+        values["yaw_rate"] = _number(path, "excitation.yaw_rate", body["yaw_rate"])
     try:
         return SineExcitation(**values)
     except ValueError as exc:

@@ -1,7 +1,8 @@
 """The excitation-design problem on the generic engine (issue 15, the paper's second open problem).
 
 Nemes (2016) ends by asking for a trajectory that excites the inertia better. Here the GA
-searches the amplitudes, frequencies and phases of a sum-of-sines attitude excitation
+searches the amplitudes, frequencies and phases (and optionally a constant yaw rate) of a
+sum-of-sines attitude excitation
 (:class:`~problems.excitation.design.SineCodec`) for the information it gives the
 identification at reference partitions (:mod:`problems.excitation.information`), subject to
 limits on angles and rates and to the rotors being able to fly every sample
@@ -91,7 +92,15 @@ class ExcitationProblem:
         """An excitation judged against this problem's limits and vehicle."""
         q, dq, ddq = excitation.motion()
         return assess_motion(
-            q, dq, ddq, self.limits, self.vehicle, self.penalty, self.lam, self.memberships
+            q,
+            dq,
+            ddq,
+            self.limits,
+            self.vehicle,
+            self.penalty,
+            self.lam,
+            self.memberships,
+            yaw_ramp=excitation.yaw_ramp() if excitation.yaw_rate else None,
         )
 
     def fingerprint(self) -> dict[str, Any]:

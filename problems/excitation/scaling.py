@@ -7,8 +7,8 @@ duration. Both rules pick the most aggressive flyable version on a fixed grid, s
 depends on the shape and the vehicle only:
 
 * :func:`flyable_scale`: the largest multiple ``s`` of ``step`` such that the excitation with
-  amplitudes ``s A`` (and every smaller multiple) is flown at every sample and keeps |phi| and
-  |theta| within ``max_angle``;
+  amplitudes ``s A`` and its yaw ramp unchanged (and every smaller multiple) is flown at every
+  sample and keeps |phi| and |theta| within ``max_angle``;
 * :func:`shortest_flyable_duration`: the shortest duration on a grid ``start, start + step,
   ...`` over which a registered trajectory is flown at every sample.
 
@@ -18,6 +18,7 @@ flyable version of the default sum of sines.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -32,7 +33,7 @@ __all__ = ["scaled", "flyable_scale", "shortest_flyable_duration"]
 
 
 def scaled(excitation: SineExcitation, factor: float) -> SineExcitation:
-    """``excitation`` with every amplitude multiplied by ``factor`` (>= 0)."""
+    """``excitation`` with every amplitude multiplied by ``factor`` (>= 0); its yaw ramp kept."""
     if not (math.isfinite(factor) and factor >= 0):
         raise ValueError(f"factor must be a non-negative finite number; got {shown(factor)}")
     return SineExcitation(
@@ -41,6 +42,7 @@ def scaled(excitation: SineExcitation, factor: float) -> SineExcitation:
         excitation.phases,
         excitation.duration,
         excitation.dt,
+        excitation.yaw_rate,
     )
 
 
@@ -78,11 +80,17 @@ def flyable_scale(
     max_scale = positive_number("max_scale", max_scale)
     if max_angle is not None:
         max_angle = positive_number("max_angle", max_angle)
-    q, dq, ddq = excitation.motion()  # linear in the amplitudes: scale the motion, not the sines
+    # the sines' motion is linear in the amplitudes: scale it, not the sines; the ramp stays
+    q, dq, ddq = dataclasses.replace(excitation, yaw_rate=0.0).motion()
+    ramp, ramp_rate = np.zeros_like(q), np.zeros(3)
+    ramp[:, 2], ramp_rate[2] = excitation.yaw_ramp(), excitation.yaw_rate
     best = 0.0
     for n in range(1, int(math.floor(max_scale / step + 1e-9)) + 1):
         factor = n * step
-        if not _flown(factor * q, factor * dq, factor * ddq, vehicle, max_angle):
+        sq, sdq = factor * q, factor * dq
+        if excitation.yaw_rate:
+            sq, sdq = sq + ramp, sdq + ramp_rate
+        if not _flown(sq, sdq, factor * ddq, vehicle, max_angle):
             break
         best = factor
     return best

@@ -23,7 +23,8 @@ Three kinds are provided (registry :data:`TRAJECTORIES`):
     derivatives of orders 1..5 zero at both ends.
 ``"excitation"``
     Attitude given directly (no flatness): each angle is a sum of sines
-    ``sum_k A_k sin(2 pi f_k t + p_k)``; the defaults sweep (phi, theta) over about +-0.5 rad on
+    ``sum_k A_k sin(2 pi f_k t + p_k)``, psi optionally plus a constant-rate ramp
+    ``yaw_rate * t`` (default 0); the defaults sweep (phi, theta) over about +-0.5 rad on
     incommensurate frequencies so the (phi, theta) plane is covered.
 
 Flatness (the corrected eq. 19 of the note): with thrust vector ``n = (ddx, ddy, ddz + g)``,
@@ -64,6 +65,7 @@ __all__ = [
     "TRAJECTORIES",
     "make_trajectory",
     "positive_number",
+    "finite_number",
     "sample_times",
     "MAX_SAMPLES",
 ]
@@ -74,12 +76,22 @@ __all__ = [
 # --------------------------------------------------------------------------------------------
 
 
+def _is_finite_number(value: object) -> bool:
+    real = int | float | np.integer | np.floating
+    return not isinstance(value, bool) and isinstance(value, real) and math.isfinite(value)
+
+
 def positive_number(name: str, value: object) -> float:
     """``value`` as a float if it is a positive finite number; otherwise a ValueError naming it."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+    if not (_is_finite_number(value) and value > 0):
         raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number; got {shown(value)}")
+    return float(value)
+
+
+def finite_number(name: str, value: object) -> float:
+    """``value`` as a float if it is a finite number; otherwise a ValueError naming it."""
+    if not _is_finite_number(value):
+        raise ValueError(f"{name} must be a finite number; got {shown(value)}")
     return float(value)
 
 
@@ -393,12 +405,16 @@ def _sine_terms(name: str, values: Sequence[float] | float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ExcitationTrajectory:
-    """Attitude as sums of sines: ``angle_i(t) = sum_k A_ik sin(2 pi f_ik t + p_ik)``.
+    """Attitude as sums of sines: ``angle_i(t) = sum_k A_ik sin(2 pi f_ik t + p_ik)``, and psi
+    plus the ramp ``yaw_rate * t``.
 
     Each of ``amplitudes``, ``frequencies`` [Hz] and ``phases`` [rad] is a triple (phi, theta,
-    psi) of equal-length sequences. Defaults: phi and theta each 0.3 and 0.2 rad on
-    incommensurate frequencies (|phi|, |theta| <= 0.5 rad, Lissajous coverage of the plane),
-    psi 1.0 and 0.5 rad, zero phases (so q(0) = 0), 10 s.
+    psi) of equal-length sequences; ``yaw_rate`` [rad/s] is a constant yaw rate added to psi
+    (psi is no input of the inertia matrix, so a steady turn needs no torque by itself; the
+    Coriolis and centripetal torques it causes with the other angles' motion do). Defaults:
+    phi and theta each 0.3 and 0.2 rad on incommensurate frequencies (|phi|, |theta| <= 0.5
+    rad, Lissajous coverage of the plane), psi 1.0 and 0.5 rad, zero phases (so q(0) = 0), no
+    ramp, 10 s.
     """
 
     duration: float = 10.0
@@ -413,9 +429,11 @@ class ExcitationTrajectory:
         (0.17, 0.53),
     )
     phases: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None
+    yaw_rate: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "duration", positive_number("duration", self.duration))
+        object.__setattr__(self, "yaw_rate", finite_number("yaw_rate", self.yaw_rate))
         for name in ("amplitudes", "frequencies", "phases"):
             value = getattr(self, name)
             if value is None:
@@ -454,6 +472,10 @@ class ExcitationTrajectory:
             for k in range(max_order + 1):
                 # d^k/dt^k sin(w t + p) = w^k sin(w t + p + k pi / 2)
                 out[k, :, i] = np.sin(arg + k * math.pi / 2) @ (a * w**k)
+        if self.yaw_rate:  # the ramp: psi += r t, dpsi += r, higher derivatives unchanged
+            out[0, :, 2] += self.yaw_rate * t
+            if max_order >= 1:
+                out[1, :, 2] += self.yaw_rate
         return out
 
     def angles(
@@ -483,9 +505,10 @@ def excitation_trajectory(
     amplitudes: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None,
     frequencies: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None,
     phases: tuple[Sequence[float], Sequence[float], Sequence[float]] | None = None,
+    yaw_rate: float = 0.0,
 ) -> ExcitationTrajectory:
-    """Sums of sines in phi, theta, psi (see :class:`ExcitationTrajectory` for the defaults)."""
-    kwargs: dict[str, object] = {"duration": duration, "phases": phases}
+    """Sums of sines in phi, theta, psi and a yaw ramp (see :class:`ExcitationTrajectory`)."""
+    kwargs: dict[str, object] = {"duration": duration, "phases": phases, "yaw_rate": yaw_rate}
     if amplitudes is not None:
         kwargs["amplitudes"] = amplitudes
     if frequencies is not None:

@@ -90,6 +90,51 @@ def test_simulate_reproduces_the_data_set_from_the_parameters(designed, tmp_path
     assert code == 0 and len(load_dataset(out)) == 61
 
 
+def test_simulate_rebuilds_a_ramped_excitation_from_its_file(tmp_path, capsys):
+    from problems.excitation.dataset import excitation_dataset
+    from problems.excitation.design import SineExcitation
+    from problems.excitation.document import save_excitation
+    from problems.quadrotor.data import simulate_dataset
+
+    e = SineExcitation(
+        np.full((3, 1), 0.1), np.full((3, 1), 0.3), np.zeros((3, 1)), 2.0, 0.1, yaw_rate=3.0
+    )
+    save_excitation(e, tmp_path / "e.json")
+    out = tmp_path / "ramped.parquet"
+    code, _, _ = _run(
+        simulate.main, ["--excitation-params", str(tmp_path / "e.json"), "--out", str(out)], capsys
+    )
+    assert code == 0
+    df = load_dataset(out)
+    pd.testing.assert_frame_equal(df, excitation_dataset(e), check_like=False)
+    t = np.arange(21) * 0.1
+    np.testing.assert_allclose(df["psi"], 0.1 * np.sin(2 * np.pi * 0.3 * t) + 3.0 * t, atol=1e-14)
+    assert df.attrs["simulation"]["options"]["yaw_rate"] == 3.0
+    # no ramp, no option: the data set's record is the former one
+    plain = SineExcitation(e.amplitudes, e.frequencies, e.phases, 2.0, 0.1)
+    assert "yaw_rate" not in excitation_dataset(plain).attrs["simulation"]["options"]
+    former = simulate_dataset(
+        "excitation", dt=0.1, duration=2.0, amplitudes=e.amplitudes.tolist(),
+        frequencies=e.frequencies.tolist(), phases=e.phases.tolist(),
+    )  # fmt: skip
+    pd.testing.assert_frame_equal(excitation_dataset(plain), former)
+    assert excitation_dataset(plain).attrs == former.attrs
+
+
+def test_a_design_with_the_yaw_ramp_searches_and_writes_it(tmp_path):
+    printed = io.StringIO()
+    argv = [*SMALL, "--yaw-ramp", "--max-yaw-rate", "2.5", "--out", str(tmp_path)]
+    with threadpool_limits(1), contextlib.redirect_stdout(printed):
+        assert design_excitation.main(argv) == 0
+    doc = json.loads((tmp_path / "excitation.json").read_text())
+    assert doc["limits"]["yaw_ramp"] is True and doc["limits"]["max_yaw_rate"] == 2.5
+    assert len(doc["design"]["genes"]) == 10  # 3 angles x 1 term x 3, and the yaw rate
+    rate = doc["excitation"]["yaw_rate"]
+    assert rate == pytest.approx(2.5 * doc["design"]["genes"][-1] / 4095)
+    assert f"yaw ramp {rate:.3g} rad/s (at most 2.5)" in printed.getvalue()
+    assert load_excitation(tmp_path / "excitation.json").yaw_rate == rate
+
+
 def test_prints_the_design_beside_the_default_sines(run):
     lines = run[1].splitlines()
     assert lines[0].startswith("designed in") and "31 samples" in lines[0]

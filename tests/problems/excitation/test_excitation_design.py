@@ -87,3 +87,68 @@ def test_codec_refuses_genes_of_the_wrong_shape_or_range():
         codec.decode(np.zeros((2, 17), dtype=np.int64))
     with pytest.raises(ValueError, match=r"integers in \[0, 15\]"):
         codec.decode(np.full((1, 18), 16))
+
+
+RAMP = ExcitationLimits(
+    duration=4.0, dt=0.1, terms=2, max_angle=0.4, max_yaw=0.2, max_yaw_rate=3.0, yaw_ramp=True
+)
+
+
+def test_the_ramp_is_one_more_gene_at_the_end_mapped_to_zero_to_the_yaw_rate_limit():
+    codec = SineCodec(RAMP, bits=4)
+    assert (codec.n_sine_genes, codec.n_genes) == (18, 19)
+    genes = np.zeros((3, 19), dtype=np.int64)
+    genes[:, -1] = [0, 5, 15]
+    np.testing.assert_allclose(codec.yaw_rates(genes), [0.0, 3.0 * 5 / 15, 3.0])
+    assert codec.excitation(genes[2]).yaw_rate == 3.0
+    # the sine genes decode as without the ramp
+    plain = SineCodec(LIMITS, bits=4)
+    sines = np.random.default_rng(1).integers(0, 16, (4, 18))
+    with_ramp = np.column_stack([sines, [0, 3, 9, 15]])
+    for ours, theirs in zip(codec.decode(with_ramp), plain.decode(sines), strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+    np.testing.assert_array_equal(plain.yaw_rates(sines), 0.0)
+
+
+def test_encode_decode_round_trip_keeps_the_yaw_rate():
+    codec = SineCodec(RAMP, bits=12)
+    e = SineExcitation(
+        np.full((3, 2), 0.1), np.full((3, 2), 0.5), np.zeros((3, 2)), 4.0, 0.1, yaw_rate=1.7
+    )
+    back = codec.excitation(codec.encode(e))
+    assert abs(back.yaw_rate - 1.7) <= 0.5 * 3.0 / 4095
+    with pytest.raises(ValueError, match=r"yaw_rate 1.7 rad/s; the codec has no ramp gene"):
+        SineCodec(LIMITS).encode(e)
+
+
+def test_the_yaw_rate_limit_defaults_to_the_rate_limit_and_rate_limits_are_per_angle():
+    assert ExcitationLimits(max_rate=1.5).max_yaw_rate == 1.5
+    np.testing.assert_array_equal(RAMP.rate_limits, [2.0, 2.0, 3.0])
+
+
+def test_the_ramp_motion_is_the_sines_plus_r_t():
+    e = SineExcitation(np.full((3, 1), 0.1), np.full((3, 1), 0.5), np.zeros((3, 1)), 4.0, 0.1, 2.0)
+    q, dq, ddq = e.motion()
+    t = np.arange(41) * 0.1
+    np.testing.assert_allclose(e.yaw_ramp(), 2.0 * t, atol=1e-15)
+    np.testing.assert_allclose(q[:, 2], 0.1 * np.sin(np.pi * t) + 2.0 * t, atol=1e-14)
+    np.testing.assert_allclose(dq[:, 2], 0.1 * np.pi * np.cos(np.pi * t) + 2.0, atol=1e-14)
+    np.testing.assert_allclose(ddq[:, 2], -0.1 * np.pi**2 * np.sin(np.pi * t), atol=1e-13)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"max_yaw_rate": 0.0}, r"ExcitationLimits.max_yaw_rate must be a positive finite number"),
+        ({"max_yaw_rate": "3"}, r"ExcitationLimits.max_yaw_rate must be a positive finite number"),
+        ({"yaw_ramp": "yes"}, r"ExcitationLimits.yaw_ramp must be True or False; got 'yes'"),
+    ],
+)
+def test_bad_yaw_limits_name_the_field(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ExcitationLimits(**kwargs)
+
+
+def test_a_bad_yaw_rate_of_an_excitation_is_named():
+    with pytest.raises(ValueError, match=r"SineExcitation.yaw_rate must be a finite number"):
+        SineExcitation(np.ones((3, 1)), np.ones((3, 1)), np.zeros((3, 1)), 4.0, 0.1, np.nan)

@@ -35,6 +35,16 @@ def test_round_trip_is_exact(tmp_path):
     assert load_vehicle_params(path) == QuadrotorParams(Ix=0.5, Iz=0.9)
 
 
+def test_the_yaw_rate_round_trips_and_documents_without_it_have_none(tmp_path):
+    ramped = SineExcitation(E.amplitudes, E.frequencies, E.phases, 6.0, 0.05, yaw_rate=2.75)
+    back = load_excitation(save_excitation(ramped, tmp_path / "r.json"))
+    assert back.yaw_rate == 2.75
+    np.testing.assert_array_equal(back.phases, E.phases)
+    older = _write(tmp_path, _doc())  # a document written before the ramp existed
+    assert "yaw_rate" not in json.loads(older.read_text())["excitation"]
+    assert load_excitation(older).yaw_rate == 0.0
+
+
 def _write(tmp_path, doc):
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(doc))
@@ -72,6 +82,10 @@ def _doc():
         (
             lambda d: d["excitation"]["amplitudes"][2].__setitem__(0, "x"),
             r"amplitudes\[2\]\[0\]: must be a finite number; got 'x'",
+        ),
+        (
+            lambda d: d["excitation"].update(yaw_rate="fast"),
+            r"excitation.yaw_rate: must be a finite number; got 'fast'",
         ),
         (
             lambda d: d["excitation"]["amplitudes"][0].__setitem__(0, -0.1),

@@ -89,3 +89,55 @@ def test_a_short_run_ends_with_feasible_designs_only(problem):
     assert len(result.front_genes)
     for genes in result.front_genes:
         assert problem.assess(problem.excitation(genes)).violation == 0.0
+
+
+def test_with_a_ramp_psi_is_bound_about_it_its_rate_includes_it_and_the_rotors_see_it_all():
+    limits = ExcitationLimits(
+        duration=3.0, dt=0.1, terms=1, max_angle=0.4, max_yaw=0.1, max_rate=1.0,
+        max_yaw_rate=2.0, yaw_ramp=True,
+    )  # fmt: skip
+    problem = ExcitationProblem(limits, VEHICLE, bits=10)
+    e = SineExcitation(
+        np.array([[0.3], [0.3], [0.05]]),
+        np.array([[0.2], [0.3], [0.5]]),
+        np.array([[0.0], [1.0], [0.0]]),
+        3.0,
+        0.1,
+        yaw_rate=1.5,
+    )
+    a = problem.assess(e)
+    q, dq, ddq = e.motion()
+    t = np.arange(31) * 0.1
+    # psi reaches 4.5 rad, but about the ramp only 0.05 <= max_yaw = 0.1
+    assert np.abs(q[:, 2]).max() > 4.4
+    np.testing.assert_allclose(a.max_angles[2], np.abs(0.05 * np.sin(np.pi * t)).max())
+    assert a.angle_violation == 0.0
+    # the yaw rate 1.5 + 0.05 pi = 1.66 rad/s is within max_yaw_rate = 2 although above max_rate
+    assert 1.0 < a.max_rates[2] < 2.0 and a.rate_violation == 0.0
+    # the rotors and the criteria see the whole motion, ramp included
+    from problems.excitation.flyability import flyability
+
+    rotors = flyability(q, dq, ddq, VEHICLE.params, VEHICLE.mixer)
+    assert a.rotor_violation == rotors.violation and a.flyable_fraction == rotors.fraction
+    box = np.array([[-0.4, 0.4], [-0.4, 0.4], [-0.1, 0.1]])
+    expected = information(reference_matrix(q, dq, ddq, ranges=box), reference_penalty())
+    assert a.information == expected
+    # the yaw rate enters A (Coriolis and centripetal columns): without the ramp it differs
+    without = problem.assess(SineExcitation(e.amplitudes, e.frequencies, e.phases, 3.0, 0.1))
+    assert without.information.d_criterion != pytest.approx(expected.d_criterion, rel=1e-3)
+    # a faster ramp breaks the yaw rate limit: excess (1.66 + 1) / 2 - 1
+    fast = SineExcitation(e.amplitudes, e.frequencies, e.phases, 3.0, 0.1, yaw_rate=2.5)
+    np.testing.assert_allclose(
+        problem.assess(fast).rate_violation, (2.5 + 0.05 * np.pi) / 2.0 - 1.0, rtol=1e-6
+    )
+    # the genes carry the ramp
+    genes = problem.codec.encode(e)
+    assert genes.shape == (10,) and problem.excitation(genes).yaw_rate == pytest.approx(
+        1.5, abs=2e-3
+    )
+
+
+def test_a_ramp_of_the_wrong_length_is_refused():
+    q = np.zeros((5, 3))
+    with pytest.raises(ValueError, match=r"yaw_ramp must have shape \(5,\), one value per sample"):
+        assess_motion(q, q, q, LIMITS, VEHICLE, yaw_ramp=np.zeros(4))

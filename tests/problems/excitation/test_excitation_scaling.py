@@ -39,6 +39,28 @@ def test_scaled_multiplies_the_amplitudes_only():
         scaled(e, -1.0)
 
 
+def test_scaling_keeps_the_yaw_ramp_unscaled():
+    e = SineExcitation(np.full((3, 1), 0.1), np.full((3, 1), 0.5), np.zeros((3, 1)), 4.0, 0.1, 1.5)
+    assert scaled(e, 0.5).yaw_rate == 1.5
+    # the factor is the largest on the grid whose scaled-sines-plus-ramp flight is flown, found
+    # here by building every candidate flight anew
+    factor = flyable_scale(_ramped_roll(1.0), VEHICLE, step=0.05, max_scale=3.0)
+
+    def flown(s):
+        q, dq, ddq = scaled(_ramped_roll(1.0), s).motion()
+        return flyability(q, dq, ddq, PARAMS, VEHICLE.mixer).feasible.all()
+
+    assert 0 < factor < 3.0 and flown(factor) and not flown(factor + 0.05)
+
+
+def _ramped_roll(amplitude: float) -> SineExcitation:
+    """phi and theta at 1 Hz with a 3 rad/s yaw ramp: the turn couples them (Coriolis)."""
+    amplitudes = np.array([[amplitude * 0.2], [amplitude * 0.2], [0.0]])
+    return SineExcitation(
+        amplitudes, np.full((3, 1), 1.0), np.array([[0.0], [1.0], [0.0]]), 4.0, 0.05, 3.0
+    )
+
+
 def test_roll_factor_ends_where_a_rotor_would_push_down():
     # By hand (plus layout, pure roll: body torque Ix ddphi, thrust U = m g / cos phi): rotor 4
     # stops once Ix |ddphi| = l U / 2. At the peak phi = s A, ddphi = -s A w^2, so the limit s*

@@ -353,6 +353,47 @@ def test_excitation_trajectory_is_its_sum_of_sines():
     assert_allclose(ddq[:, 2], -1.0 * (w * 0.2) ** 2 * np.sin(w * 0.2 * t), atol=1e-13)
 
 
+def test_yaw_ramp_adds_r_t_to_psi_and_r_to_its_rate():
+    sines = dict(amplitudes=((0.2,), (0.1,), (0.3,)), frequencies=((0.4,), (0.6,), (0.25,)))
+    ramped = excitation_trajectory(duration=4.0, yaw_rate=2.5, **sines)
+    t = np.linspace(0, 4, 41)
+    q, dq, ddq = ramped.angles(t)
+    w = 2 * np.pi * 0.25
+    assert_allclose(q[:, 2], 0.3 * np.sin(w * t) + 2.5 * t, atol=1e-14)
+    assert_allclose(dq[:, 2], 0.3 * w * np.cos(w * t) + 2.5, atol=1e-14)
+    assert_allclose(ddq[:, 2], -0.3 * w**2 * np.sin(w * t), atol=1e-14)
+    # central differences of the ramped motion (the ramp is exact in them)
+    h = 1e-4
+    inner = t[1:-1]
+    (q_p, dq_p, _), (q_m, dq_m, _) = ramped.angles(inner + h), ramped.angles(inner - h)
+    assert_allclose((q_p - q_m) / (2 * h), dq[1:-1], rtol=0, atol=1e-7)
+    assert_allclose((dq_p - dq_m) / (2 * h), ddq[1:-1], rtol=0, atol=1e-6)
+    # phi and theta do not see the ramp, bit for bit
+    plain = excitation_trajectory(duration=4.0, **sines).angles(t)
+    for ours, theirs in zip((q, dq, ddq), plain, strict=True):
+        np.testing.assert_array_equal(ours[:, :2], theirs[:, :2])
+    np.testing.assert_array_equal(ddq, plain[2])
+
+
+def test_a_zero_yaw_rate_is_the_former_trajectory_bit_for_bit():
+    t = sample_times(10.0, 0.02)
+    default = ExcitationTrajectory().angle_derivatives(t, 3)
+    explicit = ExcitationTrajectory(yaw_rate=0.0).angle_derivatives(t, 3)
+    np.testing.assert_array_equal(default, explicit)
+    # the former motion, without the ramp's code path: the sum of sines alone
+    traj = ExcitationTrajectory()
+    for i in range(3):
+        a, f, p = (np.asarray(v[i]) for v in (traj.amplitudes, traj.frequencies, traj.phases))
+        w = 2 * np.pi * f
+        assert_allclose(default[0, :, i], np.sin(np.outer(t, w) + p) @ a, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, "1", True, None])
+def test_a_bad_yaw_rate_is_named(bad):
+    with pytest.raises(ValueError, match=r"^yaw_rate must be a finite number; got"):
+        ExcitationTrajectory(yaw_rate=bad)
+
+
 def test_default_excitation_covers_the_phi_theta_plane():
     traj = ExcitationTrajectory()
     q, _, _ = traj.angles(sample_times(traj.duration, 0.01))
