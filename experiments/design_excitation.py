@@ -59,7 +59,7 @@ def _objectives_type(text: str) -> tuple[str, ...]:
 def build_parser() -> argparse.ArgumentParser:
     """The command's argument parser (every option documented in ``--help``)."""
     from evo.config import PRESETS
-    from problems.excitation.design import ExcitationLimits
+    from problems.excitation.design import RAMP_MAX_YAW_RATE, ExcitationLimits
     from problems.excitation.problem import OBJECTIVES
 
     d = ExcitationLimits()
@@ -92,9 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--max-yaw-rate",
         type=positive_float,
-        default=d.max_yaw_rate,
-        help="limit on the yaw rate |dpsi|, ramp included [rad/s] (docs/excitation.md says why "
-        f"{d.max_yaw_rate:g})",
+        default=None,
+        help="limit on the yaw rate |dpsi|, ramp included [rad/s] (default: with --yaw-ramp "
+        f"{RAMP_MAX_YAW_RATE:.3g}, a flight controller's yaw-rate limit; without it --max-rate)",
     )
     g.add_argument(
         "--yaw-ramp",

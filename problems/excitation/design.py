@@ -48,12 +48,18 @@ __all__ = [
     "SineExcitation",
     "SineCodec",
     "GENES_PER_TERM",
+    "RAMP_MAX_YAW_RATE",
 ]
 
 #: The excited angles, in gene order.
 AXES = ("phi", "theta", "psi")
 #: Genes per sine term: amplitude, frequency, phase.
 GENES_PER_TERM = 3
+#: The default yaw-rate limit with the ramp [rad/s]: 200 deg/s, the yaw-rate limit of a common
+#: multicopter flight controller (PX4's ``MC_YAWRATE_MAX`` default). The rigid body itself sets
+#: none: a steady turn needs no torque, and the spin-up before the window at the hover's yaw
+#: authority ``b m g / k`` (1.3 N m for the default mixer, Iz 0.9 kg m^2) takes about 2.4 s.
+RAMP_MAX_YAW_RATE = math.radians(200.0)
 
 
 @dataclass(frozen=True)
@@ -67,8 +73,9 @@ class ExcitationLimits:
         max_angle: limit on |phi| and |theta| [rad].
         max_yaw: limit on |psi| without the ramp (the sines' part of psi) [rad].
         max_rate: limit on |dphi|, |dtheta| [rad/s].
-        max_yaw_rate: limit on |dpsi|, ramp included [rad/s]; None: ``max_rate`` (the former
-            limit, under which the sines' psi rate was bound like the others).
+        max_yaw_rate: limit on |dpsi|, ramp included [rad/s]; None: with the ramp
+            :data:`RAMP_MAX_YAW_RATE` (a flight controller's yaw-rate limit), without it
+            ``max_rate`` (the former limit: the sines' psi rate bound like the others).
         min_frequency, max_frequency: the frequency band [Hz] of every term.
         yaw_ramp: whether the search has the ramp gene (r in [0, max_yaw_rate]); without it
             the genome is the ``9 K`` sine genes alone.
@@ -89,14 +96,15 @@ class ExcitationLimits:
         owner = type(self).__name__
         for name in ("duration", "dt", "max_angle", "max_yaw", "max_rate"):
             object.__setattr__(self, name, positive_number(f"{owner}.{name}", getattr(self, name)))
-        if self.max_yaw_rate is None:
-            object.__setattr__(self, "max_yaw_rate", self.max_rate)
-        object.__setattr__(
-            self, "max_yaw_rate", positive_number(f"{owner}.max_yaw_rate", self.max_yaw_rate)
-        )
         if not isinstance(self.yaw_ramp, bool | np.bool_):
             raise ValueError(f"{owner}.yaw_ramp must be True or False; got {shown(self.yaw_ramp)}")
         object.__setattr__(self, "yaw_ramp", bool(self.yaw_ramp))
+        if self.max_yaw_rate is None:
+            default = RAMP_MAX_YAW_RATE if self.yaw_ramp else self.max_rate
+            object.__setattr__(self, "max_yaw_rate", default)
+        object.__setattr__(
+            self, "max_yaw_rate", positive_number(f"{owner}.max_yaw_rate", self.max_yaw_rate)
+        )
         for name in ("min_frequency", "max_frequency"):
             object.__setattr__(self, name, positive_number(f"{owner}.{name}", getattr(self, name)))
         if isinstance(self.terms, bool) or not isinstance(self.terms, int | np.integer):

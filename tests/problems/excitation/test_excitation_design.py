@@ -121,8 +121,9 @@ def test_encode_decode_round_trip_keeps_the_yaw_rate():
         SineCodec(LIMITS).encode(e)
 
 
-def test_the_yaw_rate_limit_defaults_to_the_rate_limit_and_rate_limits_are_per_angle():
-    assert ExcitationLimits(max_rate=1.5).max_yaw_rate == 1.5
+def test_the_yaw_rate_limit_defaults_and_rate_limits_are_per_angle():
+    assert ExcitationLimits(max_rate=1.5).max_yaw_rate == 1.5  # the former limit, no ramp
+    assert ExcitationLimits(yaw_ramp=True).max_yaw_rate == pytest.approx(200 * math.pi / 180)
     np.testing.assert_array_equal(RAMP.rate_limits, [2.0, 2.0, 3.0])
 
 
