@@ -20,6 +20,8 @@ fits; a sum of sines reaches a yaw rate only with a yaw torque about ``A (2 pi f
 the rotors bound. Only ``r >= 0`` is searched: the mirror image in the body's x-z plane
 (``phi, psi -> -phi, -psi``, a phase shift of pi of their sines) turns the other way and is
 the same flight for the rigid body, the rotors and the symmetric reference partitions.
+Measured, the ramp lowers the D-criterion and raises the models' test error
+(docs/excitation.md), so it is off by default.
 
 The amplitude range alone does not keep a sum of K terms within the angle limit: that, the
 rate limit and the rotors' authority are constraints of the problem
