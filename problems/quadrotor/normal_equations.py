@@ -28,7 +28,7 @@ instead of two applications of ``Q``.
 (``linear="normal"``, with the QR fallback); the cross-validation's fold fits are normal
 equations with either linear step (:func:`~problems.quadrotor.regularisation.choose_lambda_cv`).
 Measured (one BLAS thread, CPU time, ``python -m benchmarks.bench_evaluation --dts 0.01``, rows
-``gen-K`` and ``gen-K-qr``): 53 ms against 83 ms per evaluation on the paper's data;
+``gen-K`` and ``gen-K-qr``): 50 ms against 77 ms per evaluation on the paper's data;
 tests/problems/quadrotor/test_normal_equations.py checks the objectives, strengths and refined
 genes against the QR path and the fold fits against brute-force lstsq.
 """
