@@ -36,14 +36,7 @@ def scaled(excitation: SineExcitation, factor: float) -> SineExcitation:
     """``excitation`` with every amplitude multiplied by ``factor`` (>= 0); its yaw ramp kept."""
     if not (math.isfinite(factor) and factor >= 0):
         raise ValueError(f"factor must be a non-negative finite number; got {shown(factor)}")
-    return SineExcitation(
-        excitation.amplitudes * factor,
-        excitation.frequencies,
-        excitation.phases,
-        excitation.duration,
-        excitation.dt,
-        excitation.yaw_rate,
-    )
+    return dataclasses.replace(excitation, amplitudes=excitation.amplitudes * factor)
 
 
 def _flown(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, vehicle: Vehicle, max_angle) -> bool:
@@ -87,10 +80,7 @@ def flyable_scale(
     best = 0.0
     for n in range(1, int(math.floor(max_scale / step + 1e-9)) + 1):
         factor = n * step
-        sq, sdq = factor * q, factor * dq
-        if excitation.yaw_rate:
-            sq, sdq = sq + ramp, sdq + ramp_rate
-        if not _flown(sq, sdq, factor * ddq, vehicle, max_angle):
+        if not _flown(factor * q + ramp, factor * dq + ramp_rate, factor * ddq, vehicle, max_angle):
             break
         best = factor
     return best
