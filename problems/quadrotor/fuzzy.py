@@ -48,6 +48,7 @@ __all__ = [
     "breakpoints",
     "breakpoints_jacobian",
     "knots",
+    "memberships_at",
     "partition",
     "partition_derivatives",
     "uniform_breakpoints",
@@ -223,14 +224,23 @@ def partition(x: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mu, dmu
 
 
+def memberships_at(x: np.ndarray, b: np.ndarray) -> tuple:
+    """What :func:`partition` computes at breakpoints ``b``, in the form that
+    :func:`partition_derivatives` can start from (its ``at``): for callers that need both at
+    the same breakpoints and compute the memberships once."""
+    return _memberships(x, knots(b))
+
+
 def partition_derivatives(
-    x: np.ndarray, b: np.ndarray
+    x: np.ndarray, b: np.ndarray, at: tuple | None = None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Memberships, x-derivatives and their derivatives with respect to the breakpoints.
 
     Args:
         x: ``(N,)`` normalised inputs.
         b: ``(K-2,)`` interior breakpoints.
+        at: :func:`memberships_at` of the same ``x`` and ``b``, if already computed (the
+            result is then the same, bit for bit, without computing them again).
 
     Returns:
         ``(mu, dmu, mu_b, dmu_b)``: ``mu`` and ``dmu`` as in :func:`partition`, ``(N, K)``;
@@ -239,7 +249,7 @@ def partition_derivatives(
     """
     B = knots(b)
     K = B.shape[0]
-    mu, dmu, (j, u, w, inside, dz, d2z) = _memberships(x, B)
+    mu, dmu, (j, u, w, inside, dz, d2z) = _memberships(x, B) if at is None else at
     N = j.shape[0]
     pos = w > 0
     sw = np.where(pos, w, 1.0)

@@ -39,7 +39,7 @@ import numpy as np
 
 from problems.quadrotor.fuzzy import (
     check_memberships,
-    partition,
+    memberships_at,
     partition_derivatives,
     replace_factor,
     rule_product,
@@ -294,6 +294,13 @@ class TorqueRegression:
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.columns = tuple(slice(int(offsets[i]), int(offsets[i + 1])) for i in range(len(sizes)))
         self.n_linear = int(offsets[-1])
+        #: per partition, the breakpoints last seen and their memberships (:meth:`_memberships`)
+        self._membership_cache: dict[int, tuple[bytes, tuple]] = {}
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["_membership_cache"] = {}  # recomputed where needed: never sent to workers
+        return state
 
     def with_structure(self, memberships: int | Sequence[int]) -> TorqueRegression:
         """The same data with other memberships per partition (the data constants are shared)."""
@@ -328,13 +335,29 @@ class TorqueRegression:
         return out
 
     def _entry_inputs(self, bs: Sequence[np.ndarray]):
-        """Yield (entry index, entry, normalised inputs (N, d), its breakpoints) per fuzzy entry."""
+        """Yield (entry index, entry, normalised inputs (N, d), the :func:`memberships_at` of
+        each of its partitions) per fuzzy entry."""
         p = 0
         for i, e in enumerate(self.entries):
             if not e.inputs:
                 continue
-            yield i, e, self.x[:, list(e.inputs)], bs[p : p + len(e.inputs)]
+            x = self.x[:, list(e.inputs)]
+            yield i, e, x, [self._memberships(p + m, x[:, m], bs[p + m]) for m in range(x.shape[1])]
             p += len(e.inputs)
+
+    def _memberships(self, p: int, x: np.ndarray, b: np.ndarray) -> tuple:
+        """:func:`memberships_at` of partition ``p`` (inputs ``x``) at breakpoints ``b``,
+        computed once for the last breakpoints seen: the refinement asks for A at a point, then
+        for its breakpoint derivatives at the same point. The arrays are read-only (shared)."""
+        key = b.tobytes()
+        hit = self._membership_cache.get(p)
+        if hit is not None and hit[0] == key:
+            return hit[1]
+        at = memberships_at(x, b)
+        for arr in (at[0], at[1], *at[2]):
+            arr.flags.writeable = False
+        self._membership_cache[p] = (key, at)
+        return at
 
     def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
         """The regression matrix A(b), shape ``(3N, n_linear)``, with ``A @ c`` the torques.
@@ -351,11 +374,10 @@ class TorqueRegression:
         for i, e in enumerate(self.entries):
             if not e.inputs:
                 At[self.columns[i]] = self._inertial[i][None]
-        for i, _e, x, mine in self._entry_inputs(bs):
+        for i, _e, x, parts in self._entry_inputs(bs):
             d = x.shape[1]
-            parts = [partition(x[:, m], b) for m, b in enumerate(mine)]
-            mus = [np.ascontiguousarray(mu.T) for mu, _ in parts]  # (K, N) each
-            dmus = [np.ascontiguousarray(dmu.T) for _, dmu in parts]
+            mus = [np.ascontiguousarray(mu.T) for mu, _, _ in parts]  # (K, N) each
+            dmus = [np.ascontiguousarray(dmu.T) for _, dmu, _ in parts]
             w = rule_product(mus, axis=0)  # (R, N) rule weights, eq. 11
             R = w.shape[0]
             block = At[self.columns[i]].reshape(R, d + 1, 3, N)  # a view (contiguous slice)
@@ -377,8 +399,10 @@ class TorqueRegression:
         """What the products ``(dA/db_k) c`` and ``(dA/db_k)^T r`` need at breakpoints ``bs``."""
         bs = self._check_breakpoints(bs)
         parts = []
-        for i, _e, x, mine in self._entry_inputs(bs):
-            pd = [partition_derivatives(x[:, m], b) for m, b in enumerate(mine)]
+        p = 0
+        for i, _e, x, ats in self._entry_inputs(bs):
+            pd = [partition_derivatives(x[:, m], bs[p + m], at) for m, at in enumerate(ats)]
+            p += x.shape[1]
             X = np.concatenate([np.ones((x.shape[0], 1)), x], axis=1)
             parts.append((i, X, pd))
         return BreakpointDerivatives(self, parts)

@@ -190,3 +190,45 @@ def test_three_memberships_structure():
     reg = TorqueRegression(q, dq, ddq, memberships=3)
     assert reg.n_linear == 2 + 2 * 3 * 2 + 2 * 9 * 3
     assert reg.matrix([np.array([0.5])] * 6).shape == (90, reg.n_linear)
+
+
+def test_memberships_shared_between_matrix_and_derivatives_at_the_same_breakpoints(monkeypatch):
+    """A then its breakpoint derivatives at the same point compute each partition's memberships
+    once, with the same results as a regression that computes everything afresh; other
+    breakpoints, another structure or a pickled copy never reuse stale memberships."""
+    import pickle
+
+    import problems.quadrotor.regression as regression
+
+    q, dq, ddq = _smooth_states(n=50, seed=3)
+    rng = np.random.default_rng(4)
+    bs1, bs2 = _random_breakpoints(rng, 6), _random_breakpoints(rng, 6)
+    c = rng.normal(size=172)
+    fresh = {}
+    for name, bs in (("1", bs1), ("2", bs2)):
+        reg = TorqueRegression(q, dq, ddq)
+        fresh["A" + name] = reg.matrix(bs)
+        reg = TorqueRegression(q, dq, ddq)
+        fresh["D" + name] = reg.derivatives(bs).dA_c(c)
+    calls = []
+    real = regression.memberships_at
+    monkeypatch.setattr(regression, "memberships_at", lambda x, b: calls.append(1) or real(x, b))
+    reg = TorqueRegression(q, dq, ddq)
+    np.testing.assert_array_equal(reg.matrix(bs1), fresh["A1"])
+    assert len(calls) == 6
+    np.testing.assert_array_equal(reg.derivatives(bs1).dA_c(c), fresh["D1"])
+    assert len(calls) == 6  # shared
+    np.testing.assert_array_equal(reg.derivatives(bs2).dA_c(c), fresh["D2"])
+    assert len(calls) == 12
+    moved = [b.copy() for b in bs2]
+    moved[3][1] = np.nextafter(moved[3][1], 1.0)  # one breakpoint one ulp away: recomputed
+    reg.matrix(moved)
+    assert len(calls) == 13
+    copy = pickle.loads(pickle.dumps(reg))
+    assert copy._membership_cache == {}
+    np.testing.assert_array_equal(copy.matrix(bs1), fresh["A1"])
+    three = reg.with_structure(3)
+    assert three._membership_cache == {} and reg._membership_cache
+    mu = reg._memberships(0, reg.x[:, reg.partitions[0][1]], bs1[0])[0]
+    with pytest.raises(ValueError):
+        mu[0, 0] = 1.0  # shared arrays are read-only
