@@ -80,6 +80,7 @@ from problems.excitation.dataset import excitation_dataset
 from problems.excitation.design import ExcitationLimits, SineExcitation
 from problems.excitation.document import load_excitation
 from problems.excitation.flyability import flyability
+from problems.excitation.prediction import RepresentativeFlights
 from problems.excitation.problem import ExcitationProblem
 from problems.excitation.scaling import flyable_scale, scaled, shortest_flyable_duration
 from problems.excitation.search import design_excitation
@@ -166,6 +167,28 @@ def held_out_flights(
     return flights
 
 
+def representative_flights(limits: ExcitationLimits, vehicle: Vehicle) -> RepresentativeFlights:
+    """The validation flights as the prediction criterion's representative flights."""
+    motions = {}
+    for name, df in held_out_flights("validation", limits, vehicle).items():
+        _, q, dq, ddq, _ = dataset_arrays(df)
+        motions[name] = (q, dq, ddq)
+    return RepresentativeFlights.from_arrays(motions)
+
+
+def design_problem(objective: str, limits: ExcitationLimits, vehicle: Vehicle) -> ExcitationProblem:
+    """The design run's problem: the D-criterion and the condition number (the command's
+    default), or the prediction error on the validation flights and the condition number."""
+    if objective == "d-optimal":
+        return ExcitationProblem(limits, vehicle)
+    return ExcitationProblem(
+        limits,
+        vehicle,
+        ("prediction", "condition"),
+        representative=representative_flights(limits, vehicle),
+    )
+
+
 def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle: Vehicle):
     """``{name: exact data set}`` of the training flights (and the design's search time)."""
     params = vehicle.params
@@ -185,10 +208,11 @@ def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle
         else:
             start = time.perf_counter()
             design = design_excitation(
-                ExcitationProblem(limits, vehicle),
+                design_problem(args.design_objective, limits, vehicle),
                 config=preset("general"),
                 termination=Termination(generations=args.design_generations),
                 seed=args.design_seed,
+                select=args.design_objective,
             )
             seconds = time.perf_counter() - start
             exact["designed"] = excitation_dataset(design.excitation, params)
@@ -270,6 +294,14 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--design-generations", type=int, default=60)
     p.add_argument("--design-seed", type=int, default=0, help="of the design run (no --params)")
     p.add_argument(
+        "--design-objective",
+        choices=("d-optimal", "prediction"),
+        default="d-optimal",
+        help="the design run's (no --params): the D-criterion (with the condition number), or "
+        "the prediction error on the validation flights (with the condition number; "
+        "problems.excitation.prediction), which then cannot be --held-out",
+    )
+    p.add_argument(
         "--seed",
         type=int,
         nargs="+",
@@ -341,6 +373,11 @@ def _summary(table: pd.DataFrame, methods: list[str]) -> None:
 
 def main() -> None:
     args = _parser().parse_args()
+    if args.design_objective == "prediction" and args.held_out == "validation":
+        raise SystemExit(
+            "--design-objective prediction designs for the validation flights: judge it on "
+            "--held-out test"
+        )
     limits = ExcitationLimits(duration=args.duration, dt=args.dt)
     vehicle = Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
     with threadpool_limits(1):

@@ -4,7 +4,8 @@ Runs the GA on :class:`problems.excitation.problem.ExcitationProblem`: the ampli
 frequencies and phases of a sum-of-sines attitude excitation (and with ``--yaw-ramp`` a
 constant yaw rate added to psi), searched for the information it
 gives the identification at reference partitions (D-criterion and/or condition number of the
-regression matrix), within limits on angles and rates, over a fixed duration and sampling, under
+regression matrix; or, with ``--objectives prediction,...`` and ``--representative`` flights, how
+well a reference fit on it predicts those flights), within limits on angles and rates, over a fixed duration and sampling, under
 the constraint that the rotors can fly every sample (feasibility first, Deb 2000). Writes to
 ``--out``:
 
@@ -141,14 +142,27 @@ def build_parser() -> argparse.ArgumentParser:
         type=_objectives_type,
         default=("d-optimal", "condition"),
         metavar="NAMES",
-        help="objectives, comma-separated: d-optimal, condition (default: both)",
+        help="objectives, comma-separated: d-optimal, condition, prediction (the last needs "
+        "--representative) (default: d-optimal,condition)",
     )
     g.add_argument(
         "--select",
         choices=sorted(OBJECTIVES),
         default="d-optimal",
         help="which member of the final front is the design: the lowest D-criterion "
-        "(d-optimal) or the lowest condition number (condition); it must be among --objectives",
+        "(d-optimal), condition number (condition) or prediction error (prediction); it must "
+        "be among --objectives",
+    )
+    g.add_argument(
+        "--representative",
+        nargs="+",
+        default=None,
+        metavar="FILE",
+        help="data sets (.parquet or .csv, the experiments.simulate schema) of flights the "
+        "vehicle is meant to fly, for the prediction objective: the error with which uniform "
+        "partitions fitted on a candidate predict them (their angles, rates and accelerations "
+        "are used; the torques are the nominal vehicle's). Never pass the flights you will "
+        "test the identified models on",
     )
     g.add_argument(
         "--generations",
@@ -193,9 +207,29 @@ def _problem(args: argparse.Namespace):
             mixer_from_args(args),
             args.max_rotor_speed,
         )
-        return ExcitationProblem(limits, vehicle, args.objectives, bits=args.bits)
+        representative = _representative(args.representative)
+        return ExcitationProblem(
+            limits, vehicle, args.objectives, bits=args.bits, representative=representative
+        )
     except ValueError as exc:
         raise UserError(str(exc)) from None
+
+
+def _representative(paths: Sequence[str] | None):
+    """The ``--representative`` flights, or None; UserError naming a bad file."""
+    if paths is None:
+        return None
+    from problems.excitation.prediction import RepresentativeFlights
+    from problems.quadrotor.data import dataset_arrays, load_dataset
+
+    motions = {}
+    for path in paths:
+        try:
+            _, q, dq, ddq, _ = dataset_arrays(load_dataset(path))
+        except (OSError, ValueError) as exc:
+            raise UserError(f"--representative {path}: {exc}") from None
+        motions[str(path)] = (q, dq, ddq)
+    return RepresentativeFlights.from_arrays(motions)
 
 
 def _row(name: str, a) -> str:
@@ -204,6 +238,17 @@ def _row(name: str, a) -> str:
         f"{name:<22} {i.d_criterion:>11.4f} {10.0**i.log10_cond:>12.4g} {i.rank:>4d}/{i.n_linear:<4d} "
         f"{100 * a.flyable_fraction:>8.1f} % {a.violation:>10.4g}"
     )
+
+
+def _prediction_entry(predictions: dict, name: str, problem) -> dict:
+    """The prediction criterion's record for ``excitation.json`` (empty without flights)."""
+    if not predictions:
+        return {}
+    flights = problem.representative
+    return {
+        "prediction_error": predictions[name],
+        "representative_flights": {"names": list(flights.names), "sha256": flights.digest()},
+    }
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -242,6 +287,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     q, dq, ddq = excitation_trajectory(limits.duration).angles(limits.times())
     default = assess_motion(q, dq, ddq, limits, problem.vehicle, problem.penalty, problem.lam)
 
+    predictions = {}
+    if problem.representative is not None:
+        predictions = {
+            "designed": 10.0 ** problem.prediction(*excitation.motion()),
+            "default sum of sines": 10.0 ** problem.prediction(q, dq, ddq),
+        }
+
     out.mkdir(parents=True, exist_ok=True)
     save_excitation(
         excitation,
@@ -257,8 +309,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             "evaluations": result.evaluations,
             "genes": [int(v) for v in chosen.genes],
         },
-        assessment=designed.to_dict(),
-        default_sum_of_sines=default.to_dict(),
+        assessment={**designed.to_dict(), **_prediction_entry(predictions, "designed", problem)},
+        default_sum_of_sines={
+            **default.to_dict(),
+            **_prediction_entry(predictions, "default sum of sines", problem),
+        },
     )
     save_dataset(excitation_dataset(excitation, problem.vehicle.params), out / "excitation.parquet")
     atomic_write_parquet(result.front_frame(), out / "front.parquet")
@@ -278,9 +333,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     print(
         f"{'excitation':<22} {'D-criterion':>11} {'cond(A)':>12} {'rank':>9} {'flyable':>10} {'violation':>10}"
+        + (f" {'prediction':>10}" if predictions else "")
     )
-    print(_row("designed", designed))
-    print(_row("default sum of sines", default))
+    for name, assessment in (("designed", designed), ("default sum of sines", default)):
+        extra = f" {100 * predictions[name]:>8.3g} %" if predictions else ""
+        print(_row(name, assessment) + extra)
     ratio = 10.0 ** (default.information.log10_cond - designed.information.log10_cond)
     print(
         f"condition number {ratio:.3g}x lower than the default's; wrote excitation.json, "

@@ -12,7 +12,9 @@ violation per genome (``EvaluationResult.violation``), which it ranks feasibilit
 
 Objectives (all minimised; ``objectives`` chooses which, in order):
 
-``"d-optimal"`` -> ``d_criterion``, ``"condition"`` -> ``log10_cond``.
+``"d-optimal"`` -> ``d_criterion``, ``"condition"`` -> ``log10_cond`` (the variance of the
+consequents), ``"prediction"`` -> ``log10_prediction_error`` (the bias on representative flights
+given by the user, :mod:`problems.excitation.prediction`).
 
 The reference partitions are laid over the admissible angle box (see
 :mod:`problems.excitation.assessment`), so a design must cover the box to get a well-posed
@@ -35,12 +37,17 @@ from problems.excitation.information import (
     REFERENCE_MEMBERSHIPS,
     reference_penalty,
 )
+from problems.excitation.prediction import RepresentativeFlights, prediction_error
 from problems.quadrotor.fuzzy import check_memberships
 
 __all__ = ["OBJECTIVES", "ExcitationProblem"]
 
 #: Objective choices -> objective names.
-OBJECTIVES = {"d-optimal": "d_criterion", "condition": "log10_cond"}
+OBJECTIVES = {
+    "d-optimal": "d_criterion",
+    "condition": "log10_cond",
+    "prediction": "log10_prediction_error",
+}
 
 
 class ExcitationProblem:
@@ -51,8 +58,10 @@ class ExcitationProblem:
         vehicle: inertias, mass, rotor mixer and optional rotor speed limit.
         objectives: names from :data:`OBJECTIVES`, in objective order.
         bits: bits per gene.
-        lam: the penalty strength of the D-criterion.
+        lam: the penalty strength of the D-criterion (and of the prediction criterion's fit).
         memberships: of the reference partitions.
+        representative: the flights the ``"prediction"`` objective predicts (required by it,
+            refused without it).
     """
 
     def __init__(
@@ -63,6 +72,7 @@ class ExcitationProblem:
         bits: int = 12,
         lam: float = REFERENCE_LAMBDA,
         memberships: int = REFERENCE_MEMBERSHIPS,
+        representative: RepresentativeFlights | None = None,
     ) -> None:
         self.limits = limits or ExcitationLimits()
         self.vehicle = vehicle or Vehicle()
@@ -73,6 +83,12 @@ class ExcitationProblem:
                 f"objectives must be distinct names among {', '.join(OBJECTIVES)}; got "
                 f"{list(objectives)}"
             )
+        if ("prediction" in objectives) != (representative is not None):
+            raise ValueError(
+                "the prediction objective needs representative flights, and representative "
+                "flights are only used by it; got objectives "
+                f"{list(objectives)} with{'' if representative is not None else 'out'} flights"
+            )
         if not (isinstance(lam, int | float) and np.isfinite(lam) and lam > 0):
             raise ValueError(f"lam must be a positive number; got {lam!r}")
         self.objectives = objectives
@@ -82,6 +98,10 @@ class ExcitationProblem:
         self.codec = SineCodec(self.limits, bits)
         self.layout = GenomeLayout(self.codec.n_genes, bits)
         self.penalty = reference_penalty(self.memberships)
+        self.representative = representative
+        self._flight_torques = (
+            None if representative is None else representative.torques(self.vehicle.params)
+        )
         self.limits.times()  # refuse too many samples now, not in the first evaluation
 
     def excitation(self, genes: np.ndarray) -> SineExcitation:
@@ -103,6 +123,23 @@ class ExcitationProblem:
             yaw_ramp=excitation.yaw_ramp() if excitation.yaw_rate else None,
         )
 
+    def prediction(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> float:
+        """``log10_prediction_error`` of the trajectory ``(q, dq, ddq)``, each ``(N, 3)``
+        (:mod:`problems.excitation.prediction`)."""
+        if self.representative is None:
+            raise ValueError("this design problem has no representative flights")
+        return prediction_error(
+            q,
+            dq,
+            ddq,
+            self.representative,
+            self.vehicle.params,
+            self.penalty,
+            self.lam,
+            self.memberships,
+            self._flight_torques,
+        )
+
     def fingerprint(self) -> dict[str, Any]:
         """What a checkpoint must match: limits, vehicle, objectives and criterion settings."""
         return {
@@ -111,6 +148,11 @@ class ExcitationProblem:
             "objectives": list(self.objectives),
             "lam": self.lam,
             "memberships": self.memberships,
+            **(
+                {"representative": self.representative.digest()}
+                if self.representative is not None
+                else {}
+            ),
         }
 
     def evaluate(self, genes: np.ndarray) -> EvaluationResult:
@@ -129,6 +171,8 @@ class ExcitationProblem:
                 continue
             a = self.assess(excitation)
             values = a.information.to_dict()
+            if self.representative is not None:
+                values["log10_prediction_error"] = self.prediction(*excitation.motion())
             objectives[j] = [values[name] for name in self.objective_names]
             violation[j] = a.violation
         return EvaluationResult(

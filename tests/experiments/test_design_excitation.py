@@ -194,3 +194,45 @@ def test_excitation_errors_are_user_errors():
     from problems.excitation.search import NoFeasibleDesign
 
     assert ExcitationDocumentError in _cli.USER_ERRORS and NoFeasibleDesign in _cli.USER_ERRORS
+
+
+def test_a_design_for_representative_flights_records_their_prediction_error(tmp_path, capsys):
+    from problems.excitation.information import reference_penalty
+    from problems.excitation.prediction import RepresentativeFlights, prediction_error
+    from problems.quadrotor.data import save_dataset, simulate_dataset
+
+    flight = tmp_path / "planned.parquet"
+    save_dataset(simulate_dataset("excitation", dt=0.1, duration=3.0), flight)
+    argv = [*SMALL, "--objectives", "prediction,condition", "--select", "prediction"]
+    printed = io.StringIO()
+    with threadpool_limits(1), contextlib.redirect_stdout(printed):
+        code = design_excitation.main(
+            [*argv, "--representative", str(flight), "--out", str(tmp_path)]
+        )
+    assert code == 0
+    doc = json.loads((tmp_path / "excitation.json").read_text())
+    assert doc["design"]["objectives"] == ["prediction", "condition"]
+    assert doc["assessment"]["representative_flights"]["names"] == [str(flight)]
+    # the recorded error is the criterion of the written trajectory, recomputed here
+    _, q, dq, ddq, _ = dataset_arrays(load_dataset(tmp_path / "excitation.parquet"))
+    _, fq, fdq, fddq, _ = dataset_arrays(load_dataset(flight))
+    flights = RepresentativeFlights.from_arrays({"f": (fq, fdq, fddq)})
+    params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)
+    want = 10.0 ** prediction_error(q, dq, ddq, flights, params, reference_penalty())
+    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-12)
+    assert doc["default_sum_of_sines"]["prediction_error"] > 0
+    lines = printed.getvalue().splitlines()
+    assert "prediction" in lines[1] and lines[2].endswith(f"{100 * want:.3g} %")
+    # the objective without flights, flights without the objective, and a missing file
+    for extra, message in (
+        (["--representative", str(tmp_path / "missing.parquet")], "--representative "),
+        ([], "the prediction objective needs representative flights"),
+    ):
+        code, _, err = _run(design_excitation.main, [*argv, *extra, "--out", str(tmp_path)], capsys)
+        assert code == 2 and message in err and err.count("\n") == 1
+    code, _, err = _run(
+        design_excitation.main,
+        [*SMALL, "--representative", str(flight), "--out", str(tmp_path)],
+        capsys,
+    )
+    assert code == 2 and "representative flights are only used by it" in err

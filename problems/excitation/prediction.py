@@ -1,0 +1,144 @@
+"""A design criterion for the model's bias: how well a fit on a candidate predicts representative flights.
+
+The D-criterion and the condition number (:mod:`problems.excitation.information`) measure the
+*variance* of the consequents. At realistic noise the identified models' test error is bias
+instead: the five-membership structure's approximation error, weighted by where the training
+flight puts its samples (``docs/excitation.md``). This criterion measures it directly, on
+flights the vehicle is meant to fly (the *representative* flights, given by the user; never
+the flights a model is later tested on):
+
+1. the candidate's exact torques for the nominal vehicle (noise free);
+2. the reference fit: uniform partitions (5 memberships, the paper's structure), inputs
+   normalised to the candidate's own angle range as the identification does, consequents by
+   the identification's smoothness-regularised least squares at the reference strength
+   (``REFERENCE_LAMBDA``, the D-criterion's);
+3. that model's torques on the representative flights (angles outside the candidate's range
+   are clamped to it, as a model identified on it would do), against their exact torques.
+
+``log10_prediction_error`` is ``log10`` of the relative RMS error over the representative
+flights joined (``||tau_model - tau||_F / ||tau||_F``), minimised.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from problems.excitation.information import (
+    REFERENCE_LAMBDA,
+    REFERENCE_MEMBERSHIPS,
+    reference_matrix,
+)
+from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.regression import stack_torques
+from problems.quadrotor.regularisation import column_scale
+
+__all__ = ["RepresentativeFlights", "prediction_error"]
+
+#: ``log10_prediction_error`` of a candidate whose reference fit fails (no information).
+FAILED_LOG10_ERROR = 3.0
+
+
+@dataclass(frozen=True)
+class RepresentativeFlights:
+    """The flights a design should predict: per flight its ``(q, dq, ddq)``, each ``(N, 3)``.
+
+    Their torques are the nominal vehicle's (:meth:`torques`), as the candidates' are.
+
+    Raises:
+        ValueError: no flights, a flight with a bad shape or non-finite values (named).
+    """
+
+    motions: tuple[tuple[str, np.ndarray, np.ndarray, np.ndarray], ...]
+
+    def __post_init__(self) -> None:
+        if not self.motions:
+            raise ValueError("representative flights: expected at least one flight")
+        for name, *arrays in self.motions:
+            shapes = {np.shape(a) for a in arrays}
+            if len(shapes) != 1 or len(next(iter(shapes))) != 2 or next(iter(shapes))[1] != 3:
+                raise ValueError(
+                    f"representative flight {name!r}: q, dq and ddq must share one shape "
+                    f"(N, 3); got {[np.shape(a) for a in arrays]}"
+                )
+            if not all(np.all(np.isfinite(a)) for a in arrays):
+                raise ValueError(f"representative flight {name!r}: non-finite angles or rates")
+
+    @classmethod
+    def from_arrays(cls, flights: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]]):
+        """From ``{name: (q, dq, ddq)}``."""
+        return cls(
+            tuple(
+                (str(name), *(np.asarray(a, dtype=np.float64) for a in motion))
+                for name, motion in flights.items()
+            )
+        )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(m[0] for m in self.motions)
+
+    @property
+    def n_samples(self) -> int:
+        return sum(m[1].shape[0] for m in self.motions)
+
+    def digest(self) -> str:
+        """SHA-256 of the flights' names and samples (for checkpoints and documents)."""
+        h = hashlib.sha256()
+        for name, *arrays in self.motions:
+            h.update(name.encode())
+            for a in arrays:
+                h.update(np.ascontiguousarray(a).tobytes())
+        return h.hexdigest()
+
+    def torques(self, params: QuadrotorParams) -> np.ndarray:
+        """``(3 N_total,)`` their exact torques for ``params``, stacked as the rows of ``A``."""
+        return np.concatenate(
+            [stack_torques(inverse_dynamics(q, dq, ddq, params)) for _, q, dq, ddq in self.motions]
+        )
+
+
+def prediction_error(
+    q: np.ndarray,
+    dq: np.ndarray,
+    ddq: np.ndarray,
+    flights: RepresentativeFlights,
+    params: QuadrotorParams,
+    penalty: np.ndarray,
+    lam: float = REFERENCE_LAMBDA,
+    memberships: int = REFERENCE_MEMBERSHIPS,
+    flight_torques: np.ndarray | None = None,
+) -> float:
+    """``log10`` of the relative RMS error of the reference fit on the candidate ``(q, dq,
+    ddq)`` over ``flights`` (module docstring); :data:`FAILED_LOG10_ERROR` if the fit fails.
+
+    Args:
+        penalty: the smoothness penalty ``L`` of the reference structure.
+        flight_torques: ``flights.torques(params)``, if already computed.
+    """
+    ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
+    try:
+        A = reference_matrix(q, dq, ddq, memberships, ranges=ranges)
+    except ValueError:  # an angle that does not move: its range is empty
+        return FAILED_LOG10_ERROR
+    y = stack_torques(inverse_dynamics(q, dq, ddq, params))
+    m = A.shape[0]
+    normal = A.T @ A / m + lam * column_scale(A) * (penalty.T @ penalty)
+    try:
+        factor = scipy.linalg.cho_factor(normal, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        return FAILED_LOG10_ERROR
+    c = scipy.linalg.cho_solve(factor, A.T @ y / m, check_finite=False)
+    target = flights.torques(params) if flight_torques is None else flight_torques
+    predicted = np.concatenate(
+        [
+            reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) @ c
+            for _, fq, fdq, fddq in flights.motions
+        ]
+    )
+    error = float(np.linalg.norm(predicted - target) / np.linalg.norm(target))
+    return float(np.log10(error)) if error > 0 else -16.0
