@@ -47,7 +47,10 @@ FAILED_LOG10_ERROR = 3.0
 class RepresentativeFlights:
     """The flights a design should predict: per flight its ``(q, dq, ddq)``, each ``(N, 3)``.
 
-    Their torques are the nominal vehicle's (:meth:`torques`), as the candidates' are.
+    Their torques are the nominal vehicle's (:meth:`torques`), as the candidates' are. The set
+    counts, not the order nor the names: the criterion sums over the flights in the order of
+    their content digests, so the same flights given in any order (or under other file names)
+    give the same objective values to the last bit, and the same design.
 
     Raises:
         ValueError: no flights, a flight with a bad shape or non-finite values (named).
@@ -67,6 +70,11 @@ class RepresentativeFlights:
                 )
             if not all(np.all(np.isfinite(a)) for a in arrays):
                 raise ValueError(f"representative flight {name!r}: non-finite angles or rates")
+        digests = [_motion_digest(arrays) for _, *arrays in self.motions]
+        object.__setattr__(self, "_digests", tuple(digests))
+        object.__setattr__(
+            self, "_canonical", tuple(sorted(range(len(digests)), key=digests.__getitem__))
+        )
 
     @classmethod
     def from_arrays(cls, flights: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]]):
@@ -86,20 +94,28 @@ class RepresentativeFlights:
     def n_samples(self) -> int:
         return sum(m[1].shape[0] for m in self.motions)
 
+    def canonical(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The flights' ``(q, dq, ddq)`` in the order of their content digests."""
+        return [tuple(self.motions[i][1:]) for i in self._canonical]
+
     def digest(self) -> str:
-        """SHA-256 of the flights' names and samples (for checkpoints and documents)."""
-        h = hashlib.sha256()
-        for name, *arrays in self.motions:
-            h.update(name.encode())
-            for a in arrays:
-                h.update(np.ascontiguousarray(a).tobytes())
-        return h.hexdigest()
+        """SHA-256 of the set of flights' samples, whatever their order and names (for
+        checkpoints and documents)."""
+        return hashlib.sha256("".join(sorted(self._digests)).encode()).hexdigest()
 
     def torques(self, params: QuadrotorParams) -> np.ndarray:
-        """``(3 N_total,)`` their exact torques for ``params``, stacked as the rows of ``A``."""
+        """``(3 N_total,)`` their exact torques for ``params``, stacked as the rows of ``A``,
+        flight after flight in the order of :meth:`canonical`."""
         return np.concatenate(
-            [stack_torques(inverse_dynamics(q, dq, ddq, params)) for _, q, dq, ddq in self.motions]
+            [stack_torques(inverse_dynamics(q, dq, ddq, params)) for q, dq, ddq in self.canonical()]
         )
+
+
+def _motion_digest(arrays) -> str:
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
 
 
 def prediction_error(
@@ -137,7 +153,7 @@ def prediction_error(
     predicted = np.concatenate(
         [
             reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) @ c
-            for _, fq, fdq, fddq in flights.motions
+            for fq, fdq, fddq in flights.canonical()
         ]
     )
     error = float(np.linalg.norm(predicted - target) / np.linalg.norm(target))

@@ -219,7 +219,8 @@ def test_a_design_for_representative_flights_records_their_prediction_error(tmp_
     flights = RepresentativeFlights.from_arrays({"f": (fq, fdq, fddq)})
     params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)
     want = 10.0 ** prediction_error(q, dq, ddq, flights, params, reference_penalty())
-    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-12)
+    # (the data set is simulated anew: its trajectory agrees with the design's to rounding)
+    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-6)
     assert doc["default_sum_of_sines"]["prediction_error"] > 0
     lines = printed.getvalue().splitlines()
     assert "prediction" in lines[1] and lines[2].endswith(f"{100 * want:.3g} %")

@@ -127,3 +127,19 @@ def test_the_design_problem_scores_candidates_by_it_and_fingerprints_the_flights
         ExcitationProblem(LIMITS, vehicle, ("prediction",))
     with pytest.raises(ValueError, match="representative flights are only used by it"):
         ExcitationProblem(LIMITS, vehicle, ("condition",), representative=flights)
+
+
+def test_the_set_of_flights_counts_not_their_order_nor_their_names():
+    q, dq, ddq = CANDIDATE
+    L = reference_penalty()
+    forward = RepresentativeFlights.from_arrays(FLIGHTS)
+    backward = RepresentativeFlights.from_arrays(
+        {f"file-{k}.parquet": v for k, v in reversed(FLIGHTS.items())}
+    )
+    assert backward.names == ("file-beyond.parquet", "file-inside.parquet")
+    assert prediction_error(q, dq, ddq, forward, PARAMS, L) == prediction_error(
+        q, dq, ddq, backward, PARAMS, L
+    )  # bit for bit
+    assert forward.digest() == backward.digest()
+    one = RepresentativeFlights.from_arrays({"inside": FLIGHTS["inside"]})
+    assert one.digest() != forward.digest()
