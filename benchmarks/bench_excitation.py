@@ -167,6 +167,18 @@ def held_out_flights(
     return flights
 
 
+def write_held_out(kind: str, out: Path, limits: ExcitationLimits, vehicle: Vehicle) -> list[Path]:
+    """Write the ``kind`` held-out flights as data sets ``out/<kind>-<name>.parquet``."""
+    from problems.quadrotor.data import save_dataset
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, df in held_out_flights(kind, limits, vehicle).items():
+        paths.append(save_dataset(df, out / f"{kind}-{name.replace(' ', '-')}.parquet"))
+        print(paths[-1])
+    return paths
+
+
 def representative_flights(limits: ExcitationLimits, vehicle: Vehicle) -> RepresentativeFlights:
     """The validation flights as the prediction criterion's representative flights."""
     motions = {}
@@ -320,6 +332,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--held-out", choices=sorted(HELD_OUT), default="test")
     p.add_argument(
+        "--write-held-out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="write the --held-out flights as data sets DIR/<kind>-<name>.parquet and stop (e.g. "
+        "the validation flights, for experiments.design_excitation --representative)",
+    )
+    p.add_argument(
         "--train",
         nargs="+",
         choices=list(TRAINING),
@@ -380,6 +400,9 @@ def main() -> None:
         )
     limits = ExcitationLimits(duration=args.duration, dt=args.dt)
     vehicle = Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
+    if args.write_held_out is not None:
+        write_held_out(args.held_out, args.write_held_out, limits, vehicle)
+        return
     with threadpool_limits(1):
         exact, design_seconds = training_flights(args, limits, vehicle)
         held_out = held_out_flights(args.held_out, limits, vehicle)
