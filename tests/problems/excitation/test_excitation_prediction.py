@@ -143,3 +143,18 @@ def test_the_set_of_flights_counts_not_their_order_nor_their_names():
     assert forward.digest() == backward.digest()
     one = RepresentativeFlights.from_arrays({"inside": FLIGHTS["inside"]})
     assert one.digest() != forward.digest()
+
+
+def test_a_problem_with_representative_flights_pickles_for_the_worker_backends():
+    import pickle
+
+    flights = RepresentativeFlights.from_arrays(FLIGHTS)
+    problem = ExcitationProblem(
+        LIMITS, Vehicle(PARAMS), ("prediction",), bits=10, representative=flights
+    )
+    copy = pickle.loads(pickle.dumps(problem))
+    genes = np.random.default_rng(5).integers(1, 1 << 10, (2, problem.codec.n_genes))
+    np.testing.assert_array_equal(
+        copy.evaluate(genes).objectives, problem.evaluate(genes).objectives
+    )
+    assert copy.fingerprint() == problem.fingerprint()
