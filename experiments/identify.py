@@ -446,6 +446,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     else:
         summary["inertia"] = None
+    summary["steep_transitions"] = _steep_transitions(model, train)
 
     atomic_write_parquet(result.history, out / "history.parquet")
     atomic_write_parquet(result.front_frame(), out / "front.parquet")
@@ -637,6 +638,29 @@ def _remove_previous_outputs(out: Path) -> None:
         "were removed (use --resume to continue a run instead)",
         flush=True,
     )
+
+
+def _steep_transitions(model, train) -> list[dict]:
+    """The model's membership transitions narrower than 1 % of their range; warns of them."""
+    from problems.quadrotor.data import dataset_arrays
+
+    _, q, _, _, _ = dataset_arrays(train)
+    steep = model.steep_transitions(q=q)
+    if steep:
+        shown = "; ".join(
+            f"{r['partition']} between {r['lo']:.4g} and {r['hi']:.4g} rad "
+            f"({100 * r['width']:.2g} % of its range, {r['samples']} training samples)"
+            for r in steep[:3]
+        )
+        print(
+            f"warning: {len(steep)} membership transition(s) narrower than 1 % of the range: "
+            f"{shown}{'; ...' if len(steep) > 3 else ''}. The model's dD/dq, and its torques on "
+            "flights that cross them, can be far off where no training sample constrains "
+            "them (summary.json: steep_transitions)",
+            file=sys.stderr,
+            flush=True,
+        )
+    return steep
 
 
 def _test_range_coverage(train, test, path) -> dict[str, float]:

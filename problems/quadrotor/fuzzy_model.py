@@ -50,6 +50,10 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+#: :meth:`FuzzyInertiaModel.steep_transitions`' default threshold: 1 % of a partition's range.
+STEEP_WIDTH = 0.01
+
+
 class FuzzyInertiaModel:
     """An identified inertia matrix: TSK systems for the unknown entries (eq. 22-23).
 
@@ -130,6 +134,46 @@ class FuzzyInertiaModel:
                 "memberships": list(ks),
                 "n_linear": e.n_linear(ks),
             }
+        return out
+
+    def steep_transitions(
+        self, min_width: float = STEEP_WIDTH, q: np.ndarray | None = None
+    ) -> list[dict[str, Any]]:
+        """The membership transitions narrower than ``min_width`` of their partition's range.
+
+        Across an interval of normalised width ``w`` between neighbouring knots the memberships
+        change by 1, with slopes up to ``2 / w``; ``dD/dq`` and so the Coriolis and centripetal
+        torques follow. A transition narrower than the spacing of the training samples is not
+        constrained by them (the cross-validation cannot see it) and makes the model's torques
+        spike where a later flight crosses it. A zero width is a step of D(q).
+
+        Args:
+            min_width: the threshold, a fraction of the normalisation range (default 1 %).
+            q: ``(N, 3)`` training attitudes, to count the samples inside each interval.
+
+        Returns:
+            One record per narrow interval: ``partition`` (e.g. ``"D23(phi)"``), ``lo`` and
+            ``hi`` [rad], ``width`` (fraction of the range) and, with ``q``, ``samples``.
+        """
+        names = partition_names(self.entries)
+        inputs = [m for e in self.entries for m in e.inputs]
+        out = []
+        for name, m, b in zip(names, inputs, self.breakpoints, strict=True):
+            k = np.concatenate([[0.0], b, [1.0]])
+            lo_r, hi_r = self.ranges[m]
+            for a, z in zip(k[:-1], k[1:], strict=True):
+                if z - a >= min_width:
+                    continue
+                rec = {
+                    "partition": name,
+                    "lo": float(lo_r + a * (hi_r - lo_r)),
+                    "hi": float(lo_r + z * (hi_r - lo_r)),
+                    "width": float(z - a),
+                }
+                if q is not None:  # in the normalised coordinate, as the memberships see it
+                    x = (np.asarray(q, dtype=np.float64)[:, m] - lo_r) / (hi_r - lo_r)
+                    rec["samples"] = int(np.count_nonzero((x >= a) & (x <= z)))
+                out.append(rec)
         return out
 
     def _normalise(self, q: np.ndarray, inputs: tuple[int, ...]) -> np.ndarray:

@@ -136,11 +136,18 @@ def _generalising_args(files: Path, out: Path, generations: int, *extra: str) ->
     return [*_args(files, out, generations), "--data", str(files / "train.parquet"), *extra]
 
 
+def model_partition_names(model):
+    from problems.quadrotor.regression import partition_names
+
+    return partition_names(model.entries)
+
+
 def test_generalising_default_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
     out = tmp_path / "gen"
     test_file = files / "test.parquet"
     assert identify.main(_generalising_args(files, out, 2, "--validate", str(test_file))) == 0
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    printed = captured.out
     for row in (
         "held-out relative RMS error (cross-validation)",
         "test relative RMS error",
@@ -171,6 +178,17 @@ def test_generalising_default_reports_selection_test_and_inertia_errors(files, t
     sample_err = np.max(np.abs(model.inertia_matrix(q) - J)) / np.max(np.abs(J))
     assert sample_err <= 2 * s["inertia"]["worst_scaled"] + 1e-3
     assert s["inertia"]["positive_definite"] == (s["inertia"]["min_eigenvalue"] > 0)
+    # the model's narrow membership transitions, recomputed from its breakpoints, and the
+    # warning printed when there are any
+    want = [
+        (name, round(float(z - a), 12))
+        for name, b in zip(model_partition_names(model), model.breakpoints, strict=True)
+        for a, z in zip(np.r_[0.0, b], np.r_[b, 1.0], strict=True)
+        if z - a < 0.01
+    ]
+    got = [(r["partition"], round(r["width"], 12)) for r in s["steep_transitions"]]
+    assert got == want
+    assert ("membership transition(s) narrower than 1 %" in captured.err) == bool(want)
 
 
 def test_structure_search_reports_and_saves_the_chosen_structure(files, tmp_path, capsys):

@@ -60,3 +60,26 @@ def test_model_errors(tmp_path, excited):
     genes[:4] = 0
     with pytest.raises(ValueError, match="degenerate"):
         fit_model(genes, excited)
+
+
+def test_steep_transitions_name_the_narrow_intervals_and_the_samples_inside():
+    from problems.quadrotor.regression import PAPER_ENTRIES
+
+    ranges = np.array([[-0.5, 0.5], [-0.4, 0.6], [-1.0, 1.0]])
+    uniform = np.array([0.25, 0.5, 0.75])
+    # partitions in order D13(theta), D22(phi), D23(phi), D23(theta), D33(phi), D33(theta)
+    bs = [uniform.copy() for _ in range(6)]
+    bs[2] = np.array([0.3, 0.305, 0.8])  # D23(phi): an interval of 0.5 % of the range
+    bs[5] = np.array([0.2, 0.6, 0.6])  # D33(theta): a step (zero width)
+    model = FuzzyInertiaModel(PAPER_ENTRIES, 5, ranges, bs, np.zeros(172), {})
+    q = np.zeros((4, 3))
+    q[:, 0] = [-0.198, -0.197, -0.1, 0.3]  # phi = -0.5 + 0.3025: two inside D23(phi)'s interval
+    q[:, 1] = [0.21, 0.19, 0.1, 0.0]  # beside D33(theta)'s step at theta = 0.2, none on it
+    steep = model.steep_transitions(q=q)
+    assert [r["partition"] for r in steep] == ["D23(phi)", "D33(theta)"]
+    assert steep[0]["lo"] == pytest.approx(-0.2) and steep[0]["hi"] == pytest.approx(-0.195)
+    assert steep[0]["width"] == pytest.approx(0.005) and steep[0]["samples"] == 2
+    assert steep[1]["width"] == 0.0 and steep[1]["lo"] == steep[1]["hi"] == pytest.approx(0.2)
+    assert steep[1]["samples"] == 0
+    assert [r["partition"] for r in model.steep_transitions(min_width=0.004)] == ["D33(theta)"]
+    assert "samples" not in model.steep_transitions()[0]
