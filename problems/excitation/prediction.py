@@ -48,9 +48,9 @@ class RepresentativeFlights:
     """The flights a design should predict: per flight its ``(q, dq, ddq)``, each ``(N, 3)``.
 
     Their torques are the nominal vehicle's (:meth:`torques`), as the candidates' are. The set
-    counts, not the order nor the names: the criterion sums over the flights in the order of
-    their content digests, so the same flights given in any order (or under other file names)
-    give the same objective values to the last bit, and the same design.
+    counts, not the order nor the names: the flights are kept in the order of their content
+    digests, so the same flights given in any order (or under other file names) give the same
+    objective values to the last bit, and the same design.
 
     Raises:
         ValueError: no flights, a flight with a bad shape or non-finite values (named).
@@ -70,11 +70,7 @@ class RepresentativeFlights:
                 )
             if not all(np.all(np.isfinite(a)) for a in arrays):
                 raise ValueError(f"representative flight {name!r}: non-finite angles or rates")
-        digests = [_motion_digest(arrays) for _, *arrays in self.motions]
-        object.__setattr__(self, "_digests", tuple(digests))
-        object.__setattr__(
-            self, "_canonical", tuple(sorted(range(len(digests)), key=digests.__getitem__))
-        )
+        object.__setattr__(self, "motions", tuple(sorted(self.motions, key=_motion_digest)))
 
     @classmethod
     def from_arrays(cls, flights: Mapping[str, tuple[np.ndarray, np.ndarray, np.ndarray]]):
@@ -90,30 +86,23 @@ class RepresentativeFlights:
     def names(self) -> tuple[str, ...]:
         return tuple(m[0] for m in self.motions)
 
-    @property
-    def n_samples(self) -> int:
-        return sum(m[1].shape[0] for m in self.motions)
-
-    def canonical(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        """The flights' ``(q, dq, ddq)`` in the order of their content digests."""
-        return [tuple(self.motions[i][1:]) for i in self._canonical]
-
     def digest(self) -> str:
         """SHA-256 of the set of flights' samples, whatever their order and names (for
         checkpoints and documents)."""
-        return hashlib.sha256("".join(sorted(self._digests)).encode()).hexdigest()
+        return hashlib.sha256("".join(map(_motion_digest, self.motions)).encode()).hexdigest()
 
     def torques(self, params: QuadrotorParams) -> np.ndarray:
         """``(3 N_total,)`` their exact torques for ``params``, stacked as the rows of ``A``,
-        flight after flight in the order of :meth:`canonical`."""
+        flight after flight."""
         return np.concatenate(
-            [stack_torques(inverse_dynamics(q, dq, ddq, params)) for q, dq, ddq in self.canonical()]
+            [stack_torques(inverse_dynamics(q, dq, ddq, params)) for _, q, dq, ddq in self.motions]
         )
 
 
-def _motion_digest(arrays) -> str:
+def _motion_digest(motion: tuple) -> str:
+    """SHA-256 of one ``(name, q, dq, ddq)``'s samples (the name left out)."""
     h = hashlib.sha256()
-    for a in arrays:
+    for a in motion[1:]:
         h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
     return h.hexdigest()
 
@@ -153,7 +142,7 @@ def prediction_error(
     predicted = np.concatenate(
         [
             reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) @ c
-            for fq, fdq, fddq in flights.canonical()
+            for _, fq, fdq, fddq in flights.motions
         ]
     )
     error = float(np.linalg.norm(predicted - target) / np.linalg.norm(target))

@@ -136,7 +136,7 @@ def test_the_set_of_flights_counts_not_their_order_nor_their_names():
     backward = RepresentativeFlights.from_arrays(
         {f"file-{k}.parquet": v for k, v in reversed(FLIGHTS.items())}
     )
-    assert backward.names == ("file-beyond.parquet", "file-inside.parquet")
+    assert sorted(backward.names) == ["file-beyond.parquet", "file-inside.parquet"]
     assert prediction_error(q, dq, ddq, forward, PARAMS, L) == prediction_error(
         q, dq, ddq, backward, PARAMS, L
     )  # bit for bit
