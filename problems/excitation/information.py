@@ -40,6 +40,7 @@ __all__ = [
     "Information",
     "reference_matrix",
     "reference_penalty",
+    "reference_normal",
     "information",
 ]
 
@@ -110,6 +111,14 @@ def reference_penalty(
     return penalty_matrix("smooth", entries, memberships)
 
 
+def reference_normal(
+    A: np.ndarray, penalty: np.ndarray, lam: float = REFERENCE_LAMBDA
+) -> np.ndarray:
+    """``A^T A / M + lambda s L^T L``: the regularised normal matrix of the identification's linear
+    step for ``A`` ``(M, P)`` (``s`` its mean squared entry) with penalty ``L`` ``(R, P)``."""
+    return A.T @ A / A.shape[0] + lam * column_scale(A) * (penalty.T @ penalty)
+
+
 def information(A: np.ndarray, penalty: np.ndarray, lam: float = REFERENCE_LAMBDA) -> Information:
     """The criteria of a regression matrix ``A`` ``(M, P)`` with penalty ``L`` ``(R, P)``."""
     A = np.asarray(A, dtype=np.float64)
@@ -122,7 +131,7 @@ def information(A: np.ndarray, penalty: np.ndarray, lam: float = REFERENCE_LAMBD
         log10_cond = MAX_LOG10_COND
     else:
         log10_cond = float(min(np.log10(sv[0] / max(smallest, 1e-300)), MAX_LOG10_COND))
-    normal = A.T @ A / m + lam * column_scale(A) * (penalty.T @ penalty)
+    normal = reference_normal(A, penalty, lam)
     try:
         factor = scipy.linalg.cholesky(normal, lower=True)
         log_det = 2.0 * float(np.sum(np.log(np.diag(factor))))

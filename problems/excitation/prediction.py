@@ -32,10 +32,10 @@ from problems.excitation.information import (
     REFERENCE_LAMBDA,
     REFERENCE_MEMBERSHIPS,
     reference_matrix,
+    reference_normal,
 )
 from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
 from problems.quadrotor.regression import stack_torques
-from problems.quadrotor.regularisation import column_scale
 
 __all__ = ["RepresentativeFlights", "prediction_error"]
 
@@ -132,7 +132,7 @@ def prediction_error(
         return FAILED_LOG10_ERROR
     y = stack_torques(inverse_dynamics(q, dq, ddq, params))
     m = A.shape[0]
-    normal = A.T @ A / m + lam * column_scale(A) * (penalty.T @ penalty)
+    normal = reference_normal(A, penalty, lam)
     try:
         factor = scipy.linalg.cho_factor(normal, lower=True, check_finite=False)
     except np.linalg.LinAlgError:

@@ -108,9 +108,12 @@ class ExcitationProblem:
         """The excitation of one gene vector."""
         return self.codec.excitation(genes)
 
-    def assess(self, excitation: SineExcitation) -> ExcitationAssessment:
-        """An excitation judged against this problem's limits and vehicle."""
-        q, dq, ddq = excitation.motion()
+    def assess(
+        self, excitation: SineExcitation, motion: tuple | None = None
+    ) -> ExcitationAssessment:
+        """An excitation judged against this problem's limits and vehicle (``motion``: its
+        ``excitation.motion()``, if already computed)."""
+        q, dq, ddq = excitation.motion() if motion is None else motion
         return assess_motion(
             q,
             dq,
@@ -169,10 +172,11 @@ class ExcitationProblem:
                 failed[j] = True
                 reasons[j] = "phi or theta is constant (all its amplitudes are 0)"
                 continue
-            a = self.assess(excitation)
+            motion = excitation.motion()
+            a = self.assess(excitation, motion)
             values = a.information.to_dict()
             if self.representative is not None:
-                values["log10_prediction_error"] = self.prediction(*excitation.motion())
+                values["log10_prediction_error"] = self.prediction(*motion)
             objectives[j] = [values[name] for name in self.objective_names]
             violation[j] = a.violation
         return EvaluationResult(
