@@ -641,11 +641,13 @@ def _remove_previous_outputs(out: Path) -> None:
 
 
 def _steep_transitions(model, train) -> list[dict]:
-    """The model's membership transitions narrower than 1 % of their range; warns of them."""
+    """The model's membership transitions narrower than ``STEEP_WIDTH`` of their range; warns
+    of them."""
     from problems.quadrotor.data import dataset_arrays
+    from problems.quadrotor.fuzzy_model import STEEP_WIDTH
 
     _, q, _, _, _ = dataset_arrays(train)
-    steep = model.steep_transitions(q=q)
+    steep = model.steep_transitions(STEEP_WIDTH, q=q)
     if steep:
         shown = "; ".join(
             f"{r['partition']} between {r['lo']:.4g} and {r['hi']:.4g} rad "
@@ -653,7 +655,8 @@ def _steep_transitions(model, train) -> list[dict]:
             for r in steep[:3]
         )
         print(
-            f"warning: {len(steep)} membership transition(s) narrower than 1 % of the range: "
+            f"warning: {len(steep)} membership transition(s) narrower than "
+            f"{100 * STEEP_WIDTH:g} % of the range: "
             f"{shown}{'; ...' if len(steep) > 3 else ''}. The model's dD/dq, and its torques on "
             "flights that cross them, can be far off where no training sample constrains "
             "them (summary.json: steep_transitions)",

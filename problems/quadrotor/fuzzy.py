@@ -220,7 +220,7 @@ def partition(x: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ``(mu, dmu)``, each ``(N, K)``: ``mu[n, k]`` is membership ``k`` at ``x[n]``, ``dmu`` its
         derivative d mu / dx. Rows of ``mu`` sum to one.
     """
-    mu, dmu, _ = _memberships(x, knots(b))
+    mu, dmu, _ = memberships_at(x, b)
     return mu, dmu
 
 

@@ -159,7 +159,7 @@ class FuzzyInertiaModel:
         inputs = [m for e in self.entries for m in e.inputs]
         out = []
         for name, m, b in zip(names, inputs, self.breakpoints, strict=True):
-            k = np.concatenate([[0.0], b, [1.0]])
+            k = knots(b)
             lo_r, hi_r = self.ranges[m]
             for a, z in zip(k[:-1], k[1:], strict=True):
                 if z - a >= min_width:
