@@ -140,10 +140,10 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument(
         "--objectives",
         type=_objectives_type,
-        default=("d-optimal", "condition"),
+        default="d-optimal,condition",  # argparse converts it by the type, as typed text
         metavar="NAMES",
         help="objectives, comma-separated: d-optimal, condition, prediction (the last needs "
-        "--representative) (default: d-optimal,condition)",
+        "--representative)",
     )
     g.add_argument(
         "--select",
@@ -227,7 +227,7 @@ def _representative(paths: Sequence[str] | None):
         try:
             _, q, dq, ddq, _ = dataset_arrays(load_dataset(path))
         except (OSError, ValueError) as exc:
-            raise UserError(f"--representative {path}: {exc}") from None
+            raise UserError(f"--representative: {exc}") from None  # the message names the file
         motions[str(path)] = (q, dq, ddq)
     return RepresentativeFlights.from_arrays(motions)
 

@@ -226,7 +226,10 @@ def test_a_design_for_representative_flights_records_their_prediction_error(tmp_
     assert "prediction" in lines[1] and lines[2].endswith(f"{100 * want:.3g} %")
     # the objective without flights, flights without the objective, and a missing file
     for extra, message in (
-        (["--representative", str(tmp_path / "missing.parquet")], "--representative "),
+        (
+            ["--representative", str(tmp_path / "missing.parquet")],
+            f"--representative: {tmp_path / 'missing.parquet'}: no such file",
+        ),
         ([], "the prediction objective needs representative flights"),
     ):
         code, _, err = _run(design_excitation.main, [*argv, *extra, "--out", str(tmp_path)], capsys)
