@@ -401,6 +401,10 @@ def main() -> None:
     limits = ExcitationLimits(duration=args.duration, dt=args.dt)
     vehicle = Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
     if args.write_held_out is not None:
+        if args.write_held_out.exists() and not args.write_held_out.is_dir():
+            raise SystemExit(
+                f"--write-held-out {args.write_held_out}: exists and is not a directory"
+            )
         write_held_out(args.held_out, args.write_held_out, limits, vehicle)
         return
     with threadpool_limits(1):

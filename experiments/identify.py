@@ -651,7 +651,7 @@ def _steep_transitions(model, train) -> list[dict]:
     if steep:
         shown = "; ".join(
             f"{r['partition']} between {r['lo']:.4g} and {r['hi']:.4g} rad "
-            f"({100 * r['width']:.2g} % of its range, {r['samples']} training samples)"
+            f"({100 * r['width']:.2g} % of its range, training samples inside: {r['samples']})"
             for r in steep[:3]
         )
         print(
