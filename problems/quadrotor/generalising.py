@@ -267,7 +267,9 @@ def _fit(data: SplitData, bs: list[np.ndarray], linear: str, above: float | None
     r_held, gram = None, None
     lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
     if data.folds is not None:
-        lam, _, r_held, gram = choose_lambda_cv(A, y, data.S, lambdas, data.fold_plan)
+        lam, _, r_held, gram = choose_lambda_cv(
+            A, y, data.S, lambdas, data.fold_plan, all_scores=False
+        )
         if above is not None and not float(np.mean(r_held * r_held)) < above:
             return None
     elif len(lambdas) == 1:

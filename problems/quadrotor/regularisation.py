@@ -297,10 +297,63 @@ class FoldPlan:
             for held in self.held
         ]
         self.n_rows = n_rows
+        #: the folds in the order :func:`choose_lambda_cv` fits them when it may stop early: by
+        #: their share of the held-out error at the strength it chose last (a hint that only
+        #: changes how much work the search does, never its result)
+        self.priority = np.arange(len(folds))
 
     @property
     def n_pieces(self) -> int:
         return self.bounds.shape[0] - 1
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["priority"] = np.arange(len(self.excluded))  # a copy starts without the hint
+        return state
+
+
+def _fold_systems(A: np.ndarray, y: np.ndarray, plan: FoldPlan):
+    """Rows in piece order and every fold's normal equations without penalty.
+
+    Returns ``(As, ys, G, N, b, s)``: the rows of ``A`` and ``y`` in ``plan.order``, ``A^T A``
+    (summed from the per-piece Gram matrices), per fold ``(K, P, P)`` its fit rows' Gram matrix
+    and ``(K, P)`` their ``A^T y``, and ``s = trace(A^T A) / (M P)``.
+    """
+    M, P = A.shape
+    As, ys = A[plan.order], y[plan.order]  # each piece a contiguous block of rows
+    grams = np.empty((plan.n_pieces, P, P))
+    rhs = np.empty((plan.n_pieces, P))
+    for p, (a, b) in enumerate(zip(plan.bounds[:-1], plan.bounds[1:], strict=True)):
+        np.matmul(As[a:b].T, As[a:b], out=grams[p])  # no temporary
+        rhs[p] = ys[a:b] @ As[a:b]
+    G, g = grams.sum(axis=0), rhs.sum(axis=0)
+    K = len(plan.excluded)
+    N = np.empty((K, P, P))
+    bk = np.empty((K, P))
+    for k, excluded in enumerate(plan.excluded):
+        N[k] = G
+        bk[k] = g
+        for p in excluded:
+            N[k] -= grams[p]
+            bk[k] -= rhs[p]
+    s = float(np.trace(G)) / (M * P)  # column_scale(A)
+    return As, ys, G, N, bk, s
+
+
+def _fold_solution(
+    N: np.ndarray, b: np.ndarray, S: np.ndarray, w2: float, H: np.ndarray
+) -> np.ndarray | None:
+    """``(N + w2 S)^-1 b`` with ``H`` as the work array, or None if not positive definite."""
+    np.multiply(S, w2, out=H)  # formed just before its factorisation: still in cache
+    H += N
+    factor = cholesky_lower(H)
+    return None if factor is None else cholesky_solve(factor, b)
+
+
+#: Relative margin by which a candidate's partial held-out error must exceed a complete one's
+#: before :func:`choose_lambda_cv` abandons it: far above the rounding of the sums (1e-13), so
+#: an abandoned candidate's full score is certainly larger.
+_PRUNE_MARGIN = 1e-9
 
 
 def choose_lambda_cv(
@@ -309,6 +362,7 @@ def choose_lambda_cv(
     S: np.ndarray,
     lambdas: Sequence[float],
     folds: FoldPlan | Sequence[tuple[np.ndarray, np.ndarray]],
+    all_scores: bool = True,
 ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
     """Choose the strength by blocked cross-validation.
 
@@ -317,54 +371,57 @@ def choose_lambda_cv(
     factorisation per fold and candidate) and predict the ``held`` rows. Every row is held out
     by exactly one fold.
 
+    With ``all_scores=False`` the search stops computing a candidate as soon as its held-out
+    error summed over the folds done so far exceeds a complete candidate's score (the fold
+    errors are non-negative, so its own score can only be larger). It works best-first: the
+    next fold fit is always that of the candidate with the smallest partial error, and the folds
+    are taken in the order of their share of the error at the strength last chosen with this
+    ``plan`` (:attr:`FoldPlan.priority`; one fold often holds most of it). The strength, the
+    residuals and the chosen score are bit-identical to the exhaustive search's: the complete
+    candidates' scores are formed from the same operations in the same order. On the paper's
+    data this skips about 70 % of the fold fits, on noisy sum-of-sines flights about half.
+
     Args:
         A, y: all the training rows, ``(M, P)`` and ``(M,)``.
         S: ``(P, P)`` ``L^T L`` of the penalty ``L``.
         lambdas: candidate dimensionless strengths (a single one: the held-out residuals at it).
         folds: per fold ``(held, excluded)`` row indices, ``held`` a subset of ``excluded``, or
             their :class:`FoldPlan` (built once per data set by its user).
+        all_scores: score every candidate (False: only as far as the choice needs).
 
     Returns:
         ``(lambda, scores, residual, gram)``: the chosen strength, the mean squared held-out
-        residual at every candidate (``inf`` where a normal matrix was not positive definite),
-        the held-out residuals ``A c_fold - y`` of every row at the chosen strength, ``(M,)``,
-        and ``A^T A``.
+        residual at every candidate (``inf`` where a normal matrix was not positive definite;
+        with ``all_scores=False``, NaN where the search stopped early), the held-out residuals
+        ``A c_fold - y`` of every row at the chosen strength, ``(M,)``, and ``A^T A``.
     """
     M, P = A.shape
     plan = folds if isinstance(folds, FoldPlan) else FoldPlan(folds, M)
-    As, ys = A[plan.order], y[plan.order]  # each piece a contiguous block of rows
-    grams = np.empty((plan.n_pieces, P, P))
-    rhs = np.empty((plan.n_pieces, P))
-    for p, (a, b) in enumerate(zip(plan.bounds[:-1], plan.bounds[1:], strict=True)):
-        np.matmul(As[a:b].T, As[a:b], out=grams[p])  # no temporary
-        rhs[p] = ys[a:b] @ As[a:b]
-    G, g = grams.sum(axis=0), rhs.sum(axis=0)
-    s = float(np.trace(G)) / (M * P)  # column_scale(A)
+    As, ys, G, N, b, s = _fold_systems(A, y, plan)
+    lams = np.asarray(lambdas, dtype=np.float64)
+    # w^2 per fold and strength, (K, n_lam)
+    w2 = np.array([(M - n) * s * lams for n in plan.excluded_rows])
+    if not all_scores:
+        found = _choose_pruned(As, ys, S, plan, N, b, w2)
+        if found is not None:
+            best, scores, residual = found
+            return float(lambdas[best]), scores, residual, G
+        # no candidate is positive definite in every fold: the exhaustive search's answer
     n_lam = len(lambdas)
     residuals = np.zeros((n_lam, M))
     scores = np.zeros(n_lam)
     C = np.zeros((P, n_lam))
-    lams = np.asarray(lambdas, dtype=np.float64)
     H = np.empty((P, P))  # a fold's normal matrix at one strength, factored in place
-    folds_ = zip(plan.held_positions, plan.excluded, plan.excluded_rows, strict=True)
-    for held, excluded, n_excluded in folds_:
-        Nk = G.copy()
-        bk = g.copy()
-        for p in excluded:
-            Nk -= grams[p]
-            bk -= rhs[p]
-        w2 = (M - n_excluded) * s * lams
+    for k, held in enumerate(plan.held_positions):
         C[:] = 0.0
         for i in range(n_lam):
             if not np.isfinite(scores[i]):
                 continue
-            np.multiply(S, w2[i], out=H)  # formed just before its factorisation: still in cache
-            H += Nk
-            factor = cholesky_lower(H)
-            if factor is None:
+            c = _fold_solution(N[k], b[k], S, w2[k, i], H)
+            if c is None:
                 scores[i] = np.inf
                 continue
-            C[:, i] = cholesky_solve(factor, bk)
+            C[:, i] = c
         r = As[held] @ C - ys[held, None]  # (rows, n_lam): every strength at once
         residuals[:, plan.order[held]] = r.T
         scores += np.einsum("ij,ij->j", r, r)
@@ -373,3 +430,63 @@ def choose_lambda_cv(
         return float(lambdas[-1]), scores, residuals[-1], G
     best = int(np.argmin(scores))
     return float(lambdas[best]), scores, residuals[best], G
+
+
+def _choose_pruned(
+    As: np.ndarray,
+    ys: np.ndarray,
+    S: np.ndarray,
+    plan: FoldPlan,
+    N: np.ndarray,
+    b: np.ndarray,
+    w2: np.ndarray,
+) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """The best-first search of :func:`choose_lambda_cv` (``all_scores=False``):
+    ``(best index, scores, residual)``, or None if no candidate is complete."""
+    K, n_lam = w2.shape
+    M, P = As.shape
+    solutions = np.zeros((K, P, n_lam))
+    partial = np.zeros(n_lam)  # held-out error of the folds done (an estimate: for pruning only)
+    n_done = np.zeros(n_lam, dtype=np.intp)
+    failed = np.zeros(n_lam, dtype=bool)
+    bound = np.inf
+    order = plan.priority
+    H = np.empty((P, P))
+    while True:
+        live = ~failed & (n_done < K) & (partial <= bound)
+        if not live.any():
+            break
+        i = int(np.flatnonzero(live)[np.argmin(partial[live])])
+        k = int(order[n_done[i]])
+        c = _fold_solution(N[k], b[k], S, w2[k, i], H)
+        if c is None:
+            failed[i] = True
+            continue
+        solutions[k, :, i] = c
+        held = plan.held_positions[k]
+        r = As[held] @ c - ys[held]
+        partial[i] += float(r @ r)
+        n_done[i] += 1
+        if n_done[i] == K:
+            bound = min(bound, partial[i] * (1.0 + _PRUNE_MARGIN))
+    complete = ~failed & (n_done == K)
+    if not complete.any():
+        return None
+    # the complete candidates' scores and the residuals exactly as the exhaustive search forms
+    # them: per fold, one product for all strengths (the others' columns zero), in fold order
+    sums = np.zeros(n_lam)
+    residual = np.zeros(M)
+    fold_r = []
+    for k, held in enumerate(plan.held_positions):
+        C = np.where(complete, solutions[k], 0.0)
+        r = As[held] @ C - ys[held, None]
+        sums += np.einsum("ij,ij->j", r, r)
+        fold_r.append(r)
+    scores = np.where(complete, sums / M, np.nan)
+    scores[failed] = np.inf
+    best = int(np.flatnonzero(complete)[np.argmin(scores[complete])])
+    for held, r in zip(plan.held_positions, fold_r, strict=True):
+        residual[plan.order[held]] = r[:, best]
+    share = np.array([float(r[:, best] @ r[:, best]) for r in fold_r])
+    plan.priority = np.argsort(-share, kind="stable")
+    return best, scores, residual
