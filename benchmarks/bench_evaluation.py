@@ -14,8 +14,10 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
 * ``gen-LS`` / ``gen-K`` / ``gen-K-qr``: the generalising evaluation, what
   ``python -m experiments.identify`` runs by default (blocked cross-validation over 8 time
   blocks, the smoothness penalty's strength chosen from 8 candidates): without refinement; with
-  the default refinement on the normal-equation linear step (the default); and with the
-  Householder-QR linear step (the reference it is tested against);
+  the default refinement on the normal-equation linear step (the default); the same scoring
+  every candidate strength in every fold (``gen-K-all``: the cross-validation without its early
+  stop, bit-identical results); and with the Householder-QR linear step (the reference it is
+  tested against);
 
 timed in the allocator setting every backend evaluates in
 (:func:`evo.backends.allocator.retain_freed_memory`; ``--default-malloc`` leaves the C library's
@@ -73,6 +75,7 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
         "naive": {"max_nfev": max_nfev, "jacobian": "2-point"},
         "gen-LS": {"refine": False, "generalising": True},
         "gen-K": {"max_nfev": max_nfev, "generalising": True},
+        "gen-K-all": {"max_nfev": max_nfev, "generalising": True, "all_scores": True},
         "gen-K-qr": {"max_nfev": max_nfev, "generalising": True, "linear": "qr"},
     }
     best = {m: np.full(len(starts), np.inf) for m in methods}

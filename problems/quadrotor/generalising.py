@@ -257,7 +257,13 @@ class SplitData:
 LINEAR_STEPS = ("normal", "qr")
 
 
-def _fit(data: SplitData, bs: list[np.ndarray], linear: str, above: float | None = None):
+def _fit(
+    data: SplitData,
+    bs: list[np.ndarray],
+    linear: str,
+    above: float | None = None,
+    all_scores: bool = False,
+):
     """Fit at breakpoints ``bs``: ``(solution, objectives, lambda, fit system)``; None if the
     cross-validation's mean square error is not below ``above`` (the final solve, with its exact
     condition number, is then skipped: a refined point that would be rejected)."""
@@ -268,9 +274,9 @@ def _fit(data: SplitData, bs: list[np.ndarray], linear: str, above: float | None
     lambdas = data.regulariser.lambdas if data.regulariser.active else (0.0,)
     if data.folds is not None:
         lam, _, r_held, gram = choose_lambda_cv(
-            A, y, data.S, lambdas, data.fold_plan, all_scores=False
+            A, y, data.S, lambdas, data.fold_plan, all_scores, above
         )
-        if above is not None and not float(np.mean(r_held * r_held)) < above:
+        if r_held is None or (above is not None and not float(np.mean(r_held * r_held)) < above):
             return None
     elif len(lambdas) == 1:
         lam = lambdas[0]
@@ -311,6 +317,7 @@ def evaluate_generalising(
     max_nfev: int = 4,
     jacobian: str = "kaufman",
     linear: str = "normal",
+    all_scores: bool = False,
 ) -> ChromosomeEvaluation:
     """Evaluate one chromosome by its regularised fit's hold-out error (module docstring).
 
@@ -321,6 +328,9 @@ def evaluate_generalising(
         max_nfev: residual evaluations allowed to the refinement.
         jacobian: ``"kaufman"`` or ``"golub-pereyra"`` (or ``"2-point"``, finite differences).
         linear: one of :data:`LINEAR_STEPS` (the same objectives to about 1e-10).
+        all_scores: score every candidate strength in the cross-validation (the baseline;
+            the default stops a candidate once it cannot win, with bit-identical results:
+            :func:`~problems.quadrotor.regularisation.choose_lambda_cv`).
 
     Returns:
         A :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` whose objectives are
@@ -332,7 +342,7 @@ def evaluate_generalising(
         genes,
         data.group_sizes,
         data.full.regression.partition_names,
-        lambda bs, above=None: _fit(data, bs, linear, above),
+        lambda bs, above=None: _fit(data, bs, linear, above, all_scores),
         lambda system: _projection(system, jacobian, linear),
         refine,
         max_nfev,

@@ -363,7 +363,8 @@ def choose_lambda_cv(
     lambdas: Sequence[float],
     folds: FoldPlan | Sequence[tuple[np.ndarray, np.ndarray]],
     all_scores: bool = True,
-) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    above: float | None = None,
+) -> tuple[float, np.ndarray, np.ndarray | None, np.ndarray]:
     """Choose the strength by blocked cross-validation.
 
     For every fold the consequents are fitted on the rows outside ``excluded`` by the normal
@@ -380,6 +381,8 @@ def choose_lambda_cv(
     residuals and the chosen score are bit-identical to the exhaustive search's: the complete
     candidates' scores are formed from the same operations in the same order. On the paper's
     data this skips about 70 % of the fold fits, on noisy sum-of-sines flights about half.
+    With ``above`` it also stops the candidates whose score is certainly not below ``above``;
+    if that is all of them, it returns a NaN strength and no residuals.
 
     Args:
         A, y: all the training rows, ``(M, P)`` and ``(M,)``.
@@ -388,12 +391,15 @@ def choose_lambda_cv(
         folds: per fold ``(held, excluded)`` row indices, ``held`` a subset of ``excluded``, or
             their :class:`FoldPlan` (built once per data set by its user).
         all_scores: score every candidate (False: only as far as the choice needs).
+        above: with ``all_scores=False``, a mean square error the caller needs to beat (a
+            refined point's, which it rejects otherwise), or None.
 
     Returns:
         ``(lambda, scores, residual, gram)``: the chosen strength, the mean squared held-out
         residual at every candidate (``inf`` where a normal matrix was not positive definite;
         with ``all_scores=False``, NaN where the search stopped early), the held-out residuals
-        ``A c_fold - y`` of every row at the chosen strength, ``(M,)``, and ``A^T A``.
+        ``A c_fold - y`` of every row at the chosen strength, ``(M,)`` (None if no candidate
+        beats ``above``), and ``A^T A``.
     """
     M, P = A.shape
     plan = folds if isinstance(folds, FoldPlan) else FoldPlan(folds, M)
@@ -402,10 +408,11 @@ def choose_lambda_cv(
     # w^2 per fold and strength, (K, n_lam)
     w2 = np.array([(M - n) * s * lams for n in plan.excluded_rows])
     if not all_scores:
-        found = _choose_pruned(As, ys, S, plan, N, b, w2)
+        bound = np.inf if above is None else above * M * (1.0 + _PRUNE_MARGIN)
+        found = _choose_pruned(As, ys, S, plan, N, b, w2, bound)
         if found is not None:
             best, scores, residual = found
-            return float(lambdas[best]), scores, residual, G
+            return float(lambdas[best]) if best >= 0 else math.nan, scores, residual, G
         # no candidate is positive definite in every fold: the exhaustive search's answer
     n_lam = len(lambdas)
     residuals = np.zeros((n_lam, M))
@@ -440,16 +447,18 @@ def _choose_pruned(
     N: np.ndarray,
     b: np.ndarray,
     w2: np.ndarray,
-) -> tuple[int, np.ndarray, np.ndarray] | None:
-    """The best-first search of :func:`choose_lambda_cv` (``all_scores=False``):
-    ``(best index, scores, residual)``, or None if no candidate is complete."""
+    bound: float,
+) -> tuple[int, np.ndarray, np.ndarray | None] | None:
+    """The best-first search of :func:`choose_lambda_cv` (``all_scores=False``), stopping the
+    candidates whose summed fold errors exceed ``bound``: ``(best index, scores, residual)``,
+    ``(-1, scores, None)`` if the bound stopped every candidate that did not fail, or None if
+    every candidate failed."""
     K, n_lam = w2.shape
     M, P = As.shape
     solutions = np.zeros((K, P, n_lam))
     partial = np.zeros(n_lam)  # held-out error of the folds done (an estimate: for pruning only)
     n_done = np.zeros(n_lam, dtype=np.intp)
     failed = np.zeros(n_lam, dtype=bool)
-    bound = np.inf
     order = plan.priority
     H = np.empty((P, P))
     while True:
@@ -469,9 +478,12 @@ def _choose_pruned(
         n_done[i] += 1
         if n_done[i] == K:
             bound = min(bound, partial[i] * (1.0 + _PRUNE_MARGIN))
-    complete = ~failed & (n_done == K)
+    complete = ~failed & (n_done == K) & (partial <= bound)  # the others cannot win
     if not complete.any():
-        return None
+        if failed.all():
+            return None
+        scores = np.where(failed, np.inf, np.nan)
+        return -1, scores, None
     # the complete candidates' scores and the residuals exactly as the exhaustive search forms
     # them: per fold, one product for all strengths (the others' columns zero), in fold order
     sums = np.zeros(n_lam)

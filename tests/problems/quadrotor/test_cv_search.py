@@ -5,7 +5,6 @@ import pickle
 import numpy as np
 import pytest
 
-import problems.quadrotor.generalising as generalising
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.fuzzy import breakpoints
 from problems.quadrotor.generalising import SplitData, evaluate_generalising
@@ -126,18 +125,28 @@ def test_strengths_whose_fold_matrices_are_not_positive_definite_are_never_chose
     assert np.array_equal(fast[2], full[2]) and np.all(np.isinf(fast[1]))
 
 
-def test_the_evaluation_is_the_same_with_either_search(data, monkeypatch):
+def test_the_evaluation_is_the_same_with_either_search(data):
     rng = np.random.default_rng(5)
-    chromosomes = [rng.integers(1, 65536, data.n_genes) for _ in range(4)]
-    fast = [evaluate_generalising(g, data) for g in chromosomes]
-    exhaustive = generalising.choose_lambda_cv
-
-    def every_score(*args, all_scores=True):
-        return exhaustive(*args, all_scores=True)
-
-    monkeypatch.setattr(generalising, "choose_lambda_cv", every_score)
-    for g, ev in zip(chromosomes, fast, strict=True):
-        ref = evaluate_generalising(g, data)
+    for _ in range(4):
+        g = rng.integers(1, 65536, data.n_genes)
+        ev, ref = evaluate_generalising(g, data), evaluate_generalising(g, data, all_scores=True)
         assert np.array_equal(ev.objectives, ref.objectives)
         assert np.array_equal(ev.genes, ref.genes)
         assert ev.regularisation == ref.regularisation
+
+
+def test_a_bound_stops_the_search_only_where_no_strength_beats_it(data):
+    lambdas = data.regulariser.lambdas
+    plan = FoldPlan(data.folds, data.full.y.size)
+    for seed in (2, 7):
+        A, y = _system(data, seed)
+        full = choose_lambda_cv(A, y, data.S, lambdas, plan)
+        best = float(np.min(full[1]))
+        beaten = choose_lambda_cv(A, y, data.S, lambdas, plan, False, above=best * 1.001)
+        _same(full, beaten)
+        lam, scores, residual, gram = choose_lambda_cv(
+            A, y, data.S, lambdas, plan, False, above=best * 0.999
+        )
+        assert np.isnan(lam) and residual is None
+        assert np.all(np.isnan(scores) | np.isinf(scores))
+        assert np.array_equal(gram, full[3])
