@@ -34,8 +34,10 @@ Penalties (``L``):
 every time block of the training data predicted by the fit on the others), by the error on a
 single selection part (:func:`choose_lambda`), or by generalised cross-validation (GCV) without
 any hold-out. All use the normal equations with a Cholesky factorisation per grid value and fold
-(:func:`cholesky_lower`; with cross-validation these are half of an evaluation's cost); the
-solution at the chosen value is then computed by :mod:`problems.quadrotor.normal_equations`
+(:func:`cholesky_lower`). The cross-validation, as the evaluation calls it, stops fitting a
+candidate once the folds it has done hold more error than a complete candidate's total
+(best-first, the fold with most of the error first), which skips half to three quarters of the
+fold fits with bit-identical results; the solution at the chosen value is then computed by :mod:`problems.quadrotor.normal_equations`
 where that keeps the residual's accuracy, and by the QR factorisation of the augmented system
 otherwise.
 """
