@@ -150,3 +150,12 @@ def test_a_bound_stops_the_search_only_where_no_strength_beats_it(data):
         assert np.isnan(lam) and residual is None
         assert np.all(np.isnan(scores) | np.isinf(scores))
         assert np.array_equal(gram, full[3])
+
+
+def test_the_benchmark_counts_fewer_fits_for_identical_results():
+    from benchmarks.bench_cv_search import run
+
+    row = run("paper", n_chromosomes=2, repeats=1)
+    assert row["identical"]
+    assert row["fits"][True] == row["candidates"] == 64
+    assert 8 <= row["fits"][False] < row["fits"][True]
