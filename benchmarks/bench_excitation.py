@@ -188,9 +188,12 @@ def representative_flights(limits: ExcitationLimits, vehicle: Vehicle) -> Repres
     return RepresentativeFlights.from_arrays(motions)
 
 
-def design_problem(objective: str, limits: ExcitationLimits, vehicle: Vehicle) -> ExcitationProblem:
+def design_problem(
+    objective: str, limits: ExcitationLimits, vehicle: Vehicle, noise: float = 0.0
+) -> ExcitationProblem:
     """The design run's problem: the D-criterion and the condition number (the command's
-    default), or the prediction error on the validation flights and the condition number."""
+    default), or the prediction error on the validation flights (expected under ``noise``, a
+    fraction of the candidate's torque RMS) and the condition number."""
     if objective == "d-optimal":
         return ExcitationProblem(limits, vehicle)
     return ExcitationProblem(
@@ -198,6 +201,7 @@ def design_problem(objective: str, limits: ExcitationLimits, vehicle: Vehicle) -
         vehicle,
         ("prediction", "condition"),
         representative=representative_flights(limits, vehicle),
+        noise=noise,
     )
 
 
@@ -220,7 +224,7 @@ def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle
         else:
             start = time.perf_counter()
             design = design_excitation(
-                design_problem(args.design_objective, limits, vehicle),
+                design_problem(args.design_objective, limits, vehicle, args.design_noise),
                 config=preset("general"),
                 termination=Termination(generations=args.design_generations),
                 seed=args.design_seed,
@@ -314,6 +318,14 @@ def _parser() -> argparse.ArgumentParser:
         "problems.excitation.prediction), which then cannot be --held-out",
     )
     p.add_argument(
+        "--design-noise",
+        type=float,
+        default=0.0,
+        help="with --design-objective prediction: the torque noise (fraction of a flight's "
+        "torque RMS) its expected prediction error is computed under; 0 (default): the bias "
+        "alone. The benchmark's --noise is the natural value",
+    )
+    p.add_argument(
         "--seed",
         type=int,
         nargs="+",
@@ -393,6 +405,10 @@ def _summary(table: pd.DataFrame, methods: list[str]) -> None:
 
 def main() -> None:
     args = _parser().parse_args()
+    if args.design_noise and args.design_objective != "prediction":
+        raise SystemExit("--design-noise is only used by --design-objective prediction")
+    if not (np.isfinite(args.design_noise) and args.design_noise >= 0):
+        raise SystemExit(f"--design-noise must be a non-negative fraction; got {args.design_noise}")
     if args.design_objective == "prediction" and args.held_out == "validation":
         raise SystemExit(
             "--design-objective prediction designs for the validation flights: judge it on "

@@ -17,6 +17,19 @@ the flights a model is later tested on):
 
 ``log10_prediction_error`` is ``log10`` of the relative RMS error over the representative
 flights joined (``||tau_model - tau||_F / ||tau||_F``), minimised.
+
+With ``noise > 0`` (the training torques' noise, as a fraction of the candidate's own torque
+RMS: the identification cases' convention) it is the *expected* error of a fit on noisy
+torques: the bias above plus the noise's share. The fit is linear in the torques,
+``c = G^-1 A^T y / M`` with ``G`` the regularised normal matrix, so white noise of standard
+deviation ``sigma`` adds::
+
+    E ||X (c_noisy - c)||^2 = sigma^2 / M^2 trace(G^-1 A^T A G^-1 X^T X)
+
+to the squared error (``X`` the representative flights' regression matrix). A flight whose
+torque is concentrated on one axis has a poor signal-to-noise ratio on the others, which the
+noise-free bias does not see: the design for the bias alone (0.57 % noise free) predicts the
+validation flights at 1.47 % under 1 % noise, worse than the default sum of sines (1.27 %).
 """
 
 from __future__ import annotations
@@ -117,6 +130,7 @@ def prediction_error(
     lam: float = REFERENCE_LAMBDA,
     memberships: int = REFERENCE_MEMBERSHIPS,
     flight_torques: np.ndarray | None = None,
+    noise: float = 0.0,
 ) -> float:
     """``log10`` of the relative RMS error of the reference fit on the candidate ``(q, dq,
     ddq)`` over ``flights`` (module docstring); :data:`FAILED_LOG10_ERROR` if the fit fails.
@@ -124,6 +138,8 @@ def prediction_error(
     Args:
         penalty: the smoothness penalty ``L`` of the reference structure.
         flight_torques: ``flights.torques(params)``, if already computed.
+        noise: the training torques' noise standard deviation as a fraction of the candidate's
+            torque RMS; 0: the bias alone.
     """
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
     try:
@@ -139,11 +155,13 @@ def prediction_error(
         return FAILED_LOG10_ERROR
     c = scipy.linalg.cho_solve(factor, A.T @ y / m, check_finite=False)
     target = flights.torques(params) if flight_torques is None else flight_torques
-    predicted = np.concatenate(
-        [
-            reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) @ c
-            for _, fq, fdq, fddq in flights.motions
-        ]
-    )
-    error = float(np.linalg.norm(predicted - target) / np.linalg.norm(target))
+    X = [reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) for _, fq, fdq, fddq in
+         flights.motions]  # fmt: skip
+    squared = float(np.sum((np.concatenate([x @ c for x in X]) - target) ** 2))
+    if noise > 0:
+        sigma2 = noise * noise * float(np.mean(y * y))
+        spread = scipy.linalg.cho_solve(factor, A.T @ A, check_finite=False)
+        reach = scipy.linalg.cho_solve(factor, sum(x.T @ x for x in X), check_finite=False)
+        squared += sigma2 / (m * m) * float(np.sum(spread * reach.T))
+    error = float(np.sqrt(squared) / np.linalg.norm(target))
     return float(np.log10(error)) if error > 0 else -16.0

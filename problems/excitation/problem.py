@@ -62,6 +62,9 @@ class ExcitationProblem:
         memberships: of the reference partitions.
         representative: the flights the ``"prediction"`` objective predicts (required by it,
             refused without it).
+        noise: the training torques' expected noise, as a fraction of a flight's torque RMS,
+            for the ``"prediction"`` objective (its expected error under that noise); 0: the
+            bias alone.
     """
 
     def __init__(
@@ -73,6 +76,7 @@ class ExcitationProblem:
         lam: float = REFERENCE_LAMBDA,
         memberships: int = REFERENCE_MEMBERSHIPS,
         representative: RepresentativeFlights | None = None,
+        noise: float = 0.0,
     ) -> None:
         self.limits = limits or ExcitationLimits()
         self.vehicle = vehicle or Vehicle()
@@ -91,6 +95,15 @@ class ExcitationProblem:
             )
         if not (isinstance(lam, int | float) and np.isfinite(lam) and lam > 0):
             raise ValueError(f"lam must be a positive number; got {lam!r}")
+        if isinstance(noise, bool) or not (
+            isinstance(noise, int | float) and np.isfinite(noise) and noise >= 0
+        ):
+            raise ValueError(f"noise must be a non-negative fraction; got {noise!r}")
+        if noise > 0 and "prediction" not in objectives:
+            raise ValueError(
+                f"noise is only used by the prediction objective; got objectives {list(objectives)}"
+            )
+        self.noise = float(noise)
         self.objectives = objectives
         self.objective_names = tuple(OBJECTIVES[o] for o in objectives)
         self.lam = float(lam)
@@ -141,6 +154,7 @@ class ExcitationProblem:
             self.lam,
             self.memberships,
             self._flight_torques,
+            self.noise,
         )
 
     def fingerprint(self) -> dict[str, Any]:
@@ -156,6 +170,7 @@ class ExcitationProblem:
                 if self.representative is not None
                 else {}
             ),
+            **({"noise": self.noise} if self.noise > 0 else {}),
         }
 
     def evaluate(self, genes: np.ndarray) -> EvaluationResult:

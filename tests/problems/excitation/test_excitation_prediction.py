@@ -158,3 +158,56 @@ def test_a_problem_with_representative_flights_pickles_for_the_worker_backends()
         copy.evaluate(genes).objectives, problem.evaluate(genes).objectives
     )
     assert copy.fingerprint() == problem.fingerprint()
+
+
+def test_with_noise_it_is_the_expected_error_of_the_fit_on_noisy_torques():
+    """Bias plus the noise's share, against the explicit linear map from torques to
+    predictions (pseudo-inverse of the augmented system) and a Monte Carlo average."""
+    q, dq, ddq = CANDIDATE
+    flights = RepresentativeFlights.from_arrays(FLIGHTS)
+    L = reference_penalty()
+    noise = 0.02
+    got = 10.0 ** prediction_error(q, dq, ddq, flights, PARAMS, L, noise=noise)
+    ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
+    A = reference_matrix(q, dq, ddq, ranges=ranges)
+    y = stack_torques(inverse_dynamics(q, dq, ddq, PARAMS))
+    m = A.shape[0]
+    weight = np.sqrt(REFERENCE_LAMBDA * np.mean(A * A))
+    fit = np.linalg.pinv(np.vstack([A / np.sqrt(m), weight * L]))[:, :m] / np.sqrt(m)  # c = K y
+    X = np.vstack([reference_matrix(*f, ranges=ranges) for f in FLIGHTS.values()])
+    tau = np.concatenate([stack_torques(inverse_dynamics(*f, PARAMS)) for f in FLIGHTS.values()])
+    sigma = noise * np.sqrt(np.mean(y * y))
+    bias2 = np.sum((X @ (fit @ y) - tau) ** 2)
+    want = np.sqrt(bias2 + sigma**2 * np.sum((X @ fit) ** 2)) / np.linalg.norm(tau)
+    assert got == pytest.approx(want, rel=1e-6)
+    free = 10.0 ** prediction_error(q, dq, ddq, flights, PARAMS, L)
+    assert free == pytest.approx(np.sqrt(bias2) / np.linalg.norm(tau), rel=1e-6)
+    assert got > 1.05 * free  # the noise's share is not negligible here
+    rng = np.random.default_rng(0)
+    draws = [
+        np.sum((X @ (fit @ (y + rng.normal(0.0, sigma, y.shape))) - tau) ** 2) for _ in range(400)
+    ]
+    assert np.sqrt(np.mean(draws)) / np.linalg.norm(tau) == pytest.approx(got, rel=0.05)
+
+
+def test_the_design_problem_passes_the_noise_on_and_fingerprints_it():
+    flights = RepresentativeFlights.from_arrays(FLIGHTS)
+    vehicle = Vehicle(PARAMS)
+    noisy = ExcitationProblem(
+        LIMITS, vehicle, ("prediction",), bits=10, representative=flights, noise=0.01
+    )
+    genes = np.random.default_rng(8).integers(1, 1 << 10, (2, noisy.codec.n_genes))
+    result = noisy.evaluate(genes)
+    for j in range(2):
+        if not result.failed[j]:
+            q, dq, ddq = noisy.excitation(genes[j]).motion()
+            assert result.objectives[j, 0] == prediction_error(
+                q, dq, ddq, flights, PARAMS, reference_penalty(), noise=0.01
+            )
+    free = ExcitationProblem(LIMITS, vehicle, ("prediction",), bits=10, representative=flights)
+    assert noisy.fingerprint()["noise"] == 0.01 and "noise" not in free.fingerprint()
+    with pytest.raises(ValueError, match="noise is only used by the prediction objective"):
+        ExcitationProblem(LIMITS, vehicle, ("condition",), noise=0.01)
+    for bad in (-0.1, float("nan"), True):
+        with pytest.raises(ValueError, match="noise must be a non-negative fraction"):
+            ExcitationProblem(LIMITS, vehicle, ("prediction",), representative=flights, noise=bad)
