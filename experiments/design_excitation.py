@@ -33,6 +33,7 @@ from evo.backends.cli import add_backend_arguments, backend_from_args
 from experiments._cli import (
     ArgumentParser,
     UserError,
+    non_negative_float,
     non_negative_int,
     positive_float,
     positive_int,
@@ -165,6 +166,15 @@ def build_parser() -> argparse.ArgumentParser:
         "test the identified models on",
     )
     g.add_argument(
+        "--noise",
+        type=non_negative_float,
+        default=0.0,
+        metavar="FRACTION",
+        help="for the prediction objective: the torque noise the identification will see, as a "
+        "fraction of the flight's torque RMS (0.01 = 1 %%); the objective is then the expected "
+        "prediction error under it (bias plus the noise's share). Default 0: the bias alone",
+    )
+    g.add_argument(
         "--generations",
         type=positive_int,
         default=60,
@@ -209,7 +219,12 @@ def _problem(args: argparse.Namespace):
         )
         representative = _representative(args.representative)
         return ExcitationProblem(
-            limits, vehicle, args.objectives, bits=args.bits, representative=representative
+            limits,
+            vehicle,
+            args.objectives,
+            bits=args.bits,
+            representative=representative,
+            noise=args.noise,
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
@@ -248,6 +263,7 @@ def _prediction_entry(predictions: dict, name: str, problem) -> dict:
     return {
         "prediction_error": predictions[name],
         "representative_flights": {"names": list(flights.names), "sha256": flights.digest()},
+        "prediction_noise": problem.noise,
     }
 
 
@@ -257,6 +273,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.select not in args.objectives:
         raise UserError(
             f"--select {args.select}: not among --objectives {','.join(args.objectives)}"
+        )
+    if args.noise > 0 and "prediction" not in args.objectives:
+        raise UserError(
+            f"--noise {args.noise:g}: only the prediction objective uses it; got --objectives "
+            f"{','.join(args.objectives)}"
         )
     out = Path(args.out)
     if out.exists() and not out.is_dir():

@@ -240,3 +240,33 @@ def test_a_design_for_representative_flights_records_their_prediction_error(tmp_
         capsys,
     )
     assert code == 2 and "representative flights are only used by it" in err
+
+
+def test_a_design_for_noisy_identification_records_the_expected_error(tmp_path, capsys):
+    from problems.excitation.information import reference_penalty
+    from problems.excitation.prediction import RepresentativeFlights, prediction_error
+    from problems.quadrotor.data import save_dataset, simulate_dataset
+
+    flight = tmp_path / "planned.parquet"
+    save_dataset(simulate_dataset("excitation", dt=0.1, duration=3.0), flight)
+    argv = [*SMALL, "--objectives", "prediction", "--select", "prediction", "--noise", "0.02"]
+    with threadpool_limits(1), contextlib.redirect_stdout(io.StringIO()):
+        code = design_excitation.main(
+            [*argv, "--representative", str(flight), "--out", str(tmp_path)]
+        )
+    assert code == 0
+    doc = json.loads((tmp_path / "excitation.json").read_text())
+    assert doc["assessment"]["prediction_noise"] == 0.02
+    _, q, dq, ddq, _ = dataset_arrays(load_dataset(tmp_path / "excitation.parquet"))
+    _, fq, fdq, fddq, _ = dataset_arrays(load_dataset(flight))
+    flights = RepresentativeFlights.from_arrays({"f": (fq, fdq, fddq)})
+    params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)
+    L = reference_penalty()
+    want = 10.0 ** prediction_error(q, dq, ddq, flights, params, L, noise=0.02)
+    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-6)
+    assert want > 10.0 ** prediction_error(q, dq, ddq, flights, params, L)
+    code, _, err = _run(
+        design_excitation.main, [*SMALL, "--noise", "0.02", "--out", str(tmp_path)], capsys
+    )
+    assert code == 2 and "--noise 0.02: only the prediction objective uses it" in err
+    assert err.count("\n") == 1
