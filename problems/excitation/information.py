@@ -112,11 +112,16 @@ def reference_penalty(
 
 
 def reference_normal(
-    A: np.ndarray, penalty: np.ndarray, lam: float = REFERENCE_LAMBDA
+    A: np.ndarray,
+    penalty: np.ndarray,
+    lam: float = REFERENCE_LAMBDA,
+    gram: np.ndarray | None = None,
 ) -> np.ndarray:
     """``A^T A / M + lambda s L^T L``: the regularised normal matrix of the identification's linear
-    step for ``A`` ``(M, P)`` (``s`` its mean squared entry) with penalty ``L`` ``(R, P)``."""
-    return A.T @ A / A.shape[0] + lam * column_scale(A) * (penalty.T @ penalty)
+    step for ``A`` ``(M, P)`` (``s`` its mean squared entry) with penalty ``L`` ``(R, P)``
+    (``gram``: ``A^T A``, if already computed)."""
+    gram = A.T @ A if gram is None else gram
+    return gram / A.shape[0] + lam * column_scale(A) * (penalty.T @ penalty)
 
 
 def information(A: np.ndarray, penalty: np.ndarray, lam: float = REFERENCE_LAMBDA) -> Information:

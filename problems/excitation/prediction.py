@@ -35,7 +35,7 @@ validation flights at 1.47 % under 1 % noise, worse than the default sum of sine
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -131,15 +131,20 @@ def prediction_error(
     memberships: int = REFERENCE_MEMBERSHIPS,
     flight_torques: np.ndarray | None = None,
     noise: float = 0.0,
+    lambdas: Sequence[float] | None = None,
 ) -> float:
     """``log10`` of the relative RMS error of the reference fit on the candidate ``(q, dq,
     ddq)`` over ``flights`` (module docstring); :data:`FAILED_LOG10_ERROR` if the fit fails.
 
     Args:
         penalty: the smoothness penalty ``L`` of the reference structure.
+        lam: the fit's strength (without ``lambdas``).
         flight_torques: ``flights.torques(params)``, if already computed.
         noise: the training torques' noise standard deviation as a fraction of the candidate's
             torque RMS; 0: the bias alone.
+        lambdas: strengths to choose from: the error is the smallest over them, the strength
+            that predicts best (as the identification's cross-validation aims to choose);
+            None: ``lam`` alone.
     """
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
     try:
@@ -148,20 +153,27 @@ def prediction_error(
         return FAILED_LOG10_ERROR
     y = stack_torques(inverse_dynamics(q, dq, ddq, params))
     m = A.shape[0]
-    normal = reference_normal(A, penalty, lam)
-    try:
-        factor = scipy.linalg.cho_factor(normal, lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
-        return FAILED_LOG10_ERROR
-    c = scipy.linalg.cho_solve(factor, A.T @ y / m, check_finite=False)
     target = flights.torques(params) if flight_torques is None else flight_torques
     X = [reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) for _, fq, fdq, fddq in
          flights.motions]  # fmt: skip
-    squared = float(np.sum((np.concatenate([x @ c for x in X]) - target) ** 2))
-    if noise > 0:
-        sigma2 = noise * noise * float(np.mean(y * y))
-        spread = scipy.linalg.cho_solve(factor, A.T @ A, check_finite=False)
-        reach = scipy.linalg.cho_solve(factor, sum(x.T @ x for x in X), check_finite=False)
-        squared += sigma2 / (m * m) * float(np.sum(spread * reach.T))
-    error = float(np.sqrt(squared) / np.linalg.norm(target))
+    gram, rhs = A.T @ A, A.T @ y / m
+    reach = sum(x.T @ x for x in X) if noise > 0 else None
+    sigma2 = noise * noise * float(np.mean(y * y))
+    best = np.inf
+    for strength in (lam,) if lambdas is None else lambdas:
+        normal = reference_normal(A, penalty, strength, gram)
+        try:
+            factor = scipy.linalg.cho_factor(normal, lower=True, check_finite=False)
+        except np.linalg.LinAlgError:
+            continue
+        c = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
+        squared = float(np.sum((np.concatenate([x @ c for x in X]) - target) ** 2))
+        if noise > 0:
+            spread = scipy.linalg.cho_solve(factor, gram, check_finite=False)
+            toward = scipy.linalg.cho_solve(factor, reach, check_finite=False)
+            squared += sigma2 / (m * m) * float(np.sum(spread * toward.T))
+        best = min(best, squared)
+    if not np.isfinite(best):
+        return FAILED_LOG10_ERROR
+    error = float(np.sqrt(best) / np.linalg.norm(target))
     return float(np.log10(error)) if error > 0 else -16.0

@@ -39,6 +39,7 @@ from problems.excitation.information import (
 )
 from problems.excitation.prediction import RepresentativeFlights, prediction_error
 from problems.quadrotor.fuzzy import check_memberships
+from problems.quadrotor.regularisation import DEFAULT_LAMBDAS
 
 __all__ = ["OBJECTIVES", "ExcitationProblem"]
 
@@ -63,8 +64,10 @@ class ExcitationProblem:
         representative: the flights the ``"prediction"`` objective predicts (required by it,
             refused without it).
         noise: the training torques' expected noise, as a fraction of a flight's torque RMS,
-            for the ``"prediction"`` objective (its expected error under that noise); 0: the
-            bias alone.
+            for the ``"prediction"`` objective: its expected error under that noise at the
+            strength of the identification's grid (``DEFAULT_LAMBDAS``) that predicts best, as
+            the identification's cross-validation chooses one; 0: the bias alone, at ``lam``
+            (the bias falls with the strength, so a choice would take the weakest).
     """
 
     def __init__(
@@ -155,6 +158,7 @@ class ExcitationProblem:
             self.memberships,
             self._flight_torques,
             self.noise,
+            DEFAULT_LAMBDAS if self.noise > 0 else None,
         )
 
     def fingerprint(self) -> dict[str, Any]:

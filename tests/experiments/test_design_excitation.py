@@ -262,7 +262,11 @@ def test_a_design_for_noisy_identification_records_the_expected_error(tmp_path, 
     flights = RepresentativeFlights.from_arrays({"f": (fq, fdq, fddq)})
     params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)
     L = reference_penalty()
-    want = 10.0 ** prediction_error(q, dq, ddq, flights, params, L, noise=0.02)
+    from problems.quadrotor.regularisation import DEFAULT_LAMBDAS
+
+    want = 10.0 ** prediction_error(
+        q, dq, ddq, flights, params, L, noise=0.02, lambdas=DEFAULT_LAMBDAS
+    )
     assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-6)
     assert want > 10.0 ** prediction_error(q, dq, ddq, flights, params, L)
     code, _, err = _run(

@@ -14,6 +14,7 @@ from problems.quadrotor.fuzzy import uniform_breakpoints
 from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
 from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
 from problems.quadrotor.regression import PAPER_ENTRIES, stack_torques
+from problems.quadrotor.regularisation import DEFAULT_LAMBDAS
 
 PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 LIMITS = ExcitationLimits(duration=3.0, dt=0.1, terms=1, max_angle=0.4, max_yaw=0.1, max_rate=1.0)
@@ -160,34 +161,53 @@ def test_a_problem_with_representative_flights_pickles_for_the_worker_backends()
     assert copy.fingerprint() == problem.fingerprint()
 
 
-def test_with_noise_it_is_the_expected_error_of_the_fit_on_noisy_torques():
-    """Bias plus the noise's share, against the explicit linear map from torques to
-    predictions (pseudo-inverse of the augmented system) and a Monte Carlo average."""
-    q, dq, ddq = CANDIDATE
-    flights = RepresentativeFlights.from_arrays(FLIGHTS)
+def _independent_expected_error(q, dq, ddq, lam, noise):
+    """Bias plus the noise's share from the explicit linear map torques -> predictions (the
+    pseudo-inverse of the augmented system), relative to the flights' torque norm."""
     L = reference_penalty()
-    noise = 0.02
-    got = 10.0 ** prediction_error(q, dq, ddq, flights, PARAMS, L, noise=noise)
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
     A = reference_matrix(q, dq, ddq, ranges=ranges)
     y = stack_torques(inverse_dynamics(q, dq, ddq, PARAMS))
     m = A.shape[0]
-    weight = np.sqrt(REFERENCE_LAMBDA * np.mean(A * A))
+    weight = np.sqrt(lam * np.mean(A * A))
     fit = np.linalg.pinv(np.vstack([A / np.sqrt(m), weight * L]))[:, :m] / np.sqrt(m)  # c = K y
     X = np.vstack([reference_matrix(*f, ranges=ranges) for f in FLIGHTS.values()])
     tau = np.concatenate([stack_torques(inverse_dynamics(*f, PARAMS)) for f in FLIGHTS.values()])
     sigma = noise * np.sqrt(np.mean(y * y))
     bias2 = np.sum((X @ (fit @ y) - tau) ** 2)
-    want = np.sqrt(bias2 + sigma**2 * np.sum((X @ fit) ** 2)) / np.linalg.norm(tau)
+    share = sigma**2 * np.sum((X @ fit) ** 2)
+    return np.sqrt(bias2 + share) / np.linalg.norm(tau), (X, fit, y, tau, sigma)
+
+
+def test_with_noise_it_is_the_expected_error_of_the_fit_on_noisy_torques():
+    """Against the explicit linear map from torques to predictions and a Monte Carlo average."""
+    q, dq, ddq = CANDIDATE
+    flights = RepresentativeFlights.from_arrays(FLIGHTS)
+    L = reference_penalty()
+    noise = 0.02
+    got = 10.0 ** prediction_error(q, dq, ddq, flights, PARAMS, L, noise=noise)
+    want, (X, fit, y, tau, sigma) = _independent_expected_error(q, dq, ddq, REFERENCE_LAMBDA, noise)
     assert got == pytest.approx(want, rel=1e-6)
     free = 10.0 ** prediction_error(q, dq, ddq, flights, PARAMS, L)
-    assert free == pytest.approx(np.sqrt(bias2) / np.linalg.norm(tau), rel=1e-6)
+    assert free == pytest.approx(_independent_expected_error(q, dq, ddq, REFERENCE_LAMBDA, 0)[0])
     assert got > 1.05 * free  # the noise's share is not negligible here
     rng = np.random.default_rng(0)
     draws = [
         np.sum((X @ (fit @ (y + rng.normal(0.0, sigma, y.shape))) - tau) ** 2) for _ in range(400)
     ]
     assert np.sqrt(np.mean(draws)) / np.linalg.norm(tau) == pytest.approx(got, rel=0.05)
+
+
+def test_with_strengths_to_choose_from_it_is_the_best_strengths_error():
+    q, dq, ddq = CANDIDATE
+    flights = RepresentativeFlights.from_arrays(FLIGHTS)
+    grid = (1e-6, 1e-3, 1e-1)
+    each = [_independent_expected_error(q, dq, ddq, lam, 0.02)[0] for lam in grid]
+    got = 10.0 ** prediction_error(
+        q, dq, ddq, flights, PARAMS, reference_penalty(), noise=0.02, lambdas=grid
+    )
+    assert got == pytest.approx(min(each), rel=1e-6)
+    assert max(each) > 1.01 * min(each)  # the choice matters on this candidate
 
 
 def test_the_design_problem_passes_the_noise_on_and_fingerprints_it():
@@ -202,8 +222,9 @@ def test_the_design_problem_passes_the_noise_on_and_fingerprints_it():
         if not result.failed[j]:
             q, dq, ddq = noisy.excitation(genes[j]).motion()
             assert result.objectives[j, 0] == prediction_error(
-                q, dq, ddq, flights, PARAMS, reference_penalty(), noise=0.01
-            )
+                q, dq, ddq, flights, PARAMS, reference_penalty(), noise=0.01,
+                lambdas=DEFAULT_LAMBDAS,
+            )  # fmt: skip
     free = ExcitationProblem(LIMITS, vehicle, ("prediction",), bits=10, representative=flights)
     assert noisy.fingerprint()["noise"] == 0.01 and "noise" not in free.fingerprint()
     with pytest.raises(ValueError, match="noise is only used by the prediction objective"):
