@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from problems.quadrotor.data import simulate_dataset
+from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
 from problems.quadrotor.training import TrainingData
 
@@ -72,3 +72,13 @@ def excited():
 @pytest.fixture(scope="module")
 def paper_data():
     return TrainingData.from_dataset(simulate_dataset("paper", dt=0.01), source="paper dt=0.01")
+
+
+@pytest.fixture(scope="session")
+def noisy_flight():
+    """``(t, q, dq, ddq, tau)`` of a 12 s excitation flight (unequal inertias, dt 0.05), with
+    torque noise of 1 % of its RMS: small regularised systems."""
+    df = simulate_dataset("excitation", dt=0.05, duration=12.0, params=UNEQUAL)
+    t, q, dq, ddq, tau = dataset_arrays(df)
+    noisy = tau + np.random.default_rng(4).normal(0, 0.01 * np.sqrt(np.mean(tau**2)), tau.shape)
+    return t, q, dq, ddq, noisy

@@ -5,24 +5,17 @@ import pickle
 import numpy as np
 import pytest
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.fuzzy import breakpoints
 from problems.quadrotor.generalising import SplitData, evaluate_generalising
 from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.model import QuadrotorParams
 from problems.quadrotor.regularisation import FoldPlan, Regulariser, choose_lambda_cv
 
 K = 3  # small systems, fast tests
 
 
 @pytest.fixture(scope="module")
-def data():
-    df = simulate_dataset(
-        "excitation", dt=0.05, duration=12.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
-    )
-    t, q, dq, ddq, tau = dataset_arrays(df)
-    noisy = tau + np.random.default_rng(4).normal(0, 0.01 * np.sqrt(np.mean(tau**2)), tau.shape)
-    return SplitData(t, q, dq, ddq, noisy, HoldoutSplit(), Regulariser("smooth"), memberships=K)
+def data(noisy_flight):
+    return SplitData(*noisy_flight, HoldoutSplit(), Regulariser("smooth"), memberships=K)
 
 
 def _system(data, seed):

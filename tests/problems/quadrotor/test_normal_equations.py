@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 from jacobian_check import central_differences
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.fuzzy import breakpoints
 from problems.quadrotor.generalising import (
     PenalisedSystem,
@@ -13,7 +12,6 @@ from problems.quadrotor.generalising import (
 )
 from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.linear import LinearSolution
-from problems.quadrotor.model import QuadrotorParams
 from problems.quadrotor.normal_equations import NormalSolution, solve_penalised
 from problems.quadrotor.projection import Projection
 from problems.quadrotor.regularisation import Regulariser, augmented_weight, choose_lambda_cv
@@ -22,13 +20,8 @@ K = 3  # small systems, fast tests
 
 
 @pytest.fixture(scope="module")
-def flight():
-    df = simulate_dataset(
-        "excitation", dt=0.05, duration=12.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
-    )
-    t, q, dq, ddq, tau = dataset_arrays(df)
-    noisy = tau + np.random.default_rng(4).normal(0, 0.01 * np.sqrt(np.mean(tau**2)), tau.shape)
-    return t, q, dq, ddq, noisy
+def flight(noisy_flight):
+    return noisy_flight
 
 
 @pytest.fixture(scope="module")
