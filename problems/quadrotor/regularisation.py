@@ -477,6 +477,9 @@ def _choose_pruned(
         held = plan.held_positions[k]
         r = As[held] @ c - ys[held]
         partial[i] += float(r @ r)
+        if not math.isfinite(partial[i]):  # as the exhaustive search, which scores it inf
+            failed[i] = True
+            continue
         n_done[i] += 1
         if n_done[i] == K:
             bound = min(bound, partial[i] * (1.0 + _PRUNE_MARGIN))

@@ -152,3 +152,16 @@ def test_the_benchmark_counts_fewer_fits_for_identical_results():
     assert row["identical"]
     assert row["fits"][True] == row["candidates"] == 64
     assert 8 <= row["fits"][False] < row["fits"][True]
+
+
+def test_a_non_finite_held_out_error_fails_the_strength_in_both_searches(data):
+    A, y = _system(data, 4)
+    y = y.copy()
+    y[data.folds[0][0][0]] = np.nan  # one held-out torque of the first fold
+    plan = FoldPlan(data.folds, y.size)
+    lambdas = data.regulariser.lambdas
+    full = choose_lambda_cv(A, y, data.S, lambdas, plan)
+    fast = choose_lambda_cv(A, y, data.S, lambdas, plan, all_scores=False)
+    assert np.all(np.isinf(full[1])) and np.all(np.isinf(fast[1]))
+    assert fast[0] == full[0] == lambdas[-1]
+    assert np.array_equal(fast[2], full[2], equal_nan=True)
