@@ -5,9 +5,9 @@ frequencies and phases of a sum-of-sines attitude excitation (and with ``--yaw-r
 constant yaw rate added to psi), searched for the information it
 gives the identification at reference partitions (D-criterion and/or condition number of the
 regression matrix; or, with ``--objectives prediction,...`` and ``--representative`` flights, how
-well a reference fit on it predicts those flights), within limits on angles and rates, over a fixed duration and sampling, under
-the constraint that the rotors can fly every sample (feasibility first, Deb 2000). Writes to
-``--out``:
+well a reference fit on it predicts those flights), within limits on angles and rates, over a
+fixed duration and sampling, under the constraint that the rotors can fly every sample
+(feasibility first, Deb 2000). Writes to ``--out``:
 
 * ``excitation.json``: the designed parameters (``experiments.simulate --excitation-params``
   rebuilds the flight from it), the limits, the vehicle and the assessment;

@@ -1,4 +1,4 @@
-"""A design criterion for the model's bias: how well a fit on a candidate predicts representative flights.
+"""A design criterion for the model's bias: a fit on a candidate, on representative flights.
 
 The D-criterion and the condition number (:mod:`problems.excitation.information`) measure the
 *variance* of the consequents. At realistic noise the identified models' test error is bias

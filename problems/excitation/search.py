@@ -51,7 +51,8 @@ def design_excitation(
     Args:
         problem: the design problem.
         config, termination, seed, backend: as :func:`evo.run`.
-        select: one of ``problem.objectives`` (``"condition"``, ``"d-optimal"`` or ``"prediction"``).
+        select: one of ``problem.objectives`` (``"condition"``, ``"d-optimal"`` or
+            ``"prediction"``).
 
     Raises:
         ValueError: ``select`` is not one of the problem's objectives.

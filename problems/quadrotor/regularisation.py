@@ -37,9 +37,9 @@ any hold-out. All use the normal equations with a Cholesky factorisation per gri
 (:func:`cholesky_lower`). The cross-validation, as the evaluation calls it, stops fitting a
 candidate once the folds it has done hold more error than a complete candidate's total
 (best-first, the fold with most of the error first), which skips half to three quarters of the
-fold fits with bit-identical results; the solution at the chosen value is then computed by :mod:`problems.quadrotor.normal_equations`
-where that keeps the residual's accuracy, and by the QR factorisation of the augmented system
-otherwise.
+fold fits with bit-identical results. The solution at the chosen value is then computed by
+:mod:`problems.quadrotor.normal_equations` where that keeps the residual's accuracy, and by the
+QR factorisation of the augmented system otherwise.
 """
 
 from __future__ import annotations
