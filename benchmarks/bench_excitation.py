@@ -75,6 +75,7 @@ from threadpoolctl import threadpool_limits
 
 from benchmarks.bench_generalisation import generalising_method, uniform_least_squares
 from evo.config import Termination, preset
+from experiments._cli import non_negative_float
 from problems.excitation.assessment import Vehicle, assess_motion
 from problems.excitation.dataset import excitation_dataset
 from problems.excitation.design import ExcitationLimits, SineExcitation
@@ -319,7 +320,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--design-noise",
-        type=float,
+        type=non_negative_float,
         default=0.0,
         help="with --design-objective prediction: the torque noise (fraction of a flight's "
         "torque RMS) its expected prediction error is computed under; 0 (default): the bias "
@@ -407,8 +408,6 @@ def main() -> None:
     args = _parser().parse_args()
     if args.design_noise and args.design_objective != "prediction":
         raise SystemExit("--design-noise is only used by --design-objective prediction")
-    if not (np.isfinite(args.design_noise) and args.design_noise >= 0):
-        raise SystemExit(f"--design-noise must be a non-negative fraction; got {args.design_noise}")
     if args.design_objective == "prediction" and args.held_out == "validation":
         raise SystemExit(
             "--design-objective prediction designs for the validation flights: judge it on "
