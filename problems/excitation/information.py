@@ -116,12 +116,14 @@ def reference_normal(
     penalty: np.ndarray,
     lam: float = REFERENCE_LAMBDA,
     gram: np.ndarray | None = None,
+    penalty_gram: np.ndarray | None = None,
 ) -> np.ndarray:
     """``A^T A / M + lambda s L^T L``: the regularised normal matrix of the identification's linear
     step for ``A`` ``(M, P)`` (``s`` its mean squared entry) with penalty ``L`` ``(R, P)``
-    (``gram``: ``A^T A``, if already computed)."""
+    (``gram``: ``A^T A``, ``penalty_gram``: ``L^T L``, if already computed)."""
     gram = A.T @ A if gram is None else gram
-    return gram / A.shape[0] + lam * column_scale(A) * (penalty.T @ penalty)
+    S = penalty.T @ penalty if penalty_gram is None else penalty_gram
+    return gram / A.shape[0] + lam * column_scale(A) * S
 
 
 def information(A: np.ndarray, penalty: np.ndarray, lam: float = REFERENCE_LAMBDA) -> Information:

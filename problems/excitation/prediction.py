@@ -156,12 +156,12 @@ def prediction_error(
     target = flights.torques(params) if flight_torques is None else flight_torques
     X = [reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) for _, fq, fdq, fddq in
          flights.motions]  # fmt: skip
-    gram, rhs = A.T @ A, A.T @ y / m
+    gram, rhs, S = A.T @ A, A.T @ y / m, penalty.T @ penalty
     reach = sum(x.T @ x for x in X) if noise > 0 else None
     sigma2 = noise * noise * float(np.mean(y * y))
     best = np.inf
     for strength in (lam,) if lambdas is None else lambdas:
-        normal = reference_normal(A, penalty, strength, gram)
+        normal = reference_normal(A, penalty, strength, gram, S)
         try:
             factor = scipy.linalg.cho_factor(normal, lower=True, check_finite=False)
         except np.linalg.LinAlgError:
