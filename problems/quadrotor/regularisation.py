@@ -458,17 +458,21 @@ def _choose_pruned(
     K, n_lam = w2.shape
     M, P = As.shape
     solutions = np.zeros((K, P, n_lam))
-    partial = np.zeros(n_lam)  # held-out error of the folds done (an estimate: for pruning only)
-    n_done = np.zeros(n_lam, dtype=np.intp)
-    failed = np.zeros(n_lam, dtype=bool)
-    order = plan.priority
+    # per candidate (plain Python: a few dozen steps of eight candidates each): the held-out
+    # error of the folds done (an estimate, for pruning only), their number, and whether failed
+    partial = [0.0] * n_lam
+    n_done = [0] * n_lam
+    failed = [False] * n_lam
+    order = [int(k) for k in plan.priority]
     H = np.empty((P, P))
     while True:
-        live = ~failed & (n_done < K) & (partial <= bound)
-        if not live.any():
+        i, least = -1, math.inf  # the live candidate with the least error (the first if tied)
+        for j in range(n_lam):
+            if not failed[j] and n_done[j] < K and partial[j] <= bound and partial[j] < least:
+                i, least = j, partial[j]
+        if i < 0:
             break
-        i = int(np.flatnonzero(live)[np.argmin(partial[live])])
-        k = int(order[n_done[i]])
+        k = order[n_done[i]]
         c = _fold_solution(N[k], b[k], S, w2[k, i], H)
         if c is None:
             failed[i] = True
@@ -483,7 +487,9 @@ def _choose_pruned(
         n_done[i] += 1
         if n_done[i] == K:
             bound = min(bound, partial[i] * (1.0 + _PRUNE_MARGIN))
-    complete = ~failed & (n_done == K) & (partial <= bound)  # the others cannot win
+    failed = np.array(failed)
+    # the others cannot win
+    complete = ~failed & (np.array(n_done) == K) & (np.array(partial) <= bound)
     if not complete.any():
         if failed.all():
             return None
