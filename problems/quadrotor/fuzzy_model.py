@@ -161,6 +161,8 @@ class FuzzyInertiaModel:
         for name, m, b in zip(names, inputs, self.breakpoints, strict=True):
             k = knots(b)
             lo_r, hi_r = self.ranges[m]
+            if q is not None:  # in the normalised coordinate, as the memberships see it
+                x = (np.asarray(q, dtype=np.float64)[:, m] - lo_r) / (hi_r - lo_r)
             for a, z in zip(k[:-1], k[1:], strict=True):
                 if z - a >= min_width:
                     continue
@@ -170,8 +172,7 @@ class FuzzyInertiaModel:
                     "hi": float(lo_r + z * (hi_r - lo_r)),
                     "width": float(z - a),
                 }
-                if q is not None:  # in the normalised coordinate, as the memberships see it
-                    x = (np.asarray(q, dtype=np.float64)[:, m] - lo_r) / (hi_r - lo_r)
+                if q is not None:
                     rec["samples"] = int(np.count_nonzero((x >= a) & (x <= z)))
                 out.append(rec)
         return out
