@@ -20,6 +20,7 @@ from threadpoolctl import threadpool_limits
 
 import problems.quadrotor.regularisation as regularisation
 from evo.backends.allocator import retain_freed_memory
+from experiments._cli import positive_int
 from problems.quadrotor.cases import get_case
 from problems.quadrotor.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.generalising import SplitData, evaluate_generalising
@@ -96,8 +97,10 @@ def run(case: str, n_chromosomes: int, repeats: int) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--chromosomes", type=int, default=20, help="random chromosomes per case")
-    ap.add_argument("--repeats", type=int, default=3, help="best-of repeats")
+    ap.add_argument(
+        "--chromosomes", type=positive_int, default=20, help="random chromosomes per case"
+    )
+    ap.add_argument("--repeats", type=positive_int, default=3, help="best-of repeats")
     ap.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
     args = ap.parse_args(argv)
     retain_freed_memory()

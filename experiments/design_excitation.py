@@ -172,7 +172,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FRACTION",
         help="for the prediction objective: the torque noise the identification will see, as a "
         "fraction of the flight's torque RMS (0.01 = 1 %%); the objective is then the expected "
-        "prediction error under it (bias plus the noise's share). Default 0: the bias alone",
+        "prediction error under it (bias plus the noise's share) at the identification's "
+        "regularisation strength that predicts best; 0: the bias alone",
     )
     g.add_argument(
         "--generations",
