@@ -118,7 +118,13 @@ def test_objectives_and_refined_genes_of_fixed_chromosomes_match_numpy_lstsq(exc
             scale = np.abs(data.y).max()
             np.testing.assert_allclose(ev.start_objectives[0], start[0], rtol=1e-6, atol=1e-20)
             np.testing.assert_allclose(ev.start_objectives[1], start[1], rtol=1e-6, atol=1e-12)
-            np.testing.assert_allclose(ev.objectives[:2], ref[:2], rtol=1e-6, atol=1e-12 * scale)
+            # On a singular A (the paper's: condition numbers 1e17 to 1e21) two factorisations
+            # (this QR + SVD, LAPACK's gelsd in numpy) give minimum-norm fits whose largest
+            # residual differs by rounding amplified along near-null directions: up to 2.6e-6
+            # relative, measured across OpenBLAS kernels (Haswell, SkylakeX, Sandybridge).
+            rtol_max = 1e-6 if ref[2] < 12 else 2e-5
+            np.testing.assert_allclose(ev.objectives[0], ref[0], rtol=1e-6, atol=1e-12 * scale)
+            np.testing.assert_allclose(ev.objectives[1], ref[1], rtol=rtol_max, atol=1e-12 * scale)
             assert ev.objectives[0] <= ev.start_objectives[0]
             if ref[2] < 12:  # a well-determined condition number (the paper's A is singular)
                 assert ev.objectives[2] == pytest.approx(ref[2], abs=1e-6)
