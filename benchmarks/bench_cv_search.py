@@ -18,14 +18,14 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-import problems.quadrotor.regularisation as regularisation
+import problems.quadrotor.solve.regularisation as regularisation
 from evo.backends.allocator import retain_freed_memory
 from experiments._cli import positive_int
 from problems.quadrotor.cases import get_case
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.generalising import SplitData, evaluate_generalising
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.regularisation import Regulariser
+from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.regularisation import Regulariser
 
 CASES = ("paper", "unequal-sines-noisy", "small-sines-noisy", "unequal-wide")
 

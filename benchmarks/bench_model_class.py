@@ -22,10 +22,15 @@ import argparse
 import numpy as np
 
 from problems.quadrotor.cases import CASES, get_case
-from problems.quadrotor.data import dataset_arrays
-from problems.quadrotor.fuzzy import partition, replace_factor, rule_product, uniform_breakpoints
-from problems.quadrotor.model import euler_lagrange_torques, inertia_matrix
-from problems.quadrotor.regression import PAPER_ENTRIES
+from problems.quadrotor.fuzzy.partitions import (
+    partition,
+    replace_factor,
+    rule_product,
+    uniform_breakpoints,
+)
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES
+from problems.quadrotor.physics.data import dataset_arrays
+from problems.quadrotor.physics.model import euler_lagrange_torques, inertia_matrix
 
 GRID = 60
 

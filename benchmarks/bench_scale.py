@@ -9,13 +9,13 @@ Two methods score the same chromosomes (uniform partitions and random ones from 
 with the generalising objectives (blocked cross-validation, smoothness-regularised fit):
 
 * ``default``: the GA's evaluations on an evenly spread subset of at most ``--subset`` samples
-  (:func:`problems.quadrotor.sample_subset.evaluation_subset`) by the normal-equation linear
-  step (:func:`~problems.quadrotor.generalising.evaluate_generalising`, ``linear="normal"``); the chosen
+  (:func:`problems.quadrotor.scoring.sample_subset.evaluation_subset`) by the normal-equation linear
+  step (:func:`~problems.quadrotor.scoring.generalising.evaluate_generalising`, ``linear="normal"``); the chosen
   chromosome's model refitted on every sample in chunks
-  (:func:`problems.quadrotor.streamed.streamed_refit`);
+  (:func:`problems.quadrotor.scoring.streamed.streamed_refit`);
 * ``exact``: the in-memory QR path on every sample
-  (:func:`~problems.quadrotor.generalising.evaluate_generalising`, ``linear="qr"``, then
-  :func:`~problems.quadrotor.generalising.refit_model`), run only up to ``--exact-max``
+  (:func:`~problems.quadrotor.scoring.generalising.evaluate_generalising`, ``linear="qr"``, then
+  :func:`~problems.quadrotor.scoring.generalising.refit_model`), run only up to ``--exact-max``
   samples (at 100k: 49.5 CPU s and a 2.7 GB peak per evaluation, against 0.35 s and 51 MB).
 
 Printed per method: CPU seconds per evaluation (mean over the chromosomes; ``time.process_time``,
@@ -39,13 +39,13 @@ from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.assessment import relative_rms_torque_error
 from problems.quadrotor.cases import SINES, UNEQUAL_PARAMS
-from problems.quadrotor.data import TORQUE_COLUMNS, dataset_arrays, simulate_dataset
-from problems.quadrotor.generalising import SplitData, evaluate_generalising, refit_model
-from problems.quadrotor.genes import uniform_genes
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.regularisation import Regulariser
-from problems.quadrotor.sample_subset import evaluation_subset
-from problems.quadrotor.streamed import streamed_refit
+from problems.quadrotor.fuzzy.genes import uniform_genes
+from problems.quadrotor.physics.data import TORQUE_COLUMNS, dataset_arrays, simulate_dataset
+from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising, refit_model
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.scoring.sample_subset import evaluation_subset
+from problems.quadrotor.scoring.streamed import streamed_refit
+from problems.quadrotor.solve.regularisation import Regulariser
 
 
 def make_log(n: int, rate: float, noise: float, test_seconds: float, seed: int):

@@ -1,8 +1,8 @@
 """Command-line options and loading of flight logs, shared by ``identify`` and ``simulate``.
 
 A data file is either a data set with exact derivatives (the 13 columns of
-:mod:`problems.quadrotor.data`), used as it is, or a flight log
-(:mod:`problems.quadrotor.flightlog`), whose derivatives are estimated as ``--derivatives``
+:mod:`problems.quadrotor.physics.data`), used as it is, or a flight log
+(:mod:`problems.quadrotor.physics.flightlog`), whose derivatives are estimated as ``--derivatives``
 says (default ``auto``: chosen by cross-validated torque-fit error) and which is decimated after
 differentiation to at most ``--max-samples`` samples.
 """
@@ -27,7 +27,7 @@ __all__ = [
 
 def add_mixer_arguments(p: argparse.ArgumentParser) -> None:
     """``--arm-length``, ``--thrust-factor``, ``--drag-factor``, ``--layout`` (rotor speeds)."""
-    from problems.quadrotor.flightlog import LAYOUTS, Mixer
+    from problems.quadrotor.physics.flightlog import LAYOUTS, Mixer
 
     d = Mixer()
     g = p.add_argument_group("rotor mixer (logs with rotor speeds w1..w4)")
@@ -46,14 +46,14 @@ def add_mixer_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def mixer_from_args(args: argparse.Namespace) -> Any:
-    """The :class:`~problems.quadrotor.flightlog.Mixer` of the options."""
-    from problems.quadrotor.flightlog import Mixer
+    """The :class:`~problems.quadrotor.physics.flightlog.Mixer` of the options."""
+    from problems.quadrotor.physics.flightlog import Mixer
 
     return Mixer(args.arm_length, args.thrust_factor, args.drag_factor, args.layout)
 
 
 def _derivatives_type(text: str) -> Any:
-    from problems.quadrotor.derivatives import parse_derivatives
+    from problems.quadrotor.physics.derivatives import parse_derivatives
 
     try:
         return parse_derivatives(text)
@@ -114,10 +114,10 @@ def load_flight_data(path: Path, args: argparse.Namespace, settings: Any = None)
         UserError: a malformed file, or ``--derivatives`` given for a data set with exact
             derivatives.
     """
-    from problems.quadrotor.data import DatasetError, read_table, validate_dataset
     from problems.quadrotor.derivative_choice import prepare_log
-    from problems.quadrotor.derivatives import DerivativeSettings
-    from problems.quadrotor.flightlog import is_dataset
+    from problems.quadrotor.physics.data import DatasetError, read_table, validate_dataset
+    from problems.quadrotor.physics.derivatives import DerivativeSettings
+    from problems.quadrotor.physics.flightlog import is_dataset
 
     table = read_table(path)
     if is_dataset(table):

@@ -197,8 +197,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if plot_dir is not None and plot_dir.exists() and not plot_dir.is_dir():
         raise UserError(f"--plot {args.plot}: exists and is not a directory")
 
-    from problems.quadrotor.data import save_dataset, simulate_dataset
-    from problems.quadrotor.model import QuadrotorParams
+    from problems.quadrotor.physics.data import save_dataset, simulate_dataset
+    from problems.quadrotor.physics.model import QuadrotorParams
 
     excitation, designed_for = _excitation_params(args)
     if args.trajectory is None:
@@ -254,7 +254,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         df.attrs = attrs
     duration = float(df["t"].iloc[-1])
     if args.log_form:
-        from problems.quadrotor.flightlog import to_log_form
+        from problems.quadrotor.physics.flightlog import to_log_form
 
         log = to_log_form(
             df,
@@ -345,7 +345,7 @@ def write_figures(
     """Write PNG figures like the paper's Figs. 1-5 for a data set.
 
     Args:
-        df: a data set (``pandas.DataFrame`` with the columns of ``problems.quadrotor.data``).
+        df: a data set (``pandas.DataFrame`` with the columns of ``problems.quadrotor.physics.data``).
         trajectory: the trajectory name it was simulated from (for Fig. 1's motion profile).
         directory: output directory (created if missing).
         duration: the trajectory's duration as passed to the simulation (``None`` = default).
@@ -353,8 +353,8 @@ def write_figures(
     Returns:
         The paths written: ``fig1_profile.png`` ... ``fig5_yaw.png``.
     """
-    from problems.quadrotor.data import dataset_arrays
-    from problems.quadrotor.trajectory import FlatOutputTrajectory, make_trajectory
+    from problems.quadrotor.physics.data import dataset_arrays
+    from problems.quadrotor.physics.trajectory import FlatOutputTrajectory, make_trajectory
 
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)

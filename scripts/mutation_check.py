@@ -151,14 +151,14 @@ MUTATIONS = (
     ),
     Mutation(
         "the refinement's Jacobian skipped one residual evaluation too early",
-        "problems/quadrotor/projection.py",
+        "problems/quadrotor/solve/projection.py",
         "self.nfev >= self.max_nfev:",
         "self.nfev >= self.max_nfev - 1:",
         ("tests/problems/quadrotor/test_projection.py",),
     ),
     Mutation(
         "a refined point that would be kept skips its final solve",
-        "problems/quadrotor/generalising.py",
+        "problems/quadrotor/scoring/generalising.py",
         "if above is not None and not float(np.mean(r_held * r_held)) < above:",
         "if above is not None:",
         ("tests/problems/quadrotor/test_generalising.py",),

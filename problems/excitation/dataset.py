@@ -12,8 +12,8 @@ import numpy as np
 import pandas as pd
 
 from problems.excitation.design import SineExcitation
-from problems.quadrotor.data import simulate_dataset
-from problems.quadrotor.model import QuadrotorParams
+from problems.quadrotor.physics.data import simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams
 
 __all__ = ["excitation_dataset"]
 
@@ -26,7 +26,7 @@ def excitation_dataset(
     dt: float | None = None,
     duration: float | None = None,
 ) -> pd.DataFrame:
-    """Simulate ``excitation`` (:func:`problems.quadrotor.data.simulate_dataset`).
+    """Simulate ``excitation`` (:func:`problems.quadrotor.physics.data.simulate_dataset`).
 
     Args:
         excitation: the sum of sines; its ``dt`` and ``duration`` unless overridden.

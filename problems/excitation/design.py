@@ -1,7 +1,7 @@
 """The search space of the excitation design: limits, and sum-of-sines parameters <-> genes.
 
 An excitation is an attitude trajectory given directly as sums of sines (the ``"excitation"``
-trajectory of :mod:`problems.quadrotor.trajectory`)::
+trajectory of :mod:`problems.quadrotor.physics.trajectory`)::
 
     angle_i(t) = sum_k A_ik sin(2 pi f_ik t + p_ik),     i in (phi, theta, psi), k = 1..K,
 
@@ -37,7 +37,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.trajectory import (
+from problems.quadrotor.physics.trajectory import (
     ExcitationTrajectory,
     finite_number,
     positive_number,
@@ -197,7 +197,7 @@ class SineExcitation:
         return int(self.amplitudes.shape[1])
 
     def trajectory(self) -> ExcitationTrajectory:
-        """The :class:`~problems.quadrotor.trajectory.ExcitationTrajectory` it describes."""
+        """The :class:`~problems.quadrotor.physics.trajectory.ExcitationTrajectory` it describes."""
         return ExcitationTrajectory(
             duration=self.duration,
             amplitudes=tuple(tuple(row) for row in self.amplitudes.tolist()),

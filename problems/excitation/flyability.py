@@ -2,15 +2,15 @@
 
 Along an attitude-only trajectory the vehicle holds its altitude, so the total thrust is
 ``U = m g / (cos phi cos theta)`` (the vertical component of the thrust carries the weight; the
-same thrust :func:`problems.quadrotor.flightlog.to_log_form` uses). The generalised torques
-``tau`` of the rigid body (:func:`problems.quadrotor.model.inverse_dynamics`) become body torques
+same thrust :func:`problems.quadrotor.physics.flightlog.to_log_form` uses). The generalised torques
+``tau`` of the rigid body (:func:`problems.quadrotor.physics.model.inverse_dynamics`) become body torques
 ``tau_B`` (``W(q)^T tau_B = tau``), and the rotor mixer ``M`` (arm length, thrust and drag
-factors, layout: :class:`problems.quadrotor.flightlog.Mixer`) gives the squared rotor speeds::
+factors, layout: :class:`problems.quadrotor.physics.flightlog.Mixer`) gives the squared rotor speeds::
 
     (w1^2, w2^2, w3^2, w4^2) = M^-1 (U, tau_B).
 
 A sample is flyable when every ``w_i^2 >= 0`` (no rotor has to push downwards) and, with a
-speed limit, every ``w_i <= max_rotor_speed``. This is :func:`problems.quadrotor.model.rotor_speeds`
+speed limit, every ``w_i <= max_rotor_speed``. This is :func:`problems.quadrotor.physics.model.rotor_speeds`
 for the "plus" layout, without its warning and for either layout.
 
 The constraint violation of a trajectory (0 when every sample is flyable) is the mean over
@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from problems.quadrotor.flightlog import Mixer
-from problems.quadrotor.model import QuadrotorParams, body_torques, inverse_dynamics
+from problems.quadrotor.physics.flightlog import Mixer
+from problems.quadrotor.physics.model import QuadrotorParams, body_torques, inverse_dynamics
 
 __all__ = ["Flyability", "altitude_hold_thrust", "squared_rotor_speeds", "flyability"]
 

@@ -1,6 +1,6 @@
 """How much a trajectory tells the identification: information criteria at reference partitions.
 
-The identification fits ``tau = A(b) c`` (:mod:`problems.quadrotor.regression`), so the
+The identification fits ``tau = A(b) c`` (:mod:`problems.quadrotor.fuzzy.regression`), so the
 trajectory decides ``A``. At *reference partitions* (uniform breakpoints, the paper's five
 memberships per partition, its 172-parameter structure, inputs normalised to the trajectory's
 range given: the admissible angle box of the design's limits, or the trajectory's own range as
@@ -9,7 +9,7 @@ the identification normalises) two criteria judge it:
 ``d_criterion`` (D-optimality, minimised)
     ``-log det(A^T A / M + lambda s L^T L) / P``: minus the mean log eigenvalue of the
     regularised normal matrix of the identification's linear step
-    (:mod:`problems.quadrotor.regularisation`: ``M`` rows, ``P`` parameters, ``s`` the mean
+    (:mod:`problems.quadrotor.solve.regularisation`: ``M`` rows, ``P`` parameters, ``s`` the mean
     squared entry of ``A``, ``L`` the smoothness penalty). ``det`` of the inverse is the volume
     of the parameters' confidence ellipsoid (for white torque noise), so a lower value is a
     smaller ellipsoid; the penalty keeps it finite when ``A`` is rank deficient, and dividing by
@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from problems.quadrotor.fuzzy import uniform_breakpoints
-from problems.quadrotor.regression import PAPER_ENTRIES, Entry, TorqueRegression
-from problems.quadrotor.regularisation import column_scale, penalty_matrix
+from problems.quadrotor.fuzzy.partitions import uniform_breakpoints
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry, TorqueRegression
+from problems.quadrotor.solve.regularisation import column_scale, penalty_matrix
 
 __all__ = [
     "REFERENCE_MEMBERSHIPS",

@@ -27,7 +27,7 @@ from evo.messages import shown
 from problems.excitation.assessment import Vehicle
 from problems.excitation.design import SineExcitation
 from problems.excitation.flyability import flyability
-from problems.quadrotor.trajectory import make_trajectory, positive_number, sample_times
+from problems.quadrotor.physics.trajectory import make_trajectory, positive_number, sample_times
 
 __all__ = ["scaled", "flyable_scale", "shortest_flyable_duration"]
 
@@ -96,7 +96,7 @@ def shortest_flyable_duration(
     **options: object,
 ) -> float:
     """The shortest duration ``start + n step`` (n = 0, 1, ...) over which ``vehicle`` flies
-    the registered ``trajectory`` (:func:`~problems.quadrotor.trajectory.make_trajectory`) at
+    the registered ``trajectory`` (:func:`~problems.quadrotor.physics.trajectory.make_trajectory`) at
     every sample ``0, dt, ..., T``.
 
     Raises:

@@ -33,8 +33,8 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-from problems.quadrotor.data import dataset_arrays
-from problems.quadrotor.model import QuadrotorParams, inertia_matrix
+from problems.quadrotor.physics.data import dataset_arrays
+from problems.quadrotor.physics.model import QuadrotorParams, inertia_matrix
 
 __all__ = [
     "ENTRY_INDICES",
@@ -109,7 +109,7 @@ class TorqueErrors:
 
 
 def torque_errors(model: TorqueModel, df: pd.DataFrame) -> TorqueErrors:
-    """Torque errors of ``model`` on the data set ``df`` (columns of :mod:`~problems.quadrotor.data`).
+    """Torque errors of ``model`` on the data set ``df`` (columns of :mod:`~problems.quadrotor.physics.data`).
 
     Raises:
         ValueError: the model's torques do not have shape ``(N, 3)``, or every true torque is
@@ -178,7 +178,7 @@ def inertia_grid(df: pd.DataFrame, n: int = 41, radius: float = 1.0) -> InertiaG
     point. A coordinate with zero range (constant in the data) is a single grid value.
 
     Args:
-        df: a data set (columns of :mod:`problems.quadrotor.data`), typically the training set.
+        df: a data set (columns of :mod:`problems.quadrotor.physics.data`), typically the training set.
         n: grid values per coordinate (>= 2).
         radius: support radius in grid steps (> 0); 1 keeps a band about two steps wide
             around a curve.

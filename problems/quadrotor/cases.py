@@ -34,9 +34,9 @@ import pandas as pd
 from scipy.spatial import cKDTree
 
 from evo.messages import shown
-from problems.quadrotor.data import TORQUE_COLUMNS, simulate_dataset
-from problems.quadrotor.model import QuadrotorParams
-from problems.quadrotor.trajectory import make_trajectory, sample_times
+from problems.quadrotor.physics.data import TORQUE_COLUMNS, simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics.trajectory import make_trajectory, sample_times
 
 __all__ = [
     "Flight",
@@ -53,7 +53,7 @@ class Flight:
     """One simulated flight: a registered trajectory, its duration and its options.
 
     Args:
-        trajectory: a name in :data:`problems.quadrotor.trajectory.TRAJECTORIES`.
+        trajectory: a name in :data:`problems.quadrotor.physics.trajectory.TRAJECTORIES`.
         duration: T [s], samples at ``t = 0, dt, ..., T``.
         options: keyword arguments of the trajectory factory (e.g. ``amplitudes``).
     """
@@ -77,7 +77,7 @@ class Flight:
         noise: float = 0.0,
         seed: int | None = None,
     ) -> pd.DataFrame:
-        """The flight's data set (see :func:`problems.quadrotor.data.simulate_dataset`)."""
+        """The flight's data set (see :func:`problems.quadrotor.physics.data.simulate_dataset`)."""
         return simulate_dataset(
             self.trajectory,
             dt=dt,
@@ -209,7 +209,7 @@ class IdentificationCase:
 
         The training torques carry the case's noise (std ``noise`` times the RMS of the exact
         training torques, drawn from ``seed``); the test torques are exact. Each table keeps
-        ``attrs["simulation"]`` from :func:`~problems.quadrotor.data.simulate_dataset` and gets
+        ``attrs["simulation"]`` from :func:`~problems.quadrotor.physics.data.simulate_dataset` and gets
         ``attrs["case"]`` (name, part, window, noise std).
         """
         exact = self.flight.simulate(self.dt, self.params)
@@ -243,8 +243,8 @@ class IdentificationCase:
 
     def training_log(self) -> pd.DataFrame:
         """The training data as a flight log: ``t``, the angles with ``angle_noise`` and the
-        noisy torques (:func:`problems.quadrotor.flightlog.to_log_form`, seeded by ``seed``)."""
-        from problems.quadrotor.flightlog import to_log_form
+        noisy torques (:func:`problems.quadrotor.physics.flightlog.to_log_form`, seeded by ``seed``)."""
+        from problems.quadrotor.physics.flightlog import to_log_form
 
         train, _ = self.datasets()
         return to_log_form(train, angle_noise=self.angle_noise, seed=self.seed)

@@ -1,10 +1,10 @@
 """Derivative estimation chosen from the data, and the noise floor of a log (issue 13, items 2, 4).
 
-Each candidate setting (:func:`problems.quadrotor.derivatives.candidate_settings`) turns the log
-into a data set (:func:`problems.quadrotor.flightlog.derive_log`); it is scored by how well that
+Each candidate setting (:func:`problems.quadrotor.physics.derivatives.candidate_settings`) turns the log
+into a data set (:func:`problems.quadrotor.physics.flightlog.derive_log`); it is scored by how well that
 data set's torques are *predicted*: uniform fuzzy partitions, the smoothness-regularised least
 squares of the generalising method, blocked cross-validation (every time block predicted by the
-fit on the others, :class:`~problems.quadrotor.holdout.HoldoutSplit`). A window too short leaves
+fit on the others, :class:`~problems.quadrotor.scoring.holdout.HoldoutSplit`). A window too short leaves
 the attitude noise in the accelerations, one too long flattens the motion; both raise the
 held-out torque error, while the measured torques (the target) are the same for every candidate.
 All candidates are scored on the same log rows (those every candidate has an estimate for),
@@ -12,7 +12,7 @@ decimated alike. The lowest mean square held-out error wins. It is cheap: one li
 candidate, no GA.
 
 :func:`noise_floor` estimates the measurement noise of a log from high-order differences at the
-full sampling rate (:func:`~problems.quadrotor.derivatives.difference_noise_std`): the attitude
+full sampling rate (:func:`~problems.quadrotor.physics.derivatives.difference_noise_std`): the attitude
 noise [rad] and the torque noise [N m], and from the latter the relative RMS torque error no
 fit can beat on the training data.
 """
@@ -24,13 +24,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from problems.quadrotor.derivatives import (
+from problems.quadrotor.fuzzy.genes import uniform_genes
+from problems.quadrotor.physics.derivatives import (
     DerivativeSettings,
     candidate_settings,
     difference_noise_std,
     sampling_interval,
 )
-from problems.quadrotor.flightlog import (
+from problems.quadrotor.physics.flightlog import (
     DerivedLog,
     Mixer,
     decimation_step,
@@ -38,10 +39,9 @@ from problems.quadrotor.flightlog import (
     log_content,
     log_times,
 )
-from problems.quadrotor.generalising import SplitData, evaluate_generalising
-from problems.quadrotor.genes import uniform_genes
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.regularisation import Regulariser
+from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.regularisation import Regulariser
 
 __all__ = [
     "DerivativeChoice",
@@ -87,7 +87,7 @@ def score_derived(
 
     The consequents are fitted by the smoothness-regularised least squares (strength chosen by
     the same cross-validation) on all blocks but one, and predict the held-out block (by the
-    normal equations, :mod:`problems.quadrotor.normal_equations`).
+    normal equations, :mod:`problems.quadrotor.solve.normal_equations`).
     """
     rows = derived.rows(index)
     t, q, dq, ddq, tau = rows[:, 0], rows[:, 1:4], rows[:, 4:7], rows[:, 7:10], rows[:, 10:13]
@@ -110,7 +110,7 @@ def choose_derivatives(
     """Choose the derivative estimation of a log by cross-validated torque-fit error.
 
     Args:
-        log: a log-form table (:mod:`problems.quadrotor.flightlog`).
+        log: a log-form table (:mod:`problems.quadrotor.physics.flightlog`).
         mixer: the rotor mixer for rotor-speed logs.
         max_samples: the candidates are scored on at most this many samples (decimated alike).
         candidates: settings to choose from; default :func:`candidate_settings` of the log
@@ -205,7 +205,7 @@ def prepare_log(
 
     Returns:
         ``(dataset, choice, noise)``: the data set (``attrs["derivatives"]`` as
-        :meth:`~problems.quadrotor.flightlog.DerivedLog.to_dataset` writes it, the log's other
+        :meth:`~problems.quadrotor.physics.flightlog.DerivedLog.to_dataset` writes it, the log's other
         ``attrs`` kept), the choice and the noise floor (estimated at the full sampling rate).
     """
     if settings.method == "auto":

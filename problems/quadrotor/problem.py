@@ -2,9 +2,9 @@
 
 Genes are the 24 Gray-decoded 16-bit integers of the paper (``6 (K - 1)`` for ``K``
 memberships), objectives ``("mse", "max_abs_error", "log10_cond")``, all minimised; every
-genome is scored by :func:`problems.quadrotor.evaluation.evaluate_chromosome`, whose refined genes
+genome is scored by :func:`problems.quadrotor.scoring.evaluation.evaluate_chromosome`, whose refined genes
 are returned for Lamarckian (or Baldwinian) write-back when ``refine`` is on. A degenerate genome
-gets :data:`~problems.quadrotor.evaluation.WORST_OBJECTIVES` and a reason; evaluation never raises
+gets :data:`~problems.quadrotor.scoring.evaluation.WORST_OBJECTIVES` and a reason; evaluation never raises
 for any genome in range.
 
 The instance pickles as its training arrays and options only; the regression constants are
@@ -18,19 +18,23 @@ from typing import Any
 import numpy as np
 
 from evo.problem import EvaluationResult, GenomeLayout
-from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
-from problems.quadrotor.fuzzy import check_memberships
-from problems.quadrotor.generalising import (
+from problems.quadrotor.fuzzy.genes import GENE_BITS, GENE_MAX
+from problems.quadrotor.fuzzy.partitions import check_memberships
+from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
+from problems.quadrotor.scoring.generalising import (
     HOLDOUT_OBJECTIVE_NAMES,
     SplitData,
     evaluate_generalising,
 )
-from problems.quadrotor.genes import GENE_BITS, GENE_MAX
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.regularisation import Regulariser
-from problems.quadrotor.sample_subset import evaluation_subset
-from problems.quadrotor.structure import COMPLEXITY_OBJECTIVE, StructuredEvaluator, StructureSearch
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.scoring.sample_subset import evaluation_subset
+from problems.quadrotor.scoring.structure import (
+    COMPLEXITY_OBJECTIVE,
+    StructuredEvaluator,
+    StructureSearch,
+)
+from problems.quadrotor.solve.regularisation import Regulariser
+from problems.quadrotor.solve.training import TrainingData
 
 __all__ = ["QuadrotorProblem", "MIN_TORQUE"]
 
@@ -53,20 +57,20 @@ class QuadrotorProblem:
         source: description of the data (recorded by models fitted from this problem).
         holdout: split of the training data into fit and selection parts; with it (or with an
             active ``regulariser``) chromosomes are scored by
-            :func:`~problems.quadrotor.generalising.evaluate_generalising` (objectives
+            :func:`~problems.quadrotor.scoring.generalising.evaluate_generalising` (objectives
             ``holdout_mse, holdout_max_abs_error, log10_cond``); with neither, by the paper's
-            training error (:func:`~problems.quadrotor.evaluation.evaluate_chromosome`,
+            training error (:func:`~problems.quadrotor.scoring.evaluation.evaluate_chromosome`,
             objectives ``mse, max_abs_error, log10_cond``). See :meth:`generalising` for the
             recommended settings.
         regulariser: the penalty of the linear step and the strengths to choose from (a
-            :class:`~problems.quadrotor.regularisation.Regulariser`, or a penalty name).
-        structure: a :class:`~problems.quadrotor.structure.StructureSearch` to let the
+            :class:`~problems.quadrotor.solve.regularisation.Regulariser`, or a penalty name).
+        structure: a :class:`~problems.quadrotor.scoring.structure.StructureSearch` to let the
             chromosome choose the memberships of each partition (generalising scoring only;
             ``memberships`` is then ignored); objectives gain ``n_linear``, the model's number
             of consequents.
         evaluation_samples: with the generalising scoring, chromosomes are scored on an evenly
             spread subset of at most this many samples
-            (:func:`~problems.quadrotor.sample_subset.evaluation_subset`, which keeps the
+            (:func:`~problems.quadrotor.scoring.sample_subset.evaluation_subset`, which keeps the
             attitude range), so an evaluation's cost does not grow with a long log; the final
             model (:meth:`refit`) is fitted on every sample. None: every sample.
     """
@@ -174,8 +178,8 @@ class QuadrotorProblem:
 
     @classmethod
     def from_dataset(cls, df: Any, **kwargs: Any) -> QuadrotorProblem:
-        """From a data-set table (:mod:`problems.quadrotor.data`)."""
-        from problems.quadrotor.data import dataset_arrays
+        """From a data-set table (:mod:`problems.quadrotor.physics.data`)."""
+        from problems.quadrotor.physics.data import dataset_arrays
 
         return cls(*dataset_arrays(df), **kwargs)
 
@@ -183,7 +187,7 @@ class QuadrotorProblem:
     def generalising(cls, df: Any, **kwargs: Any) -> QuadrotorProblem:
         """From a data-set table, scored by the generalising method (the recommended setting).
 
-        Hold-out selection error on :class:`~problems.quadrotor.holdout.HoldoutSplit`'s default
+        Hold-out selection error on :class:`~problems.quadrotor.scoring.holdout.HoldoutSplit`'s default
         time blocks, with the smoothness-regularised linear step (strength chosen per
         chromosome on the selection part); ``kwargs`` override either.
         """
@@ -194,7 +198,7 @@ class QuadrotorProblem:
     @classmethod
     def paper(cls, dt: float = 0.01, params: Any = None, **kwargs: Any) -> QuadrotorProblem:
         """The paper's training data: paper trajectory, sample spacing ``dt``, paper inertias."""
-        from problems.quadrotor.data import simulate_dataset
+        from problems.quadrotor.physics.data import simulate_dataset
 
         df = simulate_dataset("paper", dt=dt, params=params)
         kwargs.setdefault("source", f"simulate_dataset('paper', dt={dt!r}, params={params!r})")
@@ -258,8 +262,8 @@ class QuadrotorProblem:
         consequents refitted on every training sample at strength ``regularisation`` (in
         chunks, without the full regression matrix, when the chromosomes were scored on a
         subset)."""
-        from problems.quadrotor.generalising import refit_model
-        from problems.quadrotor.streamed import streamed_refit
+        from problems.quadrotor.scoring.generalising import refit_model
+        from problems.quadrotor.scoring.streamed import streamed_refit
 
         data, genes = self.resolve(genes)
         if self.evaluation_rows is None:
@@ -270,7 +274,7 @@ class QuadrotorProblem:
         )
 
     def evaluate_one(self, genes: np.ndarray):
-        """The full :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` of one genome."""
+        """The full :class:`~problems.quadrotor.scoring.evaluation.ChromosomeEvaluation` of one genome."""
         if self.structure is not None:
             return self.structured.evaluate(
                 genes, refine=self.refine, max_nfev=self.max_nfev, jacobian=self.jacobian
@@ -290,13 +294,13 @@ class QuadrotorProblem:
     def fingerprint(self) -> dict[str, Any]:
         """What a checkpoint of a run on this problem must match (:class:`evo.problem.Problem`).
 
-        ``data_sha256``: :func:`~problems.quadrotor.data.data_digest` of ``(t, q, dq, ddq,
+        ``data_sha256``: :func:`~problems.quadrotor.physics.data.data_digest` of ``(t, q, dq, ddq,
         tau)``; and the options ``method`` (``"generalising"`` or ``"paper"``), ``refine``,
         ``max_nfev``, ``memberships``, ``jacobian``, ``holdout`` and ``regulariser``. The
         ``source`` text is not part of it: the same data under another file name is the same
         problem.
         """
-        from problems.quadrotor.data import data_digest
+        from problems.quadrotor.physics.data import data_digest
 
         out = {
             "data_sha256": data_digest(self.t, self.q, self.dq, self.ddq, self.tau),

@@ -1,6 +1,6 @@
 """Tests of ``python -m experiments.simulate`` and the shared CLI helpers in ``experiments._cli``.
 
-The data written by the command is compared with :func:`problems.quadrotor.data.simulate_dataset`,
+The data written by the command is compared with :func:`problems.quadrotor.physics.data.simulate_dataset`,
 which ``tests/problems/quadrotor/test_data.py`` checks against an independent computation.
 """
 
@@ -30,8 +30,8 @@ from experiments._cli import (
     unit_float,
 )
 from experiments.simulate import build_parser, main
-from problems.quadrotor.data import COLUMNS, DatasetError, load_dataset, simulate_dataset
-from problems.quadrotor.model import QuadrotorParams
+from problems.quadrotor.physics.data import COLUMNS, DatasetError, load_dataset, simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams
 
 PROG = "python -m experiments.simulate"
 ROOT = Path(__file__).resolve().parents[2]
@@ -357,7 +357,7 @@ def test_user_errors_tuple():
 
 
 def test_cli_module_import_is_light():
-    code = "import sys, experiments._cli; print(sorted(m for m in ('pandas', 'numpy', 'problems.quadrotor.data', 'matplotlib') if m in sys.modules))"
+    code = "import sys, experiments._cli; print(sorted(m for m in ('pandas', 'numpy', 'problems.quadrotor.physics.data', 'matplotlib') if m in sys.modules))"
     result = subprocess.run(
         [sys.executable, "-c", code],
         cwd=ROOT,

@@ -11,7 +11,12 @@ import pytest
 from experiments import sweep
 from experiments._cli import UserError
 from experiments._problems import problem_spec
-from problems.quadrotor.data import data_digest, dataset_arrays, save_dataset, simulate_dataset
+from problems.quadrotor.physics.data import (
+    data_digest,
+    dataset_arrays,
+    save_dataset,
+    simulate_dataset,
+)
 
 TORQUES = ["tau_phi", "tau_theta", "tau_psi"]
 

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.solve.training import TrainingData
 
 #: the paper's non-dominated check chromosome (project note, section 3) and its breakpoints
 PAPER_GENES = (

@@ -15,9 +15,9 @@ from problems.quadrotor.assessment import (
     relative_rms_torque_error,
     torque_errors,
 )
-from problems.quadrotor.data import COLUMNS, simulate_dataset
 from problems.quadrotor.identify import TrainingData, fit_model, uniform_genes
-from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.physics.data import COLUMNS, simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
 
 UNEQUAL = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 

@@ -15,8 +15,8 @@ from problems.quadrotor.cases import (
     get_case,
     range_coverage,
 )
-from problems.quadrotor.data import COLUMNS, TORQUE_COLUMNS, dataset_arrays
-from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.physics.data import COLUMNS, TORQUE_COLUMNS, dataset_arrays
+from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
 
 
 @pytest.fixture(scope="module")

@@ -5,10 +5,10 @@ import pickle
 import numpy as np
 import pytest
 
-from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.generalising import SplitData, evaluate_generalising
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.regularisation import FoldPlan, Regulariser, choose_lambda_cv
+from problems.quadrotor.fuzzy.partitions import breakpoints
+from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.regularisation import FoldPlan, Regulariser, choose_lambda_cv
 
 K = 3  # small systems, fast tests
 

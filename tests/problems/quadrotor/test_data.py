@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from problems.quadrotor.data import (
+from problems.quadrotor.physics.data import (
     COLUMNS,
     MIN_ROWS,
     DatasetError,
@@ -30,7 +30,7 @@ from problems.quadrotor.data import (
     simulate_dataset,
     validate_dataset,
 )
-from problems.quadrotor.model import QuadrotorParams
+from problems.quadrotor.physics.model import QuadrotorParams
 
 G_EARTH = 9.81
 

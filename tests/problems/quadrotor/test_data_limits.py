@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from problems.quadrotor.data import (
+from problems.quadrotor.physics.data import (
     MAX_ANGLE,
     DatasetError,
     data_digest,
@@ -14,8 +14,8 @@ from problems.quadrotor.data import (
     simulate_dataset,
     validate_dataset,
 )
-from problems.quadrotor.holdout import HoldoutSplit
 from problems.quadrotor.problem import MIN_TORQUE, QuadrotorProblem
+from problems.quadrotor.scoring.holdout import HoldoutSplit
 
 
 @pytest.fixture(scope="module")

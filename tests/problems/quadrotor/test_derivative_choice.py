@@ -7,15 +7,15 @@ import pytest
 from numpy.testing import assert_allclose
 
 from problems.quadrotor.assessment import torque_errors
-from problems.quadrotor.data import TORQUE_COLUMNS, simulate_dataset
 from problems.quadrotor.derivative_choice import choose_derivatives, prepare_log
-from problems.quadrotor.derivatives import DerivativeSettings
-from problems.quadrotor.flightlog import to_log_form
-from problems.quadrotor.generalising import SplitData, evaluate_generalising, refit_model
-from problems.quadrotor.genes import uniform_genes
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.model import QuadrotorParams
-from problems.quadrotor.regularisation import Regulariser
+from problems.quadrotor.fuzzy.genes import uniform_genes
+from problems.quadrotor.physics.data import TORQUE_COLUMNS, simulate_dataset
+from problems.quadrotor.physics.derivatives import DerivativeSettings
+from problems.quadrotor.physics.flightlog import to_log_form
+from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising, refit_model
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.regularisation import Regulariser
 
 UNEQUAL = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 TORQUE_NOISE = 0.03  # about 1 % of the torque RMS

@@ -7,7 +7,7 @@ import pytest
 import scipy.signal
 from numpy.testing import assert_allclose
 
-from problems.quadrotor.derivatives import (
+from problems.quadrotor.physics.derivatives import (
     DerivativeSettings,
     candidate_settings,
     difference_noise_std,

@@ -5,11 +5,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from problems.quadrotor.evaluation import WORST_OBJECTIVES, evaluate_chromosome
-from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.genes import GENE_MAX, decode_genes, uniform_genes
-from problems.quadrotor.regression import unstack_torques
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.fuzzy.genes import GENE_MAX, decode_genes, uniform_genes
+from problems.quadrotor.fuzzy.partitions import breakpoints
+from problems.quadrotor.fuzzy.regression import unstack_torques
+from problems.quadrotor.scoring.evaluation import WORST_OBJECTIVES, evaluate_chromosome
+from problems.quadrotor.solve.training import TrainingData
 
 
 def test_degenerate_chromosomes_get_finite_worst_objectives(excited):

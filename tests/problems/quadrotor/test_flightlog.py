@@ -9,15 +9,15 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.spatial.transform import Rotation
 
-from problems.quadrotor.data import (
+from problems.quadrotor.physics.data import (
     ACCELERATION_COLUMNS,
     TORQUE_COLUMNS,
     DatasetError,
     dataset_arrays,
     simulate_dataset,
 )
-from problems.quadrotor.derivatives import DerivativeSettings
-from problems.quadrotor.flightlog import (
+from problems.quadrotor.physics.derivatives import DerivativeSettings
+from problems.quadrotor.physics.flightlog import (
     Mixer,
     derive_log,
     euler_rates,
@@ -26,8 +26,8 @@ from problems.quadrotor.flightlog import (
     quaternions_to_euler,
     to_log_form,
 )
-from problems.quadrotor.flightlog import body_rates as to_body_rates
-from problems.quadrotor.model import QuadrotorParams, euler_rate_matrix, mixer_matrix
+from problems.quadrotor.physics.flightlog import body_rates as to_body_rates
+from problems.quadrotor.physics.model import QuadrotorParams, euler_rate_matrix, mixer_matrix
 
 UNEQUAL = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 SAVGOL = DerivativeSettings("savgol", window=21, order=5)  # 0.2 s at 100 Hz
@@ -53,7 +53,7 @@ def test_quaternions_round_trip_and_unwrap_psi():
 def test_quaternion_convention_matches_the_models_body_rates(flight):
     # independent check of the Z-Y-X convention: the body rate from the rotation matrices,
     # skew(w) = R^T dR/dt by central differences, equals W(q) dq of the model
-    from problems.quadrotor.trajectory import make_trajectory
+    from problems.quadrotor.physics.trajectory import make_trajectory
 
     traj = make_trajectory("excitation", 6.0)
     t = np.linspace(0.5, 5.5, 11)

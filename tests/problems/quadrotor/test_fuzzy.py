@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from problems.quadrotor.fuzzy import (
+from problems.quadrotor.fuzzy.partitions import (
     TSKSystem,
     breakpoints,
     breakpoints_jacobian,

@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from problems.quadrotor.evaluation import evaluate_chromosome
-from problems.quadrotor.fuzzy_model import FuzzyInertiaModel, fit_model, load_model
-from problems.quadrotor.genes import uniform_genes
-from problems.quadrotor.model import inertia_matrix
-from problems.quadrotor.regression import stack_torques
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel, fit_model, load_model
+from problems.quadrotor.fuzzy.genes import uniform_genes
+from problems.quadrotor.fuzzy.regression import stack_torques
+from problems.quadrotor.physics.model import inertia_matrix
+from problems.quadrotor.scoring.evaluation import evaluate_chromosome
 
 
 def test_fitted_model_torques_inertia_and_json_round_trip(excited, sum_of_sines, unequal, tmp_path):
@@ -63,7 +63,7 @@ def test_model_errors(tmp_path, excited):
 
 
 def test_steep_transitions_name_the_narrow_intervals_and_the_samples_inside():
-    from problems.quadrotor.regression import PAPER_ENTRIES
+    from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES
 
     ranges = np.array([[-0.5, 0.5], [-0.4, 0.6], [-1.0, 1.0]])
     uniform = np.array([0.25, 0.5, 0.75])

@@ -7,21 +7,21 @@ import numpy as np
 import pytest
 from jacobian_check import central_differences
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.evaluation import WORST_OBJECTIVES
-from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.generalising import (
+from problems.quadrotor.fuzzy.partitions import breakpoints
+from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.problem import QuadrotorProblem
+from problems.quadrotor.scoring.evaluation import WORST_OBJECTIVES
+from problems.quadrotor.scoring.generalising import (
     HOLDOUT_OBJECTIVE_NAMES,
     PenalisedSystem,
     SplitData,
     evaluate_generalising,
     refit_model,
 )
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.model import QuadrotorParams
-from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.projection import Projection
-from problems.quadrotor.regularisation import Regulariser, augmented_weight
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.projection import Projection
+from problems.quadrotor.solve.regularisation import Regulariser, augmented_weight
 
 K = 3  # 3 memberships per partition: small systems, fast tests
 
@@ -172,7 +172,7 @@ def test_a_refined_point_that_would_be_rejected_skips_its_final_solve(fold_data,
     """With cross-validation the refined point's held-out error is known before its final solve
     (the one with the cross-validation's Gram matrix and the exact condition number): a point
     that the acceptance rule rejects skips it, one that it keeps gets it."""
-    import problems.quadrotor.generalising as generalising
+    import problems.quadrotor.scoring.generalising as generalising
 
     final_solves = []
     real = generalising.solve_penalised

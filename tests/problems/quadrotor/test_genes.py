@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.genes import GENE_MAX, decode_genes, encode_groups
+from problems.quadrotor.fuzzy.genes import GENE_MAX, decode_genes, encode_groups
+from problems.quadrotor.fuzzy.partitions import breakpoints
 
 
 def test_decode_paper_chromosome_gives_paper_breakpoints(paper_chromosome):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from problems.quadrotor.holdout import HoldoutSplit, parse_holdout
+from problems.quadrotor.scoring.holdout import HoldoutSplit, parse_holdout
 
 
 @pytest.mark.parametrize("blocks,fraction", [(8, 0.25), (10, 0.2), (5, 0.4), (4, 0.5)])

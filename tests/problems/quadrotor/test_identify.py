@@ -7,18 +7,18 @@ import pytest
 import problems.quadrotor.identify as identify
 
 HOMES = {
-    "training": ["TrainingData"],
-    "genes": ["GENE_BITS", "GENE_MAX", "decode_genes", "encode_groups", "uniform_genes"],
-    "linear": ["LinearSolution", "solve_linear", "projected_jacobian"],
-    "projection": ["Projection"],
-    "evaluation": [
+    "solve.training": ["TrainingData"],
+    "fuzzy.genes": ["GENE_BITS", "GENE_MAX", "decode_genes", "encode_groups", "uniform_genes"],
+    "solve.linear": ["LinearSolution", "solve_linear", "projected_jacobian"],
+    "solve.projection": ["Projection"],
+    "scoring.evaluation": [
         "LOG10_COND_SINGULAR",
         "WORST_OBJECTIVES",
         "OBJECTIVE_NAMES",
         "ChromosomeEvaluation",
         "evaluate_chromosome",
     ],
-    "fuzzy_model": ["FuzzyInertiaModel", "fit_model", "load_model"],
+    "fuzzy.fuzzy_model": ["FuzzyInertiaModel", "fit_model", "load_model"],
 }
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from problems.quadrotor.linear import projected_jacobian, solve_linear
+from problems.quadrotor.solve.linear import projected_jacobian, solve_linear
 
 
 def test_solve_linear_is_minimum_norm_on_rank_deficient_matrix():
@@ -71,7 +71,7 @@ def test_vp_jacobian_matches_finite_differences(excited):
 
 
 def test_blocked_qr_is_a_qr_factorisation_and_gives_the_same_solution():
-    from problems.quadrotor.linear import HouseholderQR
+    from problems.quadrotor.solve.linear import HouseholderQR
 
     rng = np.random.default_rng(4)
     A = rng.normal(size=(90, 40))

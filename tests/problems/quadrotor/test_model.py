@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from problems.quadrotor.model import (
+from problems.quadrotor.physics.model import (
     DEFAULT_ARM_LENGTH,
     QuadrotorParams,
     body_torques,
@@ -29,7 +29,7 @@ from problems.quadrotor.model import (
     rotor_speeds,
     total_thrust,
 )
-from problems.quadrotor.trajectory import rest_to_rest_trajectory
+from problems.quadrotor.physics.trajectory import rest_to_rest_trajectory
 
 UNEQUAL = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 

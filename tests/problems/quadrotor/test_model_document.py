@@ -9,10 +9,15 @@ import json
 import numpy as np
 import pytest
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.fuzzy_model import FuzzyInertiaModel, ModelError, fit_model, load_model
-from problems.quadrotor.genes import GENE_MAX
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.fuzzy.fuzzy_model import (
+    FuzzyInertiaModel,
+    ModelError,
+    fit_model,
+    load_model,
+)
+from problems.quadrotor.fuzzy.genes import GENE_MAX
+from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+from problems.quadrotor.solve.training import TrainingData
 
 
 @pytest.fixture(scope="module")

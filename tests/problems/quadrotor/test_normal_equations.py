@@ -4,17 +4,17 @@ import numpy as np
 import pytest
 from jacobian_check import central_differences
 
-from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.generalising import (
+from problems.quadrotor.fuzzy.partitions import breakpoints
+from problems.quadrotor.scoring.generalising import (
     PenalisedSystem,
     SplitData,
     evaluate_generalising,
 )
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.linear import LinearSolution
-from problems.quadrotor.normal_equations import NormalSolution, solve_penalised
-from problems.quadrotor.projection import Projection
-from problems.quadrotor.regularisation import Regulariser, augmented_weight, choose_lambda_cv
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.linear import LinearSolution
+from problems.quadrotor.solve.normal_equations import NormalSolution, solve_penalised
+from problems.quadrotor.solve.projection import Projection
+from problems.quadrotor.solve.regularisation import Regulariser, augmented_weight, choose_lambda_cv
 
 K = 3  # small systems, fast tests
 

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from problems.quadrotor.fuzzy import breakpoints_jacobian
-from problems.quadrotor.projection import Projection
+from problems.quadrotor.fuzzy.partitions import breakpoints_jacobian
+from problems.quadrotor.solve.projection import Projection
 
 
 def test_refinement_jacobian_in_a_matches_finite_differences(excited):
@@ -39,9 +39,9 @@ def test_evaluation_budget_skips_only_the_jacobian_after_the_last_residual(excit
     asked for after the budget's last residual costs nothing (zeros of the residual's shape)."""
     import scipy.optimize
 
-    from problems.quadrotor.fuzzy import breakpoints
-    from problems.quadrotor.genes import split_groups
-    from problems.quadrotor.linear import solve_linear
+    from problems.quadrotor.fuzzy.genes import split_groups
+    from problems.quadrotor.fuzzy.partitions import breakpoints
+    from problems.quadrotor.solve.linear import solve_linear
 
     rng = np.random.default_rng(0)
     x0 = rng.uniform(0.2, 1.0, 24)

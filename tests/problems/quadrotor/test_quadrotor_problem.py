@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from evo.problem import EvaluationResult, GenomeLayout, Problem, check_result
-from problems.quadrotor.data import simulate_dataset
-from problems.quadrotor.evaluation import WORST_OBJECTIVES, evaluate_chromosome
-from problems.quadrotor.genes import uniform_genes
+from problems.quadrotor.fuzzy.genes import uniform_genes
+from problems.quadrotor.physics.data import simulate_dataset
 from problems.quadrotor.problem import QuadrotorProblem
+from problems.quadrotor.scoring.evaluation import WORST_OBJECTIVES, evaluate_chromosome
 
 
 @pytest.fixture(scope="module")

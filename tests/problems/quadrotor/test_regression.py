@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from problems.quadrotor.fuzzy import TSKSystem
-from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
-from problems.quadrotor.regression import (
+from problems.quadrotor.fuzzy.partitions import TSKSystem
+from problems.quadrotor.fuzzy.regression import (
     PAPER_ENTRIES,
     Entry,
     TorqueRegression,
     stack_torques,
     unstack_torques,
 )
+from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
 
 
 def _smooth_states(n=80, seed=0):
@@ -198,7 +198,7 @@ def test_memberships_shared_between_matrix_and_derivatives_at_the_same_breakpoin
     breakpoints, another structure or a pickled copy never reuse stale memberships."""
     import pickle
 
-    import problems.quadrotor.regression as regression
+    import problems.quadrotor.fuzzy.regression as regression
 
     q, dq, ddq = _smooth_states(n=50, seed=3)
     rng = np.random.default_rng(4)

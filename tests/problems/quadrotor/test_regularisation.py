@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import scipy.integrate
 
-from problems.quadrotor.regression import PAPER_ENTRIES, Entry
-from problems.quadrotor.regularisation import (
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry
+from problems.quadrotor.solve.regularisation import (
     Regulariser,
     augmented_weight,
     choose_lambda,

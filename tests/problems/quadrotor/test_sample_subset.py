@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from problems.quadrotor.sample_subset import evaluation_subset
+from problems.quadrotor.scoring.sample_subset import evaluation_subset
 
 
 def _log(n, seed=0):
@@ -69,12 +69,16 @@ def test_problem_scores_on_the_subset_and_refits_on_every_sample():
     """``QuadrotorProblem(evaluation_samples=n)``: the split data hold the subset's rows; the
     final model's consequents are those of the in-memory refit on all the samples (an
     independent path: ``refit_model`` on split data built from every sample)."""
-    from problems.quadrotor.data import dataset_arrays, simulate_dataset
-    from problems.quadrotor.generalising import SplitData, evaluate_generalising, refit_model
-    from problems.quadrotor.holdout import HoldoutSplit
-    from problems.quadrotor.model import QuadrotorParams
+    from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+    from problems.quadrotor.physics.model import QuadrotorParams
     from problems.quadrotor.problem import QuadrotorProblem
-    from problems.quadrotor.regularisation import Regulariser
+    from problems.quadrotor.scoring.generalising import (
+        SplitData,
+        evaluate_generalising,
+        refit_model,
+    )
+    from problems.quadrotor.scoring.holdout import HoldoutSplit
+    from problems.quadrotor.solve.regularisation import Regulariser
 
     df = simulate_dataset(
         "excitation", dt=0.02, duration=16.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)

@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.generalising import SplitData, refit_model
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.model import QuadrotorParams
-from problems.quadrotor.regression import stack_torques
-from problems.quadrotor.regularisation import Regulariser, augmented_weight
-from problems.quadrotor.sample_subset import evaluation_subset
-from problems.quadrotor.streamed import StreamedQR, chunk_systems, streamed_refit
+from problems.quadrotor.fuzzy.partitions import breakpoints
+from problems.quadrotor.fuzzy.regression import stack_torques
+from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.scoring.generalising import SplitData, refit_model
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.scoring.sample_subset import evaluation_subset
+from problems.quadrotor.scoring.streamed import StreamedQR, chunk_systems, streamed_refit
+from problems.quadrotor.solve.regularisation import Regulariser, augmented_weight
 
 K = 3
 

@@ -7,19 +7,19 @@ import numpy as np
 import pytest
 from jacobian_check import central_differences
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.fuzzy import breakpoints, uniform_breakpoints
-from problems.quadrotor.fuzzy_model import FuzzyInertiaModel, ModelError
-from problems.quadrotor.generalising import SplitData, evaluate_generalising
-from problems.quadrotor.genes import split_groups, uniform_genes
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.model import QuadrotorParams
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel, ModelError
+from problems.quadrotor.fuzzy.genes import split_groups, uniform_genes
+from problems.quadrotor.fuzzy.partitions import breakpoints, uniform_breakpoints
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, TorqueRegression
+from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+from problems.quadrotor.physics.model import QuadrotorParams
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.projection import Projection
-from problems.quadrotor.regression import PAPER_ENTRIES, TorqueRegression
-from problems.quadrotor.regularisation import Regulariser, penalty_matrix
-from problems.quadrotor.structure import StructureSearch
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.scoring.structure import StructureSearch
+from problems.quadrotor.solve.projection import Projection
+from problems.quadrotor.solve.regularisation import Regulariser, penalty_matrix
+from problems.quadrotor.solve.training import TrainingData
 
 #: D13(theta), D22(phi), D23(phi), D23(theta), D33(phi), D33(theta)
 MIXED = (2, 4, 3, 2, 4, 3)

@@ -2,8 +2,8 @@
 
 import pytest
 
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
+from problems.quadrotor.solve.training import TrainingData
 
 
 def test_paper_dataset_columns_round_trip():

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from problems.quadrotor.trajectory import (
+from problems.quadrotor.physics.trajectory import (
     TRAJECTORIES,
     CrackleProfile,
     ExcitationTrajectory,
@@ -196,7 +196,7 @@ def test_rest_to_rest_profile_end_conditions_and_derivatives():
 
 
 def test_profiles_satisfy_the_protocol():
-    from problems.quadrotor.trajectory import ScalarProfile
+    from problems.quadrotor.physics.trajectory import ScalarProfile
 
     assert isinstance(CrackleProfile(), ScalarProfile)
     assert isinstance(RestToRestProfile(), ScalarProfile)

@@ -1,6 +1,6 @@
 """Reading an identified model's JSON document, validated like a data set.
 
-:meth:`problems.quadrotor.fuzzy_model.FuzzyInertiaModel.from_dict` and ``load_model`` accept a
+:meth:`problems.quadrotor.fuzzy.fuzzy_model.FuzzyInertiaModel.from_dict` and ``load_model`` accept a
 ``model.json`` only if every field is what :meth:`FuzzyInertiaModel.to_dict` writes: integers
 given as JSON integers (never ``"5"`` or ``5.9``: nothing is truncated), a non-empty list of
 distinct entries with in-range indices, normalisation ranges with ``lo < hi``, breakpoints in
@@ -17,7 +17,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from problems.quadrotor.regression import COORDINATES, Entry, entry_shapes
+from problems.quadrotor.fuzzy.regression import COORDINATES, Entry, entry_shapes
 
 __all__ = ["ModelError", "MAX_CONSEQUENT", "MAX_DEPTH", "read_document", "parse_document"]
 

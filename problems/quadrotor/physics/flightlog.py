@@ -5,7 +5,7 @@ A *log-form* table has a time column ``t`` and:
 - attitude, either Z-Y-X Euler angles ``phi, theta, psi`` [rad] or a unit quaternion
   ``qw, qx, qy, qz`` (body to world, scalar first; converted with
   ``scipy.spatial.transform.Rotation`` as the intrinsic ``"ZYX"`` sequence, R = Rz(psi)
-  Ry(theta) Rx(phi), the convention of :mod:`problems.quadrotor.model`, and psi unwrapped);
+  Ry(theta) Rx(phi), the convention of :mod:`problems.quadrotor.physics.model`, and psi unwrapped);
 - optionally rates, either Euler rates ``dphi, dtheta, dpsi`` [rad/s] or body rates ``p, q, r``
   [rad/s] (a gyro; converted by ``dq = W(q)^-1 w``), and optionally Euler accelerations
   ``ddphi, ddtheta, ddpsi`` [rad/s^2];
@@ -14,7 +14,7 @@ A *log-form* table has a time column ``t`` and:
   rotor mixer (:class:`Mixer`) to body torques and then to generalised torques
   ``tau = W(q)^T tau_B`` like the simulator's.
 
-Missing derivatives are estimated (:mod:`problems.quadrotor.derivatives`): rates and
+Missing derivatives are estimated (:mod:`problems.quadrotor.physics.derivatives`): rates and
 accelerations from the angles, or accelerations from the given rates. The samples at the ends
 without an estimate are dropped, and the result may be decimated (every ``k``-th sample kept,
 *after* differentiation, so the estimate uses every sample) to bound the cost of an evaluation.
@@ -32,7 +32,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-from problems.quadrotor.data import (
+from problems.quadrotor.physics.data import (
     ACCELERATION_COLUMNS,
     ANGLE_COLUMNS,
     COLUMNS,
@@ -43,8 +43,12 @@ from problems.quadrotor.data import (
     numeric_column,
     validate_dataset,
 )
-from problems.quadrotor.derivatives import DerivativeSettings, sampling_interval, smooth_signal
-from problems.quadrotor.model import (
+from problems.quadrotor.physics.derivatives import (
+    DerivativeSettings,
+    sampling_interval,
+    smooth_signal,
+)
+from problems.quadrotor.physics.model import (
     DEFAULT_ARM_LENGTH,
     QuadrotorParams,
     body_torques,
@@ -94,7 +98,7 @@ class Mixer:
 
     Attributes:
         arm_length: l [m], centre of mass to each rotor axis (default
-            :data:`~problems.quadrotor.model.DEFAULT_ARM_LENGTH`, 0.25 m, an assumption).
+            :data:`~problems.quadrotor.physics.model.DEFAULT_ARM_LENGTH`, 0.25 m, an assumption).
         thrust_factor: k [N s^2], rotor thrust ``k w^2`` (default the paper's 121.5e-6).
         drag_factor: b [N m s^2], rotor reaction torque ``b w^2`` (default the paper's 2.7e-6).
         layout: one of :data:`LAYOUTS` (default ``"plus"``).
@@ -299,7 +303,7 @@ def to_log_form(
     """A simulated data set as a flight log would hold it.
 
     Args:
-        df: a data set (:data:`~problems.quadrotor.data.COLUMNS`).
+        df: a data set (:data:`~problems.quadrotor.physics.data.COLUMNS`).
         angle_noise: standard deviation [rad] of Gaussian noise added to each Euler angle
             (before any quaternion conversion).
         seed: seed of that noise (required when ``angle_noise > 0``); the noise is drawn from
@@ -378,7 +382,7 @@ def decimation_step(n_samples: int, max_samples: int | None) -> int:
 
 
 def _numeric(df: pd.DataFrame, columns: tuple[str, ...], source: str) -> np.ndarray:
-    """``(N, len(columns))`` finite float64 values (:func:`~problems.quadrotor.data.numeric_column`)."""
+    """``(N, len(columns))`` finite float64 values (:func:`~problems.quadrotor.physics.data.numeric_column`)."""
     return np.column_stack([numeric_column(df, c, source) for c in columns])
 
 

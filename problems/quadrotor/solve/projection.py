@@ -3,9 +3,9 @@
 The breakpoints are refined by minimising the projected residual ``r(a) = (I - A A^+) y`` over
 the concatenated partition parameters ``a`` (eq. 18, each partition normalised to sum 1) with
 ``scipy.optimize.least_squares``; the consequents ``c = A^+ y`` are eliminated
-(:mod:`problems.quadrotor.linear`). :class:`Projection` supplies the residual and its analytic
+(:mod:`problems.quadrotor.solve.linear`). :class:`Projection` supplies the residual and its analytic
 Jacobian, chained from the breakpoints to ``a`` by
-:func:`problems.quadrotor.fuzzy.breakpoints_jacobian`::
+:func:`problems.quadrotor.fuzzy.partitions.breakpoints_jacobian`::
 
     dr/da = dr/db  db/da,   dr/db_k = -(I - A A^+) (dA/db_k) c  -  (A^+)^T (dA/db_k)^T r,
 
@@ -31,10 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from problems.quadrotor.fuzzy import breakpoints, breakpoints_jacobian
-from problems.quadrotor.genes import split_groups
-from problems.quadrotor.linear import LinearSolution, solve_linear
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.fuzzy.genes import split_groups
+from problems.quadrotor.fuzzy.partitions import breakpoints, breakpoints_jacobian
+from problems.quadrotor.solve.linear import LinearSolution, solve_linear
+from problems.quadrotor.solve.training import TrainingData
 
 __all__ = ["PROJECTION_METHODS", "Projection"]
 
@@ -49,19 +49,19 @@ class Projection:
     Args:
         data: the least-squares system: a training set, or any object with its ``matrix(bs)``,
             ``derivatives(bs)``, ``y`` (e.g. the
-            regularised :class:`~problems.quadrotor.generalising.PenalisedSystem`), and its
+            regularised :class:`~problems.quadrotor.scoring.generalising.PenalisedSystem`), and its
             ``group_sizes``; ``x`` has ``K_p - 1`` entries per partition.
         method: one of :data:`PROJECTION_METHODS`; ``"golub-pereyra"`` solves by the SVD
             (exact Jacobian), the others by the cheaper rank-revealing QR.
-        rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
+        rcond: SVD cut-off (see :func:`problems.quadrotor.solve.linear.solve_linear`).
         rotate: residual and Jacobian in the frame of the QR of ``A(x)`` (default: unless
             ``"2-point"``, whose finite differences compare residuals at different points).
         solver: breakpoints -> the linear solution at them (default: ``solve_linear`` of
             ``data.matrix(bs)``); any object with ``c``, ``cost``, ``residual``,
             ``rotated_residual()``, ``rotated_jacobian`` and ``projected_jacobian`` will do,
-            e.g. :class:`~problems.quadrotor.normal_equations.NormalSolution`.
+            e.g. :class:`~problems.quadrotor.solve.normal_equations.NormalSolution`.
         blocked_qr: the default solver factorises by the faster compact-WY QR (see
-            :class:`~problems.quadrotor.linear.HouseholderQR`).
+            :class:`~problems.quadrotor.solve.linear.HouseholderQR`).
 
     Attributes:
         best_cost: the smallest ``r @ r`` seen (``inf`` before any).

@@ -38,7 +38,7 @@ any hold-out. All use the normal equations with a Cholesky factorisation per gri
 candidate once the folds it has done hold more error than a complete candidate's total
 (best-first, the fold with most of the error first), which skips half to three quarters of the
 fold fits with bit-identical results. The solution at the chosen value is then computed by
-:mod:`problems.quadrotor.normal_equations` where that keeps the residual's accuracy, and by the
+:mod:`problems.quadrotor.solve.normal_equations` where that keeps the residual's accuracy, and by the
 QR factorisation of the augmented system otherwise.
 """
 
@@ -53,7 +53,7 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from problems.quadrotor.regression import check_structure, entry_shapes, partition_names
+from problems.quadrotor.fuzzy.regression import check_structure, entry_shapes, partition_names
 
 __all__ = [
     "PENALTIES",
@@ -89,7 +89,7 @@ def _lattice_differences(shape: tuple[int, ...]) -> np.ndarray:
 
     Returns ``(n_pairs, K_1 ... K_d)``: one row ``e_{l'} - e_l`` per pair of rules that differ by
     one step along one input (row-major rule order, as
-    :func:`problems.quadrotor.fuzzy.tsk_regressors`).
+    :func:`problems.quadrotor.fuzzy.partitions.tsk_regressors`).
     """
     n = math.prod(shape)
     rows = []
@@ -111,7 +111,7 @@ def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int
 
     Args:
         kind: one of :data:`PENALTIES`.
-        entries: the model's entries (:class:`problems.quadrotor.regression.Entry`), in column
+        entries: the model's entries (:class:`problems.quadrotor.fuzzy.regression.Entry`), in column
             order.
         memberships: K, memberships per input, or one K per partition (the entries' inputs in
             order).

@@ -13,7 +13,7 @@ Kinds:
   the other blocks (less the guard gaps). Every training sample is predicted once, every fit
   uses most of the data, and the score is far less noisy than one hold-out block's. The
   regularised normal equations make this cheap: the Gram matrix of the rest is the full one
-  minus the block's (:func:`problems.quadrotor.regularisation.choose_lambda_cv`).
+  minus the block's (:func:`problems.quadrotor.solve.regularisation.choose_lambda_cv`).
 - ``"blocks"``: one hold-out: a ``fraction`` of the blocks, spread evenly over the flight, form a
   *selection* part (covering the same attitude range as the fit part, which a final block of a
   sum-of-sines flight does not); the consequents are fitted on the rest.
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.option_text import parse_option_text
+from problems.quadrotor.physics.option_text import parse_option_text
 
 __all__ = ["HOLDOUT_KINDS", "HoldoutSplit", "parse_holdout"]
 

@@ -5,7 +5,7 @@ A data set is a table with the columns :data:`COLUMNS` (SI units, radians)::
     t, phi, theta, psi, dphi, dtheta, dpsi, ddphi, ddtheta, ddpsi, tau_phi, tau_theta, tau_psi
 
 sampled at strictly increasing times. The torques are the *generalised* torques of the
-Euler-Lagrange equation (:func:`problems.quadrotor.model.inverse_dynamics`), i.e. what the
+Euler-Lagrange equation (:func:`problems.quadrotor.physics.model.inverse_dynamics`), i.e. what the
 identification fits. Files are Parquet (``.parquet``) or CSV (``.csv``), chosen by suffix; writes
 are atomic (temporary file in the target directory, then ``os.replace``).
 
@@ -28,8 +28,8 @@ import pandas as pd
 
 from evo.atomic import atomic_write
 from evo.messages import shown
-from problems.quadrotor.model import QuadrotorParams, inverse_dynamics
-from problems.quadrotor.trajectory import make_trajectory, sample_times
+from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.physics.trajectory import make_trajectory, sample_times
 
 __all__ = [
     "COLUMNS",
@@ -85,12 +85,12 @@ def simulate_dataset(
     """Sample a trajectory and compute its generalised torques by inverse dynamics.
 
     Args:
-        trajectory: a name in :data:`problems.quadrotor.trajectory.TRAJECTORIES`
+        trajectory: a name in :data:`problems.quadrotor.physics.trajectory.TRAJECTORIES`
             (``"paper"``, ``"rest-to-rest"``, ``"excitation"``).
         dt: sample spacing [s] (> 0). Samples at ``t = 0, dt, ..., T`` inclusive, so the paper
             trajectory (T = 3 s) at ``dt = 0.01`` gives 301 rows.
         duration: T [s]; ``None`` = the trajectory's default (3 s paper and rest-to-rest,
-            10 s excitation). See :func:`~problems.quadrotor.trajectory.make_trajectory`.
+            10 s excitation). See :func:`~problems.quadrotor.physics.trajectory.make_trajectory`.
         params: physical parameters (default: the paper's).
         noise: standard deviation [N m] of zero-mean Gaussian *measurement* noise added
             independently to each of the three torque columns ``tau_*`` of every row. The angles,

@@ -1,6 +1,6 @@
 """The regularised linear step by the normal equations: the generalising evaluation's fast path.
 
-The generalising evaluation (:mod:`problems.quadrotor.generalising`) fits the consequents of the
+The generalising evaluation (:mod:`problems.quadrotor.scoring.generalising`) fits the consequents of the
 augmented system ``[A; w L] c = [y; 0]`` by Householder QR, about ``2 M P^2`` flops for ``M``
 rows and ``P`` columns, five times per evaluation (start, three refinement points, the rounded
 genes). The regularisation bounds the condition number of the augmented matrix (``log10 cond``
@@ -15,8 +15,8 @@ positive definite or its estimated condition number exceeds ``10 ** (2 * LOG10_C
 so the caller falls back to the QR path where the normal equations would lose the residual's
 accuracy; the paper's unregularised, rank-deficient systems always take the QR path.
 
-:class:`NormalSolution` has the interface of :class:`~problems.quadrotor.linear.LinearSolution`
-that :class:`~problems.quadrotor.projection.Projection` uses, in the identity frame. Kaufman's
+:class:`NormalSolution` has the interface of :class:`~problems.quadrotor.solve.linear.LinearSolution`
+that :class:`~problems.quadrotor.solve.projection.Projection` uses, in the identity frame. Kaufman's
 variable-projection Jacobian of the augmented residual is formed explicitly::
 
     E = G^-1 A^T D,      J = [-(D - A E); w L E],      D = (dA/db_k) c  (M, nb),
@@ -24,9 +24,9 @@ variable-projection Jacobian of the augmented residual is formed explicitly::
 (and the Golub-Pereyra term ``-[A; w L] G^-1 (dA/db_k)^T r`` when asked), ``M P nb`` flops
 instead of two applications of ``Q``.
 
-:func:`~problems.quadrotor.generalising.evaluate_generalising` uses this linear step by default
+:func:`~problems.quadrotor.scoring.generalising.evaluate_generalising` uses this linear step by default
 (``linear="normal"``, with the QR fallback); the cross-validation's fold fits are normal
-equations with either linear step (:func:`~problems.quadrotor.regularisation.choose_lambda_cv`).
+equations with either linear step (:func:`~problems.quadrotor.solve.regularisation.choose_lambda_cv`).
 Measured (one BLAS thread, CPU time, ``python -m benchmarks.bench_evaluation --dts 0.01``, rows
 ``gen-K`` and ``gen-K-qr``): 50 ms against 77 ms per evaluation on the paper's data;
 tests/problems/quadrotor/test_normal_equations.py checks the objectives, strengths and refined
@@ -42,11 +42,11 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from problems.quadrotor.linear import LOG10_COND_SINGULAR, solve_linear
-from problems.quadrotor.regularisation import cholesky_lower, cholesky_solve
+from problems.quadrotor.solve.linear import LOG10_COND_SINGULAR, solve_linear
+from problems.quadrotor.solve.regularisation import cholesky_lower, cholesky_solve
 
 if TYPE_CHECKING:  # annotations only: generalising builds on this module
-    from problems.quadrotor.generalising import PenalisedSystem
+    from problems.quadrotor.scoring.generalising import PenalisedSystem
 
 __all__ = [
     "LOG10_COND_LIMIT",
@@ -60,7 +60,7 @@ __all__ = [
 #: are all the evaluation uses of it, keep a relative accuracy of about ``eps cond(A)`` (1e-9):
 #: on the paper's data (log10 cond 3.3-5.6) 29 of 30 random chromosomes get the QR path's
 #: refined genes, the 30th a point 3e-5 away in held-out error. The final model is always
-#: refitted by QR (:func:`~problems.quadrotor.generalising.refit_model`).
+#: refitted by QR (:func:`~problems.quadrotor.scoring.generalising.refit_model`).
 LOG10_COND_LIMIT = 7.0
 
 
@@ -162,7 +162,7 @@ def solve_penalised(
     A: np.ndarray, system: PenalisedSystem, exact: bool = True, gram: np.ndarray | None = None
 ):
     """The fit of ``system`` at its matrix ``A``: :class:`NormalSolution`, or the QR solution of
-    the augmented matrix (:func:`~problems.quadrotor.linear.solve_linear`) where the normal
+    the augmented matrix (:func:`~problems.quadrotor.solve.linear.solve_linear`) where the normal
     equations refuse (both have ``c``, ``residual`` (augmented), ``rank`` and ``log10_cond``)."""
     try:
         return NormalSolution(A, system.data.y, system.penalty, exact, gram, system.penalty_gram)

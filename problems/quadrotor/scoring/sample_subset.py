@@ -5,11 +5,11 @@ a smooth flight carry nearly the same information about the 172 consequents, and
 evaluation grows linearly with the samples (every refinement step assembles and factorises the
 ``3N x P`` regression matrix). The GA therefore scores chromosomes on an evenly spread subset of
 at most ``size`` samples, and the final model's consequents are refitted on every sample
-(:func:`problems.quadrotor.streamed.streamed_refit`, without materialising the full matrix).
+(:func:`problems.quadrotor.scoring.streamed.streamed_refit`, without materialising the full matrix).
 
 :func:`evaluation_subset` cuts the flight into ``size`` equal time buckets and keeps one sample per
 non-empty bucket (the one nearest the bucket's centre), so the subset keeps the log's time
-structure (the hold-out blocks and guard gaps of :mod:`problems.quadrotor.holdout` keep their
+structure (the hold-out blocks and guard gaps of :mod:`problems.quadrotor.scoring.holdout` keep their
 meaning); the samples where each attitude angle reaches its minimum and maximum replace their
 bucket's choice, so the subset spans the log's attitude range exactly and its normalisation ranges
 are the full log's.

@@ -36,7 +36,7 @@ import numpy as np
 import scipy.interpolate
 import scipy.ndimage
 
-from problems.quadrotor.option_text import parse_option_text
+from problems.quadrotor.physics.option_text import parse_option_text
 
 __all__ = [
     "DERIVATIVE_METHODS",

@@ -3,7 +3,7 @@
 A chromosome is ``n_partitions x (K - 1)`` Gray-decoded 16-bit integers (24 for the paper's
 K = 5), ``K - 1`` per partition in the order D13(theta), D22(phi), D23(phi), D23(theta),
 D33(phi), D33(theta). Each partition's integers are its ``a`` of eq. 18
-(:func:`problems.quadrotor.fuzzy.breakpoints`), which depend on ratios only, so
+(:func:`problems.quadrotor.fuzzy.partitions.breakpoints`), which depend on ratios only, so
 :func:`encode_groups` rescales a refined ``a`` to a maximum of 65535 before rounding.
 """
 
@@ -13,7 +13,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from problems.quadrotor.fuzzy import check_memberships
+from problems.quadrotor.fuzzy.partitions import check_memberships
 
 __all__ = [
     "GENE_BITS",
@@ -65,7 +65,7 @@ def decode_genes(genes: np.ndarray, memberships: int = 5) -> list[np.ndarray]:
 
     Returns:
         ``n_partitions`` float arrays of shape ``(K - 1,)`` (may be all zero: see
-        :func:`problems.quadrotor.fuzzy.breakpoints`).
+        :func:`problems.quadrotor.fuzzy.partitions.breakpoints`).
     """
     per = check_memberships(memberships) - 1
     arr = check_genes(genes)

@@ -8,7 +8,12 @@ from typing import Any
 
 import numpy as np
 
-from problems.quadrotor.regression import PAPER_ENTRIES, Entry, TorqueRegression, stack_torques
+from problems.quadrotor.fuzzy.regression import (
+    PAPER_ENTRIES,
+    Entry,
+    TorqueRegression,
+    stack_torques,
+)
 
 __all__ = ["TrainingData"]
 
@@ -24,7 +29,7 @@ class TrainingData:
         source: free text (e.g. the data file) recorded in the provenance of fitted models.
 
     Attributes:
-        regression: the :class:`~problems.quadrotor.regression.TorqueRegression` of ``q``,
+        regression: the :class:`~problems.quadrotor.fuzzy.regression.TorqueRegression` of ``q``,
             ``dq``, ``ddq``.
         y: ``(3N,)`` the torques in the row order of the regression matrix.
         source: as given.
@@ -64,8 +69,8 @@ class TrainingData:
 
     @classmethod
     def from_dataset(cls, df: Any, **kwargs: Any) -> TrainingData:
-        """Build from a data-set table (:mod:`problems.quadrotor.data`)."""
-        from problems.quadrotor.data import dataset_arrays
+        """Build from a data-set table (:mod:`problems.quadrotor.physics.data`)."""
+        from problems.quadrotor.physics.data import dataset_arrays
 
         _, q, dq, ddq, tau = dataset_arrays(df)
         return cls(q, dq, ddq, tau, **kwargs)

@@ -1,14 +1,14 @@
 """The generalising evaluation of a chromosome: hold-out selection error of a regularised fit.
 
-The paper's evaluation (:mod:`problems.quadrotor.evaluation`) scores a chromosome by its training
+The paper's evaluation (:mod:`problems.quadrotor.scoring.evaluation`) scores a chromosome by its training
 error, with the minimum-norm least-squares consequents. On realistic data that rewards
 partitions that fit the training torques through ill-determined consequents and predict unseen
 data badly (issue 9). This module scores a chromosome as follows:
 
-1. time blocks of the training data are held out (:class:`~problems.quadrotor.holdout.HoldoutSplit`):
+1. time blocks of the training data are held out (:class:`~problems.quadrotor.scoring.holdout.HoldoutSplit`):
    by default every block in turn (blocked cross-validation), or one selection part;
 2. the consequents are fitted on the rest by the regularised least squares of
-   :mod:`problems.quadrotor.regularisation`, with the strength chosen by the held-out error
+   :mod:`problems.quadrotor.solve.regularisation`, with the strength chosen by the held-out error
    (or by GCV without any hold-out);
 3. the objectives are the mean square and the largest absolute held-out torque error, and
    log10 of the condition number of the augmented (regularised) fit matrix;
@@ -31,27 +31,27 @@ from typing import Any
 
 import numpy as np
 
-from problems.quadrotor.evaluation import (
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel
+from problems.quadrotor.fuzzy.genes import check_genes, split_groups
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry
+from problems.quadrotor.scoring.evaluation import (
     ChromosomeEvaluation,
     empty_partition,
     evaluate_with_fit,
     group_breakpoints,
 )
-from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
-from problems.quadrotor.genes import check_genes, split_groups
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.linear import solve_linear
-from problems.quadrotor.normal_equations import solve_penalised
-from problems.quadrotor.projection import Projection
-from problems.quadrotor.regression import PAPER_ENTRIES, Entry
-from problems.quadrotor.regularisation import (
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.linear import solve_linear
+from problems.quadrotor.solve.normal_equations import solve_penalised
+from problems.quadrotor.solve.projection import Projection
+from problems.quadrotor.solve.regularisation import (
     FoldPlan,
     Regulariser,
     augmented_weight,
     choose_lambda,
     choose_lambda_cv,
 )
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.solve.training import TrainingData
 
 __all__ = [
     "HOLDOUT_OBJECTIVE_NAMES",
@@ -68,7 +68,7 @@ HOLDOUT_OBJECTIVE_NAMES = ("holdout_mse", "holdout_max_abs_error", "log10_cond")
 class PenalisedSystem:
     """The augmented least-squares system ``[A(b); w L] c = [y; 0]`` of a training set.
 
-    It offers what :class:`~problems.quadrotor.projection.Projection` needs (``matrix``,
+    It offers what :class:`~problems.quadrotor.solve.projection.Projection` needs (``matrix``,
     ``derivatives``, ``y``, ``group_sizes``); with ``w = 0`` or an empty
     ``L`` it is the training set's own system.
 
@@ -252,7 +252,7 @@ class SplitData:
 
 
 #: Linear steps of the generalising evaluation: ``"normal"`` (Cholesky of the normal equations,
-#: :mod:`problems.quadrotor.normal_equations`, with the QR path where they would lose accuracy;
+#: :mod:`problems.quadrotor.solve.normal_equations`, with the QR path where they would lose accuracy;
 #: the default) or ``"qr"`` (Householder QR of the augmented system: the reference).
 LINEAR_STEPS = ("normal", "qr")
 
@@ -330,10 +330,10 @@ def evaluate_generalising(
         linear: one of :data:`LINEAR_STEPS` (the same objectives to about 1e-10).
         all_scores: score every candidate strength in the cross-validation (the baseline;
             the default stops a candidate once it cannot win, with bit-identical results:
-            :func:`~problems.quadrotor.regularisation.choose_lambda_cv`).
+            :func:`~problems.quadrotor.solve.regularisation.choose_lambda_cv`).
 
     Returns:
-        A :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` whose objectives are
+        A :class:`~problems.quadrotor.scoring.evaluation.ChromosomeEvaluation` whose objectives are
         :data:`HOLDOUT_OBJECTIVE_NAMES` and whose ``regularisation`` is the chosen strength.
     """
     if linear not in LINEAR_STEPS:

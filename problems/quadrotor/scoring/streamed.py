@@ -10,13 +10,13 @@ Householder QR)::
 with ``||e||^2`` added to the residual sum of squares. After the last chunk ``R`` and ``z`` are
 those of the QR of the whole matrix (up to the signs of the rows of ``R``), so the penalty rows of
 the regularised step are appended to ``R`` and the minimum-norm solution is computed from the
-small ``(P + R_pen) x P`` system by :func:`~problems.quadrotor.linear.solve_linear`: the same
+small ``(P + R_pen) x P`` system by :func:`~problems.quadrotor.solve.linear.solve_linear`: the same
 numerics as the in-memory path, in ``O(chunk x P)`` memory. The regression matrix of each chunk
-is assembled by a :class:`~problems.quadrotor.regression.TorqueRegression` of the chunk with
+is assembled by a :class:`~problems.quadrotor.fuzzy.regression.TorqueRegression` of the chunk with
 the full log's normalisation ranges.
 
-:func:`streamed_refit` is :func:`~problems.quadrotor.generalising.refit_model` on every sample of
-a log whose GA ran on a subset (:mod:`problems.quadrotor.sample_subset`).
+:func:`streamed_refit` is :func:`~problems.quadrotor.scoring.generalising.refit_model` on every sample of
+a log whose GA ran on a subset (:mod:`problems.quadrotor.scoring.sample_subset`).
 """
 
 from __future__ import annotations
@@ -26,12 +26,12 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.evaluation import empty_partition, group_breakpoints
-from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
-from problems.quadrotor.generalising import SplitData
-from problems.quadrotor.genes import check_genes, split_groups
-from problems.quadrotor.linear import HouseholderQR, LinearSolution, solve_linear
-from problems.quadrotor.regression import TorqueRegression, stack_torques
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel
+from problems.quadrotor.fuzzy.genes import check_genes, split_groups
+from problems.quadrotor.fuzzy.regression import TorqueRegression, stack_torques
+from problems.quadrotor.scoring.evaluation import empty_partition, group_breakpoints
+from problems.quadrotor.scoring.generalising import SplitData
+from problems.quadrotor.solve.linear import HouseholderQR, LinearSolution, solve_linear
 
 __all__ = ["DEFAULT_CHUNK", "StreamedQR", "chunk_systems", "streamed_refit"]
 
@@ -94,7 +94,7 @@ class StreamedQR:
         """The minimum-norm solution of ``[A; penalty] c = [y; 0]`` from the rows seen.
 
         Returns:
-            the :class:`~problems.quadrotor.linear.LinearSolution` of the reduced system
+            the :class:`~problems.quadrotor.solve.linear.LinearSolution` of the reduced system
             ``[R; penalty] c = [z; 0]`` (the same ``c``, singular values and condition number as
             the full system's; its ``cost`` plus :attr:`residual_ss` is the full residual's).
             ``rcond`` defaults to ``eps * max(n_rows, P)``, the full system's default.
@@ -152,7 +152,7 @@ def streamed_refit(
     provenance: dict | None = None,
     chunk: int = DEFAULT_CHUNK,
 ) -> FuzzyInertiaModel:
-    """:func:`~problems.quadrotor.generalising.refit_model` on the samples ``q, dq, ddq, tau``.
+    """:func:`~problems.quadrotor.scoring.generalising.refit_model` on the samples ``q, dq, ddq, tau``.
 
     Args:
         genes: ``(n_genes,)`` the chosen chromosome.

@@ -2,7 +2,7 @@
 
 :class:`FuzzyInertiaModel` holds the TSK systems of the unknown entries with their breakpoints
 and consequents; it evaluates D(q), its gradient and the inverse dynamics (by the same
-Euler-Lagrange code as the ground truth, :func:`problems.quadrotor.model.euler_lagrange_torques`),
+Euler-Lagrange code as the ground truth, :func:`problems.quadrotor.physics.model.euler_lagrange_torques`),
 and is saved and loaded as JSON. :func:`fit_model` builds one from a chromosome.
 """
 
@@ -18,11 +18,9 @@ from typing import Any
 import numpy as np
 
 from evo.atomic import atomic_write
-from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
-from problems.quadrotor.fuzzy import TSKSystem, knots
-from problems.quadrotor.model import as_states, euler_lagrange_torques, motion_states
-from problems.quadrotor.model_document import ModelError, parse_document, read_document
-from problems.quadrotor.regression import (
+from problems.quadrotor.fuzzy.model_document import ModelError, parse_document, read_document
+from problems.quadrotor.fuzzy.partitions import TSKSystem, knots
+from problems.quadrotor.fuzzy.regression import (
     COORDINATES,
     Entry,
     check_structure,
@@ -30,7 +28,9 @@ from problems.quadrotor.regression import (
     entry_shapes,
     partition_names,
 )
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.physics.model import as_states, euler_lagrange_torques, motion_states
+from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
+from problems.quadrotor.solve.training import TrainingData
 
 __all__ = ["FuzzyInertiaModel", "ModelError", "load_model", "fit_model"]
 
@@ -198,7 +198,7 @@ class FuzzyInertiaModel:
 
     def entry_values(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Every identified entry at ``q`` ``(N, 3)``: name -> ``(N,)`` values (for comparison
-        with the truth, e.g. :func:`problems.quadrotor.model.inertia_matrix`)."""
+        with the truth, e.g. :func:`problems.quadrotor.physics.model.inertia_matrix`)."""
         return {e.name: self.entry(e.name, q) for e in self.entries}
 
     def entry_gradient(self, name: str, q: np.ndarray) -> np.ndarray:
@@ -263,7 +263,7 @@ class FuzzyInertiaModel:
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "model") -> FuzzyInertiaModel:
-        """Inverse of :meth:`to_dict`, validated (:mod:`problems.quadrotor.model_document`).
+        """Inverse of :meth:`to_dict`, validated (:mod:`problems.quadrotor.fuzzy.model_document`).
 
         Raises:
             ModelError: a missing or bad field, named (a subclass of ValueError).

@@ -1,6 +1,6 @@
 """The regression matrix A(b) of the fuzzy grey-box quadrotor model (Nemes 2016, eqs. 3, 21-24).
 
-The unknown inertia entries are first-order TSK systems (:mod:`problems.quadrotor.fuzzy`) of the
+The unknown inertia entries are first-order TSK systems (:mod:`problems.quadrotor.fuzzy.partitions`) of the
 normalised attitude; with the paper's structure (eq. 22-23, :data:`PAPER_ENTRIES`)::
 
     D11, D12 constants;  D13(theta), D22(phi): one input;  D23(phi, theta), D33(phi, theta): two,
@@ -25,7 +25,7 @@ normalisation ``x_m = (q_m - lo_m) / range_m`` to [0, 1] over the training range
 Rows are component-major: row ``i * N + n`` is torque component ``i`` (phi, theta, psi) of
 sample ``n``, so ``A @ c`` matches :func:`stack_torques` of an ``(N, 3)`` torque array. Columns
 are entry by entry in the order of the entries, each in the order of
-:func:`problems.quadrotor.fuzzy.tsk_regressors`.
+:func:`problems.quadrotor.fuzzy.partitions.tsk_regressors`.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from problems.quadrotor.fuzzy import (
+from problems.quadrotor.fuzzy.partitions import (
     check_memberships,
     memberships_at,
     partition_derivatives,
@@ -45,7 +45,7 @@ from problems.quadrotor.fuzzy import (
     rule_product,
     tsk_rule_derivatives,
 )
-from problems.quadrotor.model import christoffel_from_gradient
+from problems.quadrotor.physics.model import christoffel_from_gradient
 
 __all__ = [
     "COORDINATES",

@@ -12,7 +12,7 @@ partitions::
 A count gene ``g`` in [0, 65535] maps to ``K = min + floor(g * n_choices / 65536)``: every
 count is reached by an equal share of the gene's values. The decoded chromosome is scored by
 the generalising evaluation on the training set with that structure
-(:meth:`~problems.quadrotor.generalising.SplitData.with_structure`), and the model's
+(:meth:`~problems.quadrotor.scoring.generalising.SplitData.with_structure`), and the model's
 complexity, its number of consequents, is an extra objective, so the front spans small to
 large models; the final model is still the one with the lowest held-out error (complexity is
 paid for only through that error: a model that overfits predicts the held-out blocks badly).
@@ -26,10 +26,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.evaluation import WORST_OBJECTIVES, ChromosomeEvaluation
-from problems.quadrotor.fuzzy import check_memberships
-from problems.quadrotor.generalising import SplitData, evaluate_generalising
-from problems.quadrotor.genes import GENE_MAX, check_genes
+from problems.quadrotor.fuzzy.genes import GENE_MAX, check_genes
+from problems.quadrotor.fuzzy.partitions import check_memberships
+from problems.quadrotor.scoring.evaluation import WORST_OBJECTIVES, ChromosomeEvaluation
+from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising
 
 __all__ = ["COMPLEXITY_OBJECTIVE", "StructureSearch", "StructuredEvaluator"]
 
@@ -185,7 +185,7 @@ class StructuredEvaluator:
     def evaluate(self, genes: np.ndarray, **options) -> ChromosomeEvaluation:
         """Evaluate one chromosome; objectives are the generalising ones and the complexity.
 
-        ``options`` are those of :func:`~problems.quadrotor.generalising.evaluate_generalising`.
+        ``options`` are those of :func:`~problems.quadrotor.scoring.generalising.evaluate_generalising`.
         The returned ``genes`` are in the structure-search layout (refined shape genes written
         back into the active slots); ``breakpoints`` and ``c`` are those of the structure.
         """

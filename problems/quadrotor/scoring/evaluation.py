@@ -2,22 +2,22 @@
 
 :func:`evaluate_chromosome`:
 
-1. integers -> ``a`` per partition (:mod:`problems.quadrotor.genes`) -> breakpoints ``b``
+1. integers -> ``a`` per partition (:mod:`problems.quadrotor.fuzzy.genes`) -> breakpoints ``b``
    (eq. 18);
 2.-3. memberships and their derivatives -> regression matrix ``A(b)``, ``tau = A c``
-   (:mod:`problems.quadrotor.regression`);
+   (:mod:`problems.quadrotor.fuzzy.regression`);
 4. ``c = A^+ tau`` by SVD least squares, minimum-norm where ``A`` is rank-deficient
-   (:mod:`problems.quadrotor.linear`);
+   (:mod:`problems.quadrotor.solve.linear`);
 5. ``a`` refined by variable projection: ``scipy.optimize.least_squares`` (trust-region
    reflective, bounds ``a >= 0``) on the projected residual with its analytic Jacobian
-   (:mod:`problems.quadrotor.projection`). Since ``b`` depends only on the ratios within a
+   (:mod:`problems.quadrotor.solve.projection`). Since ``b`` depends only on the ratios within a
    partition, each partition's ``a`` is then rescaled to a maximum of 65535 and rounded;
 6. ``b`` and ``c`` recomputed for the rounded ``a``; if that point is not better (in mean square
    error) than the start, the start is returned unchanged;
 7. the refined integers are returned for Lamarckian write-back.
 
 :func:`evaluate_with_fit` is the same sequence around any linear step (the generalising
-evaluation's regularised hold-out fit, :mod:`problems.quadrotor.normal_equations`).
+evaluation's regularised hold-out fit, :mod:`problems.quadrotor.solve.normal_equations`).
 
 Objectives (all minimised, :data:`OBJECTIVE_NAMES`): the mean square torque error over all 3N
 residuals, the maximum absolute torque error and log10 of the condition number
@@ -36,11 +36,11 @@ import numpy as np
 import scipy.optimize
 
 from evo.messages import shown
-from problems.quadrotor.fuzzy import breakpoints
-from problems.quadrotor.genes import check_genes, encode_groups, split_groups
-from problems.quadrotor.linear import LOG10_COND_SINGULAR, LinearSolution, solve_linear
-from problems.quadrotor.projection import PROJECTION_METHODS, Projection
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.fuzzy.genes import check_genes, encode_groups, split_groups
+from problems.quadrotor.fuzzy.partitions import breakpoints
+from problems.quadrotor.solve.linear import LOG10_COND_SINGULAR, LinearSolution, solve_linear
+from problems.quadrotor.solve.projection import PROJECTION_METHODS, Projection
+from problems.quadrotor.solve.training import TrainingData
 
 __all__ = [
     "LOG10_COND_SINGULAR",
@@ -77,7 +77,7 @@ class ChromosomeEvaluation:
         refined: whether the returned genes differ from the input.
         rank: numerical rank of A (a singular A shows as ``objectives[2] >= LOG10_COND_SINGULAR``).
         regularisation: the dimensionless strength of the regularised linear step (0 for the
-            paper's minimum-norm least squares; see :mod:`problems.quadrotor.regularisation`).
+            paper's minimum-norm least squares; see :mod:`problems.quadrotor.solve.regularisation`).
     """
 
     objectives: np.ndarray
@@ -210,9 +210,9 @@ def evaluate_chromosome(
             Kaufman's Jacobian drops the term with ``S^-1``, which on rank-deficient A (the
             paper's equal inertias: 5 singular values at 1e-17 s_max) amplifies rounding; it
             is cheaper and, on the paper's data, converges further per iteration.
-        rcond: SVD cut-off (see :func:`problems.quadrotor.linear.solve_linear`).
+        rcond: SVD cut-off (see :func:`problems.quadrotor.solve.linear.solve_linear`).
         blocked_qr: factorise by the compact-WY QR, about 1.5-2 times faster than ``geqrf``
-            (:class:`~problems.quadrotor.linear.HouseholderQR`). Off by default: on the paper's
+            (:class:`~problems.quadrotor.solve.linear.HouseholderQR`). Off by default: on the paper's
             noise-free, rank-deficient data the fits reach the rounding floor (mean square
             error 1e-11 to 1e-13) and the refinement's path depends on the rounding, so the
             paper protocol's populations are only reproduced bit for bit with ``geqrf``.
@@ -267,7 +267,7 @@ def evaluate_with_fit(
             depend on its genes alone. For the refined point it is called with the keyword
             ``above``, the start's first objective, and may return None as soon as it knows
             that its own is not lower (the refined point is then rejected, as it would be).
-        projection: the system -> the :class:`~problems.quadrotor.projection.Projection` that
+        projection: the system -> the :class:`~problems.quadrotor.solve.projection.Projection` that
             refines it (started at the solution).
         refine, max_nfev, jacobian: as in :func:`evaluate_chromosome`.
 
