@@ -18,43 +18,14 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-import problems.quadrotor.solve.regularisation as regularisation
 from evo.backends.allocator import retain_freed_memory
 from experiments._cli import positive_int
 from problems.quadrotor.cases import get_case
-from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising
-from problems.quadrotor.scoring.holdout import HoldoutSplit
-from problems.quadrotor.solve.regularisation import Regulariser
+from problems.quadrotor.physics import dataset_arrays, simulate_dataset
+from problems.quadrotor.scoring import HoldoutSplit, SplitData, evaluate_generalising
+from problems.quadrotor.solve import CrossValidationWork, Regulariser
 
 CASES = ("paper", "unequal-sines-noisy", "small-sines-noisy", "unequal-wide")
-
-
-class _FitCounter:
-    """Counts the fold fits (``regularisation._fold_solution``) and the searches."""
-
-    def __init__(self) -> None:
-        self.fits = 0
-        self.searches = 0
-        self._fit = regularisation._fold_solution
-        self._search = regularisation._fold_systems
-
-    def __enter__(self) -> _FitCounter:
-        def fit(*args):
-            self.fits += 1
-            return self._fit(*args)
-
-        def search(*args):
-            self.searches += 1
-            return self._search(*args)
-
-        regularisation._fold_solution = fit
-        regularisation._fold_systems = search
-        return self
-
-    def __exit__(self, *exc) -> None:
-        regularisation._fold_solution = self._fit
-        regularisation._fold_systems = self._search
 
 
 def _training(case: str):
@@ -73,7 +44,7 @@ def run(case: str, n_chromosomes: int, repeats: int) -> dict:
         for i, g in enumerate(chromosomes):
             results = {}
             for every in (True, False) if (rep + i) % 2 else (False, True):
-                with _FitCounter() as count:
+                with CrossValidationWork() as count:
                     t0 = time.process_time()
                     results[every] = evaluate_generalising(g, data, all_scores=every)
                     best[every][i] = min(best[every][i], time.process_time() - t0)

@@ -28,10 +28,10 @@ from benchmarks.bench_generalisation import generalising_method
 from problems.quadrotor.assessment import torque_errors
 from problems.quadrotor.cases import get_case
 from problems.quadrotor.derivative_choice import choose_derivatives, prepare_log
-from problems.quadrotor.fuzzy.genes import uniform_genes
-from problems.quadrotor.physics.derivatives import DerivativeSettings
+from problems.quadrotor.fuzzy import uniform_genes
+from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring.generalising import evaluate_generalising, refit_model
+from problems.quadrotor.scoring import evaluate_generalising, refit_model
 
 MAX_SAMPLES = 500
 GRID = [

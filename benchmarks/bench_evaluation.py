@@ -42,14 +42,15 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from evo.backends.allocator import retain_freed_memory
-from problems.quadrotor.fuzzy.genes import decode_genes, uniform_genes
-from problems.quadrotor.fuzzy.partitions import breakpoints
-from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.scoring.evaluation import evaluate_chromosome
-from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising
-from problems.quadrotor.scoring.holdout import HoldoutSplit
-from problems.quadrotor.solve.regularisation import Regulariser
-from problems.quadrotor.solve.training import TrainingData
+from problems.quadrotor.fuzzy import breakpoints, decode_genes, uniform_genes
+from problems.quadrotor.physics import dataset_arrays, simulate_dataset
+from problems.quadrotor.scoring import (
+    HoldoutSplit,
+    SplitData,
+    evaluate_chromosome,
+    evaluate_generalising,
+)
+from problems.quadrotor.solve import Regulariser, TrainingData
 
 PAPER_GENES = np.array([
     61029, 8550, 10175, 18348, 6668, 22470, 11993, 57404, 608, 18024, 25310, 39946,

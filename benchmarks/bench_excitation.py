@@ -86,12 +86,15 @@ from problems.excitation.problem import ExcitationProblem
 from problems.excitation.scaling import flyable_scale, scaled, shortest_flyable_duration
 from problems.excitation.search import design_excitation
 from problems.quadrotor.assessment import inertia_errors, inertia_grid
-from problems.quadrotor.identify import uniform_genes
-from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.physics.model import QuadrotorParams
-from problems.quadrotor.physics.trajectory import ExcitationTrajectory
+from problems.quadrotor.fuzzy import uniform_genes
+from problems.quadrotor.physics import (
+    ExcitationTrajectory,
+    QuadrotorParams,
+    dataset_arrays,
+    simulate_dataset,
+)
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring.generalising import evaluate_generalising, refit_model
+from problems.quadrotor.scoring import evaluate_generalising, refit_model
 
 #: The held-out sum of sines (rows phi, theta, psi): frequencies and phases of no training flight.
 TEST_SINES = {
@@ -170,7 +173,7 @@ def held_out_flights(
 
 def write_held_out(kind: str, out: Path, limits: ExcitationLimits, vehicle: Vehicle) -> list[Path]:
     """Write the ``kind`` held-out flights as data sets ``out/<kind>-<name>.parquet``."""
-    from problems.quadrotor.physics.data import save_dataset
+    from problems.quadrotor.physics import save_dataset
 
     out.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -44,11 +44,12 @@ from evo.config import Termination, preset
 from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
 from problems.quadrotor.cases import CASES, IdentificationCase, get_case
 from problems.quadrotor.derivative_choice import prepare_log
-from problems.quadrotor.identify import FuzzyInertiaModel, TrainingData, fit_model, uniform_genes
-from problems.quadrotor.physics.derivatives import DerivativeSettings
+from problems.quadrotor.final_model import fit_model
+from problems.quadrotor.fuzzy import FuzzyInertiaModel, uniform_genes
+from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring.generalising import evaluate_generalising
-from problems.quadrotor.scoring.structure import StructureSearch
+from problems.quadrotor.scoring import StructureSearch, evaluate_generalising
+from problems.quadrotor.solve import TrainingData
 
 #: Flight-log cases are decimated after differentiation to at most this many samples.
 LOG_MAX_SAMPLES = 500

@@ -22,15 +22,14 @@ import argparse
 import numpy as np
 
 from problems.quadrotor.cases import CASES, get_case
-from problems.quadrotor.fuzzy.partitions import (
+from problems.quadrotor.fuzzy import (
+    PAPER_ENTRIES,
     partition,
     replace_factor,
     rule_product,
     uniform_breakpoints,
 )
-from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES
-from problems.quadrotor.physics.data import dataset_arrays
-from problems.quadrotor.physics.model import euler_lagrange_torques, inertia_matrix
+from problems.quadrotor.physics import dataset_arrays, euler_lagrange_torques, inertia_matrix
 
 GRID = 60
 

@@ -39,13 +39,17 @@ from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.assessment import relative_rms_torque_error
 from problems.quadrotor.cases import SINES, UNEQUAL_PARAMS
-from problems.quadrotor.fuzzy.genes import uniform_genes
-from problems.quadrotor.physics.data import TORQUE_COLUMNS, dataset_arrays, simulate_dataset
-from problems.quadrotor.scoring.generalising import SplitData, evaluate_generalising, refit_model
-from problems.quadrotor.scoring.holdout import HoldoutSplit
-from problems.quadrotor.scoring.sample_subset import evaluation_subset
-from problems.quadrotor.scoring.streamed import streamed_refit
-from problems.quadrotor.solve.regularisation import Regulariser
+from problems.quadrotor.fuzzy import uniform_genes
+from problems.quadrotor.physics import TORQUE_COLUMNS, dataset_arrays, simulate_dataset
+from problems.quadrotor.scoring import (
+    HoldoutSplit,
+    SplitData,
+    evaluate_generalising,
+    evaluation_subset,
+    refit_model,
+    streamed_refit,
+)
+from problems.quadrotor.solve import Regulariser
 
 
 def make_log(n: int, rate: float, noise: float, test_seconds: float, seed: int):

@@ -76,10 +76,10 @@ _BUILTIN_USER_ERRORS: tuple[type[BaseException], ...] = (
 
 #: Project exceptions that are user mistakes: (module, class name). Imported lazily.
 _PROJECT_USER_ERRORS: tuple[tuple[str, str], ...] = (
-    ("problems.quadrotor.physics.data", "DatasetError"),
+    ("problems.quadrotor.physics", "DatasetError"),
     ("evo.config", "ConfigError"),
     ("evo.checkpoint", "CheckpointError"),
-    ("problems.quadrotor.fuzzy.model_document", "ModelError"),
+    ("problems.quadrotor.fuzzy", "ModelError"),
     ("problems.excitation.document", "ExcitationDocumentError"),
     ("problems.excitation.search", "NoFeasibleDesign"),
 )
@@ -105,9 +105,9 @@ def __getattr__(name: str) -> object:
 
     ``USER_ERRORS`` is the tuple of every exception class :func:`run_main` reports as a
     one-line user error: :class:`UserError`, ``FileNotFoundError``, ``IsADirectoryError``,
-    ``NotADirectoryError``, ``PermissionError``, ``problems.quadrotor.physics.data.DatasetError``,
+    ``NotADirectoryError``, ``PermissionError``, ``problems.quadrotor.physics.DatasetError``,
     ``evo.config.ConfigError``, ``evo.checkpoint.CheckpointError``,
-    ``problems.quadrotor.fuzzy.model_document.ModelError``,
+    ``problems.quadrotor.fuzzy.ModelError``,
     ``problems.excitation.document.ExcitationDocumentError`` and
     ``problems.excitation.search.NoFeasibleDesign``.
     """

@@ -27,7 +27,7 @@ __all__ = [
 
 def add_mixer_arguments(p: argparse.ArgumentParser) -> None:
     """``--arm-length``, ``--thrust-factor``, ``--drag-factor``, ``--layout`` (rotor speeds)."""
-    from problems.quadrotor.physics.flightlog import LAYOUTS, Mixer
+    from problems.quadrotor.physics import LAYOUTS, Mixer
 
     d = Mixer()
     g = p.add_argument_group("rotor mixer (logs with rotor speeds w1..w4)")
@@ -47,13 +47,13 @@ def add_mixer_arguments(p: argparse.ArgumentParser) -> None:
 
 def mixer_from_args(args: argparse.Namespace) -> Any:
     """The :class:`~problems.quadrotor.physics.flightlog.Mixer` of the options."""
-    from problems.quadrotor.physics.flightlog import Mixer
+    from problems.quadrotor.physics import Mixer
 
     return Mixer(args.arm_length, args.thrust_factor, args.drag_factor, args.layout)
 
 
 def _derivatives_type(text: str) -> Any:
-    from problems.quadrotor.physics.derivatives import parse_derivatives
+    from problems.quadrotor.physics import parse_derivatives
 
     try:
         return parse_derivatives(text)
@@ -115,9 +115,13 @@ def load_flight_data(path: Path, args: argparse.Namespace, settings: Any = None)
             derivatives.
     """
     from problems.quadrotor.derivative_choice import prepare_log
-    from problems.quadrotor.physics.data import DatasetError, read_table, validate_dataset
-    from problems.quadrotor.physics.derivatives import DerivativeSettings
-    from problems.quadrotor.physics.flightlog import is_dataset
+    from problems.quadrotor.physics import (
+        DatasetError,
+        DerivativeSettings,
+        is_dataset,
+        read_table,
+        validate_dataset,
+    )
 
     table = read_table(path)
     if is_dataset(table):

@@ -32,9 +32,8 @@ def write_figures(model, data, history, out: Path, params=None, objective="mse")
     """
     from matplotlib.figure import Figure
 
-    from problems.quadrotor.fuzzy.partitions import partition
-    from problems.quadrotor.physics.data import dataset_arrays
-    from problems.quadrotor.physics.model import inertia_matrix
+    from problems.quadrotor.fuzzy import partition
+    from problems.quadrotor.physics import dataset_arrays, inertia_matrix
 
     out = Path(out)
     paths = []
@@ -111,7 +110,7 @@ def _inertia_error_figure(model, data, params, q, out: Path) -> Path:
     from matplotlib.figure import Figure
 
     from problems.quadrotor.assessment import ENTRY_INDICES, inertia_grid
-    from problems.quadrotor.physics.model import inertia_matrix
+    from problems.quadrotor.physics import inertia_matrix
 
     grid = inertia_grid(data)
     D = model.inertia_matrix(grid.q)

@@ -199,7 +199,7 @@ class QuadrotorSpec(ProblemSpec):
 
     def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
         from problems.quadrotor.problem import QuadrotorProblem
-        from problems.quadrotor.scoring.holdout import parse_holdout
+        from problems.quadrotor.scoring import parse_holdout
 
         train, _ = self.datasets()
         extra = {k: v for k, v in self.options.items() if k not in _QUADROTOR_DATA_KEYS}
@@ -225,7 +225,7 @@ def _case_datasets(name: str) -> tuple[Any, Any]:
 
 
 def _load_checked(path: str, expected: str | None) -> Any:
-    from problems.quadrotor.physics.data import data_digest, dataset_arrays, load_dataset
+    from problems.quadrotor.physics import data_digest, dataset_arrays, load_dataset
 
     data = load_dataset(path)
     digest = data_digest(*dataset_arrays(data))

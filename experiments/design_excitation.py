@@ -198,7 +198,7 @@ def _problem(args: argparse.Namespace):
     from problems.excitation.assessment import Vehicle
     from problems.excitation.design import ExcitationLimits
     from problems.excitation.problem import ExcitationProblem
-    from problems.quadrotor.physics.model import QuadrotorParams
+    from problems.quadrotor.physics import QuadrotorParams
 
     try:
         limits = ExcitationLimits(
@@ -236,7 +236,7 @@ def _representative(paths: Sequence[str] | None):
     if paths is None:
         return None
     from problems.excitation.prediction import RepresentativeFlights
-    from problems.quadrotor.physics.data import dataset_arrays, load_dataset
+    from problems.quadrotor.physics import dataset_arrays, load_dataset
 
     motions = {}
     for path in paths:
@@ -291,8 +291,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from problems.excitation.dataset import excitation_dataset
     from problems.excitation.document import save_excitation
     from problems.excitation.search import design_excitation
-    from problems.quadrotor.physics.data import save_dataset
-    from problems.quadrotor.physics.trajectory import excitation_trajectory
+    from problems.quadrotor.physics import excitation_trajectory, save_dataset
 
     start = time.perf_counter()
     chosen = design_excitation(  # NoFeasibleDesign is a user error (experiments._cli)

@@ -207,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _holdout_type(text: str):
-    from problems.quadrotor.scoring.holdout import parse_holdout
+    from problems.quadrotor.scoring import parse_holdout
 
     if text.strip().lower() == "none":
         return "none"
@@ -218,7 +218,7 @@ def _holdout_type(text: str):
 
 
 def _structure_type(text: str):
-    from problems.quadrotor.scoring.structure import StructureSearch
+    from problems.quadrotor.scoring import StructureSearch
 
     try:
         return StructureSearch.parse(text)
@@ -278,7 +278,7 @@ def _termination(args, term_cfg):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
-    from problems.quadrotor.physics.data import simulate_dataset
+    from problems.quadrotor.physics import simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
     config, term_cfg = _load_config(args)
@@ -473,7 +473,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _settings(chosen: dict):
     """The derivative settings recorded in a choice's summary."""
-    from problems.quadrotor.physics.derivatives import DerivativeSettings
+    from problems.quadrotor.physics import DerivativeSettings
 
     return DerivativeSettings(chosen["method"], chosen["window"], chosen["order"], chosen["lam"])
 
@@ -496,8 +496,8 @@ def _noise_summary(flight, selection) -> dict[str, Any] | None:
 
 def _method_options(args) -> dict[str, Any]:
     """Problem options of ``--method`` and its sub-options."""
-    from problems.quadrotor.scoring.holdout import HoldoutSplit
-    from problems.quadrotor.solve.regularisation import DEFAULT_LAMBDAS, Regulariser
+    from problems.quadrotor.scoring import HoldoutSplit
+    from problems.quadrotor.solve import DEFAULT_LAMBDAS, Regulariser
 
     if args.method == "paper":
         given = [
@@ -546,8 +546,8 @@ def _describe_method(problem) -> str:
 
 def _final_model(problem, genes, provenance):
     """The identified model of ``genes`` and the errors of its selection step (or None)."""
-    from problems.quadrotor.fuzzy.fuzzy_model import fit_model
-    from problems.quadrotor.scoring.generalising import evaluate_generalising
+    from problems.quadrotor.final_model import fit_model
+    from problems.quadrotor.scoring import evaluate_generalising
 
     if not problem.generalising_scores:
         return fit_model(genes, problem.data, refine=False, provenance=provenance), None
@@ -592,7 +592,7 @@ def _method_summary(problem, selection) -> dict[str, Any]:
 
 def _true_params(args, train):
     """``(QuadrotorParams, source)`` of the truth, or None when it is not known."""
-    from problems.quadrotor.physics.model import QuadrotorParams
+    from problems.quadrotor.physics import QuadrotorParams
 
     if args.true_inertia is not None:
         ix, iy, iz = args.true_inertia
@@ -643,8 +643,8 @@ def _remove_previous_outputs(out: Path) -> None:
 def _steep_transitions(model, train) -> list[dict]:
     """The model's membership transitions narrower than ``STEEP_WIDTH`` of their range; warns
     of them."""
-    from problems.quadrotor.fuzzy.fuzzy_model import STEEP_WIDTH
-    from problems.quadrotor.physics.data import dataset_arrays
+    from problems.quadrotor.fuzzy import STEEP_WIDTH
+    from problems.quadrotor.physics import dataset_arrays
 
     _, q, _, _, _ = dataset_arrays(train)
     steep = model.steep_transitions(STEEP_WIDTH, q=q)

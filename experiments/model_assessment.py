@@ -51,7 +51,7 @@ def identified_model(problem: Any, genes: Sequence[int]) -> Any:
     Raises:
         ValueError: the chromosome is degenerate (e.g. an empty partition).
     """
-    from problems.quadrotor.scoring.generalising import evaluate_generalising, refit_model
+    from problems.quadrotor.scoring import evaluate_generalising, refit_model
 
     data = problem.split_data
     chosen = evaluate_generalising(np.asarray(genes), data, refine=False)

@@ -197,8 +197,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if plot_dir is not None and plot_dir.exists() and not plot_dir.is_dir():
         raise UserError(f"--plot {args.plot}: exists and is not a directory")
 
-    from problems.quadrotor.physics.data import save_dataset, simulate_dataset
-    from problems.quadrotor.physics.model import QuadrotorParams
+    from problems.quadrotor.physics import QuadrotorParams, save_dataset, simulate_dataset
 
     excitation, designed_for = _excitation_params(args)
     if args.trajectory is None:
@@ -254,7 +253,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         df.attrs = attrs
     duration = float(df["t"].iloc[-1])
     if args.log_form:
-        from problems.quadrotor.physics.flightlog import to_log_form
+        from problems.quadrotor.physics import to_log_form
 
         log = to_log_form(
             df,
@@ -353,8 +352,7 @@ def write_figures(
     Returns:
         The paths written: ``fig1_profile.png`` ... ``fig5_yaw.png``.
     """
-    from problems.quadrotor.physics.data import dataset_arrays
-    from problems.quadrotor.physics.trajectory import FlatOutputTrajectory, make_trajectory
+    from problems.quadrotor.physics import FlatOutputTrajectory, dataset_arrays, make_trajectory
 
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)

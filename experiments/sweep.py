@@ -195,7 +195,7 @@ def _spec(args):
     if "case" in options and "data_path" in options:
         raise UserError("--case and --data are alternatives: give one")
     if "data_path" in options:
-        from problems.quadrotor.physics.data import data_digest, dataset_arrays, load_dataset
+        from problems.quadrotor.physics import data_digest, dataset_arrays, load_dataset
 
         data = load_dataset(args.data)  # a bad file is a one-line error here, not in every trial
         options["data_path"] = str(Path(args.data).resolve())

@@ -36,8 +36,7 @@ from problems.excitation.information import (
     reference_matrix,
     reference_penalty,
 )
-from problems.quadrotor.physics.flightlog import Mixer
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import Mixer, QuadrotorParams
 
 __all__ = ["NORMALISATIONS", "ExcitationAssessment", "Vehicle", "assess_motion"]
 

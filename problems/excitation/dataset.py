@@ -12,8 +12,7 @@ import numpy as np
 import pandas as pd
 
 from problems.excitation.design import SineExcitation
-from problems.quadrotor.physics.data import simulate_dataset
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import QuadrotorParams, simulate_dataset
 
 __all__ = ["excitation_dataset"]
 

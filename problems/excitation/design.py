@@ -37,7 +37,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.physics.trajectory import (
+from problems.quadrotor.physics import (
     ExcitationTrajectory,
     finite_number,
     positive_number,

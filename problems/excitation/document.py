@@ -19,7 +19,7 @@ from typing import Any
 
 from evo.atomic import atomic_write
 from problems.excitation.design import SineExcitation
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import QuadrotorParams
 
 __all__ = [
     "FORMAT",

@@ -24,8 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from problems.quadrotor.physics.flightlog import Mixer
-from problems.quadrotor.physics.model import QuadrotorParams, body_torques, inverse_dynamics
+from problems.quadrotor.physics import Mixer, QuadrotorParams, body_torques, inverse_dynamics
 
 __all__ = ["Flyability", "altitude_hold_thrust", "squared_rotor_speeds", "flyability"]
 

@@ -29,9 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from problems.quadrotor.fuzzy.partitions import uniform_breakpoints
-from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry, TorqueRegression
-from problems.quadrotor.solve.regularisation import column_scale, penalty_matrix
+from problems.quadrotor.fuzzy import PAPER_ENTRIES, Entry, TorqueRegression, uniform_breakpoints
+from problems.quadrotor.solve import column_scale, penalty_matrix
 
 __all__ = [
     "REFERENCE_MEMBERSHIPS",

@@ -47,8 +47,8 @@ from problems.excitation.information import (
     reference_matrix,
     reference_normal,
 )
-from problems.quadrotor.fuzzy.regression import stack_torques
-from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.fuzzy import stack_torques
+from problems.quadrotor.physics import QuadrotorParams, inverse_dynamics
 
 __all__ = ["RepresentativeFlights", "prediction_error"]
 

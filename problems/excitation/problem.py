@@ -38,8 +38,8 @@ from problems.excitation.information import (
     reference_penalty,
 )
 from problems.excitation.prediction import RepresentativeFlights, prediction_error
-from problems.quadrotor.fuzzy.partitions import check_memberships
-from problems.quadrotor.solve.regularisation import DEFAULT_LAMBDAS
+from problems.quadrotor.fuzzy import check_memberships
+from problems.quadrotor.solve import DEFAULT_LAMBDAS
 
 __all__ = ["OBJECTIVES", "ExcitationProblem"]
 

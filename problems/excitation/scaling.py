@@ -27,7 +27,7 @@ from evo.messages import shown
 from problems.excitation.assessment import Vehicle
 from problems.excitation.design import SineExcitation
 from problems.excitation.flyability import flyability
-from problems.quadrotor.physics.trajectory import make_trajectory, positive_number, sample_times
+from problems.quadrotor.physics import make_trajectory, positive_number, sample_times
 
 __all__ = ["scaled", "flyable_scale", "shortest_flyable_duration"]
 

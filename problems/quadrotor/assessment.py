@@ -20,7 +20,7 @@ from the training samples. On simulated data the truth is known, so a model is j
   the data lie is not a physical inertia matrix.
 
 A model is anything with ``torque(q, dq, ddq)`` (for the torque errors) or ``inertia_matrix(q)``
-(for the inertia errors), such as :class:`problems.quadrotor.identify.FuzzyInertiaModel`.
+(for the inertia errors), such as :class:`problems.quadrotor.fuzzy.FuzzyInertiaModel`.
 """
 
 from __future__ import annotations

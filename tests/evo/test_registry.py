@@ -42,7 +42,7 @@ def test_every_plugin_kind_uses_the_registry():
     from evo.backends import BACKENDS
     from evo.config import PRESETS
     from problems.benchmarks import PROBLEMS
-    from problems.quadrotor.physics.trajectory import TRAJECTORIES
+    from problems.quadrotor.physics import TRAJECTORIES
 
     for reg in (
         ranking.RANKERS,

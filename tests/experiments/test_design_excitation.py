@@ -16,8 +16,7 @@ from experiments._cli import run_main
 from problems.excitation.assessment import Vehicle, assess_motion
 from problems.excitation.design import ExcitationLimits
 from problems.excitation.document import load_excitation
-from problems.quadrotor.physics.data import dataset_arrays, load_dataset
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import QuadrotorParams, dataset_arrays, load_dataset
 
 SMALL = [
     "--generations", "1", "--duration", "3", "--dt", "0.1", "--terms", "1",
@@ -94,7 +93,7 @@ def test_simulate_rebuilds_a_ramped_excitation_from_its_file(tmp_path, capsys):
     from problems.excitation.dataset import excitation_dataset
     from problems.excitation.design import SineExcitation
     from problems.excitation.document import save_excitation
-    from problems.quadrotor.physics.data import simulate_dataset
+    from problems.quadrotor.physics import simulate_dataset
 
     e = SineExcitation(
         np.full((3, 1), 0.1), np.full((3, 1), 0.3), np.zeros((3, 1)), 2.0, 0.1, yaw_rate=3.0
@@ -199,7 +198,7 @@ def test_excitation_errors_are_user_errors():
 def test_a_design_for_representative_flights_records_their_prediction_error(tmp_path, capsys):
     from problems.excitation.information import reference_penalty
     from problems.excitation.prediction import RepresentativeFlights, prediction_error
-    from problems.quadrotor.physics.data import save_dataset, simulate_dataset
+    from problems.quadrotor.physics import save_dataset, simulate_dataset
 
     flight = tmp_path / "planned.parquet"
     save_dataset(simulate_dataset("excitation", dt=0.1, duration=3.0), flight)
@@ -245,7 +244,7 @@ def test_a_design_for_representative_flights_records_their_prediction_error(tmp_
 def test_a_design_for_noisy_identification_records_the_expected_error(tmp_path, capsys):
     from problems.excitation.information import reference_penalty
     from problems.excitation.prediction import RepresentativeFlights, prediction_error
-    from problems.quadrotor.physics.data import save_dataset, simulate_dataset
+    from problems.quadrotor.physics import save_dataset, simulate_dataset
 
     flight = tmp_path / "planned.parquet"
     save_dataset(simulate_dataset("excitation", dt=0.1, duration=3.0), flight)
@@ -262,7 +261,7 @@ def test_a_design_for_noisy_identification_records_the_expected_error(tmp_path, 
     flights = RepresentativeFlights.from_arrays({"f": (fq, fdq, fddq)})
     params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)
     L = reference_penalty()
-    from problems.quadrotor.solve.regularisation import DEFAULT_LAMBDAS
+    from problems.quadrotor.solve import DEFAULT_LAMBDAS
 
     want = 10.0 ** prediction_error(
         q, dq, ddq, flights, params, L, noise=0.02, lambdas=DEFAULT_LAMBDAS

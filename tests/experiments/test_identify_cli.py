@@ -13,9 +13,15 @@ import pandas as pd
 import pytest
 
 from experiments import identify
-from problems.quadrotor.fuzzy.fuzzy_model import load_model
-from problems.quadrotor.physics.data import dataset_arrays, save_dataset, simulate_dataset
-from problems.quadrotor.physics.model import QuadrotorParams, inertia_matrix, inverse_dynamics
+from problems.quadrotor.fuzzy import load_model
+from problems.quadrotor.physics import (
+    QuadrotorParams,
+    dataset_arrays,
+    inertia_matrix,
+    inverse_dynamics,
+    save_dataset,
+    simulate_dataset,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 TOML = """
@@ -137,7 +143,7 @@ def _generalising_args(files: Path, out: Path, generations: int, *extra: str) ->
 
 
 def model_partition_names(model):
-    from problems.quadrotor.fuzzy.regression import partition_names
+    from problems.quadrotor.fuzzy import partition_names
 
     return partition_names(model.entries)
 

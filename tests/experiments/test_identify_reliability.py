@@ -11,7 +11,7 @@ import pytest
 
 from experiments import identify
 from experiments._cli import UserError
-from problems.quadrotor.physics.data import DatasetError, save_dataset, simulate_dataset
+from problems.quadrotor.physics import DatasetError, save_dataset, simulate_dataset
 
 TORQUES = ["tau_phi", "tau_theta", "tau_psi"]
 

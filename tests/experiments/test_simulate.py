@@ -30,8 +30,13 @@ from experiments._cli import (
     unit_float,
 )
 from experiments.simulate import build_parser, main
-from problems.quadrotor.physics.data import COLUMNS, DatasetError, load_dataset, simulate_dataset
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import (
+    COLUMNS,
+    DatasetError,
+    QuadrotorParams,
+    load_dataset,
+    simulate_dataset,
+)
 
 PROG = "python -m experiments.simulate"
 ROOT = Path(__file__).resolve().parents[2]

@@ -243,8 +243,7 @@ def test_multi_objective_study_minimises_score_and_wall_time(tmp_path):
 
 
 def test_sweep_on_a_users_data_set(tmp_path):
-    from problems.quadrotor.physics.data import save_dataset, simulate_dataset
-    from problems.quadrotor.physics.model import QuadrotorParams
+    from problems.quadrotor.physics import QuadrotorParams, save_dataset, simulate_dataset
 
     hard = simulate_dataset(
         "excitation", dt=0.04, duration=16.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
@@ -294,7 +293,7 @@ def test_sweep_on_a_users_data_set(tmp_path):
 
 
 def test_a_data_set_too_short_for_the_held_out_split_is_one_line(tmp_path):
-    from problems.quadrotor.physics.data import save_dataset, simulate_dataset
+    from problems.quadrotor.physics import save_dataset, simulate_dataset
 
     path = save_dataset(simulate_dataset("paper", dt=0.05), tmp_path / "short.parquet")
     proc = _run(["--data", str(path), "--trials", "1", "--out", str(tmp_path)])

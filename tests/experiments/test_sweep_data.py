@@ -11,7 +11,7 @@ import pytest
 from experiments import sweep
 from experiments._cli import UserError
 from experiments._problems import problem_spec
-from problems.quadrotor.physics.data import (
+from problems.quadrotor.physics import (
     data_digest,
     dataset_arrays,
     save_dataset,

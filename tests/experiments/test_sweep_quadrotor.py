@@ -14,7 +14,7 @@ import pytest
 from experiments import _problems, sweep
 from experiments.model_assessment import identified_model
 from problems.quadrotor.cases import get_case
-from problems.quadrotor.physics.data import dataset_arrays
+from problems.quadrotor.physics import dataset_arrays
 
 ARGS = ["--generations", "1", "--budget", "30", "--ga-seeds", "1", "--trials", "2"]
 

@@ -3,7 +3,8 @@
 :class:`FuzzyInertiaModel` holds the TSK systems of the unknown entries with their breakpoints
 and consequents; it evaluates D(q), its gradient and the inverse dynamics (by the same
 Euler-Lagrange code as the ground truth, :func:`problems.quadrotor.physics.model.euler_lagrange_torques`),
-and is saved and loaded as JSON. :func:`fit_model` builds one from a chromosome.
+and is saved and loaded as JSON. It is fitted by
+:mod:`problems.quadrotor.final_model`, which this module does not import.
 """
 
 from __future__ import annotations
@@ -29,10 +30,8 @@ from problems.quadrotor.fuzzy.regression import (
     partition_names,
 )
 from problems.quadrotor.physics.model import as_states, euler_lagrange_torques, motion_states
-from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
-from problems.quadrotor.solve.training import TrainingData
 
-__all__ = ["FuzzyInertiaModel", "ModelError", "load_model", "fit_model"]
+__all__ = ["FuzzyInertiaModel", "ModelError", "load_model"]
 
 
 def _jsonable(value: Any) -> Any:
@@ -293,41 +292,3 @@ class FuzzyInertiaModel:
 def load_model(path: str | os.PathLike) -> FuzzyInertiaModel:
     """Load a :class:`FuzzyInertiaModel` from JSON (validated; :class:`ModelError` if bad)."""
     return FuzzyInertiaModel.load(path)
-
-
-def fit_model(
-    genes: np.ndarray,
-    data: TrainingData,
-    refine: bool = True,
-    provenance: dict | None = None,
-    **kwargs: Any,
-) -> FuzzyInertiaModel:
-    """Evaluate ``genes`` on ``data`` and return the identified model.
-
-    Args:
-        genes: ``(data.n_genes,)`` integer genes.
-        data: the training set.
-        refine: run the refinement first.
-        provenance: extra metadata (e.g. ``{"data_file": ..., "seed": ...}``); the genes, the
-            objectives and the data source are added.
-        **kwargs: passed to :func:`evaluate_chromosome`.
-
-    Raises:
-        ValueError: if the chromosome is degenerate (the reason is given).
-    """
-    ev = evaluate_chromosome(genes, data, refine=refine, **kwargs)
-    if ev.degenerate:
-        raise ValueError(f"cannot fit a model from a degenerate chromosome: {ev.reason}")
-    prov = {
-        "data_source": data.source,
-        "input_genes": np.asarray(genes).tolist(),
-        "genes": ev.genes.tolist(),
-        "objectives": dict(zip(OBJECTIVE_NAMES, ev.objectives.tolist(), strict=True)),
-        "start_objectives": dict(zip(OBJECTIVE_NAMES, ev.start_objectives.tolist(), strict=True)),
-        "refined": ev.refined,
-        "rank": ev.rank,
-        "n_samples": data.regression.n_samples,
-    }
-    prov.update(provenance or {})
-    reg = data.regression
-    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, ev.breakpoints, ev.c, prov)

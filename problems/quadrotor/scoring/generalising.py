@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
@@ -43,11 +42,11 @@ from problems.quadrotor.scoring.evaluation import (
 from problems.quadrotor.scoring.holdout import HoldoutSplit
 from problems.quadrotor.solve.linear import solve_linear
 from problems.quadrotor.solve.normal_equations import solve_penalised
+from problems.quadrotor.solve.penalised import PenalisedSystem
 from problems.quadrotor.solve.projection import Projection
 from problems.quadrotor.solve.regularisation import (
     FoldPlan,
     Regulariser,
-    augmented_weight,
     choose_lambda,
     choose_lambda_cv,
 )
@@ -55,7 +54,6 @@ from problems.quadrotor.solve.training import TrainingData
 
 __all__ = [
     "HOLDOUT_OBJECTIVE_NAMES",
-    "PenalisedSystem",
     "SplitData",
     "evaluate_generalising",
     "refit_model",
@@ -63,76 +61,6 @@ __all__ = [
 
 #: Objectives of the generalising evaluation, all minimised.
 HOLDOUT_OBJECTIVE_NAMES = ("holdout_mse", "holdout_max_abs_error", "log10_cond")
-
-
-class PenalisedSystem:
-    """The augmented least-squares system ``[A(b); w L] c = [y; 0]`` of a training set.
-
-    It offers what :class:`~problems.quadrotor.solve.projection.Projection` needs (``matrix``,
-    ``derivatives``, ``y``, ``group_sizes``); with ``w = 0`` or an empty
-    ``L`` it is the training set's own system.
-
-    Args:
-        data: the (fit) training set.
-        penalty: ``(R, P)`` the rows ``w L``.
-        penalty_gram: ``(P, P)`` their ``w^2 L^T L``, if known (else computed here).
-
-    Attributes:
-        penalty_gram: ``W^T W`` of the penalty rows ``W`` (for the normal equations).
-    """
-
-    def __init__(
-        self, data: TrainingData, penalty: np.ndarray, penalty_gram: np.ndarray | None = None
-    ) -> None:
-        self.data = data
-        self.penalty = np.asarray(penalty, dtype=np.float64)
-        self.penalty_gram = self.penalty.T @ self.penalty if penalty_gram is None else penalty_gram
-        self.y = np.concatenate([data.y, np.zeros(self.penalty.shape[0])])
-        self.group_sizes = data.group_sizes
-
-    @classmethod
-    def at_strength(
-        cls,
-        data: TrainingData,
-        L: np.ndarray,
-        A: np.ndarray,
-        lam: float,
-        S: np.ndarray | None = None,
-    ) -> PenalisedSystem:
-        """The system of ``data`` with penalty ``L`` (``S = L^T L`` if known) at dimensionless
-        strength ``lam`` (0: none), weighted for its regression matrix ``A``
-        (:func:`~.regularisation.augmented_weight`)."""
-        w = augmented_weight(A, lam) if lam > 0 else 0.0
-        if not w > 0:
-            return cls(data, L[:0])
-        return cls(data, w * L, None if S is None else (w * w) * S)
-
-    def augment(self, A: np.ndarray) -> np.ndarray:
-        """``[A; w L]``, Fortran-ordered (``A`` itself without penalty rows)."""
-        if not self.penalty.shape[0]:
-            return A
-        return np.asfortranarray(np.vstack([A, self.penalty]))
-
-    def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
-        """``(3N + R, P)`` Fortran-ordered augmented matrix."""
-        return self.augment(self.data.matrix(bs))
-
-    def derivatives(self, bs: Sequence[np.ndarray]) -> _PenalisedDerivatives:
-        """Breakpoint derivatives of the augmented matrix (the penalty rows are constant)."""
-        return _PenalisedDerivatives(self.data.derivatives(bs), self.penalty.shape[0])
-
-
-class _PenalisedDerivatives:
-    def __init__(self, inner: Any, n_penalty: int) -> None:
-        self.inner = inner
-        self.n_penalty = n_penalty
-
-    def dA_c(self, c: np.ndarray) -> np.ndarray:
-        top = self.inner.dA_c(c)
-        return np.vstack([top, np.zeros((self.n_penalty, top.shape[1]))])
-
-    def dAT_r(self, r: np.ndarray) -> np.ndarray:
-        return self.inner.dAT_r(r[: r.shape[0] - self.n_penalty])
 
 
 class SplitData:

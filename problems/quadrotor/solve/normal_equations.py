@@ -36,17 +36,14 @@ genes against the QR path and the fold fits against brute-force lstsq.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
 from problems.quadrotor.solve.linear import LOG10_COND_SINGULAR, solve_linear
+from problems.quadrotor.solve.penalised import PenalisedSystem
 from problems.quadrotor.solve.regularisation import cholesky_lower, cholesky_solve
-
-if TYPE_CHECKING:  # annotations only: generalising builds on this module
-    from problems.quadrotor.scoring.generalising import PenalisedSystem
 
 __all__ = [
     "LOG10_COND_LIMIT",

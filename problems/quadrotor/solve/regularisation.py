@@ -67,6 +67,7 @@ __all__ = [
     "cholesky_lower",
     "cholesky_solve",
     "column_scale",
+    "CrossValidationWork",
 ]
 
 #: Penalty kinds (see the module docstring).
@@ -513,3 +514,43 @@ def _choose_pruned(
     share = np.array([float(r[:, best] @ r[:, best]) for r in fold_r])
     plan.priority = np.argsort(-share, kind="stable")
     return best, scores, residual
+
+
+class CrossValidationWork:
+    """The work of :func:`choose_lambda_cv` while active: a context manager counting the fold
+    fits (one Cholesky factorisation each) and the searches (one per call), for the benchmarks.
+
+    On entry the two counted steps are swapped for counting wrappers, restored on exit; the
+    results are unchanged. One at a time, in the calling thread's process only.
+
+    Attributes:
+        fits: fold fits since entry.
+        searches: searches since entry.
+    """
+
+    def __init__(self) -> None:
+        self.fits = 0
+        self.searches = 0
+        self._steps: tuple | None = None
+
+    def __enter__(self) -> CrossValidationWork:
+        global _fold_solution, _fold_systems
+        if self._steps is not None:
+            raise RuntimeError("CrossValidationWork is already counting")
+        fit, systems = self._steps = (_fold_solution, _fold_systems)
+
+        def counted_fit(*args):
+            self.fits += 1
+            return fit(*args)
+
+        def counted_systems(*args):
+            self.searches += 1
+            return systems(*args)
+
+        _fold_solution, _fold_systems = counted_fit, counted_systems
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        global _fold_solution, _fold_systems
+        _fold_solution, _fold_systems = self._steps
+        self._steps = None

@@ -37,7 +37,7 @@ import evo
 from evo.backends.ray import RayBackend
 from evo.config import Termination
 from experiments._parallel import map_tasks
-from problems.quadrotor.physics.data import simulate_dataset
+from problems.quadrotor.physics import simulate_dataset
 from problems.quadrotor.problem import QuadrotorProblem
 
 #: seconds the node remover waits for a task to pause before giving up

@@ -15,7 +15,7 @@ from problems.excitation.document import (
     load_vehicle_params,
     save_excitation,
 )
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import QuadrotorParams
 
 E = SineExcitation(
     np.array([[0.1, 0.2], [0.3, 0.0], [0.01, 0.02]]),

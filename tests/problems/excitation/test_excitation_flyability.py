@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from problems.excitation.flyability import flyability, squared_rotor_speeds
-from problems.quadrotor.physics.flightlog import Mixer
-from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics, rotor_speeds
+from problems.quadrotor.physics import Mixer, QuadrotorParams, inverse_dynamics, rotor_speeds
 
 PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 K, L = PARAMS.thrust_factor, 0.25
@@ -63,7 +62,7 @@ def test_plus_layout_matches_the_models_rotor_speeds_on_a_random_flight():
     dq, ddq = rng.normal(0, 1, (50, 3)), rng.normal(0, 5, (50, 3))
     tau = inverse_dynamics(q, dq, ddq, PARAMS)
     thrust = PARAMS.mass * PARAMS.gravity / (np.cos(q[:, 0]) * np.cos(q[:, 1]))
-    from problems.quadrotor.physics.model import body_torques
+    from problems.quadrotor.physics import body_torques
 
     with pytest.warns(RuntimeWarning):  # some samples are infeasible: the model warns
         expected = rotor_speeds(thrust, body_torques(q, tau), PARAMS, L)

@@ -10,7 +10,7 @@ from problems.excitation.information import (
     reference_matrix,
     reference_penalty,
 )
-from problems.quadrotor.physics.trajectory import excitation_trajectory, sample_times
+from problems.quadrotor.physics import excitation_trajectory, sample_times
 
 
 def test_d_criterion_and_condition_match_numpy_on_a_random_system():

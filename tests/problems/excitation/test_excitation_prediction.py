@@ -10,11 +10,14 @@ from problems.excitation.design import ExcitationLimits, SineExcitation
 from problems.excitation.information import REFERENCE_LAMBDA, reference_matrix, reference_penalty
 from problems.excitation.prediction import RepresentativeFlights, prediction_error
 from problems.excitation.problem import ExcitationProblem
-from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel
-from problems.quadrotor.fuzzy.partitions import uniform_breakpoints
-from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, stack_torques
-from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
-from problems.quadrotor.solve.regularisation import DEFAULT_LAMBDAS
+from problems.quadrotor.fuzzy import (
+    PAPER_ENTRIES,
+    FuzzyInertiaModel,
+    stack_torques,
+    uniform_breakpoints,
+)
+from problems.quadrotor.physics import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.solve import DEFAULT_LAMBDAS
 
 PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 LIMITS = ExcitationLimits(duration=3.0, dt=0.1, terms=1, max_angle=0.4, max_yaw=0.1, max_rate=1.0)

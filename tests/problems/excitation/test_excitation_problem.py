@@ -10,7 +10,7 @@ from problems.excitation.assessment import Vehicle, assess_motion
 from problems.excitation.design import ExcitationLimits, SineExcitation
 from problems.excitation.information import information, reference_matrix, reference_penalty
 from problems.excitation.problem import ExcitationProblem
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import QuadrotorParams
 
 LIMITS = ExcitationLimits(duration=3.0, dt=0.1, terms=1, max_angle=0.4, max_yaw=0.1, max_rate=1.0)
 VEHICLE = Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))

@@ -6,8 +6,7 @@ from benchmarks.bench_excitation import representative_flights, write_held_out
 from problems.excitation.assessment import Vehicle
 from problems.excitation.design import ExcitationLimits
 from problems.excitation.prediction import RepresentativeFlights
-from problems.quadrotor.physics.data import dataset_arrays, load_dataset
-from problems.quadrotor.physics.model import QuadrotorParams
+from problems.quadrotor.physics import QuadrotorParams, dataset_arrays, load_dataset
 
 
 def test_written_validation_flights_read_back_as_the_in_process_set(tmp_path):

@@ -12,9 +12,7 @@ from problems.excitation.assessment import Vehicle
 from problems.excitation.design import SineExcitation
 from problems.excitation.flyability import flyability
 from problems.excitation.scaling import flyable_scale, scaled, shortest_flyable_duration
-from problems.quadrotor.physics.flightlog import Mixer
-from problems.quadrotor.physics.model import QuadrotorParams
-from problems.quadrotor.physics.trajectory import make_trajectory, sample_times
+from problems.quadrotor.physics import Mixer, QuadrotorParams, make_trajectory, sample_times
 
 PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 VEHICLE = Vehicle(PARAMS, Mixer(arm_length=0.25))

@@ -15,9 +15,11 @@ from problems.quadrotor.assessment import (
     relative_rms_torque_error,
     torque_errors,
 )
-from problems.quadrotor.identify import TrainingData, fit_model, uniform_genes
+from problems.quadrotor.final_model import fit_model
+from problems.quadrotor.fuzzy import uniform_genes
 from problems.quadrotor.physics.data import COLUMNS, simulate_dataset
 from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.solve import TrainingData
 
 UNEQUAL = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
 

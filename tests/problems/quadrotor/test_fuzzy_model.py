@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel, fit_model, load_model
+from problems.quadrotor.final_model import fit_model
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel, load_model
 from problems.quadrotor.fuzzy.genes import uniform_genes
 from problems.quadrotor.fuzzy.regression import stack_torques
 from problems.quadrotor.physics.model import inertia_matrix

@@ -9,12 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from problems.quadrotor.fuzzy.fuzzy_model import (
-    FuzzyInertiaModel,
-    ModelError,
-    fit_model,
-    load_model,
-)
+from problems.quadrotor.final_model import fit_model
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel, ModelError, load_model
 from problems.quadrotor.fuzzy.genes import GENE_MAX
 from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
 from problems.quadrotor.solve.training import TrainingData
