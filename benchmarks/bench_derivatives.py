@@ -31,7 +31,6 @@ from problems.quadrotor.derivative_choice import choose_derivatives, prepare_log
 from problems.quadrotor.fuzzy import uniform_genes
 from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring import evaluate_generalising, refit_model
 
 MAX_SAMPLES = 500
 GRID = [
@@ -46,8 +45,7 @@ def uniform_test_error(dataset, test) -> float:
     """Test error of uniform partitions with the regularised LS fitted on ``dataset``."""
     problem = QuadrotorProblem.generalising(dataset, refine=False)
     genes = uniform_genes(problem.data.n_partitions, problem.memberships)
-    ev = evaluate_generalising(genes, problem.split_data, refine=False)
-    model = refit_model(genes, problem.split_data, ev.regularisation)
+    model, _ = problem.model_of(genes)
     return torque_errors(model, test).relative_rms
 
 

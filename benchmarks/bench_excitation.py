@@ -94,7 +94,6 @@ from problems.quadrotor.physics import (
     simulate_dataset,
 )
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring import evaluate_generalising, refit_model
 
 #: The held-out sum of sines (rows phi, theta, psi): frequencies and phases of no training flight.
 TEST_SINES = {
@@ -131,8 +130,7 @@ def uniform_smooth(train: pd.DataFrame, case: _Flight, generations: int, seed: i
     """Uniform partitions, the generalising method's regularised fit (strength by hold-out)."""
     problem = QuadrotorProblem.generalising(train, source=case.name)
     genes = uniform_genes(problem.split_data.full.n_partitions, problem.memberships)
-    chosen = evaluate_generalising(genes, problem.split_data, refine=False)
-    return refit_model(genes, problem.split_data, chosen.regularisation)
+    return problem.model_of(genes)[0]
 
 
 #: Identification methods: uniform partitions with plain or regularised least squares, and the

@@ -34,7 +34,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
@@ -44,12 +43,10 @@ from evo.config import Termination, preset
 from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
 from problems.quadrotor.cases import CASES, IdentificationCase, get_case
 from problems.quadrotor.derivative_choice import prepare_log
-from problems.quadrotor.final_model import fit_model
 from problems.quadrotor.fuzzy import FuzzyInertiaModel, uniform_genes
 from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring import StructureSearch, evaluate_generalising
-from problems.quadrotor.solve import TrainingData
+from problems.quadrotor.scoring import StructureSearch
 
 #: Flight-log cases are decimated after differentiation to at most this many samples.
 LOG_MAX_SAMPLES = 500
@@ -61,9 +58,9 @@ def uniform_least_squares(
     train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
 ) -> FuzzyInertiaModel:
     """Uniform partitions, plain least squares (minimum norm), no GA and no refinement."""
-    data = TrainingData.from_dataset(train, source=case.name)
-    genes = uniform_genes(data.n_partitions, data.memberships)
-    return fit_model(genes, data, refine=False)
+    problem = QuadrotorProblem.from_dataset(train, source=case.name, refine=False)
+    genes = uniform_genes(problem.data.n_partitions, problem.memberships)
+    return problem.model_of(genes)[0]
 
 
 def paper_method(
@@ -77,9 +74,7 @@ def paper_method(
         termination=Termination(generations=generations),
         seed=seed,
     )
-    mse = np.asarray(result.front_objectives)[:, list(problem.objective_names).index("mse")]
-    best = int(np.nanargmin(mse))
-    return fit_model(np.asarray(result.front_genes)[best], problem.data, refine=False)
+    return problem.final_model(result.front_genes, result.front_objectives).model
 
 
 def generalising_method(
@@ -102,11 +97,7 @@ def _lowest_held_out_error(
         termination=Termination(generations=generations),
         seed=seed,
     )
-    front = np.asarray(result.front_objectives)
-    genes = np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))]
-    data, fixed = problem.resolve(genes)
-    chosen = evaluate_generalising(fixed, data, refine=False)
-    return problem.refit(genes, chosen.regularisation)
+    return problem.final_model(result.front_genes, result.front_objectives).model
 
 
 def structure_method(

@@ -278,6 +278,7 @@ def _termination(args, term_cfg):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
+    from problems.quadrotor.final_model import NoUsableModel
     from problems.quadrotor.physics import simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
@@ -362,21 +363,19 @@ def main(argv: list[str] | None = None) -> int:
 
     names = list(problem.objective_names)
     front_obj = np.asarray(result.front_objectives)
-    front_genes = np.asarray(result.front_genes)
-    # the final model: the front's best on the first error objective (the selection-part MSE
-    # for the generalising method, the training MSE for the paper's)
-    best = int(np.nanargmin(front_obj[:, 0]))
     provenance = {
         "data": data_source,
         "seed": args.seed,
         "ranker": config.ranker,
         "method": args.method,
         "generations": int(result.generations),
-        "objectives": dict(zip(names, map(float, front_obj[best]), strict=True)),
-        "genes": front_genes[best].tolist(),
         "python": platform.python_version(),
     }
-    model, selection = _final_model(problem, front_genes[best], provenance)
+    try:
+        final = problem.final_model(result.front_genes, front_obj, provenance)
+    except NoUsableModel as exc:
+        raise UserError(str(exc)) from None
+    model, selection, best = final.model, final.selection, final.index
     model.save(out / "model.json")
 
     from problems.quadrotor.assessment import torque_errors
@@ -542,33 +541,6 @@ def _describe_method(problem) -> str:
     return (
         f"generalising (holdout {split}, regularisation {problem.regulariser.penalty}{structure})"
     )
-
-
-def _final_model(problem, genes, provenance):
-    """The identified model of ``genes`` and the errors of its selection step (or None)."""
-    from problems.quadrotor.final_model import fit_model
-    from problems.quadrotor.scoring import evaluate_generalising
-
-    if not problem.generalising_scores:
-        return fit_model(genes, problem.data, refine=False, provenance=provenance), None
-    data, fixed_genes = problem.resolve(genes)
-    ev = evaluate_generalising(fixed_genes, data, refine=False)
-    if ev.degenerate:
-        raise UserError(f"the run found no usable chromosome: {ev.reason}")
-    selection: dict[str, Any] = {"regularisation": ev.regularisation}
-    held_y = data.selection.y if data.selection is not None else data.full.y
-    if data.folds is not None or data.selection is not None:
-        # the held-out errors of the GA's objectives: every sample predicted by the fit on the
-        # other blocks (cross-validation), or the selection part by the fit part
-        selection.update(
-            kind="cross-validation" if data.folds is not None else "selection part",
-            relative_rms=float(np.sqrt(ev.objectives[0] * held_y.size) / np.linalg.norm(held_y)),
-            mse=float(ev.objectives[0]),
-            max_abs=float(ev.objectives[1]),
-            n_samples=int(held_y.size // 3),
-            n_fit_samples=int(data.fit.regression.n_samples),
-        )
-    return problem.refit(genes, ev.regularisation, provenance), selection
 
 
 def _method_summary(problem, selection) -> dict[str, Any]:

@@ -35,29 +35,25 @@ __all__ = [
 
 def front_best_genes(result: Any) -> list[int] | None:
     """The genes of the final front's member with the lowest first objective (the held-out
-    error), or None when every member failed."""
-    front = np.asarray(result.front_objectives, dtype=float)
-    finite = np.flatnonzero(np.all(np.isfinite(front), axis=1))
-    if finite.size == 0:
+    error), or None when every member failed (:func:`problems.quadrotor.final_model.front_best`)."""
+    from problems.quadrotor.final_model import front_best
+
+    best = front_best(result.front_objectives)
+    if best is None:
         return None
-    best = finite[int(np.argmin(front[finite, 0]))]
     return [int(g) for g in np.asarray(result.front_genes)[best]]
 
 
 def identified_model(problem: Any, genes: Sequence[int]) -> Any:
-    """The model of ``genes`` on a generalising :class:`QuadrotorProblem`: the chromosome's
-    regularisation chosen on the selection part, consequents refitted on all the training data.
+    """The model of ``genes`` on a generalising :class:`QuadrotorProblem`
+    (:meth:`~problems.quadrotor.problem.QuadrotorProblem.model_of`: the chromosome's
+    regularisation chosen on the selection part, consequents refitted on all the training data).
 
     Raises:
         ValueError: the chromosome is degenerate (e.g. an empty partition).
     """
-    from problems.quadrotor.scoring import evaluate_generalising, refit_model
-
-    data = problem.split_data
-    chosen = evaluate_generalising(np.asarray(genes), data, refine=False)
-    if chosen.degenerate:
-        raise ValueError(f"no model from this chromosome: {chosen.reason}")
-    return refit_model(np.asarray(genes), data, chosen.regularisation)
+    model, _ = problem.model_of(np.asarray(genes))
+    return model
 
 
 def assess_genes(

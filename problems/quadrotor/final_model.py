@@ -1,20 +1,136 @@
-"""The end of an identification: the final model from the chosen genes.
+"""The end of an identification: the final model, chosen from the front, refitted, assessed.
 
-:func:`fit_model` is the paper's (training-fit) final model: the genes evaluated once more on the
-whole training set, with the refinement, and the identified model made of the result.
+One recipe, used by ``experiments.identify``, ``experiments.model_assessment``, the benchmarks
+and the excitation benchmark (through :meth:`QuadrotorProblem.final_model
+<problems.quadrotor.problem.QuadrotorProblem.final_model>` and :meth:`~problems.quadrotor.
+problem.QuadrotorProblem.model_of`):
+
+1. the front's member with the lowest first objective (the held-out MSE of the generalising
+   method, the training MSE of the paper's), among those with finite objectives
+   (:func:`front_best`);
+2. its model (:func:`model_of`): for the paper's method the genes fitted once more on the
+   whole training set by minimum-norm least squares (:func:`fit_model`); for the generalising
+   method the regularisation strength chosen again on the held-out part (structure decoded,
+   on the evaluation subset if any), the consequents refitted on every training sample at it;
+3. the held-out errors of that selection step (``selection``), reported beside the training
+   and test errors by the callers.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from problems.quadrotor.fuzzy import FuzzyInertiaModel
-from problems.quadrotor.scoring import OBJECTIVE_NAMES, evaluate_chromosome
+from problems.quadrotor.scoring import OBJECTIVE_NAMES, evaluate_chromosome, evaluate_generalising
 from problems.quadrotor.solve import TrainingData
 
-__all__ = ["fit_model"]
+__all__ = ["FinalModel", "NoUsableModel", "final_model", "fit_model", "front_best", "model_of"]
+
+
+class NoUsableModel(ValueError):
+    """No model can be made: every front member failed, or the chosen chromosome is
+    degenerate (the message says why)."""
+
+
+@dataclass(frozen=True)
+class FinalModel:
+    """The identified model of a run and where it came from.
+
+    Attributes:
+        model: the model, consequents fitted on every training sample.
+        index: its row in the front.
+        genes: ``(n_genes,)`` its genome (as the engine holds it).
+        objectives: ``(n_objectives,)`` its objectives in the front.
+        selection: the held-out errors and the strength of the selection step (generalising
+            method), or None (the paper's).
+    """
+
+    model: FuzzyInertiaModel
+    index: int
+    genes: np.ndarray
+    objectives: np.ndarray
+    selection: dict[str, Any] | None
+
+
+def front_best(front_objectives: Any) -> int | None:
+    """Row of the member with the lowest first objective among those whose objectives are all
+    finite, or None if there is none.
+
+    Args:
+        front_objectives: ``(n, n_objectives)``.
+    """
+    front = np.asarray(front_objectives, dtype=float)
+    finite = np.flatnonzero(np.all(np.isfinite(front), axis=1)) if front.size else []
+    if len(finite) == 0:
+        return None
+    return int(finite[int(np.argmin(front[finite, 0]))])
+
+
+def model_of(
+    problem: Any, genes: Any, provenance: dict | None = None
+) -> tuple[FuzzyInertiaModel, dict[str, Any] | None]:
+    """The model of one genome of ``problem`` (a
+    :class:`~problems.quadrotor.problem.QuadrotorProblem`) and its selection step's errors.
+
+    Raises:
+        NoUsableModel: the chromosome is degenerate (e.g. an empty partition).
+    """
+    genes = np.asarray(genes)
+    if not problem.generalising_scores:
+        try:
+            return fit_model(genes, problem.data, refine=False, provenance=provenance), None
+        except ValueError as exc:
+            raise NoUsableModel(str(exc)) from None
+    data, fixed_genes = problem.resolve(genes)
+    ev = evaluate_generalising(fixed_genes, data, refine=False)
+    if ev.degenerate:
+        raise NoUsableModel(f"the run found no usable chromosome: {ev.reason}")
+    selection: dict[str, Any] = {"regularisation": ev.regularisation}
+    held_y = data.selection.y if data.selection is not None else data.full.y
+    if data.folds is not None or data.selection is not None:
+        # the held-out errors of the GA's objectives: every sample predicted by the fit on the
+        # other blocks (cross-validation), or the selection part by the fit part
+        selection.update(
+            kind="cross-validation" if data.folds is not None else "selection part",
+            relative_rms=float(np.sqrt(ev.objectives[0] * held_y.size) / np.linalg.norm(held_y)),
+            mse=float(ev.objectives[0]),
+            max_abs=float(ev.objectives[1]),
+            n_samples=int(held_y.size // 3),
+            n_fit_samples=int(data.fit.regression.n_samples),
+        )
+    return problem.refit(genes, ev.regularisation, provenance), selection
+
+
+def final_model(
+    problem: Any, front_genes: Any, front_objectives: Any, provenance: dict | None = None
+) -> FinalModel:
+    """The identified model of a run's front (:func:`front_best`, then :func:`model_of`).
+
+    Args:
+        problem: the run's :class:`~problems.quadrotor.problem.QuadrotorProblem`.
+        front_genes: ``(n, n_genes)`` the front's genomes.
+        front_objectives: ``(n, n_objectives)`` their objectives.
+        provenance: recorded in the model; the chosen member's ``objectives`` (by name) and
+            ``genes`` are added.
+
+    Raises:
+        NoUsableModel: every member failed, or the chosen one is degenerate.
+    """
+    index = front_best(front_objectives)
+    if index is None:
+        raise NoUsableModel("the run found no usable chromosome: every front member failed")
+    genes = np.asarray(front_genes)[index]
+    objectives = np.asarray(front_objectives, dtype=float)[index]
+    prov = {
+        **(provenance or {}),
+        "objectives": dict(zip(problem.objective_names, map(float, objectives), strict=True)),
+        "genes": genes.tolist(),
+    }
+    model, selection = model_of(problem, genes, prov)
+    return FinalModel(model, index, genes, objectives, selection)
 
 
 def fit_model(

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from evo.problem import EvaluationResult, GenomeLayout
+from problems.quadrotor import final_model
 from problems.quadrotor.fuzzy.genes import GENE_BITS, GENE_MAX
 from problems.quadrotor.fuzzy.partitions import check_memberships
 from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
@@ -272,6 +273,26 @@ class QuadrotorProblem:
         return streamed_refit(
             genes, data, regularisation, self.q, self.dq, self.ddq, self.tau, provenance=prov
         )
+
+    def model_of(self, genes: np.ndarray, provenance: dict | None = None):
+        """``(model, selection)``: the final model of one genome and its selection step's
+        held-out errors (None for the paper's method); :func:`~problems.quadrotor.final_model.
+        model_of`.
+
+        Raises:
+            NoUsableModel: the chromosome is degenerate.
+        """
+        return final_model.model_of(self, genes, provenance)
+
+    def final_model(self, front_genes: np.ndarray, front_objectives: np.ndarray, provenance=None):
+        """The identified model of a run's front: its best member on the first objective,
+        refitted (:func:`~problems.quadrotor.final_model.final_model`, a
+        :class:`~problems.quadrotor.final_model.FinalModel`).
+
+        Raises:
+            NoUsableModel: every member failed, or the chosen one is degenerate.
+        """
+        return final_model.final_model(self, front_genes, front_objectives, provenance)
 
     def evaluate_one(self, genes: np.ndarray):
         """The full :class:`~problems.quadrotor.scoring.evaluation.ChromosomeEvaluation` of one genome."""
