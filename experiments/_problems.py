@@ -10,7 +10,7 @@ how to score a front of it, and what it measures. Three kinds:
   generalising method (:meth:`problems.quadrotor.problem.QuadrotorProblem.generalising`) with a
   single selection part (:data:`HOLDOUT`). Score: ``log10`` of the front's lowest held-out
   (selection-part) MSE. A case also has a test window, never used for tuning, on which an
-  identified model is judged afterwards (:mod:`experiments._test_window`).
+  identified model is judged afterwards (:mod:`experiments.model_assessment`).
 * ``quadrotor-paper`` (:class:`PaperQuadrotorSpec`): the paper's data and training-error
   objectives: a *training-fit benchmark* (random partitions already beat the paper's target in
   generation 0), kept for reproducing earlier results. Score: ``log10`` lowest training MSE.

@@ -5,7 +5,7 @@ problem for each GA seed within the evaluation budget, and returns the mean scor
 seeds (the same GA seeds in every trial: common random numbers). For problems with a test
 window it also records, per seed, the genes of the front's best member on the problem's first
 objective (the held-out error): the identified models that are judged on the test window after
-the study (:mod:`experiments._test_window`), never during it.
+the study (:mod:`experiments.model_assessment`), never during it.
 
 Trials run as tasks (:func:`experiments._parallel.map_tasks`), ``workers`` at a time; each task
 opens the study in the storage and runs one trial with :func:`run_trial`: a queued trial the

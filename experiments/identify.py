@@ -11,7 +11,7 @@ Nemes (2016) does. A user's data set (``--data``), a test set (``--validate``: r
 used for fitting or selection), another ranker, a TOML configuration and any backend can be given.
 
 Writes to ``--out`` (default ``results/identify``): ``summary.json``, ``model.json`` (loadable with
-``problems.quadrotor.identify.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
+``problems.quadrotor.fuzzy.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
 (``--resume`` continues from it) and, with ``--plot``, the paper's figures and convergence curves.
 """
 
