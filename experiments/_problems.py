@@ -8,7 +8,7 @@ how to score a front of it, and what it measures. Three kinds:
   :data:`DEFAULT_CASE`: unequal inertias, a sum-of-sines excitation, 1 % training-torque
   noise), simulated on the fly, or a user's data set (``data_path``); scored by the
   generalising method (:meth:`problems.quadrotor.problem.QuadrotorProblem.generalising`) with a
-  single selection part (:data:`HOLDOUT`). Score: ``log10`` of the front's lowest held-out
+  single selection part (:func:`quadrotor_method`). Score: ``log10`` of the front's lowest held-out
   (selection-part) MSE. A case also has a test window, never used for tuning, on which an
   identified model is judged afterwards (:mod:`experiments.model_assessment`).
 * ``quadrotor-paper`` (:class:`PaperQuadrotorSpec`): the paper's data and training-error
@@ -36,6 +36,7 @@ __all__ = [
     "BENCHMARK_NAMES",
     "DEFAULT_CASE",
     "HOLDOUT",
+    "quadrotor_method",
     "PROBLEM_NAMES",
     "BenchmarkSpec",
     "PaperQuadrotorSpec",
@@ -54,7 +55,18 @@ DEFAULT_CASE = "unequal-sines-noisy"
 #: The generalising score's hold-out: a single selection part, 2 of 8 time blocks spread over
 #: the flight (25 % of the training samples), the consequents fitted on the rest (about 2x
 #: cheaper than the 8-fold cross-validation identify uses by default).
-HOLDOUT = "blocks:fraction=0.25"
+HOLDOUT = {"kind": "blocks", "fraction": 0.25}
+
+
+@functools.cache
+def quadrotor_method() -> Any:
+    """The :class:`~problems.quadrotor.method.IdentificationMethod` of the quadrotor specs: the
+    generalising method with the single selection part :data:`HOLDOUT`, the default smoothness
+    regulariser, every sample scored (built once; the library imported on first use)."""
+    from problems.quadrotor.method import IdentificationMethod
+    from problems.quadrotor.scoring import HoldoutSplit
+
+    return IdentificationMethod(holdout=HoldoutSplit(**HOLDOUT), evaluation_samples=None)
 
 _TRUE_HV_CACHE: dict[str, float] = {}
 
@@ -199,13 +211,12 @@ class QuadrotorSpec(ProblemSpec):
 
     def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
         from problems.quadrotor.problem import QuadrotorProblem
-        from problems.quadrotor.scoring import parse_holdout
 
         train, _ = self.datasets()
         extra = {k: v for k, v in self.options.items() if k not in _QUADROTOR_DATA_KEYS}
-        return QuadrotorProblem.generalising(
+        return QuadrotorProblem.for_method(
             train,
-            holdout=parse_holdout(HOLDOUT),
+            quadrotor_method(),
             source=self.case_name or str(self.options["data_path"]),
             **{**extra, **(tuned or {})},
         )

@@ -51,8 +51,10 @@ PAPER_RESULTS = {
 }
 
 
-#: Chromosomes of the generalising method are scored on at most this many training samples.
-DEFAULT_EVALUATION_SAMPLES = 3000
+def _default_evaluation_samples() -> int:
+    from problems.quadrotor.method import DEFAULT_EVALUATION_SAMPLES
+
+    return DEFAULT_EVALUATION_SAMPLES
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -98,7 +100,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--holdout",
-        type=_holdout_type,
         default=None,
         help="which training samples score a chromosome (generalising method), "
         "KIND[:key=value,...]: 'folds' (blocked cross-validation: each of `blocks` time blocks "
@@ -123,7 +124,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--structure",
-        type=_structure_type,
         default=None,
         metavar="MIN-MAX",
         help="let the GA choose the memberships of each partition in [MIN, MAX] (generalising "
@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="generalising method: score chromosomes on an evenly spread subset of at most N "
         "training samples (keeping the attitude range), so a long log costs no more per "
         "evaluation than N samples; the final model is refitted on every sample; 0 = every "
-        f"sample; default {DEFAULT_EVALUATION_SAMPLES}",
+        f"sample; default {_default_evaluation_samples()}",
     )
     p.add_argument(
         "--true-inertia",
@@ -204,26 +204,6 @@ def build_parser() -> argparse.ArgumentParser:
     add_mixer_arguments(p)
     add_backend_arguments(p)
     return p
-
-
-def _holdout_type(text: str):
-    from problems.quadrotor.scoring import parse_holdout
-
-    if text.strip().lower() == "none":
-        return "none"
-    try:
-        return parse_holdout(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _structure_type(text: str):
-    from problems.quadrotor.scoring import StructureSearch
-
-    try:
-        return StructureSearch.parse(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _float_list(text: str, what: str, count: int | None = None) -> tuple[float, ...]:
@@ -312,9 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     problem_kw: dict[str, Any] = {"refine": not args.no_refine, "source": data_source}
     if args.max_nfev is not None:
         problem_kw["max_nfev"] = args.max_nfev
-    problem_kw.update(_method_options(args))
+    method = _method(args)
     try:
-        problem = QuadrotorProblem.from_dataset(train, **problem_kw)
+        problem = QuadrotorProblem.for_method(train, method, **problem_kw)
     except ValueError as exc:  # e.g. a hold-out split that leaves a part empty
         raise UserError(f"{data_source}: {exc}") from None
     truth = _true_params(args, train)
@@ -336,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
         raise UserError(str(exc)) from None
     print(
-        f"identifying on {data_source} ({len(train)} samples): method {_describe_method(problem)}, "
+        f"identifying on {data_source} ({len(train)} samples): method {method.describe()}, "
         f"{config.islands} islands x {config.island_size}, ranker {config.ranker}, "
         f"refine {'off' if args.no_refine else 'on'}, {termination.generations} generations, "
         f"backend {backend.name} x {backend.workers}",
@@ -493,54 +473,28 @@ def _noise_summary(flight, selection) -> dict[str, Any] | None:
     return out
 
 
-def _method_options(args) -> dict[str, Any]:
-    """Problem options of ``--method`` and its sub-options."""
-    from problems.quadrotor.scoring import HoldoutSplit
-    from problems.quadrotor.solve import DEFAULT_LAMBDAS, Regulariser
-
-    if args.method == "paper":
-        given = [
-            flag
-            for flag, value in (
-                ("--holdout", args.holdout),
-                ("--regularisation", args.regularisation),
-                ("--lambdas", args.lambdas),
-                ("--structure", args.structure),
-                ("--evaluation-samples", args.evaluation_samples),
-            )
-            if value is not None
-        ]
-        if given:
-            raise UserError(f"{', '.join(given)}: only with --method generalising")
-        return {}
-    holdout = HoldoutSplit() if args.holdout is None else args.holdout
-    penalty = args.regularisation or "smooth"
-    if holdout == "none" and penalty == "none":
-        raise UserError(
-            "--holdout none with --regularisation none is the paper's method: use --method paper"
-        )
-    regulariser = Regulariser(penalty, args.lambdas or DEFAULT_LAMBDAS)
-    n_eval = (
-        DEFAULT_EVALUATION_SAMPLES if args.evaluation_samples is None else args.evaluation_samples
-    )
-    if 0 < n_eval < 6:
-        raise UserError(f"--evaluation-samples must be 0 (every sample) or >= 6; got {n_eval}")
-    return {
-        "holdout": None if holdout == "none" else holdout,
-        "regulariser": regulariser,
-        "structure": args.structure,
-        "evaluation_samples": n_eval or None,
-    }
+#: The method flags (dest names are the method's option names).
+METHOD_FLAGS = ("holdout", "regularisation", "lambdas", "structure", "evaluation_samples")
 
 
-def _describe_method(problem) -> str:
-    if not problem.generalising_scores:
-        return "paper (training error, minimum-norm least squares)"
-    split = problem.holdout.spec() if problem.holdout is not None else "none (GCV)"
-    structure = f", memberships chosen in {problem.structure.spec()}" if problem.structure else ""
-    return (
-        f"generalising (holdout {split}, regularisation {problem.regulariser.penalty}{structure})"
-    )
+def _method(args):
+    """The :class:`IdentificationMethod` of ``--method`` and the flags the user gave."""
+    from problems.quadrotor.method import IdentificationMethod, MethodError
+
+    given = {k: getattr(args, k) for k in METHOD_FLAGS if getattr(args, k) is not None}
+    try:
+        return IdentificationMethod.from_options(args.method, **given)
+    except MethodError as exc:
+        flag = "--" + exc.field.replace("_", "-")
+        if exc.field in given and args.method == "paper":
+            given_flags = ", ".join("--" + k.replace("_", "-") for k in given)
+            raise UserError(f"{given_flags}: only with --method generalising") from None
+        if "paper's method" in str(exc):
+            raise UserError(
+                "--holdout none with --regularisation none is the paper's method: use "
+                "--method paper"
+            ) from None
+        raise UserError(f"{flag}: {exc}") from None
 
 
 def _method_summary(problem, selection) -> dict[str, Any]:

@@ -21,6 +21,7 @@ from evo.problem import EvaluationResult, GenomeLayout
 from problems.quadrotor import final_model
 from problems.quadrotor.fuzzy.genes import GENE_BITS, GENE_MAX
 from problems.quadrotor.fuzzy.partitions import check_memberships
+from problems.quadrotor.method import IdentificationMethod, check_evaluation_samples
 from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
 from problems.quadrotor.scoring.generalising import (
     HOLDOUT_OBJECTIVE_NAMES,
@@ -83,6 +84,7 @@ class QuadrotorProblem:
         dq: np.ndarray,
         ddq: np.ndarray,
         tau: np.ndarray,
+        *,
         refine: bool = True,
         max_nfev: int = 4,
         memberships: int = 5,
@@ -141,22 +143,14 @@ class QuadrotorProblem:
                 "a regulariser): the training error alone always prefers the largest model"
             )
         self.structure = structure
+        evaluation_samples = check_evaluation_samples(evaluation_samples)
         if evaluation_samples is not None:
-            if (
-                isinstance(evaluation_samples, bool)
-                or not isinstance(evaluation_samples, int | np.integer)
-                or evaluation_samples < 6
-            ):
-                raise ValueError(
-                    f"evaluation_samples must be an integer >= 6 or None; got "
-                    f"{evaluation_samples!r}"
-                )
             if not self.generalising_scores:
                 raise ValueError(
                     "evaluation_samples: only with the generalising scoring (the paper's method "
                     "scores the training error of every sample)"
                 )
-        self.evaluation_samples = None if evaluation_samples is None else int(evaluation_samples)
+        self.evaluation_samples = evaluation_samples
         #: the rows the chromosomes are scored on (None: every row)
         self.evaluation_rows: np.ndarray | None = None
         if self.evaluation_samples is not None and self.evaluation_samples < self.q.shape[0]:
@@ -183,6 +177,25 @@ class QuadrotorProblem:
         from problems.quadrotor.physics.data import dataset_arrays
 
         return cls(*dataset_arrays(df), **kwargs)
+
+    @classmethod
+    def for_method(cls, df: Any, method: IdentificationMethod, **kwargs: Any) -> QuadrotorProblem:
+        """From a data-set table, scored by ``method`` (an
+        :class:`~problems.quadrotor.method.IdentificationMethod`, validated where it was built);
+        ``kwargs``: the other options (``refine``, ``max_nfev``, ``memberships``, ``jacobian``,
+        ``source``).
+
+        Raises:
+            ValueError: ``method`` is not an IdentificationMethod, or ``kwargs`` repeat one of
+                its options.
+        """
+        if not isinstance(method, IdentificationMethod):
+            raise ValueError(f"method must be an IdentificationMethod; got {method!r}")
+        options = method.problem_options()
+        repeated = sorted(set(kwargs) & set(options))
+        if repeated:
+            raise ValueError(f"{', '.join(repeated)}: given by the method, not as an option")
+        return cls.from_dataset(df, **options, **kwargs)
 
     @classmethod
     def generalising(cls, df: Any, **kwargs: Any) -> QuadrotorProblem:
