@@ -68,13 +68,7 @@ def paper_method(
 ) -> FuzzyInertiaModel:
     """Nemes (2016): GA with refinement on the whole training set, lowest training MSE."""
     problem = QuadrotorProblem.from_dataset(train, source=case.name)
-    result = evo.run(
-        problem=problem,
-        config=preset("nemes2016"),
-        termination=Termination(generations=generations),
-        seed=seed,
-    )
-    return problem.final_model(result.front_genes, result.front_objectives).model
+    return _final_model_of_run(problem, generations, seed)
 
 
 def generalising_method(
@@ -84,13 +78,14 @@ def generalising_method(
     selection-part error of a smoothness-regularised fit on the rest of the training data,
     the front's best on the selection part refitted on all the training data."""
     problem = QuadrotorProblem.generalising(train, source=case.name)
-    return _lowest_held_out_error(problem, generations, seed)
+    return _final_model_of_run(problem, generations, seed)
 
 
-def _lowest_held_out_error(
+def _final_model_of_run(
     problem: QuadrotorProblem, generations: int, seed: int
 ) -> FuzzyInertiaModel:
-    """The GA on ``problem``; the front's lowest held-out error, refitted on all the data."""
+    """The GA on ``problem``; its final model (the front's lowest first objective: held-out
+    or training error, refitted on all the data)."""
     result = evo.run(
         problem=problem,
         config=preset("nemes2016"),
@@ -109,7 +104,7 @@ def structure_method(
     problem = QuadrotorProblem.generalising(
         train, source=case.name, structure=StructureSearch(2, 7)
     )
-    return _lowest_held_out_error(problem, generations, seed)
+    return _final_model_of_run(problem, generations, seed)
 
 
 #: The compared methods, in table order; the :data:`BASELINES` are those of the ratio columns.
