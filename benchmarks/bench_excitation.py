@@ -86,12 +86,14 @@ from problems.excitation.problem import ExcitationProblem
 from problems.excitation.scaling import flyable_scale, scaled, shortest_flyable_duration
 from problems.excitation.search import design_excitation
 from problems.quadrotor.assessment import inertia_errors, inertia_grid
-from problems.quadrotor.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.generalising import evaluate_generalising, refit_model
-from problems.quadrotor.identify import uniform_genes
-from problems.quadrotor.model import QuadrotorParams
+from problems.quadrotor.fuzzy import uniform_genes
+from problems.quadrotor.physics import (
+    ExcitationTrajectory,
+    QuadrotorParams,
+    dataset_arrays,
+    simulate_dataset,
+)
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.trajectory import ExcitationTrajectory
 
 #: The held-out sum of sines (rows phi, theta, psi): frequencies and phases of no training flight.
 TEST_SINES = {
@@ -128,8 +130,7 @@ def uniform_smooth(train: pd.DataFrame, case: _Flight, generations: int, seed: i
     """Uniform partitions, the generalising method's regularised fit (strength by hold-out)."""
     problem = QuadrotorProblem.generalising(train, source=case.name)
     genes = uniform_genes(problem.split_data.full.n_partitions, problem.memberships)
-    chosen = evaluate_generalising(genes, problem.split_data, refine=False)
-    return refit_model(genes, problem.split_data, chosen.regularisation)
+    return problem.model_of(genes)[0]
 
 
 #: Identification methods: uniform partitions with plain or regularised least squares, and the
@@ -170,7 +171,7 @@ def held_out_flights(
 
 def write_held_out(kind: str, out: Path, limits: ExcitationLimits, vehicle: Vehicle) -> list[Path]:
     """Write the ``kind`` held-out flights as data sets ``out/<kind>-<name>.parquet``."""
-    from problems.quadrotor.data import save_dataset
+    from problems.quadrotor.physics import save_dataset
 
     out.mkdir(parents=True, exist_ok=True)
     paths = []

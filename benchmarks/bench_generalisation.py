@@ -34,7 +34,6 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
@@ -44,11 +43,10 @@ from evo.config import Termination, preset
 from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
 from problems.quadrotor.cases import CASES, IdentificationCase, get_case
 from problems.quadrotor.derivative_choice import prepare_log
-from problems.quadrotor.derivatives import DerivativeSettings
-from problems.quadrotor.generalising import evaluate_generalising
-from problems.quadrotor.identify import FuzzyInertiaModel, TrainingData, fit_model, uniform_genes
+from problems.quadrotor.fuzzy import FuzzyInertiaModel, uniform_genes
+from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.structure import StructureSearch
+from problems.quadrotor.scoring import StructureSearch
 
 #: Flight-log cases are decimated after differentiation to at most this many samples.
 LOG_MAX_SAMPLES = 500
@@ -60,9 +58,9 @@ def uniform_least_squares(
     train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
 ) -> FuzzyInertiaModel:
     """Uniform partitions, plain least squares (minimum norm), no GA and no refinement."""
-    data = TrainingData.from_dataset(train, source=case.name)
-    genes = uniform_genes(data.n_partitions, data.memberships)
-    return fit_model(genes, data, refine=False)
+    problem = QuadrotorProblem.from_dataset(train, source=case.name, refine=False)
+    genes = uniform_genes(problem.data.n_partitions, problem.memberships)
+    return problem.model_of(genes)[0]
 
 
 def paper_method(
@@ -70,15 +68,7 @@ def paper_method(
 ) -> FuzzyInertiaModel:
     """Nemes (2016): GA with refinement on the whole training set, lowest training MSE."""
     problem = QuadrotorProblem.from_dataset(train, source=case.name)
-    result = evo.run(
-        problem=problem,
-        config=preset("nemes2016"),
-        termination=Termination(generations=generations),
-        seed=seed,
-    )
-    mse = np.asarray(result.front_objectives)[:, list(problem.objective_names).index("mse")]
-    best = int(np.nanargmin(mse))
-    return fit_model(np.asarray(result.front_genes)[best], problem.data, refine=False)
+    return _final_model_of_run(problem, generations, seed)
 
 
 def generalising_method(
@@ -88,24 +78,21 @@ def generalising_method(
     selection-part error of a smoothness-regularised fit on the rest of the training data,
     the front's best on the selection part refitted on all the training data."""
     problem = QuadrotorProblem.generalising(train, source=case.name)
-    return _lowest_held_out_error(problem, generations, seed)
+    return _final_model_of_run(problem, generations, seed)
 
 
-def _lowest_held_out_error(
+def _final_model_of_run(
     problem: QuadrotorProblem, generations: int, seed: int
 ) -> FuzzyInertiaModel:
-    """The GA on ``problem``; the front's lowest held-out error, refitted on all the data."""
+    """The GA on ``problem``; its final model (the front's lowest first objective: held-out
+    or training error, refitted on all the data)."""
     result = evo.run(
         problem=problem,
         config=preset("nemes2016"),
         termination=Termination(generations=generations),
         seed=seed,
     )
-    front = np.asarray(result.front_objectives)
-    genes = np.asarray(result.front_genes)[int(np.nanargmin(front[:, 0]))]
-    data, fixed = problem.resolve(genes)
-    chosen = evaluate_generalising(fixed, data, refine=False)
-    return problem.refit(genes, chosen.regularisation)
+    return problem.final_model(result.front_genes, result.front_objectives).model
 
 
 def structure_method(
@@ -117,7 +104,7 @@ def structure_method(
     problem = QuadrotorProblem.generalising(
         train, source=case.name, structure=StructureSearch(2, 7)
     )
-    return _lowest_held_out_error(problem, generations, seed)
+    return _final_model_of_run(problem, generations, seed)
 
 
 #: The compared methods, in table order; the :data:`BASELINES` are those of the ratio columns.

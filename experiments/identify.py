@@ -5,13 +5,13 @@ Defaults: the paper's simulated data (paper trajectory and parameters, dt = 0.01
 refinement with Lamarckian write-back, 50 generations, and the *generalising* method: chromosomes
 are scored by the error on a hold-out selection part of the training data of a
 smoothness-regularised fit on the rest, and the final model is the front's best on the selection
-part, refitted on all the training data (:mod:`problems.quadrotor.generalising`).
+part, refitted on all the training data (:mod:`problems.quadrotor.scoring.generalising`).
 ``--method paper`` scores by the training error with minimum-norm least squares instead, as
 Nemes (2016) does. A user's data set (``--data``), a test set (``--validate``: reported, never
 used for fitting or selection), another ranker, a TOML configuration and any backend can be given.
 
 Writes to ``--out`` (default ``results/identify``): ``summary.json``, ``model.json`` (loadable with
-``problems.quadrotor.identify.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
+``problems.quadrotor.fuzzy.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
 (``--resume`` continues from it) and, with ``--plot``, the paper's figures and convergence curves.
 """
 
@@ -51,8 +51,10 @@ PAPER_RESULTS = {
 }
 
 
-#: Chromosomes of the generalising method are scored on at most this many training samples.
-DEFAULT_EVALUATION_SAMPLES = 3000
+def _default_evaluation_samples() -> int:
+    from problems.quadrotor.method import DEFAULT_EVALUATION_SAMPLES
+
+    return DEFAULT_EVALUATION_SAMPLES
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -98,7 +100,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--holdout",
-        type=_holdout_type,
         default=None,
         help="which training samples score a chromosome (generalising method), "
         "KIND[:key=value,...]: 'folds' (blocked cross-validation: each of `blocks` time blocks "
@@ -123,7 +124,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--structure",
-        type=_structure_type,
         default=None,
         metavar="MIN-MAX",
         help="let the GA choose the memberships of each partition in [MIN, MAX] (generalising "
@@ -139,7 +139,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="generalising method: score chromosomes on an evenly spread subset of at most N "
         "training samples (keeping the attitude range), so a long log costs no more per "
         "evaluation than N samples; the final model is refitted on every sample; 0 = every "
-        f"sample; default {DEFAULT_EVALUATION_SAMPLES}",
+        f"sample; default {_default_evaluation_samples()}",
     )
     p.add_argument(
         "--true-inertia",
@@ -206,26 +206,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _holdout_type(text: str):
-    from problems.quadrotor.holdout import parse_holdout
-
-    if text.strip().lower() == "none":
-        return "none"
-    try:
-        return parse_holdout(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _structure_type(text: str):
-    from problems.quadrotor.structure import StructureSearch
-
-    try:
-        return StructureSearch.parse(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
 def _float_list(text: str, what: str, count: int | None = None) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
@@ -278,7 +258,8 @@ def _termination(args, term_cfg):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
-    from problems.quadrotor.data import simulate_dataset
+    from problems.quadrotor.final_model import NoUsableModel
+    from problems.quadrotor.physics import simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
     config, term_cfg = _load_config(args)
@@ -311,9 +292,9 @@ def main(argv: list[str] | None = None) -> int:
     problem_kw: dict[str, Any] = {"refine": not args.no_refine, "source": data_source}
     if args.max_nfev is not None:
         problem_kw["max_nfev"] = args.max_nfev
-    problem_kw.update(_method_options(args))
+    method = _method(args)
     try:
-        problem = QuadrotorProblem.from_dataset(train, **problem_kw)
+        problem = QuadrotorProblem.for_method(train, method, **problem_kw)
     except ValueError as exc:  # e.g. a hold-out split that leaves a part empty
         raise UserError(f"{data_source}: {exc}") from None
     truth = _true_params(args, train)
@@ -335,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
         raise UserError(str(exc)) from None
     print(
-        f"identifying on {data_source} ({len(train)} samples): method {_describe_method(problem)}, "
+        f"identifying on {data_source} ({len(train)} samples): method {method.describe()}, "
         f"{config.islands} islands x {config.island_size}, ranker {config.ranker}, "
         f"refine {'off' if args.no_refine else 'on'}, {termination.generations} generations, "
         f"backend {backend.name} x {backend.workers}",
@@ -362,21 +343,19 @@ def main(argv: list[str] | None = None) -> int:
 
     names = list(problem.objective_names)
     front_obj = np.asarray(result.front_objectives)
-    front_genes = np.asarray(result.front_genes)
-    # the final model: the front's best on the first error objective (the selection-part MSE
-    # for the generalising method, the training MSE for the paper's)
-    best = int(np.nanargmin(front_obj[:, 0]))
     provenance = {
         "data": data_source,
         "seed": args.seed,
         "ranker": config.ranker,
         "method": args.method,
         "generations": int(result.generations),
-        "objectives": dict(zip(names, map(float, front_obj[best]), strict=True)),
-        "genes": front_genes[best].tolist(),
         "python": platform.python_version(),
     }
-    model, selection = _final_model(problem, front_genes[best], provenance)
+    try:
+        final = problem.final_model(result.front_genes, front_obj, provenance)
+    except NoUsableModel as exc:
+        raise UserError(str(exc)) from None
+    model, selection, best = final.model, final.selection, final.index
     model.save(out / "model.json")
 
     from problems.quadrotor.assessment import torque_errors
@@ -473,7 +452,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _settings(chosen: dict):
     """The derivative settings recorded in a choice's summary."""
-    from problems.quadrotor.derivatives import DerivativeSettings
+    from problems.quadrotor.physics import DerivativeSettings
 
     return DerivativeSettings(chosen["method"], chosen["window"], chosen["order"], chosen["lam"])
 
@@ -494,81 +473,28 @@ def _noise_summary(flight, selection) -> dict[str, Any] | None:
     return out
 
 
-def _method_options(args) -> dict[str, Any]:
-    """Problem options of ``--method`` and its sub-options."""
-    from problems.quadrotor.holdout import HoldoutSplit
-    from problems.quadrotor.regularisation import DEFAULT_LAMBDAS, Regulariser
-
-    if args.method == "paper":
-        given = [
-            flag
-            for flag, value in (
-                ("--holdout", args.holdout),
-                ("--regularisation", args.regularisation),
-                ("--lambdas", args.lambdas),
-                ("--structure", args.structure),
-                ("--evaluation-samples", args.evaluation_samples),
-            )
-            if value is not None
-        ]
-        if given:
-            raise UserError(f"{', '.join(given)}: only with --method generalising")
-        return {}
-    holdout = HoldoutSplit() if args.holdout is None else args.holdout
-    penalty = args.regularisation or "smooth"
-    if holdout == "none" and penalty == "none":
-        raise UserError(
-            "--holdout none with --regularisation none is the paper's method: use --method paper"
-        )
-    regulariser = Regulariser(penalty, args.lambdas or DEFAULT_LAMBDAS)
-    n_eval = (
-        DEFAULT_EVALUATION_SAMPLES if args.evaluation_samples is None else args.evaluation_samples
-    )
-    if 0 < n_eval < 6:
-        raise UserError(f"--evaluation-samples must be 0 (every sample) or >= 6; got {n_eval}")
-    return {
-        "holdout": None if holdout == "none" else holdout,
-        "regulariser": regulariser,
-        "structure": args.structure,
-        "evaluation_samples": n_eval or None,
-    }
+#: The method flags (dest names are the method's option names).
+METHOD_FLAGS = ("holdout", "regularisation", "lambdas", "structure", "evaluation_samples")
 
 
-def _describe_method(problem) -> str:
-    if not problem.generalising_scores:
-        return "paper (training error, minimum-norm least squares)"
-    split = problem.holdout.spec() if problem.holdout is not None else "none (GCV)"
-    structure = f", memberships chosen in {problem.structure.spec()}" if problem.structure else ""
-    return (
-        f"generalising (holdout {split}, regularisation {problem.regulariser.penalty}{structure})"
-    )
+def _method(args):
+    """The :class:`IdentificationMethod` of ``--method`` and the flags the user gave."""
+    from problems.quadrotor.method import IdentificationMethod, MethodError
 
-
-def _final_model(problem, genes, provenance):
-    """The identified model of ``genes`` and the errors of its selection step (or None)."""
-    from problems.quadrotor.fuzzy_model import fit_model
-    from problems.quadrotor.generalising import evaluate_generalising
-
-    if not problem.generalising_scores:
-        return fit_model(genes, problem.data, refine=False, provenance=provenance), None
-    data, fixed_genes = problem.resolve(genes)
-    ev = evaluate_generalising(fixed_genes, data, refine=False)
-    if ev.degenerate:
-        raise UserError(f"the run found no usable chromosome: {ev.reason}")
-    selection: dict[str, Any] = {"regularisation": ev.regularisation}
-    held_y = data.selection.y if data.selection is not None else data.full.y
-    if data.folds is not None or data.selection is not None:
-        # the held-out errors of the GA's objectives: every sample predicted by the fit on the
-        # other blocks (cross-validation), or the selection part by the fit part
-        selection.update(
-            kind="cross-validation" if data.folds is not None else "selection part",
-            relative_rms=float(np.sqrt(ev.objectives[0] * held_y.size) / np.linalg.norm(held_y)),
-            mse=float(ev.objectives[0]),
-            max_abs=float(ev.objectives[1]),
-            n_samples=int(held_y.size // 3),
-            n_fit_samples=int(data.fit.regression.n_samples),
-        )
-    return problem.refit(genes, ev.regularisation, provenance), selection
+    given = {k: getattr(args, k) for k in METHOD_FLAGS if getattr(args, k) is not None}
+    try:
+        return IdentificationMethod.from_options(args.method, **given)
+    except MethodError as exc:
+        flag = "--" + exc.field.replace("_", "-")
+        if exc.field in given and args.method == "paper":
+            given_flags = ", ".join("--" + k.replace("_", "-") for k in given)
+            raise UserError(f"{given_flags}: only with --method generalising") from None
+        if "paper's method" in str(exc):
+            raise UserError(
+                "--holdout none with --regularisation none is the paper's method: use "
+                "--method paper"
+            ) from None
+        raise UserError(f"{flag}: {exc}") from None
 
 
 def _method_summary(problem, selection) -> dict[str, Any]:
@@ -592,7 +518,7 @@ def _method_summary(problem, selection) -> dict[str, Any]:
 
 def _true_params(args, train):
     """``(QuadrotorParams, source)`` of the truth, or None when it is not known."""
-    from problems.quadrotor.model import QuadrotorParams
+    from problems.quadrotor.physics import QuadrotorParams
 
     if args.true_inertia is not None:
         ix, iy, iz = args.true_inertia
@@ -643,8 +569,8 @@ def _remove_previous_outputs(out: Path) -> None:
 def _steep_transitions(model, train) -> list[dict]:
     """The model's membership transitions narrower than ``STEEP_WIDTH`` of their range; warns
     of them."""
-    from problems.quadrotor.data import dataset_arrays
-    from problems.quadrotor.fuzzy_model import STEEP_WIDTH
+    from problems.quadrotor.fuzzy import STEEP_WIDTH
+    from problems.quadrotor.physics import dataset_arrays
 
     _, q, _, _, _ = dataset_arrays(train)
     steep = model.steep_transitions(STEEP_WIDTH, q=q)

@@ -39,7 +39,7 @@ from problems.excitation.information import (
 )
 from problems.excitation.prediction import RepresentativeFlights, prediction_error
 from problems.quadrotor.fuzzy import check_memberships
-from problems.quadrotor.regularisation import DEFAULT_LAMBDAS
+from problems.quadrotor.solve import DEFAULT_LAMBDAS
 
 __all__ = ["OBJECTIVES", "ExcitationProblem"]
 

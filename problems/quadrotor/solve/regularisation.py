@@ -38,7 +38,7 @@ any hold-out. All use the normal equations with a Cholesky factorisation per gri
 candidate once the folds it has done hold more error than a complete candidate's total
 (best-first, the fold with most of the error first), which skips half to three quarters of the
 fold fits with bit-identical results. The solution at the chosen value is then computed by
-:mod:`problems.quadrotor.normal_equations` where that keeps the residual's accuracy, and by the
+:mod:`problems.quadrotor.solve.normal_equations` where that keeps the residual's accuracy, and by the
 QR factorisation of the augmented system otherwise.
 """
 
@@ -53,7 +53,7 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from problems.quadrotor.regression import check_structure, entry_shapes, partition_names
+from problems.quadrotor.fuzzy.regression import check_structure, entry_shapes, partition_names
 
 __all__ = [
     "PENALTIES",
@@ -67,6 +67,7 @@ __all__ = [
     "cholesky_lower",
     "cholesky_solve",
     "column_scale",
+    "CrossValidationWork",
 ]
 
 #: Penalty kinds (see the module docstring).
@@ -89,7 +90,7 @@ def _lattice_differences(shape: tuple[int, ...]) -> np.ndarray:
 
     Returns ``(n_pairs, K_1 ... K_d)``: one row ``e_{l'} - e_l`` per pair of rules that differ by
     one step along one input (row-major rule order, as
-    :func:`problems.quadrotor.fuzzy.tsk_regressors`).
+    :func:`problems.quadrotor.fuzzy.partitions.tsk_regressors`).
     """
     n = math.prod(shape)
     rows = []
@@ -111,7 +112,7 @@ def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int
 
     Args:
         kind: one of :data:`PENALTIES`.
-        entries: the model's entries (:class:`problems.quadrotor.regression.Entry`), in column
+        entries: the model's entries (:class:`problems.quadrotor.fuzzy.regression.Entry`), in column
             order.
         memberships: K, memberships per input, or one K per partition (the entries' inputs in
             order).
@@ -513,3 +514,43 @@ def _choose_pruned(
     share = np.array([float(r[:, best] @ r[:, best]) for r in fold_r])
     plan.priority = np.argsort(-share, kind="stable")
     return best, scores, residual
+
+
+class CrossValidationWork:
+    """The work of :func:`choose_lambda_cv` while active: a context manager counting the fold
+    fits (one Cholesky factorisation each) and the searches (one per call), for the benchmarks.
+
+    On entry the two counted steps are swapped for counting wrappers, restored on exit; the
+    results are unchanged. One at a time, in the calling thread's process only.
+
+    Attributes:
+        fits: fold fits since entry.
+        searches: searches since entry.
+    """
+
+    def __init__(self) -> None:
+        self.fits = 0
+        self.searches = 0
+        self._steps: tuple | None = None
+
+    def __enter__(self) -> CrossValidationWork:
+        global _fold_solution, _fold_systems
+        if self._steps is not None:
+            raise RuntimeError("CrossValidationWork is already counting")
+        fit, systems = self._steps = (_fold_solution, _fold_systems)
+
+        def counted_fit(*args):
+            self.fits += 1
+            return fit(*args)
+
+        def counted_systems(*args):
+            self.searches += 1
+            return systems(*args)
+
+        _fold_solution, _fold_systems = counted_fit, counted_systems
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        global _fold_solution, _fold_systems
+        _fold_solution, _fold_systems = self._steps
+        self._steps = None

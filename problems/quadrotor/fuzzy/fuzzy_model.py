@@ -2,8 +2,9 @@
 
 :class:`FuzzyInertiaModel` holds the TSK systems of the unknown entries with their breakpoints
 and consequents; it evaluates D(q), its gradient and the inverse dynamics (by the same
-Euler-Lagrange code as the ground truth, :func:`problems.quadrotor.model.euler_lagrange_torques`),
-and is saved and loaded as JSON. :func:`fit_model` builds one from a chromosome.
+Euler-Lagrange code as the ground truth, :func:`problems.quadrotor.physics.model.euler_lagrange_torques`),
+and is saved and loaded as JSON. It is fitted by
+:mod:`problems.quadrotor.final_model`, which this module does not import.
 """
 
 from __future__ import annotations
@@ -18,11 +19,9 @@ from typing import Any
 import numpy as np
 
 from evo.atomic import atomic_write
-from problems.quadrotor.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
-from problems.quadrotor.fuzzy import TSKSystem, knots
-from problems.quadrotor.model import as_states, euler_lagrange_torques, motion_states
-from problems.quadrotor.model_document import ModelError, parse_document, read_document
-from problems.quadrotor.regression import (
+from problems.quadrotor.fuzzy.model_document import ModelError, parse_document, read_document
+from problems.quadrotor.fuzzy.partitions import TSKSystem, knots
+from problems.quadrotor.fuzzy.regression import (
     COORDINATES,
     Entry,
     check_structure,
@@ -30,9 +29,9 @@ from problems.quadrotor.regression import (
     entry_shapes,
     partition_names,
 )
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.physics.model import as_states, euler_lagrange_torques, motion_states
 
-__all__ = ["FuzzyInertiaModel", "ModelError", "load_model", "fit_model"]
+__all__ = ["FuzzyInertiaModel", "ModelError", "load_model"]
 
 
 def _jsonable(value: Any) -> Any:
@@ -198,7 +197,7 @@ class FuzzyInertiaModel:
 
     def entry_values(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """Every identified entry at ``q`` ``(N, 3)``: name -> ``(N,)`` values (for comparison
-        with the truth, e.g. :func:`problems.quadrotor.model.inertia_matrix`)."""
+        with the truth, e.g. :func:`problems.quadrotor.physics.model.inertia_matrix`)."""
         return {e.name: self.entry(e.name, q) for e in self.entries}
 
     def entry_gradient(self, name: str, q: np.ndarray) -> np.ndarray:
@@ -263,7 +262,7 @@ class FuzzyInertiaModel:
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "model") -> FuzzyInertiaModel:
-        """Inverse of :meth:`to_dict`, validated (:mod:`problems.quadrotor.model_document`).
+        """Inverse of :meth:`to_dict`, validated (:mod:`problems.quadrotor.fuzzy.model_document`).
 
         Raises:
             ModelError: a missing or bad field, named (a subclass of ValueError).
@@ -293,41 +292,3 @@ class FuzzyInertiaModel:
 def load_model(path: str | os.PathLike) -> FuzzyInertiaModel:
     """Load a :class:`FuzzyInertiaModel` from JSON (validated; :class:`ModelError` if bad)."""
     return FuzzyInertiaModel.load(path)
-
-
-def fit_model(
-    genes: np.ndarray,
-    data: TrainingData,
-    refine: bool = True,
-    provenance: dict | None = None,
-    **kwargs: Any,
-) -> FuzzyInertiaModel:
-    """Evaluate ``genes`` on ``data`` and return the identified model.
-
-    Args:
-        genes: ``(data.n_genes,)`` integer genes.
-        data: the training set.
-        refine: run the refinement first.
-        provenance: extra metadata (e.g. ``{"data_file": ..., "seed": ...}``); the genes, the
-            objectives and the data source are added.
-        **kwargs: passed to :func:`evaluate_chromosome`.
-
-    Raises:
-        ValueError: if the chromosome is degenerate (the reason is given).
-    """
-    ev = evaluate_chromosome(genes, data, refine=refine, **kwargs)
-    if ev.degenerate:
-        raise ValueError(f"cannot fit a model from a degenerate chromosome: {ev.reason}")
-    prov = {
-        "data_source": data.source,
-        "input_genes": np.asarray(genes).tolist(),
-        "genes": ev.genes.tolist(),
-        "objectives": dict(zip(OBJECTIVE_NAMES, ev.objectives.tolist(), strict=True)),
-        "start_objectives": dict(zip(OBJECTIVE_NAMES, ev.start_objectives.tolist(), strict=True)),
-        "refined": ev.refined,
-        "rank": ev.rank,
-        "n_samples": data.regression.n_samples,
-    }
-    prov.update(provenance or {})
-    reg = data.regression
-    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, ev.breakpoints, ev.c, prov)

@@ -1,14 +1,14 @@
 """The generalising evaluation of a chromosome: hold-out selection error of a regularised fit.
 
-The paper's evaluation (:mod:`problems.quadrotor.evaluation`) scores a chromosome by its training
+The paper's evaluation (:mod:`problems.quadrotor.scoring.evaluation`) scores a chromosome by its training
 error, with the minimum-norm least-squares consequents. On realistic data that rewards
 partitions that fit the training torques through ill-determined consequents and predict unseen
 data badly (issue 9). This module scores a chromosome as follows:
 
-1. time blocks of the training data are held out (:class:`~problems.quadrotor.holdout.HoldoutSplit`):
+1. time blocks of the training data are held out (:class:`~problems.quadrotor.scoring.holdout.HoldoutSplit`):
    by default every block in turn (blocked cross-validation), or one selection part;
 2. the consequents are fitted on the rest by the regularised least squares of
-   :mod:`problems.quadrotor.regularisation`, with the strength chosen by the held-out error
+   :mod:`problems.quadrotor.solve.regularisation`, with the strength chosen by the held-out error
    (or by GCV without any hold-out);
 3. the objectives are the mean square and the largest absolute held-out torque error, and
    log10 of the condition number of the augmented (regularised) fit matrix;
@@ -27,35 +27,33 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 
-from problems.quadrotor.evaluation import (
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel
+from problems.quadrotor.fuzzy.genes import check_genes, split_groups
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry
+from problems.quadrotor.scoring.evaluation import (
     ChromosomeEvaluation,
     empty_partition,
     evaluate_with_fit,
     group_breakpoints,
 )
-from problems.quadrotor.fuzzy_model import FuzzyInertiaModel
-from problems.quadrotor.genes import check_genes, split_groups
-from problems.quadrotor.holdout import HoldoutSplit
-from problems.quadrotor.linear import solve_linear
-from problems.quadrotor.normal_equations import solve_penalised
-from problems.quadrotor.projection import Projection
-from problems.quadrotor.regression import PAPER_ENTRIES, Entry
-from problems.quadrotor.regularisation import (
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.solve.linear import solve_linear
+from problems.quadrotor.solve.normal_equations import solve_penalised
+from problems.quadrotor.solve.penalised import PenalisedSystem
+from problems.quadrotor.solve.projection import Projection
+from problems.quadrotor.solve.regularisation import (
     FoldPlan,
     Regulariser,
-    augmented_weight,
     choose_lambda,
     choose_lambda_cv,
 )
-from problems.quadrotor.training import TrainingData
+from problems.quadrotor.solve.training import TrainingData
 
 __all__ = [
     "HOLDOUT_OBJECTIVE_NAMES",
-    "PenalisedSystem",
     "SplitData",
     "evaluate_generalising",
     "refit_model",
@@ -63,76 +61,6 @@ __all__ = [
 
 #: Objectives of the generalising evaluation, all minimised.
 HOLDOUT_OBJECTIVE_NAMES = ("holdout_mse", "holdout_max_abs_error", "log10_cond")
-
-
-class PenalisedSystem:
-    """The augmented least-squares system ``[A(b); w L] c = [y; 0]`` of a training set.
-
-    It offers what :class:`~problems.quadrotor.projection.Projection` needs (``matrix``,
-    ``derivatives``, ``y``, ``group_sizes``); with ``w = 0`` or an empty
-    ``L`` it is the training set's own system.
-
-    Args:
-        data: the (fit) training set.
-        penalty: ``(R, P)`` the rows ``w L``.
-        penalty_gram: ``(P, P)`` their ``w^2 L^T L``, if known (else computed here).
-
-    Attributes:
-        penalty_gram: ``W^T W`` of the penalty rows ``W`` (for the normal equations).
-    """
-
-    def __init__(
-        self, data: TrainingData, penalty: np.ndarray, penalty_gram: np.ndarray | None = None
-    ) -> None:
-        self.data = data
-        self.penalty = np.asarray(penalty, dtype=np.float64)
-        self.penalty_gram = self.penalty.T @ self.penalty if penalty_gram is None else penalty_gram
-        self.y = np.concatenate([data.y, np.zeros(self.penalty.shape[0])])
-        self.group_sizes = data.group_sizes
-
-    @classmethod
-    def at_strength(
-        cls,
-        data: TrainingData,
-        L: np.ndarray,
-        A: np.ndarray,
-        lam: float,
-        S: np.ndarray | None = None,
-    ) -> PenalisedSystem:
-        """The system of ``data`` with penalty ``L`` (``S = L^T L`` if known) at dimensionless
-        strength ``lam`` (0: none), weighted for its regression matrix ``A``
-        (:func:`~.regularisation.augmented_weight`)."""
-        w = augmented_weight(A, lam) if lam > 0 else 0.0
-        if not w > 0:
-            return cls(data, L[:0])
-        return cls(data, w * L, None if S is None else (w * w) * S)
-
-    def augment(self, A: np.ndarray) -> np.ndarray:
-        """``[A; w L]``, Fortran-ordered (``A`` itself without penalty rows)."""
-        if not self.penalty.shape[0]:
-            return A
-        return np.asfortranarray(np.vstack([A, self.penalty]))
-
-    def matrix(self, bs: Sequence[np.ndarray]) -> np.ndarray:
-        """``(3N + R, P)`` Fortran-ordered augmented matrix."""
-        return self.augment(self.data.matrix(bs))
-
-    def derivatives(self, bs: Sequence[np.ndarray]) -> _PenalisedDerivatives:
-        """Breakpoint derivatives of the augmented matrix (the penalty rows are constant)."""
-        return _PenalisedDerivatives(self.data.derivatives(bs), self.penalty.shape[0])
-
-
-class _PenalisedDerivatives:
-    def __init__(self, inner: Any, n_penalty: int) -> None:
-        self.inner = inner
-        self.n_penalty = n_penalty
-
-    def dA_c(self, c: np.ndarray) -> np.ndarray:
-        top = self.inner.dA_c(c)
-        return np.vstack([top, np.zeros((self.n_penalty, top.shape[1]))])
-
-    def dAT_r(self, r: np.ndarray) -> np.ndarray:
-        return self.inner.dAT_r(r[: r.shape[0] - self.n_penalty])
 
 
 class SplitData:
@@ -252,7 +180,7 @@ class SplitData:
 
 
 #: Linear steps of the generalising evaluation: ``"normal"`` (Cholesky of the normal equations,
-#: :mod:`problems.quadrotor.normal_equations`, with the QR path where they would lose accuracy;
+#: :mod:`problems.quadrotor.solve.normal_equations`, with the QR path where they would lose accuracy;
 #: the default) or ``"qr"`` (Householder QR of the augmented system: the reference).
 LINEAR_STEPS = ("normal", "qr")
 
@@ -330,10 +258,10 @@ def evaluate_generalising(
         linear: one of :data:`LINEAR_STEPS` (the same objectives to about 1e-10).
         all_scores: score every candidate strength in the cross-validation (the baseline;
             the default stops a candidate once it cannot win, with bit-identical results:
-            :func:`~problems.quadrotor.regularisation.choose_lambda_cv`).
+            :func:`~problems.quadrotor.solve.regularisation.choose_lambda_cv`).
 
     Returns:
-        A :class:`~problems.quadrotor.evaluation.ChromosomeEvaluation` whose objectives are
+        A :class:`~problems.quadrotor.scoring.evaluation.ChromosomeEvaluation` whose objectives are
         :data:`HOLDOUT_OBJECTIVE_NAMES` and whose ``regularisation`` is the chosen strength.
     """
     if linear not in LINEAR_STEPS:
