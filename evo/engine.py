@@ -68,6 +68,8 @@ __all__ = ["run", "Engine", "RunResult", "GenerationReport", "CheckpointMismatch
 _PACKAGE_DIR = str(Path(__file__).resolve().parent)
 
 _FORMAT = 1
+#: The field of a checkpoint's identity holding the problem's ``fingerprint()``.
+PROBLEM_FINGERPRINT = "problem_fingerprint"
 
 
 class CheckpointMismatchError(ckpt.CheckpointError):
@@ -81,6 +83,30 @@ class CheckpointMismatchError(ckpt.CheckpointError):
     def __init__(self, message: str, differences: Sequence[tuple[str, Any, Any]] = ()) -> None:
         super().__init__(message)
         self.differences = tuple(differences)
+
+    def explain(self, problem: Any = None) -> str:
+        """One line saying what differs, in a user's terms.
+
+        A field of the problem's ``fingerprint()`` reads ``problem option X: ... in the
+        checkpoint, ... now``, or the problem's own words when it has an optional
+        ``describe_fingerprint_difference(option, stored, now)`` returning a text (None: the
+        default wording); any other identity field is named as it is.
+
+        Args:
+            problem: the run's problem (for its wording of its fingerprint), or None.
+        """
+        describe = getattr(problem, "describe_fingerprint_difference", None)
+        parts = []
+        for name, stored, now in self.differences:
+            option = name.removeprefix(f"{PROBLEM_FINGERPRINT}.")
+            text = describe(option, stored, now) if describe and option != name else None
+            if text is not None:
+                parts.append(text)
+            elif option != name:
+                parts.append(f"problem option {option}: {stored!r} in the checkpoint, {now!r} now")
+            else:
+                parts.append(f"{name}: {stored!r} in the checkpoint, {now!r} now")
+        return "; ".join(parts) or str(self)
 
 
 def _problem_fingerprint(problem: Problem) -> Any:
@@ -740,7 +766,7 @@ class Engine:
             )
         )
         if self.fingerprint is not None:
-            identity["problem_fingerprint"] = self.fingerprint
+            identity[PROBLEM_FINGERPRINT] = self.fingerprint
         return identity
 
     def save_checkpoint(

@@ -138,6 +138,9 @@ class Problem(Protocol):
         every checkpoint and refuses to resume one whose fingerprint differs, naming the fields
         (``CheckpointMismatchError``), so a run is never continued on other data or options.
         A problem without it is identified by its type, layout and objective names only.
+    describe_fingerprint_difference(option, stored, now) : a user's words for a differing
+        fingerprint field (``CheckpointMismatchError.explain``), or None for the default
+        ``problem option X: ... in the checkpoint, ... now``.
     """
 
     layout: GenomeLayout

@@ -613,23 +613,6 @@ def _test_range_coverage(train, test, path) -> dict[str, float]:
     return report
 
 
-def _mismatch_message(exc) -> str:
-    """One line saying what differs between a checkpoint and this run, in the user's terms."""
-    parts = []
-    for field, stored, now in exc.differences:
-        option = field.removeprefix("problem_fingerprint.")
-        if option == "data_sha256":
-            parts.append(
-                f"the training data differ (SHA-256 of t, q, dq, ddq, tau: {str(stored)[:12]} in "
-                f"the checkpoint, {str(now)[:12]} now)"
-            )
-        elif option != field:
-            parts.append(f"problem option {option}: {stored!r} in the checkpoint, {now!r} now")
-        else:
-            parts.append(f"{field}: {stored!r} in the checkpoint, {now!r} now")
-    return "; ".join(parts) or str(exc)
-
-
 def _run(**kwargs):
     """``evo.run``, with a checkpoint from another run, or a bad one, as a user error."""
     import evo
@@ -641,7 +624,7 @@ def _run(**kwargs):
     except CheckpointMismatchError as exc:
         raise UserError(
             f"--resume: the checkpoint in {kwargs['checkpoint_dir']} is from a different run: "
-            f"{_mismatch_message(exc)}"
+            f"{exc.explain(kwargs['problem'])}"
         ) from None
     except CheckpointError as exc:
         raise UserError(f"--resume: {exc}") from None

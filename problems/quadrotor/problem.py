@@ -355,6 +355,17 @@ class QuadrotorProblem:
             out["evaluation_samples"] = self.evaluation_samples
         return out
 
+    def describe_fingerprint_difference(self, option: str, stored: Any, now: Any) -> str | None:
+        """A checkpoint's differing :meth:`fingerprint` field in a user's words (the engine's
+        ``CheckpointMismatchError.explain``): the training data by their digest's prefix;
+        None (the engine's wording) for the options."""
+        if option == "data_sha256":
+            return (
+                f"the training data differ (SHA-256 of t, q, dq, ddq, tau: {str(stored)[:12]} in "
+                f"the checkpoint, {str(now)[:12]} now)"
+            )
+        return None
+
     def __getstate__(self) -> dict:
         state = self.__dict__.copy()
         state["_data"] = None  # arrays and options only; rebuilt lazily by the worker

@@ -139,6 +139,26 @@ def test_a_changed_fingerprint_is_refused_naming_the_field(tmp_path):
     _run(tmp_path, FingerprintedBowl({"data_sha256": "aa", "max_nfev": 1}), 4, resume=True)
 
 
+class DescribedBowl(FingerprintedBowl):
+    def describe_fingerprint_difference(self, option, stored, now):
+        return f"the data differ ({stored} then, {now} now)" if option == "data" else None
+
+
+def test_a_mismatch_is_explained_in_the_problems_words(tmp_path):
+    _run(tmp_path, DescribedBowl({"data": "aa", "max_nfev": 1}))
+    changed = DescribedBowl({"data": "bb", "max_nfev": 2})
+    with pytest.raises(CheckpointMismatchError) as e:
+        _run(tmp_path, changed, 4, resume=True)
+    assert e.value.explain(changed) == (
+        "the data differ (aa then, bb now); problem option max_nfev: 1 in the checkpoint, 2 now"
+    )
+    # without the problem (or a problem without the method) every fingerprint field is an option
+    assert e.value.explain().startswith("problem option data: 'aa' in the checkpoint, 'bb' now")
+    other = CheckpointMismatchError("m", [("seed.entropy", "3", "9")])
+    assert other.explain(changed) == "seed.entropy: '3' in the checkpoint, '9' now"
+    assert CheckpointMismatchError("no fields").explain() == "no fields"
+
+
 def test_a_fingerprint_must_be_json(tmp_path):
     with pytest.raises(TypeError, match="fingerprint"):
         _run(tmp_path, FingerprintedBowl({"x": object()}))
