@@ -518,7 +518,7 @@ def _method_summary(problem, selection) -> dict[str, Any]:
 
 def _true_params(args, train):
     """``(QuadrotorParams, source)`` of the truth, or None when it is not known."""
-    from problems.quadrotor.physics import QuadrotorParams
+    from problems.quadrotor.physics import QuadrotorParams, simulation_params
 
     if args.true_inertia is not None:
         ix, iy, iz = args.true_inertia
@@ -526,13 +526,8 @@ def _true_params(args, train):
             return QuadrotorParams(Ix=ix, Iy=iy, Iz=iz), "--true-inertia"
         except ValueError as exc:
             raise UserError(f"--true-inertia: {exc}") from None
-    sim = train.attrs.get("simulation") if hasattr(train, "attrs") else None
-    if isinstance(sim, dict) and isinstance(sim.get("params"), dict):
-        try:
-            return QuadrotorParams(**sim["params"]), "the data set's simulation parameters"
-        except (TypeError, ValueError):
-            return None
-    return None
+    params = simulation_params(train)
+    return None if params is None else (params, "the data set's simulation parameters")
 
 
 #: What a fresh run (no ``--resume``) writes into ``--out``, removed before it starts so an

@@ -22,6 +22,7 @@ from problems.quadrotor.physics.data import (
     read_table,
     save_dataset,
     simulate_dataset,
+    simulation_params,
     validate_dataset,
 )
 from problems.quadrotor.physics.derivatives import (
@@ -92,6 +93,7 @@ __all__ = [
     "sample_times",
     "save_dataset",
     "simulate_dataset",
+    "simulation_params",
     "to_log_form",
     "validate_dataset",
 ]

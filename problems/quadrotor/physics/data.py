@@ -39,6 +39,7 @@ __all__ = [
     "TORQUE_COLUMNS",
     "DatasetError",
     "simulate_dataset",
+    "simulation_params",
     "validate_dataset",
     "numeric_column",
     "save_dataset",
@@ -134,6 +135,19 @@ def simulate_dataset(
         "options": {k: _jsonable(v) for k, v in options.items()},
     }
     return df
+
+
+def simulation_params(df: pd.DataFrame) -> QuadrotorParams | None:
+    """The vehicle a data set was simulated with (its ``attrs["simulation"]["params"]``, as
+    :func:`simulate_dataset` records them), or None when it records none, or none that are valid
+    (a file from elsewhere, a hand-edited one)."""
+    sim = df.attrs.get("simulation") if hasattr(df, "attrs") else None
+    if isinstance(sim, dict) and isinstance(sim.get("params"), dict):
+        try:
+            return QuadrotorParams(**sim["params"])
+        except (TypeError, ValueError):
+            return None
+    return None
 
 
 def _describe_seed(seed: object) -> object:

@@ -28,6 +28,7 @@ from problems.quadrotor.physics.data import (
     load_dataset,
     save_dataset,
     simulate_dataset,
+    simulation_params,
     validate_dataset,
 )
 from problems.quadrotor.physics.model import QuadrotorParams
@@ -335,3 +336,20 @@ def test_dataset_arrays_shapes_and_order(good):
     assert_array_equal(q[:, 1], good["theta"].to_numpy())
     assert_array_equal(ddq[:, 2], good["ddpsi"].to_numpy())
     assert_array_equal(tau[:, 0], good["tau_phi"].to_numpy())
+
+
+def test_the_simulation_params_are_read_back_only_when_valid(tmp_path):
+    params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+    df = simulate_dataset("paper", dt=0.05, params=params)
+    assert simulation_params(df) == params
+    path = tmp_path / "data.parquet"
+    save_dataset(df, path)
+    assert simulation_params(load_dataset(path)) == params  # the file keeps them
+    bare = df.copy()
+    bare.attrs = {}
+    assert simulation_params(bare) is None
+    edited = df.copy()
+    edited.attrs = {"simulation": {"params": {**df.attrs["simulation"]["params"], "Ix": -1.0}}}
+    assert simulation_params(edited) is None
+    edited.attrs = {"simulation": {"params": {"wingspan": 1.0}}}
+    assert simulation_params(edited) is None
