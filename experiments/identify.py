@@ -258,8 +258,9 @@ def _termination(args, term_cfg):
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
+    from problems.quadrotor.derivative_choice import noise_summary
     from problems.quadrotor.final_model import NoUsableModel
-    from problems.quadrotor.physics import simulate_dataset
+    from problems.quadrotor.physics import DerivativeSettings, simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
     config, term_cfg = _load_config(args)
@@ -278,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.validate is not None:  # a test log gets the training log's derivative estimation
         chosen = flight.derivatives if flight is not None and flight.derivatives else None
         validation = load_flight_data(
-            args.validate, args, _settings(chosen) if chosen else None
+            args.validate, args, DerivativeSettings.from_dict(chosen) if chosen else None
         ).dataset
     if flight is not None and flight.derivatives is not None:
         d = flight.derivatives
@@ -388,7 +389,7 @@ def main(argv: list[str] | None = None) -> int:
         "population_digest": result.population_digest(),
         "paper": PAPER_RESULTS,
         "derivatives": flight.derivatives if flight is not None else None,
-        "noise": _noise_summary(flight, selection),
+        "noise": noise_summary(flight.noise if flight is not None else None, selection),
     }
     # the paper's MSE target is an absolute number for the paper's data; on other data (other
     # units, other torque scale) reaching it means nothing, so it is not claimed
@@ -448,29 +449,6 @@ def main(argv: list[str] | None = None) -> int:
         f"{', figures' if args.plot else ''})"
     )
     return 0
-
-
-def _settings(chosen: dict):
-    """The derivative settings recorded in a choice's summary."""
-    from problems.quadrotor.physics import DerivativeSettings
-
-    return DerivativeSettings(chosen["method"], chosen["window"], chosen["order"], chosen["lam"])
-
-
-#: The held-out error counts as at the noise floor up to this factor above it.
-NOISE_FLOOR_FACTOR = 1.1
-
-
-def _noise_summary(flight, selection) -> dict[str, Any] | None:
-    """The estimated noise of a flight log, and whether the held-out error has reached it."""
-    if flight is None or flight.noise is None:
-        return None
-    out = dict(flight.noise)
-    held = (selection or {}).get("relative_rms")
-    floor = out["relative_rms"]
-    out["held_out_over_floor"] = held / floor if held is not None and floor > 0 else None
-    out["reached"] = bool(held is not None and held <= NOISE_FLOOR_FACTOR * floor)
-    return out
 
 
 #: The method flags (dest names are the method's option names).

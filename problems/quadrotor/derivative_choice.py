@@ -49,7 +49,9 @@ __all__ = [
     "choose_derivatives",
     "score_derived",
     "noise_floor",
+    "noise_summary",
     "prepare_log",
+    "NOISE_FLOOR_FACTOR",
 ]
 
 
@@ -192,6 +194,27 @@ def noise_floor(
     relative = float(np.sqrt(np.sum(torque_std**2)) / rms) if rms > 0 else float("nan")
     angle = None if q is None else tuple(map(float, difference_noise_std(q)))
     return NoiseFloor(angle, tuple(map(float, torque_std)), relative)  # type: ignore[arg-type]
+
+
+#: The held-out error counts as at the noise floor up to this factor above it.
+NOISE_FLOOR_FACTOR = 1.1
+
+
+def noise_summary(noise: dict | None, selection: dict | None) -> dict | None:
+    """The estimated noise of a log (:meth:`NoiseFloor.to_dict`), and whether the selection
+    step's held-out error (its ``relative_rms``) has reached it; None without a noise estimate.
+
+    Adds ``held_out_over_floor`` (None without a held-out error or a floor) and ``reached``
+    (held-out error at most :data:`NOISE_FLOOR_FACTOR` times the floor).
+    """
+    if noise is None:
+        return None
+    out = dict(noise)
+    held = (selection or {}).get("relative_rms")
+    floor = out["relative_rms"]
+    out["held_out_over_floor"] = held / floor if held is not None and floor > 0 else None
+    out["reached"] = bool(held is not None and held <= NOISE_FLOOR_FACTOR * floor)
+    return out
 
 
 def prepare_log(

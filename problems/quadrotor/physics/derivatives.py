@@ -119,6 +119,12 @@ class DerivativeSettings:
         """JSON-able fields."""
         return {"method": self.method, "window": self.window, "order": self.order, "lam": self.lam}
 
+    @classmethod
+    def from_dict(cls, d: dict) -> DerivativeSettings:
+        """The settings of :meth:`to_dict` (other keys of ``d``, e.g. those of a recorded
+        choice, are ignored)."""
+        return cls(d["method"], d["window"], d["order"], d["lam"])
+
 
 def parse_derivatives(text: str) -> DerivativeSettings:
     """Read ``METHOD[:key=value,...]`` (module docstring).

@@ -7,7 +7,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from problems.quadrotor.assessment import torque_errors
-from problems.quadrotor.derivative_choice import choose_derivatives, prepare_log
+from problems.quadrotor.derivative_choice import (
+    NOISE_FLOOR_FACTOR,
+    choose_derivatives,
+    noise_summary,
+    prepare_log,
+)
 from problems.quadrotor.fuzzy.genes import uniform_genes
 from problems.quadrotor.physics.data import TORQUE_COLUMNS, simulate_dataset
 from problems.quadrotor.physics.derivatives import DerivativeSettings
@@ -112,3 +117,18 @@ def test_quaternions_and_rotor_speeds_give_the_same_model(noisy_flight):
             )
         )
         assert np.linalg.norm(pred_b - pred_a) < 2e-3 * np.linalg.norm(pred_a)
+
+
+def test_the_noise_summary_compares_the_held_out_error_with_the_floor():
+    noise = {"angle_std": [1e-3] * 3, "torque_std": [1e-2] * 3, "relative_rms": 0.02}
+    at = noise_summary(noise, {"relative_rms": 0.02 * NOISE_FLOOR_FACTOR})
+    assert at["reached"] and at["held_out_over_floor"] == pytest.approx(NOISE_FLOOR_FACTOR)
+    above = noise_summary(noise, {"relative_rms": 0.03})
+    assert not above["reached"] and above["held_out_over_floor"] == pytest.approx(1.5)
+    assert above["torque_std"] == noise["torque_std"] and "reached" not in noise  # a copy
+    paper = noise_summary(noise, None)  # the paper's method has no held-out error
+    assert paper["held_out_over_floor"] is None and not paper["reached"]
+    assert noise_summary({**noise, "relative_rms": 0.0}, {"relative_rms": 0.0})[
+        "held_out_over_floor"
+    ] is None
+    assert noise_summary(None, {"relative_rms": 0.02}) is None

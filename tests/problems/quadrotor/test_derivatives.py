@@ -99,3 +99,10 @@ def test_difference_noise_estimate_recovers_the_noise_of_a_smooth_signal():
     sigma = np.array([1e-3, 0.03])
     est = difference_noise_std(smooth + rng.normal(0, sigma, smooth.shape))
     assert_allclose(est, sigma, rtol=0.05)
+
+
+@pytest.mark.parametrize("text", ["auto", "savgol:window=11,order=3", "spline", "spline:lam=0.5"])
+def test_settings_round_trip_through_their_dict(text):
+    settings = parse_derivatives(text)
+    recorded = {**settings.to_dict(), "spec": settings.spec(), "chosen_by": "given"}
+    assert DerivativeSettings.from_dict(recorded) == settings
