@@ -540,27 +540,14 @@ def _remove_previous_outputs(out: Path) -> None:
 
 
 def _steep_transitions(model, train) -> list[dict]:
-    """The model's membership transitions narrower than ``STEEP_WIDTH`` of their range; warns
-    of them."""
-    from problems.quadrotor.fuzzy import STEEP_WIDTH
-    from problems.quadrotor.physics import dataset_arrays
+    """The model's too narrow membership transitions; warns of them."""
+    from problems.quadrotor.assessment import steep_transition_warning, steep_transitions
 
-    _, q, _, _, _ = dataset_arrays(train)
-    steep = model.steep_transitions(STEEP_WIDTH, q=q)
-    if steep:
-        shown = "; ".join(
-            f"{r['partition']} between {r['lo']:.4g} and {r['hi']:.4g} rad "
-            f"({100 * r['width']:.2g} % of its range, training samples inside: {r['samples']})"
-            for r in steep[:3]
-        )
+    steep = steep_transitions(model, train)
+    warning = steep_transition_warning(steep)
+    if warning is not None:
         print(
-            f"warning: {len(steep)} membership transition(s) narrower than "
-            f"{100 * STEEP_WIDTH:g} % of the range: "
-            f"{shown}{'; ...' if len(steep) > 3 else ''}. The model's dD/dq, and its torques on "
-            "flights that cross them, can be far off where no training sample constrains "
-            "them (summary.json: steep_transitions)",
-            file=sys.stderr,
-            flush=True,
+            f"warning: {warning} (summary.json: steep_transitions)", file=sys.stderr, flush=True
         )
     return steep
 
@@ -570,11 +557,7 @@ def _test_range_coverage(train, test, path) -> dict[str, float]:
     from problems.quadrotor.cases import range_coverage
 
     cov = range_coverage(train, test)
-    report = {
-        "fraction_outside": cov.fraction_outside,
-        "max_excess": cov.max_excess,
-        "max_distance": cov.max_distance,
-    }
+    report = cov.to_dict()
     if cov.fraction_outside > 0:
         print(
             f"warning: --validate {path}: {100 * cov.fraction_outside:.1f} % of the test samples "

@@ -21,6 +21,9 @@ from the training samples. On simulated data the truth is known, so a model is j
 
 A model is anything with ``torque(q, dq, ddq)`` (for the torque errors) or ``inertia_matrix(q)``
 (for the inertia errors), such as :class:`problems.quadrotor.fuzzy.FuzzyInertiaModel`.
+
+A fuzzy model is also checked for membership transitions steeper than its training samples can
+constrain (:func:`steep_transitions`, :func:`steep_transition_warning`).
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
+from problems.quadrotor.fuzzy import STEEP_WIDTH
 from problems.quadrotor.physics.data import dataset_arrays
 from problems.quadrotor.physics.model import QuadrotorParams, inertia_matrix
 
@@ -48,6 +52,8 @@ __all__ = [
     "inertia_grid",
     "InertiaErrors",
     "inertia_errors",
+    "steep_transitions",
+    "steep_transition_warning",
 ]
 
 #: The six distinct entries of a symmetric 3 x 3 inertia matrix and their (row, column).
@@ -314,4 +320,31 @@ def inertia_errors(
         truth_min_eigenvalue=truth_min_eig,
         positive_definite=min_eig > 0.0,
         n_points=int(q.shape[0]),
+    )
+
+
+def steep_transitions(model: Any, df: pd.DataFrame) -> list[dict[str, Any]]:
+    """The membership transitions of ``model`` (a
+    :class:`~problems.quadrotor.fuzzy.FuzzyInertiaModel`) narrower than
+    :data:`~problems.quadrotor.fuzzy.STEEP_WIDTH` of their range, with the number of samples of
+    the training data set ``df`` inside each (:meth:`FuzzyInertiaModel.steep_transitions`)."""
+    _, q, _, _, _ = dataset_arrays(df)
+    return model.steep_transitions(STEEP_WIDTH, q=q)
+
+
+def steep_transition_warning(steep: list[dict[str, Any]]) -> str | None:
+    """What a user is told about :func:`steep_transitions` (the first three), or None if
+    there are none."""
+    if not steep:
+        return None
+    shown_ = "; ".join(
+        f"{r['partition']} between {r['lo']:.4g} and {r['hi']:.4g} rad "
+        f"({100 * r['width']:.2g} % of its range, training samples inside: {r['samples']})"
+        for r in steep[:3]
+    )
+    return (
+        f"{len(steep)} membership transition(s) narrower than "
+        f"{100 * STEEP_WIDTH:g} % of the range: "
+        f"{shown_}{'; ...' if len(steep) > 3 else ''}. The model's dD/dq, and its torques on "
+        "flights that cross them, can be far off where no training sample constrains them"
     )

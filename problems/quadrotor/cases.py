@@ -267,6 +267,14 @@ class RangeCoverage:
     max_excess: float
     max_distance: float
 
+    def to_dict(self) -> dict[str, float]:
+        """JSON-able fields."""
+        return {
+            "fraction_outside": self.fraction_outside,
+            "max_excess": self.max_excess,
+            "max_distance": self.max_distance,
+        }
+
 
 def range_coverage(train: pd.DataFrame, test: pd.DataFrame) -> RangeCoverage:
     """Measure how far ``test`` leaves the (phi, theta) range and support of ``train``."""

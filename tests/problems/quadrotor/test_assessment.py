@@ -8,6 +8,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from problems.quadrotor.assessment import (
+    steep_transition_warning,
+    steep_transitions,
     ENTRY_INDICES,
     InertiaGrid,
     inertia_errors,
@@ -255,3 +257,39 @@ def test_inertia_errors_reject_bad_input(sines):
     empty = InertiaGrid(grid.phi, grid.theta, grid.on_support & False, np.zeros((0, 3)), 1.0)
     with pytest.raises(ValueError, match="no points"):
         inertia_errors(ConstantMatrix(np.eye(3)), UNEQUAL, empty)
+
+
+def _steep_model():
+    from problems.quadrotor.fuzzy import FuzzyInertiaModel
+    from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES
+
+    ranges = np.array([[-0.5, 0.5], [-0.5, 0.5], [-1.0, 1.0]])
+    bs = [np.array([0.25, 0.5, 0.75]) for _ in range(6)]
+    bs[2] = np.array([0.3, 0.305, 0.8])  # D23(phi): 0.5 % of the range
+    bs[4] = np.array([0.1, 0.1, 0.102])  # D33(phi): a step, then 0.2 %
+    return FuzzyInertiaModel(PAPER_ENTRIES, 5, ranges, bs, np.zeros(172), {})
+
+
+def test_steep_transitions_count_the_training_samples_inside():
+    model = _steep_model()
+    df = simulate_dataset("paper", dt=0.05)
+    q = df[["phi", "theta", "psi"]].to_numpy()
+    steep = steep_transitions(model, df)
+    assert [r["partition"] for r in steep] == ["D23(phi)", "D33(phi)", "D33(phi)"]
+    assert steep == model.steep_transitions(0.01, q=q)
+    inside = np.sum((q[:, 0] >= steep[0]["lo"]) & (q[:, 0] <= steep[0]["hi"]))
+    assert steep[0]["samples"] == inside
+
+
+def test_the_steep_transition_warning_names_the_first_three():
+    assert steep_transition_warning([]) is None
+    record = {"partition": "D23(phi)", "lo": -0.2, "hi": -0.195, "width": 0.005, "samples": 2}
+    one = steep_transition_warning([record])
+    assert one.startswith(
+        "1 membership transition(s) narrower than 1 % of the range: D23(phi) between -0.2 and "
+        "-0.195 rad (0.5 % of its range, training samples inside: 2). "
+    )
+    assert "; ..." not in one
+    four = steep_transition_warning([{**record, "partition": f"P{i}"} for i in range(4)])
+    assert four.startswith("4 membership") and four.count(" between ") == 3
+    assert "P2 between" in four and "P3" not in four and "; ...." in four
