@@ -259,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
     from problems.quadrotor.derivative_choice import noise_summary
-    from problems.quadrotor.final_model import NoUsableModel
+    from problems.quadrotor.final_model import NoUsableModel, method_summary
     from problems.quadrotor.physics import DerivativeSettings, simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
@@ -363,7 +363,7 @@ def main(argv: list[str] | None = None) -> int:
 
     training = torque_errors(model, train)
     summary: dict[str, Any] = {
-        "method": _method_summary(problem, selection),
+        "method": method_summary(problem, selection),
         "training": training.to_dict(),
         "selection": selection,
         "mse": training.mse,
@@ -473,25 +473,6 @@ def _method(args):
                 "--method paper"
             ) from None
         raise UserError(f"{flag}: {exc}") from None
-
-
-def _method_summary(problem, selection) -> dict[str, Any]:
-    if not problem.generalising_scores:
-        return {"name": "paper", "objectives": list(problem.objective_names)}
-    return {
-        "name": "generalising",
-        "objectives": list(problem.objective_names),
-        "holdout": problem.holdout.to_dict() if problem.holdout is not None else None,
-        "regularisation": {
-            "penalty": problem.regulariser.penalty,
-            "lambdas": list(problem.regulariser.lambdas),
-            "chosen": selection["regularisation"] if selection else None,
-        },
-        "structure_search": problem.structure.to_dict() if problem.structure else None,
-        "evaluation_samples": (
-            len(problem.evaluation_rows) if problem.evaluation_rows is not None else None
-        ),
-    }
 
 
 def _true_params(args, train):

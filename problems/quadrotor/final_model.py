@@ -13,7 +13,7 @@ problem.QuadrotorProblem.model_of`):
    method the regularisation strength chosen again on the held-out part (structure decoded,
    on the evaluation subset if any), the consequents refitted on every training sample at it;
 3. the held-out errors of that selection step (``selection``), reported beside the training
-   and test errors by the callers.
+   and test errors by the callers, with the method that scored the run (:func:`method_summary`).
 """
 
 from __future__ import annotations
@@ -27,7 +27,15 @@ from problems.quadrotor.fuzzy import FuzzyInertiaModel
 from problems.quadrotor.scoring import OBJECTIVE_NAMES, evaluate_chromosome, evaluate_generalising
 from problems.quadrotor.solve import TrainingData
 
-__all__ = ["FinalModel", "NoUsableModel", "final_model", "fit_model", "front_best", "model_of"]
+__all__ = [
+    "FinalModel",
+    "NoUsableModel",
+    "final_model",
+    "fit_model",
+    "front_best",
+    "method_summary",
+    "model_of",
+]
 
 
 class NoUsableModel(ValueError):
@@ -169,3 +177,26 @@ def fit_model(
     prov.update(provenance or {})
     reg = data.regression
     return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, ev.breakpoints, ev.c, prov)
+
+
+def method_summary(problem: Any, selection: dict[str, Any] | None) -> dict[str, Any]:
+    """How ``problem`` (a :class:`~problems.quadrotor.problem.QuadrotorProblem`) scored its
+    chromosomes, for a run's summary: the method's name and objectives and, for the
+    generalising method, its hold-out split, regulariser with the strength ``selection`` chose,
+    structure search and evaluation-subset size (None where there is none)."""
+    if not problem.generalising_scores:
+        return {"name": "paper", "objectives": list(problem.objective_names)}
+    return {
+        "name": "generalising",
+        "objectives": list(problem.objective_names),
+        "holdout": problem.holdout.to_dict() if problem.holdout is not None else None,
+        "regularisation": {
+            "penalty": problem.regulariser.penalty,
+            "lambdas": list(problem.regulariser.lambdas),
+            "chosen": selection["regularisation"] if selection else None,
+        },
+        "structure_search": problem.structure.to_dict() if problem.structure else None,
+        "evaluation_samples": (
+            len(problem.evaluation_rows) if problem.evaluation_rows is not None else None
+        ),
+    }

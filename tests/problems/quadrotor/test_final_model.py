@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from problems.quadrotor.assessment import torque_errors
-from problems.quadrotor.final_model import NoUsableModel, front_best
+from problems.quadrotor.final_model import NoUsableModel, front_best, method_summary
 from problems.quadrotor.fuzzy import uniform_genes
 from problems.quadrotor.physics import dataset_arrays, simulate_dataset
 from problems.quadrotor.problem import QuadrotorProblem
@@ -74,3 +74,33 @@ def test_a_degenerate_chromosome_or_a_failed_front_is_no_usable_model(flight, me
         problem.final_model(zeros, np.zeros((1, 3)))
     with pytest.raises(NoUsableModel, match="every front member failed"):
         problem.final_model(zeros, np.full((1, 3), np.nan))
+
+
+def test_the_method_summary_says_how_the_run_scored(flight):
+    from problems.quadrotor.scoring import HoldoutSplit, StructureSearch
+    from problems.quadrotor.solve import Regulariser
+
+    paper = QuadrotorProblem.from_dataset(flight, refine=False)
+    assert method_summary(paper, None) == {
+        "name": "paper",
+        "objectives": ["mse", "max_abs_error", "log10_cond"],
+    }
+    split = HoldoutSplit(blocks=4)
+    dense = simulate_dataset("paper", dt=0.005)
+    problem = QuadrotorProblem.from_dataset(
+        dense,
+        refine=False,
+        holdout=split,
+        regulariser=Regulariser("ridge", (1e-3, 1e-2)),
+        structure=StructureSearch(2, 4),
+        evaluation_samples=300,
+    )
+    s = method_summary(problem, {"regularisation": 1e-2})
+    assert s["name"] == "generalising" and s["objectives"] == list(problem.objective_names)
+    assert s["holdout"] == split.to_dict()
+    assert s["regularisation"] == {"penalty": "ridge", "lambdas": [1e-3, 1e-2], "chosen": 1e-2}
+    assert s["structure_search"] == {"min_memberships": 2, "max_memberships": 4}
+    assert s["evaluation_samples"] == 300 < len(dense)
+    every = QuadrotorProblem.from_dataset(flight, refine=False, holdout=split)
+    assert method_summary(every, None)["evaluation_samples"] is None
+    assert method_summary(every, None)["regularisation"]["chosen"] is None
