@@ -57,6 +57,7 @@ __all__ = [
     "PRESETS",
     "preset",
     "load_toml",
+    "load_toml_tables",
     "WRITE_BACKS",
     "MAX_POPULATION_SIZE",
 ]
@@ -695,14 +696,34 @@ def load_toml(path: str | Path) -> tuple[GAConfig, Termination | None]:
     Returns:
         ``(GAConfig, Termination or None)``.
     """
+    ga, term, _ = load_toml_tables(path)
+    return ga, term
+
+
+def load_toml_tables(
+    path: str | Path, extra_tables: Sequence[str] = ()
+) -> tuple[GAConfig, Termination | None, dict[str, Any]]:
+    """:func:`load_toml`, plus a command's own tables (e.g. a problem's ``[method]``).
+
+    Args:
+        path: the TOML file.
+        extra_tables: the names of the other tables the file may hold; they are returned as
+            read, for their owner to validate.
+
+    Returns:
+        ``(GAConfig, Termination or None, {name: table})`` (only the extra tables present).
+
+    Raises:
+        ConfigError: a table that is neither ``ga``, ``termination`` nor in ``extra_tables``,
+            or a bad ``[ga]`` / ``[termination]`` value.
+    """
     path = Path(path)
     with path.open("rb") as fh:
         data = tomllib.load(fh)
+    valid = ["ga", "termination", *extra_tables]
     for key in data:
-        if key not in ("ga", "termination"):
-            raise ConfigError(
-                f"unknown table {key!r} in {path}; valid tables: ['ga', 'termination']"
-            )
+        if key not in valid:
+            raise ConfigError(f"unknown table {key!r} in {path}; valid tables: {valid}")
     ga = GAConfig.from_dict(data.get("ga", {}))
     term = Termination.from_dict(data["termination"]) if "termination" in data else None
-    return ga, term
+    return ga, term, {k: data[k] for k in extra_tables if k in data}

@@ -51,14 +51,18 @@ PAPER_RESULTS = {
 }
 
 
-def _default_evaluation_samples() -> int:
-    from problems.quadrotor.method import DEFAULT_EVALUATION_SAMPLES
-
-    return DEFAULT_EVALUATION_SAMPLES
-
-
 def build_parser() -> argparse.ArgumentParser:
     from evo.backends.cli import add_backend_arguments
+    from problems.quadrotor.method import (
+        DEFAULT_EVALUATION_SAMPLES,
+        DEFAULT_SCORING,
+        SCORINGS,
+        IdentificationMethod,
+    )
+    from problems.quadrotor.solve import PENALTIES
+
+    default = IdentificationMethod()
+    lambdas = default.regulariser.lambdas
 
     p = ArgumentParser(
         prog="python -m experiments.identify",
@@ -92,11 +96,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--method",
-        choices=("generalising", "paper"),
-        default="generalising",
+        choices=SCORINGS,
+        default=None,
         help="generalising: hold-out selection error of a regularised fit, final model refitted "
         "on all training data; paper: Nemes (2016)'s training-error objectives with "
-        "minimum-norm least squares",
+        f"minimum-norm least squares; default {DEFAULT_SCORING} (or the --config's [method])",
     )
     p.add_argument(
         "--holdout",
@@ -106,21 +110,21 @@ def build_parser() -> argparse.ArgumentParser:
         "predicted by the fit on the others; keys blocks, guard [s]), 'blocks' (one selection "
         "part of time blocks spread over the flight; keys blocks, fraction, guard) or 'final' "
         "(the last fraction); 'none' scores the fit on all training data, the strength chosen "
-        "by GCV; default folds:blocks=8,guard=0.25",
+        f"by GCV; default {default.holdout.spec()}",
     )
     p.add_argument(
         "--regularisation",
-        choices=("smooth", "ridge", "none"),
+        choices=PENALTIES,
         default=None,
         help="penalty of the linear step (generalising method): smooth (differences of "
-        "neighbouring rules' local models), ridge, or none; default smooth",
+        f"neighbouring rules' local models), ridge, or none; default {default.regulariser.penalty}",
     )
     p.add_argument(
         "--lambdas",
         type=_lambdas_type,
         default=None,
         help="comma-separated dimensionless strengths the regularisation is chosen from "
-        "(one value fixes it); default 1e-8,1e-7,...,1e-1",
+        f"(one value fixes it); default {lambdas[0]:g},{lambdas[1]:g},...,{lambdas[-1]:g}",
     )
     p.add_argument(
         "--structure",
@@ -133,13 +137,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--evaluation-samples",
-        type=non_negative_int,
+        type=int,
         default=None,
         metavar="N",
         help="generalising method: score chromosomes on an evenly spread subset of at most N "
         "training samples (keeping the attitude range), so a long log costs no more per "
         "evaluation than N samples; the final model is refitted on every sample; 0 = every "
-        f"sample; default {_default_evaluation_samples()}",
+        f"sample; default {DEFAULT_EVALUATION_SAMPLES}",
     )
     p.add_argument(
         "--true-inertia",
@@ -165,7 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--config",
         type=existing_file,
         default=None,
-        help="TOML file with [ga] (and optionally [termination]) tables",
+        help="TOML file with [ga] (and optionally [termination]) tables, and optionally a "
+        "[method] table: method, holdout, regularisation, lambdas, structure, "
+        "evaluation_samples (as the flags; holdout also as a table); a flag given overrides it",
     )
     p.add_argument(
         "--no-refine",
@@ -207,32 +213,34 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _float_list(text: str, what: str, count: int | None = None) -> tuple[float, ...]:
+    """Comma-separated numbers (their range is the library's to check)."""
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
-    if (count is not None and len(values) != count) or not all(
-        np.isfinite(v) and v > 0 for v in values
-    ):
+    if count is not None and len(values) != count:
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
     return values
 
 
 def _lambdas_type(text: str) -> tuple[float, ...]:
-    return _float_list(text, "comma-separated positive numbers")
+    return _float_list(text, "comma-separated numbers")
 
 
 def _inertia_type(text: str) -> tuple[float, ...]:
-    return _float_list(text, "three positive numbers IX,IY,IZ", 3)
+    return _float_list(text, "three numbers IX,IY,IZ", 3)
 
 
 def _load_config(args):
-    from evo.config import ConfigError, load_toml, preset
+    """``(GAConfig, Termination or None, the [method] table or None)`` of ``--config`` and
+    ``--ranker``."""
+    from evo.config import ConfigError, load_toml_tables, preset
 
-    term_cfg = None
+    term_cfg, method_table = None, None
     if args.config is not None:
         try:
-            config, term_cfg = load_toml(args.config)
+            config, term_cfg, tables = load_toml_tables(args.config, ("method",))
+            method_table = tables.get("method")
         except ConfigError as exc:
             raise UserError(f"--config {args.config}: {exc}") from None
         except Exception as exc:  # tomllib.TOMLDecodeError and friends
@@ -244,7 +252,7 @@ def _load_config(args):
             config = config.replace(ranker=args.ranker)
         except ConfigError as exc:
             raise UserError(f"--ranker: {exc}") from None
-    return config, term_cfg
+    return config, term_cfg, method_table
 
 
 def _termination(args, term_cfg):
@@ -263,8 +271,9 @@ def main(argv: list[str] | None = None) -> int:
     from problems.quadrotor.physics import DerivativeSettings, simulate_dataset
     from problems.quadrotor.problem import QuadrotorProblem
 
-    config, term_cfg = _load_config(args)
+    config, term_cfg, method_table = _load_config(args)
     termination = _termination(args, term_cfg)
+    method = _method(args, method_table)
     flight = None
     if args.data is not None:
         flight = load_flight_data(args.data, args)
@@ -293,7 +302,6 @@ def main(argv: list[str] | None = None) -> int:
     problem_kw: dict[str, Any] = {"refine": not args.no_refine, "source": data_source}
     if args.max_nfev is not None:
         problem_kw["max_nfev"] = args.max_nfev
-    method = _method(args)
     try:
         problem = QuadrotorProblem.for_method(train, method, **problem_kw)
     except ValueError as exc:  # e.g. a hold-out split that leaves a part empty
@@ -348,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
         "data": data_source,
         "seed": args.seed,
         "ranker": config.ranker,
-        "method": args.method,
+        "method": method.scoring,
         "generations": int(result.generations),
         "python": platform.python_version(),
     }
@@ -395,10 +403,10 @@ def main(argv: list[str] | None = None) -> int:
     # units, other torque scale) reaching it means nothing, so it is not claimed
     summary["generation_reaching_paper_mse"] = (
         _first_generation_reaching(result.history, "mse", PAPER_RESULTS["mse"])
-        if args.method == "paper" and args.data is None
+        if method.scoring == "paper" and args.data is None
         else None
     )
-    summary["paper_target_applies"] = args.method == "paper" and args.data is None
+    summary["paper_target_applies"] = method.scoring == "paper" and args.data is None
     if validation is not None:
         try:
             test = torque_errors(model, validation)
@@ -455,24 +463,33 @@ def main(argv: list[str] | None = None) -> int:
 METHOD_FLAGS = ("holdout", "regularisation", "lambdas", "structure", "evaluation_samples")
 
 
-def _method(args):
-    """The :class:`IdentificationMethod` of ``--method`` and the flags the user gave."""
+def _method(args, table=None):
+    """The :class:`IdentificationMethod` of ``--config``'s ``[method]`` table, overridden by
+    ``--method`` and the method flags the user gave."""
     from problems.quadrotor.method import IdentificationMethod, MethodError
 
     given = {k: getattr(args, k) for k in METHOD_FLAGS if getattr(args, k) is not None}
+    if args.method is not None:
+        given["method"] = args.method
     try:
-        return IdentificationMethod.from_options(args.method, **given)
+        return IdentificationMethod.from_dict({**(table or {}), **given})
     except MethodError as exc:
-        flag = "--" + exc.field.replace("_", "-")
-        if exc.field in given and args.method == "paper":
-            given_flags = ", ".join("--" + k.replace("_", "-") for k in given)
-            raise UserError(f"{given_flags}: only with --method generalising") from None
-        if "paper's method" in str(exc):
+
+        def where(field: str) -> str:
+            if field in given:
+                return "--" + field.replace("_", "-")
+            return f"--config {args.config} [method] {field}"
+
+        if exc.rule == "generalising-only":
+            raise UserError(
+                f"{', '.join(map(where, exc.fields))}: only with --method generalising"
+            ) from None
+        if exc.rule == "paper-method" and {"holdout", "regularisation"} <= set(given):
             raise UserError(
                 "--holdout none with --regularisation none is the paper's method: use "
                 "--method paper"
             ) from None
-        raise UserError(f"{flag}: {exc}") from None
+        raise UserError(f"{where(exc.field)}: {exc}") from None
 
 
 def _true_params(args, train):
@@ -527,9 +544,7 @@ def _steep_transitions(model, train) -> list[dict]:
     steep = steep_transitions(model, train)
     warning = steep_transition_warning(steep)
     if warning is not None:
-        print(
-            f"warning: {warning} (summary.json: steep_transitions)", file=sys.stderr, flush=True
-        )
+        print(f"warning: {warning} (summary.json: steep_transitions)", file=sys.stderr, flush=True)
     return steep
 
 

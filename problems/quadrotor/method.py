@@ -21,10 +21,11 @@ import numpy as np
 
 from evo.messages import shown
 from problems.quadrotor.scoring import HoldoutSplit, StructureSearch, parse_holdout
-from problems.quadrotor.solve import DEFAULT_LAMBDAS, Regulariser
+from problems.quadrotor.solve import Regulariser
 
 __all__ = [
     "DEFAULT_EVALUATION_SAMPLES",
+    "DEFAULT_SCORING",
     "MIN_EVALUATION_SAMPLES",
     "SCORINGS",
     "IdentificationMethod",
@@ -35,6 +36,8 @@ __all__ = [
 #: The scorings: the generalising method (held-out error of a regularised fit, the default)
 #: and the paper's (training error, minimum-norm least squares).
 SCORINGS = ("generalising", "paper")
+#: The scoring of a method that names none.
+DEFAULT_SCORING = "generalising"
 #: Chromosomes of the generalising method are scored on at most this many training samples.
 DEFAULT_EVALUATION_SAMPLES = 3000
 #: An evaluation subset needs at least this many samples (two per regression row block).
@@ -44,11 +47,37 @@ GENERALISING_FIELDS = ("holdout", "regularisation", "lambdas", "structure", "eva
 
 
 class MethodError(ValueError):
-    """A method option that is not valid; ``field`` names it (``evaluation_samples``, ...)."""
+    """A method option that is not valid.
 
-    def __init__(self, field: str, message: str) -> None:
+    Attributes:
+        field: the option (``evaluation_samples``, ...).
+        rule: which rule it breaks: ``"value"`` (a bad value), ``"generalising-only"`` (a
+            generalising option given to the paper's method; ``fields`` lists them all) or
+            ``"paper-method"`` (a generalising method with neither hold-out nor penalty).
+        fields: the options concerned (``(field,)`` unless ``rule`` is
+            ``"generalising-only"``).
+    """
+
+    RULES = ("value", "generalising-only", "paper-method")
+
+    def __init__(
+        self, field: str, message: str, *, rule: str = "value", fields: tuple[str, ...] = ()
+    ) -> None:
         super().__init__(message)
+        if rule not in self.RULES:
+            raise ValueError(f"rule must be one of {list(self.RULES)}; got {rule!r}")
         self.field = field
+        self.rule = rule
+        self.fields = tuple(fields) or (field,)
+
+
+def _generalising_only(fields: list[str]) -> MethodError:
+    return MethodError(
+        fields[0],
+        f"{', '.join(fields)}: only with the generalising method",
+        rule="generalising-only",
+        fields=tuple(fields),
+    )
 
 
 def check_evaluation_samples(value: Any) -> int | None:
@@ -71,10 +100,6 @@ def check_evaluation_samples(value: Any) -> int | None:
             f"sample); got {shown(value)}",
         )
     return int(value)
-
-
-def _generalising_regulariser() -> Regulariser:
-    return Regulariser("smooth", DEFAULT_LAMBDAS)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -100,9 +125,9 @@ class IdentificationMethod:
             (that is the paper's method).
     """
 
-    scoring: str = "generalising"
+    scoring: str = DEFAULT_SCORING
     holdout: HoldoutSplit | None = field(default_factory=HoldoutSplit)
-    regulariser: Regulariser = field(default_factory=_generalising_regulariser)
+    regulariser: Regulariser = field(default_factory=Regulariser)
     structure: StructureSearch | None = None
     evaluation_samples: int | None = DEFAULT_EVALUATION_SAMPLES
 
@@ -138,11 +163,12 @@ class IdentificationMethod:
                 if value is not None
             ]
             if used:
-                raise MethodError(used[0], f"{', '.join(used)}: only with the generalising method")
+                raise _generalising_only(used)
         elif self.holdout is None and not self.regulariser.active:
             raise MethodError(
                 "holdout",
                 "no hold-out and no penalty is the paper's method: use the paper's scoring",
+                rule="paper-method",
             )
 
     @classmethod
@@ -157,11 +183,11 @@ class IdentificationMethod:
         )
 
     @classmethod
-    def from_options(cls, scoring: str = "generalising", **given: Any) -> IdentificationMethod:
+    def from_options(cls, scoring: str | None = None, **given: Any) -> IdentificationMethod:
         """The method of a command's options, each given only when the user set it.
 
         Args:
-            scoring: ``"generalising"`` or ``"paper"``.
+            scoring: ``"generalising"`` or ``"paper"``; None: :data:`DEFAULT_SCORING`.
             **given: any of ``holdout`` (a :class:`HoldoutSplit`, a ``KIND[:key=value,...]``
                 text, or ``"none"``), ``regularisation`` (a penalty name), ``lambdas`` (the
                 candidate strengths), ``structure`` (a :class:`StructureSearch` or its
@@ -171,6 +197,7 @@ class IdentificationMethod:
             MethodError: an unknown option, a value out of range, or a generalising option
                 with ``scoring="paper"`` (``field``: the first one).
         """
+        scoring = DEFAULT_SCORING if scoring is None else scoring
         unknown = [k for k in given if k not in GENERALISING_FIELDS]
         if unknown:
             raise MethodError(
@@ -179,19 +206,15 @@ class IdentificationMethod:
             )
         if scoring == "paper":
             if given:
-                names = list(given)
-                raise MethodError(
-                    names[0], f"{', '.join(names)}: only with the generalising method"
-                )
+                raise _generalising_only(list(given))
             return cls.paper()
         kw: dict[str, Any] = {"scoring": scoring}
         if "holdout" in given:
             kw["holdout"] = _holdout(given["holdout"])
         if "regularisation" in given or "lambdas" in given:
-            penalty = given.get("regularisation", "smooth")
-            lambdas = given.get("lambdas", DEFAULT_LAMBDAS)
+            names = {"regularisation": "penalty", "lambdas": "lambdas"}
             try:
-                kw["regulariser"] = Regulariser(penalty, lambdas)
+                kw["regulariser"] = Regulariser(**{names[k]: given[k] for k in names if k in given})
             except ValueError as exc:
                 raise MethodError(
                     "lambdas" if "regularisation" not in given else "regularisation", str(exc)
@@ -210,10 +233,17 @@ class IdentificationMethod:
         if not isinstance(d, Mapping):
             raise MethodError("method", f"the method table must be a table; got {d!r}")
         d = dict(d)
-        scoring = d.pop("method", "generalising")
+        scoring = d.pop("method", None)
         if isinstance(d.get("holdout"), Mapping):
-            d["holdout"] = HoldoutSplit(**d["holdout"])
+            try:
+                d["holdout"] = HoldoutSplit(**d["holdout"])
+            except (TypeError, ValueError) as exc:
+                raise MethodError("holdout", f"holdout table: {exc}") from None
         if "lambdas" in d:
+            if isinstance(d["lambdas"], str) or not isinstance(d["lambdas"], list | tuple):
+                raise MethodError(
+                    "lambdas", f"lambdas must be a list of positive numbers; got {d['lambdas']!r}"
+                )
             d["lambdas"] = tuple(d["lambdas"])
         return cls.from_options(scoring, **d)
 

@@ -201,12 +201,14 @@ class QuadrotorProblem:
     def generalising(cls, df: Any, **kwargs: Any) -> QuadrotorProblem:
         """From a data-set table, scored by the generalising method (the recommended setting).
 
-        Hold-out selection error on :class:`~problems.quadrotor.scoring.holdout.HoldoutSplit`'s default
-        time blocks, with the smoothness-regularised linear step (strength chosen per
-        chromosome on the selection part); ``kwargs`` override either.
+        The hold-out split and regulariser of the default
+        :class:`~problems.quadrotor.method.IdentificationMethod` (blocked cross-validation,
+        the smoothness-regularised linear step with its strength chosen per chromosome), every
+        sample scored; ``kwargs`` override any of it.
         """
-        kwargs.setdefault("holdout", HoldoutSplit())
-        kwargs.setdefault("regulariser", Regulariser("smooth"))
+        default = IdentificationMethod()
+        kwargs.setdefault("holdout", default.holdout)
+        kwargs.setdefault("regulariser", default.regulariser)
         return cls.from_dataset(df, **kwargs)
 
     @classmethod

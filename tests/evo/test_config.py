@@ -10,6 +10,7 @@ from evo.config import (
     MigrationConfig,
     Termination,
     load_toml,
+    load_toml_tables,
     preset,
 )
 
@@ -170,6 +171,18 @@ def test_bad_toml_names_the_key(tmp_path, text, match):
     path.write_text(text)
     with pytest.raises(ConfigError, match=match):
         load_toml(path)
+
+
+def test_a_commands_own_tables_are_returned_as_read(tmp_path):
+    path = tmp_path / "run.toml"
+    path.write_text('[ga]\nranker = "block"\n[method]\nholdout = "final"\n[method.x]\ny = 1\n')
+    ga, term, tables = load_toml_tables(path, ("method", "plot"))
+    assert ga == GAConfig(ranker="block") and term is None
+    assert tables == {"method": {"holdout": "final", "x": {"y": 1}}}
+    with pytest.raises(ConfigError, match=r"unknown table 'method'.*\['ga', 'termination'\]"):
+        load_toml(path)
+    with pytest.raises(ConfigError, match=r"valid tables: \['ga', 'termination', 'plot'\]"):
+        load_toml_tables(path, ("plot",))
 
 
 def test_configs_are_frozen():

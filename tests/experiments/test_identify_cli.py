@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 
 from experiments import identify
+from experiments._cli import UserError
 from problems.quadrotor.fuzzy import load_model
 from problems.quadrotor.physics import (
     QuadrotorParams,
@@ -288,3 +289,53 @@ def test_workers_with_the_serial_backend_is_a_one_line_error(tmp_path):
     assert proc.returncode == 2
     assert "--workers 2 needs a parallel backend" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def _method_config(files: Path, name: str, table: str) -> Path:
+    path = files / name
+    path.write_text(TOML + "[method]\n" + table)
+    return path
+
+
+def test_the_configs_method_table_sets_the_method_and_a_given_flag_overrides_it(files, tmp_path):
+    config = _method_config(
+        files,
+        "method.toml",
+        'holdout = "final:fraction=0.25"\nregularisation = "ridge"\nlambdas = [1e-4, 1e-3]\n',
+    )
+    out = tmp_path / "table"
+    args = _generalising_args(files, out, 1, "--no-refine", "--lambdas", "1e-2")
+    args[args.index("--config") + 1] = str(config)
+    assert identify.main(args) == 0
+    method = json.loads((out / "summary.json").read_text())["method"]
+    assert method["name"] == "generalising" and method["holdout"]["kind"] == "final"
+    assert method["regularisation"]["penalty"] == "ridge"  # from the table
+    assert method["regularisation"]["lambdas"] == [1e-2]  # the flag, not the table
+
+
+@pytest.mark.parametrize(
+    ("table", "flags", "message"),
+    [
+        (
+            'method = "paper"\nstructure = "2-5"\n',
+            (),
+            "[method] structure: only with --method generalising",
+        ),
+        ("lambdas = [1e-3, -1.0]\n", (), "[method] lambdas: lambdas must be a non-empty"),
+        ('holdout = "none"\nregularisation = "none"\n', (), "[method] holdout: no hold-out"),
+        ('holdout = "final"\n', ("--method", "paper"), "[method] holdout: only with --method"),
+        (
+            'method = "paper"\n',
+            ("--holdout", "final"),
+            "--holdout: only with --method generalising",
+        ),
+    ],
+)
+def test_a_bad_method_table_names_the_file_and_the_key(files, tmp_path, table, flags, message):
+    config = _method_config(tmp_path, "method.toml", table)
+    args = [*_args(files, tmp_path / "out", 1, *flags)]
+    args[args.index("--config") + 1] = str(config)
+    with pytest.raises(UserError) as info:
+        identify.main(args)
+    assert message in str(info.value)
+    assert str(info.value).startswith(("--config", "--holdout"))

@@ -8,13 +8,13 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from problems.quadrotor.assessment import (
-    steep_transition_warning,
-    steep_transitions,
     ENTRY_INDICES,
     InertiaGrid,
     inertia_errors,
     inertia_grid,
     relative_rms_torque_error,
+    steep_transition_warning,
+    steep_transitions,
     torque_errors,
 )
 from problems.quadrotor.final_model import fit_model

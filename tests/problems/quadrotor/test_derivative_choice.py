@@ -128,7 +128,8 @@ def test_the_noise_summary_compares_the_held_out_error_with_the_floor():
     assert above["torque_std"] == noise["torque_std"] and "reached" not in noise  # a copy
     paper = noise_summary(noise, None)  # the paper's method has no held-out error
     assert paper["held_out_over_floor"] is None and not paper["reached"]
-    assert noise_summary({**noise, "relative_rms": 0.0}, {"relative_rms": 0.0})[
-        "held_out_over_floor"
-    ] is None
+    assert (
+        noise_summary({**noise, "relative_rms": 0.0}, {"relative_rms": 0.0})["held_out_over_floor"]
+        is None
+    )
     assert noise_summary(None, {"relative_rms": 0.02}) is None

@@ -52,6 +52,45 @@ def test_none_means_none_of_it():
 def test_bad_options_name_their_field(given, field, needle):
     with pytest.raises(MethodError, match=needle) as info:
         IdentificationMethod.from_options("generalising", **given)
+    assert info.value.field == field and info.value.fields == (field,)
+    assert info.value.rule == ("paper-method" if "paper's" in needle else "value")
+
+
+def test_generalising_options_given_to_the_paper_method_are_all_named():
+    with pytest.raises(MethodError) as info:
+        IdentificationMethod.from_options("paper", lambdas=(1e-3,), structure="2-5")
+    assert info.value.rule == "generalising-only"
+    assert info.value.fields == ("lambdas", "structure") and info.value.field == "lambdas"
+    with pytest.raises(MethodError) as info:
+        IdentificationMethod(scoring="paper", regulariser=Regulariser("none"), holdout=None)
+    assert info.value.rule == "generalising-only" and info.value.fields == ("evaluation_samples",)
+
+
+def test_a_toml_table_gives_the_method_with_its_own_defaults():
+    table = {"holdout": {"kind": "final", "fraction": 0.2}, "lambdas": [1e-4, 1e-3]}
+    m = IdentificationMethod.from_dict(table)
+    assert m.scoring == "generalising" and m.holdout == HoldoutSplit(kind="final", fraction=0.2)
+    assert m.regulariser == Regulariser("smooth", (1e-4, 1e-3))
+    assert m.evaluation_samples == DEFAULT_EVALUATION_SAMPLES
+    assert IdentificationMethod.from_dict({"method": "paper"}) == IdentificationMethod.paper()
+    assert IdentificationMethod.from_dict({}) == IdentificationMethod()
+
+
+@pytest.mark.parametrize(
+    ("table", "field", "needle"),
+    [
+        ({"holdout": {"kind": "last"}}, "holdout", "holdout table: holdout kind must be one of"),
+        ({"holdout": {"blockz": 3}}, "holdout", "holdout table: "),
+        ({"lambdas": "1e-3"}, "lambdas", "lambdas must be a list of positive numbers"),
+        ({"lambdas": [1e-3, 0.0]}, "lambdas", "positive"),
+        ({"method": "smoothest"}, "method", "method must be one of"),
+        ({"method": "paper", "structure": "2-5"}, "structure", "only with the generalising"),
+        ([1, 2], "method", "must be a table"),
+    ],
+)
+def test_a_bad_toml_table_names_the_field(table, field, needle):
+    with pytest.raises(MethodError, match=needle) as info:
+        IdentificationMethod.from_dict(table)
     assert info.value.field == field
 
 
