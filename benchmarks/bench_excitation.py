@@ -3,8 +3,9 @@
 Training flights of the same duration and samples (default 10 s at dt = 0.02 s, 501 samples),
 for the same vehicle (inertias 0.5 / 0.7 / 0.9 kg m^2, the default mixer):
 
-* ``designed``: the excitation designed by :func:`problems.excitation.search.design_excitation`,
-  or one row per ``--params`` file (written by ``experiments.design_excitation``);
+* ``designed``: the excitation designed by the GA (``evo.run`` on an ``ExcitationProblem``, the
+  design chosen by :func:`problems.excitation.choice.choose_design`), or one row per
+  ``--params`` file (written by ``experiments.design_excitation``);
 * ``default sines``: the default sum of sines of ``experiments.simulate --trajectory
   excitation``, which the rotors cannot fly (17.8 % of its samples): the issue's comparison;
 * ``flyable default``: the same sum of sines with its amplitudes times the largest factor the
@@ -73,10 +74,12 @@ import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
+import evo
 from benchmarks.bench_generalisation import generalising_method, uniform_least_squares
 from evo.config import Termination, preset
 from experiments._cli import non_negative_float
 from problems.excitation.assessment import Vehicle, assess_motion
+from problems.excitation.choice import choose_design
 from problems.excitation.dataset import excitation_dataset
 from problems.excitation.design import ExcitationLimits, SineExcitation
 from problems.excitation.document import load_excitation
@@ -84,7 +87,6 @@ from problems.excitation.flyability import flyability
 from problems.excitation.prediction import RepresentativeFlights
 from problems.excitation.problem import ExcitationProblem
 from problems.excitation.scaling import flyable_scale, scaled, shortest_flyable_duration
-from problems.excitation.search import design_excitation
 from problems.quadrotor.assessment import inertia_errors, inertia_grid
 from problems.quadrotor.fuzzy import uniform_genes
 from problems.quadrotor.physics import (
@@ -225,13 +227,14 @@ def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle
                 exact[name] = excitation_dataset(designed, params)
         else:
             start = time.perf_counter()
-            design = design_excitation(
-                design_problem(args.design_objective, limits, vehicle, args.design_noise),
+            problem = design_problem(args.design_objective, limits, vehicle, args.design_noise)
+            result = evo.run(
+                problem=problem,
                 config=preset("general"),
                 termination=Termination(generations=args.design_generations),
                 seed=args.design_seed,
-                select=args.design_objective,
             )
+            design = choose_design(problem, result, args.design_objective)
             seconds = time.perf_counter() - start
             exact["designed"] = excitation_dataset(design.excitation, params)
     default = ExcitationTrajectory(duration=limits.duration)

@@ -81,7 +81,7 @@ _PROJECT_USER_ERRORS: tuple[tuple[str, str], ...] = (
     ("evo.checkpoint", "CheckpointError"),
     ("problems.quadrotor.fuzzy", "ModelError"),
     ("problems.excitation.document", "ExcitationDocumentError"),
-    ("problems.excitation.search", "NoFeasibleDesign"),
+    ("problems.excitation.choice", "NoFeasibleDesign"),
 )
 
 
@@ -109,7 +109,7 @@ def __getattr__(name: str) -> object:
     ``evo.config.ConfigError``, ``evo.checkpoint.CheckpointError``,
     ``problems.quadrotor.fuzzy.ModelError``,
     ``problems.excitation.document.ExcitationDocumentError`` and
-    ``problems.excitation.search.NoFeasibleDesign``.
+    ``problems.excitation.choice.NoFeasibleDesign``.
     """
     if name == "USER_ERRORS":
         return _BUILTIN_USER_ERRORS + _project_user_errors(import_missing=True)

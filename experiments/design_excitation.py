@@ -285,25 +285,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         raise UserError(f"--out {args.out}: exists and is not a directory")
     problem = _problem(args)
 
+    import evo
     from evo.config import Termination, preset
     from experiments._results import atomic_write_parquet
     from problems.excitation.assessment import assess_motion
+    from problems.excitation.choice import choose_design
     from problems.excitation.dataset import excitation_dataset
     from problems.excitation.document import save_excitation
-    from problems.excitation.search import design_excitation
     from problems.quadrotor.physics import excitation_trajectory, save_dataset
 
     start = time.perf_counter()
-    chosen = design_excitation(  # NoFeasibleDesign is a user error (experiments._cli)
-        problem,
+    result = evo.run(
+        problem=problem,
         config=preset(args.preset),
         termination=Termination(generations=args.generations),
         seed=args.seed,
-        select=args.select,
         backend=backend_from_args(args),
     )
     seconds = time.perf_counter() - start
-    result, excitation, designed = chosen.result, chosen.excitation, chosen.assessment
+    chosen = choose_design(problem, result, args.select)  # NoFeasibleDesign: a user error
+    excitation, designed = chosen.excitation, chosen.assessment
     limits = problem.limits
     q, dq, ddq = excitation_trajectory(limits.duration).angles(limits.times())
     default = assess_motion(q, dq, ddq, limits, problem.vehicle, problem.penalty, problem.lam)

@@ -8,7 +8,7 @@ Modules, one job each:
   reference partitions;
 * :mod:`~problems.excitation.assessment`: one trajectory judged (criteria, limits, rotors);
 * :mod:`~problems.excitation.problem`: :class:`ExcitationProblem`, the engine's view;
-* :mod:`~problems.excitation.search`: the GA run and the design chosen from its front;
+* :mod:`~problems.excitation.choice`: the design chosen from a GA run's front;
 * :mod:`~problems.excitation.scaling`: the largest flyable version of a trajectory shape;
 * :mod:`~problems.excitation.document`: the designed parameters as a validated JSON file.
 """

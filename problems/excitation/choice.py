@@ -1,4 +1,8 @@
-"""Run the design: the GA on an :class:`ExcitationProblem`, and the design chosen from its front."""
+"""The design chosen from a GA run's front: the feasible member best on one objective.
+
+The run itself belongs to its caller (``experiments.design_excitation``, the excitation
+benchmark): a problem package describes and scores designs, it never drives the engine.
+"""
 
 from __future__ import annotations
 
@@ -7,13 +11,11 @@ from typing import Any
 
 import numpy as np
 
-import evo
-from evo.config import GAConfig, Termination
 from problems.excitation.assessment import ExcitationAssessment
 from problems.excitation.design import SineExcitation
 from problems.excitation.problem import ExcitationProblem
 
-__all__ = ["Design", "NoFeasibleDesign", "design_excitation"]
+__all__ = ["Design", "NoFeasibleDesign", "choose_design"]
 
 
 class NoFeasibleDesign(ValueError):
@@ -22,58 +24,45 @@ class NoFeasibleDesign(ValueError):
 
 @dataclass(frozen=True)
 class Design:
-    """The chosen excitation with its assessment and the run it came from.
+    """The chosen excitation with its assessment.
 
     Attributes:
         excitation: the design.
         assessment: its criteria, extremes and violations.
         genes: ``(n_genes,)`` its genes.
-        result: the GA run (its ``front_genes`` hold only feasible designs).
     """
 
     excitation: SineExcitation
     assessment: ExcitationAssessment
     genes: np.ndarray
-    result: Any
 
 
-def design_excitation(
-    problem: ExcitationProblem,
-    *,
-    config: GAConfig,
-    termination: Termination,
-    seed: int = 0,
-    select: str = "d-optimal",
-    backend: Any | None = None,
-) -> Design:
-    """Evolve ``problem`` and choose the front member that minimises objective ``select``.
+def choose_design(problem: ExcitationProblem, result: Any, select: str = "d-optimal") -> Design:
+    """The front member of ``result`` (an :class:`evo.RunResult` of ``problem``) that
+    minimises objective ``select``, with its assessment.
 
     Args:
-        problem: the design problem.
-        config, termination, seed, backend: as :func:`evo.run`.
+        problem: the design problem the run evolved.
+        result: the run; its ``front_genes`` / ``front_objectives`` hold only feasible designs.
         select: one of ``problem.objectives`` (``"condition"``, ``"d-optimal"`` or
             ``"prediction"``).
 
     Raises:
         ValueError: ``select`` is not one of the problem's objectives.
-        NoFeasibleDesign: no feasible excitation was found.
+        NoFeasibleDesign: the front is empty: no feasible excitation was found.
     """
     if select not in problem.objectives:
         raise ValueError(
             f"select must be one of the problem's objectives {list(problem.objectives)}; "
             f"got {select!r}"
         )
-    result = evo.run(
-        problem=problem, config=config, termination=termination, seed=seed, backend=backend
-    )
+    column = problem.objectives.index(select)
     front = np.asarray(result.front_objectives)
     if front.shape[0] == 0:
         raise NoFeasibleDesign(
             f"no feasible excitation after {result.generations} generations "
             f"({result.evaluations} evaluations); run more generations or relax the limits"
         )
-    genes = np.asarray(result.front_genes)[
-        int(np.argmin(front[:, problem.objectives.index(select)]))
-    ]
+    genes = np.asarray(result.front_genes)[int(np.argmin(front[:, column]))]
     excitation = problem.excitation(genes)
-    return Design(excitation, problem.assess(excitation), genes, result)
+    return Design(excitation, problem.assess(excitation), genes)
