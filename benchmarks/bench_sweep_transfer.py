@@ -32,8 +32,8 @@ from threadpoolctl import threadpool_limits
 
 from evo.atomic import atomic_write
 from evo.config import GAConfig, preset
+from experiments._problems import problem_spec
 from experiments.model_assessment import run_configuration
-from experiments.sweep import problem_spec
 
 DEFAULT_BEST = Path("results") / "sweep" / "ga-quadrotor" / "best.json"
 DEFAULT_CASES = ("unequal-wide", "small-sines-noisy")
