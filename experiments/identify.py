@@ -459,16 +459,13 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-#: The method flags (dest names are the method's option names).
-METHOD_FLAGS = ("holdout", "regularisation", "lambdas", "structure", "evaluation_samples")
-
-
 def _method(args, table=None):
     """The :class:`IdentificationMethod` of ``--config``'s ``[method]`` table, overridden by
     ``--method`` and the method flags the user gave."""
-    from problems.quadrotor.method import IdentificationMethod, MethodError
+    from problems.quadrotor.method import GENERALISING_FIELDS, IdentificationMethod, MethodError
 
-    given = {k: getattr(args, k) for k in METHOD_FLAGS if getattr(args, k) is not None}
+    # the method flags' dest names are the method's option names
+    given = {k: getattr(args, k) for k in GENERALISING_FIELDS if getattr(args, k) is not None}
     if args.method is not None:
         given["method"] = args.method
     try:

@@ -26,6 +26,7 @@ from problems.quadrotor.solve import Regulariser
 __all__ = [
     "DEFAULT_EVALUATION_SAMPLES",
     "DEFAULT_SCORING",
+    "GENERALISING_FIELDS",
     "MIN_EVALUATION_SAMPLES",
     "SCORINGS",
     "IdentificationMethod",
