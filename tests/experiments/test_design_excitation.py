@@ -189,8 +189,8 @@ def test_simulate_refuses_a_bad_parameters_file(tmp_path, capsys):
 
 def test_excitation_errors_are_user_errors():
     from experiments import _cli
-    from problems.excitation.document import ExcitationDocumentError
     from problems.excitation.choice import NoFeasibleDesign
+    from problems.excitation.document import ExcitationDocumentError
 
     assert ExcitationDocumentError in _cli.USER_ERRORS and NoFeasibleDesign in _cli.USER_ERRORS
 
