@@ -68,6 +68,7 @@ def quadrotor_method() -> Any:
 
     return IdentificationMethod(holdout=HoldoutSplit(**HOLDOUT), evaluation_samples=None)
 
+
 _TRUE_HV_CACHE: dict[str, float] = {}
 
 

@@ -82,14 +82,21 @@ def test_paper_protocol_properties_hold_on_any_machine(serial_run):
 
 def test_paper_protocol_is_bit_identical_across_backends_and_resume(serial_run, tmp_path):
     pooled = _run(
-        tmp_path, "pool", "--generations", str(GENERATIONS), "--backend", "process",
-        "--workers", "2",
+        tmp_path,
+        "pool",
+        "--generations",
+        str(GENERATIONS),
+        "--backend",
+        "process",
+        "--workers",
+        "2",
     )
     assert pooled["population_digest"] == serial_run["population_digest"]
     assert pooled["evaluations"] == serial_run["evaluations"]
     assert _run(tmp_path, "split", "--generations", "1", "--backend", "serial")
-    resumed = _run(tmp_path, "split", "--generations", str(GENERATIONS), "--backend", "serial",
-                   "--resume")
+    resumed = _run(
+        tmp_path, "split", "--generations", str(GENERATIONS), "--backend", "serial", "--resume"
+    )
     assert resumed["population_digest"] == serial_run["population_digest"]
     assert resumed["mse"] == serial_run["mse"]
 
