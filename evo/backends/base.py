@@ -14,13 +14,14 @@ and the genome in ``reasons``) and the run goes on, unless ``fail_fast`` is set.
 from __future__ import annotations
 
 import os
+import sys
 import traceback
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from evo.backends.allocator import retain_freed_memory
 from evo.problem import EvaluationResult, Problem, check_result
@@ -123,6 +124,23 @@ THREAD_ENV_VARS = (
 )
 
 
+_POOLS: tuple[tuple[int, int], ThreadpoolController] | None = None
+
+
+def _loaded_thread_pools() -> ThreadpoolController:
+    """The thread pools of the loaded libraries, scanned again only when they may have changed.
+
+    A BLAS or OpenMP library comes with the import of an extension module (numpy, scipy, a
+    user's problem), so the scan is keyed by the process id and the number of imported modules;
+    one loaded by an evaluation itself starts with the pinned environment variables anyway.
+    """
+    global _POOLS
+    key = (os.getpid(), len(sys.modules))
+    if _POOLS is None or _POOLS[0] != key:
+        _POOLS = (key, ThreadpoolController())
+    return _POOLS[1]
+
+
 @contextmanager
 def pinned_blas_threads(n_threads: int = BLAS_THREADS) -> Iterator[None]:
     """Run the block with every BLAS and OpenMP thread pool limited to ``n_threads``.
@@ -132,14 +150,15 @@ def pinned_blas_threads(n_threads: int = BLAS_THREADS) -> Iterator[None]:
     what) an evaluation ran. Pools already loaded are limited with threadpoolctl; for the
     duration of the block the thread-count environment variables (:data:`THREAD_ENV_VARS`) are
     set too, so a library the evaluation loads for the first time starts with ``n_threads``
-    threads (and keeps them). Costs 0.5-1.3 ms (threadpoolctl scans the loaded libraries), so it
-    wraps a batch, not a genome.
+    threads (and keeps them). The scan of the loaded libraries (0.5-2 ms, threadpoolctl reads
+    the process's mappings) is done again only when a module was imported since the last one
+    (:func:`_loaded_thread_pools`), so a batch pays about 30 us.
     """
     value = str(int(n_threads))
     saved = {name: os.environ.get(name) for name in THREAD_ENV_VARS}
     os.environ.update({name: value for name in THREAD_ENV_VARS})
     try:
-        with threadpool_limits(limits=int(n_threads)):
+        with _loaded_thread_pools().limit(limits=int(n_threads)):
             yield
     finally:
         for name, old in saved.items():
