@@ -26,11 +26,12 @@ strictly monotone in it, so the fitter of two is the crowded-comparison winner),
 0.9 and eta 15 and polynomial mutation with eta 20 and rate 1/n_genes on the decoded genes
 (:mod:`evo.real_coded`), and (mu + lambda) elitist survival with generation gap 1.
 
-``"general"``, the recommended preset for two or three objectives, is ``"nsga2"`` with the
-exclusive hypervolume contribution as the diversity (SMS-EMOA's criterion, Beume et al. 2007)
-and crossover rate 1. On ZDT1-3 and DTLZ2 at 10,000 evaluations it reaches a higher
-hypervolume than NSGA-II (``benchmarks/bench_engine.py``). For many objectives, where
-hypervolume contributions get expensive, use ``diversity="reference-directions"``.
+``"general"``, the recommended preset for any number of objectives, with or without
+constraints, is ``"nsga2"`` with crossover rate 1 and the diversity ``"auto"``, which chooses
+by the number of objectives M: the exclusive hypervolume contribution (SMS-EMOA's criterion,
+Beume et al. 2007) up to M = 3, the reference-direction niching of NSGA-III (Deb and Jain
+2014; Das-Dennis directions, at most 130) above, where exact contributions get expensive
+(``benchmarks/bench_engine.py`` compares it with pymoo's algorithms on the standard suite).
 """
 
 from __future__ import annotations
@@ -659,7 +660,7 @@ def _nsga2() -> GAConfig:
 
 
 def _general() -> GAConfig:
-    return _nsga2().replace(diversity="hv-contribution", crossover_rate=1.0)
+    return _nsga2().replace(diversity="auto", crossover_rate=1.0)
 
 
 #: Named configurations; values are zero-argument factories (configs are built on demand so that

@@ -25,6 +25,13 @@ crowded comparison of NSGA-II for any ranker.
     Per group, :func:`moocore.hypervolume`-based contributions (:func:`moocore.hv_contributions`)
     with a reference point 10 % beyond the group's worst value in every objective; each
     objective's best individual gets ``inf`` so the extremes survive.
+``"auto"``
+    The hypervolume contribution up to 3 objectives, the reference-direction niching above
+    (:class:`ObjectiveCountChoice`; the ``general`` preset's diversity).
+``"clearing"`` (Petrowski 1996)
+    Acts on the primary key rather than within ranks (:class:`Clearing`): the best individual
+    of each niche of radius sigma first, the cleared ones after, so that rankers which rarely
+    tie (quantity dominance, the weighted sum) keep a spread front.
 
 Failed evaluations (rows with NaN) get diversity ``-inf``.
 """
@@ -48,6 +55,8 @@ __all__ = [
     "crowding_distance",
     "ReferenceDirectionNiching",
     "HypervolumeContribution",
+    "ObjectiveCountChoice",
+    "Clearing",
     "das_dennis",
     "rank_with_diversity",
 ]
@@ -252,6 +261,116 @@ class HypervolumeContribution:
 DIVERSITIES.register("hv-contribution", HypervolumeContribution)
 
 
+class ObjectiveCountChoice:
+    """SMS-EMOA's contribution for few objectives, NSGA-III's niching for many (``"auto"``).
+
+    Exact hypervolume contributions cost little up to 3 objectives and grow steeply above
+    (moocore's contributions of 200 points take about 0.1 s at 5 objectives, seconds at 8),
+    so above ``max_hv_objectives`` the reference-direction niching of NSGA-III (Deb and Jain
+    2014) is used: Das-Dennis directions, as many as fit in ``max_directions`` (126 at 5
+    objectives, 120 at 8 for the default 130, about one per individual of a population of
+    100 to 130), which costs ``O(N D M)``.
+
+    Args:
+        max_hv_objectives: the largest number of objectives given hypervolume contributions.
+        max_directions: the bound on the reference directions above it.
+        offset: the hypervolume contribution's reference offset.
+    """
+
+    def __init__(
+        self, max_hv_objectives: int = 3, max_directions: int = 130, offset: float = 0.1
+    ) -> None:
+        if (
+            isinstance(max_hv_objectives, bool)
+            or not isinstance(max_hv_objectives, int)
+            or max_hv_objectives < 1
+        ):
+            raise ValueError(f"max_hv_objectives must be an integer >= 1; got {max_hv_objectives!r}")
+        self.max_hv_objectives = max_hv_objectives
+        self.hv_contribution = HypervolumeContribution(offset)
+        self.niching = ReferenceDirectionNiching(max_directions=max_directions)
+
+    def chosen(self, n_objectives: int) -> Diversity:
+        """The measure used for ``n_objectives`` objectives."""
+        if n_objectives <= self.max_hv_objectives:
+            return self.hv_contribution
+        return self.niching
+
+    def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        return self.chosen(np.shape(objectives)[1])(objectives, groups)
+
+
+DIVERSITIES.register("auto", ObjectiveCountChoice)
+
+
+class Clearing:
+    """Clearing (Petrowski 1996, "A clearing procedure as a niching method for genetic
+    algorithms", ICEC) on the ranker's own order: a diversity acting on the primary key.
+
+    The measures above only order individuals of equal rank, which rankers that rarely tie
+    (quantity dominance, the weighted sum) never produce, so they collapse onto one region.
+    Clearing instead changes the order itself: going through the valid individuals best first
+    (the ranker's order, ties by index), each one not within ``sigma`` of an earlier winner is
+    a winner (a niche capacity of one); winners come first, in the ranker's order, then the
+    cleared individuals, in the ranker's order. Distances are Euclidean, in objective space
+    normalised to ``[0, 1]`` by the individuals' range; ``sigma`` defaults to
+    ``scale * n^(-1/(M-1))``, the spacing of ``n`` points over a front of dimension ``M - 1``.
+
+    Args:
+        radius: sigma in normalised objective space (None: the default above).
+        scale: the factor of the default radius (default 1).
+    """
+
+    acts_on_rank = True
+
+    def __init__(self, radius: float | None = None, scale: float = 1.0) -> None:
+        for name, value in (("radius", radius), ("scale", scale)):
+            if value is None and name == "radius":
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                raise ValueError(f"{name} must be a float > 0; got {value!r}")
+        self.radius = None if radius is None else float(radius)
+        self.scale = float(scale)
+
+    def winners(self, ranks: np.ndarray, objectives: np.ndarray) -> np.ndarray:
+        """``(N,)`` True for the niche winners of finite ``ranks`` ``(N,)`` and objectives."""
+        f = np.asarray(objectives, dtype=np.float64)
+        n, m = f.shape
+        low, high = f.min(axis=0), f.max(axis=0)
+        z = (f - low) / np.where(high > low, high - low, 1.0)
+        sigma = self.radius or self.scale * n ** (-1.0 / max(m - 1, 1))
+        squares = (z * z).sum(axis=1)
+        close = squares[:, None] + squares[None, :] - 2.0 * (z @ z.T) < sigma * sigma
+        winner = np.zeros(n, dtype=bool)
+        cleared = np.zeros(n, dtype=bool)
+        for i in np.lexsort((np.arange(n), ranks)):  # sequential by definition: best first
+            if not cleared[i]:
+                winner[i] = True
+                cleared |= close[i]
+        return winner
+
+    def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        # as a secondary key within equal ranks: 1 for a winner of its group, 0 if cleared
+        f = np.asarray(objectives, dtype=np.float64)
+        g = np.asarray(groups, dtype=np.int64)
+        out = np.zeros(f.shape[0])
+        for label in np.unique(g):
+            members = np.flatnonzero(g == label)
+            out[members] = self.winners(np.zeros(len(members)), f[members])
+        return out
+
+    def shared_ranks(self, ranks: np.ndarray, objectives: np.ndarray) -> np.ndarray:
+        """1-based positions ``(N,)``: winners first, each part in the ranker's order."""
+        cleared = ~self.winners(ranks, objectives)
+        order = np.lexsort((np.arange(len(ranks)), ranks, cleared))
+        position = np.empty(len(ranks))
+        position[order] = np.arange(1, len(ranks) + 1, dtype=np.float64)
+        return position
+
+
+DIVERSITIES.register("clearing", Clearing)
+
+
 def rank_with_diversity(
     ranks: np.ndarray, objectives: np.ndarray, diversity: Diversity | None
 ) -> np.ndarray:
@@ -275,6 +394,9 @@ def rank_with_diversity(
     if not ok.any():
         return out
     rr = r[ok]
+    if getattr(diversity, "acts_on_rank", False):  # e.g. clearing: a new primary order
+        out[ok] = diversity.shared_ranks(rr, f[ok])
+        return out
     _, groups = np.unique(rr, return_inverse=True)
     d = np.asarray(diversity(f[ok], groups), dtype=np.float64)
     if d.shape != rr.shape:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from evo.diversity import (
+    Clearing,
     DIVERSITIES,
     HypervolumeContribution,
     ReferenceDirectionNiching,
@@ -107,7 +108,9 @@ def test_rank_with_diversity_orders_by_rank_then_diversity():
     assert rank_with_diversity(ranks, f, None) is ranks
 
 
-@pytest.mark.parametrize("name", sorted(DIVERSITIES))
+@pytest.mark.parametrize(
+    "name", sorted(n for n in DIVERSITIES if not getattr(get_diversity(n), "acts_on_rank", False))
+)
 def test_every_diversity_refines_but_never_reorders_ranks(name):
     rng = np.random.default_rng(1)
     f = rng.random((60, 3))
@@ -123,6 +126,61 @@ def test_every_diversity_refines_but_never_reorders_ranks(name):
 
 def test_unknown_diversity_lists_the_valid_ones():
     with pytest.raises(
-        ValueError, match="unknown diversity 'sharing'; valid diversities are 'crowding'"
+        ValueError, match="unknown diversity 'sharing'; valid diversities are 'auto', 'clearing'"
     ):
         get_diversity("sharing")
+
+
+# ----------------------------------------------------------------------------- clearing, auto
+
+
+def test_clearing_puts_niche_winners_first_hand_example():
+    f = np.array([[0.0, 1.0], [0.01, 0.99], [0.5, 0.5], [1.0, 0.0], [0.52, 0.48], [np.nan, 0]])
+    ranks = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+    out = rank_with_diversity(ranks, f, Clearing(radius=0.1))
+    # 0 clears 1, 2 clears 4, 3 wins: winners 0, 2, 3 in rank order, then 1, 4; NaN stays NaN
+    np.testing.assert_array_equal(out[:5], [1, 4, 2, 3, 5])
+    assert np.isnan(out[5])
+
+
+def test_clearing_winners_are_sigma_apart_and_cover_the_cleared_brute_force():
+    rng = np.random.default_rng(4)
+    f = rng.random((80, 3))
+    ranks = rng.integers(0, 20, 80).astype(float)
+    sigma = 0.2
+    clearing = Clearing(radius=sigma)
+    winners = clearing.winners(ranks, f)
+    z = (f - f.min(0)) / (f.max(0) - f.min(0))
+    d = np.sqrt(((z[:, None, :] - z[None, :, :]) ** 2).sum(-1))
+    order = sorted(range(80), key=lambda i: (ranks[i], i))
+    place = {i: k for k, i in enumerate(order)}
+    w = np.flatnonzero(winners)
+    assert all(d[i, j] >= sigma for i in w for j in w if i != j)
+    for i in np.flatnonzero(~winners):  # cleared by an earlier winner within sigma
+        assert any(d[i, j] < sigma and place[j] < place[i] for j in w)
+    out = clearing.shared_ranks(ranks, f)
+    assert out[winners].max() < out[~winners].min()
+    for part in (winners, ~winners):  # the ranker's order kept within each part
+        r, o = ranks[part], out[part]
+        assert np.all((r[:, None] < r[None, :]) <= (o[:, None] < o[None, :]))
+
+
+def test_clearing_rejects_bad_parameters():
+    with pytest.raises(ValueError, match="radius must be a float > 0; got 0"):
+        Clearing(radius=0)
+    with pytest.raises(ValueError, match="scale must be a float > 0; got -1"):
+        Clearing(scale=-1)
+
+
+def test_auto_uses_hv_contributions_up_to_three_objectives_and_niching_above():
+    rng = np.random.default_rng(2)
+    auto = get_diversity("auto")
+    groups = np.zeros(40, dtype=np.int64)
+    for m in (2, 3):
+        f = rng.random((40, m))
+        np.testing.assert_array_equal(auto(f, groups), get_diversity("hv-contribution")(f, groups))
+    for m in (5, 8):
+        f = rng.random((40, m))
+        niching = get_diversity("reference-directions", max_directions=130)
+        np.testing.assert_array_equal(auto(f, groups), niching(f, groups))
+        assert len(niching.directions(m)) == {5: 126, 8: 120}[m]
