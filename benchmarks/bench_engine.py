@@ -1,166 +1,229 @@
-"""The engine's presets beside pymoo's NSGA-II on ZDT1, ZDT2, ZDT3 and DTLZ2 (search quality).
+"""The engine's presets beside pymoo's algorithms on the standard suite (search quality, cost).
 
-In one process, at a fixed evaluation budget (default 10,000) and over several seeds
-(default 5), runs pymoo 0.6's ``NSGA2(pop_size=100)`` with its defaults (SBX eta 15, polynomial
-mutation eta 20, duplicate elimination) and this engine's presets on
+In one process per task, at a fixed evaluation budget (default 10,000) and over several seeds
+(default 5), runs pymoo 0.6's NSGA-II, SMS-EMOA, NSGA-III and MOEA/D (documented defaults)
+and the engine's presets on the same pymoo problem objects (:mod:`benchmarks.suite`): ZDT1-4,
+6; DTLZ1-4, 7 at 3 objectives; DTLZ2 and DTLZ4 at 5 and 8; constrained BNH, TNK, OSY,
+C1-DTLZ1, C2-DTLZ2, C3-DTLZ4. The engine searches 16-bit Gray-coded genes decoded onto the
+bounds (:class:`problems.benchmarks.pymoo_adapter.PymooProblem`), the constraints as its
+``violation``. Scores are hypervolume ratios over the locally computed true front's
+(:mod:`problems.benchmarks.fronts`), feasible points only.
 
-* ZDT1, ZDT2, ZDT3 (30 variables), reference point (1.1, 1.1);
-* DTLZ2 with 12 variables and 3 objectives, reference point (1.1, 1.1, 1.1).
+Every run is appended to ``OUT/runs.jsonl`` (a rerun skips the runs already there, so the suite
+can be run in parts); the table of medians is written to ``OUT/table.md`` and one anytime
+figure per problem (median HV ratio against evaluations) to ``OUT/anytime-<problem>.png``.
+Per problem it prints the median HV ratio of each method, the best pymoo algorithm, and the
+acceptance of the ``--preset`` (default ``general``, which chooses its diversity by the number
+of objectives): its median HV ratio >= the best pymoo algorithm's, and its wall time per
+evaluation <= 1.5 x pymoo NSGA-II's.
 
-Both solve the same problem: pymoo searches real ``x`` in ``[0, 1]^n``; the engine searches
-Gray-coded integer genes of ``--bits`` bits each, decoded as ``x = gene / (2**bits - 1)``
-(:mod:`problems.benchmarks`). pymoo's final solutions are re-evaluated with the same objective
-functions (``objectives_of_x`` of :mod:`problems.benchmarks`), and every front is scored by its
-hypervolume ratio ``HV(front) / HV(true front)`` (moocore, through
-:func:`evo.history.hypervolume`), the true front being ``true_front(--front-points)`` of the
-same problem with the same reference point.
+``--rankers`` adds the ranker check: quantity dominance and the weighted sum with clearing
+(``nsga2`` with the ranker and diversity replaced) against ``general`` on DTLZ2 (3 objectives).
 
-Printed per problem and method: the median HV ratio over seeds (and its minimum), the median
-wall time per run and per generation, and each as a ratio to pymoo's. A second table checks that
-every ranker with crowding diversity (``nsga2`` with the ranker replaced) keeps a positive
-hypervolume on DTLZ2 and ZDT2 in every seed.
-
-Run: ``python benchmarks/bench_engine.py [--seeds 5] [--evaluations 10000] [--bits 16]``.
+Run: ``python -m benchmarks.bench_engine [--problems zdt1 osy] [--seeds 5]
+[--evaluations 10000] [--out results/bench_engine] [--workers 2]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
 
-import evo
-from evo.config import Termination, preset
-from evo.history import hypervolume
-from problems.benchmarks import get_problem
-from problems.benchmarks.pymoo_reference import run_pymoo_nsga2
+from benchmarks.suite import (
+    PYMOO_ALGORITHMS,
+    SUITE,
+    Scorer,
+    median,
+    run_engine,
+    run_pymoo,
+    wall_per_evaluation,
+)
+from evo.config import PRESETS
 
-PROBLEMS = {
-    "zdt1": {"n_vars": 30},
-    "zdt2": {"n_vars": 30},
-    "zdt3": {"n_vars": 30},
-    "dtlz2": {"n_vars": 12, "n_objectives": 3},
+RANKER_ARMS = {
+    "quantity+clearing": {"ranker": "quantity", "diversity": "clearing"},
+    "weighted-sum+clearing": {"ranker": "weighted-sum", "diversity": "clearing"},
+    "quantity+crowding": {"ranker": "quantity", "diversity": "crowding"},
+    "weighted-sum+crowding": {"ranker": "weighted-sum", "diversity": "crowding"},
 }
-RANKERS = ("block", "slice", "quantity", "weighted-sum")
 
 
-def reference_point(problem) -> np.ndarray:
-    return np.full(problem.n_objectives, 1.1)
+def _task(args: tuple) -> dict:
+    key, method, seed, evaluations, sms_limit = args
+    spec = SUITE[key]
+    scorer = Scorer(spec)
+    if method.startswith("pymoo:"):
+        name = method.split(":", 1)[1]
+        limit = sms_limit if name == "sms-emoa" else None
+        out = run_pymoo(spec, name, evaluations, seed, scorer, time_limit=limit)
+    elif method.startswith("ranker:"):
+        from evo.config import preset
+
+        config = preset("nsga2").replace(crossover_rate=1.0, **RANKER_ARMS[method.split(":", 1)[1]])
+        out = run_engine(spec, config, evaluations, seed, scorer)
+    else:
+        out = run_engine(spec, method, evaluations, seed, scorer)
+    return {"problem": key, "method": method, "seed": seed, "budget": evaluations, **out}
 
 
-def run_engine(problem, config, evaluations: int, seed: int) -> tuple[np.ndarray, float, int]:
-    """One engine run: ``(front objectives, wall seconds, generations including generation 0)``."""
-    start = time.perf_counter()
-    result = evo.run(
-        problem=problem,
-        config=config,
-        termination=Termination(max_evaluations=evaluations),
-        seed=seed,
-    )
-    wall = time.perf_counter() - start
-    return result.front_objectives, wall, result.generations + 1
+def _load(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+
+
+def _summary(runs: list[dict], key: str, method: str, budget: int) -> dict | None:
+    mine = [r for r in runs if r["problem"] == key and r["method"] == method and r["budget"] == budget]
+    if not mine:
+        return None
+    return {
+        "hv": median(r["hv"] for r in mine),
+        "hv_min": min(r["hv"] for r in mine),
+        "wall_per_eval": median(wall_per_evaluation(r) for r in mine),
+        "evaluations": median(r["evaluations"] for r in mine),
+        "seeds": len(mine),
+        "curve": np.median(np.array([[p[1] for p in r["curve"]] for r in mine]), axis=0).tolist()
+        if all(len(r["curve"]) == len(mine[0]["curve"]) for r in mine)
+        else None,
+        "marks": [p[0] for p in mine[0]["curve"]],
+    }
+
+
+def _plot(out: Path, key: str, summaries: dict[str, dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for method, s in summaries.items():
+        if s and s["curve"]:
+            style = "--" if method.startswith("pymoo:") else "-"
+            ax.plot(s["marks"], s["curve"], style, marker="o", ms=3, label=method)
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("HV ratio (median over seeds)")
+    ax.set_title(key)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    tmp = out / f".anytime-{key}.png.tmp"
+    fig.savefig(tmp, format="png", dpi=100)
+    plt.close(fig)
+    os.replace(tmp, out / f"anytime-{key}.png")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--seeds", type=int, default=5, help="seeds per problem and method")
+    parser.add_argument("--problems", nargs="+", default=list(SUITE), choices=list(SUITE))
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 1..N per problem and method")
     parser.add_argument("--evaluations", type=int, default=10_000, help="evaluation budget")
-    parser.add_argument("--bits", type=int, default=16, help="bits per gene for the engine")
-    parser.add_argument(
-        "--presets",
-        nargs="+",
-        default=["nsga2", "general", "nemes2016"],
-        help="engine presets to compare",
-    )
-    parser.add_argument("--front-points", type=int, default=10_000, help="true-front sample")
-    parser.add_argument("--no-rankers", action="store_true", help="skip the ranker check")
+    parser.add_argument("--presets", nargs="+", default=["general", "nsga2"], choices=sorted(PRESETS))
+    parser.add_argument("--preset", default="general", help="the preset judged for acceptance")
+    parser.add_argument("--pymoo", nargs="*", default=list(PYMOO_ALGORITHMS), choices=PYMOO_ALGORITHMS)
+    parser.add_argument("--sms-time-limit", type=float, default=60.0, help="seconds per SMS-EMOA run")
+    parser.add_argument("--rankers", action="store_true", help="also the ranker check on DTLZ2")
+    parser.add_argument("--workers", type=int, default=1, help="runs in parallel (processes)")
+    parser.add_argument("--out", type=Path, default=Path("results/bench_engine"))
     args = parser.parse_args(argv)
-    seeds = range(1, args.seeds + 1)
-
-    print(
-        f"budget {args.evaluations} evaluations, seeds {list(seeds)}, engine genes of "
-        f"{args.bits} bits; HV ratio = HV(front) / HV(true front), reference point 1.1"
-    )
-    header = (
-        f"{'problem':7} {'method':10} {'HV ratio':>9} {'(min)':>7} {'vs pymoo':>9} "
-        f"{'wall s':>7} {'vs pymoo':>9} {'ms/gen':>7} {'vs pymoo':>9} {'gens':>5}"
-    )
-    print(header)
-    print("-" * len(header))
-    best_ok = True
-    for name, options in PROBLEMS.items():
-        problem = get_problem(name, bits=args.bits, **options)
-        ref = reference_point(problem)
-        true_hv = hypervolume(problem.true_front(args.front_points), ref)
-        rows = {}
-        methods = ["pymoo"] + list(args.presets)
-        for method in methods:
-            ratios, walls, per_gen, gens = [], [], [], []
-            for seed in seeds:
-                if method == "pymoo":
-                    front, wall, n_gen = run_pymoo_nsga2(name, problem, args.evaluations, seed)
-                else:
-                    front, wall, n_gen = run_engine(problem, preset(method), args.evaluations, seed)
-                ratios.append(hypervolume(front, ref) / true_hv)
-                walls.append(wall)
-                per_gen.append(wall / n_gen)
-                gens.append(n_gen)
-            rows[method] = (
-                statistics.median(ratios),
-                min(ratios),
-                statistics.median(walls),
-                statistics.median(per_gen),
-                statistics.median(gens),
-            )
-        base = rows["pymoo"]
-        for method in methods:
-            hv, hv_min, wall, gen_time, n_gen = rows[method]
+    if args.seeds < 1 or args.evaluations < 100 or args.workers < 1:
+        parser.error("--seeds and --workers must be >= 1 and --evaluations >= 100")
+    args.out.mkdir(parents=True, exist_ok=True)
+    log = args.out / "runs.jsonl"
+    runs = _load(log)
+    done = {(r["problem"], r["method"], r["seed"], r["budget"]) for r in runs}
+    methods = [f"pymoo:{a}" for a in args.pymoo] + list(args.presets)
+    tasks = [
+        (key, method, seed, args.evaluations, args.sms_time_limit)
+        for key in args.problems
+        for method in methods
+        for seed in range(1, args.seeds + 1)
+        # pymoo's MOEA/D refuses constrained problems
+        if not (method == "pymoo:moead" and SUITE[key].kind == "constrained")
+    ]
+    if args.rankers:
+        tasks += [
+            ("dtlz2-3", f"ranker:{arm}", seed, args.evaluations, None)
+            for arm in RANKER_ARMS
+            for seed in range(1, args.seeds + 1)
+        ]
+    todo = [t for t in tasks if t[:3] + (t[3],) not in done]
+    with ProcessPoolExecutor(args.workers) as pool, log.open("a") as fh:
+        for record in pool.map(_task, todo):
+            fh.write(json.dumps(record) + "\n")
+            fh.flush()
+            runs.append(record)
             print(
-                f"{name:7} {method:10} {hv:9.4f} {hv_min:7.4f} {hv / base[0]:9.3f} "
-                f"{wall:7.3f} {wall / base[2]:9.3f} {1e3 * gen_time:7.2f} "
-                f"{gen_time / base[3]:9.3f} {n_gen:5.0f}"
+                f"{record['problem']:9} {record['method']:24} seed {record['seed']}: HV ratio "
+                f"{record['hv']:.4f}, {record['wall']:.2f} s, {record['evaluations']} evaluations",
+                flush=True,
             )
-        engine_best = max(rows[m][0] for m in args.presets)
-        best_preset = max(args.presets, key=lambda m: rows[m][0])
-        faster = rows[best_preset][3] <= base[3]
-        ok = engine_best >= base[0] and faster
-        best_ok &= ok
-        print(
-            f"{name:7} best preset {best_preset}: HV ratio {engine_best:.4f} vs pymoo "
-            f"{base[0]:.4f}, time per generation {'<=' if faster else '>'} pymoo's: "
-            f"{'PASS' if ok else 'FAIL'}"
-        )
-        print()
+    return report(runs, args)
 
+
+def report(runs: list[dict], args) -> int:
+    lines = [
+        f"budget {args.evaluations} evaluations, {args.seeds} seeds; median HV ratio (min); "
+        f"wall per evaluation relative to pymoo NSGA-II's",
+        "",
+        "| problem | best pymoo (which) | "
+        + " | ".join(args.presets)
+        + f" | {args.preset} / best pymoo | {args.preset} wall per eval / NSGA-II's | pass |",
+        "|---" * (len(args.presets) + 5) + "|",
+    ]
+    all_ok = True
+    for key in args.problems:
+        summaries = {
+            m: _summary(runs, key, m, args.evaluations)
+            for m in [f"pymoo:{a}" for a in args.pymoo] + list(args.presets)
+        }
+        peers = {m: s for m, s in summaries.items() if m.startswith("pymoo:") and s}
+        if not peers or summaries.get(args.preset) is None:
+            continue
+        best_name, best = max(peers.items(), key=lambda kv: kv[1]["hv"])
+        mine = summaries[args.preset]
+        nsga2 = summaries.get("pymoo:nsga2")
+        wall_ratio = mine["wall_per_eval"] / nsga2["wall_per_eval"] if nsga2 else float("nan")
+        ok = mine["hv"] >= best["hv"] and wall_ratio <= 1.5
+        all_ok &= ok
+        cells = [f"{summaries[p]['hv']:.3f} ({summaries[p]['hv_min']:.3f})" if summaries[p] else "-" for p in args.presets]
+        capped = " capped" if best["evaluations"] < args.evaluations else ""
+        lines.append(
+            f"| {key} | {best['hv']:.3f} ({best_name[6:]}{capped}) | "
+            + " | ".join(cells)
+            + f" | {mine['hv'] / best['hv']:.3f} | {wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
+        )
+        _plot(args.out, key, summaries)
+    lines += ["", "all methods (median HV ratio, median wall ms per 1000 evaluations, median evaluations):"]
+    for key in args.problems:
+        parts = []
+        for m in [f"pymoo:{a}" for a in args.pymoo] + list(args.presets):
+            s = _summary(runs, key, m, args.evaluations)
+            if s:
+                parts.append(f"{m} {s['hv']:.3f} / {1e6 * s['wall_per_eval']:.0f} ms / {s['evaluations']:.0f}")
+        lines.append(f"- {key}: " + "; ".join(parts))
     ranker_ok = True
-    if not args.no_rankers:
-        print("every ranker with crowding diversity (nsga2 preset, ranker replaced): HV ratio")
-        print(f"{'problem':7} {'ranker':13} {'median':>8} {'min':>8} {'all > 0':>8}")
-        for name in ("dtlz2", "zdt2"):
-            problem = get_problem(name, bits=args.bits, **PROBLEMS[name])
-            ref = reference_point(problem)
-            true_hv = hypervolume(problem.true_front(args.front_points), ref)
-            for ranker in RANKERS:
-                config = preset("nsga2").replace(ranker=ranker)
-                ratios = [
-                    hypervolume(run_engine(problem, config, args.evaluations, s)[0], ref) / true_hv
-                    for s in seeds
-                ]
-                positive = all(r > 0 for r in ratios)
-                ranker_ok &= positive
-                print(
-                    f"{name:7} {ranker:13} {statistics.median(ratios):8.4f} {min(ratios):8.4f} "
-                    f"{'yes' if positive else 'NO':>8}"
-                )
-    print()
-    print(
-        f"acceptance: best preset >= pymoo on every problem and time per generation <= "
-        f"pymoo's: {'PASS' if best_ok else 'FAIL'}; every ranker HV > 0: "
-        f"{'PASS' if ranker_ok else 'FAIL'}"
-    )
-    return 0 if best_ok and ranker_ok else 1
+    if args.rankers:
+        general = _summary(runs, "dtlz2-3", "general", args.evaluations)
+        lines += ["", "rankers on DTLZ2 (3 objectives), nsga2 with the ranker and diversity replaced:"]
+        for arm in RANKER_ARMS:
+            s = _summary(runs, "dtlz2-3", f"ranker:{arm}", args.evaluations)
+            if s and general:
+                share = s["hv"] / general["hv"]
+                if arm.endswith("clearing"):
+                    ranker_ok &= share >= 0.8
+                lines.append(f"- {arm}: HV ratio {s['hv']:.3f} (min {s['hv_min']:.3f}), {share:.2f} of general's")
+    lines += ["", f"acceptance: {'PASS' if all_ok else 'FAIL'}" + (f"; rankers >= 0.8 of general: {'PASS' if ranker_ok else 'FAIL'}" if args.rankers else "")]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    tmp = args.out / ".table.md.tmp"
+    tmp.write_text(text)
+    os.replace(tmp, args.out / "table.md")
+    return 0 if all_ok and ranker_ok else 1
 
 
 if __name__ == "__main__":

@@ -75,9 +75,9 @@ SUITE: dict[str, SuiteProblem] = {
         SuiteProblem("bnh", "bnh", 2, kind="constrained"),
         SuiteProblem("tnk", "tnk", 2, kind="constrained"),
         SuiteProblem("osy", "osy", 2, kind="constrained"),
-        _dtlz("c1dtlz1", 3, 5, "constrained"),
-        _dtlz("c2dtlz2", 3, 10, "constrained"),
-        _dtlz("c3dtlz4", 3, 10, "constrained"),
+        _dtlz("c1dtlz1", 3, 5, "constrained", "c1dtlz1"),
+        _dtlz("c2dtlz2", 3, 10, "constrained", "c2dtlz2"),
+        _dtlz("c3dtlz4", 3, 10, "constrained", "c3dtlz4"),
     ]
 }
 
@@ -122,8 +122,8 @@ def _snapshots_to_curve(snapshots, scorer: Scorer, evaluations: int) -> list[lis
     return curve
 
 
-def run_engine(spec: SuiteProblem, preset_name: str, evaluations: int, seed: int, scorer: Scorer):
-    """One engine run: ``{"hv", "wall", "evaluations", "curve"}``."""
+def run_engine(spec: SuiteProblem, config, evaluations: int, seed: int, scorer: Scorer):
+    """One engine run (``config`` a GAConfig or a preset name): ``{"hv", "wall", ...}``."""
     problem = spec.build()
     snapshots: list[tuple[int, np.ndarray]] = []
 
@@ -133,8 +133,9 @@ def run_engine(spec: SuiteProblem, preset_name: str, evaluations: int, seed: int
     start = time.perf_counter()
     result = evo.run(
         problem=problem,
-        config=preset(preset_name),
-        termination=Termination(max_evaluations=evaluations),
+        config=preset(config) if isinstance(config, str) else config,
+        # a generation adds at most 100 evaluations: stopping at budget - 99 never exceeds it
+        termination=Termination(max_evaluations=max(evaluations - 99, 1)),
         seed=seed,
         callbacks=[record],
     )
