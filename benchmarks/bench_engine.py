@@ -78,7 +78,9 @@ def _load(path: Path) -> list[dict]:
 
 
 def _summary(runs: list[dict], key: str, method: str, budget: int) -> dict | None:
-    mine = [r for r in runs if r["problem"] == key and r["method"] == method and r["budget"] == budget]
+    mine = [
+        r for r in runs if r["problem"] == key and r["method"] == method and r["budget"] == budget
+    ]
     if not mine:
         return None
     return {
@@ -122,10 +124,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--problems", nargs="+", default=list(SUITE), choices=list(SUITE))
     parser.add_argument("--seeds", type=int, default=5, help="seeds 1..N per problem and method")
     parser.add_argument("--evaluations", type=int, default=10_000, help="evaluation budget")
-    parser.add_argument("--presets", nargs="+", default=["general", "nsga2"], choices=sorted(PRESETS))
+    parser.add_argument(
+        "--presets", nargs="+", default=["general", "nsga2"], choices=sorted(PRESETS)
+    )
     parser.add_argument("--preset", default="general", help="the preset judged for acceptance")
-    parser.add_argument("--pymoo", nargs="*", default=list(PYMOO_ALGORITHMS), choices=PYMOO_ALGORITHMS)
-    parser.add_argument("--sms-time-limit", type=float, default=60.0, help="seconds per SMS-EMOA run")
+    parser.add_argument(
+        "--pymoo", nargs="*", default=list(PYMOO_ALGORITHMS), choices=PYMOO_ALGORITHMS
+    )
+    parser.add_argument(
+        "--sms-time-limit", type=float, default=60.0, help="seconds per SMS-EMOA run"
+    )
     parser.add_argument("--rankers", action="store_true", help="also the ranker check on DTLZ2")
     parser.add_argument("--workers", type=int, default=1, help="runs in parallel (processes)")
     parser.add_argument("--out", type=Path, default=Path("results/bench_engine"))
@@ -190,7 +198,10 @@ def report(runs: list[dict], args) -> int:
         wall_ratio = mine["wall_per_eval"] / nsga2["wall_per_eval"] if nsga2 else float("nan")
         ok = mine["hv"] >= best["hv"] and wall_ratio <= 1.5
         all_ok &= ok
-        cells = [f"{summaries[p]['hv']:.3f} ({summaries[p]['hv_min']:.3f})" if summaries[p] else "-" for p in args.presets]
+        cells = [
+            f"{summaries[p]['hv']:.3f} ({summaries[p]['hv_min']:.3f})" if summaries[p] else "-"
+            for p in args.presets
+        ]
         capped = " capped" if best["evaluations"] < args.evaluations else ""
         lines.append(
             f"| {key} | {best['hv']:.3f} ({best_name[6:]}{capped}) | "
@@ -198,26 +209,44 @@ def report(runs: list[dict], args) -> int:
             + f" | {mine['hv'] / best['hv']:.3f} | {wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
         )
         _plot(args.out, key, summaries)
-    lines += ["", "all methods (median HV ratio, median wall ms per 1000 evaluations, median evaluations):"]
+    lines += [
+        "",
+        "all methods (median HV ratio, median wall ms per 1000 evaluations, median evaluations):",
+    ]
     for key in args.problems:
         parts = []
         for m in [f"pymoo:{a}" for a in args.pymoo] + list(args.presets):
             s = _summary(runs, key, m, args.evaluations)
             if s:
-                parts.append(f"{m} {s['hv']:.3f} / {1e6 * s['wall_per_eval']:.0f} ms / {s['evaluations']:.0f}")
+                parts.append(
+                    f"{m} {s['hv']:.3f} / {1e6 * s['wall_per_eval']:.0f} ms / {s['evaluations']:.0f}"
+                )
         lines.append(f"- {key}: " + "; ".join(parts))
     ranker_ok = True
     if args.rankers:
         general = _summary(runs, "dtlz2-3", "general", args.evaluations)
-        lines += ["", "rankers on DTLZ2 (3 objectives), nsga2 with the ranker and diversity replaced:"]
+        lines += [
+            "",
+            "rankers on DTLZ2 (3 objectives), nsga2 with the ranker and diversity replaced:",
+        ]
         for arm in RANKER_ARMS:
             s = _summary(runs, "dtlz2-3", f"ranker:{arm}", args.evaluations)
             if s and general:
                 share = s["hv"] / general["hv"]
                 if arm.endswith("clearing"):
                     ranker_ok &= share >= 0.8
-                lines.append(f"- {arm}: HV ratio {s['hv']:.3f} (min {s['hv_min']:.3f}), {share:.2f} of general's")
-    lines += ["", f"acceptance: {'PASS' if all_ok else 'FAIL'}" + (f"; rankers >= 0.8 of general: {'PASS' if ranker_ok else 'FAIL'}" if args.rankers else "")]
+                lines.append(
+                    f"- {arm}: HV ratio {s['hv']:.3f} (min {s['hv_min']:.3f}), {share:.2f} of general's"
+                )
+    lines += [
+        "",
+        f"acceptance: {'PASS' if all_ok else 'FAIL'}"
+        + (
+            f"; rankers >= 0.8 of general: {'PASS' if ranker_ok else 'FAIL'}"
+            if args.rankers
+            else ""
+        ),
+    ]
     text = "\n".join(lines) + "\n"
     print(text)
     tmp = args.out / ".table.md.tmp"

@@ -191,7 +191,9 @@ def run_pymoo(
     if time_limit is not None:
         from pymoo.core.termination import TerminateIfAny
 
-        clock = termination_module.get_termination("time", time.strftime("%H:%M:%S", time.gmtime(time_limit)))
+        clock = termination_module.get_termination(
+            "time", time.strftime("%H:%M:%S", time.gmtime(time_limit))
+        )
         budget = TerminateIfAny(budget, clock)
     start = time.perf_counter()
     with warnings.catch_warnings():
@@ -215,10 +217,12 @@ def run_pymoo(
 
 def median(values) -> float:
     v = sorted(values)
-    return float(v[len(v) // 2]) if len(v) % 2 else float(np.mean(v[len(v) // 2 - 1 : len(v) // 2 + 1]))
+    return (
+        float(v[len(v) // 2])
+        if len(v) % 2
+        else float(np.mean(v[len(v) // 2 - 1 : len(v) // 2 + 1]))
+    )
 
 
 def wall_per_evaluation(run: dict) -> float:
     return run["wall"] / max(run["evaluations"], 1)
-
-

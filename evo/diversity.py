@@ -285,7 +285,9 @@ class ObjectiveCountChoice:
             or not isinstance(max_hv_objectives, int)
             or max_hv_objectives < 1
         ):
-            raise ValueError(f"max_hv_objectives must be an integer >= 1; got {max_hv_objectives!r}")
+            raise ValueError(
+                f"max_hv_objectives must be an integer >= 1; got {max_hv_objectives!r}"
+            )
         self.max_hv_objectives = max_hv_objectives
         self.hv_contribution = HypervolumeContribution(offset)
         self.niching = ReferenceDirectionNiching(max_directions=max_directions)

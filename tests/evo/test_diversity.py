@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from evo.diversity import (
-    Clearing,
     DIVERSITIES,
+    Clearing,
     HypervolumeContribution,
     ReferenceDirectionNiching,
     crowding_distance,

@@ -67,8 +67,17 @@ def test_closed_form_hypervolumes_match_dense_samples(m):
 
 @pytest.mark.parametrize(
     ("name", "m"),
-    [("zdt1", 2), ("zdt2", 2), ("zdt3", 2), ("zdt6", 2), ("bnh", 2), ("dtlz1", 3),
-     ("dtlz2", 3), ("c2dtlz2", 3), ("c3dtlz4", 3)],
+    [
+        ("zdt1", 2),
+        ("zdt2", 2),
+        ("zdt3", 2),
+        ("zdt6", 2),
+        ("bnh", 2),
+        ("dtlz1", 3),
+        ("dtlz2", 3),
+        ("c2dtlz2", 3),
+        ("c3dtlz4", 3),
+    ],
 )
 def test_fronts_agree_with_pymoos_local_ones(name, m):
     ours = true_front(name, m)
