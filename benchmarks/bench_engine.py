@@ -125,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=5, help="seeds 1..N per problem and method")
     parser.add_argument("--evaluations", type=int, default=10_000, help="evaluation budget")
     parser.add_argument(
-        "--presets", nargs="+", default=["general", "nsga2"], choices=sorted(PRESETS)
+        "--presets", nargs="*", default=["general", "nsga2"], choices=sorted(PRESETS)
     )
     parser.add_argument("--preset", default="general", help="the preset judged for acceptance")
     parser.add_argument(

@@ -164,7 +164,17 @@ class ReferenceDirectionNiching:
         max_directions: the bound used when ``n_partitions`` is None (default 100).
     """
 
-    def __init__(self, n_partitions: int | None = None, max_directions: int = 100) -> None:
+    def __init__(
+        self,
+        n_partitions: int | None = None,
+        max_directions: int = 100,
+        theta: float | None = None,
+    ) -> None:
+        if theta is not None and (
+            isinstance(theta, bool) or not isinstance(theta, int | float) or not theta >= 0
+        ):
+            raise ValueError(f"theta must be a float >= 0 or None; got {theta!r}")
+        self.theta = None if theta is None else float(theta)
         if n_partitions is not None:
             das_dennis(n_partitions, 1)  # validates
         if isinstance(max_directions, bool) or not isinstance(max_directions, int):
@@ -208,6 +218,8 @@ class ReferenceDirectionNiching:
         perpendicular = np.sum(z * z, axis=1)[:, None] - along * along
         niche = np.argmin(perpendicular, axis=1)
         distance = np.sqrt(np.maximum(perpendicular[np.arange(n), niche], 0.0))
+        if self.theta is not None:  # PBI: the distance along the direction plus theta x across
+            distance = along[np.arange(n), niche] + self.theta * distance
         # position of each individual within its (group, niche), closest first
         order = np.lexsort((distance, niche, inverse))
         key = inverse[order] * w.shape[0] + niche[order]
@@ -225,6 +237,13 @@ DIVERSITIES.register("reference-directions", ReferenceDirectionNiching)
 class HypervolumeContribution:
     """Exclusive hypervolume contribution within each group (SMS-EMOA, Beume et al. 2007).
 
+    When the engine truncates a group (the (mu + lambda) survival's last admitted rank), it
+    asks for :meth:`truncation_order` instead: SMS-EMOA's greedy removal, one least
+    contributor at a time with the contributions computed again after each removal, which
+    keeps better spread sets than removing the least contributors of one computation at once
+    (one ``hv_contributions`` call per removed member, about 15 us for 150 members at 3
+    objectives).
+
     Args:
         offset: the reference point is the group's worst value plus ``offset`` times its range
             in every objective (default 0.1).
@@ -234,6 +253,48 @@ class HypervolumeContribution:
         if isinstance(offset, bool) or not isinstance(offset, int | float) or not offset > 0:
             raise ValueError(f"offset must be a float > 0; got {offset!r}")
         self.offset = float(offset)
+
+    def _normalised(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        low, high = pts.min(axis=0), pts.max(axis=0)
+        z = (pts - low) / np.where(high > low, high - low, 1.0)
+        return z, np.full(z.shape[1], 1.0 + self.offset)
+
+    def truncation_order(self, objectives: np.ndarray, n_remove: int) -> np.ndarray:
+        """``(K,)`` diversities of one group from which ``n_remove`` members must go.
+
+        The removed get ``0, 1, ..., n_remove - 1`` in their order of removal (least
+        contributor of the remaining members first; each objective's best is never removed),
+        the kept ``inf``. Removing a member can only raise the contributions of its
+        neighbours, so after one computation several members are removed at once: in
+        increasing contribution, as long as none is a neighbour (one of the ``2 M`` nearest
+        in normalised objective space) of a member already removed in that round. Each one is
+        then the least contributor the one-at-a-time rule would remove next, if only
+        neighbours' contributions change; the rounds cost a few ``hv_contributions`` calls
+        instead of one per removed member.
+        """
+        z, ref = self._normalised(np.asarray(objectives, dtype=np.float64))
+        k = z.shape[0]
+        step = np.full(k, np.inf)
+        squares = (z * z).sum(axis=1)
+        distance = squares[:, None] + squares[None, :] - 2.0 * (z @ z.T)
+        n_near = min(2 * z.shape[1], k - 1)
+        near = np.argpartition(distance, n_near, axis=1)[:, : n_near + 1]  # self included
+        alive = np.ones(k, dtype=bool)
+        removed = 0
+        while removed < n_remove:  # rounds of independent removals
+            index = np.flatnonzero(alive)
+            contribution = moocore.hv_contributions(z[index], ref=ref)
+            contribution[np.argmin(z[index], axis=0)] = np.inf  # the extremes stay
+            touched = np.zeros(k, dtype=bool)
+            for j in index[np.argsort(contribution, kind="stable")]:
+                if touched[j] or removed == n_remove:
+                    break
+                step[j] = removed
+                removed += 1
+                alive[j] = False
+                touched[near[j]] = True
+                touched[np.flatnonzero((near == j).any(axis=1))] = True
+        return step
 
     def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
         f = np.asarray(objectives, dtype=np.float64)
@@ -247,11 +308,8 @@ class HypervolumeContribution:
             if b - a < 3:
                 continue
             members = order[a:b]
-            pts = f[members]
-            low, high = pts.min(axis=0), pts.max(axis=0)
-            span = np.where(high > low, high - low, 1.0)
-            z = (pts - low) / span
-            contribution = moocore.hv_contributions(z, ref=np.full(z.shape[1], 1.0 + self.offset))
+            z, ref = self._normalised(f[members])
+            contribution = moocore.hv_contributions(z, ref=ref)
             best = np.zeros(len(members), dtype=bool)
             best[np.argmin(z, axis=0)] = True
             out[members] = np.where(best, np.inf, contribution)
@@ -290,7 +348,7 @@ class ObjectiveCountChoice:
             )
         self.max_hv_objectives = max_hv_objectives
         self.hv_contribution = HypervolumeContribution(offset)
-        self.niching = ReferenceDirectionNiching(max_directions=max_directions)
+        self.niching = ReferenceDirectionNiching(max_directions=max_directions, theta=5.0)
 
     def chosen(self, n_objectives: int) -> Diversity:
         """The measure used for ``n_objectives`` objectives."""
@@ -300,6 +358,13 @@ class ObjectiveCountChoice:
 
     def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
         return self.chosen(np.shape(objectives)[1])(objectives, groups)
+
+    def truncation_order(self, objectives: np.ndarray, n_remove: int) -> np.ndarray:
+        """The chosen measure's truncation order (the niching has none: its diversity)."""
+        chosen = self.chosen(np.shape(objectives)[1])
+        if hasattr(chosen, "truncation_order"):
+            return chosen.truncation_order(objectives, n_remove)
+        return chosen(objectives, np.zeros(len(objectives), dtype=np.int64))
 
 
 DIVERSITIES.register("auto", ObjectiveCountChoice)
@@ -374,7 +439,10 @@ DIVERSITIES.register("clearing", Clearing)
 
 
 def rank_with_diversity(
-    ranks: np.ndarray, objectives: np.ndarray, diversity: Diversity | None
+    ranks: np.ndarray,
+    objectives: np.ndarray,
+    diversity: Diversity | None,
+    keep: int | None = None,
 ) -> np.ndarray:
     """Ranks refined by diversity within each rank: lexicographic (rank, -diversity).
 
@@ -382,6 +450,9 @@ def rank_with_diversity(
         ranks: ``(N,)`` ranks, lower is better (NaN worst).
         objectives: ``(N, M)`` the objectives the ranks came from (NaN rows are failures).
         diversity: a :class:`Diversity`, or None to return ``ranks`` unchanged.
+        keep: how many of the best will be kept (a truncation's size), or None. When the
+            diversity has a ``truncation_order(objectives, n_remove)`` (the hypervolume
+            contribution's greedy removal), the rank that the cut falls in is ordered by it.
 
     Returns:
         float64 ``(N,)``: 1-based positions in the (rank, -diversity) order, equal pairs sharing
@@ -403,6 +474,14 @@ def rank_with_diversity(
     d = np.asarray(diversity(f[ok], groups), dtype=np.float64)
     if d.shape != rr.shape:
         raise ValueError(f"diversity returned shape {d.shape}; expected {rr.shape}")
+    if keep is not None and hasattr(diversity, "truncation_order"):
+        counts = np.bincount(groups)
+        above = np.cumsum(counts) - counts  # members of better ranks
+        cut = np.flatnonzero((above < keep) & (above + counts > keep))
+        if cut.size:
+            members = groups == cut[0]
+            n_remove = int(above[cut[0]] + counts[cut[0]] - keep)
+            d[members] = diversity.truncation_order(f[ok][members], n_remove)
     key = np.where(np.isnan(d), -np.inf, d)
     order = np.lexsort((-key, groups))
     s_g, s_k = groups[order], key[order]

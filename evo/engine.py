@@ -427,16 +427,24 @@ class Engine:
 
     # ------------------------------------------------------------------ ranking and variation
 
-    def ranks(self, objectives: np.ndarray, violations: np.ndarray | None = None) -> np.ndarray:
+    def ranks(
+        self,
+        objectives: np.ndarray,
+        violations: np.ndarray | None = None,
+        keep: int | None = None,
+    ) -> np.ndarray:
         """Ranks ``(N,)`` of ``(N, M)`` objectives: the ranker's, refined by the diversity.
 
         With constraint violations ``(N,)``, feasibility first (:mod:`evo.constraints`): the
         feasible individuals ranked so among themselves, then the infeasible by violation.
+        ``keep``: the number a truncation will keep (the diversity may order the rank it cuts
+        by its own truncation rule, :func:`evo.diversity.rank_with_diversity`).
         """
-        return feasibility_first_ranks(objectives, violations, self._unconstrained_ranks)
-
-    def _unconstrained_ranks(self, objectives: np.ndarray) -> np.ndarray:
-        return rank_with_diversity(self.ranker(objectives), objectives, self.diversity)
+        return feasibility_first_ranks(
+            objectives,
+            violations,
+            lambda f: rank_with_diversity(self.ranker(f), f, self.diversity, keep),
+        )
 
     def _initial_genomes(self, initial_genes: np.ndarray | None) -> np.ndarray:
         n = self.config.population_size
@@ -584,6 +592,7 @@ class Engine:
                 joint = self.ranks(
                     np.concatenate([self.objectives[i], obj[i]]),
                     np.concatenate([self.violations[i], violations[i]]),
+                    keep=n,
                 )
                 ranks_parents, ranks_offspring = joint[:n], joint[n:]
             else:

@@ -181,6 +181,65 @@ def test_auto_uses_hv_contributions_up_to_three_objectives_and_niching_above():
         np.testing.assert_array_equal(auto(f, groups), get_diversity("hv-contribution")(f, groups))
     for m in (5, 8):
         f = rng.random((40, m))
-        niching = get_diversity("reference-directions", max_directions=130)
+        niching = get_diversity("reference-directions", max_directions=130, theta=5.0)
         np.testing.assert_array_equal(auto(f, groups), niching(f, groups))
         assert len(niching.directions(m)) == {5: 126, 8: 120}[m]
+
+
+def brute_force_greedy_survivors(f, n_remove, offset=0.1):
+    """SMS-EMOA's one-at-a-time removal with contributions from whole-set hypervolumes."""
+    low, high = f.min(0), f.max(0)
+    z = (f - low) / (high - low)
+    ref = np.full(f.shape[1], 1 + offset)
+    alive = list(range(len(f)))
+    protected = set(np.argmin(z, axis=0).tolist())
+    for _ in range(n_remove):
+        total = moocore.hypervolume(z[alive], ref=ref)
+        loss = {
+            i: total - moocore.hypervolume(z[[j for j in alive if j != i]], ref=ref)
+            for i in alive
+            if i not in protected
+        }
+        alive.remove(min(loss, key=loss.get))
+        protected = set(np.asarray(alive)[np.argmin(z[alive], axis=0)].tolist())
+    return sorted(alive)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_hv_truncation_keeps_what_one_at_a_time_removal_keeps(seed):
+    rng = np.random.default_rng(seed)
+    f1 = np.sort(rng.random(40))
+    f = np.column_stack([f1, 1 - np.sqrt(f1)])  # a non-dominated convex front
+    step = HypervolumeContribution().truncation_order(f, 15)
+    assert sorted(step[np.isfinite(step)].tolist()) == list(range(15))
+    assert np.flatnonzero(np.isinf(step)).tolist() == brute_force_greedy_survivors(f, 15)
+
+
+def test_keep_reorders_only_the_rank_the_cut_falls_in():
+    rng = np.random.default_rng(5)
+    f = rng.random((60, 2))
+    ranks = get_ranker("slice")(f)
+    hv = HypervolumeContribution()
+    plain = rank_with_diversity(ranks, f, hv)
+    counts = np.bincount(ranks.astype(int))
+    keep = int(counts[1] + counts[2] // 2)  # the cut falls inside front 2
+    cut = rank_with_diversity(ranks, f, hv, keep=keep)
+    other = ranks != 2
+    np.testing.assert_array_equal(cut[other], plain[other])
+    front = np.flatnonzero(ranks == 2)
+    step = hv.truncation_order(f[front], int(counts[1] + counts[2] - keep))
+    kept = front[np.isinf(step)]
+    assert np.all(cut[kept][:, None] < cut[front[np.isfinite(step)]][None, :])
+    assert (cut <= keep).sum() >= keep  # the kept members are exactly the best keep positions
+
+
+def test_pbi_orders_a_niche_by_distance_along_plus_theta_across():
+    niching = ReferenceDirectionNiching(n_partitions=1, theta=5.0)
+    # directions (1, 0) and (0, 1); the points 0..2 all nearest (1, 0) after normalisation
+    f = np.array([[1.0, 0.02], [0.6, 0.06], [0.9, 0.0], [0.0, 1.0]])
+    d = niching(f, np.zeros(4, dtype=np.int64))
+    z = (f - f.min(0)) / (f.max(0) - f.min(0))
+    pbi = z[:3, 0] + 5.0 * z[:3, 1]  # along (1, 0) plus 5 x across
+    assert list(np.argsort(-d[:3])) == list(np.argsort(pbi))
+    with pytest.raises(ValueError, match="theta must be a float >= 0 or None; got -1"):
+        ReferenceDirectionNiching(theta=-1)
