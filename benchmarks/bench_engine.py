@@ -74,7 +74,15 @@ def _task(args: tuple) -> dict:
 def _load(path: Path) -> list[dict]:
     if not path.exists():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    runs, seen = [], set()
+    for line in path.read_text().splitlines():
+        if line.strip():
+            run = json.loads(line)
+            key = (run["problem"], run["method"], run["seed"], run["budget"])
+            if key not in seen:  # a run done twice (two commands on one log) counts once
+                seen.add(key)
+                runs.append(run)
+    return runs
 
 
 def _summary(runs: list[dict], key: str, method: str, budget: int) -> dict | None:

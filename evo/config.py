@@ -32,6 +32,9 @@ by the number of objectives M: the exclusive hypervolume contribution (SMS-EMOA'
 Beume et al. 2007) up to M = 3, the reference-direction niching of NSGA-III (Deb and Jain
 2014; Das-Dennis directions, at most 130) above, where exact contributions get expensive
 (``benchmarks/bench_engine.py`` compares it with pymoo's algorithms on the standard suite).
+Its SBX eta is 30 and its polynomial mutation eta 10 (NSGA-II's 15 and 20): chosen on that
+suite (seeds 1-3), where they raised the multimodal ZDT4 (median HV ratio 0.36 -> 0.73 over 5
+seeds), OSY and C1-DTLZ1 without lowering the others (docs/engine.md).
 """
 
 from __future__ import annotations
@@ -660,7 +663,12 @@ def _nsga2() -> GAConfig:
 
 
 def _general() -> GAConfig:
-    return _nsga2().replace(diversity="auto", crossover_rate=1.0)
+    return _nsga2().replace(
+        diversity="auto",
+        crossover_rate=1.0,
+        crossover_params={"eta": 30.0},
+        mutation_params={"eta": 10.0},
+    )
 
 
 #: Named configurations; values are zero-argument factories (configs are built on demand so that

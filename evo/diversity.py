@@ -327,16 +327,25 @@ class ObjectiveCountChoice:
     so above ``max_hv_objectives`` the reference-direction niching of NSGA-III (Deb and Jain
     2014) is used: Das-Dennis directions, as many as fit in ``max_directions`` (126 at 5
     objectives, 120 at 8 for the default 130, about one per individual of a population of
-    100 to 130), which costs ``O(N D M)``.
+    100 to 130), which costs ``O(N D M)``. Within a niche the members are ordered by the PBI
+    of MOEA/D and theta-DEA (Zhang and Li 2007; Yuan, Xu, Wang and Yao 2016), the distance
+    along the direction plus ``theta`` times the distance across it (theta 1: at 5 and 8
+    objectives the front's convergence, not its spread, limits the hypervolume at 10,000
+    evaluations; theta 1 gave higher hypervolumes than 2 and 5 on DTLZ2 and DTLZ4).
 
     Args:
         max_hv_objectives: the largest number of objectives given hypervolume contributions.
         max_directions: the bound on the reference directions above it.
         offset: the hypervolume contribution's reference offset.
+        theta: the PBI penalty of the niching.
     """
 
     def __init__(
-        self, max_hv_objectives: int = 3, max_directions: int = 130, offset: float = 0.1
+        self,
+        max_hv_objectives: int = 3,
+        max_directions: int = 130,
+        offset: float = 0.1,
+        theta: float = 1.0,
     ) -> None:
         if (
             isinstance(max_hv_objectives, bool)
@@ -348,7 +357,7 @@ class ObjectiveCountChoice:
             )
         self.max_hv_objectives = max_hv_objectives
         self.hv_contribution = HypervolumeContribution(offset)
-        self.niching = ReferenceDirectionNiching(max_directions=max_directions, theta=5.0)
+        self.niching = ReferenceDirectionNiching(max_directions=max_directions, theta=theta)
 
     def chosen(self, n_objectives: int) -> Diversity:
         """The measure used for ``n_objectives`` objectives."""

@@ -181,7 +181,7 @@ def test_auto_uses_hv_contributions_up_to_three_objectives_and_niching_above():
         np.testing.assert_array_equal(auto(f, groups), get_diversity("hv-contribution")(f, groups))
     for m in (5, 8):
         f = rng.random((40, m))
-        niching = get_diversity("reference-directions", max_directions=130, theta=5.0)
+        niching = get_diversity("reference-directions", max_directions=130, theta=1.0)
         np.testing.assert_array_equal(auto(f, groups), niching(f, groups))
         assert len(niching.directions(m)) == {5: 126, 8: 120}[m]
 
