@@ -163,6 +163,8 @@ def _pymoo_algorithm(name: str, m: int):
 
 
 def _feasible_objectives(pop) -> np.ndarray:
+    if pop is None:  # pymoo's result when no feasible solution was found
+        return np.zeros((0, 1))
     f = pop.get("F")
     cv = pop.get("CV")
     if cv is None:

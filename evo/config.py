@@ -35,6 +35,10 @@ Beume et al. 2007) up to M = 3, the reference-direction niching of NSGA-III (Deb
 Its SBX eta is 30 and its polynomial mutation eta 10 (NSGA-II's 15 and 20): chosen on that
 suite (seeds 1-3), where they raised the multimodal ZDT4 (median HV ratio 0.36 -> 0.73 over 5
 seeds), OSY and C1-DTLZ1 without lowering the others (docs/engine.md).
+
+``"general-v1"`` is ``general`` as it was before (``nsga2`` with one-shot hypervolume
+contributions and crossover rate 1): results made with it (``docs/excitation.md``) are
+reproduced with ``--preset general-v1``.
 """
 
 from __future__ import annotations
@@ -671,12 +675,22 @@ def _general() -> GAConfig:
     )
 
 
+def _general_v1() -> GAConfig:
+    # the general preset before issue 25, so that results made with it can be reproduced
+    return _nsga2().replace(
+        diversity="hv-contribution",
+        diversity_params={"greedy_truncation": False},
+        crossover_rate=1.0,
+    )
+
+
 #: Named configurations; values are zero-argument factories (configs are built on demand so that
 #: importing this module does not import the plug-in registries).
 PRESETS = Registry("preset")
 PRESETS.register("nemes2016", _nemes2016)
 PRESETS.register("nsga2", _nsga2)
 PRESETS.register("general", _general)
+PRESETS.register("general-v1", _general_v1)
 
 
 def preset(name: str) -> GAConfig:

@@ -247,12 +247,17 @@ class HypervolumeContribution:
     Args:
         offset: the reference point is the group's worst value plus ``offset`` times its range
             in every objective (default 0.1).
+        greedy_truncation: False keeps the one-shot contributions for truncation too.
     """
 
-    def __init__(self, offset: float = 0.1) -> None:
+    def __init__(self, offset: float = 0.1, greedy_truncation: bool = True) -> None:
         if isinstance(offset, bool) or not isinstance(offset, int | float) or not offset > 0:
             raise ValueError(f"offset must be a float > 0; got {offset!r}")
+        if not isinstance(greedy_truncation, bool):
+            raise ValueError(f"greedy_truncation must be True or False; got {greedy_truncation!r}")
         self.offset = float(offset)
+        if not greedy_truncation:  # the one-shot contributions everywhere (the general-v1 preset)
+            self.truncation_order = None
 
     def _normalised(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         low, high = pts.min(axis=0), pts.max(axis=0)
@@ -371,7 +376,7 @@ class ObjectiveCountChoice:
     def truncation_order(self, objectives: np.ndarray, n_remove: int) -> np.ndarray:
         """The chosen measure's truncation order (the niching has none: its diversity)."""
         chosen = self.chosen(np.shape(objectives)[1])
-        if hasattr(chosen, "truncation_order"):
+        if getattr(chosen, "truncation_order", None) is not None:
             return chosen.truncation_order(objectives, n_remove)
         return chosen(objectives, np.zeros(len(objectives), dtype=np.int64))
 
@@ -483,7 +488,7 @@ def rank_with_diversity(
     d = np.asarray(diversity(f[ok], groups), dtype=np.float64)
     if d.shape != rr.shape:
         raise ValueError(f"diversity returned shape {d.shape}; expected {rr.shape}")
-    if keep is not None and hasattr(diversity, "truncation_order"):
+    if keep is not None and getattr(diversity, "truncation_order", None) is not None:
         counts = np.bincount(groups)
         above = np.cumsum(counts) - counts  # members of better ranks
         cut = np.flatnonzero((above < keep) & (above + counts > keep))

@@ -243,3 +243,19 @@ def test_pbi_orders_a_niche_by_distance_along_plus_theta_across():
     assert list(np.argsort(-d[:3])) == list(np.argsort(pbi))
     with pytest.raises(ValueError, match="theta must be a float >= 0 or None; got -1"):
         ReferenceDirectionNiching(theta=-1)
+
+
+def test_one_shot_hv_contribution_ignores_keep_as_general_v1_did():
+    rng = np.random.default_rng(6)
+    f = rng.random((50, 2))
+    ranks = get_ranker("slice")(f)
+    one_shot = HypervolumeContribution(greedy_truncation=False)
+    np.testing.assert_array_equal(
+        rank_with_diversity(ranks, f, one_shot, keep=20), rank_with_diversity(ranks, f, one_shot)
+    )
+    assert not np.array_equal(
+        rank_with_diversity(ranks, f, HypervolumeContribution(), keep=20),
+        rank_with_diversity(ranks, f, one_shot),
+    )
+    with pytest.raises(ValueError, match="greedy_truncation must be True or False; got 1"):
+        HypervolumeContribution(greedy_truncation=1)
