@@ -15,7 +15,9 @@ figure per problem (median HV ratio against evaluations) to ``OUT/anytime-<probl
 Per problem it prints the median HV ratio of each method, the best pymoo algorithm, and the
 acceptance of the ``--preset`` (default ``general``, which chooses its diversity by the number
 of objectives): its median HV ratio >= the best pymoo algorithm's, and its wall time per
-evaluation <= 1.5 x pymoo NSGA-II's.
+evaluation <= 1.5 x pymoo NSGA-II's. The wall ratio is the median over ``--timing-seeds``
+pairs of runs made back to back in one process (the preset and pymoo NSGA-II, alternating
+which goes first), so that both see the same machine load.
 
 ``--rankers`` adds the ranker check: quantity dominance and the weighted sum with clearing
 (``nsga2`` with the ranker and diversity replaced) against ``general`` on DTLZ2 (3 objectives).
@@ -57,7 +59,23 @@ def _task(args: tuple) -> dict:
     key, method, seed, evaluations, sms_limit = args
     spec = SUITE[key]
     scorer = Scorer(spec)
-    if method.startswith("pymoo:"):
+    if method.startswith("timing:"):  # the preset and pymoo NSGA-II back to back, one process
+        preset_name = method.split(":", 1)[1]
+        pair = [
+            lambda: run_pymoo(spec, "nsga2", evaluations, seed, scorer),
+            lambda: run_engine(spec, preset_name, evaluations, seed, scorer),
+        ]
+        order = pair if seed % 2 else pair[::-1]  # alternate who goes first
+        first, second = (run() for run in order)
+        pymoo_run, preset_run = (first, second) if seed % 2 else (second, first)
+        out = {
+            "hv": preset_run["hv"],
+            "wall": preset_run["wall"],
+            "evaluations": preset_run["evaluations"],
+            "curve": [],
+            "wall_ratio": wall_per_evaluation(preset_run) / wall_per_evaluation(pymoo_run),
+        }
+    elif method.startswith("pymoo:"):
         name = method.split(":", 1)[1]
         limit = sms_limit if name == "sms-emoa" else None
         out = run_pymoo(spec, name, evaluations, seed, scorer, time_limit=limit)
@@ -143,6 +161,13 @@ def main(argv: list[str] | None = None) -> int:
         "--sms-time-limit", type=float, default=60.0, help="seconds per SMS-EMOA run"
     )
     parser.add_argument("--rankers", action="store_true", help="also the ranker check on DTLZ2")
+    parser.add_argument(
+        "--timing-seeds",
+        type=int,
+        default=3,
+        help="runs of --preset and pymoo NSGA-II back to back in one process per problem, "
+        "for the wall-per-evaluation ratio (0: compare the separate runs' medians)",
+    )
     parser.add_argument("--workers", type=int, default=1, help="runs in parallel (processes)")
     parser.add_argument("--out", type=Path, default=Path("results/bench_engine"))
     args = parser.parse_args(argv)
@@ -158,8 +183,15 @@ def main(argv: list[str] | None = None) -> int:
         for key in args.problems
         for method in methods
         for seed in range(1, args.seeds + 1)
-        # pymoo's MOEA/D refuses constrained problems
+        # pymoo's MOEA/D refuses constrained problems; one generation of SMS-EMOA's exact
+        # contributions at 8 objectives took 11 minutes (200 evaluations in 642 s)
         if not (method == "pymoo:moead" and SUITE[key].kind == "constrained")
+        and not (method == "pymoo:sms-emoa" and SUITE[key].n_obj >= 8)
+    ]
+    tasks += [
+        (key, f"timing:{args.preset}", seed, args.evaluations, None)
+        for key in args.problems
+        for seed in range(1, args.timing_seeds + 1)
     ]
     if args.rankers:
         tasks += [
@@ -203,7 +235,17 @@ def report(runs: list[dict], args) -> int:
         best_name, best = max(peers.items(), key=lambda kv: kv[1]["hv"])
         mine = summaries[args.preset]
         nsga2 = summaries.get("pymoo:nsga2")
-        wall_ratio = mine["wall_per_eval"] / nsga2["wall_per_eval"] if nsga2 else float("nan")
+        paired = [
+            r["wall_ratio"]
+            for r in runs
+            if r["problem"] == key
+            and r["method"] == f"timing:{args.preset}"
+            and r["budget"] == args.evaluations
+        ]
+        if paired:
+            wall_ratio = median(paired)
+        else:
+            wall_ratio = mine["wall_per_eval"] / nsga2["wall_per_eval"] if nsga2 else float("nan")
         ok = mine["hv"] >= best["hv"] and wall_ratio <= 1.5
         all_ok &= ok
         cells = [
@@ -214,7 +256,8 @@ def report(runs: list[dict], args) -> int:
         lines.append(
             f"| {key} | {best['hv']:.3f} ({best_name[6:]}{capped}) | "
             + " | ".join(cells)
-            + f" | {mine['hv'] / best['hv']:.3f} | {wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
+            + f" | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
+            + f"{wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
         )
         _plot(args.out, key, summaries)
     lines += [
