@@ -129,3 +129,20 @@ def test_missing_pymoo_gives_the_install_hint(monkeypatch):
     with pytest.raises(ImportError, match="fuzzygenetic\\[bench\\]") as info:
         pymoo_problem("zdt1")
     assert PYMOO_INSTALL_HINT in str(info.value)
+
+
+def test_the_readme_pymoo_script_runs_and_ends_feasible():
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[3] / "README.md").read_text()
+    start = readme.index("from problems.benchmarks.pymoo_adapter import pymoo_problem")
+    block = readme[
+        readme.rindex("```python", 0, start) + len("```python") : readme.index("```", start)
+    ]
+    assert len([line for line in block.splitlines() if line.strip()]) == 5
+    namespace: dict = {}
+    exec(block.replace("10_000", "1_000").replace("print(", "len("), namespace)  # noqa: S102
+    front = namespace["result"].front_genes
+    x = namespace["problem"].decode(front)
+    assert len(x) > 3
+    np.testing.assert_array_equal(pymoo_cv(namespace["problem"].problem, x), 0.0)
