@@ -151,9 +151,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, default=5, help="seeds 1..N per problem and method")
     parser.add_argument("--evaluations", type=int, default=10_000, help="evaluation budget")
     parser.add_argument(
-        "--presets", nargs="*", default=["general", "nsga2"], choices=sorted(PRESETS)
+        "--presets",
+        nargs="*",
+        default=["general", "general-many", "nsga2"],
+        choices=sorted(PRESETS),
     )
-    parser.add_argument("--preset", default="general", help="the preset judged for acceptance")
+    parser.add_argument(
+        "--preset",
+        default="general",
+        help="the preset judged on few-objective and constrained problems",
+    )
+    parser.add_argument(
+        "--preset-many", default="general-many", help="the preset judged on 5+ objectives"
+    )
     parser.add_argument(
         "--pymoo", nargs="*", default=list(PYMOO_ALGORITHMS), choices=PYMOO_ALGORITHMS
     )
@@ -189,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         and not (method == "pymoo:sms-emoa" and SUITE[key].n_obj >= 8)
     ]
     tasks += [
-        (key, f"timing:{args.preset}", seed, args.evaluations, None)
+        (key, f"timing:{judged(args, key)}", seed, args.evaluations, None)
         for key in args.problems
         for seed in range(1, args.timing_seeds + 1)
     ]
@@ -213,6 +223,11 @@ def main(argv: list[str] | None = None) -> int:
     return report(runs, args)
 
 
+def judged(args, key: str) -> str:
+    """The preset judged on problem ``key``: one per class (few / constrained, many)."""
+    return args.preset_many if SUITE[key].kind == "many" else args.preset
+
+
 def report(runs: list[dict], args) -> int:
     lines = [
         f"budget {args.evaluations} evaluations, {args.seeds} seeds; median HV ratio (min); "
@@ -220,8 +235,8 @@ def report(runs: list[dict], args) -> int:
         "",
         "| problem | best pymoo (which) | "
         + " | ".join(args.presets)
-        + f" | {args.preset} / best pymoo | {args.preset} wall per eval / NSGA-II's | pass |",
-        "|---" * (len(args.presets) + 5) + "|",
+        + " | judged preset | judged / best pymoo | judged wall per eval / NSGA-II's | pass |",
+        "|---" * (len(args.presets) + 6) + "|",
     ]
     all_ok = True
     for key in args.problems:
@@ -230,16 +245,19 @@ def report(runs: list[dict], args) -> int:
             for m in [f"pymoo:{a}" for a in args.pymoo] + list(args.presets)
         }
         peers = {m: s for m, s in summaries.items() if m.startswith("pymoo:") and s}
-        if not peers or summaries.get(args.preset) is None:
+        preset_name = judged(args, key)
+        if preset_name not in summaries:
+            summaries[preset_name] = _summary(runs, key, preset_name, args.evaluations)
+        if not peers or summaries.get(preset_name) is None:
             continue
         best_name, best = max(peers.items(), key=lambda kv: kv[1]["hv"])
-        mine = summaries[args.preset]
+        mine = summaries[preset_name]
         nsga2 = summaries.get("pymoo:nsga2")
         paired = [
             r["wall_ratio"]
             for r in runs
             if r["problem"] == key
-            and r["method"] == f"timing:{args.preset}"
+            and r["method"] == f"timing:{preset_name}"
             and r["budget"] == args.evaluations
         ]
         if paired:
@@ -256,7 +274,7 @@ def report(runs: list[dict], args) -> int:
         lines.append(
             f"| {key} | {best['hv']:.3f} ({best_name[6:]}{capped}) | "
             + " | ".join(cells)
-            + f" | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
+            + f" | {preset_name} | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
             + f"{wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
         )
         _plot(args.out, key, summaries)

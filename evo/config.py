@@ -36,6 +36,11 @@ Its SBX eta is 30 and its polynomial mutation eta 10 (NSGA-II's 15 and 20): chos
 suite (seeds 1-3), where they raised the multimodal ZDT4 (median HV ratio 0.36 -> 0.73 over 5
 seeds), OSY and C1-DTLZ1 without lowering the others (docs/engine.md).
 
+``"general-many"``, the preset for 5 or more objectives, is ``general`` with 150 individuals:
+there the final front's size limits the hypervolume (at 10,000 evaluations on DTLZ2 with 5
+objectives the median HV ratio rose from 0.853 to 0.872 with 150 individuals, while ZDT1 fell
+from 0.980 to 0.958 and ZDT4 from 0.73 to 0.42), so its population is not ``general``'s.
+
 ``"general-v1"`` is ``general`` as it was before (``nsga2`` with one-shot hypervolume
 contributions and crossover rate 1): results made with it (``docs/excitation.md``) are
 reproduced with ``--preset general-v1``.
@@ -675,6 +680,10 @@ def _general() -> GAConfig:
     )
 
 
+def _general_many() -> GAConfig:
+    return _general().replace(island_size=150)
+
+
 def _general_v1() -> GAConfig:
     # the general preset before issue 25, so that results made with it can be reproduced
     return _nsga2().replace(
@@ -690,6 +699,7 @@ PRESETS = Registry("preset")
 PRESETS.register("nemes2016", _nemes2016)
 PRESETS.register("nsga2", _nsga2)
 PRESETS.register("general", _general)
+PRESETS.register("general-many", _general_many)
 PRESETS.register("general-v1", _general_v1)
 
 
