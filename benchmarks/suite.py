@@ -130,12 +130,14 @@ def run_engine(spec: SuiteProblem, config, evaluations: int, seed: int, scorer: 
     def record(report) -> None:
         snapshots.append((report.evaluations, report.front_objectives))
 
+    config = preset(config) if isinstance(config, str) else config
     start = time.perf_counter()
     result = evo.run(
         problem=problem,
-        config=preset(config) if isinstance(config, str) else config,
-        # a generation adds at most 100 evaluations: stopping at budget - 99 never exceeds it
-        termination=Termination(max_evaluations=max(evaluations - 99, 1)),
+        config=config,
+        # a generation adds at most population-size evaluations: stopping at the first
+        # generation that reaches budget - population + 1 never exceeds the budget
+        termination=Termination(max_evaluations=max(evaluations - config.population_size + 1, 1)),
         seed=seed,
         callbacks=[record],
     )
