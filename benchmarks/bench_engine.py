@@ -109,7 +109,7 @@ def _summary(runs: list[dict], key: str, method: str, budget: int) -> dict | Non
     ]
     if not mine:
         return None
-    return {
+    out = {
         "hv": median(r["hv"] for r in mine),
         "hv_min": min(r["hv"] for r in mine),
         "wall_per_eval": median(wall_per_evaluation(r) for r in mine),
@@ -120,6 +120,12 @@ def _summary(runs: list[dict], key: str, method: str, budget: int) -> dict | Non
         else None,
         "marks": [p[0] for p in mine[0]["curve"]],
     }
+    if out["curve"] is not None:  # a run stopped early (SMS-EMOA's time limit) ends its curve
+        reached = out["evaluations"] + budget / 10
+        kept = [j for j, mark in enumerate(out["marks"]) if mark <= reached]
+        out["curve"] = [out["curve"][j] for j in kept]
+        out["marks"] = [out["marks"][j] for j in kept]
+    return out
 
 
 def _plot(out: Path, key: str, summaries: dict[str, dict]) -> None:
