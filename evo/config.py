@@ -33,13 +33,15 @@ Beume et al. 2007) up to M = 3, the reference-direction niching of NSGA-III (Deb
 2014; Das-Dennis directions, at most 130) above, where exact contributions get expensive
 (``benchmarks/bench_engine.py`` compares it with pymoo's algorithms on the standard suite).
 Its SBX eta is 30 and its polynomial mutation eta 10 (NSGA-II's 15 and 20): chosen on that
-suite (seeds 1-3), where they raised the multimodal ZDT4 (median HV ratio 0.36 -> 0.73 over 5
-seeds), OSY and C1-DTLZ1 without lowering the others (docs/engine.md).
+suite (seeds 1-3), where they raised the multimodal ZDT4 (median HV ratio 0.36 over seeds 1-3
+before; 0.733 over seeds 1-5 after), OSY and C1-DTLZ1 without lowering the others
+(docs/engine.md).
 
 ``"general-many"``, the preset for 5 or more objectives, is ``general`` with 150 individuals:
 there the final front's size limits the hypervolume (at 10,000 evaluations on DTLZ2 with 5
-objectives the median HV ratio rose from 0.853 to 0.872 with 150 individuals, while ZDT1 fell
-from 0.980 to 0.958 and ZDT4 from 0.73 to 0.42), so its population is not ``general``'s.
+objectives the median HV ratio over seeds 1-5 rose from 0.856 to 0.871 with 150 individuals,
+while ZDT1 fell from 0.980 to 0.954 and ZDT4 from 0.733 to 0.442), so its population is not
+``general``'s.
 
 ``"general-v1"`` is ``general`` as it was before (``nsga2`` with one-shot hypervolume
 contributions and crossover rate 1): results made with it (``docs/excitation.md``) are
