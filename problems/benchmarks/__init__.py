@@ -5,6 +5,10 @@
 (:mod:`problems.benchmarks.deceptive`). Each implements :class:`evo.problem.Problem` and has a
 ``reference_point``, ``true_front(n)`` and ``hypervolume(front)`` (moocore). Build one by name
 with :func:`get_problem`.
+
+Any pymoo problem runs in the engine through :class:`problems.benchmarks.pymoo_adapter.PymooProblem`
+(pymoo optional), and :mod:`problems.benchmarks.fronts` computes the true fronts of pymoo's
+standard suite locally.
 """
 
 from __future__ import annotations
