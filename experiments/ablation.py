@@ -63,7 +63,7 @@ __all__ = [
 
 DEFAULT_OUT = Path("results") / "ablation"
 RANKER_NAMES = ("block", "slice", "quantity", "weighted-sum")
-DIVERSITY_NAMES = ("off", "crowding", "reference-directions", "hv-contribution")
+DIVERSITY_NAMES = ("off", "crowding", "reference-directions", "hv-contribution", "clearing")
 #: The baseline arm: the nemes2016 preset unchanged.
 BASELINE = ("quantity", "off")
 #: The reference arm's name (pymoo NSGA-II): ranker column "pymoo-nsga2", diversity "-".
