@@ -26,11 +26,26 @@ strictly monotone in it, so the fitter of two is the crowded-comparison winner),
 0.9 and eta 15 and polynomial mutation with eta 20 and rate 1/n_genes on the decoded genes
 (:mod:`evo.real_coded`), and (mu + lambda) elitist survival with generation gap 1.
 
-``"general"``, the recommended preset for two or three objectives, is ``"nsga2"`` with the
-exclusive hypervolume contribution as the diversity (SMS-EMOA's criterion, Beume et al. 2007)
-and crossover rate 1. On ZDT1-3 and DTLZ2 at 10,000 evaluations it reaches a higher
-hypervolume than NSGA-II (``benchmarks/bench_engine.py``). For many objectives, where
-hypervolume contributions get expensive, use ``diversity="reference-directions"``.
+``"general"``, the recommended preset for any number of objectives, with or without
+constraints, is ``"nsga2"`` with crossover rate 1 and the diversity ``"auto"``, which chooses
+by the number of objectives M: the exclusive hypervolume contribution (SMS-EMOA's criterion,
+Beume et al. 2007) up to M = 3, the reference-direction niching of NSGA-III (Deb and Jain
+2014; Das-Dennis directions, at most 130) above, where exact contributions get expensive
+(``benchmarks/bench_engine.py`` compares it with pymoo's algorithms on the standard suite).
+Its SBX eta is 30 and its polynomial mutation eta 10 (NSGA-II's 15 and 20): chosen on that
+suite (seeds 1-3), where they raised the multimodal ZDT4 (median HV ratio 0.36 over seeds 1-3
+before; 0.733 over seeds 1-5 after), OSY and C1-DTLZ1 without lowering the others
+(docs/engine.md).
+
+``"general-many"``, the preset for 5 or more objectives, is ``general`` with 150 individuals:
+there the final front's size limits the hypervolume (at 10,000 evaluations on DTLZ2 with 5
+objectives the median HV ratio over seeds 1-5 rose from 0.856 to 0.871 with 150 individuals,
+while ZDT1 fell from 0.980 to 0.954 and ZDT4 from 0.733 to 0.442), so its population is not
+``general``'s.
+
+``"general-v1"`` is ``general`` as it was before (``nsga2`` with one-shot hypervolume
+contributions and crossover rate 1): results made with it (``docs/excitation.md``) are
+reproduced with ``--preset general-v1``.
 """
 
 from __future__ import annotations
@@ -660,7 +675,25 @@ def _nsga2() -> GAConfig:
 
 
 def _general() -> GAConfig:
-    return _nsga2().replace(diversity="hv-contribution", crossover_rate=1.0)
+    return _nsga2().replace(
+        diversity="auto",
+        crossover_rate=1.0,
+        crossover_params={"eta": 30.0},
+        mutation_params={"eta": 10.0},
+    )
+
+
+def _general_many() -> GAConfig:
+    return _general().replace(island_size=150)
+
+
+def _general_v1() -> GAConfig:
+    # the general preset before issue 25, so that results made with it can be reproduced
+    return _nsga2().replace(
+        diversity="hv-contribution",
+        diversity_params={"greedy_truncation": False},
+        crossover_rate=1.0,
+    )
 
 
 #: Named configurations; values are zero-argument factories (configs are built on demand so that
@@ -669,6 +702,8 @@ PRESETS = Registry("preset")
 PRESETS.register("nemes2016", _nemes2016)
 PRESETS.register("nsga2", _nsga2)
 PRESETS.register("general", _general)
+PRESETS.register("general-many", _general_many)
+PRESETS.register("general-v1", _general_v1)
 
 
 def preset(name: str) -> GAConfig:

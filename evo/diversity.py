@@ -25,6 +25,13 @@ crowded comparison of NSGA-II for any ranker.
     Per group, :func:`moocore.hypervolume`-based contributions (:func:`moocore.hv_contributions`)
     with a reference point 10 % beyond the group's worst value in every objective; each
     objective's best individual gets ``inf`` so the extremes survive.
+``"auto"``
+    The hypervolume contribution up to 3 objectives, the reference-direction niching above
+    (:class:`ObjectiveCountChoice`; the ``general`` preset's diversity).
+``"clearing"`` (Petrowski 1996)
+    Acts on the primary key rather than within ranks (:class:`Clearing`): the best individual
+    of each niche of radius sigma first, the cleared ones after, so that rankers which rarely
+    tie (quantity dominance, the weighted sum) keep a spread front.
 
 Failed evaluations (rows with NaN) get diversity ``-inf``.
 """
@@ -48,6 +55,8 @@ __all__ = [
     "crowding_distance",
     "ReferenceDirectionNiching",
     "HypervolumeContribution",
+    "ObjectiveCountChoice",
+    "Clearing",
     "das_dennis",
     "rank_with_diversity",
 ]
@@ -155,7 +164,17 @@ class ReferenceDirectionNiching:
         max_directions: the bound used when ``n_partitions`` is None (default 100).
     """
 
-    def __init__(self, n_partitions: int | None = None, max_directions: int = 100) -> None:
+    def __init__(
+        self,
+        n_partitions: int | None = None,
+        max_directions: int = 100,
+        theta: float | None = None,
+    ) -> None:
+        if theta is not None and (
+            isinstance(theta, bool) or not isinstance(theta, int | float) or not theta >= 0
+        ):
+            raise ValueError(f"theta must be a float >= 0 or None; got {theta!r}")
+        self.theta = None if theta is None else float(theta)
         if n_partitions is not None:
             das_dennis(n_partitions, 1)  # validates
         if isinstance(max_directions, bool) or not isinstance(max_directions, int):
@@ -199,6 +218,8 @@ class ReferenceDirectionNiching:
         perpendicular = np.sum(z * z, axis=1)[:, None] - along * along
         niche = np.argmin(perpendicular, axis=1)
         distance = np.sqrt(np.maximum(perpendicular[np.arange(n), niche], 0.0))
+        if self.theta is not None:  # PBI: the distance along the direction plus theta x across
+            distance = along[np.arange(n), niche] + self.theta * distance
         # position of each individual within its (group, niche), closest first
         order = np.lexsort((distance, niche, inverse))
         key = inverse[order] * w.shape[0] + niche[order]
@@ -216,15 +237,69 @@ DIVERSITIES.register("reference-directions", ReferenceDirectionNiching)
 class HypervolumeContribution:
     """Exclusive hypervolume contribution within each group (SMS-EMOA, Beume et al. 2007).
 
+    When the engine truncates a group (the (mu + lambda) survival's last admitted rank), it
+    asks for :meth:`truncation_order` instead: SMS-EMOA's greedy removal, one least
+    contributor at a time with the contributions computed again after each removal, which
+    keeps better spread sets than removing the least contributors of one computation at once
+    (one ``hv_contributions`` call per removed member, about 15 us for 150 members at 3
+    objectives).
+
     Args:
         offset: the reference point is the group's worst value plus ``offset`` times its range
             in every objective (default 0.1).
+        greedy_truncation: False keeps the one-shot contributions for truncation too.
     """
 
-    def __init__(self, offset: float = 0.1) -> None:
+    def __init__(self, offset: float = 0.1, greedy_truncation: bool = True) -> None:
         if isinstance(offset, bool) or not isinstance(offset, int | float) or not offset > 0:
             raise ValueError(f"offset must be a float > 0; got {offset!r}")
+        if not isinstance(greedy_truncation, bool):
+            raise ValueError(f"greedy_truncation must be True or False; got {greedy_truncation!r}")
         self.offset = float(offset)
+        if not greedy_truncation:  # the one-shot contributions everywhere (the general-v1 preset)
+            self.truncation_order = None
+
+    def _normalised(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        low, high = pts.min(axis=0), pts.max(axis=0)
+        z = (pts - low) / np.where(high > low, high - low, 1.0)
+        return z, np.full(z.shape[1], 1.0 + self.offset)
+
+    def truncation_order(self, objectives: np.ndarray, n_remove: int) -> np.ndarray:
+        """``(K,)`` diversities of one group from which ``n_remove`` members must go.
+
+        The removed get ``0, 1, ..., n_remove - 1`` in their order of removal (least
+        contributor of the remaining members first; each objective's best is never removed),
+        the kept ``inf``. Removing a member can only raise the contributions of its
+        neighbours, so after one computation several members are removed at once: in
+        increasing contribution, as long as none is a neighbour (one of the ``2 M`` nearest
+        in normalised objective space) of a member already removed in that round. Each one is
+        then the least contributor the one-at-a-time rule would remove next, if only
+        neighbours' contributions change; the rounds cost a few ``hv_contributions`` calls
+        instead of one per removed member.
+        """
+        z, ref = self._normalised(np.asarray(objectives, dtype=np.float64))
+        k = z.shape[0]
+        step = np.full(k, np.inf)
+        squares = (z * z).sum(axis=1)
+        distance = squares[:, None] + squares[None, :] - 2.0 * (z @ z.T)
+        n_near = min(2 * z.shape[1], k - 1)
+        near = np.argpartition(distance, n_near, axis=1)[:, : n_near + 1]  # self included
+        alive = np.ones(k, dtype=bool)
+        removed = 0
+        while removed < n_remove:  # rounds of independent removals
+            index = np.flatnonzero(alive)
+            contribution = moocore.hv_contributions(z[index], ref=ref)
+            contribution[np.argmin(z[index], axis=0)] = np.inf  # the extremes stay
+            touched = np.zeros(k, dtype=bool)
+            for j in index[np.argsort(contribution, kind="stable")]:
+                if touched[j] or removed == n_remove:
+                    break
+                step[j] = removed
+                removed += 1
+                alive[j] = False
+                touched[near[j]] = True
+                touched[np.flatnonzero((near == j).any(axis=1))] = True
+        return step
 
     def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
         f = np.asarray(objectives, dtype=np.float64)
@@ -238,11 +313,8 @@ class HypervolumeContribution:
             if b - a < 3:
                 continue
             members = order[a:b]
-            pts = f[members]
-            low, high = pts.min(axis=0), pts.max(axis=0)
-            span = np.where(high > low, high - low, 1.0)
-            z = (pts - low) / span
-            contribution = moocore.hv_contributions(z, ref=np.full(z.shape[1], 1.0 + self.offset))
+            z, ref = self._normalised(f[members])
+            contribution = moocore.hv_contributions(z, ref=ref)
             best = np.zeros(len(members), dtype=bool)
             best[np.argmin(z, axis=0)] = True
             out[members] = np.where(best, np.inf, contribution)
@@ -252,8 +324,139 @@ class HypervolumeContribution:
 DIVERSITIES.register("hv-contribution", HypervolumeContribution)
 
 
+class ObjectiveCountChoice:
+    """SMS-EMOA's contribution for few objectives, NSGA-III's niching for many (``"auto"``).
+
+    Exact hypervolume contributions cost little up to 3 objectives and grow steeply above
+    (moocore's contributions of 200 points take about 0.1 s at 5 objectives, seconds at 8),
+    so above ``max_hv_objectives`` the reference-direction niching of NSGA-III (Deb and Jain
+    2014) is used: Das-Dennis directions, as many as fit in ``max_directions`` (126 at 5
+    objectives, 120 at 8 for the default 130, about one per individual of a population of
+    100 to 130), which costs ``O(N D M)``. Within a niche the members are ordered by the PBI
+    of MOEA/D and theta-DEA (Zhang and Li 2007; Yuan, Xu, Wang and Yao 2016), the distance
+    along the direction plus ``theta`` times the distance across it (theta 1: at 5 and 8
+    objectives the front's convergence, not its spread, limits the hypervolume at 10,000
+    evaluations; theta 1 gave higher hypervolumes than 2 and 5 on DTLZ2 and DTLZ4).
+
+    Args:
+        max_hv_objectives: the largest number of objectives given hypervolume contributions.
+        max_directions: the bound on the reference directions above it.
+        offset: the hypervolume contribution's reference offset.
+        theta: the PBI penalty of the niching.
+    """
+
+    def __init__(
+        self,
+        max_hv_objectives: int = 3,
+        max_directions: int = 130,
+        offset: float = 0.1,
+        theta: float = 1.0,
+    ) -> None:
+        if (
+            isinstance(max_hv_objectives, bool)
+            or not isinstance(max_hv_objectives, int)
+            or max_hv_objectives < 1
+        ):
+            raise ValueError(
+                f"max_hv_objectives must be an integer >= 1; got {max_hv_objectives!r}"
+            )
+        self.max_hv_objectives = max_hv_objectives
+        self.hv_contribution = HypervolumeContribution(offset)
+        self.niching = ReferenceDirectionNiching(max_directions=max_directions, theta=theta)
+
+    def chosen(self, n_objectives: int) -> Diversity:
+        """The measure used for ``n_objectives`` objectives."""
+        if n_objectives <= self.max_hv_objectives:
+            return self.hv_contribution
+        return self.niching
+
+    def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        return self.chosen(np.shape(objectives)[1])(objectives, groups)
+
+    def truncation_order(self, objectives: np.ndarray, n_remove: int) -> np.ndarray:
+        """The chosen measure's truncation order (the niching has none: its diversity)."""
+        chosen = self.chosen(np.shape(objectives)[1])
+        if getattr(chosen, "truncation_order", None) is not None:
+            return chosen.truncation_order(objectives, n_remove)
+        return chosen(objectives, np.zeros(len(objectives), dtype=np.int64))
+
+
+DIVERSITIES.register("auto", ObjectiveCountChoice)
+
+
+class Clearing:
+    """Clearing (Petrowski 1996, "A clearing procedure as a niching method for genetic
+    algorithms", ICEC) on the ranker's own order: a diversity acting on the primary key.
+
+    The measures above only order individuals of equal rank, which rankers that rarely tie
+    (quantity dominance, the weighted sum) never produce, so they collapse onto one region.
+    Clearing instead changes the order itself: going through the valid individuals best first
+    (the ranker's order, ties by index), each one not within ``sigma`` of an earlier winner is
+    a winner (a niche capacity of one); winners come first, in the ranker's order, then the
+    cleared individuals, in the ranker's order. Distances are Euclidean, in objective space
+    normalised to ``[0, 1]`` by the individuals' range; ``sigma`` defaults to
+    ``scale * n^(-1/(M-1))``, the spacing of ``n`` points over a front of dimension ``M - 1``.
+
+    Args:
+        radius: sigma in normalised objective space (None: the default above).
+        scale: the factor of the default radius (default 1).
+    """
+
+    acts_on_rank = True
+
+    def __init__(self, radius: float | None = None, scale: float = 1.0) -> None:
+        for name, value in (("radius", radius), ("scale", scale)):
+            if value is None and name == "radius":
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+                raise ValueError(f"{name} must be a float > 0; got {value!r}")
+        self.radius = None if radius is None else float(radius)
+        self.scale = float(scale)
+
+    def winners(self, ranks: np.ndarray, objectives: np.ndarray) -> np.ndarray:
+        """``(N,)`` True for the niche winners of finite ``ranks`` ``(N,)`` and objectives."""
+        f = np.asarray(objectives, dtype=np.float64)
+        n, m = f.shape
+        low, high = f.min(axis=0), f.max(axis=0)
+        z = (f - low) / np.where(high > low, high - low, 1.0)
+        sigma = self.radius or self.scale * n ** (-1.0 / max(m - 1, 1))
+        squares = (z * z).sum(axis=1)
+        close = squares[:, None] + squares[None, :] - 2.0 * (z @ z.T) < sigma * sigma
+        winner = np.zeros(n, dtype=bool)
+        cleared = np.zeros(n, dtype=bool)
+        for i in np.lexsort((np.arange(n), ranks)):  # sequential by definition: best first
+            if not cleared[i]:
+                winner[i] = True
+                cleared |= close[i]
+        return winner
+
+    def __call__(self, objectives: np.ndarray, groups: np.ndarray) -> np.ndarray:
+        # as a secondary key within equal ranks: 1 for a winner of its group, 0 if cleared
+        f = np.asarray(objectives, dtype=np.float64)
+        g = np.asarray(groups, dtype=np.int64)
+        out = np.zeros(f.shape[0])
+        for label in np.unique(g):
+            members = np.flatnonzero(g == label)
+            out[members] = self.winners(np.zeros(len(members)), f[members])
+        return out
+
+    def shared_ranks(self, ranks: np.ndarray, objectives: np.ndarray) -> np.ndarray:
+        """1-based positions ``(N,)``: winners first, each part in the ranker's order."""
+        cleared = ~self.winners(ranks, objectives)
+        order = np.lexsort((np.arange(len(ranks)), ranks, cleared))
+        position = np.empty(len(ranks))
+        position[order] = np.arange(1, len(ranks) + 1, dtype=np.float64)
+        return position
+
+
+DIVERSITIES.register("clearing", Clearing)
+
+
 def rank_with_diversity(
-    ranks: np.ndarray, objectives: np.ndarray, diversity: Diversity | None
+    ranks: np.ndarray,
+    objectives: np.ndarray,
+    diversity: Diversity | None,
+    keep: int | None = None,
 ) -> np.ndarray:
     """Ranks refined by diversity within each rank: lexicographic (rank, -diversity).
 
@@ -261,6 +464,9 @@ def rank_with_diversity(
         ranks: ``(N,)`` ranks, lower is better (NaN worst).
         objectives: ``(N, M)`` the objectives the ranks came from (NaN rows are failures).
         diversity: a :class:`Diversity`, or None to return ``ranks`` unchanged.
+        keep: how many of the best will be kept (a truncation's size), or None. When the
+            diversity has a ``truncation_order(objectives, n_remove)`` (the hypervolume
+            contribution's greedy removal), the rank that the cut falls in is ordered by it.
 
     Returns:
         float64 ``(N,)``: 1-based positions in the (rank, -diversity) order, equal pairs sharing
@@ -275,10 +481,21 @@ def rank_with_diversity(
     if not ok.any():
         return out
     rr = r[ok]
+    if getattr(diversity, "acts_on_rank", False):  # e.g. clearing: a new primary order
+        out[ok] = diversity.shared_ranks(rr, f[ok])
+        return out
     _, groups = np.unique(rr, return_inverse=True)
     d = np.asarray(diversity(f[ok], groups), dtype=np.float64)
     if d.shape != rr.shape:
         raise ValueError(f"diversity returned shape {d.shape}; expected {rr.shape}")
+    if keep is not None and getattr(diversity, "truncation_order", None) is not None:
+        counts = np.bincount(groups)
+        above = np.cumsum(counts) - counts  # members of better ranks
+        cut = np.flatnonzero((above < keep) & (above + counts > keep))
+        if cut.size:
+            members = groups == cut[0]
+            n_remove = int(above[cut[0]] + counts[cut[0]] - keep)
+            d[members] = diversity.truncation_order(f[ok][members], n_remove)
     key = np.where(np.isnan(d), -np.inf, d)
     order = np.lexsort((-key, groups))
     s_g, s_k = groups[order], key[order]
