@@ -230,7 +230,7 @@ def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle
             problem = design_problem(args.design_objective, limits, vehicle, args.design_noise)
             result = evo.run(
                 problem=problem,
-                config=preset("general"),
+                config=preset("general-v1"),  # docs/excitation.md's designs
                 termination=Termination(generations=args.design_generations),
                 seed=args.design_seed,
             )

@@ -182,7 +182,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="GA generations (docs/excitation.md says why 60)",
     )
     g.add_argument("--seed", type=non_negative_int, default=0, help="GA seed")
-    g.add_argument("--preset", choices=sorted(PRESETS), default="general", help="GA preset")
+    g.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default="general-v1",
+        help="GA preset (default general-v1: the preset docs/excitation.md's designs were made "
+        "with; general since issue 25 is the better engine for new work)",
+    )
     g.add_argument("--bits", type=positive_int, default=12, help="bits per gene")
     add_backend_arguments(p)
     p.add_argument(
