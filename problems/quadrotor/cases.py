@@ -314,6 +314,20 @@ WIDE_SINES = Flight(
         "frequencies": ((0.331, 0.787), (0.443, 1.009), (0.127, 0.452)),
     },
 )
+#: The products-of-inertia flight (issue 24): a sum of sines with |phi|, |theta| <= 0.5 rad on
+#: frequencies off the 0.01 Hz grid (no time symmetry over its 52 s), sampled at 100 Hz.
+PRODUCTS_SINES = Flight(
+    "excitation",
+    52.0,
+    {
+        "amplitudes": ((0.3, 0.2), (0.3, 0.2), (1.5, 0.5)),
+        "frequencies": ((0.331, 0.787), (0.443, 1.009), (0.127, 0.452)),
+    },
+)
+#: An airframe with products of inertia (an offset gimbal or battery): unequal moments with
+#: off-diagonal entries of 4-8 % of the diagonal, so every entry of J(q) varies, J12 and J13
+#: included (J12 = Ixy cos(phi) - Ixz sin(phi)).
+PRODUCTS_PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9, Ixy=0.02, Ixz=-0.04, Iyz=0.035)
 SINES_DT = 0.04
 LOG_DT = 0.005  # 200 Hz, a flight controller's logging rate
 TRAIN_WINDOW = (0.0, 16.0)  # 401 samples at dt = 0.04
@@ -406,6 +420,22 @@ _CASES = (
     ),
     _sines_case(
         "small-wide", "The small airframe under the wider sum of sines.", SMALL_PARAMS, WIDE_SINES
+    ),
+    IdentificationCase(
+        name="products-sines-noisy",
+        description=(
+            "Products of inertia (Ixy, Ixz, Iyz = 0.02, -0.04, 0.035 kg m^2 with Ix, Iy, Iz = "
+            "0.5, 0.7, 0.9): every entry of J(q) varies, D12 and D13 with phi and theta. A sum "
+            "of sines off the 0.01 Hz grid, 100 Hz, train on 0-40 s (4001 samples) with 1 % "
+            "torque noise, test on 41-51 s (1001 samples)."
+        ),
+        params=PRODUCTS_PARAMS,
+        flight=PRODUCTS_SINES,
+        dt=0.01,
+        train_window=(0.0, 40.0),
+        test_window=(41.0, 51.0),
+        noise=0.01,
+        seed=24,
     ),
     IdentificationCase(
         name="unequal-sines-angles",

@@ -176,7 +176,16 @@ def fit_model(
     }
     prov.update(provenance or {})
     reg = data.regression
-    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, ev.breakpoints, ev.c, prov)
+    return FuzzyInertiaModel(
+        reg.entries,
+        reg.structure,
+        reg.ranges,
+        ev.breakpoints,
+        ev.c,
+        prov,
+        family=reg.family,
+        consequent_order=reg.consequent_order,
+    )
 
 
 def method_summary(problem: Any, selection: dict[str, Any] | None) -> dict[str, Any]:

@@ -13,14 +13,17 @@ rebuilt lazily in each process on first use.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from evo.problem import EvaluationResult, GenomeLayout
 from problems.quadrotor import final_model
+from problems.quadrotor.fuzzy.families import ZADEH, MembershipFamily, parse_family
 from problems.quadrotor.fuzzy.genes import GENE_BITS, GENE_MAX
 from problems.quadrotor.fuzzy.partitions import check_memberships
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry, check_consequent_order
 from problems.quadrotor.method import IdentificationMethod, check_evaluation_samples
 from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
 from problems.quadrotor.scoring.generalising import (
@@ -75,6 +78,11 @@ class QuadrotorProblem:
             (:func:`~problems.quadrotor.scoring.sample_subset.evaluation_subset`, which keeps the
             attitude range), so an evaluation's cost does not grow with a long log; the final
             model (:meth:`refit`) is fitted on every sample. None: every sample.
+        entries: the model's entries and their inputs (default the paper's structure,
+            :data:`~problems.quadrotor.fuzzy.regression.PAPER_ENTRIES`).
+        family: the membership family of the partitions
+            (:mod:`problems.quadrotor.fuzzy.families`; default the paper's Zadeh memberships).
+        consequent_order: 1 (local linear consequents, the paper's) or 0 (constants).
     """
 
     def __init__(
@@ -94,6 +102,9 @@ class QuadrotorProblem:
         regulariser: Regulariser | str | None = None,
         structure: StructureSearch | None = None,
         evaluation_samples: int | None = None,
+        entries: Sequence[Entry] = PAPER_ENTRIES,
+        family: MembershipFamily | str = ZADEH,
+        consequent_order: int = 1,
     ) -> None:
         if not isinstance(refine, bool):
             raise ValueError(f"refine must be a bool; got {refine!r}")
@@ -121,6 +132,9 @@ class QuadrotorProblem:
         self.memberships = check_memberships(memberships)
         self.jacobian = jacobian
         self.source = source
+        self.entries = tuple(entries)
+        self.family = parse_family(family)
+        self.consequent_order = check_consequent_order(consequent_order)
         if holdout is not None and not isinstance(holdout, HoldoutSplit):
             raise ValueError(f"holdout must be a HoldoutSplit or None; got {holdout!r}")
         if isinstance(regulariser, str):
@@ -233,8 +247,17 @@ class QuadrotorProblem:
                 self.tau,
                 memberships=self.memberships,
                 source=self.source,
+                **self._model_class,
             )
         return self._data
+
+    @property
+    def _model_class(self) -> dict[str, Any]:
+        return {
+            "entries": self.entries,
+            "family": self.family,
+            "consequent_order": self.consequent_order,
+        }
 
     @property
     def split_data(self) -> SplitData:
@@ -253,6 +276,7 @@ class QuadrotorProblem:
                 self.regulariser,
                 memberships=self.memberships,
                 source=self.source,
+                **self._model_class,
             )
         return self._split
 
@@ -355,6 +379,12 @@ class QuadrotorProblem:
             out["structure"] = self.structure.to_dict()
         if self.evaluation_samples is not None:
             out["evaluation_samples"] = self.evaluation_samples
+        if self.entries != PAPER_ENTRIES:  # absent for the paper's model class (as above)
+            out["entries"] = [[e.name, list(e.index), list(e.inputs)] for e in self.entries]
+        if self.family != ZADEH:
+            out["family"] = self.family.spec
+        if self.consequent_order != 1:
+            out["consequent_order"] = self.consequent_order
         return out
 
     def describe_fingerprint_difference(self, option: str, stored: Any, now: Any) -> str | None:

@@ -19,11 +19,13 @@ from typing import Any
 import numpy as np
 
 from evo.atomic import atomic_write
+from problems.quadrotor.fuzzy.families import ZADEH, MembershipFamily, parse_family
 from problems.quadrotor.fuzzy.model_document import ModelError, parse_document, read_document
 from problems.quadrotor.fuzzy.partitions import TSKSystem, knots
 from problems.quadrotor.fuzzy.regression import (
     COORDINATES,
     Entry,
+    check_consequent_order,
     check_structure,
     compact_structure,
     entry_shapes,
@@ -63,6 +65,8 @@ class FuzzyInertiaModel:
         breakpoints: one ``(K_p - 2,)`` array per partition (order of the entries' inputs).
         consequents: ``(n_linear,)`` in the column order of the regression matrix.
         provenance: free JSON-able metadata (data file, seed, objectives, genes ...).
+        family: the membership family of every partition (default the paper's Zadeh).
+        consequent_order: 1 (local linear consequents, the paper's) or 0 (constants).
     """
 
     FORMAT = "fuzzygenetic.FuzzyInertiaModel/1"
@@ -75,7 +79,11 @@ class FuzzyInertiaModel:
         breakpoints: Sequence[np.ndarray],
         consequents: np.ndarray,
         provenance: dict | None = None,
+        family: MembershipFamily | str = ZADEH,
+        consequent_order: int = 1,
     ) -> None:
+        self.family = parse_family(family)
+        self.consequent_order = check_consequent_order(consequent_order)
         self.entries = tuple(entries)
         names = partition_names(self.entries)
         #: memberships per partition; ``memberships`` is its compact form (one K, or the tuple)
@@ -94,10 +102,16 @@ class FuzzyInertiaModel:
                     f"the breakpoints of {name} must have shape ({k - 2},); got {b.shape}"
                 )
         c = np.asarray(consequents, dtype=np.float64)
+        #: per entry, the memberships of each input (the family's count per structure count)
         self.entry_structure: dict[str, tuple[int, ...]] = dict(
-            zip(self.entry_names, entry_shapes(self.entries, self.structure), strict=True)
+            zip(
+                self.entry_names,
+                entry_shapes(self.entries, [self.family.n_memberships(k) for k in self.structure]),
+                strict=True,
+            )
         )
-        sizes = [e.n_linear(self.entry_structure[e.name]) for e in self.entries]
+        order = self.consequent_order
+        sizes = [e.n_linear(self.entry_structure[e.name], order) for e in self.entries]
         if c.shape != (sum(sizes),):
             raise ValueError(f"consequents must have shape ({sum(sizes)},); got {c.shape}")
         self.consequents = c
@@ -111,7 +125,9 @@ class FuzzyInertiaModel:
                 self._systems[e.name] = float(ce[0])
             else:
                 d = len(e.inputs)
-                self._systems[e.name] = TSKSystem(self.breakpoints[p : p + d], ce)
+                self._systems[e.name] = TSKSystem(
+                    self.breakpoints[p : p + d], ce, self.family, self.consequent_order
+                )
                 p += d
 
     @property
@@ -131,7 +147,7 @@ class FuzzyInertiaModel:
             out[e.name] = {
                 "inputs": [COORDINATES[m] for m in e.inputs],
                 "memberships": list(ks),
-                "n_linear": e.n_linear(ks),
+                "n_linear": e.n_linear(ks, self.consequent_order),
             }
         return out
 
@@ -248,6 +264,8 @@ class FuzzyInertiaModel:
             "format": self.FORMAT,
             "structure": {
                 "memberships": _jsonable(self.memberships),
+                "family": self.family.spec,
+                "consequent_order": self.consequent_order,
                 "coordinates": list(COORDINATES),
                 "entries": [
                     {"name": e.name, "index": list(e.index), "inputs": list(e.inputs)}

@@ -17,6 +17,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from problems.quadrotor.fuzzy.families import MembershipFamily, parse_family
 from problems.quadrotor.fuzzy.regression import COORDINATES, Entry, entry_shapes
 
 __all__ = ["ModelError", "MAX_CONSEQUENT", "MAX_DEPTH", "read_document", "parse_document"]
@@ -212,8 +213,11 @@ def parse_document(d: Any, source: str, format_name: str) -> dict[str, Any]:
     consequents = _numbers(
         _get(d, "consequents", source, "consequents", list), source, "consequents"
     )
-    shapes = entry_shapes(entries, structure_ks)
-    n_linear = sum(e.n_linear(shape) for e, shape in zip(entries, shapes, strict=True))
+    family, consequent_order = _model_class(structure, source)
+    shapes = entry_shapes(entries, [family.n_memberships(k) for k in structure_ks])
+    n_linear = sum(
+        e.n_linear(shape, consequent_order) for e, shape in zip(entries, shapes, strict=True)
+    )
     if len(consequents) != n_linear:
         _fail(source, "consequents", f"must hold {n_linear} values; got {len(consequents)}")
     big = [k for k, c in enumerate(consequents) if abs(c) > MAX_CONSEQUENT]
@@ -233,4 +237,19 @@ def parse_document(d: Any, source: str, format_name: str) -> dict[str, Any]:
         "breakpoints": breakpoints,
         "consequents": consequents,
         "provenance": provenance,
+        "family": family,
+        "consequent_order": consequent_order,
     }
+
+
+def _model_class(structure: dict, source: str) -> tuple[MembershipFamily, int]:
+    """``structure.family`` and ``structure.consequent_order``; files written before the
+    membership families have neither and are the paper's (Zadeh, local linear)."""
+    try:
+        family = parse_family(structure.get("family", "zadeh"))
+    except ValueError as exc:
+        _fail(source, "structure.family", str(exc))
+    order = structure.get("consequent_order", 1)
+    if isinstance(order, bool) or order not in (0, 1):
+        _fail(source, "structure.consequent_order", f"must be 0 or 1; got {order!r}")
+    return family, int(order)

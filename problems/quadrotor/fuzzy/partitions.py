@@ -318,17 +318,22 @@ def _inputs(x: np.ndarray) -> np.ndarray:
 
 
 def tsk_regressors(
-    x: np.ndarray, memberships: Sequence[tuple[np.ndarray, np.ndarray]]
+    x: np.ndarray,
+    memberships: Sequence[tuple[np.ndarray, np.ndarray]],
+    consequent_order: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Regressors of a first-order TSK system and of its input derivatives (eqs. 11, 21).
 
     Args:
         x: ``(N, d)`` normalised inputs (``(N,)`` for d = 1).
-        memberships: ``d`` pairs ``(mu, dmu)`` from :func:`partition`, each ``(N, K_m)``.
+        memberships: ``d`` pairs ``(mu, dmu)`` from :func:`partition` (or another membership
+            family), each ``(N, K_m)``.
+        consequent_order: 1 (local linear consequents) or 0 (a constant per rule).
 
     Returns:
         ``(F, G)``: ``F`` ``(N, P)`` with ``f(x) = F @ c`` and ``G`` ``(N, P, d)`` with
-        ``df/dx_m = G[:, :, m] @ c``, where ``P = K_1 ... K_d (d + 1)``.
+        ``df/dx_m = G[:, :, m] @ c``, where ``P = K_1 ... K_d (d + 1)`` (``K_1 ... K_d`` for
+        order 0).
     """
     x = _inputs(x)
     N, d = x.shape
@@ -339,15 +344,19 @@ def tsk_regressors(
     mus = [m[0] for m in memberships]
     dmus = [m[1] for m in memberships]
     X = np.concatenate([np.ones((N, 1)), x], axis=1)  # (N, d+1)
+    if not consequent_order:
+        X = X[:, :1]
+    n_x = X.shape[1]
     w = rule_product(mus)
     R = w.shape[1]
-    F = (w[:, :, None] * X[:, None, :]).reshape(N, R * (d + 1))
-    G = np.empty((N, R, d + 1, d))
+    F = (w[:, :, None] * X[:, None, :]).reshape(N, R * n_x)
+    G = np.empty((N, R, n_x, d))
     for m in range(d):
         dw = rule_product(replace_factor(mus, m, dmus[m]))
         G[:, :, :, m] = dw[:, :, None] * X[:, None, :]
-        G[:, :, m + 1, m] += w
-    return F, G.reshape(N, R * (d + 1), d)
+        if n_x > 1:
+            G[:, :, m + 1, m] += w
+    return F, G.reshape(N, R * n_x, d)
 
 
 def tsk_breakpoint_derivatives(
@@ -441,19 +450,33 @@ def tsk_rule_derivatives(
 
 
 class TSKSystem:
-    """An identified first-order TSK system over ``d`` Zadeh partitions (eq. 11).
+    """An identified TSK system over ``d`` fuzzy partitions (eq. 11).
 
     Args:
         breakpoints: ``d`` arrays of interior breakpoints, one per input.
         consequents: ``(P,)`` parameters in the column order of :func:`tsk_regressors`.
+        family: the membership family
+            (:class:`problems.quadrotor.fuzzy.families.MembershipFamily`; default the paper's Zadeh).
+        consequent_order: 1 (local linear, the paper's) or 0 (constant consequents).
     """
 
-    def __init__(self, breakpoints: Sequence[np.ndarray], consequents: np.ndarray) -> None:
+    def __init__(
+        self,
+        breakpoints: Sequence[np.ndarray],
+        consequents: np.ndarray,
+        family: object | None = None,
+        consequent_order: int = 1,
+    ) -> None:
+        from problems.quadrotor.fuzzy.families import ZADEH  # families builds on this module
+
+        self.family = ZADEH if family is None else family
+        self.consequent_order = consequent_order
         self.breakpoints = [knots(b)[1:-1] for b in breakpoints]
         d = len(self.breakpoints)
         if d < 1:
             raise ValueError("breakpoints must hold at least one input's breakpoints")
-        P = int(np.prod([b.shape[0] + 2 for b in self.breakpoints])) * (d + 1)
+        lattice = [self.family.n_memberships(b.shape[0] + 2) for b in self.breakpoints]
+        P = int(np.prod(lattice)) * (d + 1 if consequent_order else 1)
         c = np.asarray(consequents, dtype=np.float64)
         if c.shape != (P,):
             raise ValueError(f"consequents must have shape ({P},); got shape {c.shape}")
@@ -468,8 +491,8 @@ class TSKSystem:
         x = _inputs(x)
         if x.shape[1] != self.n_inputs:
             raise ValueError(f"x must have shape (N, {self.n_inputs}); got shape {x.shape}")
-        parts = [partition(x[:, m], b) for m, b in enumerate(self.breakpoints)]
-        return tsk_regressors(x, parts)
+        parts = [self.family.partition(x[:, m], b) for m, b in enumerate(self.breakpoints)]
+        return tsk_regressors(x, parts, self.consequent_order)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """f(x), shape ``(N,)`` for normalised inputs ``(N, d)``."""

@@ -37,10 +37,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from problems.quadrotor.fuzzy.families import ZADEH, MembershipFamily, parse_family
 from problems.quadrotor.fuzzy.partitions import (
     check_memberships,
-    memberships_at,
-    partition_derivatives,
     replace_factor,
     rule_product,
     tsk_rule_derivatives,
@@ -53,6 +52,7 @@ __all__ = [
     "PAPER_ENTRIES",
     "TorqueRegression",
     "BreakpointDerivatives",
+    "check_consequent_order",
     "check_structure",
     "compact_structure",
     "entry_shapes",
@@ -93,11 +93,13 @@ class Entry:
                 f"Entry.inputs must be distinct coordinate indices in (0, 1, 2); got {self.inputs!r}"
             )
 
-    def n_linear(self, memberships: int | Sequence[int]) -> int:
-        """Number of consequent parameters: 1 for a constant, K_1 ... K_d (d + 1) otherwise.
+    def n_linear(self, memberships: int | Sequence[int], consequent_order: int = 1) -> int:
+        """Number of consequent parameters: 1 for a constant, K_1 ... K_d (d + 1) otherwise
+        (K_1 ... K_d with constant consequents, ``consequent_order=0``).
 
         Args:
             memberships: K for every input, or one K per input (in the order of ``inputs``).
+            consequent_order: 1 (the paper's local linear models) or 0 (constants).
         """
         d = len(self.inputs)
         if d == 0:
@@ -105,7 +107,14 @@ class Entry:
         ks = (memberships,) * d if isinstance(memberships, int | np.integer) else memberships
         if len(ks) != d:
             raise ValueError(f"{self.name} has {d} inputs; got {len(ks)} membership counts")
-        return math.prod(int(k) for k in ks) * (d + 1)
+        return math.prod(int(k) for k in ks) * (d + 1 if consequent_order else 1)
+
+
+def check_consequent_order(order: int) -> int:
+    """``order`` as an int; ValueError unless 0 (constant) or 1 (local linear) consequents."""
+    if isinstance(order, bool) or order not in (0, 1):
+        raise ValueError(f"consequent_order must be 0 or 1; got {order!r}")
+    return int(order)
 
 
 #: The paper's structure (eqs. 22-23).
@@ -236,6 +245,8 @@ class TorqueRegression:
         memberships: int | Sequence[int] = 5,
         entries: Sequence[Entry] = PAPER_ENTRIES,
         ranges: np.ndarray | None = None,
+        family: MembershipFamily | str = ZADEH,
+        consequent_order: int = 1,
     ) -> None:
         q, dq, ddq = _states(q, "q"), _states(dq, "dq"), _states(ddq, "ddq")
         if not (q.shape == dq.shape == ddq.shape):
@@ -249,6 +260,10 @@ class TorqueRegression:
             raise ValueError("entries must be a non-empty sequence of Entry")
         #: the partitions (gene groups), in order: (entry index, coordinate index)
         self.partitions = tuple((i, m) for i, e in enumerate(self.entries) for m in e.inputs)
+        #: the membership family of every partition
+        self.family = parse_family(family)
+        #: 1: local linear consequents (the paper's), 0: constants
+        self.consequent_order = check_consequent_order(consequent_order)
         self._set_structure(memberships)
         if ranges is None:
             ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
@@ -285,11 +300,11 @@ class TorqueRegression:
         self.structure = check_structure(memberships, self.partition_names)
         #: the compact form: the single K, or the tuple when partitions differ
         self.memberships = compact_structure(self.structure)
+        #: membership functions per partition (the family's count for each structure count K)
+        self.lattice = tuple(self.family.n_memberships(k) for k in self.structure)
         sizes = [
-            e.n_linear(shape)
-            for e, shape in zip(
-                self.entries, entry_shapes(self.entries, self.structure), strict=True
-            )
+            e.n_linear(shape, self.consequent_order)
+            for e, shape in zip(self.entries, entry_shapes(self.entries, self.lattice), strict=True)
         ]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
         self.columns = tuple(slice(int(offsets[i]), int(offsets[i + 1])) for i in range(len(sizes)))
@@ -353,7 +368,7 @@ class TorqueRegression:
         hit = self._membership_cache.get(p)
         if hit is not None and hit[0] == key:
             return hit[1]
-        at = memberships_at(x, b)
+        at = self.family.memberships_at(x, b)
         for arr in (at[0], at[1], *at[2]):
             arr.flags.writeable = False
         self._membership_cache[p] = (key, at)
@@ -380,12 +395,14 @@ class TorqueRegression:
             dmus = [np.ascontiguousarray(dmu.T) for _, dmu, _ in parts]
             w = rule_product(mus, axis=0)  # (R, N) rule weights, eq. 11
             R = w.shape[0]
-            block = At[self.columns[i]].reshape(R, d + 1, 3, N)  # a view (contiguous slice)
+            block = At[self.columns[i]].reshape(R, -1, 3, N)  # a view (contiguous slice)
             M = self._inertial[i][None]  # (1, 3, N)
             Q = self._coriolis_t[i]  # (d, 3, N)
             Xt = self._xt[i]  # (d + 1, N): 1, x_1, ..., x_d
             wx = [rule_product(replace_factor(mus, m, dmus[m]), axis=0) for m in range(d)]
-            for j in range(d + 1):
+            n_x = d + 1 if self.consequent_order else 1
+            block = block[:, :n_x]
+            for j in range(n_x):
                 # regressor w_l X_j and its x_m-derivatives (eq. 21)
                 np.multiply((w * Xt[j])[:, None, :], M, out=block[:, j])
                 for m in range(d):
@@ -401,9 +418,12 @@ class TorqueRegression:
         parts = []
         p = 0
         for i, _e, x, ats in self._entry_inputs(bs):
-            pd = [partition_derivatives(x[:, m], bs[p + m], at) for m, at in enumerate(ats)]
+            fam = self.family
+            pd = [fam.partition_derivatives(x[:, m], bs[p + m], at) for m, at in enumerate(ats)]
             p += x.shape[1]
             X = np.concatenate([np.ones((x.shape[0], 1)), x], axis=1)
+            if not self.consequent_order:
+                X = X[:, :1]
             parts.append((i, X, pd))
         return BreakpointDerivatives(self, parts)
 
@@ -459,11 +479,12 @@ class BreakpointDerivatives:
         out = np.empty((3, N, reg.n_breakpoints))
         col = 0
         for i, X, pd in self._parts:
-            d = X.shape[1] - 1
+            d = len(pd)
+            linear = X.shape[1] > 1  # local linear consequents (else constants)
             Ks = tuple(t[0].shape[1] for t in pd)
-            C = c[reg.columns[i]].reshape(-1, d + 1)  # (R, d+1)
+            C = c[reg.columns[i]].reshape(-1, X.shape[1])  # (R, d+1) or (R, 1)
             g = (X @ C.T).reshape((N, *Ks))  # rule consequents g_l(x_n)
-            Cj = [C[:, j + 1].reshape(Ks) for j in range(d)]
+            Cj = [C[:, j + 1].reshape(Ks) for j in range(d)] if linear else None
             mus = [t[0] for t in pd]
             Q = reg._coriolis[i]
             M = reg._inertial[i]
@@ -474,11 +495,15 @@ class BreakpointDerivatives:
                 blk = M[:, :, None] * fb[None]  # (3, N, k)
                 for mp in range(d):
                     if mp == m:
-                        Hc = _contract(Cj[m], m, mus, False)
-                        gb = np.einsum("nik,ni->nk", dmu_b, Hg) + np.einsum("nik,ni->nk", mu_b, Hc)
+                        gb = np.einsum("nik,ni->nk", dmu_b, Hg)
+                        if linear:
+                            Hc = _contract(Cj[m], m, mus, False)
+                            gb = gb + np.einsum("nik,ni->nk", mu_b, Hc)
                     else:
                         facs = replace_factor(mus, mp, pd[mp][1])
-                        H = _contract(g, m, facs, True) + _contract(Cj[mp], m, mus, False)
+                        H = _contract(g, m, facs, True)
+                        if linear:
+                            H = H + _contract(Cj[mp], m, mus, False)
                         gb = np.einsum("nik,ni->nk", mu_b, H)
                     blk += Q[:, :, mp, None] * gb[None]
                 kk = mu_b.shape[2]
@@ -497,8 +522,8 @@ class BreakpointDerivatives:
         out = np.zeros((reg.n_linear, reg.n_breakpoints))
         col = 0
         for i, X, (_w, _w_x, w_b, w_xb) in self._rule_derivatives():
-            d = X.shape[1] - 1
-            N_, R, _, kk = w_xb.shape
+            N_, R, d, kk = w_xb.shape
+            n_x = X.shape[1]
             if kk == 0:  # two memberships on every input: no breakpoints
                 continue
             mr = np.einsum("in,in->n", reg._inertial[i], r3)  # (N,)
@@ -507,8 +532,10 @@ class BreakpointDerivatives:
             for m in range(d):
                 H += qr[:, m, None, None] * w_xb[:, :, m, :]
             Hf = H.reshape(N_, R * kk).T
-            blk = (Hf @ X).reshape(R, kk, d + 1).transpose(0, 2, 1).copy()  # (R, d+1, kk)
-            blk[:, 1:, :] += (w_b.reshape(N_, R * kk).T @ qr).reshape(R, kk, d).transpose(0, 2, 1)
+            blk = (Hf @ X).reshape(R, kk, n_x).transpose(0, 2, 1).copy()  # (R, d+1, kk)
+            if n_x > 1:  # local linear consequents: d(w_l x_m)/dx_m = w_l
+                wq = (w_b.reshape(N_, R * kk).T @ qr).reshape(R, kk, d).transpose(0, 2, 1)
+                blk[:, 1:, :] += wq
             out[reg.columns[i], col : col + kk] = blk.reshape(-1, kk)
             col += kk
         return out

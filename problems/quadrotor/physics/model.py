@@ -36,13 +36,18 @@ __all__ = [
     "kinetic_energy",
 ]
 
+#: The off-diagonal inertia fields of :class:`QuadrotorParams`.
+PRODUCTS_OF_INERTIA = ("Ixy", "Ixz", "Iyz")
+
 
 @dataclass(frozen=True)
 class QuadrotorParams:
     """Physical parameters; defaults are the paper's (Lozano 2010), SI units.
 
     mass [kg], gravity [m/s^2], thrust_factor k [N s^2] (rotor thrust f = k w^2), drag_factor b
-    [N m s^2] (rotor reaction torque b w^2), Ix, Iy, Iz [kg m^2] principal moments of inertia.
+    [N m s^2] (rotor reaction torque b w^2), Ix, Iy, Iz [kg m^2] the moments of inertia about
+    the body axes; Ixy, Ixz, Iyz [kg m^2] the off-diagonal entries of the body inertia tensor
+    (products of inertia, default 0: principal axes), which must leave it positive definite.
     """
 
     mass: float = 6.0
@@ -52,9 +57,23 @@ class QuadrotorParams:
     Ix: float = 0.6
     Iy: float = 0.6
     Iz: float = 0.6
+    Ixy: float = 0.0
+    Ixz: float = 0.0
+    Iyz: float = 0.0
 
     def __post_init__(self) -> None:
+        for name in PRODUCTS_OF_INERTIA:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(
+                value, int | float | np.floating | np.integer
+            ) or not math.isfinite(value):
+                raise ValueError(
+                    f"QuadrotorParams.{name} must be a finite number; got {shown(value)}"
+                )
+            object.__setattr__(self, name, float(value))
         for f in fields(self):
+            if f.name in PRODUCTS_OF_INERTIA:
+                continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(
                 value, int | float | np.floating | np.integer
@@ -67,11 +86,32 @@ class QuadrotorParams:
                     f"QuadrotorParams.{f.name} must be a positive finite number; got {shown(value)}"
                 )
             object.__setattr__(self, f.name, float(value))
+        if self.has_products and np.linalg.eigvalsh(self.inertia)[0] <= 0:
+            raise ValueError(
+                "QuadrotorParams: the inertia tensor with products of inertia Ixy, Ixz, Iyz = "
+                f"{self.Ixy:g}, {self.Ixz:g}, {self.Iyz:g} is not positive definite"
+            )
+
+    @property
+    def has_products(self) -> bool:
+        """Whether any product of inertia is non-zero (the body axes are not principal)."""
+        return any(getattr(self, name) != 0.0 for name in PRODUCTS_OF_INERTIA)
 
     @property
     def inertia(self) -> np.ndarray:
-        """The body inertia tensor diag(Ix, Iy, Iz)."""
-        return np.diag([self.Ix, self.Iy, self.Iz])
+        """The body inertia tensor ``[[Ix, Ixy, Ixz], [Ixy, Iy, Iyz], [Ixz, Iyz, Iz]]``."""
+        return np.array(
+            [
+                [self.Ix, self.Ixy, self.Ixz],
+                [self.Ixy, self.Iy, self.Iyz],
+                [self.Ixz, self.Iyz, self.Iz],
+            ]
+        )
+
+    @property
+    def products(self) -> np.ndarray:
+        """The off-diagonal part of :attr:`inertia`, ``(3, 3)``."""
+        return self.inertia - np.diag([self.Ix, self.Iy, self.Iz])
 
 
 def as_states(x: np.ndarray, name: str) -> np.ndarray:
@@ -127,7 +167,10 @@ def inertia_matrix(q: np.ndarray, params: QuadrotorParams | None = None) -> np.n
     params = params or QuadrotorParams()
     W = euler_rate_matrix(q)
     Id = np.array([params.Ix, params.Iy, params.Iz])
-    return np.einsum("nri,r,nrj->nij", W, Id, W)
+    J = np.einsum("nri,r,nrj->nij", W, Id, W)
+    if params.has_products:  # a separate term: principal axes keep their rounding
+        J = J + np.einsum("nri,rs,nsj->nij", W, params.products, W)
+    return J
 
 
 def inertia_matrix_gradient(q: np.ndarray, params: QuadrotorParams | None = None) -> np.ndarray:
@@ -138,6 +181,8 @@ def inertia_matrix_gradient(q: np.ndarray, params: QuadrotorParams | None = None
     dW = _euler_rate_matrix_gradient(q)
     Id = np.array([params.Ix, params.Iy, params.Iz])
     half = np.einsum("nkri,r,nrj->nijk", dW, Id, W)  # (dW_k)^T I W
+    if params.has_products:
+        half = half + np.einsum("nkri,rs,nsj->nijk", dW, params.products, W)
     return half + half.transpose(0, 2, 1, 3)
 
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -74,6 +75,8 @@ class SplitData:
         regulariser: the penalty and the strengths to choose from.
         memberships, entries: the model structure.
         source: description of the data.
+        family, consequent_order: the model class (see
+            :class:`~problems.quadrotor.solve.training.TrainingData`).
 
     Attributes:
         full: all the training data (the normalisation ranges of every part are its ranges).
@@ -96,8 +99,11 @@ class SplitData:
         memberships: int | Sequence[int] = 5,
         entries: Sequence[Entry] = PAPER_ENTRIES,
         source: str | None = None,
+        family: Any = "zadeh",
+        consequent_order: int = 1,
     ) -> None:
-        self.full = TrainingData(q, dq, ddq, tau, memberships, entries, source=source)
+        cls_kw = {"family": family, "consequent_order": consequent_order}
+        self.full = TrainingData(q, dq, ddq, tau, memberships, entries, source=source, **cls_kw)
         self.split = split
         self.regulariser = regulariser
         ranges = self.full.regression.ranges
@@ -123,6 +129,7 @@ class SplitData:
                     memberships,
                     entries,
                     ranges,
+                    **cls_kw,
                 )
             except ValueError as exc:
                 raise ValueError(
@@ -130,9 +137,10 @@ class SplitData:
                     f"{t.shape[0]} samples) is too small: {exc}"
                 ) from None
             self.selection = TrainingData(
-                q[sel_idx], dq[sel_idx], ddq[sel_idx], tau[sel_idx], memberships, entries, ranges
-            )
-        self.L = regulariser.matrix(self.full.regression.entries, self.full.structure)
+                q[sel_idx], dq[sel_idx], ddq[sel_idx], tau[sel_idx], memberships, entries, ranges,
+                **cls_kw,
+            )  # fmt: skip
+        self.L = _penalty(regulariser, self.full)
         self._S: np.ndarray | None = None
         self._fold_plan: FoldPlan | None = None
 
@@ -158,7 +166,7 @@ class SplitData:
         other.fit = other.full if self.fit is self.full else self.fit.with_structure(memberships)
         if self.selection is not None:
             other.selection = self.selection.with_structure(memberships)
-        other.L = self.regulariser.matrix(other.full.regression.entries, other.full.structure)
+        other.L = _penalty(self.regulariser, other.full)
         other._S = None  # L^T L changes with the structure; the fold plan (rows) does not
         return other
 
@@ -177,6 +185,12 @@ class SplitData:
     @property
     def group_sizes(self) -> tuple[int, ...]:
         return self.full.group_sizes
+
+
+def _penalty(regulariser: Regulariser, data: TrainingData) -> np.ndarray:
+    """The penalty matrix of ``data``'s model (entries, structure, family, consequent order)."""
+    reg = data.regression
+    return regulariser.matrix(reg.entries, reg.structure, reg.family, reg.consequent_order)
 
 
 #: Linear steps of the generalising evaluation: ``"normal"`` (Cholesky of the normal equations,
@@ -311,4 +325,13 @@ def refit_model(
         "data_source": data.full.source,
     }
     prov.update(provenance or {})
-    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, bs, sol.c, prov)
+    return FuzzyInertiaModel(
+        reg.entries,
+        reg.structure,
+        reg.ranges,
+        bs,
+        sol.c,
+        prov,
+        family=reg.family,
+        consequent_order=reg.consequent_order,
+    )

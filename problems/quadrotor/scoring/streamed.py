@@ -136,7 +136,7 @@ def chunk_systems(
         j = min(n, i + int(chunk))
         part = TorqueRegression(
             q[i:j], dq[i:j], ddq[i:j], regression.memberships, regression.entries,
-            regression.ranges,
+            regression.ranges, regression.family, regression.consequent_order,
         )  # fmt: skip
         yield part.matrix(bs), stack_torques(tau[i:j])
 
@@ -193,4 +193,13 @@ def streamed_refit(
         "data_source": data.full.source,
     }
     prov.update(provenance or {})
-    return FuzzyInertiaModel(reg.entries, reg.structure, reg.ranges, bs, sol.c, prov)
+    return FuzzyInertiaModel(
+        reg.entries,
+        reg.structure,
+        reg.ranges,
+        bs,
+        sol.c,
+        prov,
+        family=reg.family,
+        consequent_order=reg.consequent_order,
+    )

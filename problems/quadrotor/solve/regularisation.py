@@ -53,6 +53,7 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
+from problems.quadrotor.fuzzy.families import ZADEH, MembershipFamily, parse_family
 from problems.quadrotor.fuzzy.regression import check_structure, entry_shapes, partition_names
 
 __all__ = [
@@ -107,7 +108,13 @@ def _lattice_differences(shape: tuple[int, ...]) -> np.ndarray:
     return np.array(rows).reshape(-1, n)
 
 
-def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int]) -> np.ndarray:
+def penalty_matrix(
+    kind: str,
+    entries: Sequence,
+    memberships: int | Sequence[int],
+    family: MembershipFamily | str = ZADEH,
+    consequent_order: int = 1,
+) -> np.ndarray:
     """The penalty ``L`` for a model structure, ``(n_rows, n_linear)``.
 
     Args:
@@ -116,14 +123,19 @@ def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int
             order.
         memberships: K, memberships per input, or one K per partition (the entries' inputs in
             order).
+        family: the membership family (its count of memberships per K sets the rule lattice).
+        consequent_order: 1 (local linear consequents) or 0 (constants: the penalty is then the
+            differences of neighbouring rules' constants).
 
     Returns:
         ``L``; ``(0, n_linear)`` for ``"none"``.
     """
     if kind not in PENALTIES:
         raise ValueError(f"penalty must be one of {', '.join(PENALTIES)}; got {kind!r}")
-    shapes = entry_shapes(entries, check_structure(memberships, partition_names(entries)))
-    sizes = [e.n_linear(shape) for e, shape in zip(entries, shapes, strict=True)]
+    fam = parse_family(family)
+    structure = check_structure(memberships, partition_names(entries))
+    shapes = entry_shapes(entries, [fam.n_memberships(k) for k in structure])
+    sizes = [e.n_linear(shape, consequent_order) for e, shape in zip(entries, shapes, strict=True)]
     P = sum(sizes)
     if kind == "none":
         return np.zeros((0, P))
@@ -137,7 +149,8 @@ def penalty_matrix(kind: str, entries: Sequence, memberships: int | Sequence[int
             continue
         # rows: for each neighbour pair, chol(M)^T (c_l' - c_l), so that the squared norm is the
         # mean square over the unit box of the difference of the two local linear models
-        C = np.linalg.cholesky(_box_moments(d)).T  # upper, C^T C = M
+        n_x = d + 1 if consequent_order else 1
+        C = np.linalg.cholesky(_box_moments(d)[:n_x, :n_x]).T  # upper, C^T C = M
         blocks.append(np.kron(_lattice_differences(shape), C))
     return scipy.linalg.block_diag(*blocks)
 
@@ -168,9 +181,15 @@ class Regulariser:
     def active(self) -> bool:
         return self.penalty != "none"
 
-    def matrix(self, entries: Sequence, memberships: int | Sequence[int]) -> np.ndarray:
+    def matrix(
+        self,
+        entries: Sequence,
+        memberships: int | Sequence[int],
+        family: MembershipFamily | str = ZADEH,
+        consequent_order: int = 1,
+    ) -> np.ndarray:
         """``L`` for this structure (see :func:`penalty_matrix`)."""
-        return penalty_matrix(self.penalty, entries, memberships)
+        return penalty_matrix(self.penalty, entries, memberships, family, consequent_order)
 
 
 def column_scale(A: np.ndarray) -> float:

@@ -27,6 +27,9 @@ class TrainingData:
         entries: model structure (default the paper's).
         ranges: ``(3, 2)`` normalisation ranges (default the training range).
         source: free text (e.g. the data file) recorded in the provenance of fitted models.
+        family: the membership family (:mod:`problems.quadrotor.fuzzy.families`; default the
+            paper's Zadeh memberships) or its name.
+        consequent_order: 1 (local linear consequents, the paper's) or 0 (constants).
 
     Attributes:
         regression: the :class:`~problems.quadrotor.fuzzy.regression.TorqueRegression` of ``q``,
@@ -45,8 +48,12 @@ class TrainingData:
         entries: Sequence[Entry] = PAPER_ENTRIES,
         ranges: np.ndarray | None = None,
         source: str | None = None,
+        family: Any = "zadeh",
+        consequent_order: int = 1,
     ) -> None:
-        self.regression = TorqueRegression(q, dq, ddq, memberships, entries, ranges)
+        self.regression = TorqueRegression(
+            q, dq, ddq, memberships, entries, ranges, family, consequent_order
+        )
         tau = np.asarray(tau, dtype=np.float64)
         if tau.shape != (self.regression.n_samples, 3):
             raise ValueError(

@@ -198,7 +198,7 @@ def test_memberships_shared_between_matrix_and_derivatives_at_the_same_breakpoin
     breakpoints, another structure or a pickled copy never reuse stale memberships."""
     import pickle
 
-    import problems.quadrotor.fuzzy.regression as regression
+    import problems.quadrotor.fuzzy.partitions as fuzzy  # the Zadeh family's memberships
 
     q, dq, ddq = _smooth_states(n=50, seed=3)
     rng = np.random.default_rng(4)
@@ -211,8 +211,8 @@ def test_memberships_shared_between_matrix_and_derivatives_at_the_same_breakpoin
         reg = TorqueRegression(q, dq, ddq)
         fresh["D" + name] = reg.derivatives(bs).dA_c(c)
     calls = []
-    real = regression.memberships_at
-    monkeypatch.setattr(regression, "memberships_at", lambda x, b: calls.append(1) or real(x, b))
+    real = fuzzy.memberships_at
+    monkeypatch.setattr(fuzzy, "memberships_at", lambda x, b: calls.append(1) or real(x, b))
     reg = TorqueRegression(q, dq, ddq)
     np.testing.assert_array_equal(reg.matrix(bs1), fresh["A1"])
     assert len(calls) == 6

@@ -1,0 +1,138 @@
+"""B-spline fuzzy partitions: memberships, x-derivatives and knot derivatives (de Boor).
+
+A B-spline partition of order ``k`` (degree ``k - 1``; 2 triangles, 3 quadratic, 4 cubic) on the
+normalised input ``x`` in [0, 1] uses the same knot vector as the Zadeh partition of
+:mod:`problems.quadrotor.fuzzy`, ``B = (0, b_1, ..., b_{K-2}, 1)`` with the interior breakpoints
+``b`` made from the chromosome's numbers ``a`` (eq. 18), so a chromosome keeps its meaning. The
+ends are clamped (``k``-fold), the full knot vector is::
+
+    t = (0, ..., 0, b_1, ..., b_{K-2}, 1, ..., 1)       (k zeros, k ones)
+
+and the ``K + k - 2`` memberships are the B-splines ``N_i`` of order ``k`` on ``t`` (Cox-de Boor)::
+
+    N_i^1(x) = 1 if t_i <= x < t_{i+1} else 0
+    N_i^p(x) = a_i^p N_i^{p-1}(x) + (1 - a_{i+1}^p) N_{i+1}^{p-1}(x),
+    a_i^p = (x - t_i) / (t_{i+p-1} - t_i)     (0 where the knots coincide)
+
+(``p`` the order). They are non-negative and sum to one on [0, 1] (a fuzzy partition, Brown and
+Harris 1994), and order ``k`` is ``C^{k-2}`` at simple knots: cubic memberships have
+continuous first and second derivatives, so ``dD/dq`` (the Christoffel terms) is continuous.
+Order 2 with ``K`` knots gives ``K`` triangles, the count of the Zadeh partition.
+
+The x-derivative is de Boor's ``dN_i^p/dx = (p - 1) (N_i^{p-1} / (t_{i+p-1} - t_i) -
+N_{i+1}^{p-1} / (t_{i+p} - t_{i+1}))``. Both recursions are differentiated in forward mode with
+respect to every knot (``d a_i^p / d t_i = (a_i^p - 1) / h``, ``d a_i^p / d t_{i+p-1} = -a_i^p /
+h``, ``h = t_{i+p-1} - t_i``), which gives the knot derivatives of the memberships and of their
+x-derivatives in closed form; those of the interior knots ``b`` are returned. Inputs are clamped
+to [0, 1] (constant memberships outside, zero x-derivatives), and ``x = 1`` belongs to the last
+non-empty interval, as in :mod:`problems.quadrotor.fuzzy`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from problems.quadrotor.fuzzy.partitions import knots
+
+__all__ = ["ORDERS", "check_order", "n_memberships", "full_knots", "bspline_partition"]
+
+#: The supported orders: triangles, quadratic and cubic B-splines.
+ORDERS = (2, 3, 4)
+
+
+def check_order(order: int) -> int:
+    """``order`` as an int; ValueError unless one of :data:`ORDERS`."""
+    if isinstance(order, bool) or not isinstance(order, int | np.integer) or order not in ORDERS:
+        raise ValueError(f"B-spline order must be one of {', '.join(map(str, ORDERS))}; got {order!r}")
+    return int(order)
+
+
+def n_memberships(knot_count: int, order: int) -> int:
+    """Memberships of an order-``order`` partition on ``knot_count`` knots ``(0, b, 1)``."""
+    return int(knot_count) + check_order(order) - 2
+
+
+def full_knots(b: np.ndarray, order: int) -> np.ndarray:
+    """The clamped knot vector ``(0 x order, b, 1 x order)``, shape ``(K - 2 + 2 order,)``."""
+    B = knots(b)
+    k = check_order(order)
+    return np.concatenate([np.zeros(k - 1), B, np.ones(k - 1)])
+
+
+def _ratio(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``num / den`` and ``1 / den`` with 0 where ``den == 0`` (coincident knots)."""
+    pos = den > 0
+    inv = np.where(pos, 1.0 / np.where(pos, den, 1.0), 0.0)
+    return num * inv, inv
+
+
+def bspline_partition(
+    x: np.ndarray, b: np.ndarray, order: int, knot_derivatives: bool = True
+) -> tuple[np.ndarray, ...]:
+    """Memberships of an order-``order`` B-spline partition and their derivatives.
+
+    Args:
+        x: ``(N,)`` normalised inputs (clamped to [0, 1]).
+        b: ``(K-2,)`` non-decreasing interior knots in [0, 1].
+        order: 2, 3 or 4.
+        knot_derivatives: also return the derivatives with respect to ``b``.
+
+    Returns:
+        ``(mu, dmu)``, each ``(N, M)`` with ``M = K + order - 2`` memberships: the memberships
+        and ``d mu / dx``; with ``knot_derivatives`` also ``(mu_b, dmu_b)``, each
+        ``(N, M, K-2)``: ``d mu_i / d b_j`` and ``d (d mu_i / dx) / d b_j``.
+    """
+    k = check_order(order)
+    t = full_knots(b, k)
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim != 1:
+        raise ValueError(f"x must have shape (N,); got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x must be finite")
+    n_t = t.shape[0]
+    N = x.shape[0]
+    xc = np.clip(x, 0.0, 1.0)
+    inside = (x > 0.0) & (x < 1.0)
+    # the interval t_j <= x < t_{j+1}; x = 1 in the last non-empty one (index n_t - k - 1)
+    j = np.clip(np.searchsorted(t, xc, side="right") - 1, k - 1, n_t - k - 1)
+    n = np.arange(N)
+    V = np.zeros((N, n_t - 1))  # order 1: the indicator of the interval
+    V[n, j] = 1.0
+    Vt = np.zeros((N, n_t - 1, n_t)) if knot_derivatives else None
+    dV = dVt = None
+    for p in range(2, k + 1):  # raise the order: V holds the order p - 1 B-splines
+        m = n_t - p  # number of order-p B-splines
+        lo, hi = t[:m], t[p - 1 : p - 1 + m]  # a_i^p = (x - t_i) / (t_{i+p-1} - t_i)
+        lo1, hi1 = t[1 : m + 1], t[p : p + m]  # a_{i+1}^p
+        a, inv = _ratio(xc[:, None] - lo, hi - lo)
+        a1, inv1 = _ratio(xc[:, None] - lo1, hi1 - lo1)
+        left, right = V[:, :m], V[:, 1 : m + 1]
+        if p == k:  # the x-derivative from the order k - 1 B-splines (de Boor)
+            dV = (p - 1) * (left * inv - right * inv1)
+            if knot_derivatives:
+                dVt = (p - 1) * (Vt[:, :m] * inv[:, None] - Vt[:, 1 : m + 1] * inv1[:, None])
+                # d(1/h)/dt_lo = 1/h^2, d(1/h)/dt_hi = -1/h^2
+                i = np.arange(m)
+                dVt[:, i, i] += (p - 1) * left * inv**2
+                dVt[:, i, i + p - 1] -= (p - 1) * left * inv**2
+                dVt[:, i, i + 1] -= (p - 1) * right * inv1**2
+                dVt[:, i, i + p] += (p - 1) * right * inv1**2
+        if knot_derivatives:
+            newt = a[:, :, None] * Vt[:, :m] + (1.0 - a1)[:, :, None] * Vt[:, 1 : m + 1]
+            i = np.arange(m)
+            # d a / d t_lo = (a - 1) / h, d a / d t_hi = -a / h (and the same for a_{i+1})
+            newt[:, i, i] += left * (a - 1.0) * inv
+            newt[:, i, i + p - 1] -= left * a * inv
+            newt[:, i, i + 1] -= right * (a1 - 1.0) * inv1
+            newt[:, i, i + p] += right * a1 * inv1
+            Vt = newt
+        V = a * left + (1.0 - a1) * right
+    if k == 1:  # pragma: no cover - order 1 is not offered (check_order)
+        raise AssertionError
+    dV = np.where(inside[:, None], dV, 0.0)
+    if not knot_derivatives:
+        return V, dV
+    # interior knots b_1 .. b_{K-2} are t_k .. t_{n_t-k-1}; clamped inputs: no x-derivative
+    sel = slice(k, n_t - k)
+    dVt = np.where(inside[:, None, None], dVt[:, :, sel], 0.0)
+    return V, dV, np.ascontiguousarray(Vt[:, :, sel]), np.ascontiguousarray(dVt)
