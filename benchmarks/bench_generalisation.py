@@ -42,11 +42,14 @@ from evo.atomic import atomic_write
 from evo.config import Termination, preset
 from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
 from problems.quadrotor.cases import CASES, IdentificationCase, get_case
+from problems.quadrotor.class_search import search_model_class
 from problems.quadrotor.derivative_choice import prepare_log
-from problems.quadrotor.fuzzy import FuzzyInertiaModel, uniform_genes
+from problems.quadrotor.final_model import fit_model
+from problems.quadrotor.fuzzy import FULL_ENTRIES, FuzzyInertiaModel, uniform_genes
 from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.scoring import StructureSearch
+from problems.quadrotor.solve import TrainingData
 
 #: Flight-log cases are decimated after differentiation to at most this many samples.
 LOG_MAX_SAMPLES = 500
@@ -61,6 +64,28 @@ def uniform_least_squares(
     problem = QuadrotorProblem.from_dataset(train, source=case.name, refine=False)
     genes = uniform_genes(problem.data.n_partitions, problem.memberships)
     return problem.model_of(genes)[0]
+
+
+def bspline_least_squares(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Issue 24's untuned smooth baseline: every entry of D a function of (phi, theta) in a
+    tensor-product uniform cubic B-spline partition with 4 memberships per input (no interior
+    knot), constant consequents (96 in all), plain least squares; no GA, no regularisation."""
+    data = TrainingData.from_dataset(
+        train, source=case.name, memberships=2, entries=FULL_ENTRIES, family="bspline4",
+        consequent_order=0,
+    )  # fmt: skip
+    return fit_model(uniform_genes(data.n_partitions, data.memberships), data, refine=False)
+
+
+def smooth_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Cubic B-spline memberships with local linear consequents, uniform knots; the knot count
+    and each entry's inputs chosen by the cross-validation error of the smoothness-regularised
+    fit (:func:`problems.quadrotor.class_search.search_model_class`). No GA: deterministic."""
+    return search_model_class(train, source=case.name).model
 
 
 def paper_method(
@@ -110,11 +135,13 @@ def structure_method(
 #: The compared methods, in table order; the :data:`BASELINES` are those of the ratio columns.
 METHODS: dict[str, Method] = {
     "uniform+LS": uniform_least_squares,
+    "bspline-ls": bspline_least_squares,
+    "smooth": smooth_method,
     "paper": paper_method,
     "generalising": generalising_method,
     "structure": structure_method,
 }
-BASELINES = ("uniform+LS", "paper", "generalising")
+BASELINES = ("uniform+LS", "bspline-ls", "paper", "generalising")
 
 
 def assess(

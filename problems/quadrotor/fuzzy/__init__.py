@@ -5,12 +5,23 @@ The second stage of :mod:`problems.quadrotor`: it builds on :mod:`~problems.quad
 only, and knows no fitting.
 
 - :mod:`.partitions`: Zadeh partitions, breakpoint derivatives, rule products, TSK systems;
+- :mod:`.bspline`: B-spline fuzzy partitions (order 2-4) and their x- and knot-derivatives;
+- :mod:`.families`: :class:`MembershipFamily`, the pluggable membership family (Zadeh or
+  B-spline);
+- :mod:`.entry_structure`: which of phi, theta each entry of D depends on;
 - :mod:`.regression`: ``A(b)`` and its derivatives over samples, the entries and structures;
 - :mod:`.genes`: 16-bit integer genes <-> breakpoints per partition;
 - :mod:`.fuzzy_model`: :class:`FuzzyInertiaModel` (D(q), torques, JSON);
 - :mod:`.model_document`: ``model.json`` validated field by field (:class:`ModelError`).
 """
 
+from problems.quadrotor.fuzzy.entry_structure import (
+    FULL_ENTRIES,
+    entries_from_inputs,
+    entries_spec,
+    parse_entries,
+)
+from problems.quadrotor.fuzzy.families import FAMILY_SPECS, ZADEH, MembershipFamily, parse_family
 from problems.quadrotor.fuzzy.fuzzy_model import STEEP_WIDTH, FuzzyInertiaModel, load_model
 from problems.quadrotor.fuzzy.genes import (
     GENE_BITS,
@@ -37,6 +48,14 @@ from problems.quadrotor.fuzzy.regression import (
 )
 
 __all__ = [
+    "FAMILY_SPECS",
+    "FULL_ENTRIES",
+    "ZADEH",
+    "MembershipFamily",
+    "entries_from_inputs",
+    "entries_spec",
+    "parse_entries",
+    "parse_family",
     "GENE_BITS",
     "GENE_MAX",
     "PAPER_ENTRIES",

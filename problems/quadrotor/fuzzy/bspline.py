@@ -43,7 +43,9 @@ ORDERS = (2, 3, 4)
 def check_order(order: int) -> int:
     """``order`` as an int; ValueError unless one of :data:`ORDERS`."""
     if isinstance(order, bool) or not isinstance(order, int | np.integer) or order not in ORDERS:
-        raise ValueError(f"B-spline order must be one of {', '.join(map(str, ORDERS))}; got {order!r}")
+        raise ValueError(
+            f"B-spline order must be one of {', '.join(map(str, ORDERS))}; got {order!r}"
+        )
     return int(order)
 
 

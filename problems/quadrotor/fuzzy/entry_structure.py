@@ -68,7 +68,9 @@ def parse_entries(text: str) -> tuple[Entry, ...]:
     for item in text.split(","):
         name, sep, rhs = item.strip().partition("=")
         if not sep:
-            raise ValueError(f"entry structure items must be NAME=INPUTS (e.g. D13=phi+theta); got {item!r}")
+            raise ValueError(
+                f"entry structure items must be NAME=INPUTS (e.g. D13=phi+theta); got {item!r}"
+            )
         if name in inputs:
             raise ValueError(f"entry {name} is given twice")
         inputs[name] = [c for c in rhs.split("+") if c]

@@ -14,9 +14,7 @@ from problems.quadrotor.fuzzy.partitions import TSKSystem
 from problems.quadrotor.fuzzy.regression import Entry, TorqueRegression, unstack_torques
 
 #: every entry a function of (phi, theta): the structure of a full inertia tensor
-FULL = tuple(
-    Entry(f"D{r + 1}{s + 1}", (r, s), (0, 1)) for r in range(3) for s in range(r, 3)
-)
+FULL = tuple(Entry(f"D{r + 1}{s + 1}", (r, s), (0, 1)) for r in range(3) for s in range(r, 3))
 
 
 def _inputs(rng, n=60):
@@ -90,7 +88,9 @@ def _independent_torques(reg, bs, c, q, dq, ddq):
         p = 0
         for i, e in enumerate(reg.entries):
             idx = list(e.inputs)
-            sys = TSKSystem(bs[p : p + len(idx)], c[reg.columns[i]], reg.family, reg.consequent_order)
+            sys = TSKSystem(
+                bs[p : p + len(idx)], c[reg.columns[i]], reg.family, reg.consequent_order
+            )
             p += len(idx)
             r, s = e.index
             D[:, r, s] = D[:, s, r] = sys((qq[:, idx] - lo[idx]) / (hi[idx] - lo[idx]))
