@@ -427,7 +427,9 @@ _CASES = (
             "Products of inertia (Ixy, Ixz, Iyz = 0.02, -0.04, 0.035 kg m^2 with Ix, Iy, Iz = "
             "0.5, 0.7, 0.9): every entry of J(q) varies, D12 and D13 with phi and theta. A sum "
             "of sines off the 0.01 Hz grid, 100 Hz, train on 0-40 s (4001 samples) with 1 % "
-            "torque noise, test on 41-51 s (1001 samples)."
+            "torque noise, test on 41-51 s (1001 samples). Test samples lie within 0.08 "
+            "(normalised) of a training sample; 0.1 % of them are outside the training range, "
+            "by at most 0.01 % of it."
         ),
         params=PRODUCTS_PARAMS,
         flight=PRODUCTS_SINES,
