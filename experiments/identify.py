@@ -41,6 +41,12 @@ from experiments._results import atomic_write_json, atomic_write_parquet
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
 
 DEFAULT_OUT = Path("results") / "identify"
+#: The ``--method`` choices beyond the library's scorings: the smooth model class of issue 24
+#: (both scored by the generalising method); the default is the one bench_generalisation
+#: measured best (docs/identification.md, "Model classes").
+MODEL_CLASS_METHODS = ("smooth-ga", "smooth")
+METHODS = ("smooth-ga", "generalising", "paper", "smooth")
+DEFAULT_METHOD = "smooth-ga"
 
 #: What Nemes (2016) reports for the non-dominated chromosomes (training data only).
 PAPER_RESULTS = {
@@ -55,8 +61,6 @@ def build_parser() -> argparse.ArgumentParser:
     from evo.backends.cli import add_backend_arguments
     from problems.quadrotor.method import (
         DEFAULT_EVALUATION_SAMPLES,
-        DEFAULT_SCORING,
-        SCORINGS,
         IdentificationMethod,
     )
     from problems.quadrotor.solve import PENALTIES
@@ -96,11 +100,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--method",
-        choices=SCORINGS,
+        choices=METHODS,
         default=None,
-        help="generalising: hold-out selection error of a regularised fit, final model refitted "
-        "on all training data; paper: Nemes (2016)'s training-error objectives with "
-        f"minimum-norm least squares; default {DEFAULT_SCORING} (or the --config's [method])",
+        help="smooth-ga: cubic B-spline memberships, the entries' inputs chosen by "
+        "cross-validation, the GA over knot counts and positions started from uniform knots, "
+        "the final model the better of the GA's and the uniform-knot one on a nested hold-out "
+        "(issue 24); generalising: the same hold-out scoring on the paper's Zadeh memberships "
+        "and structure; paper: Nemes (2016)'s training-error objectives with minimum-norm least "
+        "squares; smooth: no GA, the class search's uniform-knot model; "
+        f"default {DEFAULT_METHOD} (or the --config's [method])",
     )
     p.add_argument(
         "--holdout",
@@ -273,7 +281,8 @@ def main(argv: list[str] | None = None) -> int:
 
     config, term_cfg, method_table = _load_config(args)
     termination = _termination(args, term_cfg)
-    method = _method(args, method_table)
+    method_name = _method_name(args, method_table)
+    method = _method(args, method_table, method_name)
     flight = None
     if args.data is not None:
         flight = load_flight_data(args.data, args)
@@ -302,6 +311,16 @@ def main(argv: list[str] | None = None) -> int:
     problem_kw: dict[str, Any] = {"refine": not args.no_refine, "source": data_source}
     if args.max_nfev is not None:
         problem_kw["max_nfev"] = args.max_nfev
+    if method_name == "smooth":
+        from experiments._identify_smooth import run_smooth
+
+        if args.structure is not None:
+            raise UserError("--structure: only with --method generalising (smooth chooses its own)")
+        options = {**problem_kw, **method.problem_options()}
+        if not args.resume:
+            _remove_previous_outputs(args.out)
+        run_smooth(args, train, validation, data_source, _true_params(args, train), options)
+        return 0
     try:
         problem = QuadrotorProblem.for_method(train, method, **problem_kw)
     except ValueError as exc:  # e.g. a hold-out split that leaves a part empty
@@ -459,15 +478,26 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _method(args, table=None):
+def _method_name(args, table=None) -> str:
+    """``--method``, else the ``[method]`` table's ``method``, else :data:`DEFAULT_METHOD`."""
+    name = args.method or (table or {}).get("method") or DEFAULT_METHOD
+    if name not in METHODS:
+        raise UserError(
+            f"--config {args.config} [method] method: must be one of {list(METHODS)}; got {name!r}"
+        )
+    return name
+
+
+def _method(args, table=None, name: str | None = None):
     """The :class:`IdentificationMethod` of ``--config``'s ``[method]`` table, overridden by
-    ``--method`` and the method flags the user gave."""
+    ``--method`` and the method flags the user gave; the model-class methods (``smooth``,
+    ``smooth-ga``) score chromosomes by the generalising method."""
     from problems.quadrotor.method import GENERALISING_FIELDS, IdentificationMethod, MethodError
 
     # the method flags' dest names are the method's option names
     given = {k: getattr(args, k) for k in GENERALISING_FIELDS if getattr(args, k) is not None}
-    if args.method is not None:
-        given["method"] = args.method
+    name = name or _method_name(args, table)
+    given["method"] = "generalising" if name in MODEL_CLASS_METHODS else name
     try:
         return IdentificationMethod.from_dict({**(table or {}), **given})
     except MethodError as exc:

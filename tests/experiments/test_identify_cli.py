@@ -268,6 +268,7 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--lambdas", "1e-3,-1"], "--lambdas"),
         (lambda d, o: ["--structure", "7-2"], "--structure"),
         (lambda d, o: ["--method", "paper", "--structure", "2-5"], "--structure"),
+        (lambda d, o: ["--method", "smooth", "--structure", "2-5"], "smooth chooses its own"),
         (lambda d, o: ["--method", "paper", "--evaluation-samples", "500"], "--evaluation-samples"),
         (lambda d, o: ["--evaluation-samples", "3"], "--evaluation-samples"),
         (lambda d, o: ["--true-inertia", "0.5,0.7"], "--true-inertia"),
@@ -339,3 +340,21 @@ def test_a_bad_method_table_names_the_file_and_the_key(files, tmp_path, table, f
         identify.main(args)
     assert message in str(info.value)
     assert str(info.value).startswith(("--config", "--holdout"))
+
+
+def test_smooth_method_chooses_a_class_and_reports_test_and_inertia_errors(files, tmp_path, capsys):
+    out = tmp_path / "smooth"
+    args = ["--method", "smooth", "--data", str(files / "train.parquet"), "--out", str(out)]
+    assert identify.main([*args, "--validate", str(files / "test.parquet")]) == 0
+    assert "method smooth" in capsys.readouterr().out
+    s = json.loads((out / "summary.json").read_text())
+    chosen = s["method"]["model_class"]
+    assert chosen["family"] == "bspline4" and chosen["consequent_order"] == 1
+    assert s["method"]["cv_mse"] == min(t["cv_mse"] for t in s["method"]["trials"])
+    model = load_model(out / "model.json")
+    assert model.family.spec == "bspline4" and model.provenance["model_class"] == chosen
+    _, q, dq, ddq, _ = dataset_arrays(pd.read_parquet(files / "test.parquet"))
+    tau = inverse_dynamics(q, dq, ddq, QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
+    err = np.linalg.norm(model.torque(q, dq, ddq) - tau) / np.linalg.norm(tau)
+    assert err == pytest.approx(s["test"]["relative_rms"], rel=1e-9)
+    assert s["inertia"]["positive_definite"]

@@ -6,8 +6,6 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest import sum_of_sines_motion
-
-from problems.quadrotor.class_search import score_class, search_model_class
 from problems.quadrotor.entry_structure import FULL_ENTRIES, entries_spec, parse_entries
 from problems.quadrotor.families import parse_family
 from problems.quadrotor.fuzzy_model import FuzzyInertiaModel, ModelError, fit_model, load_model
@@ -21,6 +19,8 @@ from problems.quadrotor.model import (
 )
 from problems.quadrotor.regression import PAPER_ENTRIES
 from problems.quadrotor.training import TrainingData
+
+from problems.quadrotor.class_search import score_class, search_model_class
 
 PRODUCTS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9, Ixy=0.02, Ixz=-0.04, Iyz=0.035)
 
@@ -101,7 +101,9 @@ def test_older_model_files_are_the_papers_model_class(excited, sum_of_sines):
 
 def _flight(params, n=300, noise=0.0, seed=3):
     q, dq, ddq, tau = sum_of_sines_motion(n=n, seed=seed, params=params)
-    tau = tau + noise * np.sqrt(np.mean(tau**2)) * np.random.default_rng(seed).normal(size=tau.shape)
+    tau = tau + noise * np.sqrt(np.mean(tau**2)) * np.random.default_rng(seed).normal(
+        size=tau.shape
+    )
     t = np.linspace(0, 6, n)
     cols = {"t": t}
     for name, arr in (("", q), ("d", dq), ("dd", ddq)):
