@@ -176,16 +176,7 @@ def fit_model(
     }
     prov.update(provenance or {})
     reg = data.regression
-    return FuzzyInertiaModel(
-        reg.entries,
-        reg.structure,
-        reg.ranges,
-        ev.breakpoints,
-        ev.c,
-        prov,
-        family=reg.family,
-        consequent_order=reg.consequent_order,
-    )
+    return FuzzyInertiaModel.from_regression(reg, ev.breakpoints, ev.c, prov)
 
 
 def method_summary(problem: Any, selection: dict[str, Any] | None) -> dict[str, Any]:

@@ -4,10 +4,11 @@ the identified model and its JSON document.
 The second stage of :mod:`problems.quadrotor`: it builds on :mod:`~problems.quadrotor.physics`
 only, and knows no fitting.
 
-- :mod:`.partitions`: Zadeh partitions, breakpoint derivatives, rule products, TSK systems;
+- :mod:`.partitions`: Zadeh partitions, breakpoint derivatives, rule products, TSK regressors;
 - :mod:`.bspline`: B-spline fuzzy partitions (order 2-4) and their x- and knot-derivatives;
 - :mod:`.families`: :class:`MembershipFamily`, the pluggable membership family (Zadeh or
   B-spline);
+- :mod:`.tsk`: :class:`TSKSystem`, one identified TSK system of any family;
 - :mod:`.entry_structure`: which of phi, theta each entry of D depends on;
 - :mod:`.regression`: ``A(b)`` and its derivatives over samples, the entries and structures;
 - :mod:`.genes`: 16-bit integer genes <-> breakpoints per partition;

@@ -2,7 +2,7 @@
 
 A B-spline partition of order ``k`` (degree ``k - 1``; 2 triangles, 3 quadratic, 4 cubic) on the
 normalised input ``x`` in [0, 1] uses the same knot vector as the Zadeh partition of
-:mod:`problems.quadrotor.fuzzy`, ``B = (0, b_1, ..., b_{K-2}, 1)`` with the interior breakpoints
+:mod:`problems.quadrotor.fuzzy.partitions`, ``B = (0, b_1, ..., b_{K-2}, 1)`` with the interior breakpoints
 ``b`` made from the chromosome's numbers ``a`` (eq. 18), so a chromosome keeps its meaning. The
 ends are clamped (``k``-fold), the full knot vector is::
 
@@ -25,14 +25,13 @@ respect to every knot (``d a_i^p / d t_i = (a_i^p - 1) / h``, ``d a_i^p / d t_{i
 h``, ``h = t_{i+p-1} - t_i``), which gives the knot derivatives of the memberships and of their
 x-derivatives in closed form; those of the interior knots ``b`` are returned. Inputs are clamped
 to [0, 1] (constant memberships outside, zero x-derivatives), and ``x = 1`` belongs to the last
-non-empty interval, as in :mod:`problems.quadrotor.fuzzy`.
+non-empty interval, as in :mod:`problems.quadrotor.fuzzy.partitions`. The module needs
+nothing of the package (a leaf of the import graph).
 """
 
 from __future__ import annotations
 
 import numpy as np
-
-from problems.quadrotor.fuzzy.partitions import knots
 
 __all__ = ["ORDERS", "check_order", "n_memberships", "full_knots", "bspline_partition"]
 
@@ -55,10 +54,19 @@ def n_memberships(knot_count: int, order: int) -> int:
 
 
 def full_knots(b: np.ndarray, order: int) -> np.ndarray:
-    """The clamped knot vector ``(0 x order, b, 1 x order)``, shape ``(K - 2 + 2 order,)``."""
-    B = knots(b)
+    """The clamped knot vector ``(0 x order, b, 1 x order)``, shape ``(K - 2 + 2 order,)``.
+
+    Raises:
+        ValueError: ``b`` is not 1-D, or not non-decreasing in [0, 1] (NaN included).
+    """
     k = check_order(order)
-    return np.concatenate([np.zeros(k - 1), B, np.ones(k - 1)])
+    arr = np.asarray(b, dtype=np.float64)
+    if arr.ndim != 1:
+        raise ValueError(f"b must have shape (K-2,); got shape {arr.shape}")
+    t = np.concatenate([np.zeros(k), arr, np.ones(k)])
+    if not (np.diff(t) >= 0).all():  # NaN compares False
+        raise ValueError(f"b must be non-decreasing, finite and in [0, 1]; got {arr.tolist()!r}")
+    return t
 
 
 def _ratio(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -21,7 +21,7 @@ import numpy as np
 from evo.atomic import atomic_write
 from problems.quadrotor.fuzzy.families import ZADEH, MembershipFamily, parse_family
 from problems.quadrotor.fuzzy.model_document import ModelError, parse_document, read_document
-from problems.quadrotor.fuzzy.partitions import TSKSystem, knots
+from problems.quadrotor.fuzzy.partitions import knots
 from problems.quadrotor.fuzzy.regression import (
     COORDINATES,
     Entry,
@@ -31,6 +31,7 @@ from problems.quadrotor.fuzzy.regression import (
     entry_shapes,
     partition_names,
 )
+from problems.quadrotor.fuzzy.tsk import TSKSystem
 from problems.quadrotor.physics.model import as_states, euler_lagrange_torques, motion_states
 
 __all__ = ["FuzzyInertiaModel", "ModelError", "load_model"]
@@ -277,6 +278,28 @@ class FuzzyInertiaModel:
             "consequents": self.consequents.tolist(),
             "provenance": _jsonable(self.provenance),
         }
+
+    @classmethod
+    def from_regression(
+        cls,
+        regression: Any,
+        breakpoints: Sequence[np.ndarray],
+        consequents: np.ndarray,
+        provenance: dict | None = None,
+    ) -> FuzzyInertiaModel:
+        """The model of a :class:`~problems.quadrotor.fuzzy.regression.TorqueRegression`'s
+        structure and model class (entries, memberships, ranges, family, consequent order)
+        with these breakpoints and consequents."""
+        return cls(
+            regression.entries,
+            regression.structure,
+            regression.ranges,
+            breakpoints,
+            consequents,
+            provenance,
+            family=regression.family,
+            consequent_order=regression.consequent_order,
+        )
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "model") -> FuzzyInertiaModel:

@@ -30,8 +30,8 @@ normalising division since the rule weights already sum to one)::
 
 linear in the consequents ``c``; :func:`tsk_regressors` returns the regressors of ``f`` and of
 its input derivatives (eq. 21), :func:`tsk_breakpoint_derivatives` their derivatives with
-respect to the breakpoints (needed by the variable-projection Jacobian), and :class:`TSKSystem`
-evaluates an identified system. Rules are ordered row-major over the inputs (the first input's
+respect to the breakpoints (needed by the variable-projection Jacobian); an identified system
+is evaluated by :class:`~problems.quadrotor.fuzzy.tsk.TSKSystem`. Rules are ordered row-major over the inputs (the first input's
 membership index varies slowest) and the consequent columns are rule-major:
 column ``l * (d + 1) + j`` holds ``w_l`` times ``(1, x_1, ..., x_d)[j]``.
 """
@@ -58,7 +58,7 @@ __all__ = [
     "rule_product",
     "replace_factor",
     "check_memberships",
-    "TSKSystem",
+    "tsk_inputs",
 ]
 
 
@@ -308,7 +308,8 @@ def replace_factor(factors: Sequence[np.ndarray], m: int, factor: np.ndarray) ->
     return out
 
 
-def _inputs(x: np.ndarray) -> np.ndarray:
+def tsk_inputs(x: np.ndarray) -> np.ndarray:
+    """``x`` as ``(N, d)`` float inputs (``(N,)`` is one input)."""
     arr = np.asarray(x, dtype=np.float64)
     if arr.ndim == 1:
         arr = arr[:, None]
@@ -335,7 +336,7 @@ def tsk_regressors(
         ``df/dx_m = G[:, :, m] @ c``, where ``P = K_1 ... K_d (d + 1)`` (``K_1 ... K_d`` for
         order 0).
     """
-    x = _inputs(x)
+    x = tsk_inputs(x)
     N, d = x.shape
     if len(memberships) != d:
         raise ValueError(
@@ -374,7 +375,7 @@ def tsk_breakpoint_derivatives(
         and ``G`` of :func:`tsk_regressors` with respect to the breakpoints, ``nb = sum_m (K_m -
         2)``, ordered input by input.
     """
-    x = _inputs(x)
+    x = tsk_inputs(x)
     N, d = x.shape
     if len(derivatives) != d:
         raise ValueError(f"derivatives must hold one tuple per input ({d}); got {len(derivatives)}")
@@ -447,59 +448,3 @@ def tsk_rule_derivatives(
             w_xb[:, :, mp, col : col + n_b] = rule_product(factors)
         col += n_b
     return w, w_x, w_b, w_xb
-
-
-class TSKSystem:
-    """An identified TSK system over ``d`` fuzzy partitions (eq. 11).
-
-    Args:
-        breakpoints: ``d`` arrays of interior breakpoints, one per input.
-        consequents: ``(P,)`` parameters in the column order of :func:`tsk_regressors`.
-        family: the membership family
-            (:class:`problems.quadrotor.fuzzy.families.MembershipFamily`; default the paper's Zadeh).
-        consequent_order: 1 (local linear, the paper's) or 0 (constant consequents).
-    """
-
-    def __init__(
-        self,
-        breakpoints: Sequence[np.ndarray],
-        consequents: np.ndarray,
-        family: object | None = None,
-        consequent_order: int = 1,
-    ) -> None:
-        from problems.quadrotor.fuzzy.families import ZADEH  # families builds on this module
-
-        self.family = ZADEH if family is None else family
-        self.consequent_order = consequent_order
-        self.breakpoints = [knots(b)[1:-1] for b in breakpoints]
-        d = len(self.breakpoints)
-        if d < 1:
-            raise ValueError("breakpoints must hold at least one input's breakpoints")
-        lattice = [self.family.n_memberships(b.shape[0] + 2) for b in self.breakpoints]
-        P = int(np.prod(lattice)) * (d + 1 if consequent_order else 1)
-        c = np.asarray(consequents, dtype=np.float64)
-        if c.shape != (P,):
-            raise ValueError(f"consequents must have shape ({P},); got shape {c.shape}")
-        self.consequents = c
-
-    @property
-    def n_inputs(self) -> int:
-        """Number of inputs d."""
-        return len(self.breakpoints)
-
-    def _regressors(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        x = _inputs(x)
-        if x.shape[1] != self.n_inputs:
-            raise ValueError(f"x must have shape (N, {self.n_inputs}); got shape {x.shape}")
-        parts = [self.family.partition(x[:, m], b) for m, b in enumerate(self.breakpoints)]
-        return tsk_regressors(x, parts, self.consequent_order)
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """f(x), shape ``(N,)`` for normalised inputs ``(N, d)``."""
-        F, _ = self._regressors(x)
-        return F @ self.consequents
-
-    def gradient(self, x: np.ndarray) -> np.ndarray:
-        """df/dx (eq. 21), shape ``(N, d)``, with respect to the normalised inputs."""
-        _, G = self._regressors(x)
-        return np.einsum("npm,p->nm", G, self.consequents)

@@ -64,9 +64,11 @@ class QuadrotorParams:
     def __post_init__(self) -> None:
         for name in PRODUCTS_OF_INERTIA:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(
-                value, int | float | np.floating | np.integer
-            ) or not math.isfinite(value):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float | np.floating | np.integer)
+                or not math.isfinite(value)
+            ):
                 raise ValueError(
                     f"QuadrotorParams.{name} must be a finite number; got {shown(value)}"
                 )

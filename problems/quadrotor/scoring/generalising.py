@@ -325,13 +325,4 @@ def refit_model(
         "data_source": data.full.source,
     }
     prov.update(provenance or {})
-    return FuzzyInertiaModel(
-        reg.entries,
-        reg.structure,
-        reg.ranges,
-        bs,
-        sol.c,
-        prov,
-        family=reg.family,
-        consequent_order=reg.consequent_order,
-    )
+    return FuzzyInertiaModel.from_regression(reg, bs, sol.c, prov)

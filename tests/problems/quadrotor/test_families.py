@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 from jacobian_check import central_differences
 from scipy.interpolate import BSpline
-from test_regression import _smooth_states
+from test_regression import _smooth_states, finite_difference_torques
 
 from problems.quadrotor.fuzzy import partitions as fuzzy
 from problems.quadrotor.fuzzy.bspline import bspline_partition, full_knots
 from problems.quadrotor.fuzzy.families import FAMILY_SPECS, ZADEH, MembershipFamily, parse_family
-from problems.quadrotor.fuzzy.partitions import TSKSystem
 from problems.quadrotor.fuzzy.regression import Entry, TorqueRegression, unstack_torques
+from problems.quadrotor.fuzzy.tsk import TSKSystem
 
 #: every entry a function of (phi, theta): the structure of a full inertia tensor
 FULL = tuple(Entry(f"D{r + 1}{s + 1}", (r, s), (0, 1)) for r in range(3) for s in range(r, 3))
@@ -72,9 +72,8 @@ def test_family_names_and_errors():
 def test_zadeh_family_is_the_papers_partition():
     rng = np.random.default_rng(3)
     x, b = rng.uniform(0, 1, 40), np.sort(rng.uniform(0, 1, 3))
-    for got, ref in zip(
-        ZADEH.partition_derivatives(x, b), fuzzy.partition_derivatives(x, b), strict=True
-    ):
+    pairs = zip(ZADEH.partition_derivatives(x, b), fuzzy.partition_derivatives(x, b), strict=True)
+    for got, ref in pairs:
         assert np.array_equal(got, ref)
 
 
@@ -96,19 +95,7 @@ def _independent_torques(reg, bs, c, q, dq, ddq):
             D[:, r, s] = D[:, s, r] = sys((qq[:, idx] - lo[idx]) / (hi[idx] - lo[idx]))
         return D
 
-    h = 1e-6
-    dD = np.stack(
-        [(D_of(q + h * np.eye(3)[k]) - D_of(q - h * np.eye(3)[k])) / (2 * h) for k in range(3)],
-        axis=-1,
-    )
-    D = D_of(q)
-    tau = np.einsum("nij,nj->ni", D, ddq)
-    for i in range(3):
-        for j in range(3):
-            for k in range(3):
-                G = 0.5 * (dD[:, i, j, k] + dD[:, i, k, j] - dD[:, j, k, i])
-                tau[:, i] += G * dq[:, j] * dq[:, k]
-    return tau
+    return finite_difference_torques(D_of, q, dq, ddq)
 
 
 @pytest.mark.parametrize("family", ["bspline2", "bspline3", "bspline4", "zadeh"])
@@ -146,3 +133,9 @@ def test_knot_derivative_products_match_finite_differences(family, order):
     fd_r = central_differences(lambda f: reg.matrix(list(f.reshape(3, 3))).T @ r, flat, h=1e-7)
     np.testing.assert_allclose(der.dA_c(c), fd_c, atol=1e-5 * (np.abs(fd_c).max() + 1))
     np.testing.assert_allclose(der.dAT_r(r), fd_r, atol=1e-5 * (np.abs(fd_r).max() + 1))
+
+
+@pytest.mark.parametrize("b", [[0.6, 0.4], [0.2, np.nan], [-0.1, 0.5], [0.5, 1.2]])
+def test_bspline_knots_must_be_ordered_in_the_unit_interval(b):
+    with pytest.raises(ValueError, match="b must be non-decreasing, finite and in"):
+        bspline_partition(np.zeros(3), np.array(b), 4)

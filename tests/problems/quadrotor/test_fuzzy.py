@@ -6,7 +6,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from problems.quadrotor.fuzzy.partitions import (
-    TSKSystem,
     breakpoints,
     breakpoints_jacobian,
     knots,
@@ -19,6 +18,7 @@ from problems.quadrotor.fuzzy.partitions import (
     tsk_rule_derivatives,
     uniform_breakpoints,
 )
+from problems.quadrotor.fuzzy.tsk import TSKSystem
 
 
 def _zadeh_z(x, lo, hi):

@@ -6,21 +6,22 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest import sum_of_sines_motion
-from problems.quadrotor.entry_structure import FULL_ENTRIES, entries_spec, parse_entries
-from problems.quadrotor.families import parse_family
-from problems.quadrotor.fuzzy_model import FuzzyInertiaModel, ModelError, fit_model, load_model
-from problems.quadrotor.genes import uniform_genes
-from problems.quadrotor.model import (
+
+from problems.quadrotor.class_search import score_class, search_model_class
+from problems.quadrotor.final_model import fit_model
+from problems.quadrotor.fuzzy.entry_structure import FULL_ENTRIES, entries_spec, parse_entries
+from problems.quadrotor.fuzzy.families import parse_family
+from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel, ModelError, load_model
+from problems.quadrotor.fuzzy.genes import uniform_genes
+from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES
+from problems.quadrotor.physics.model import (
     QuadrotorParams,
     euler_rate_matrix,
     inertia_matrix,
     inertia_matrix_gradient,
     kinetic_energy,
 )
-from problems.quadrotor.regression import PAPER_ENTRIES
-from problems.quadrotor.training import TrainingData
-
-from problems.quadrotor.class_search import score_class, search_model_class
+from problems.quadrotor.solve.training import TrainingData
 
 PRODUCTS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9, Ixy=0.02, Ixz=-0.04, Iyz=0.035)
 

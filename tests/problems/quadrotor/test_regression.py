@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from problems.quadrotor.fuzzy.partitions import TSKSystem
 from problems.quadrotor.fuzzy.regression import (
     PAPER_ENTRIES,
     Entry,
@@ -11,6 +10,7 @@ from problems.quadrotor.fuzzy.regression import (
     stack_torques,
     unstack_torques,
 )
+from problems.quadrotor.fuzzy.tsk import TSKSystem
 from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
 
 
@@ -57,7 +57,12 @@ def _independent_torques(reg, bs, c, q, dq, ddq):
             D[:, r, s] = D[:, s, r] = v
         return D
 
-    h = 1e-6
+    return finite_difference_torques(D_of, q, dq, ddq)
+
+
+def finite_difference_torques(D_of, q, dq, ddq, h=1e-6):
+    """Euler-Lagrange torques of the inertia matrix ``D_of(q)`` ``(N, 3, 3)``, with dD/dq by
+    central differences and the Christoffel formula written out per index."""
     D = D_of(q)
     dD = np.zeros((q.shape[0], 3, 3, 3))
     for k in range(3):
