@@ -49,6 +49,7 @@ from problems.quadrotor.fuzzy import FULL_ENTRIES, FuzzyInertiaModel, uniform_ge
 from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.scoring import StructureSearch
+from problems.quadrotor.smooth_ga import SmoothGA
 from problems.quadrotor.solve import TrainingData
 
 #: Flight-log cases are decimated after differentiation to at most this many samples.
@@ -120,6 +121,24 @@ def _final_model_of_run(
     return problem.final_model(result.front_genes, result.front_objectives).model
 
 
+def smooth_ga_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Issue 24's GA on the smooth class (:class:`~problems.quadrotor.smooth_ga.SmoothGA`):
+    the class search and the GA over knot counts and positions on the inner part of the
+    training set, the class search's point in the initial population, the final choice by
+    the outer part's error, refitted on all the training data."""
+    sga = SmoothGA.build(train, source=case.name)
+    result = evo.run(
+        problem=sga.problem,
+        config=preset("nemes2016"),
+        termination=Termination(generations=generations),
+        seed=seed,
+        initial_genes=sga.initial_genes,
+    )
+    return sga.final_model(result.front_genes, result.front_objectives).model
+
+
 def structure_method(
     train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
 ) -> FuzzyInertiaModel:
@@ -137,6 +156,7 @@ METHODS: dict[str, Method] = {
     "uniform+LS": uniform_least_squares,
     "bspline-ls": bspline_least_squares,
     "smooth": smooth_method,
+    "smooth-ga": smooth_ga_method,
     "paper": paper_method,
     "generalising": generalising_method,
     "structure": structure_method,

@@ -321,8 +321,17 @@ def main(argv: list[str] | None = None) -> int:
             _remove_previous_outputs(args.out)
         run_smooth(args, train, validation, data_source, _true_params(args, train), options)
         return 0
+    smooth_ga = None
     try:
-        problem = QuadrotorProblem.for_method(train, method, **problem_kw)
+        if method_name == "smooth-ga":
+            from problems.quadrotor.smooth_ga import SmoothGA
+
+            options = method.problem_options()
+            knots = options.pop("structure")
+            smooth_ga = SmoothGA.build(train, knots=knots, **options, **problem_kw)
+            problem = smooth_ga.problem
+        else:
+            problem = QuadrotorProblem.for_method(train, method, **problem_kw)
     except ValueError as exc:  # e.g. a hold-out split that leaves a part empty
         raise UserError(f"{data_source}: {exc}") from None
     truth = _true_params(args, train)
@@ -362,6 +371,7 @@ def main(argv: list[str] | None = None) -> int:
             checkpoint_every=args.checkpoint_every,
             resume=args.resume,
             callbacks=callbacks,
+            initial_genes=smooth_ga.initial_genes if smooth_ga is not None else None,
         )
     finally:
         for cb in callbacks:
@@ -379,8 +389,9 @@ def main(argv: list[str] | None = None) -> int:
         "generations": int(result.generations),
         "python": platform.python_version(),
     }
+    choose = smooth_ga.final_model if smooth_ga is not None else problem.final_model
     try:
-        final = problem.final_model(result.front_genes, front_obj, provenance)
+        final = choose(result.front_genes, front_obj, provenance)
     except NoUsableModel as exc:
         raise UserError(str(exc)) from None
     model, selection, best = final.model, final.selection, final.index
@@ -390,7 +401,7 @@ def main(argv: list[str] | None = None) -> int:
 
     training = torque_errors(model, train)
     summary: dict[str, Any] = {
-        "method": method_summary(problem, selection),
+        "method": method_summary(problem, selection, method_name),
         "training": training.to_dict(),
         "selection": selection,
         "mse": training.mse,
@@ -632,7 +643,7 @@ def _structure_text(structure: dict) -> str:
 
 
 def _comparison_table(s: dict) -> str:
-    generalising = s["method"]["name"] == "generalising"
+    generalising = s["method"]["name"] != "paper"
     rows = [
         ("method", s["method"]["name"], "training error only"),
         ("training MSE (Nm^2)", f"{s['training']['mse']:.3e}", f"~{PAPER_RESULTS['mse']:.0e}"),

@@ -81,12 +81,15 @@ class ModelClass:
 
 @dataclass(frozen=True)
 class ClassScore:
-    """A scored class: its cross-validation MSE, the chosen strength and its problem."""
+    """A scored class: its cross-validation MSE, the chosen strength and its problem; a class
+    the data cannot fit (more consequents than equations) scores ``inf`` with its ``reason``
+    and no problem."""
 
     model_class: ModelClass
     cv_mse: float
     regularisation: float
     problem: Any = field(repr=False, compare=False)
+    reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -109,7 +112,14 @@ def score_class(train: Any, model_class: ModelClass, **problem_kw: Any) -> Class
             :meth:`~problems.quadrotor.problem.QuadrotorProblem.generalising` (``holdout``,
             ``regulariser``, ``evaluation_samples``, ``source``).
     """
-    problem = QuadrotorProblem.generalising(train, **model_class.problem_options(), **problem_kw)
+    try:
+        problem = QuadrotorProblem.generalising(
+            train, **model_class.problem_options(), **problem_kw
+        )
+    except ValueError as exc:
+        if "linear parameters" not in str(exc):  # only too large a class is a score
+            raise
+        return ClassScore(model_class, float("inf"), float("nan"), None, str(exc))
     data = problem.split_data
     genes = uniform_genes(data.full.n_partitions, data.structure)
     ev = evaluate_generalising(genes, data, refine=False)
@@ -179,6 +189,8 @@ def search_model_class(
         if not top.cv_mse < best.cv_mse * (1.0 - min_gain):
             break
         best = top
+    if best.problem is None:
+        raise ValueError(f"no model class of the search fits the data: {best.reason}")
     data = best.problem.split_data
     genes = uniform_genes(data.full.n_partitions, data.structure)
     provenance = {"model_class": best.model_class.to_dict(), "cv_mse": best.cv_mse}

@@ -179,15 +179,18 @@ def fit_model(
     return FuzzyInertiaModel.from_regression(reg, ev.breakpoints, ev.c, prov)
 
 
-def method_summary(problem: Any, selection: dict[str, Any] | None) -> dict[str, Any]:
+def method_summary(
+    problem: Any, selection: dict[str, Any] | None, name: str = "generalising"
+) -> dict[str, Any]:
     """How ``problem`` (a :class:`~problems.quadrotor.problem.QuadrotorProblem`) scored its
-    chromosomes, for a run's summary: the method's name and objectives and, for the
-    generalising method, its hold-out split, regulariser with the strength ``selection`` chose,
-    structure search and evaluation-subset size (None where there is none)."""
+    chromosomes, for a run's summary: the method's ``name`` and objectives and, for the
+    generalising scoring, its hold-out split, regulariser with the strength ``selection`` chose,
+    structure search, evaluation-subset size (None where there is none), membership family and
+    the nested choice of :class:`~problems.quadrotor.smooth_ga.SmoothGA` (``nested``, if any)."""
     if not problem.generalising_scores:
         return {"name": "paper", "objectives": list(problem.objective_names)}
-    return {
-        "name": "generalising",
+    out = {
+        "name": name,
         "objectives": list(problem.objective_names),
         "holdout": problem.holdout.to_dict() if problem.holdout is not None else None,
         "regularisation": {
@@ -199,4 +202,8 @@ def method_summary(problem: Any, selection: dict[str, Any] | None) -> dict[str, 
         "evaluation_samples": (
             len(problem.evaluation_rows) if problem.evaluation_rows is not None else None
         ),
+        "family": problem.family.spec,
     }
+    if selection and "nested" in selection:
+        out["nested"] = selection["nested"]
+    return out

@@ -1,0 +1,223 @@
+"""The GA on the smooth model class, with a final choice made on data neither search saw.
+
+Issue 24's default identification. Four steps, each deterministic given the GA's seed:
+
+1. **Nested hold-out.** The training flight is split once (:data:`NESTED_SPLIT`): an *outer*
+   part of time blocks spread over the flight (20 %, so it covers the attitude range the
+   rest does) and an *inner* part (the rest, less a guard gap at every boundary). Both searches
+   below see only the inner part.
+2. **Class search** (:func:`~problems.quadrotor.class_search.search_model_class`) on the inner
+   part: cubic B-spline memberships, uniform knots, the knot count and each entry's inputs
+   chosen by cross-validation. No random numbers.
+3. **The GA** on the inner part (:attr:`SmoothGA.problem`): the generalising scoring (the
+   same blocked cross-validation of the smoothness-regularised fit), the class search's family
+   and entries, and a chromosome of one count gene per partition (its knot count, in
+   :data:`DEFAULT_KNOTS`) and the ``a`` genes of its interior knots, mapped to positions by the
+   paper's a -> b map (eq. 18): the same meaning as the Zadeh breakpoints. The class search's
+   own point (its knot count, uniform knots) is in the initial population
+   (:attr:`SmoothGA.initial_genes`), so generation 0 already holds the untuned smooth model.
+4. **The final choice** (:meth:`SmoothGA.final_model`): the GA front's best (lowest
+   cross-validation error) and the class search's model, both fitted on the inner part, are
+   compared by their torque MSE on the outer part; the better one's chromosome is refitted on
+   the whole training set (strength chosen again by cross-validation on all of it).
+
+Why the choice is stable: the GA scores thousands of chromosomes on the same cross-validation
+folds, so its best cross-validation error is biased low, the more so the longer it runs
+(docs/identification.md measures that drift). The outer part was used by neither search, so
+its error is an unbiased estimate for both candidates; a GA point that only fits the folds'
+noise loses to the class search's model, which is itself a fixed, seed-free reference. The
+final model's error is therefore bounded, up to the outer part's own estimation noise, by the
+class search's, whatever the seed or the run length.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from problems.quadrotor.assessment import torque_errors
+from problems.quadrotor.class_search import ClassChoice, search_model_class
+from problems.quadrotor.final_model import FinalModel, NoUsableModel, front_best
+from problems.quadrotor.problem import QuadrotorProblem
+from problems.quadrotor.scoring import HoldoutSplit, StructureSearch
+
+__all__ = ["DEFAULT_KNOTS", "NESTED_SPLIT", "SmoothGA"]
+
+#: The nested hold-out: 2 of 10 time blocks spread over the flight, 0.25 s guard gaps.
+NESTED_SPLIT = HoldoutSplit("blocks", fraction=0.2, blocks=10, guard=0.25)
+#: Knot counts the GA chooses from per partition (2: no interior knot, 4 cubic memberships).
+DEFAULT_KNOTS = StructureSearch(2, 5)
+
+
+def _rows(df: Any, idx: np.ndarray) -> Any:
+    part = df.iloc[idx].reset_index(drop=True)
+    part.attrs = dict(df.attrs)
+    return part
+
+
+@dataclass(frozen=True)
+class SmoothGA:
+    """The smooth-class GA of one training set (module docstring); build with :meth:`build`.
+
+    Attributes:
+        train: the whole training set (a data-set table).
+        inner, outer: its two parts (:data:`NESTED_SPLIT`).
+        choice: the class search on ``inner``.
+        problem: the GA's problem on ``inner``.
+        nested: the split of ``train`` into ``inner`` and ``outer``.
+        knots: the knot counts of the chromosome.
+        problem_options: the options of ``problem`` beyond the model class (hold-out,
+            regulariser, evaluation subset, refinement, source), for the final refit.
+    """
+
+    train: Any
+    inner: Any
+    outer: Any
+    choice: ClassChoice
+    problem: QuadrotorProblem
+    nested: HoldoutSplit
+    knots: StructureSearch
+    problem_options: dict[str, Any] = field(repr=False)
+
+    @classmethod
+    def build(
+        cls,
+        train: Any,
+        *,
+        nested: HoldoutSplit = NESTED_SPLIT,
+        knots: StructureSearch | None = None,
+        family: str = "bspline4",
+        **problem_options: Any,
+    ) -> SmoothGA:
+        """Split ``train``, run the class search on the inner part and build the GA's problem.
+
+        Args:
+            train: a data-set table.
+            nested: the nested hold-out (a single split: ``"blocks"`` or ``"final"``).
+            knots: knot counts per partition (default :data:`DEFAULT_KNOTS`).
+            family: the membership family of the class search and the GA.
+            **problem_options: options of :meth:`QuadrotorProblem.generalising` (``holdout``,
+                ``regulariser``, ``evaluation_samples``, ``refine``, ``max_nfev``,
+                ``jacobian``, ``source``).
+
+        Raises:
+            ValueError: ``nested`` is a cross-validation split, a part is too small, or a
+                problem option is invalid (the message says which).
+        """
+        if not isinstance(nested, HoldoutSplit) or nested.cross_validation:
+            raise ValueError(f"nested must be a single hold-out split; got {nested!r}")
+        knots = DEFAULT_KNOTS if knots is None else knots
+        if not isinstance(knots, StructureSearch):
+            raise ValueError(f"knots must be a StructureSearch; got {knots!r}")
+        inner_idx, outer_idx = nested.indices(train["t"].to_numpy())
+        inner, outer = _rows(train, inner_idx), _rows(train, outer_idx)
+        search_kw = {
+            k: v
+            for k, v in problem_options.items()
+            if k in ("holdout", "regulariser", "evaluation_samples", "source")
+        }
+        choice = search_model_class(inner, family=family, **search_kw)
+        mc = choice.best.model_class
+        problem = QuadrotorProblem.generalising(
+            inner,
+            entries=mc.entries,
+            family=mc.family,
+            consequent_order=mc.consequent_order,
+            memberships=mc.knots,  # the data are checked against the class search's size
+            structure=knots,
+            **problem_options,
+        )
+        return cls(train, inner, outer, choice, problem, nested, knots, dict(problem_options))
+
+    @property
+    def reference_genes(self) -> np.ndarray:
+        """``(n_genes,)``: the class search's point, its knot count everywhere, uniform knots."""
+        k = self.choice.best.model_class.knots
+        if not self.knots.min_memberships <= k <= self.knots.max_memberships:
+            raise ValueError(
+                f"the class search chose {k} knots, outside the GA's range {self.knots.spec()}"
+            )
+        n = self.problem.data.n_partitions
+        return self.knots.chromosome((k,) * n)
+
+    @property
+    def initial_genes(self) -> np.ndarray:
+        """``(1, n_genes)`` genes for ``evo.run(initial_genes=...)``: :attr:`reference_genes`."""
+        return self.reference_genes[None, :]
+
+    def full_problem(self) -> QuadrotorProblem:
+        """The GA's problem on the whole training set (the final refit's)."""
+        mc = self.choice.best.model_class
+        return QuadrotorProblem.generalising(
+            self.train,
+            entries=mc.entries,
+            family=mc.family,
+            consequent_order=mc.consequent_order,
+            memberships=mc.knots,
+            structure=self.knots,
+            **self.problem_options,
+        )
+
+    def outer_mse(self, genes: np.ndarray) -> float:
+        """Torque MSE on the outer part of ``genes``'s model fitted on the inner part."""
+        model, _ = self.problem.model_of(genes)
+        return torque_errors(model, self.outer).mse
+
+    def final_model(
+        self, front_genes: Any, front_objectives: Any, provenance: dict | None = None
+    ) -> FinalModel:
+        """The identified model: the GA front's best or the class search's point, whichever
+        predicts the outer part better, refitted on the whole training set.
+
+        Args:
+            front_genes: ``(n, n_genes)`` the GA front's genomes.
+            front_objectives: ``(n, n_objectives)`` their objectives.
+            provenance: recorded in the model, with the choice (``nested``).
+
+        Returns:
+            A :class:`~problems.quadrotor.final_model.FinalModel`; ``index`` is the GA front's
+            row of the chosen member, or -1 for the class search's point.
+
+        Raises:
+            NoUsableModel: the chosen chromosome is degenerate on the whole training set.
+        """
+        reference = self.reference_genes
+        ref_mse = self.outer_mse(reference)
+        nested: dict[str, Any] = {
+            "split": self.nested.spec(),
+            "n_inner": len(self.inner),
+            "n_outer": len(self.outer),
+            "class_search": {**self.choice.best.model_class.to_dict(), "outer_mse": ref_mse},
+        }
+        index = front_best(front_objectives)
+        genes, objectives, row = reference, None, -1
+        if index is not None:
+            ga_genes = np.asarray(front_genes)[index]
+            try:
+                ga_mse = self.outer_mse(ga_genes)
+            except NoUsableModel:
+                ga_mse = float("inf")
+            nested["ga"] = {
+                "knots": list(self.knots.counts(ga_genes, self.problem.data.n_partitions)),
+                "outer_mse": ga_mse,
+            }
+            if ga_mse < ref_mse:
+                genes, row = ga_genes, int(index)
+                objectives = np.asarray(front_objectives, dtype=float)[index]
+        nested["chosen"] = "ga" if row >= 0 else "class_search"
+        if objectives is None:  # the class search's point, scored as the GA scores
+            objectives = self.problem.evaluate_one(genes).objectives
+        full = self.full_problem()
+        prov = {
+            **(provenance or {}),
+            "nested": nested,
+            "objectives": dict(
+                zip(self.problem.objective_names, map(float, objectives), strict=True)
+            ),
+            "genes": np.asarray(genes).tolist(),
+        }
+        model, selection = full.model_of(genes, prov)
+        selection = {**(selection or {}), "nested": nested}
+        return FinalModel(model, row, np.asarray(genes), np.asarray(objectives), selection)
