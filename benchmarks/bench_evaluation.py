@@ -18,6 +18,12 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
   every candidate strength in every fold (``gen-K-all``: the cross-validation without its early
   stop, bit-identical results); and with the Householder-QR linear step (the reference it is
   tested against);
+* ``smooth-K``: issue 24's default (``--method smooth-ga``): one evaluation of the GA's
+  problem (:class:`~problems.quadrotor.smooth_ga.SmoothGA`: cubic B-splines, the class search's
+  entries, knot-count genes, the inner 80 % of the samples, the same cross-validated scoring
+  and refinement), on the class search's uniform-knot point and random chromosomes of its
+  layout; its error columns are the inner part's held-out errors (not comparable with the
+  others'). The line after the table gives its cost over ``gen-K``'s, the old default's;
 
 timed in the allocator setting every backend evaluates in
 (:func:`evo.backends.allocator.retain_freed_memory`; ``--default-malloc`` leaves the C library's
@@ -50,6 +56,7 @@ from problems.quadrotor.scoring import (
     evaluate_chromosome,
     evaluate_generalising,
 )
+from problems.quadrotor.smooth_ga import SmoothGA
 from problems.quadrotor.solve import Regulariser, TrainingData
 
 PAPER_GENES = np.array([
@@ -78,7 +85,13 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
         "gen-K": {"max_nfev": max_nfev, "generalising": True},
         "gen-K-all": {"max_nfev": max_nfev, "generalising": True, "all_scores": True},
         "gen-K-qr": {"max_nfev": max_nfev, "generalising": True, "linear": "qr"},
+        "smooth-K": {"smooth": True},
     }
+    sga = SmoothGA.build(df, max_nfev=max_nfev)
+    n_smooth = sga.problem.layout.n_genes
+    smooth_starts = [sga.reference_genes] + [
+        rng.integers(1, 1 << 16, n_smooth) for _ in range(len(starts) - 1)
+    ]
     best = {m: np.full(len(starts), np.inf) for m in methods}
     mse = {m: np.zeros(len(starts)) for m in methods}
     maxe = {m: np.zeros(len(starts)) for m in methods}
@@ -92,6 +105,8 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
                 t0 = time.process_time()
                 if kw is None:
                     c = np.linalg.lstsq(A, data.y, rcond=None)[0]
+                elif "smooth" in kw:
+                    ev = sga.problem.evaluate_one(smooth_starts[s])
                 elif "generalising" in kw:
                     opts = {k: v for k, v in kw.items() if k != "generalising"}
                     ev = evaluate_generalising(g, split, **opts)
@@ -103,7 +118,7 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
                     mse[name][s], maxe[name][s] = float(np.mean(r * r)), float(np.abs(r).max())
                 else:
                     mse[name][s], maxe[name][s] = ev.objectives[0], ev.objectives[1]
-                    if "generalising" not in kw:
+                    if "generalising" not in kw and "smooth" not in kw:
                         start_mse[s] = ev.start_objectives[0]
     rows = {
         m: (float(best[m].mean()), float(np.exp(np.log(mse[m]).mean())), float(maxe[m].mean()))
@@ -165,7 +180,11 @@ def main(argv: list[str] | None = None) -> None:
             f"ratios: naive / Kaufman = {rows['naive'][0] / ref:.1f}x, "
             f"naive / Golub-Pereyra = {rows['naive'][0] / rows['eval-GP'][0]:.1f}x, "
             f"eval-K / lstsq = {ref / floor:.1f}x, eval-LS / lstsq = {rows['eval-LS'][0] / floor:.1f}x; "
-            f"default (gen-K) / lstsq = {rows['gen-K'][0] / floor:.1f}x"
+            f"old default (gen-K) / lstsq = {rows['gen-K'][0] / floor:.1f}x"
+        )
+        print(
+            f"one default evaluation (smooth-K) / the old default's (gen-K) = "
+            f"{rows['smooth-K'][0] / rows['gen-K'][0]:.2f} (target <= 1)"
         )
 
 

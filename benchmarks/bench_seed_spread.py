@@ -42,7 +42,9 @@ def seed_rows(case_name: str, seeds: list[int], generations: list[int]) -> list[
     sga = SmoothGA.build(train, source=case.name)
     engines = {
         seed: Engine(
-            problem=sga.problem, config=preset("nemes2016"), seed=seed,
+            problem=sga.problem,
+            config=preset("nemes2016"),
+            seed=seed,
             initial_genes=sga.initial_genes,
         )  # fmt: skip
         for seed in seeds

@@ -6,8 +6,9 @@ how to score a front of it, and what it measures. Three kinds:
 * ``quadrotor`` (:class:`QuadrotorSpec`): the identification where the GA matters. An
   identification case of :mod:`problems.quadrotor.cases` (default
   :data:`DEFAULT_CASE`: unequal inertias, a sum-of-sines excitation, 1 % training-torque
-  noise), simulated on the fly, or a user's data set (``data_path``); scored by the
-  generalising method (:meth:`problems.quadrotor.problem.QuadrotorProblem.generalising`) with a
+  noise), simulated on the fly, or a user's data set (``data_path``); the GA's problem of
+  ``identify``'s default method (:class:`problems.quadrotor.smooth_ga.SmoothGA`: the smooth
+  class on the inner part of the nested hold-out), scored by the generalising method with a
   single selection part (:func:`quadrotor_method`). Score: ``log10`` of the front's lowest held-out
   (selection-part) MSE. A case also has a test window, never used for tuning, on which an
   identified model is judged afterwards (:mod:`experiments.model_assessment`).
@@ -211,16 +212,21 @@ class QuadrotorSpec(ProblemSpec):
         return _case_datasets(self.case_name)
 
     def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
-        from problems.quadrotor.problem import QuadrotorProblem
+        """The GA's problem of ``identify``'s default method (the smooth class,
+        :class:`~problems.quadrotor.smooth_ga.SmoothGA`: its inner part, the class search's
+        entries, knot-count and knot-position genes), scored with :func:`quadrotor_method`."""
+        from problems.quadrotor.smooth_ga import SmoothGA
 
         train, _ = self.datasets()
         extra = {k: v for k, v in self.options.items() if k not in _QUADROTOR_DATA_KEYS}
-        return QuadrotorProblem.for_method(
+        options = quadrotor_method().problem_options()
+        options.pop("structure")
+        return SmoothGA.build(
             train,
-            quadrotor_method(),
             source=self.case_name or str(self.options["data_path"]),
+            **options,
             **{**extra, **(tuned or {})},
-        )
+        ).problem
 
     def score(self, problem: Any, front: np.ndarray) -> float:
         return _log10_lowest(front)

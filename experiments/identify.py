@@ -352,8 +352,16 @@ def main(argv: list[str] | None = None) -> int:
         backend = backend_from_args(args)
     except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
         raise UserError(str(exc)) from None
+    described = method.describe()
+    if smooth_ga is not None:
+        mc = smooth_ga.choice.best.model_class
+        described = (
+            f"smooth-ga ({mc.family.spec}, entries {mc.to_dict()['entries']}, knots "
+            f"{smooth_ga.knots.spec()} from {mc.knots}, nested hold-out "
+            f"{smooth_ga.nested.spec()}; scoring {described})"
+        )
     print(
-        f"identifying on {data_source} ({len(train)} samples): method {method.describe()}, "
+        f"identifying on {data_source} ({len(train)} samples): method {described}, "
         f"{config.islands} islands x {config.island_size}, ranker {config.ranker}, "
         f"refine {'off' if args.no_refine else 'on'}, {termination.generations} generations, "
         f"backend {backend.name} x {backend.workers}",

@@ -149,7 +149,7 @@ def model_partition_names(model):
     return partition_names(model.entries)
 
 
-def test_generalising_default_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
+def test_the_default_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
     out = tmp_path / "gen"
     test_file = files / "test.parquet"
     assert identify.main(_generalising_args(files, out, 2, "--validate", str(test_file))) == 0
@@ -162,8 +162,14 @@ def test_generalising_default_reports_selection_test_and_inertia_errors(files, t
     ):
         assert row in printed, row
     s = json.loads((out / "summary.json").read_text())
-    assert s["method"]["name"] == "generalising"
-    assert s["method"]["objectives"] == ["holdout_mse", "holdout_max_abs_error", "log10_cond"]
+    # the default: the GA on the smooth class, its final choice on the nested hold-out
+    assert s["method"]["name"] == "smooth-ga" and s["method"]["family"] == "bspline4"
+    assert s["method"]["objectives"] == [
+        "holdout_mse", "holdout_max_abs_error", "log10_cond", "n_linear"
+    ]  # fmt: skip
+    nested = s["method"]["nested"]
+    assert nested["chosen"] in ("ga", "class_search")
+    assert nested["n_inner"] + nested["n_outer"] < len(pd.read_parquet(files / "train.parquet"))
     n_train = len(pd.read_parquet(files / "train.parquet"))
     # cross-validation: every training sample is held out once, and the refit uses them all
     assert s["selection"]["n_samples"] == s["selection"]["n_fit_samples"] == n_train
@@ -200,7 +206,9 @@ def test_generalising_default_reports_selection_test_and_inertia_errors(files, t
 
 def test_structure_search_reports_and_saves_the_chosen_structure(files, tmp_path, capsys):
     out = tmp_path / "structure"
-    args = _generalising_args(files, out, 1, "--structure", "2-4", "--no-refine")
+    args = _generalising_args(
+        files, out, 1, "--method", "generalising", "--structure", "2-4", "--no-refine"
+    )
     assert identify.main(args) == 0
     printed = capsys.readouterr().out
     assert "memberships chosen in 2-4" in printed
