@@ -138,7 +138,7 @@ class SplitData:
                 ) from None
             self.selection = TrainingData(
                 q[sel_idx], dq[sel_idx], ddq[sel_idx], tau[sel_idx], memberships, entries, ranges,
-                **cls_kw,
+                **cls_kw, predict_only=True,
             )  # fmt: skip
         self.L = _penalty(regulariser, self.full)
         self._S: np.ndarray | None = None

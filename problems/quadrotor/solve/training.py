@@ -30,6 +30,8 @@ class TrainingData:
         family: the membership family (:mod:`problems.quadrotor.fuzzy.families`; default the
             paper's Zadeh memberships) or its name.
         consequent_order: 1 (local linear consequents, the paper's) or 0 (constants).
+        predict_only: the set is only predicted, never fitted (a hold-out's selection part),
+            so it may have fewer equations than the model has consequents.
 
     Attributes:
         regression: the :class:`~problems.quadrotor.fuzzy.regression.TorqueRegression` of ``q``,
@@ -50,6 +52,7 @@ class TrainingData:
         source: str | None = None,
         family: Any = "zadeh",
         consequent_order: int = 1,
+        predict_only: bool = False,
     ) -> None:
         self.regression = TorqueRegression(
             q, dq, ddq, memberships, entries, ranges, family, consequent_order
@@ -63,11 +66,12 @@ class TrainingData:
             raise ValueError("tau must be finite")
         self.y = stack_torques(tau)
         self.source = source
+        self.predict_only = bool(predict_only)
         self._check_size()
 
     def _check_size(self) -> None:
         reg = self.regression
-        if 3 * reg.n_samples < reg.n_linear:
+        if not self.predict_only and 3 * reg.n_samples < reg.n_linear:
             raise ValueError(
                 f"the model has {reg.n_linear} linear parameters ({len(reg.entries)} entries, "
                 f"{reg.memberships} memberships) but the data give only 3 x {reg.n_samples} = "

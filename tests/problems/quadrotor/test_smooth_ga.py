@@ -90,3 +90,17 @@ def test_bad_options_name_the_field():
     with pytest.raises(ValueError, match="knots must be a StructureSearch"):
         SmoothGA.build(train, knots="2-5")
     assert NESTED_SPLIT.fraction == 0.2
+
+
+def test_a_selection_part_is_predicted_only_so_it_may_be_smaller_than_the_model():
+    from problems.quadrotor.fuzzy import FULL_ENTRIES
+    from problems.quadrotor.physics import dataset_arrays
+    from problems.quadrotor.scoring import SplitData
+    from problems.quadrotor.solve import Regulariser
+
+    arrays = dataset_arrays(_flight(PARAMS, n=200))
+    kw = {"memberships": 2, "entries": FULL_ENTRIES, "family": "bspline4"}  # 288 consequents
+    split = SplitData(*arrays, HoldoutSplit("blocks", fraction=0.25), Regulariser("smooth"), **kw)
+    assert 3 * split.selection.regression.n_samples < split.full.regression.n_linear
+    with pytest.raises(ValueError, match="fit part of the hold-out split .* is too small"):
+        SplitData(*arrays, HoldoutSplit("blocks", fraction=0.5), Regulariser("smooth"), **kw)
