@@ -32,7 +32,6 @@ def write_figures(model, data, history, out: Path, params=None, objective="mse")
     """
     from matplotlib.figure import Figure
 
-    from problems.quadrotor.fuzzy import partition
     from problems.quadrotor.physics import dataset_arrays, inertia_matrix
 
     out = Path(out)
@@ -48,9 +47,9 @@ def write_figures(model, data, history, out: Path, params=None, objective="mse")
     for k, ((name, coord), b) in enumerate(zip(parts, model.breakpoints, strict=True)):
         ax = fig.add_subplot(nrow, ncol, k + 1)
         lo, hi = model.ranges[coord]
-        mu, _ = partition(x, b)
+        mu, _ = model.family.partition(x, b)  # the model's own family (Zadeh or B-spline)
         ax.plot(lo + x * (hi - lo), mu)
-        ax.set_title(f"{name}: partition of {_NAMES[coord]}")
+        ax.set_title(f"{name}: {model.family.spec} partition of {_NAMES[coord]}")
         ax.set_xlabel(f"{_NAMES[coord]} (rad)")
         ax.set_ylim(-0.05, 1.05)
     fig.tight_layout()
