@@ -51,12 +51,6 @@ NESTED_SPLIT = HoldoutSplit("blocks", fraction=0.2, blocks=10, guard=0.25)
 DEFAULT_KNOTS = StructureSearch(2, 5)
 
 
-def _rows(df: Any, idx: np.ndarray) -> Any:
-    part = df.iloc[idx].reset_index(drop=True)
-    part.attrs = dict(df.attrs)
-    return part
-
-
 @dataclass(frozen=True)
 class SmoothGA:
     """The smooth-class GA of one training set (module docstring); build with :meth:`build`.
@@ -112,7 +106,7 @@ class SmoothGA:
         if not isinstance(knots, StructureSearch):
             raise ValueError(f"knots must be a StructureSearch; got {knots!r}")
         inner_idx, outer_idx = nested.indices(train["t"].to_numpy())
-        inner, outer = _rows(train, inner_idx), _rows(train, outer_idx)
+        inner, outer = (train.iloc[i].reset_index(drop=True) for i in (inner_idx, outer_idx))
         search_kw = {
             k: v
             for k, v in problem_options.items()
