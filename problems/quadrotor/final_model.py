@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from problems.quadrotor.fuzzy import FuzzyInertiaModel
-from problems.quadrotor.scoring import OBJECTIVE_NAMES, evaluate_chromosome, evaluate_generalising
+from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
+from problems.quadrotor.scoring.generalising import evaluate_generalising
 from problems.quadrotor.solve import TrainingData
 
 __all__ = [

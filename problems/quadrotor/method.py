@@ -20,7 +20,11 @@ from typing import Any
 import numpy as np
 
 from evo.messages import shown
-from problems.quadrotor.scoring import HoldoutSplit, StructureSearch, parse_holdout
+
+# the defining modules, not the faces: the face of scoring/ loads every scoring module, one
+# import level more on the longest chain (tests/problems/quadrotor/test_layout.py)
+from problems.quadrotor.scoring.holdout import HoldoutSplit, parse_holdout
+from problems.quadrotor.scoring.structure import StructureSearch
 from problems.quadrotor.solve import Regulariser
 
 __all__ = [

@@ -310,7 +310,8 @@ def test_the_configs_method_table_sets_the_method_and_a_given_flag_overrides_it(
     config = _method_config(
         files,
         "method.toml",
-        'holdout = "final:fraction=0.25"\nregularisation = "ridge"\nlambdas = [1e-4, 1e-3]\n',
+        'method = "generalising"\nholdout = "final:fraction=0.25"\nregularisation = "ridge"\n'
+        "lambdas = [1e-4, 1e-3]\n",
     )
     out = tmp_path / "table"
     args = _generalising_args(files, out, 1, "--no-refine", "--lambdas", "1e-2")
