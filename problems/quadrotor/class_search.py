@@ -36,6 +36,7 @@ from problems.quadrotor.fuzzy import (
     parse_family,
     uniform_genes,
 )
+from problems.quadrotor.physics import data_digest, dataset_arrays
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.scoring import evaluate_generalising
 
@@ -167,6 +168,44 @@ def search_model_class(
     fam = parse_family(family)
     if not knot_counts:
         raise ValueError("knot_counts must hold at least one knot count")
+    # The search is deterministic given the data and the options, and it costs tens of fold
+    # fits per class (30 s on a 400-sample case): a sweep or an ablation builds the same
+    # problem for every GA run, so each process runs it once per data set and options.
+    key = (
+        data_digest(*dataset_arrays(train)),
+        fam.spec,
+        tuple(int(k) for k in knot_counts),
+        consequent_order,
+        repr(tuple(entries)),
+        bool(prune),
+        float(min_gain),
+        repr(sorted(problem_kw.items())),
+    )
+    if key not in _SEARCHES:
+        if len(_SEARCHES) >= _MAX_CACHED_SEARCHES:
+            _SEARCHES.pop(next(iter(_SEARCHES)))
+        _SEARCHES[key] = _search(
+            train, fam, knot_counts, consequent_order, entries, prune, min_gain, problem_kw
+        )
+    return _SEARCHES[key]
+
+
+#: Searches already run in this process (oldest first), by data digest and options.
+_SEARCHES: dict[tuple, ClassChoice] = {}
+_MAX_CACHED_SEARCHES = 4
+
+
+def _search(
+    train: Any,
+    fam: MembershipFamily,
+    knot_counts: Sequence[int],
+    consequent_order: int,
+    entries: Sequence[Entry],
+    prune: bool,
+    min_gain: float,
+    problem_kw: dict[str, Any],
+) -> ClassChoice:
+    """The search itself (:func:`search_model_class`, uncached)."""
     trials: list[ClassScore] = []
 
     def score(mc: ModelClass) -> ClassScore:

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from quadrotor_motions import UNEQUAL, sum_of_sines_motion
 from threadpoolctl import threadpool_limits
 
 from problems.quadrotor.physics.data import dataset_arrays, simulate_dataset
-from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
 from problems.quadrotor.solve.training import TrainingData
 
 #: the paper's non-dominated check chromosome (project note, section 3) and its breakpoints
@@ -22,29 +22,12 @@ PAPER_B = (
     (0.0611, 0.0762, 0.9148),
 )
 
-#: unequal principal inertias: every entry of J(q) varies and D23 is non-zero
-UNEQUAL = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
-
 
 @pytest.fixture(autouse=True)
 def _one_blas_thread():
     """Single-threaded BLAS, as in the evaluation backends (and faster on a shared machine)."""
     with threadpool_limits(1):
         yield
-
-
-def sum_of_sines_motion(n=150, seed=0, params=UNEQUAL):
-    """Smooth sum-of-sines attitude over +-0.5 rad with exact torques (well conditioned)."""
-    rng = np.random.default_rng(seed)
-    t = np.linspace(0, 6, n)
-    amp = rng.uniform(0.15, 0.3, (3, 2))
-    w = 2 * np.pi * rng.uniform(0.2, 0.8, (3, 2))
-    ph = rng.uniform(0, 2 * np.pi, (3, 2))
-    arg = w[None] * t[:, None, None] + ph[None]
-    q = (amp * np.sin(arg)).sum(-1)
-    dq = (amp * w * np.cos(arg)).sum(-1)
-    ddq = (-amp * w**2 * np.sin(arg)).sum(-1)
-    return q, dq, ddq, inverse_dynamics(q, dq, ddq, params)
 
 
 @pytest.fixture

@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import sum_of_sines_motion
+from quadrotor_motions import sum_of_sines_motion
 
 from problems.quadrotor.class_search import score_class, search_model_class
 from problems.quadrotor.final_model import fit_model
@@ -138,3 +138,15 @@ def test_the_class_search_finds_the_truths_constant_entry():
     inputs = {e.name: e.inputs for e in choice.best.model_class.entries}
     assert len(inputs["D11"]) + len(inputs["D12"]) < 4
     assert 1 in inputs["D13"]  # J13 = -Ix sin(theta): its input stays
+
+
+def test_a_repeated_class_search_is_run_once_per_data_and_options():
+    train = _flight(PRODUCTS, noise=0.01)
+    first = search_model_class(train, knot_counts=(2,), prune=False)
+    # the same data in another table, the same options: the search already run
+    assert search_model_class(train.copy(), knot_counts=(2,), prune=False) is first
+    # other data, or other options: a search of their own
+    other = train.copy()
+    other.loc[0, "tau_phi"] += 1e-3
+    assert search_model_class(other, knot_counts=(2,), prune=False) is not first
+    assert search_model_class(train, knot_counts=(3,), prune=False) is not first
