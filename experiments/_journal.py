@@ -22,11 +22,13 @@ Only the journal's line format is relied on: a JSON object per line with an inte
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import shutil
 import sys
 import time
+import uuid
 from pathlib import Path
 
 from experiments._cli import UserError
@@ -36,6 +38,7 @@ __all__ = [
     "CREATE_TRIAL",
     "LOCK_GRACE_SECONDS",
     "check_journal",
+    "journal_backend",
     "journal_lock",
     "repair_torn_tail",
 ]
@@ -65,18 +68,19 @@ def repair_torn_tail(path: Path) -> Path | None:
     lock = journal_lock(path)
     lock.acquire()
     try:
-        if not _ends_torn(path):  # it was an append in progress, now complete
-            return None
-        data = path.read_bytes()
-        keep = data.rfind(b"\n") + 1
-        stamp = time.strftime("%Y%m%dT%H%M%S")
-        backup = path.with_name(f"{path.name}.torn-{stamp}-{os.getpid()}")
-        shutil.copy2(path, backup)
-        with open(backup, "rb+") as f:
-            os.fsync(f.fileno())
-        os.truncate(path, keep)
+        return _cut_torn_tail(path)  # None: it was an append in progress, now complete
     finally:
         lock.release()
+
+
+def _cut_torn_tail(path: Path) -> Path | None:
+    """Back up ``path`` and cut its torn last line; the caller holds the journal's lock."""
+    if not _ends_torn(path):
+        return None
+    data = path.read_bytes()
+    keep = data.rfind(b"\n") + 1
+    backup = _backup(path)
+    os.truncate(path, keep)
     print(
         f"warning: {path}: its last line was cut short (a crash while writing); removed the "
         f"torn {len(data) - keep} bytes; the file as it was is kept in {backup}",
@@ -86,11 +90,124 @@ def repair_torn_tail(path: Path) -> Path | None:
     return backup
 
 
-def journal_lock(path: Path):
-    """The lock Optuna's journal backend and this module share for ``path``."""
-    from optuna.storages.journal import JournalFileSymlinkLock
+def _backup(path: Path) -> Path:
+    """A copy of ``path`` under a name no other backup has (``<name>.torn-<time>-<pid>-<n>``).
 
-    return JournalFileSymlinkLock(str(path), grace_period=LOCK_GRACE_SECONDS)
+    Raises:
+        UserError: the copy cannot be written (a full disk, a file size limit); the journal is
+            left as it was.
+    """
+    stamp = time.strftime("%Y%m%dT%H%M%S")
+    for number in itertools.count():
+        backup = path.with_name(f"{path.name}.torn-{stamp}-{os.getpid()}-{number}")
+        try:
+            fd = os.open(backup, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            continue
+        break
+    try:
+        with open(fd, "wb") as out, open(path, "rb") as src:
+            shutil.copyfileobj(src, out)
+            out.flush()
+            os.fsync(out.fileno())
+    except OSError as err:
+        backup.unlink(missing_ok=True)
+        raise UserError(
+            f"{path}: cannot back it up before repairing it ({err.strerror or err}: {backup}); "
+            "the journal is left as it was: free some space and run again"
+        ) from None
+    return backup
+
+
+class JournalLock:
+    """Optuna's symlink lock for a journal, which never spins on a dangling lock link.
+
+    ``path + ".lock"`` is a symbolic link to the journal while some process appends. A link
+    left by a killed process is broken after :data:`LOCK_GRACE_SECONDS` without change. Its age
+    is read with ``lstat`` (the link itself): Optuna's lock reads it with ``stat``, which fails
+    when the link's target is gone (the journal moved away), and then retries at once, forever,
+    at 100 % CPU.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self._target = str(path)
+        self._lock_file = self._target + ".lock"
+
+    def acquire(self) -> bool:
+        """Create the lock link, waiting (and breaking a stale link) as needed. Returns True."""
+        delay = 0.001
+        seen = None  # (mtime, time first seen) of the link in place
+        while True:
+            try:
+                os.symlink(self._target, self._lock_file)
+                return True
+            except FileExistsError:
+                pass
+            try:
+                mtime = os.lstat(self._lock_file).st_mtime
+            except FileNotFoundError:  # released in between: try again at once
+                continue
+            now = time.monotonic()
+            if seen is None or seen[0] != mtime:
+                seen = (mtime, now)
+            elif now - seen[1] > LOCK_GRACE_SECONDS:
+                print(
+                    f"warning: {self._lock_file}: a journal lock unchanged for "
+                    f"{LOCK_GRACE_SECONDS} s (its writer died); breaking it",
+                    file=sys.stderr,
+                    flush=True,
+                )
+                self._remove()
+                seen = None
+                continue
+            time.sleep(delay)
+            delay = min(2 * delay, 0.5)
+
+    def release(self) -> None:
+        """Remove the lock link (renamed first, so a concurrent breaker cannot remove a new one)."""
+        if not self._remove():
+            raise RuntimeError(f"{self._lock_file}: not holding the journal lock")
+
+    def _remove(self) -> bool:
+        aside = f"{self._lock_file}.{uuid.uuid4().hex}.rename"
+        try:
+            os.rename(self._lock_file, aside)
+        except FileNotFoundError:
+            return False
+        os.unlink(aside)
+        return True
+
+
+def journal_lock(path: Path) -> JournalLock:
+    """The lock Optuna's journal backend and this module share for ``path``."""
+    return JournalLock(Path(path))
+
+
+def journal_backend(path: Path):
+    """Optuna's journal file backend for ``path`` that never appends onto a torn line.
+
+    A writer that dies in the middle of an append leaves a line without its newline (and,
+    until the lock is broken, its lock). Optuna's backend would append the next entry onto
+    those bytes, making a line no reader can parse, for good. This backend checks the end of
+    the file under the lock before every append, and cuts a torn tail (after a backup) first.
+    """
+    from optuna.storages.journal import JournalFileBackend
+
+    class _Backend(JournalFileBackend):
+        def append_logs(self, logs: list[dict]) -> None:
+            text = "".join(json.dumps(log, separators=(",", ":")) + "\n" for log in logs)
+            lock.acquire()
+            try:
+                _cut_torn_tail(Path(path))
+                with open(path, "ab") as f:
+                    f.write(text.encode("utf-8"))
+                    f.flush()
+                    os.fsync(f.fileno())
+            finally:
+                lock.release()
+
+    lock = journal_lock(path)
+    return _Backend(str(path), lock_obj=lock)
 
 
 def _ends_torn(path: Path) -> bool:
@@ -102,12 +219,35 @@ def _ends_torn(path: Path) -> bool:
         return f.read(1) != b"\n"
 
 
+#: The fields Optuna's journal replay reads, by ``op_code`` (Optuna 4-5: ``JournalOperation``).
+_REQUIRED_FIELDS: dict[int, tuple[str, ...]] = {
+    0: ("worker_id", "study_name", "directions"),  # create study
+    1: ("worker_id", "study_id"),  # delete study
+    2: ("worker_id", "study_id", "user_attr"),  # study user attribute
+    3: ("worker_id", "study_id", "system_attr"),  # study system attribute
+    4: ("worker_id", "study_id", "datetime_start"),  # create trial
+    5: ("worker_id", "trial_id", "param_name", "param_value_internal", "distribution"),
+    6: ("worker_id", "trial_id", "state", "values"),  # trial state and values
+    7: ("worker_id", "trial_id", "step", "intermediate_value"),
+    8: ("worker_id", "trial_id", "user_attr"),  # trial user attribute
+    9: ("worker_id", "trial_id", "system_attr"),  # trial system attribute
+    10: (),  # discard trials (written by Rustuna only; Optuna skips it)
+}
+
+_ENTRY_START = b'{"op_code":'
+
+
 def check_journal(path: Path) -> None:
     """Repair a torn tail of the journal ``path`` and refuse a damaged one (see module doc).
 
+    A line made of a torn entry followed by a whole one (what an older writer left when it
+    appended onto a dead writer's torn line) is repaired in place after a backup: the torn
+    bytes are overwritten with spaces, so every byte offset a live reader holds stays valid.
+
     Raises:
-        UserError: a line is not a journal entry, or refers to a study or trial whose creation
-            line is missing; the message names the file and the line.
+        UserError: a line is not a journal entry (not JSON, an unknown ``op_code``, a field
+            missing), or refers to a study or trial whose creation line is missing; the
+            message names the file and the line.
     """
     path = Path(path)
     if not path.exists() or path.stat().st_size == 0:
@@ -115,10 +255,12 @@ def check_journal(path: Path) -> None:
     repair_torn_tail(path)
     studies = trials = 0
     with open(path, "rb") as f:
+        offset = 0
         for number, line in enumerate(f, start=1):
             if not line.endswith(b"\n"):  # an append in progress by another process
                 break
-            entry = _parse_line(path, number, line)
+            entry = _parse_line(path, number, line, offset)
+            offset += len(line)
             op = entry["op_code"]
             if number == 1 and op != CREATE_STUDY:
                 raise UserError(
@@ -139,16 +281,80 @@ def check_journal(path: Path) -> None:
             trials += op == CREATE_TRIAL
 
 
-def _parse_line(path: Path, number: int, line: bytes) -> dict:
+def _parse_line(path: Path, number: int, line: bytes, offset: int) -> dict:
+    """The journal entry on line ``number`` (starting at byte ``offset``), checked."""
     try:
         entry = json.loads(line)
     except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise UserError(
-            f"{path}: line {number} is not a journal entry ({type(err).__name__}: {err}); {_ADVICE}"
-        ) from None
+        entry = _repair_merged_line(path, number, line, offset)
+        if entry is None:
+            raise UserError(
+                f"{path}: line {number} is not a journal entry ({type(err).__name__}: {err}); "
+                f"{_ADVICE}"
+            ) from None
     if not isinstance(entry, dict) or not isinstance(entry.get("op_code"), int):
         raise UserError(
             f"{path}: line {number} is not a journal entry (expected a JSON object with an "
             f"integer 'op_code', got {line[:60]!r}); {_ADVICE}"
         )
+    problem = _entry_problem(entry)
+    if problem:
+        raise UserError(f"{path}: line {number} is not a journal entry ({problem}); {_ADVICE}")
+    return entry
+
+
+def _entry_problem(entry: dict) -> str | None:
+    """Why ``entry`` (a JSON object with an integer ``op_code``) cannot be replayed, or None."""
+    op = entry["op_code"]
+    if op not in _REQUIRED_FIELDS:
+        return (
+            f"unknown op_code {op}: this Optuna knows {min(_REQUIRED_FIELDS)}-"
+            f"{max(_REQUIRED_FIELDS)}; a newer Optuna may have written it"
+        )
+    missing = [key for key in _REQUIRED_FIELDS[op] if key not in entry]
+    if missing:
+        return f"op_code {op} without its field(s) {', '.join(map(repr, missing))}"
+    return None
+
+
+def _repair_merged_line(path: Path, number: int, line: bytes, offset: int) -> dict | None:
+    """Repair a torn entry followed by a whole one on one line; the whole entry, or None.
+
+    The torn bytes (a prefix of an entry that was never finished) are overwritten with spaces
+    in place, under the journal's lock, after a backup of the file.
+    """
+    start = line.find(_ENTRY_START, 1)
+    while start > 0:
+        try:
+            entry = json.loads(line[start:])
+        except (UnicodeDecodeError, json.JSONDecodeError):
+            entry = None
+        if isinstance(entry, dict) and isinstance(entry.get("op_code"), int):
+            if _entry_problem(entry) is None:
+                break
+        start = line.find(_ENTRY_START, start + 1)
+    else:
+        return None
+    lock = journal_lock(path)
+    lock.acquire()
+    try:
+        with open(path, "rb") as f:
+            f.seek(offset)
+            if f.read(len(line)) != line:  # changed under us: let the caller refuse it
+                return None
+        backup = _backup(path)
+        with open(path, "r+b") as f:
+            f.seek(offset)
+            f.write(b" " * start)
+            f.flush()
+            os.fsync(f.fileno())
+    finally:
+        lock.release()
+    print(
+        f"warning: {path}: line {number} began with {start} bytes of an entry that was never "
+        f"finished (a writer died mid-append); blanked them, the entry after them is kept; "
+        f"the file as it was is kept in {backup}",
+        file=sys.stderr,
+        flush=True,
+    )
     return entry

@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from experiments._cli import UserError
-from experiments._journal import check_journal, journal_lock
+from experiments._journal import check_journal, journal_backend
 
 __all__ = ["SECRET_QUERY_KEYS", "is_url", "make_storage", "redact_text", "redact_url"]
 
@@ -117,11 +117,29 @@ def redact_text(text: str, url: str) -> str:
     return text
 
 
+def _check_journal_path(path: Path) -> None:
+    """Make the journal's directory; refuse a path that is not (or cannot be) a regular file."""
+    for parent in reversed(path.parents):
+        if parent.exists() and not parent.is_dir():
+            raise UserError(
+                f"--storage {path}: {parent} is a file, not a directory (expected a journal "
+                "file path or a storage URL)"
+            )
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise UserError(
+            f"--storage {path}: cannot make its directory ({err.strerror or err})"
+        ) from None
+    if path.exists() and not path.is_file():
+        kind = "a directory" if path.is_dir() else "not a regular file (a FIFO, a device...)"
+        raise UserError(f"--storage {path}: is {kind}; expected a journal file or a URL")
+
+
 def make_storage(storage: str):
     """An Optuna storage for a URL (RDB) or a journal file path (checked first, see module doc)."""
     import optuna
     from optuna.storages import JournalStorage
-    from optuna.storages.journal import JournalFileBackend
 
     if is_url(storage):
         # Several workers may create the schema of a fresh database at the same moment; the loser
@@ -151,6 +169,6 @@ def make_storage(storage: str):
                     f"--storage {redact_url(storage)}: cannot open the storage ({detail})"
                 ) from None
     path = Path(storage)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    _check_journal_path(path)
     check_journal(path)
-    return JournalStorage(JournalFileBackend(str(path), lock_obj=journal_lock(path)))
+    return JournalStorage(journal_backend(path))

@@ -226,10 +226,10 @@ def main(argv: list[str] | None = None) -> int:
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study_name = args.study_name or f"ga-{args.problem}"
-    if not re.fullmatch(r"[A-Za-z0-9_.-]+", study_name):
+    if not re.fullmatch(r"[A-Za-z0-9_.-]+", study_name) or set(study_name) == {"."}:
         raise UserError(
-            f"--study-name {study_name!r} must use letters, digits, '.', '_' or '-' only "
-            "(it names a directory)"
+            f"--study-name {study_name!r} must use letters, digits, '.', '_' or '-' only, "
+            "and not only dots (it names a directory inside --out)"
         )
     out_dir = args.out / study_name
     storage = args.storage or str((out_dir / "journal.log").resolve())
