@@ -40,9 +40,7 @@ def short_grace(monkeypatch):
     monkeypatch.setattr(_journal, "LOCK_GRACE_SECONDS", 1)
 
 
-def test_a_live_writer_never_appends_onto_a_dead_writer_s_torn_line(
-    tmp_path, short_grace, capsys
-):
+def test_a_live_writer_never_appends_onto_a_dead_writer_s_torn_line(tmp_path, short_grace, capsys):
     path = tmp_path / "journal.log"
     live = optuna.create_study(study_name="j", storage=make_storage(str(path)))
     live.optimize(_objective, n_trials=2)
