@@ -71,7 +71,8 @@ def add_derivative_arguments(p: argparse.ArgumentParser) -> None:
         help="how rates and accelerations missing from a flight log are estimated: 'auto' "
         "(default: Savitzky-Golay windows of 0.1-1.6 s with orders 3-9 and the GCV smoothing "
         "spline, the one whose uniform-partition fit best predicts held-out time blocks), "
-        "'savgol:window=N,order=K' (samples; uniform sampling only), 'spline' (GCV) or "
+        "'savgol:window=N,order=K' (N samples; uniform sampling only), "
+        "'savgol:seconds=S,order=K' (a window of S seconds), 'spline' (GCV) or "
         "'spline:lam=X'",
     )
     p.add_argument(

@@ -296,9 +296,9 @@ def main(argv: list[str] | None = None) -> int:
     validation = None
     if args.validate is not None:  # a test log gets the training log's derivative estimation
         chosen = flight.derivatives if flight is not None and flight.derivatives else None
-        validation = load_flight_data(
-            args.validate, args, DerivativeSettings.from_dict(chosen) if chosen else None
-        ).dataset
+        # a savgol window kept as a time span: the test log may be sampled at another rate
+        settings = DerivativeSettings.from_dict(chosen).in_seconds(chosen["dt"]) if chosen else None
+        validation = load_flight_data(args.validate, args, settings).dataset
     if flight is not None and flight.derivatives is not None:
         d = flight.derivatives
         print(

@@ -25,6 +25,7 @@ import numpy as np
 import pandas as pd
 
 from problems.quadrotor.fuzzy.genes import uniform_genes
+from problems.quadrotor.physics.data import DatasetError
 from problems.quadrotor.physics.derivatives import (
     DerivativeSettings,
     candidate_settings,
@@ -134,6 +135,8 @@ def choose_derivatives(
     for setting in candidates:
         try:
             derived[setting] = derive_log(log, setting, mixer, source)
+        except DatasetError:
+            raise  # the log itself is wrong (a NaN cell, a quaternion's norm...): say why
         except ValueError:
             continue  # a window longer than the log; irregular sampling for savgol
     if not derived:

@@ -8,6 +8,7 @@ The first stage of :mod:`problems.quadrotor`: it imports nothing else of the pac
 - :mod:`.data`: the 13-column data set (simulated, saved, loaded, validated, digested);
 - :mod:`.flightlog`: flight logs (angles or quaternions, rates, torques or rotor speeds) to a
   data set and back;
+- :mod:`.log_checks`: a flight log's plausibility (size, units, wrapping, gaps, rotor speeds);
 - :mod:`.derivatives`: rates and accelerations estimated from noisy angles;
 - :mod:`.option_text`: ``KIND[:key=value,...]`` option texts.
 """

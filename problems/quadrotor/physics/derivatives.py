@@ -20,7 +20,8 @@ Two smoothers are offered:
 ``"auto"`` (the default of ``experiments.identify``) chooses among :func:`candidate_settings` by the
 torque-fit error on held-out time blocks (:mod:`problems.quadrotor.derivative_choice`).
 
-Settings are written ``METHOD[:key=value,...]``: ``savgol:window=81,order=5``, ``spline``,
+Settings are written ``METHOD[:key=value,...]``: ``savgol:window=81,order=5`` (samples),
+``savgol:seconds=0.4,order=5`` (the window in seconds), ``spline``,
 ``spline:lam=1e-6``, ``auto``.
 
 :func:`difference_noise_std` estimates the white-noise level of a densely sampled smooth signal
@@ -69,12 +70,16 @@ class DerivativeSettings:
         window: Savitzky-Golay window in samples (odd, > ``order``); savgol only.
         order: Savitzky-Golay polynomial degree, 2..12; savgol only.
         lam: smoothing-spline strength (> 0); None = chosen by GCV; spline only.
+        seconds: Savitzky-Golay window in seconds instead of ``window`` (savgol only): each log
+            gets the odd number of samples nearest to it, so one setting smooths logs sampled
+            at different rates alike (a training log's choice applied to a test log).
     """
 
     method: str = "auto"
     window: int | None = None
     order: int | None = None
     lam: float | None = None
+    seconds: float | None = None
 
     def __post_init__(self) -> None:
         if self.method not in DERIVATIVE_METHODS:
@@ -86,9 +91,21 @@ class DerivativeSettings:
             order = 5 if self.order is None else self.order
             if isinstance(order, bool) or not isinstance(order, int) or not 2 <= order <= 12:
                 raise ValueError(f"savgol order must be an integer in 2..12; got {order!r}")
-            window = self.window
-            if (
-                isinstance(window, bool)
+            if self.seconds is not None:
+                seconds = self.seconds
+                if self.window is not None or not (
+                    isinstance(seconds, int | float)
+                    and not isinstance(seconds, bool)
+                    and math.isfinite(seconds)
+                    and seconds > 0
+                ):
+                    raise ValueError(
+                        "savgol seconds must be a positive number of seconds, given instead of "
+                        f"window; got seconds={seconds!r}, window={self.window!r}"
+                    )
+                object.__setattr__(self, "seconds", float(seconds))
+            elif (
+                isinstance(window := self.window, bool)
                 or not isinstance(window, int)
                 or window % 2 == 0
                 or window <= order
@@ -98,8 +115,10 @@ class DerivativeSettings:
                     f"got {window!r}"
                 )
             object.__setattr__(self, "order", order)
-        elif self.window is not None or self.order is not None:
-            raise ValueError(f"window and order are savgol options; method is {self.method!r}")
+        elif self.window is not None or self.order is not None or self.seconds is not None:
+            raise ValueError(
+                f"window, seconds and order are savgol options; method is {self.method!r}"
+            )
         if self.lam is not None:
             if self.method != "spline":
                 raise ValueError(f"lam is a spline option; method is {self.method!r}")
@@ -109,6 +128,8 @@ class DerivativeSettings:
 
     def spec(self) -> str:
         """The settings as text that :func:`parse_derivatives` reads back."""
+        if self.method == "savgol" and self.seconds is not None:
+            return f"savgol:seconds={self.seconds:.6g},order={self.order}"
         if self.method == "savgol":
             return f"savgol:window={self.window},order={self.order}"
         if self.method == "spline" and self.lam is not None:
@@ -117,13 +138,35 @@ class DerivativeSettings:
 
     def to_dict(self) -> dict:
         """JSON-able fields."""
-        return {"method": self.method, "window": self.window, "order": self.order, "lam": self.lam}
+        return {
+            "method": self.method,
+            "window": self.window,
+            "order": self.order,
+            "lam": self.lam,
+            "seconds": self.seconds,
+        }
+
+    def in_seconds(self, dt: float | None) -> DerivativeSettings:
+        """These settings with a savgol window of samples spaced ``dt`` given in seconds.
+
+        Other settings (and ``dt`` None) are returned unchanged.
+        """
+        if self.method != "savgol" or self.window is None or dt is None:
+            return self
+        return DerivativeSettings("savgol", order=self.order, seconds=self.window * dt)
+
+    def samples(self, dt: float) -> int:
+        """The savgol window in samples spaced ``dt``: ``window``, or the odd count nearest to
+        ``seconds / dt``."""
+        if self.window is not None:
+            return self.window
+        return int(round(self.seconds / dt)) // 2 * 2 + 1  # type: ignore[operator]
 
     @classmethod
     def from_dict(cls, d: dict) -> DerivativeSettings:
         """The settings of :meth:`to_dict` (other keys of ``d``, e.g. those of a recorded
         choice, are ignored)."""
-        return cls(d["method"], d["window"], d["order"], d["lam"])
+        return cls(d["method"], d["window"], d["order"], d["lam"], d.get("seconds"))
 
 
 def parse_derivatives(text: str) -> DerivativeSettings:
@@ -133,7 +176,7 @@ def parse_derivatives(text: str) -> DerivativeSettings:
         ValueError: naming the bad part and what is expected.
     """
     method, kwargs = parse_option_text(
-        text, "derivatives", {"window": int, "order": int, "lam": float}
+        text, "derivatives", {"window": int, "order": int, "lam": float, "seconds": float}
     )
     return DerivativeSettings(method=method, **kwargs)  # type: ignore[arg-type]
 
@@ -215,17 +258,22 @@ def smooth_signal(
         dt = sampling_interval(t)
         if dt is None:
             raise ValueError(_irregular_message(t))
-        half = settings.window // 2  # type: ignore[operator]
-        if n < settings.window + 1:  # type: ignore[operator]
+        window = settings.samples(dt)
+        if window <= settings.order:  # type: ignore[operator]
             raise ValueError(
-                f"savgol window {settings.window} needs more than {settings.window} samples; "
-                f"the data have {n}"
+                f"savgol window of {settings.seconds:g} s is {window} sample(s) at "
+                f"dt = {dt:.6g} s; more than order {settings.order} are needed"
+            )
+        half = window // 2
+        if n < window + 1:
+            raise ValueError(
+                f"savgol window {window} needs more than {window} samples; the data have {n}"
             )
         keep = np.zeros(n, dtype=bool)
         keep[half : n - half] = True
         values = np.empty((max_order + 1, int(keep.sum()), x.shape[1]))
         for k in range(max_order + 1):
-            c = savgol_coefficients(settings.window, settings.order, k, dt)  # type: ignore[arg-type]
+            c = savgol_coefficients(window, settings.order, k, dt)  # type: ignore[arg-type]
             values[k] = scipy.ndimage.correlate1d(x, c, axis=0, mode="nearest")[keep]
         return SmoothedSignal(keep, values)
     if settings.method == "spline":

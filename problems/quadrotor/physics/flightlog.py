@@ -5,7 +5,9 @@ A *log-form* table has a time column ``t`` and:
 - attitude, either Z-Y-X Euler angles ``phi, theta, psi`` [rad] or a unit quaternion
   ``qw, qx, qy, qz`` (body to world, scalar first; converted with
   ``scipy.spatial.transform.Rotation`` as the intrinsic ``"ZYX"`` sequence, R = Rz(psi)
-  Ry(theta) Rx(phi), the convention of :mod:`problems.quadrotor.physics.model`, and psi unwrapped);
+  Ry(theta) Rx(phi), the convention of :mod:`problems.quadrotor.physics.model`); psi is unwrapped,
+  and implausible logs (degrees, ``t`` not in seconds, gaps, negative rotor speeds, too many
+  rows) are refused by :mod:`problems.quadrotor.physics.log_checks`;
 - optionally rates, either Euler rates ``dphi, dtheta, dpsi`` [rad/s] or body rates ``p, q, r``
   [rad/s] (a gyro; converted by ``dq = W(q)^-1 w``), and optionally Euler accelerations
   ``ddphi, ddtheta, ddpsi`` [rad/s^2];
@@ -32,6 +34,7 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
+from evo.messages import shown
 from problems.quadrotor.physics.data import (
     ACCELERATION_COLUMNS,
     ANGLE_COLUMNS,
@@ -47,6 +50,12 @@ from problems.quadrotor.physics.derivatives import (
     DerivativeSettings,
     sampling_interval,
     smooth_signal,
+)
+from problems.quadrotor.physics.log_checks import (
+    check_log_size,
+    check_rotor_speeds,
+    check_sampling,
+    checked_euler_angles,
 )
 from problems.quadrotor.physics.model import (
     DEFAULT_ARM_LENGTH,
@@ -447,6 +456,7 @@ def log_times(df: pd.DataFrame, source: str = "log") -> np.ndarray:
     """
     if "t" not in df.columns:
         raise DatasetError(f"{source}: missing column 't' (sample times [s])")
+    check_log_size(len(df), source)
     t = _numeric(df, ("t",), source)[:, 0]
     if len(t) < MIN_ROWS:
         raise DatasetError(f"{source}: has {len(t)} row(s); a flight log needs at least {MIN_ROWS}")
@@ -454,8 +464,9 @@ def log_times(df: pd.DataFrame, source: str = "log") -> np.ndarray:
     if bad.size:
         raise DatasetError(
             f"{source}: column 't' must be strictly increasing; row {bad[0] + 1} has "
-            f"t = {t[bad[0] + 1]!r} after t = {t[bad[0]]!r}"
+            f"t = {shown(t[bad[0] + 1])} after t = {shown(t[bad[0]])}"
         )
+    check_sampling(t, source)
     return t
 
 
@@ -484,7 +495,10 @@ def derive_log(
         q = quaternions_to_euler(_numeric(df, QUATERNION_COLUMNS, source), source)
     else:
         q = _numeric(df, ANGLE_COLUMNS, source)
+    q = checked_euler_angles(q, source)  # psi unwrapped, as autopilots wrap it to (-pi, pi]
     torques = _numeric(df, _GROUPS["torques"][content.torques], source)
+    if content.torques == "rotor-speeds":
+        check_rotor_speeds(torques, ROTOR_COLUMNS, source)
 
     if content.rates is None:
         smoothed = smooth_signal(t, q, settings, max_order=2)
