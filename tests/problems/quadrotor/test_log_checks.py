@@ -15,8 +15,8 @@ import pandas as pd
 import pytest
 from numpy.testing import assert_allclose
 
-from problems.quadrotor.physics.data import DatasetError, simulate_dataset
 from problems.quadrotor.derivative_choice import prepare_log
+from problems.quadrotor.physics.data import DatasetError, simulate_dataset
 from problems.quadrotor.physics.derivatives import DerivativeSettings
 from problems.quadrotor.physics.flightlog import derive_log, to_log_form
 from problems.quadrotor.physics.log_checks import MAX_LOG_ROWS
