@@ -75,7 +75,9 @@ def test_settings_parse_and_print_back():
         ("savgol:order=3", "window must be"),
         ("spline:window=9", "savgol options"),
         ("spline:lam=-1", "positive number"),
-        ("savgol:width=5", "key window, order or lam"),
+        ("savgol:width=5", "key window, order, lam or seconds"),
+        ("savgol:seconds=0", "positive number of seconds"),
+        ("savgol:seconds=0.2,window=9", "given instead of window"),
         ("savgol:window=x", "not a number"),
     ],
 )
