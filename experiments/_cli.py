@@ -79,6 +79,7 @@ _PROJECT_USER_ERRORS: tuple[tuple[str, str], ...] = (
     ("problems.quadrotor.physics", "DatasetError"),
     ("evo.config", "ConfigError"),
     ("evo.checkpoint", "CheckpointError"),
+    ("evo.backends.ray", "ClusterUnreachable"),
     ("problems.quadrotor.fuzzy", "ModelError"),
     ("problems.excitation.document", "ExcitationDocumentError"),
     ("problems.excitation.choice", "NoFeasibleDesign"),
@@ -107,6 +108,7 @@ def __getattr__(name: str) -> object:
     one-line user error: :class:`UserError`, ``FileNotFoundError``, ``IsADirectoryError``,
     ``NotADirectoryError``, ``PermissionError``, ``problems.quadrotor.physics.DatasetError``,
     ``evo.config.ConfigError``, ``evo.checkpoint.CheckpointError``,
+    ``evo.backends.ray.ClusterUnreachable``,
     ``problems.quadrotor.fuzzy.ModelError``,
     ``problems.excitation.document.ExcitationDocumentError`` and
     ``problems.excitation.choice.NoFeasibleDesign``.

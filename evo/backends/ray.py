@@ -25,6 +25,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import socket
 import sys
 import threading
 import warnings
@@ -45,7 +46,7 @@ from evo.backends.base import (
 )
 from evo.problem import EvaluationResult, Problem
 
-__all__ = ["RayBackend", "import_ray", "init_ray"]
+__all__ = ["ClusterUnreachable", "RayBackend", "check_reachable", "import_ray", "init_ray"]
 
 INSTALL_HINT = 'the "ray" backend needs Ray: pip install "ray[default]>=2.52"'
 
@@ -101,9 +102,56 @@ def init_ray(workers: int | None = None, address: str | None = None) -> Any:
             _node_ip_address="127.0.0.1",
         )
     else:
-        ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
+        check_reachable(address)
+        try:
+            ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
+        except (ConnectionError, RuntimeError, TimeoutError) as err:
+            first = (str(err).strip().splitlines() or [type(err).__name__])[0]
+            raise ClusterUnreachable(
+                f"--ray-address {address}: cannot connect to the Ray cluster ({first})"
+                + (_START_HINT if address == "auto" else "")
+            ) from None
     _restore_sigterm_handler(sigterm)
     return ray
+
+
+class ClusterUnreachable(ConnectionError):
+    """No Ray cluster answers at the given address (a one-line message naming it)."""
+
+
+#: Seconds a TCP connection to a cluster's address may take before it counts as unreachable.
+CONNECT_TIMEOUT_SECONDS = 5.0
+
+_START_HINT = (
+    "; start one with `ray start --head` (see the README's cluster recipe), or give its "
+    "host:port"
+)
+
+
+def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_SECONDS) -> None:
+    """Fail fast when nothing listens at a cluster ``address`` (``host:port``, ``ray://...``).
+
+    ``ray.init("host:port")`` retries a GCS that does not answer for minutes; a TCP connection
+    tells in at most ``timeout`` seconds. ``"auto"`` (found by Ray from ``RAY_ADDRESS`` or the
+    local cluster file) is left to ``ray.init``, which fails at once when there is none.
+
+    Raises:
+        ClusterUnreachable: the connection is refused, times out or the host is unknown.
+    """
+    target = address.split("://", 1)[1] if "://" in address else address
+    host, colon, port = target.rstrip("/").rpartition(":")
+    if address == "auto" or not colon or not port.isdigit():
+        return
+    host = host.strip("[]") or "127.0.0.1"
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except (OSError, OverflowError) as err:
+        reason = getattr(err, "strerror", None) or str(err) or type(err).__name__
+        raise ClusterUnreachable(
+            f"--ray-address {address}: nothing accepts connections at {host}:{port} ({reason}); "
+            "is the cluster started (`ray start --head`) and the address its GCS port "
+            "(6379 by default) or its Ray Client port (ray://, 10001)?"
+        ) from None
 
 
 def _loopback_in_this_process(loopback: bool) -> None:
