@@ -123,8 +123,7 @@ class ClusterUnreachable(ConnectionError):
 CONNECT_TIMEOUT_SECONDS = 5.0
 
 _START_HINT = (
-    "; start one with `ray start --head` (see the README's cluster recipe), or give its "
-    "host:port"
+    "; start one with `ray start --head` (see the README's cluster recipe), or give its host:port"
 )
 
 
