@@ -151,10 +151,14 @@ _TASK_RUNNING = False  # in a process-pool worker: is a task running right now?
 
 def _quiet_worker_interrupts() -> None:
     """Pool initializer: SIGINT interrupts a running task (it records why) and ends an idle worker
-    silently (instead of a ``KeyboardInterrupt`` traceback from multiprocessing)."""
+    silently (instead of a ``KeyboardInterrupt`` traceback from multiprocessing); the worker
+    ends when its driver dies (:func:`evo.backends.orphan.exit_with_parent`)."""
     import signal
 
+    from evo.backends.orphan import exit_with_parent
+
     signal.signal(signal.SIGINT, _on_worker_interrupt)
+    exit_with_parent()
 
 
 def _on_worker_interrupt(signum: int, _frame: object) -> None:

@@ -32,6 +32,7 @@ from evo.backends.base import (
     pinned_blas_threads,
     split_batches,
 )
+from evo.backends.orphan import exit_with_parent
 from evo.problem import EvaluationResult, Problem
 
 __all__ = ["ProcessBackend"]
@@ -46,8 +47,10 @@ _WORKER_LOAD_ERROR = ""
 
 
 def _init_worker(problem_bytes: bytes, fail_fast: bool) -> None:
-    """Unpickle the problem once per worker (BLAS pinned while its modules load)."""
+    """Unpickle the problem once per worker (BLAS pinned while its modules load); the worker
+    ends when its driver dies (:func:`~evo.backends.orphan.exit_with_parent`)."""
     global _WORKER_PROBLEM, _WORKER_FAIL_FAST, _WORKER_LOAD_ERROR
+    exit_with_parent()
     _WORKER_FAIL_FAST = fail_fast
     try:
         with pinned_blas_threads():
