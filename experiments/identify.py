@@ -36,6 +36,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
+from experiments._out_lock import lock_output_dir
 from experiments._results import atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
@@ -291,7 +292,10 @@ def main(argv: list[str] | None = None) -> int:
     else:
         if args.derivatives is not None:
             raise UserError("--derivatives: only with --data (a flight log)")
-        train = simulate_dataset("paper", dt=args.dt)
+        try:
+            train = simulate_dataset("paper", dt=args.dt)
+        except ValueError as exc:  # e.g. --dt 1e-9: billions of samples
+            raise UserError(f"--dt {args.dt:g}: {exc}") from None
         data_source = f"simulated: paper trajectory, dt={args.dt}"
     validation = None
     if args.validate is not None:  # a test log gets the training log's derivative estimation
@@ -337,6 +341,7 @@ def main(argv: list[str] | None = None) -> int:
     truth = _true_params(args, train)
 
     out: Path = args.out
+    lock_output_dir(out)  # one run at a time in --out (a second one is refused)
     ckpt = out / "checkpoint"
     if args.resume and not ckpt.exists():
         raise UserError(f"--resume: no checkpoint in {ckpt} (run once without --resume first)")
