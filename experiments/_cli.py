@@ -24,6 +24,7 @@ whose module was never imported cannot have been raised).
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import math
 import signal
@@ -44,6 +45,7 @@ __all__ = [
     "non_negative_float",
     "unit_float",
     "existing_file",
+    "disk_full_error",
     "format_user_error",
     "run_main",
 ]
@@ -231,6 +233,27 @@ def format_user_error(exc: BaseException) -> str:
     return " ".join(message.split())
 
 
+#: ``errno`` values of a write that found no room: a full disk, a file size limit
+#: (``ulimit -f``), a quota.
+DISK_FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
+
+
+def disk_full_error(exc: BaseException) -> str | None:
+    """One line for an exception caused (anywhere in its chain) by a write that found no room,
+    or None. Files already written completely stay (every output is written atomically)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, OSError) and exc.errno in DISK_FULL_ERRNOS:
+            where = f" writing {exc.filename}" if exc.filename is not None else ""
+            return (
+                f"{exc.strerror or exc}{where}: no room to write (a full disk, a file size "
+                "limit or a quota); outputs written before are kept: free space and run again"
+            )
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
 def _default_prog(main: Callable[..., object]) -> str:
     module = getattr(main, "__module__", None) or "__main__"
     if module == "__main__":
@@ -274,6 +297,10 @@ def run_main(
     except Exception as exc:
         if isinstance(exc, _BUILTIN_USER_ERRORS + _project_user_errors(import_missing=False)):
             print(f"{name}: error: {format_user_error(exc)}", file=sys.stderr, flush=True)
+            sys.exit(2)
+        full = disk_full_error(exc)
+        if full is not None:
+            print(f"{name}: error: {full}", file=sys.stderr, flush=True)
             sys.exit(2)
         raise
     finally:
