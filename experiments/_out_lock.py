@@ -10,17 +10,21 @@ from __future__ import annotations
 
 import fcntl
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
 from experiments._cli import UserError
 
-__all__ = ["LOCK_NAME", "lock_output_dir"]
+__all__ = ["LOCK_NAME", "lock_output_dir", "output_locks_released"]
 
 #: The lock file's name inside the output directory.
 LOCK_NAME = ".lock"
 
-_HELD: list[IO[str]] = []  # open lock files: the lock lasts as long as the process
+#: Open lock files by directory: a lock lasts until :func:`output_locks_released` ends, or the
+#: process does (a second run of the same process into the same directory shares it).
+_HELD: dict[Path, IO[str]] = {}
 
 
 def lock_output_dir(out: Path, flag: str = "--out") -> None:
@@ -36,6 +40,8 @@ def lock_output_dir(out: Path, flag: str = "--out") -> None:
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):
         raise UserError(f"{flag} {out}: a part of the path is a file, not a directory") from None
+    if out.resolve() in _HELD:
+        return
     handle = open(out / LOCK_NAME, "a+", encoding="utf-8")  # noqa: SIM115 - held until exit
     try:
         fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -51,4 +57,16 @@ def lock_output_dir(out: Path, flag: str = "--out") -> None:
     handle.truncate()
     handle.write(str(os.getpid()))
     handle.flush()
-    _HELD.append(handle)
+    _HELD[out.resolve()] = handle
+
+
+@contextmanager
+def output_locks_released() -> Iterator[None]:
+    """Release, on leaving, the output locks taken inside (a command's ``main`` called in a
+    process that lives on: a test, a script)."""
+    before = set(_HELD)
+    try:
+        yield
+    finally:
+        for path in set(_HELD) - before:
+            _HELD.pop(path).close()  # closing the file drops its flock

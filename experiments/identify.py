@@ -36,7 +36,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
-from experiments._out_lock import lock_output_dir
+from experiments._out_lock import lock_output_dir, output_locks_released
 from experiments._results import atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
@@ -273,6 +273,13 @@ def _termination(args, term_cfg):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command (see the module docstring and ``--help``); returns the exit code. The
+    lock on ``--out`` is released when it returns."""
+    with output_locks_released():
+        return _main(argv)
+
+
+def _main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
     from problems.quadrotor.derivative_choice import noise_summary
