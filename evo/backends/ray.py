@@ -131,15 +131,20 @@ def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_SECONDS) -> N
     """Fail fast when nothing listens at a cluster ``address`` (``host:port``, ``ray://...``).
 
     ``ray.init("host:port")`` retries a GCS that does not answer for minutes; a TCP connection
-    tells in at most ``timeout`` seconds. ``"auto"`` (found by Ray from ``RAY_ADDRESS`` or the
-    local cluster file) is left to ``ray.init``, which fails at once when there is none.
+    tells in at most ``timeout`` seconds. ``"auto"`` is checked as ``RAY_ADDRESS`` when that is
+    set; else Ray looks for a cluster on this machine and ``ray.init`` fails at once when there
+    is none (note: "auto" takes any cluster running here, even another user's).
 
     Raises:
         ClusterUnreachable: the connection is refused, times out or the host is unknown.
     """
+    shown = address
+    if address == "auto":  # Ray takes RAY_ADDRESS first, then looks for a local cluster
+        address = os.environ.get("RAY_ADDRESS", "")
+        shown = f"auto (RAY_ADDRESS={address})"
     target = address.split("://", 1)[1] if "://" in address else address
     host, colon, port = target.rstrip("/").rpartition(":")
-    if address == "auto" or not colon or not port.isdigit():
+    if not colon or not port.isdigit():
         return
     host = host.strip("[]") or "127.0.0.1"
     try:
@@ -147,7 +152,7 @@ def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT_SECONDS) -> N
     except (OSError, OverflowError) as err:
         reason = getattr(err, "strerror", None) or str(err) or type(err).__name__
         raise ClusterUnreachable(
-            f"--ray-address {address}: nothing accepts connections at {host}:{port} ({reason}); "
+            f"--ray-address {shown}: nothing accepts connections at {host}:{port} ({reason}); "
             "is the cluster started (`ray start --head`) and the address its GCS port "
             "(6379 by default) or its Ray Client port (ray://, 10001)?"
         ) from None
