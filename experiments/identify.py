@@ -36,6 +36,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
+from experiments._out_lock import lock_output_dir, output_locks_released
 from experiments._results import atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
@@ -272,6 +273,13 @@ def _termination(args, term_cfg):
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command (see the module docstring and ``--help``); returns the exit code. The
+    lock on ``--out`` is released when it returns."""
+    with output_locks_released():
+        return _main(argv)
+
+
+def _main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from evo.backends.cli import backend_from_args
     from problems.quadrotor.derivative_choice import noise_summary
@@ -291,14 +299,17 @@ def main(argv: list[str] | None = None) -> int:
     else:
         if args.derivatives is not None:
             raise UserError("--derivatives: only with --data (a flight log)")
-        train = simulate_dataset("paper", dt=args.dt)
+        try:
+            train = simulate_dataset("paper", dt=args.dt)
+        except ValueError as exc:  # e.g. --dt 1e-9: billions of samples
+            raise UserError(f"--dt {args.dt:g}: {exc}") from None
         data_source = f"simulated: paper trajectory, dt={args.dt}"
     validation = None
     if args.validate is not None:  # a test log gets the training log's derivative estimation
         chosen = flight.derivatives if flight is not None and flight.derivatives else None
-        validation = load_flight_data(
-            args.validate, args, DerivativeSettings.from_dict(chosen) if chosen else None
-        ).dataset
+        # a savgol window kept as a time span: the test log may be sampled at another rate
+        settings = DerivativeSettings.from_dict(chosen).in_seconds(chosen["dt"]) if chosen else None
+        validation = load_flight_data(args.validate, args, settings).dataset
     if flight is not None and flight.derivatives is not None:
         d = flight.derivatives
         print(
@@ -337,6 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     truth = _true_params(args, train)
 
     out: Path = args.out
+    lock_output_dir(out)  # one run at a time in --out (a second one is refused)
     ckpt = out / "checkpoint"
     if args.resume and not ckpt.exists():
         raise UserError(f"--resume: no checkpoint in {ckpt} (run once without --resume first)")
