@@ -257,13 +257,17 @@ def test_no_trial_evaluates_more_than_the_budget(tmp_path, monkeypatch):
         def __init__(self, inner):
             self.inner = inner
             self.rows = 0
+            # a serial number, not id(self): a finished trial's problem is freed, and the next
+            # trial's can be allocated at the same address
+            self.number = len(counts)
+            counts[self.number] = 0
 
         def __getattr__(self, name):
             return getattr(self.inner, name)
 
         def evaluate(self, genes):
             self.rows += len(genes)
-            counts[id(self)] = self.rows
+            counts[self.number] = self.rows
             return self.inner.evaluate(genes)
 
     real = _sweep_trials.build_problem
