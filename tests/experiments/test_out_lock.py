@@ -34,7 +34,8 @@ def _one_line_error(proc, needle):
 def test_a_second_run_into_a_live_run_s_out_is_refused(tmp_path):
     out = tmp_path / "out"
     first = subprocess.Popen(
-        [*IDENTIFY, "--generations", "500", "--out", str(out)],
+        # the paper's method on coarse data: a checkpoint within a second or two
+        [*IDENTIFY, "--method", "paper", "--dt", "0.05", "--generations", "500", "--out", str(out)],
         cwd=ROOT,
         env=ENV,
         stdout=subprocess.PIPE,
