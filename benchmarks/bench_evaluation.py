@@ -51,6 +51,7 @@ from evo.backends.allocator import retain_freed_memory
 from problems.quadrotor.fuzzy import breakpoints, decode_genes, uniform_genes
 from problems.quadrotor.physics import dataset_arrays, simulate_dataset
 from problems.quadrotor.scoring import (
+    MAX_NFEV,
     HoldoutSplit,
     SplitData,
     evaluate_chromosome,
@@ -137,7 +138,7 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dts", type=float, nargs="+", default=[0.01, 0.001])
-    ap.add_argument("--max-nfev", type=int, default=4)
+    ap.add_argument("--max-nfev", type=int, default=MAX_NFEV)
     ap.add_argument("--random", type=int, default=2, help="random start chromosomes")
     ap.add_argument("--repeats", type=int, default=3, help="best-of repeats (analytic, lstsq)")
     ap.add_argument("--naive-repeats", type=int, default=2)

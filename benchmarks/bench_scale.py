@@ -42,6 +42,7 @@ from problems.quadrotor.cases import SINES, UNEQUAL_PARAMS
 from problems.quadrotor.fuzzy import uniform_genes
 from problems.quadrotor.physics import TORQUE_COLUMNS, dataset_arrays, simulate_dataset
 from problems.quadrotor.scoring import (
+    MAX_NFEV,
     HoldoutSplit,
     SplitData,
     evaluate_generalising,
@@ -131,7 +132,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--noise", type=float, default=0.01, help="torque noise / torque RMS")
     ap.add_argument("--test-seconds", type=float, default=30.0)
     ap.add_argument("--chromosomes", type=int, default=4, help="uniform + random")
-    ap.add_argument("--max-nfev", type=int, default=4)
+    ap.add_argument("--max-nfev", type=int, default=MAX_NFEV)
     args = ap.parse_args(argv)
     rng = np.random.default_rng(2026)
     chromosomes = [uniform_genes()] + [

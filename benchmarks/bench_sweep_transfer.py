@@ -34,10 +34,11 @@ from evo.atomic import atomic_write
 from evo.config import GAConfig, preset
 from experiments._problems import problem_spec
 from experiments.model_assessment import run_configuration
+from problems.quadrotor.scoring import MAX_NFEV
 
 DEFAULT_BEST = Path("results") / "sweep" / "ga-quadrotor" / "best.json"
 DEFAULT_CASES = ("unequal-wide", "small-sines-noisy")
-PRESET_TUNED = {"refine": True, "max_nfev": 4}  # QuadrotorProblem's defaults
+PRESET_TUNED = {"refine": True, "max_nfev": MAX_NFEV}  # QuadrotorProblem's defaults
 
 
 def configurations(best: dict) -> dict[str, tuple[GAConfig, dict]]:

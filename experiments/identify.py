@@ -64,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
         DEFAULT_EVALUATION_SAMPLES,
         IdentificationMethod,
     )
+    from problems.quadrotor.physics import PAPER_DT
     from problems.quadrotor.solve import PENALTIES
 
     default = IdentificationMethod()
@@ -89,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--dt",
         type=positive_float,
-        default=0.01,
+        default=PAPER_DT,
         help="sample time of the default paper data, s (ignored with --data)",
     )
     p.add_argument(

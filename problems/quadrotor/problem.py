@@ -25,7 +25,8 @@ from problems.quadrotor.fuzzy.genes import GENE_BITS, GENE_MAX
 from problems.quadrotor.fuzzy.partitions import check_memberships
 from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry, check_consequent_order
 from problems.quadrotor.method import IdentificationMethod, check_evaluation_samples
-from problems.quadrotor.scoring.evaluation import OBJECTIVE_NAMES, evaluate_chromosome
+from problems.quadrotor.physics import PAPER_DT
+from problems.quadrotor.scoring.evaluation import MAX_NFEV, OBJECTIVE_NAMES, evaluate_chromosome
 from problems.quadrotor.scoring.generalising import (
     HOLDOUT_OBJECTIVE_NAMES,
     SplitData,
@@ -94,7 +95,7 @@ class QuadrotorProblem:
         tau: np.ndarray,
         *,
         refine: bool = True,
-        max_nfev: int = 4,
+        max_nfev: int = MAX_NFEV,
         memberships: int = 5,
         jacobian: str = "kaufman",
         source: str | None = None,
@@ -226,7 +227,7 @@ class QuadrotorProblem:
         return cls.from_dataset(df, **kwargs)
 
     @classmethod
-    def paper(cls, dt: float = 0.01, params: Any = None, **kwargs: Any) -> QuadrotorProblem:
+    def paper(cls, dt: float = PAPER_DT, params: Any = None, **kwargs: Any) -> QuadrotorProblem:
         """The paper's training data: paper trajectory, sample spacing ``dt``, paper inertias."""
         from problems.quadrotor.physics.data import simulate_dataset
 

@@ -15,6 +15,7 @@ The first stage of :mod:`problems.quadrotor`: it imports nothing else of the pac
 
 from problems.quadrotor.physics.data import (
     COLUMNS,
+    PAPER_DT,
     TORQUE_COLUMNS,
     DatasetError,
     data_digest,
@@ -61,6 +62,7 @@ from problems.quadrotor.physics.trajectory import (
 )
 
 __all__ = [
+    "PAPER_DT",
     "COLUMNS",
     "DERIVATIVE_METHODS",
     "LAYOUTS",

@@ -32,6 +32,7 @@ from problems.quadrotor.physics.model import QuadrotorParams, inverse_dynamics
 from problems.quadrotor.physics.trajectory import make_trajectory, sample_times
 
 __all__ = [
+    "PAPER_DT",
     "COLUMNS",
     "ANGLE_COLUMNS",
     "RATE_COLUMNS",
@@ -69,6 +70,9 @@ MAX_ANGLE = 100.0
 #: beyond any vehicle, and small enough that squares and sums of squares never overflow.
 MAX_MAGNITUDE = 1e6
 
+#: The sample time of the paper's data set, s (Nemes 2016 samples its manoeuvre at 100 Hz).
+PAPER_DT = 0.01
+
 
 class DatasetError(ValueError):
     """A data set is malformed or cannot be read or written; the message names the culprit."""
@@ -76,7 +80,7 @@ class DatasetError(ValueError):
 
 def simulate_dataset(
     trajectory: str = "paper",
-    dt: float = 0.01,
+    dt: float = PAPER_DT,
     duration: float | None = None,
     params: QuadrotorParams | None = None,
     noise: float = 0.0,

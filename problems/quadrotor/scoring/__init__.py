@@ -15,6 +15,7 @@ The fourth stage of :mod:`problems.quadrotor`: it builds on the three below
 """
 
 from problems.quadrotor.scoring.evaluation import (
+    MAX_NFEV,
     OBJECTIVE_NAMES,
     WORST_OBJECTIVES,
     ChromosomeEvaluation,
@@ -35,6 +36,7 @@ __all__ = [
     "COMPLEXITY_OBJECTIVE",
     "HOLDOUT_KINDS",
     "HOLDOUT_OBJECTIVE_NAMES",
+    "MAX_NFEV",
     "OBJECTIVE_NAMES",
     "WORST_OBJECTIVES",
     "ChromosomeEvaluation",

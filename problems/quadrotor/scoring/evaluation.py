@@ -189,11 +189,15 @@ def rounded_genes(x: np.ndarray, sizes: Sequence[int]) -> tuple[np.ndarray, list
     return genes, group_breakpoints(split_groups(genes, sizes))
 
 
+#: Function evaluations of the local nonlinear refinement per chromosome (the paper's step 6).
+MAX_NFEV = 4
+
+
 def evaluate_chromosome(
     genes: np.ndarray,
     data: TrainingData,
     refine: bool = True,
-    max_nfev: int = 4,
+    max_nfev: int = MAX_NFEV,
     jacobian: str = "kaufman",
     rcond: float | None = None,
     blocked_qr: bool = False,
@@ -250,7 +254,7 @@ def evaluate_with_fit(
     fit: Callable[..., tuple[Any, np.ndarray, float, Any] | None],
     projection: Callable[[Any], Projection],
     refine: bool = True,
-    max_nfev: int = 4,
+    max_nfev: int = MAX_NFEV,
     jacobian: str = "kaufman",
 ) -> ChromosomeEvaluation:
     """Steps 1-7 around any linear step (the paper's, or a regularised hold-out fit).

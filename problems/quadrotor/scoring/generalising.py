@@ -35,6 +35,7 @@ from problems.quadrotor.fuzzy.fuzzy_model import FuzzyInertiaModel
 from problems.quadrotor.fuzzy.genes import check_genes, split_groups
 from problems.quadrotor.fuzzy.regression import PAPER_ENTRIES, Entry
 from problems.quadrotor.scoring.evaluation import (
+    MAX_NFEV,
     ChromosomeEvaluation,
     empty_partition,
     evaluate_with_fit,
@@ -256,7 +257,7 @@ def evaluate_generalising(
     genes: np.ndarray,
     data: SplitData,
     refine: bool = True,
-    max_nfev: int = 4,
+    max_nfev: int = MAX_NFEV,
     jacobian: str = "kaufman",
     linear: str = "normal",
     all_scores: bool = False,
