@@ -40,16 +40,22 @@ def flight():
 
 
 def test_every_count_is_chosen_by_an_equal_share_of_gene_values():
-    search = StructureSearch(2, 7)
-    values = np.arange(65536)
-    ks = np.array([search.counts(np.array([v]), 1)[0] for v in values[::7]])  # a 1/7 sample
-    full = search.min_memberships + (values * search.n_choices >> 16)
-    assert set(full.tolist()) == set(range(2, 8))
-    counts = np.bincount(full - 2)
-    assert counts.max() - counts.min() <= 1  # 65536 values over 6 counts
-    assert np.array_equal(ks, full[::7])
-    for k in range(2, 8):
-        assert search.counts(np.array([search.count_gene(k)]), 1) == (k,)
+    # brute force over every gene value: g chooses the j-th count when the j-th of n equal
+    # shares of [0, 65536) holds g, i.e. j * 65536 <= g * n < (j + 1) * 65536
+    for lo, hi in [(2, 7), (2, 2), (3, 5), (2, 9)]:
+        search = StructureSearch(lo, hi)
+        n = hi - lo + 1
+        values = np.arange(65536)
+        got = np.array(search.counts(values, values.size))
+        expected = np.full(values.size, lo)
+        for j in range(1, n):
+            expected[values * n >= j * 65536] = lo + j
+        assert np.array_equal(got, expected)
+        assert got.min() == lo and got.max() == hi  # never outside the range
+        shares = np.bincount(got - lo, minlength=n)
+        assert shares.max() - shares.min() <= 1  # 65536 values over n counts
+        for k in range(lo, hi + 1):
+            assert search.counts(np.array([search.count_gene(k)]), 1) == (k,)
 
 
 def test_decode_and_encode_round_trip():
