@@ -77,20 +77,57 @@ def test_reference_direction_niching_keeps_one_per_direction_first():
     assert np.all(d[: len(w)] > d[len(w) :].max())  # every first member before every second
 
 
-def test_hv_contribution_matches_hypervolume_differences():
-    x = np.sort(np.random.default_rng(3).random(12))
-    f = np.column_stack([x, 1 - np.sqrt(x)])
-    got = HypervolumeContribution(offset=0.1)(f, np.zeros(12, dtype=np.int64))
+def _front(n_objectives: int, n: int) -> np.ndarray:
+    """``(n, M)`` mutually non-dominated points (M = 2: a convex curve; M = 3: on the plane
+    ``sum f = 1``, where each objective's best and worst points are six distinct points)."""
+    rng = np.random.default_rng(3)
+    if n_objectives == 2:
+        x = np.sort(rng.random(n))
+        return np.column_stack([x, 1 - np.sqrt(x)])
+    best = np.full((3, 3), 0.45) - 0.35 * np.eye(3)  # (0.1, 0.45, 0.45) and permutations
+    worst = np.full((3, 3), 0.2) + 0.4 * np.eye(3)  # (0.6, 0.2, 0.2) and permutations
+    inner = rng.dirichlet(np.full(3, 8.0), size=50 * n)
+    inner = inner[((inner > 0.12) & (inner < 0.58)).all(axis=1)][: n - 6]
+    return np.vstack([inner[:2], best, inner[2:4], worst, inner[4:]])
+
+
+def _best_per_objective(f: np.ndarray) -> np.ndarray:
+    """Mask of each objective's smallest value, found by sorting (minimised objectives)."""
+    best = np.zeros(len(f), dtype=bool)
+    for m in range(f.shape[1]):
+        best[sorted(range(len(f)), key=lambda i: f[i, m])[0]] = True
+    return best
+
+
+@pytest.mark.parametrize("n_objectives", [2, 3])
+def test_hv_contribution_matches_hypervolume_differences(n_objectives):
+    # at 3 objectives an objective's worst point is not another's best, so marking the worst
+    # points as the extremes (argmax for argmin) shows
+    n = 12
+    f = _front(n_objectives, n)
+    got = HypervolumeContribution(offset=0.1)(f, np.zeros(n, dtype=np.int64))
     z = (f - f.min(axis=0)) / (f.max(axis=0) - f.min(axis=0))
-    ref = np.full(2, 1.1)
+    ref = np.full(n_objectives, 1.1)
     total = moocore.hypervolume(z, ref=ref)
     brute = np.array(
-        [total - moocore.hypervolume(np.delete(z, i, axis=0), ref=ref) for i in range(12)]
+        [total - moocore.hypervolume(np.delete(z, i, axis=0), ref=ref) for i in range(n)]
     )
-    extremes = np.zeros(12, dtype=bool)
-    extremes[np.argmin(z, axis=0)] = True
+    extremes = _best_per_objective(f)
+    if n_objectives == 3:
+        worst = np.zeros(n, dtype=bool)
+        worst[np.argmax(f, axis=0)] = True
+        assert not (worst & extremes).any()  # the case the check needs
     assert np.all(np.isinf(got[extremes]))
+    assert np.all(np.isfinite(got[~extremes]))
     np.testing.assert_allclose(got[~extremes], brute[~extremes], rtol=1e-10, atol=1e-14)
+
+
+def test_hv_truncation_never_removes_an_objectives_best_at_3_objectives():
+    f = _front(3, 20)
+    order = HypervolumeContribution(offset=0.1).truncation_order(f, 20 - 3)
+    kept = np.isinf(order)
+    assert kept.sum() == 3
+    assert np.array_equal(kept, _best_per_objective(f))  # only the three extremes remain
 
 
 def test_rank_with_diversity_orders_by_rank_then_diversity():
