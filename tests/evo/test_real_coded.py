@@ -32,12 +32,39 @@ def test_sbx_spread_factor_follows_the_analytic_distribution(eta):
     np.testing.assert_allclose((c1 + c2) / 2, (a + b) / 2, atol=1.0)
 
 
+@pytest.mark.parametrize("side", ["upper", "lower"])
+def test_sbx_near_a_bound_follows_the_truncated_spread_and_never_piles_on_the_bound(side):
+    # parents at 0.80 and 0.95 of the range (mirrored for the lower bound): the child towards
+    # the bound has the spread factor of the unbounded SBX truncated at the bound factor
+    # beta_max = 1 + 2 (distance to the bound) / (y2 - y1), CDF F(b) / F(beta_max), so no
+    # child lands on the bound (a clipped one would, with probability about 10 % at eta = 2)
+    eta, n = 2.0, 4000
+    y1, y2 = 0.80, 0.95
+    if side == "lower":
+        y1, y2 = 1.0 - y2, 1.0 - y1
+    a, b = round(y1 * TOP), round(y2 * TOP)
+    parents = np.tile(np.array([[a], [b]], dtype=np.int64), (n, 1))
+    kids = sbx_crossover(parents, 1.0, np.random.default_rng(5), TOP, eta=eta, variable_rate=1.0)
+    pair = kids[:, 0].reshape(n, 2).astype(float)
+    mean = (a + b) / 2
+    if side == "upper":
+        outer, bound, gap = pair.max(axis=1), TOP, TOP - b
+    else:
+        outer, bound, gap = pair.min(axis=1), 0, a
+    beta_max = 1 + 2 * gap / (b - a)
+    spread = np.abs(outer - mean) / ((b - a) / 2)
+    assert np.mean(outer == bound) < 0.002  # analytically 0; up to rounding to integers
+    assert spread.max() <= beta_max + 1e-6
+    f_max = sbx_spread_cdf(beta_max, eta)
+    assert stats.kstest(spread, lambda x: np.minimum(sbx_spread_cdf(x, eta) / f_max, 1)).pvalue > 0.01
+
+
 def test_sbx_respects_bounds_rate_and_copies():
     rng = np.random.default_rng(1)
     top = 255
     genes = rng.integers(0, top + 1, (201, 7))
     kids = sbx_crossover(genes, 0.9, rng, top)
-    assert kids.shape == genes.shape and kids.min() >= 0 and kids.max() <= top
+    assert kids.shape == genes.shape  # bounds: the truncated-spread test above
     np.testing.assert_array_equal(kids[-1], genes[-1])  # odd last row copied
     np.testing.assert_array_equal(sbx_crossover(genes, 0.0, rng, top), genes)
     same = np.repeat(genes[:1], 4, axis=0)
@@ -73,8 +100,13 @@ def test_polynomial_mutation_bounds_and_rate():
     top = 15
     genes = np.concatenate([np.zeros((500, 4), np.int64), np.full((500, 4), top)])
     out = polynomial_mutation(genes, rng, top, eta=1.0, rate=1.0)
-    assert out.min() >= 0 and out.max() <= top
     assert (out[:500] > 0).any() and (out[500:] < top).any()  # moves away from the bounds
+    # the bounded operator reaches a bound only at u = 0 or 1: from 0.1 and 0.9 of the range no
+    # child lands on it, where a clipped unbounded step would put a share of them there
+    near = np.repeat(np.array([[TOP // 10, TOP - TOP // 10]]), 4000, axis=0)
+    moved = polynomial_mutation(near, np.random.default_rng(5), TOP, eta=1.0, rate=1.0)
+    assert np.mean(moved[:, 0] == 0) < 0.002 and np.mean(moved[:, 1] == TOP) < 0.002
+    assert (moved[:, 0] < TOP // 20).any() and (moved[:, 1] > TOP - TOP // 20).any()
     big = np.random.default_rng(4).integers(0, TOP, (2000, 10))
     changed = polynomial_mutation(big, rng, TOP) != big
     # default rate 1 / n_genes: about one gene in ten changes (binomial, 20000 draws)
