@@ -47,6 +47,35 @@ def test_streamed_qr_solves_the_stacked_system(chunks):
     np.testing.assert_allclose(acc.solve(W).c, np.linalg.lstsq(Aa, ya, rcond=None)[0], rtol=1e-9)
 
 
+def test_streamed_qr_rcond_truncates_a_rank_deficient_system_as_the_full_one():
+    # A = U diag(s) V^T with one singular value 1e-13 of the largest: below the full system's
+    # default cutoff eps * max(M, P) = 4.4e-12 (M = 20,000 rows), above eps * P = 1.3e-15 of the
+    # reduced P x P system, so only the full system's default drops it
+    rng = np.random.default_rng(7)
+    m, p = 20_000, 6
+    U = np.linalg.qr(rng.normal(size=(m, p)))[0]
+    V = np.linalg.qr(rng.normal(size=(p, p)))[0]
+    s = np.array([1.0, 0.5, 0.3, 0.2, 0.1, 1e-13])
+    A = (U * s) @ V.T
+    y = rng.normal(size=m)
+    acc = StreamedQR(p)
+    for i in range(0, m, 7_000):
+        acc.add(A[i : i + 7_000], y[i : i + 7_000])
+
+    def truncated(rank):
+        """The minimum-norm solution keeping the ``rank`` largest singular values."""
+        return V[:, :rank] @ ((U[:, :rank].T @ y) / s[:rank])
+
+    sol = acc.solve()
+    assert sol.rank == p - 1 == np.linalg.matrix_rank(A)  # numpy's default is the same cutoff
+    np.testing.assert_allclose(sol.c, truncated(p - 1), rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(sol.c, np.linalg.lstsq(A, y, rcond=None)[0], rtol=1e-8, atol=1e-10)
+    given = acc.solve(rcond=0.25)  # keeps 1, 0.5 and 0.3
+    assert given.rank == 3
+    np.testing.assert_allclose(given.c, truncated(3), rtol=1e-8, atol=1e-10)
+    assert acc.solve(rcond=1e-15).rank == p  # a cutoff below 1e-13 keeps the small one
+
+
 def test_streamed_qr_refuses_bad_rows_and_too_few_of_them():
     acc = StreamedQR(4)
     acc.add(np.ones((2, 4)), np.ones(2))
