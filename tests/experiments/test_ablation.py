@@ -44,14 +44,14 @@ def test_ablation_writes_tables_and_plots(tmp_path):
     assert (engine["generations"] == 3).all()
     # pymoo's NSGA-II is the reference arm on zdt1 (it has no twin of the deceptive trap),
     # with the GA arms' median evaluation count
+    # (pymoo is in the "test" extra, so this arm always runs here)
+    assert pymoo_available(), "pymoo is missing: install the test extra, pip install -e '.[test]'"
     reference = runs[runs["ranker"] == "pymoo-nsga2"]
-    if pymoo_available():  # (pymoo is the optional "bench" extra)
-        assert set(reference["problem"]) == {"zdt1"} and len(reference) == 3
-        zdt1 = engine[engine["problem"] == "zdt1"]
-        assert (reference["evaluations"] == int(np.median(zdt1["evaluations"]))).all()
-        assert (reference["hypervolume"] >= 0).all() and reference["score"].between(0, 1).all()
-    else:
-        assert reference.empty
+    assert set(reference["problem"]) == {"zdt1"} and len(reference) == 3
+    assert sorted(reference["seed"]) == sorted(engine["seed"].unique())
+    zdt1 = engine[engine["problem"] == "zdt1"]
+    assert (reference["evaluations"] == int(np.median(zdt1["evaluations"]))).all()
+    assert (reference["hypervolume"] >= 0).all() and reference["score"].between(0, 1).all()
     table = pd.read_csv(tmp_path / "ablation.csv")
     assert {"problem", "metric", "arm", "cell", "p", "p_holm", "significant"} <= set(table.columns)
     assert set(table["problem"]) == {"zdt1", "deceptive-trap"}
@@ -61,7 +61,7 @@ def test_ablation_writes_tables_and_plots(tmp_path):
     assert table.loc[table["arm"] == "quantity/off", "p"].isna().all()  # the baseline
     md = (tmp_path / "ablation.md").read_text()
     assert "## zdt1" in md and "| ranker | diversity | hypervolume | p |" in md
-    assert "Holm" in md and ("| pymoo-nsga2 | - |" in md) == pymoo_available()
+    assert "Holm" in md and "| pymoo-nsga2 | - |" in md
     conv = pd.read_parquet(tmp_path / "convergence.parquet")
     assert set(conv["generation"]) == {0, 1, 2, 3}
     for problem in ("zdt1", "deceptive-trap"):
