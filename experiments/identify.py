@@ -48,6 +48,8 @@ DEFAULT_OUT = Path("results") / "identify"
 MODEL_CLASS_METHODS = ("smooth-ga", "smooth")
 METHODS = ("smooth-ga", "generalising", "paper", "smooth")
 DEFAULT_METHOD = "smooth-ga"
+#: Generations run when neither --generations nor the --config's [termination] gives them.
+DEFAULT_GENERATIONS = 50
 
 #: What Nemes (2016) reports for the non-dominated chromosomes (training data only).
 PAPER_RESULTS = {
@@ -170,8 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--generations",
         type=non_negative_int,
-        default=50,
-        help="generations to run (counted from the start, including before a resume)",
+        default=None,
+        help="generations to run (counted from the start, including before a resume); "
+        f"default: the --config's [termination] generations, else {DEFAULT_GENERATIONS}",
     )
     p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the whole run")
     p.add_argument(
@@ -268,7 +271,10 @@ def _termination(args, term_cfg):
     from evo.config import Termination
 
     d = term_cfg.to_dict() if term_cfg is not None else {}
-    d["generations"] = args.generations
+    if args.generations is not None:  # a flag overrides the config only when it is given
+        d["generations"] = args.generations
+    elif d.get("generations") is None:
+        d["generations"] = DEFAULT_GENERATIONS
     return Termination.from_dict(d)
 
 

@@ -323,6 +323,27 @@ def test_the_configs_method_table_sets_the_method_and_a_given_flag_overrides_it(
     assert method["regularisation"]["lambdas"] == [1e-2]  # the flag, not the table
 
 
+def test_the_configs_termination_generations_hold_unless_the_flag_is_given(files, tmp_path):
+    # issue 26: [termination] generations = 1 was overridden by the --generations default (50)
+    config = tmp_path / "termination.toml"
+    config.write_text(TOML + "[termination]\ngenerations = 1\n")
+    out = tmp_path / "config_generations"
+    args = _args(files, out, 0, "--method", "paper", "--no-refine")
+    at = args.index("--generations")
+    del args[at : at + 2]  # no --generations flag
+    args[args.index("--config") + 1] = str(config)
+    assert identify.main(args) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["generations"] == 1 and s["termination"]["generations"] == 1
+    assert set(pd.read_parquet(out / "history.parquet")["generation"]) == {0, 1}
+    # a given flag overrides the table; without either the default applies
+    parser = identify.build_parser()
+    flagged = parser.parse_args([*args, "--generations", "3"])
+    assert identify._termination(flagged, identify._load_config(flagged)[1]).generations == 3
+    plain = parser.parse_args(["--out", str(out)])
+    assert identify._termination(plain, None).generations == identify.DEFAULT_GENERATIONS == 50
+
+
 @pytest.mark.parametrize(
     ("table", "flags", "message"),
     [
