@@ -56,7 +56,9 @@ def test_sbx_near_a_bound_follows_the_truncated_spread_and_never_piles_on_the_bo
     assert np.mean(outer == bound) < 0.002  # analytically 0; up to rounding to integers
     assert spread.max() <= beta_max + 1e-6
     f_max = sbx_spread_cdf(beta_max, eta)
-    assert stats.kstest(spread, lambda x: np.minimum(sbx_spread_cdf(x, eta) / f_max, 1)).pvalue > 0.01
+    assert (
+        stats.kstest(spread, lambda x: np.minimum(sbx_spread_cdf(x, eta) / f_max, 1)).pvalue > 0.01
+    )
 
 
 def test_sbx_respects_bounds_rate_and_copies():
