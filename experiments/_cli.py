@@ -202,6 +202,16 @@ class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+def package_version() -> str:
+    """The installed ``fuzzygenetic`` distribution's version (``"unknown"`` when not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fuzzygenetic")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """``argparse.ArgumentParser`` whose errors are one line on stderr (no usage block).
 
@@ -213,6 +223,12 @@ class ArgumentParser(argparse.ArgumentParser):
     def __init__(self, *args, **kwargs) -> None:
         kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
+        self.add_argument(
+            "--version",
+            action="version",
+            version=f"%(prog)s (fuzzygenetic {package_version()})",
+            help="print the version of the installed package and exit",
+        )
 
     def error(self, message: str) -> NoReturn:
         """Print ``"<prog>: error: <message> (see --help)"`` to stderr and exit with 2."""

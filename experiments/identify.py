@@ -75,9 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(
         prog="python -m experiments.identify",
         description=(
-            "One fuzzy-genetic identification run of the quadrotor inertia matrix. Defaults "
-            "reproduce Nemes (2016): paper data, nemes2016 preset, quantity-dominance ranking, "
-            "variable-projection refinement, 50 generations."
+            "One fuzzy-genetic identification run of the quadrotor inertia matrix. By default "
+            "the smooth-class GA (--method smooth-ga: cubic B-spline memberships, the class "
+            "chosen by cross-validation, the final model chosen on a nested hold-out) on the "
+            "paper's data, nemes2016 preset, 50 generations; --method paper reproduces Nemes "
+            "(2016) unchanged."
         ),
     )
     p.add_argument(
@@ -383,7 +385,8 @@ def _main(argv: list[str] | None = None) -> int:
         f"identifying on {data_source} ({len(train)} samples): method {described}, "
         f"{config.islands} islands x {config.island_size}, ranker {config.ranker}, "
         f"refine {'off' if args.no_refine else 'on'}, {termination.generations} generations, "
-        f"backend {backend.name} x {backend.workers}",
+        f"backend {backend.name} x "
+        + (f"{backend.workers}" if backend.workers is not None else "the cluster's CPUs"),
         flush=True,
     )
     start = time.perf_counter()
