@@ -253,9 +253,22 @@ def validate_dataset(df: pd.DataFrame, source: str = "data set") -> pd.DataFrame
             f"{float(out['t'][r])} after t = {float(out['t'][r - 1])} at row {r - 1}"
         )
     _check_magnitudes(out, source)
+    check_pitch(out["theta"], source)
     result = pd.DataFrame(out, index=pd.RangeIndex(len(df)))
     result.attrs = dict(df.attrs)
     return result
+
+
+def check_pitch(theta: np.ndarray, source: str) -> None:
+    """Refuse ``|theta| >= pi/2``: Z-Y-X Euler angles are singular there (W(q) loses rank), and
+    a data set or log holding such pitch angles is almost always in degrees."""
+    bad = np.flatnonzero(np.abs(theta) >= math.pi / 2)
+    if bad.size:
+        raise DatasetError(
+            f"{source}: column 'theta' is {float(theta[bad[0]]):.6g} at row {bad[0]}, beyond "
+            "pi/2 (Z-Y-X Euler angles are singular there); are the angles in degrees? "
+            "expected radians"
+        )
 
 
 def _check_magnitudes(columns: dict[str, np.ndarray], source: str) -> None:

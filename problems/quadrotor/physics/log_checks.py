@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from problems.quadrotor.physics.data import DatasetError
+from problems.quadrotor.physics.data import DatasetError, check_pitch
 
 __all__ = [
     "GAP_FACTOR",
@@ -86,12 +86,7 @@ def checked_euler_angles(q: np.ndarray, source: str = "log") -> np.ndarray:
     """
     q = np.array(q, dtype=np.float64)
     phi, theta = q[:, 0], q[:, 1]
-    bad = np.flatnonzero(np.abs(theta) >= math.pi / 2)
-    if bad.size:
-        raise DatasetError(
-            f"{source}: column 'theta' is {float(theta[bad[0]]):.6g} at row "
-            f"{bad[0]}, beyond pi/2 (Z-Y-X Euler angles are singular there){_DEGREES}"
-        )
+    check_pitch(theta, source)
     bad = np.flatnonzero(np.abs(phi) > math.pi)
     if bad.size:
         raise DatasetError(

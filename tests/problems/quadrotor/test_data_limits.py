@@ -92,3 +92,18 @@ def test_the_fingerprint_names_the_data_and_every_option(df):
         assert "data_sha256" not in changed
     assert QuadrotorProblem.generalising(df).fingerprint()["method"] == "generalising"
     assert base["method"] == "paper"
+
+
+def test_a_data_set_in_degrees_is_refused_by_its_pitch_as_a_log_is():
+    # the excitation flight reaches about 0.5 rad: 28.6 in degrees, far beyond pi/2
+    exc = simulate_dataset("excitation", dt=0.05, duration=6.0)
+    validate_dataset(exc, source="rad.parquet")  # radians pass
+    bad = exc.copy()
+    bad[["phi", "theta", "psi"]] = np.degrees(bad[["phi", "theta", "psi"]])
+    first = int(np.flatnonzero(np.abs(bad["theta"].to_numpy()) >= np.pi / 2)[0])
+    with pytest.raises(
+        DatasetError,
+        match=rf"deg.parquet: column 'theta' .* at row {first}, "
+        r"beyond pi/2 .* in degrees",
+    ):
+        validate_dataset(bad, source="deg.parquet")
