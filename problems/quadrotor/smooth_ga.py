@@ -113,16 +113,7 @@ class SmoothGA:
             if k in ("holdout", "regulariser", "evaluation_samples", "source")
         }
         choice = search_model_class(inner, family=family, **search_kw)
-        mc = choice.best.model_class
-        problem = QuadrotorProblem.generalising(
-            inner,
-            entries=mc.entries,
-            family=mc.family,
-            consequent_order=mc.consequent_order,
-            memberships=mc.knots,  # the data are checked against the class search's size
-            structure=knots,
-            **problem_options,
-        )
+        problem = _class_problem(inner, choice, knots, problem_options)
         return cls(train, inner, outer, choice, problem, nested, knots, dict(problem_options))
 
     @property
@@ -143,16 +134,7 @@ class SmoothGA:
 
     def full_problem(self) -> QuadrotorProblem:
         """The GA's problem on the whole training set (the final refit's)."""
-        mc = self.choice.best.model_class
-        return QuadrotorProblem.generalising(
-            self.train,
-            entries=mc.entries,
-            family=mc.family,
-            consequent_order=mc.consequent_order,
-            memberships=mc.knots,
-            structure=self.knots,
-            **self.problem_options,
-        )
+        return _class_problem(self.train, self.choice, self.knots, self.problem_options)
 
     def outer_mse(self, genes: np.ndarray) -> float:
         """Torque MSE on the outer part of ``genes``'s model fitted on the inner part."""
@@ -215,3 +197,20 @@ class SmoothGA:
         model, selection = full.model_of(genes, prov)
         selection = {**(selection or {}), "nested": nested}
         return FinalModel(model, row, np.asarray(genes), np.asarray(objectives), selection)
+
+
+def _class_problem(
+    df: Any, choice: ClassChoice, knots: StructureSearch, options: dict[str, Any]
+) -> QuadrotorProblem:
+    """The GA's problem on ``df``: the class search's entries, family and consequents, knot
+    counts and positions as genes (the data are checked against the class search's size)."""
+    mc = choice.best.model_class
+    return QuadrotorProblem.generalising(
+        df,
+        entries=mc.entries,
+        family=mc.family,
+        consequent_order=mc.consequent_order,
+        memberships=mc.knots,
+        structure=knots,
+        **options,
+    )
