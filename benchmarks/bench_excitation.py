@@ -61,6 +61,19 @@ generalising method's regularised fit (``uniform+smooth``), and the generalising
 
 Run: ``python -m benchmarks.bench_excitation [--params a/excitation.json ...] [--noise 0.01]
 [--seed 0 1 2 3 4] [--generations 5] [--held-out test|validation] [--csv rows.csv]``.
+
+**Issue 27's judgement** (``--distribution``): the design against the flyable baselines of
+:mod:`problems.excitation.baselines` (the paper's manoeuvre, the default sum of sines and a
+random-phase multisine, each at its largest flyable amplitude), tested on the 20 flights of
+:mod:`problems.excitation.flight_distribution` (``TEST_SEED``, fixed before any comparison),
+with the default identification's model class: ``bspline-ls`` (uniform cubic B-splines, least
+squares), ``smooth`` (the class search) and ``smooth-ga`` (``experiments.identify``'s default,
+``--generations``). The design is ``--params`` or made in-process by ``--criterion``
+(:data:`CRITERIA`). Per method: the median test error over the flights (each flight's error the
+median over ``--seed``), design against each baseline, the Wilcoxon signed-rank p-value and the
+share of flights the design wins (:mod:`problems.excitation.comparison`). Run:
+``python -m benchmarks.bench_excitation --distribution --criterion expected-error --noise 0.01
+--seed 0 1 2``.
 """
 
 from __future__ import annotations
@@ -75,14 +88,29 @@ import pandas as pd
 from threadpoolctl import threadpool_limits
 
 import evo
-from benchmarks.bench_generalisation import generalising_method, uniform_least_squares
+from benchmarks.bench_generalisation import (
+    bspline_least_squares,
+    generalising_method,
+    smooth_ga_method,
+    smooth_method,
+    uniform_least_squares,
+)
 from evo.config import Termination, preset
 from experiments._cli import non_negative_float
 from problems.excitation.assessment import Vehicle, assess_motion
+from problems.excitation.baselines import flyable_baselines
 from problems.excitation.choice import choose_design
+from problems.excitation.comparison import paired_comparison, per_flight_errors
 from problems.excitation.dataset import excitation_dataset
 from problems.excitation.design import ExcitationLimits, SineExcitation
 from problems.excitation.document import load_excitation
+from problems.excitation.flight_distribution import (
+    N_TEST_FLIGHTS,
+    TEST_SEED,
+    design_representatives,
+    draw_flights,
+    motion_dataset,
+)
 from problems.excitation.flyability import flyability
 from problems.excitation.prediction import RepresentativeFlights
 from problems.excitation.problem import ExcitationProblem
@@ -142,6 +170,22 @@ METHODS = {
     "uniform+LS": uniform_least_squares,
     "uniform+smooth": uniform_smooth,
     "generalising": generalising_method,
+}
+
+
+#: ``--distribution`` methods: the default identification's model class.
+CLASS_METHODS = {
+    "bspline-ls": bspline_least_squares,
+    "smooth": smooth_method,
+    "smooth-ga": smooth_ga_method,
+}
+#: ``--criterion`` -> (objectives, the member chosen) of the design run in the default
+#: identification's model class (``model_class="smooth"``), tried in this order (issue 27):
+#: the expected prediction error at the noise on flights drawn with ``DESIGN_SEED``, and the
+#: D-criterion over the admissible box.
+CRITERIA = {
+    "expected-error": (("prediction", "d-optimal"), "prediction"),
+    "d-optimal": (("d-optimal",), "d-optimal"),
 }
 
 
@@ -258,6 +302,116 @@ def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle
     return exact, seconds
 
 
+def class_design(
+    criterion: str,
+    limits: ExcitationLimits,
+    vehicle: Vehicle,
+    noise: float,
+    generations: int,
+    seed: int,
+):
+    """The design of ``criterion`` (:data:`CRITERIA`) in the default identification's model
+    class, by the engine preset ``general-v1``; returns the excitation and the search time."""
+    objectives, select = CRITERIA[criterion]
+    representative = design_representatives(vehicle=vehicle) if "prediction" in objectives else None
+    problem = ExcitationProblem(
+        limits,
+        vehicle,
+        objectives,
+        representative=representative,
+        noise=noise if representative is not None else 0.0,
+        model_class="smooth",
+        score_infeasible=False,
+    )
+    start = time.perf_counter()
+    result = evo.run(
+        problem=problem,
+        config=preset("general-v1"),
+        termination=Termination(generations=generations),
+        seed=seed,
+    )
+    return choose_design(problem, result, select).excitation, time.perf_counter() - start
+
+
+def distribution_training(args, limits: ExcitationLimits, vehicle: Vehicle):
+    """``{name: exact data set}``: the design(s) and the flyable baselines; the search time."""
+    exact, seconds = {}, 0.0
+    if args.params:
+        for path in args.params:
+            name = "designed" if len(args.params) == 1 else f"designed:{Path(path).parent.name}"
+            exact[name] = excitation_dataset(load_excitation(path), vehicle.params)
+    else:
+        excitation, seconds = class_design(
+            args.criterion, limits, vehicle, args.noise, args.design_generations, args.design_seed
+        )
+        exact["designed"] = excitation_dataset(excitation, vehicle.params)
+    for name, b in flyable_baselines(limits, vehicle).items():
+        exact[name] = motion_dataset(b.t, b.q, b.dq, b.ddq, vehicle)
+        exact[name].attrs["amplitude factor"] = b.factor
+    return exact, seconds
+
+
+def run_distribution(args, limits: ExcitationLimits, vehicle: Vehicle) -> pd.DataFrame:
+    """Issue 27's comparison (module docstring); prints it and returns one row per (seed,
+    training flight, method, test flight)."""
+    tests = draw_flights(args.test_flights, TEST_SEED, vehicle, limits)
+    exact, seconds = distribution_training(args, limits, vehicle)
+    print(
+        f"{len(tests)} test flights (TEST_SEED {TEST_SEED}); design search {seconds:.0f} s; "
+        f"training torque noise {100 * args.noise:g} % of each flight's RMS, seeds "
+        f"{', '.join(map(str, args.seed))}; training flights:"
+    )
+    for name, df in exact.items():
+        print(_describe(name, df, vehicle))
+    test_data = [(f.name, *dataset_arrays(f.dataset(vehicle))[1:]) for f in tests]
+    rows = []
+    for seed in args.seed:
+        for name, df in exact.items():
+            train = with_noise(df, args.noise, seed)
+            for method in args.class_methods:
+                start = time.perf_counter()
+                model = CLASS_METHODS[method](train, _Flight(name), args.generations, seed)
+                seconds = time.perf_counter() - start
+                for flight, q, dq, ddq, tau in test_data:
+                    error = np.linalg.norm(np.asarray(model.torque(q, dq, ddq)) - tau)
+                    rows.append(
+                        {
+                            "seed": seed,
+                            "training": name,
+                            "method": method,
+                            "flight": flight,
+                            "error": 100 * float(error / np.linalg.norm(tau)),
+                            "s": seconds,
+                        }
+                    )
+        print(f"seed {seed} done", flush=True)
+    table = pd.DataFrame(rows)
+    print(distribution_summary(table, args.class_methods))
+    return table
+
+
+def distribution_summary(table: pd.DataFrame, methods: list[str]) -> str:
+    """The markdown table: per method and design, each baseline's median, the design's, their
+    ratio, the Wilcoxon p-value and the share of flights won."""
+    lines = [
+        "| method | design | baseline | baseline median % | design median % | ratio | "
+        "Wilcoxon p | design wins |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for method in methods:
+        errors = per_flight_errors(table, method)
+        designs = [c for c in errors.columns if c.startswith("designed")]
+        for design in designs:
+            for baseline in (c for c in errors.columns if not c.startswith("designed")):
+                c = paired_comparison(errors[design].to_numpy(), errors[baseline].to_numpy())
+                lines.append(
+                    f"| {method} | {design} | {baseline} | {c.baseline_median:.3g} | "
+                    f"{c.design_median:.3g} | {c.ratio:.2f} | {c.p_value:.2g} | "
+                    f"{round(c.wins * c.n)}/{c.n} |"
+                )
+    return "\n".join(lines)
+
+
 def with_noise(df: pd.DataFrame, fraction: float, seed: int) -> pd.DataFrame:
     """Gaussian noise of ``fraction`` times the flight's own torque RMS on its torques."""
     if fraction == 0:
@@ -365,6 +519,26 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--methods", nargs="+", choices=list(METHODS), default=list(METHODS))
     p.add_argument("--csv", default=None, help="also write the result rows to this CSV file")
+    g = p.add_argument_group("issue 27: the test-flight distribution")
+    g.add_argument(
+        "--distribution",
+        action="store_true",
+        help="judge on the test-flight distribution against the flyable baselines",
+    )
+    g.add_argument(
+        "--criterion",
+        choices=list(CRITERIA),
+        default="expected-error",
+        help="the design's criterion in the default identification's class (no --params)",
+    )
+    g.add_argument(
+        "--class-methods",
+        nargs="+",
+        choices=list(CLASS_METHODS),
+        default=list(CLASS_METHODS),
+        help="identification methods of the default model class",
+    )
+    g.add_argument("--test-flights", type=int, default=N_TEST_FLIGHTS)
     return p
 
 
@@ -419,6 +593,15 @@ def main() -> None:
         )
     limits = ExcitationLimits(duration=args.duration, dt=args.dt)
     vehicle = Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9))
+    if args.distribution:
+        with threadpool_limits(1):
+            table = run_distribution(args, limits, vehicle)
+        if args.csv:
+            from experiments._results import atomic_write_text
+
+            table.insert(1, "noise", args.noise)
+            atomic_write_text(table.to_csv(index=False), args.csv)
+        return
     if args.write_held_out is not None:
         if args.write_held_out.exists() and not args.write_held_out.is_dir():
             raise SystemExit(

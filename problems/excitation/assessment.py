@@ -32,9 +32,8 @@ from problems.excitation.information import (
     REFERENCE_LAMBDA,
     REFERENCE_MEMBERSHIPS,
     Information,
+    ReferenceClass,
     information,
-    reference_matrix,
-    reference_penalty,
 )
 from problems.quadrotor.physics import Mixer, QuadrotorParams
 
@@ -109,6 +108,7 @@ def assess_motion(
     memberships: int = REFERENCE_MEMBERSHIPS,
     normalisation: str = "box",
     yaw_ramp: np.ndarray | None = None,
+    reference: ReferenceClass | None = None,
 ) -> ExcitationAssessment:
     """Judge the trajectory ``(q, dq, ddq)`` (each ``(N, 3)``) against ``limits``.
 
@@ -119,6 +119,8 @@ def assess_motion(
         lam: the penalty strength of the D-criterion.
         memberships: of the reference partitions.
         normalisation: one of :data:`NORMALISATIONS` (module docstring).
+        reference: the model class of the criteria (``penalty`` must be its penalty); None:
+            the paper's structure with ``memberships`` Zadeh memberships.
 
     Raises:
         ValueError: phi or theta is constant (no reference partition can be built on it) with
@@ -141,12 +143,14 @@ def assess_motion(
     angle_violation = float(np.sum(np.maximum(0.0, max_angles / limits.angle_limits - 1.0)))
     rate_violation = float(np.sum(np.maximum(0.0, max_rates / limits.rate_limits - 1.0)))
     rotors = flyability(q, dq, ddq, vehicle.params, vehicle.mixer, vehicle.max_rotor_speed)
+    if reference is None:
+        reference = ReferenceClass("zadeh", memberships)
     if penalty is None:
-        penalty = reference_penalty(memberships)
+        penalty = reference.penalty()
     ranges = None
     if normalisation == "box":
         ranges = np.column_stack([-limits.angle_limits, limits.angle_limits])
-    A = reference_matrix(q, dq, ddq, memberships, ranges=ranges)
+    A = reference.matrix(q, dq, ddq, ranges)
     info = information(A, penalty, lam)
     return ExcitationAssessment(
         info,

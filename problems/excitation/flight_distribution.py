@@ -59,6 +59,7 @@ __all__ = [
     "MAX_DRAWS",
     "Flight",
     "draw_flights",
+    "design_representatives",
     "motion_dataset",
     "within_envelope",
 ]
@@ -69,6 +70,11 @@ TEST_SEED = 27_2027
 DESIGN_SEED = 27_1015
 #: How many test flights the benchmark draws.
 N_TEST_FLIGHTS = 20
+#: How many representative flights a design criterion draws (with :data:`DESIGN_SEED`), and
+#: the sample step they are thinned by (0.16 s at dt 0.02 s: six samples per period at 1 Hz;
+#: the criterion sums squared errors over samples, the thinning only makes it cheaper).
+N_DESIGN_FLIGHTS = 8
+DESIGN_STEP = 8
 #: Draws of one manoeuvre before giving up.
 MAX_DRAWS = 200
 #: The multisines' band [Hz] (the design's) and duration [s].
@@ -222,3 +228,22 @@ def draw_flights(
         description = {"kind": kind, "seed": [seed, i], **description}
         flights.append(Flight(f"{kind}-{i}", kind, t, q, dq, ddq, description))
     return flights
+
+
+def design_representatives(
+    n: int = N_DESIGN_FLIGHTS,
+    step: int = DESIGN_STEP,
+    vehicle: Vehicle | None = None,
+    limits: ExcitationLimits | None = None,
+):
+    """The prediction criterion's representative flights
+    (:class:`~problems.excitation.prediction.RepresentativeFlights`): ``n`` flights drawn with
+    :data:`DESIGN_SEED` (never the test flights' seed), every ``step``-th sample."""
+    from problems.excitation.prediction import RepresentativeFlights
+
+    if isinstance(step, bool) or not isinstance(step, int) or step < 1:
+        raise ValueError(f"step must be an integer >= 1; got {step!r}")
+    flights = draw_flights(n, DESIGN_SEED, vehicle, limits)
+    return RepresentativeFlights.from_arrays(
+        {f.name: (f.q[::step], f.dq[::step], f.ddq[::step]) for f in flights}
+    )

@@ -19,23 +19,43 @@ the identification normalises) two criteria judge it:
     capped at ``log10(1 / eps)`` (about 15.65) for a numerically singular ``A``.
 
 ``rank`` is the numerical rank of ``A`` (NumPy's default tolerance ``sigma_max max(M, P) eps``).
+
+The reference model class (:class:`ReferenceClass`) is the paper's by default (Zadeh, 5
+memberships, 172 parameters); :data:`REFERENCE_CLASSES` ``"smooth"`` is the class the default
+identification (``experiments.identify --method smooth-ga``) fits on noisy flights: cubic
+B-splines with 2 knots (4 memberships per input, no interior knot), every entry of D on phi and
+theta, local linear consequents (288 parameters), the class search's choice on the noisy cases
+(docs/identification.md).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 
-from problems.quadrotor.fuzzy import PAPER_ENTRIES, Entry, TorqueRegression, uniform_breakpoints
+from problems.quadrotor.fuzzy import (
+    FULL_ENTRIES,
+    PAPER_ENTRIES,
+    ZADEH,
+    Entry,
+    MembershipFamily,
+    TorqueRegression,
+    check_memberships,
+    entries_spec,
+    parse_family,
+    uniform_breakpoints,
+)
 from problems.quadrotor.solve import column_scale, penalty_matrix
 
 __all__ = [
     "REFERENCE_MEMBERSHIPS",
     "REFERENCE_LAMBDA",
     "MAX_LOG10_COND",
+    "ReferenceClass",
+    "REFERENCE_CLASSES",
     "Information",
     "reference_matrix",
     "reference_penalty",
@@ -88,26 +108,85 @@ def reference_matrix(
     memberships: int = REFERENCE_MEMBERSHIPS,
     entries: Sequence[Entry] = PAPER_ENTRIES,
     ranges: np.ndarray | None = None,
+    family: MembershipFamily | str = ZADEH,
+    consequent_order: int = 1,
 ) -> np.ndarray:
     """``A`` ``(3N, P)`` of a trajectory at uniform partitions.
 
     Args:
         q, dq, ddq: ``(N, 3)`` the trajectory.
-        memberships: K per partition.
+        memberships: K per partition (knots, for a B-spline family).
         entries: the model structure.
         ranges: ``(3, 2)`` the normalisation ``[lo, hi]`` per angle; None: the trajectory's own
             range (as the identification does).
+        family, consequent_order: the membership family and the consequents (1: local linear).
     """
-    regression = TorqueRegression(q, dq, ddq, memberships, entries, ranges)
+    regression = TorqueRegression(
+        q, dq, ddq, memberships, entries, ranges, family=family, consequent_order=consequent_order
+    )
     breakpoints = [uniform_breakpoints(memberships)] * len(regression.partitions)
     return regression.matrix(breakpoints)
 
 
 def reference_penalty(
-    memberships: int = REFERENCE_MEMBERSHIPS, entries: Sequence[Entry] = PAPER_ENTRIES
+    memberships: int = REFERENCE_MEMBERSHIPS,
+    entries: Sequence[Entry] = PAPER_ENTRIES,
+    family: MembershipFamily | str = ZADEH,
+    consequent_order: int = 1,
 ) -> np.ndarray:
     """The smoothness penalty ``L`` of the reference structure."""
-    return penalty_matrix("smooth", entries, memberships)
+    return penalty_matrix("smooth", entries, memberships, family, consequent_order)
+
+
+@dataclass(frozen=True)
+class ReferenceClass:
+    """The model class a trajectory is judged in: uniform knots of one membership family.
+
+    Attributes:
+        family: the membership family (a name such as ``"zadeh"``, ``"bspline4"``).
+        knots: K per partition (the paper's memberships; a B-spline's knots).
+        entries: the entry structure.
+        consequent_order: 1 (local linear) or 0 (constants).
+    """
+
+    family: str = "zadeh"
+    knots: int = REFERENCE_MEMBERSHIPS
+    entries: tuple[Entry, ...] = PAPER_ENTRIES
+    consequent_order: int = 1
+    _family: MembershipFamily = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_family", parse_family(self.family))
+        object.__setattr__(self, "family", self._family.spec)
+        object.__setattr__(self, "knots", check_memberships(self.knots))
+        object.__setattr__(self, "entries", tuple(self.entries))
+
+    def matrix(
+        self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray, ranges: np.ndarray | None = None
+    ) -> np.ndarray:
+        """``A`` ``(3N, P)`` of ``(q, dq, ddq)`` (:func:`reference_matrix`)."""
+        return reference_matrix(
+            q, dq, ddq, self.knots, self.entries, ranges, self._family, self.consequent_order
+        )
+
+    def penalty(self) -> np.ndarray:
+        """The smoothness penalty ``L`` ``(R, P)``."""
+        return reference_penalty(self.knots, self.entries, self._family, self.consequent_order)
+
+    def to_dict(self) -> dict:
+        return {
+            "family": self.family,
+            "knots": self.knots,
+            "entries": entries_spec(self.entries),
+            "consequent_order": self.consequent_order,
+        }
+
+
+#: Named reference classes: the paper's (default) and the default identification's.
+REFERENCE_CLASSES = {
+    "paper": ReferenceClass(),
+    "smooth": ReferenceClass("bspline4", 2, FULL_ENTRIES, 1),
+}
 
 
 def reference_normal(

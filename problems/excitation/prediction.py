@@ -44,11 +44,12 @@ import scipy.linalg
 from problems.excitation.information import (
     REFERENCE_LAMBDA,
     REFERENCE_MEMBERSHIPS,
-    reference_matrix,
+    ReferenceClass,
     reference_normal,
 )
 from problems.quadrotor.fuzzy import stack_torques
 from problems.quadrotor.physics import QuadrotorParams, inverse_dynamics
+from problems.quadrotor.solve import column_scale
 
 __all__ = ["RepresentativeFlights", "prediction_error"]
 
@@ -104,12 +105,15 @@ class RepresentativeFlights:
         checkpoints and documents)."""
         return hashlib.sha256("".join(map(_motion_digest, self.motions)).encode()).hexdigest()
 
+    def joined(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q, dq, ddq)``, each ``(N_total, 3)``: the flights' samples one after another (the
+        regression is sample by sample, so one matrix of them all is theirs stacked)."""
+        return tuple(np.concatenate([m[k] for m in self.motions]) for k in (1, 2, 3))
+
     def torques(self, params: QuadrotorParams) -> np.ndarray:
-        """``(3 N_total,)`` their exact torques for ``params``, stacked as the rows of ``A``,
-        flight after flight."""
-        return np.concatenate(
-            [stack_torques(inverse_dynamics(q, dq, ddq, params)) for _, q, dq, ddq in self.motions]
-        )
+        """``(3 N_total,)`` their exact torques for ``params``, stacked as the rows of ``A`` of
+        :meth:`joined`."""
+        return stack_torques(inverse_dynamics(*self.joined(), params))
 
 
 def _motion_digest(motion: tuple) -> str:
@@ -132,6 +136,7 @@ def prediction_error(
     flight_torques: np.ndarray | None = None,
     noise: float = 0.0,
     lambdas: Sequence[float] | None = None,
+    reference: ReferenceClass | None = None,
 ) -> float:
     """``log10`` of the relative RMS error of the reference fit on the candidate ``(q, dq,
     ddq)`` over ``flights`` (module docstring); :data:`FAILED_LOG10_ERROR` if the fit fails.
@@ -145,22 +150,62 @@ def prediction_error(
         lambdas: strengths to choose from: the error is the smallest over them, the strength
             that predicts best (as the identification's cross-validation aims to choose);
             None: ``lam`` alone.
+        reference: the model class of the fit (``penalty`` must be its penalty); None: the
+            paper's structure with ``memberships`` Zadeh memberships.
     """
+    if reference is None:
+        reference = ReferenceClass("zadeh", memberships)
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
     try:
-        A = reference_matrix(q, dq, ddq, memberships, ranges=ranges)
+        A = reference.matrix(q, dq, ddq, ranges)
     except ValueError:  # an angle that does not move: its range is empty
         return FAILED_LOG10_ERROR
     y = stack_torques(inverse_dynamics(q, dq, ddq, params))
     m = A.shape[0]
     target = flights.torques(params) if flight_torques is None else flight_torques
-    X = [reference_matrix(fq, fdq, fddq, memberships, ranges=ranges) for _, fq, fdq, fddq in
-         flights.motions]  # fmt: skip
+    X = [reference.matrix(*flights.joined(), ranges)]
     gram, rhs, S = A.T @ A, A.T @ y / m, penalty.T @ penalty
-    reach = sum(x.T @ x for x in X) if noise > 0 else None
     sigma2 = noise * noise * float(np.mean(y * y))
+    strengths = (lam,) if lambdas is None else tuple(lambdas)
+    best = _by_eigenvectors(gram / m, S, column_scale(A), rhs, X, target, sigma2 / m, strengths)
+    if best is None:  # A^T A singular: factor each regularised normal matrix instead
+        best = _by_factors(A, penalty, gram, S, rhs, X, target, sigma2 / (m * m), strengths)
+    if not np.isfinite(best):
+        return FAILED_LOG10_ERROR
+    error = float(np.sqrt(best) / np.linalg.norm(target))
+    return float(np.log10(error)) if error > 0 else -16.0
+
+
+def _by_eigenvectors(H, S, scale, rhs, X, target, noise_weight, strengths) -> float | None:
+    """The smallest expected squared error over ``strengths`` from one generalised
+    eigendecomposition at the weakest strength ``l0``: ``S V = G0 V diag(mu)``, ``V^T G0 V = I``
+    with ``G0 = H + l0 s S`` (``H = A^T A / M``). Then, for every strength ``l``,
+    ``G(l)^-1 = V diag(d) V^T`` with ``d = 1 / (1 + (l - l0) s mu)``, so ``c = V (d * V^T r)``
+    and the noise's share ``sigma^2 / M trace(G^-1 H G^-1 X^T X) = sigma^2 / M sum_i d_i^2
+    (1 - l0 s mu_i) ||X v_i||^2``. None when ``G0`` is not positive definite."""
+    base = min(strengths)
+    try:
+        mu, V = scipy.linalg.eigh(S, H + base * scale * S, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    mu = np.maximum(mu, 0.0)  # S is positive semi-definite; round-off only
+    Z = np.concatenate([x @ V for x in X])
+    z, reach = V.T @ rhs, np.einsum("ij,ij->j", Z, Z) * np.maximum(1.0 - base * scale * mu, 0.0)
     best = np.inf
-    for strength in (lam,) if lambdas is None else lambdas:
+    for strength in strengths:
+        d = 1.0 / (1.0 + (strength - base) * scale * mu)
+        squared = float(np.sum((Z @ (d * z) - target) ** 2))
+        if noise_weight > 0:
+            squared += noise_weight * float(np.sum(d * d * reach))
+        best = min(best, squared)
+    return best
+
+
+def _by_factors(A, penalty, gram, S, rhs, X, target, noise_weight, strengths) -> float:
+    """The same by a Cholesky factor of each regularised normal matrix (``inf`` if none)."""
+    reach = sum(x.T @ x for x in X) if noise_weight > 0 else None
+    best = np.inf
+    for strength in strengths:
         normal = reference_normal(A, penalty, strength, gram, S)
         try:
             factor = scipy.linalg.cho_factor(normal, lower=True, check_finite=False)
@@ -168,12 +213,9 @@ def prediction_error(
             continue
         c = scipy.linalg.cho_solve(factor, rhs, check_finite=False)
         squared = float(np.sum((np.concatenate([x @ c for x in X]) - target) ** 2))
-        if noise > 0:
+        if noise_weight > 0:
             spread = scipy.linalg.cho_solve(factor, gram, check_finite=False)
             toward = scipy.linalg.cho_solve(factor, reach, check_finite=False)
-            squared += sigma2 / (m * m) * float(np.sum(spread * toward.T))
+            squared += noise_weight * float(np.sum(spread * toward.T))
         best = min(best, squared)
-    if not np.isfinite(best):
-        return FAILED_LOG10_ERROR
-    error = float(np.sqrt(best) / np.linalg.norm(target))
-    return float(np.log10(error)) if error > 0 else -16.0
+    return best

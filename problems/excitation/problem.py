@@ -33,11 +33,16 @@ from evo.problem import EvaluationResult, GenomeLayout
 from problems.excitation.assessment import ExcitationAssessment, Vehicle, assess_motion
 from problems.excitation.design import ExcitationLimits, SineCodec, SineExcitation
 from problems.excitation.information import (
+    REFERENCE_CLASSES,
     REFERENCE_LAMBDA,
     REFERENCE_MEMBERSHIPS,
-    reference_penalty,
+    ReferenceClass,
 )
-from problems.excitation.prediction import RepresentativeFlights, prediction_error
+from problems.excitation.prediction import (
+    FAILED_LOG10_ERROR,
+    RepresentativeFlights,
+    prediction_error,
+)
 from problems.quadrotor.fuzzy import check_memberships
 from problems.quadrotor.solve import DEFAULT_LAMBDAS
 
@@ -68,6 +73,14 @@ class ExcitationProblem:
             strength of the identification's grid (``DEFAULT_LAMBDAS``) that predicts best, as
             the identification's cross-validation chooses one; 0: the bias alone, at ``lam``
             (the bias falls with the strength, so a choice would take the weakest).
+        model_class: the reference class of every criterion, a name of
+            :data:`~problems.excitation.information.REFERENCE_CLASSES`: ``"paper"`` (Zadeh,
+            ``memberships`` per partition, the paper's structure) or ``"smooth"`` (the default
+            identification's: cubic B-splines, 2 knots, every entry on phi and theta).
+        score_infeasible: compute the prediction objective of candidates that violate a
+            constraint; False gives them :data:`~problems.excitation.prediction.FAILED_LOG10_ERROR`
+            instead (the engine ranks infeasible candidates by their violation alone, so the
+            values do not matter to the search, and the criterion is the costly part).
     """
 
     def __init__(
@@ -80,6 +93,8 @@ class ExcitationProblem:
         memberships: int = REFERENCE_MEMBERSHIPS,
         representative: RepresentativeFlights | None = None,
         noise: float = 0.0,
+        model_class: str = "paper",
+        score_infeasible: bool = True,
     ) -> None:
         self.limits = limits or ExcitationLimits()
         self.vehicle = vehicle or Vehicle()
@@ -107,13 +122,24 @@ class ExcitationProblem:
                 f"noise is only used by the prediction objective; got objectives {list(objectives)}"
             )
         self.noise = float(noise)
+        self.score_infeasible = bool(score_infeasible)
         self.objectives = objectives
         self.objective_names = tuple(OBJECTIVES[o] for o in objectives)
         self.lam = float(lam)
         self.memberships = check_memberships(memberships)
+        if model_class not in REFERENCE_CLASSES:
+            raise ValueError(
+                f"model_class must be one of {', '.join(REFERENCE_CLASSES)}; got {model_class!r}"
+            )
+        self.model_class = model_class
+        self.reference = (
+            ReferenceClass("zadeh", self.memberships)
+            if model_class == "paper"
+            else REFERENCE_CLASSES[model_class]
+        )
         self.codec = SineCodec(self.limits, bits)
         self.layout = GenomeLayout(self.codec.n_genes, bits)
-        self.penalty = reference_penalty(self.memberships)
+        self.penalty = self.reference.penalty()
         self.representative = representative
         self._flight_torques = (
             None if representative is None else representative.torques(self.vehicle.params)
@@ -140,6 +166,7 @@ class ExcitationProblem:
             self.lam,
             self.memberships,
             yaw_ramp=excitation.yaw_ramp() if excitation.yaw_rate else None,
+            reference=self.reference,
         )
 
     def prediction(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> float:
@@ -159,6 +186,7 @@ class ExcitationProblem:
             self._flight_torques,
             self.noise,
             DEFAULT_LAMBDAS if self.noise > 0 else None,
+            self.reference,
         )
 
     def fingerprint(self) -> dict[str, Any]:
@@ -175,6 +203,7 @@ class ExcitationProblem:
                 else {}
             ),
             **({"noise": self.noise} if self.noise > 0 else {}),
+            **({"model_class": self.model_class} if self.model_class != "paper" else {}),
         }
 
     def evaluate(self, genes: np.ndarray) -> EvaluationResult:
@@ -195,7 +224,11 @@ class ExcitationProblem:
             a = self.assess(excitation, motion)
             values = a.information.to_dict()
             if self.representative is not None:
-                values["log10_prediction_error"] = self.prediction(*motion)
+                values["log10_prediction_error"] = (
+                    self.prediction(*motion)
+                    if self.score_infeasible or a.violation == 0
+                    else FAILED_LOG10_ERROR
+                )
             objectives[j] = [values[name] for name in self.objective_names]
             violation[j] = a.violation
         return EvaluationResult(
