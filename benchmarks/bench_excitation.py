@@ -253,6 +253,21 @@ def design_problem(
     )
 
 
+def _designed_flights(paths, limits: ExcitationLimits, params) -> dict[str, pd.DataFrame]:
+    """``{name: exact data set}`` of the ``--params`` files (their duration and dt checked)."""
+    exact = {}
+    for path in paths:
+        designed = load_excitation(path)
+        if (designed.duration, designed.dt) != (limits.duration, limits.dt):
+            raise SystemExit(
+                f"{path}: duration {designed.duration:g} s, dt {designed.dt:g} s; the "
+                f"benchmark uses --duration {limits.duration:g} --dt {limits.dt:g}"
+            )
+        name = "designed" if len(paths) == 1 else f"designed:{Path(path).parent.name}"
+        exact[name] = excitation_dataset(designed, params)
+    return exact
+
+
 def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle: Vehicle):
     """``{name: exact data set}`` of the training flights (and the design's search time)."""
     params = vehicle.params
@@ -260,15 +275,7 @@ def training_flights(args: argparse.Namespace, limits: ExcitationLimits, vehicle
     seconds = 0.0
     if "designed" in args.train:
         if args.params:
-            for path in args.params:
-                designed = load_excitation(path)
-                if (designed.duration, designed.dt) != (limits.duration, limits.dt):
-                    raise SystemExit(
-                        f"{path}: duration {designed.duration:g} s, dt {designed.dt:g} s; the "
-                        f"benchmark uses --duration {limits.duration:g} --dt {limits.dt:g}"
-                    )
-                name = "designed" if len(args.params) == 1 else f"designed:{Path(path).parent.name}"
-                exact[name] = excitation_dataset(designed, params)
+            exact.update(_designed_flights(args.params, limits, params))
         else:
             start = time.perf_counter()
             problem = design_problem(args.design_objective, limits, vehicle, args.design_noise)
@@ -337,9 +344,7 @@ def distribution_training(args, limits: ExcitationLimits, vehicle: Vehicle):
     """``{name: exact data set}``: the design(s) and the flyable baselines; the search time."""
     exact, seconds = {}, 0.0
     if args.params:
-        for path in args.params:
-            name = "designed" if len(args.params) == 1 else f"designed:{Path(path).parent.name}"
-            exact[name] = excitation_dataset(load_excitation(path), vehicle.params)
+        exact.update(_designed_flights(args.params, limits, vehicle.params))
     else:
         excitation, seconds = class_design(
             args.criterion, limits, vehicle, args.noise, args.design_generations, args.design_seed

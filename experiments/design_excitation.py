@@ -14,6 +14,8 @@ fixed duration and sampling, under the constraint that the rotors can fly every 
 * ``excitation.parquet``: the designed flight as a data set (the table ``experiments.simulate``
   writes);
 * ``front.parquet``, ``history.parquet``: the GA's final feasible front and its history;
+* ``excitation.png``: the flight against the vehicle's limits (angles, rates, the rotors'
+  squared speeds);
 
 and prints the design beside the default sum of sines of the same duration and samples.
 
@@ -62,6 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The command's argument parser (every option documented in ``--help``)."""
     from evo.config import PRESETS
     from problems.excitation.design import RAMP_MAX_YAW_RATE, ExcitationLimits
+    from problems.excitation.information import REFERENCE_CLASSES
     from problems.excitation.problem import OBJECTIVES
 
     d = ExcitationLimits()
@@ -166,6 +169,23 @@ def build_parser() -> argparse.ArgumentParser:
         "test the identified models on",
     )
     g.add_argument(
+        "--representative-draws",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="instead of --representative files: N flights drawn from the test-flight "
+        "distribution of problems/excitation/flight_distribution.py with its design seed "
+        "(never the test flights' seed), every 8th sample",
+    )
+    g.add_argument(
+        "--model-class",
+        choices=sorted(REFERENCE_CLASSES),
+        default="paper",
+        help="the model class of every criterion: paper (Zadeh, 5 memberships, the paper's "
+        "172 parameters; the designs of issue 15) or smooth (the default identification's: "
+        "cubic B-splines, 2 knots, every entry on phi and theta, 288 parameters)",
+    )
+    g.add_argument(
         "--noise",
         type=non_negative_float,
         default=0.0,
@@ -225,6 +245,10 @@ def _problem(args: argparse.Namespace):
             args.max_rotor_speed,
         )
         representative = _representative(args.representative)
+        if args.representative_draws is not None:
+            from problems.excitation.flight_distribution import design_representatives
+
+            representative = design_representatives(args.representative_draws, vehicle=vehicle)
         return ExcitationProblem(
             limits,
             vehicle,
@@ -232,6 +256,10 @@ def _problem(args: argparse.Namespace):
             bits=args.bits,
             representative=representative,
             noise=args.noise,
+            model_class=args.model_class,
+            # the paper class keeps scoring infeasible candidates, so issue 15's designs
+            # reproduce bit for bit; the engine ranks them by their violation alone
+            score_infeasible=args.model_class == "paper",
         )
     except ValueError as exc:
         raise UserError(str(exc)) from None
@@ -286,6 +314,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"--noise {args.noise:g}: only the prediction objective uses it; got --objectives "
             f"{','.join(args.objectives)}"
         )
+    if args.representative and args.representative_draws is not None:
+        raise UserError("--representative and --representative-draws: give one of them")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise UserError(f"--out {args.out}: exists and is not a directory")
@@ -313,7 +343,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     excitation, designed = chosen.excitation, chosen.assessment
     limits = problem.limits
     q, dq, ddq = excitation_trajectory(limits.duration).angles(limits.times())
-    default = assess_motion(q, dq, ddq, limits, problem.vehicle, problem.penalty, problem.lam)
+    default = assess_motion(
+        q, dq, ddq, limits, problem.vehicle, problem.penalty, problem.lam,
+        reference=problem.reference,
+    )  # fmt: skip
 
     predictions = {}
     if problem.representative is not None:
@@ -334,6 +367,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "generations": args.generations,
             "seed": args.seed,
             "preset": args.preset,
+            "model_class": problem.reference.to_dict(),
             "evaluations": result.evaluations,
             "genes": [int(v) for v in chosen.genes],
         },
@@ -346,12 +380,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     save_dataset(excitation_dataset(excitation, problem.vehicle.params), out / "excitation.parquet")
     atomic_write_parquet(result.front_frame(), out / "front.parquet")
     atomic_write_parquet(result.history, out / "history.parquet")
+    from experiments._excitation_plot import write_excitation_figure
+
+    write_excitation_figure(excitation, limits, problem.vehicle, out / "excitation.png")
 
     n = limits.times().shape[0]
     print(
         f"designed in {seconds:.1f} s ({result.evaluations} evaluations, {args.generations} "
         f"generations, {len(result.front_genes)} feasible designs on the front; {args.select} chosen); "
-        f"{limits.duration:g} s, {n} samples, reference partitions: 5 memberships, uniform, "
+        f"{limits.duration:g} s, {n} samples, reference partitions: {problem.reference.family} "
+        f"with {problem.reference.knots} knots, uniform, "
         f"over |phi|, |theta| <= {limits.max_angle:g}, |psi| <= {limits.max_yaw:g} rad; "
         + (
             f"yaw ramp {excitation.yaw_rate:.3g} rad/s (at most {limits.max_yaw_rate:g})"
@@ -369,7 +407,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ratio = 10.0 ** (default.information.log10_cond - designed.information.log10_cond)
     print(
         f"condition number {ratio:.3g}x lower than the default's; wrote excitation.json, "
-        f"excitation.parquet, front.parquet, history.parquet to {out}"
+        f"excitation.parquet, front.parquet, history.parquet, excitation.png to {out}"
     )
     return 0
 

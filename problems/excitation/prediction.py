@@ -197,7 +197,8 @@ def _by_eigenvectors(H, S, scale, rhs, X, target, noise_weight, strengths) -> fl
         squared = float(np.sum((Z @ (d * z) - target) ** 2))
         if noise_weight > 0:
             squared += noise_weight * float(np.sum(d * d * reach))
-        best = min(best, squared)
+        if squared >= 0:  # NaN or a negative noise share: round-off garbage, no fit
+            best = min(best, squared)
     return best
 
 
@@ -217,5 +218,6 @@ def _by_factors(A, penalty, gram, S, rhs, X, target, noise_weight, strengths) ->
             spread = scipy.linalg.cho_solve(factor, gram, check_finite=False)
             toward = scipy.linalg.cho_solve(factor, reach, check_finite=False)
             squared += noise_weight * float(np.sum(spread * toward.T))
-        best = min(best, squared)
+        if squared >= 0:  # NaN or a negative noise share: round-off garbage, no fit
+            best = min(best, squared)
     return best

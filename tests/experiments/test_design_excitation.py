@@ -273,3 +273,40 @@ def test_a_design_for_noisy_identification_records_the_expected_error(tmp_path, 
     )
     assert code == 2 and "--noise 0.02: only the prediction objective uses it" in err
     assert err.count("\n") == 1
+
+
+def test_writes_the_flight_against_the_limits_as_a_figure(designed):
+    png = (designed / "excitation.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_a_design_in_the_default_identifications_class_on_drawn_flights(tmp_path, capsys):
+    from problems.excitation.flight_distribution import design_representatives
+    from problems.excitation.information import REFERENCE_CLASSES
+    from problems.excitation.prediction import prediction_error
+
+    argv = [*SMALL, "--model-class", "smooth", "--objectives", "prediction,d-optimal",
+            "--select", "prediction", "--representative-draws", "2", "--noise", "0.01",
+            "--out", str(tmp_path)]  # fmt: skip
+    with threadpool_limits(1):
+        code, out, _ = _run(design_excitation.main, argv, capsys)
+    assert code == 0 and "bspline4 with 2 knots" in out
+    doc = json.loads((tmp_path / "excitation.json").read_text())
+    assert doc["design"]["model_class"]["family"] == "bspline4"
+    # the recorded criterion is the expected error of the written flight on the drawn flights
+    _, q, dq, ddq, _ = dataset_arrays(load_dataset(tmp_path / "excitation.parquet"))
+    params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)
+    smooth = REFERENCE_CLASSES["smooth"]
+    from problems.quadrotor.solve import DEFAULT_LAMBDAS
+
+    want = 10.0 ** prediction_error(
+        q, dq, ddq, design_representatives(2, vehicle=Vehicle(params)), params, smooth.penalty(),
+        noise=0.01, lambdas=DEFAULT_LAMBDAS, reference=smooth,
+    )  # fmt: skip
+    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-9)
+    code, _, err = _run(
+        design_excitation.main,
+        [*argv[:-2], "--representative", "x.parquet", "--out", str(tmp_path / "b")],
+        capsys,
+    )
+    assert code == 2 and "give one of them" in err
