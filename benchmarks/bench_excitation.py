@@ -377,6 +377,9 @@ def run_distribution(args, limits: ExcitationLimits, vehicle: Vehicle) -> pd.Dat
                 start = time.perf_counter()
                 model = CLASS_METHODS[method](train, _Flight(name), args.generations, seed)
                 seconds = time.perf_counter() - start
+                _, q, dq, ddq, tau = dataset_arrays(train)  # the noisy torques it was fitted on
+                fit = np.linalg.norm(np.asarray(model.torque(q, dq, ddq)) - tau)
+                train_error = 100 * float(fit / np.linalg.norm(tau))
                 for flight, q, dq, ddq, tau in test_data:
                     error = np.linalg.norm(np.asarray(model.torque(q, dq, ddq)) - tau)
                     rows.append(
@@ -386,6 +389,7 @@ def run_distribution(args, limits: ExcitationLimits, vehicle: Vehicle) -> pd.Dat
                             "method": method,
                             "flight": flight,
                             "error": 100 * float(error / np.linalg.norm(tau)),
+                            "train error": train_error,
                             "s": seconds,
                         }
                     )
@@ -398,7 +402,11 @@ def run_distribution(args, limits: ExcitationLimits, vehicle: Vehicle) -> pd.Dat
 def distribution_summary(table: pd.DataFrame, methods: list[str]) -> str:
     """The markdown table: per method and design, each baseline's median, the design's, their
     ratio, the Wilcoxon p-value and the share of flights won."""
+    train = table.groupby(["method", "training"])["train error"].median().unstack()
     lines = [
+        "training error % (median over the seeds, noisy training torques):",
+        train.to_string(float_format=lambda v: f"{v:.3g}"),
+        "",
         "| method | design | baseline | baseline median % | design median % | ratio | "
         "Wilcoxon p | design wins |",
         "|---|---|---|---|---|---|---|---|",

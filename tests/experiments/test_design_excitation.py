@@ -303,7 +303,9 @@ def test_a_design_in_the_default_identifications_class_on_drawn_flights(tmp_path
         q, dq, ddq, design_representatives(2, vehicle=Vehicle(params)), params, smooth.penalty(),
         noise=0.01, lambdas=DEFAULT_LAMBDAS, reference=smooth,
     )  # fmt: skip
-    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-9)
+    # not to the last bit: the weakest strengths' normal matrices have condition numbers near
+    # 1e11 in this rank-deficient class, so BLAS threading moves the last digits
+    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-5)
     code, _, err = _run(
         design_excitation.main,
         [*argv[:-2], "--representative", "x.parquet", "--out", str(tmp_path / "b")],
