@@ -356,6 +356,17 @@ def distribution_training(args, limits: ExcitationLimits, vehicle: Vehicle):
     return exact, seconds
 
 
+def _fitted(exact: dict, args, seed: int, methods: dict, names: list[str]):
+    """Yield ``(training flight, method, noisy training set, model, fit seconds)`` for every
+    training flight of ``exact`` with ``seed``'s noise and every method of ``names``."""
+    for name, df in exact.items():
+        train = with_noise(df, args.noise, seed)
+        for method in names:
+            start = time.perf_counter()
+            model = methods[method](train, _Flight(name), args.generations, seed)
+            yield name, method, train, model, time.perf_counter() - start
+
+
 def run_distribution(args, limits: ExcitationLimits, vehicle: Vehicle) -> pd.DataFrame:
     """Issue 27's comparison (module docstring); prints it and returns one row per (seed,
     training flight, method, test flight)."""
@@ -371,28 +382,25 @@ def run_distribution(args, limits: ExcitationLimits, vehicle: Vehicle) -> pd.Dat
     test_data = [(f.name, *dataset_arrays(f.dataset(vehicle))[1:]) for f in tests]
     rows = []
     for seed in args.seed:
-        for name, df in exact.items():
-            train = with_noise(df, args.noise, seed)
-            for method in args.class_methods:
-                start = time.perf_counter()
-                model = CLASS_METHODS[method](train, _Flight(name), args.generations, seed)
-                seconds = time.perf_counter() - start
-                _, q, dq, ddq, tau = dataset_arrays(train)  # the noisy torques it was fitted on
-                fit = np.linalg.norm(np.asarray(model.torque(q, dq, ddq)) - tau)
-                train_error = 100 * float(fit / np.linalg.norm(tau))
-                for flight, q, dq, ddq, tau in test_data:
-                    error = np.linalg.norm(np.asarray(model.torque(q, dq, ddq)) - tau)
-                    rows.append(
-                        {
-                            "seed": seed,
-                            "training": name,
-                            "method": method,
-                            "flight": flight,
-                            "error": 100 * float(error / np.linalg.norm(tau)),
-                            "train error": train_error,
-                            "s": seconds,
-                        }
-                    )
+        for name, method, train, model, seconds in _fitted(
+            exact, args, seed, CLASS_METHODS, args.class_methods
+        ):
+            _, q, dq, ddq, tau = dataset_arrays(train)  # the noisy torques it was fitted on
+            fit = np.linalg.norm(np.asarray(model.torque(q, dq, ddq)) - tau)
+            train_error = 100 * float(fit / np.linalg.norm(tau))
+            for flight, q, dq, ddq, tau in test_data:
+                error = np.linalg.norm(np.asarray(model.torque(q, dq, ddq)) - tau)
+                rows.append(
+                    {
+                        "seed": seed,
+                        "training": name,
+                        "method": method,
+                        "flight": flight,
+                        "error": 100 * float(error / np.linalg.norm(tau)),
+                        "train error": train_error,
+                        "s": seconds,
+                    }
+                )
         print(f"seed {seed} done", flush=True)
     table = pd.DataFrame(rows)
     print(distribution_summary(table, args.class_methods))
@@ -640,23 +648,21 @@ def main() -> None:
         _print(pd.DataFrame([_flight_row(n, df, limits, vehicle) for n, df in exact.items()]))
         results = []
         for seed in args.seed:
-            for name, df in exact.items():
-                train = with_noise(df, args.noise, seed)
-                for method in args.methods:
-                    start = time.perf_counter()
-                    model = METHODS[method](train, _Flight(name), args.generations, seed)
-                    inertia = inertia_errors(model, vehicle.params, grid)
-                    results.append(
-                        {
-                            "seed": seed,
-                            "flight": name,
-                            "method": method,
-                            **_held_out_errors(model, held_out),
-                            "D err %": 100 * inertia.worst_scaled,
-                            "worst": inertia.worst_entry,
-                            "s": time.perf_counter() - start,
-                        }
-                    )
+            for name, method, _, model, seconds in _fitted(
+                exact, args, seed, METHODS, args.methods
+            ):
+                inertia = inertia_errors(model, vehicle.params, grid)
+                results.append(
+                    {
+                        "seed": seed,
+                        "flight": name,
+                        "method": method,
+                        **_held_out_errors(model, held_out),
+                        "D err %": 100 * inertia.worst_scaled,
+                        "worst": inertia.worst_entry,
+                        "s": seconds,
+                    }
+                )
             print(f"seed {seed}:")
             _print(pd.DataFrame([r for r in results if r["seed"] == seed]).set_index("seed"))
     table = pd.DataFrame(results)
