@@ -72,9 +72,8 @@ def test_the_manoeuvres_are_flat_output_flights_of_the_stated_path(flights):
     assert f.q[-1, 2] - f.q[0, 2] == pytest.approx(d["yaw_displacement"], abs=1e-6)
 
 
-def test_the_flights_spread_over_the_envelope():
-    many = draw_flights(20, TEST_SEED)
-    peaks = np.array([np.abs(f.q[:, :2]).max() for f in many])
+def test_the_flights_spread_over_the_envelope(flights):
+    peaks = np.array([np.abs(f.q[:, :2]).max() for f in flights])
     assert peaks.max() > 0.4 and peaks.min() < 0.1
 
 
