@@ -9,13 +9,16 @@ training window's (phi, theta) range (a model is not asked to extrapolate); wher
 samples fall slightly outside, the case's description says by how much
 (:func:`range_coverage` measures it).
 
-The registry :data:`CASES` spans three inertia sets (the paper's equal 0.6 kg m^2; the unequal
+The registry :data:`CASES` spans rigid bodies of four inertia sets (the paper's equal 0.6 kg m^2; the unequal
 0.5 / 0.7 / 0.9 of issue 9; a small axisymmetric airframe, 0.0082 / 0.0082 / 0.0149 kg m^2,
-whose torques are about 70 times smaller, so nothing may depend on absolute torque levels),
+whose torques are about 70 times smaller, so nothing may depend on absolute torque levels;
+the unequal set with products of inertia) and two vehicles that are no rigid body (issue 29:
+a world-levelled camera gimbal and a battery on a sprung rail,
+:mod:`problems.quadrotor.physics.payloads`, where the rigid-body white-box is biased),
 three excitation kinds (the paper's flat trajectory, the default sum-of-sines attitude
 excitation with |phi|, |theta| <= 0.5 rad, and a wider sum of sines reaching 0.75 rad)
-and noise-free and noisy (1 % of the torque RMS) training torques. Each training set has 301 or 401
-samples, so that one chromosome evaluation with refinement stays well under 0.1 s. The
+and noise-free and noisy (1 % of the torque RMS) training torques. Each sum-of-sines or paper training set has 301 or 401
+samples (the products-of-inertia flight's 4001), so that one chromosome evaluation with refinement stays well under 0.1 s. The
 ``*-angles`` cases are flight logs (issue 13): 200 Hz, noisy angles and torques only
 (:meth:`IdentificationCase.training_log`); their derivatives are estimated and the data decimated
 after differentiation.
@@ -328,6 +331,15 @@ PRODUCTS_SINES = Flight(
 #: off-diagonal entries of 4-8 % of the diagonal, so every entry of J(q) varies, J12 and J13
 #: included (J12 = Ixy cos(phi) - Ixz sin(phi)).
 PRODUCTS_PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9, Ixy=0.02, Ixz=-0.04, Iyz=0.035)
+#: A world-levelled camera gimbal (issue 29) on the unequal airframe: its payload's vertical
+#: moment 0.12 kg m^2 turns with yaw only, adding 0.12 e3 e3^T to J(q) in Euler-rate
+#: coordinates (:mod:`problems.quadrotor.physics.payloads`): no constant body tensor gives it.
+GIMBAL_PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9, gimbal_Iz=0.12)
+#: A 1 kg battery on a sprung rail along body x, 0.25 m below the pivot, displaced
+#: 0.3 sin(theta) m by gravity (issue 29; :mod:`problems.quadrotor.physics.payloads`).
+SLIDER_PARAMS = QuadrotorParams(
+    Ix=0.5, Iy=0.7, Iz=0.9, slider_mass=1.0, slider_x0=0.0, slider_z=-0.25, slider_travel=0.3
+)
 SINES_DT = 0.04
 LOG_DT = 0.005  # 200 Hz, a flight controller's logging rate
 TRAIN_WINDOW = (0.0, 16.0)  # 401 samples at dt = 0.04
@@ -336,6 +348,10 @@ TEST_WINDOW = (17.0, 27.0)  # 251 samples, 1 s after the training window
 _SINES_COVERAGE = (
     "Test samples lie within 0.09 (normalised) of a training sample; 0.4 % of them are "
     "outside the training range, by at most 0.1 % of it."
+)
+_PRODUCTS_COVERAGE = (
+    "Test samples lie within 0.08 (normalised) of a training sample; 0.1 % of them are "
+    "outside the training range, by at most 0.01 % of it."
 )
 _WIDE_COVERAGE = (
     "Test samples lie within 0.08 (normalised) of a training sample; 1.6 % of them are outside "
@@ -362,6 +378,28 @@ def _sines_case(
         train_window=TRAIN_WINDOW,
         test_window=TEST_WINDOW,
         noise=noise,
+        seed=seed,
+    )
+
+
+def _products_flight_case(
+    name: str, description: str, params: QuadrotorParams, seed: int
+) -> IdentificationCase:
+    """A case on ``products-sines-noisy``'s flight and windows: 100 Hz, train on 0-40 s
+    (4001 samples) with 1 % torque noise, test on 41-51 s (1001 samples)."""
+    return IdentificationCase(
+        name=name,
+        description=(
+            f"{description} A sum of sines off the 0.01 Hz grid, 100 Hz, train on 0-40 s "
+            "(4001 samples) with 1 % torque noise, test on 41-51 s (1001 samples). "
+            + _PRODUCTS_COVERAGE
+        ),
+        params=params,
+        flight=PRODUCTS_SINES,
+        dt=0.01,
+        train_window=(0.0, 40.0),
+        test_window=(41.0, 51.0),
+        noise=0.01,
         seed=seed,
     )
 
@@ -421,23 +459,28 @@ _CASES = (
     _sines_case(
         "small-wide", "The small airframe under the wider sum of sines.", SMALL_PARAMS, WIDE_SINES
     ),
-    IdentificationCase(
-        name="products-sines-noisy",
-        description=(
-            "Products of inertia (Ixy, Ixz, Iyz = 0.02, -0.04, 0.035 kg m^2 with Ix, Iy, Iz = "
-            "0.5, 0.7, 0.9): every entry of J(q) varies, D12 and D13 with phi and theta. A sum "
-            "of sines off the 0.01 Hz grid, 100 Hz, train on 0-40 s (4001 samples) with 1 % "
-            "torque noise, test on 41-51 s (1001 samples). Test samples lie within 0.08 "
-            "(normalised) of a training sample; 0.1 % of them are outside the training range, "
-            "by at most 0.01 % of it."
-        ),
-        params=PRODUCTS_PARAMS,
-        flight=PRODUCTS_SINES,
-        dt=0.01,
-        train_window=(0.0, 40.0),
-        test_window=(41.0, 51.0),
-        noise=0.01,
+    _products_flight_case(
+        "products-sines-noisy",
+        "Products of inertia (Ixy, Ixz, Iyz = 0.02, -0.04, 0.035 kg m^2 with Ix, Iy, Iz = "
+        "0.5, 0.7, 0.9): every entry of J(q) varies, D12 and D13 with phi and theta.",
+        PRODUCTS_PARAMS,
         seed=24,
+    ),
+    _products_flight_case(
+        "gimbal-sines-noisy",
+        "Issue 29's world-levelled camera gimbal on the unequal airframe (Ix, Iy, Iz = 0.5, "
+        "0.7, 0.9; the payload keeps roll and pitch level and turns with yaw, J = W^T I W + "
+        "0.12 e3 e3^T): no rigid body's inertia matrix, so the rigid-body white-box is biased.",
+        GIMBAL_PARAMS,
+        seed=29,
+    ),
+    _products_flight_case(
+        "slider-sines-noisy",
+        "Issue 29's payload that shifts with attitude: a 1 kg battery on a sprung rail along "
+        "body x, 0.25 m below the pivot, at x = 0.3 sin(theta) m (J = W^T I W + m B^T B, "
+        "B = -[r]_x W + 0.3 cos(theta) e1 e2^T), on the unequal airframe.",
+        SLIDER_PARAMS,
+        seed=30,
     ),
     IdentificationCase(
         name="unequal-sines-angles",

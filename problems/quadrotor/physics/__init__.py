@@ -4,6 +4,8 @@ The first stage of :mod:`problems.quadrotor`: it imports nothing else of the pac
 
 - :mod:`.model`: the ground truth ``J = W^T I W``, Christoffel symbols, Euler-Lagrange torques,
   body torques, thrust and rotor speeds;
+- :mod:`.payloads`: payloads that make ``J(q)`` no rigid body's (a world-levelled gimbal, a
+  battery on a sprung rail);
 - :mod:`.trajectory`: the paper's crackle profile, rest-to-rest and excitation flights;
 - :mod:`.data`: the 13-column data set (simulated, saved, loaded, validated, digested);
 - :mod:`.flightlog`: flight logs (angles or quaternions, rates, torques or rotor speeds) to a

@@ -20,12 +20,15 @@ from typing import NamedTuple
 import numpy as np
 
 from evo.messages import shown
+from problems.quadrotor.physics import payloads
 
 __all__ = [
     "QuadrotorParams",
     "euler_rate_matrix",
     "inertia_matrix",
     "inertia_matrix_gradient",
+    "body_inertia_matrix",
+    "body_inertia_matrix_gradient",
     "christoffel",
     "christoffel_from_gradient",
     "coriolis_matrix",
@@ -38,6 +41,10 @@ __all__ = [
 
 #: The off-diagonal inertia fields of :class:`QuadrotorParams`.
 PRODUCTS_OF_INERTIA = ("Ixy", "Ixz", "Iyz")
+#: The payload fields of :class:`QuadrotorParams` that may be any finite number (geometry).
+PAYLOAD_GEOMETRY = ("slider_x0", "slider_z", "slider_travel")
+#: The payload fields that must be >= 0 (0: no such payload).
+PAYLOAD_AMOUNTS = ("gimbal_Iz", "slider_mass")
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,13 @@ class QuadrotorParams:
     [N m s^2] (rotor reaction torque b w^2), Ix, Iy, Iz [kg m^2] the moments of inertia about
     the body axes; Ixy, Ixz, Iyz [kg m^2] the off-diagonal entries of the body inertia tensor
     (products of inertia, default 0: principal axes), which must leave it positive definite.
+
+    Payloads that make ``J(q)`` differ from ``W^T I W`` for every constant ``I``
+    (:mod:`problems.quadrotor.physics.payloads`, default none): ``gimbal_Iz`` [kg m^2] the
+    vertical moment of a world-levelled camera gimbal (``J += gimbal_Iz e3 e3^T``);
+    ``slider_mass`` [kg] a battery on a sprung rail along body x at
+    ``r(theta) = (slider_x0 + slider_travel sin(theta), 0, slider_z)`` [m]
+    (``J += m B^T B``).
     """
 
     mass: float = 6.0
@@ -60,9 +74,14 @@ class QuadrotorParams:
     Ixy: float = 0.0
     Ixz: float = 0.0
     Iyz: float = 0.0
+    gimbal_Iz: float = 0.0
+    slider_mass: float = 0.0
+    slider_x0: float = 0.0
+    slider_z: float = 0.0
+    slider_travel: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in PRODUCTS_OF_INERTIA:
+        for name in PRODUCTS_OF_INERTIA + PAYLOAD_GEOMETRY:
             value = getattr(self, name)
             if (
                 isinstance(value, bool)
@@ -73,8 +92,20 @@ class QuadrotorParams:
                     f"QuadrotorParams.{name} must be a finite number; got {shown(value)}"
                 )
             object.__setattr__(self, name, float(value))
+        for name in PAYLOAD_AMOUNTS:
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float | np.floating | np.integer)
+                or not (math.isfinite(value) and value >= 0)
+            ):
+                raise ValueError(
+                    f"QuadrotorParams.{name} must be a finite number >= 0 (0: no such payload); "
+                    f"got {shown(value)}"
+                )
+            object.__setattr__(self, name, float(value))
         for f in fields(self):
-            if f.name in PRODUCTS_OF_INERTIA:
+            if f.name in PRODUCTS_OF_INERTIA + PAYLOAD_GEOMETRY + PAYLOAD_AMOUNTS:
                 continue
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(
@@ -98,6 +129,11 @@ class QuadrotorParams:
     def has_products(self) -> bool:
         """Whether any product of inertia is non-zero (the body axes are not principal)."""
         return any(getattr(self, name) != 0.0 for name in PRODUCTS_OF_INERTIA)
+
+    @property
+    def rigid(self) -> bool:
+        """Whether ``J(q) = W^T I W`` with the constant :attr:`inertia` (no payload)."""
+        return self.gimbal_Iz == 0.0 and self.slider_mass == 0.0
 
     @property
     def inertia(self) -> np.ndarray:
@@ -167,12 +203,27 @@ def _euler_rate_matrix_gradient(q: np.ndarray) -> np.ndarray:
 def inertia_matrix(q: np.ndarray, params: QuadrotorParams | None = None) -> np.ndarray:
     """J(q) = W^T I W, shape (N, 3, 3), symmetric positive definite away from theta = +-pi/2."""
     params = params or QuadrotorParams()
+    q = as_states(q, "q")
     W = euler_rate_matrix(q)
     Id = np.array([params.Ix, params.Iy, params.Iz])
     J = np.einsum("nri,r,nrj->nij", W, Id, W)
     if params.has_products:  # a separate term: principal axes keep their rounding
         J = J + np.einsum("nri,rs,nsj->nij", W, params.products, W)
+    if not params.rigid:  # likewise for the payloads
+        J = J + _payload_inertia(q, W, params)
     return J
+
+
+def _payload_inertia(q: np.ndarray, W: np.ndarray, params: QuadrotorParams) -> np.ndarray:
+    """The payloads' part of J(q) (:mod:`problems.quadrotor.physics.payloads`), (N, 3, 3)."""
+    J = payloads.gimbal_inertia(q.shape[0], params.gimbal_Iz)
+    if params.slider_mass > 0:
+        J = J + payloads.slider_inertia(q, W, *_slider(params))
+    return J
+
+
+def _slider(params: QuadrotorParams) -> tuple[float, float, float, float]:
+    return params.slider_mass, params.slider_x0, params.slider_z, params.slider_travel
 
 
 def inertia_matrix_gradient(q: np.ndarray, params: QuadrotorParams | None = None) -> np.ndarray:
@@ -185,6 +236,25 @@ def inertia_matrix_gradient(q: np.ndarray, params: QuadrotorParams | None = None
     half = np.einsum("nkri,r,nrj->nijk", dW, Id, W)  # (dW_k)^T I W
     if params.has_products:
         half = half + np.einsum("nkri,rs,nsj->nijk", dW, params.products, W)
+    dJ = half + half.transpose(0, 2, 1, 3)
+    if params.slider_mass > 0:  # the gimbal's part is constant
+        dJ = dJ + payloads.slider_inertia_gradient(q, W, dW, *_slider(params))
+    return dJ
+
+
+def body_inertia_matrix(q: np.ndarray, tensor: np.ndarray) -> np.ndarray:
+    """``W(q)^T I W(q)`` for any constant body tensor ``I`` ``(3, 3)``, shape ``(N, 3, 3)``:
+    a rigid body's inertia matrix (the rigid-body white-box's model)."""
+    W = euler_rate_matrix(q)
+    return np.einsum("nri,rs,nsj->nij", W, np.asarray(tensor, dtype=np.float64), W)
+
+
+def body_inertia_matrix_gradient(q: np.ndarray, tensor: np.ndarray) -> np.ndarray:
+    """``d(W^T I W)/dq_k``, shape ``(N, 3, 3, 3)`` indexed ``[n, i, j, k]``."""
+    q = as_states(q, "q")
+    W = euler_rate_matrix(q)
+    dW = _euler_rate_matrix_gradient(q)
+    half = np.einsum("nkri,rs,nsj->nijk", dW, np.asarray(tensor, dtype=np.float64), W)
     return half + half.transpose(0, 2, 1, 3)
 
 

@@ -39,7 +39,8 @@ def test_the_registry_spans_inertias_excitations_and_noise():
     excitations = {(c.flight.trajectory, tuple(sorted(c.flight.options))) for c in CASES.values()}
     assert len(excitations) >= 3 and ("paper", ()) in excitations
     assert {c.noise > 0 for c in CASES.values()} == {True, False}
-    assert 6 <= len(CASES) <= 10
+    assert 6 <= len(CASES) <= 12
+    assert {c.params.rigid for c in CASES.values()} == {True, False}
     symptom = get_case("unequal-sines")
     assert (symptom.params.Ix, symptom.params.Iy, symptom.params.Iz) == (0.5, 0.7, 0.9)
     assert symptom.flight.trajectory == "excitation" and symptom.test_flight is None
