@@ -15,7 +15,10 @@ flight-log cases (``*-angles``) are first turned into data sets with the derivat
 chosen from the noisy angles (``--derivatives auto`` of ``experiments.identify``), shown in the
 ``derivatives`` column (``exact`` for the other cases);
 
-and the ratio of each method's test error to that of ``uniform+LS`` (and to ``paper``'s). With
+and the ratio of each method's test error to that of each baseline of :data:`BASELINES`
+(``uniform+LS``, ``bspline-ls``, the rigid-body white-box ``rigid-body``, ``paper``,
+``generalising``) that it follows; ``greybox`` rows also show the share of the training torque
+its fuzzy correction carries. With
 several ``--seeds`` the table shows the median over seeds; ``--csv`` writes one row per (case,
 method, seed).
 
@@ -46,8 +49,10 @@ from problems.quadrotor.class_search import search_model_class
 from problems.quadrotor.derivative_choice import prepare_log
 from problems.quadrotor.final_model import fit_model
 from problems.quadrotor.fuzzy import FULL_ENTRIES, FuzzyInertiaModel, uniform_genes
+from problems.quadrotor.greybox import fit_greybox
 from problems.quadrotor.physics import DerivativeSettings
 from problems.quadrotor.problem import QuadrotorProblem
+from problems.quadrotor.rigid_body import fit_rigid_body
 from problems.quadrotor.scoring import StructureSearch
 from problems.quadrotor.smooth_ga import SmoothGA
 from problems.quadrotor.solve import TrainingData
@@ -87,6 +92,25 @@ def smooth_method(
     and each entry's inputs chosen by the cross-validation error of the smoothness-regularised
     fit (:func:`problems.quadrotor.class_search.search_model_class`). No GA: deterministic."""
     return search_model_class(train, source=case.name).model
+
+
+def rigid_body_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Issue 29's white-box: least squares on the six entries of a constant body tensor,
+    constrained to a physically valid one (:func:`problems.quadrotor.rigid_body.fit_rigid_body`)."""
+    return fit_rigid_body(train, provenance={"data_source": case.name}).model
+
+
+def greybox_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Issue 29's grey-box (:func:`problems.quadrotor.greybox.fit_greybox`): the rigid body
+    plus a fuzzy correction regularised toward zero, class and strength by cross-validation;
+    the correction's share of the training torque is kept in the provenance."""
+    fit = fit_greybox(train, source=case.name)
+    fit.model.provenance["correction_share"] = fit.correction_share
+    return fit.model
 
 
 def paper_method(
@@ -155,13 +179,15 @@ def structure_method(
 METHODS: dict[str, Method] = {
     "uniform+LS": uniform_least_squares,
     "bspline-ls": bspline_least_squares,
+    "rigid-body": rigid_body_method,
+    "greybox": greybox_method,
     "smooth": smooth_method,
     "smooth-ga": smooth_ga_method,
     "paper": paper_method,
     "generalising": generalising_method,
     "structure": structure_method,
 }
-BASELINES = ("uniform+LS", "bspline-ls", "paper", "generalising")
+BASELINES = ("uniform+LS", "bspline-ls", "rigid-body", "paper", "generalising")
 
 
 def assess(
@@ -203,6 +229,7 @@ def assess(
                     "positive_definite": inertia.positive_definite,
                     "grid_points": inertia.n_points,
                     "wall_seconds": wall,
+                    "correction_share": model.provenance.get("correction_share", float("nan")),
                 }
             )
     return rows
@@ -232,11 +259,14 @@ def markdown_table(rows: pd.DataFrame, methods: list[str]) -> str:
         "worst_scaled",
         "min_eigenvalue",
         "wall_seconds",
+        "correction_share",
     ]
     med = rows.groupby(["case", "method"], sort=False)[numeric].median()
     header = ["case", "N train/test", "derivatives", "min eig J"]
     for m in methods:
         header += [f"{m} train %", f"{m} test %", f"{m} D err %", f"{m} min eig", f"{m} s"]
+        if m == "greybox":
+            header.append("greybox correction share %")
     ratios = ratio_pairs(methods)
     header += [f"{m} / {b}" for m, b in ratios]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
@@ -259,6 +289,8 @@ def markdown_table(rows: pd.DataFrame, methods: list[str]) -> str:
                 eig,
                 f"{r.wall_seconds:.3g}",
             ]
+            if m == "greybox":
+                cells.append(_percent(r.correction_share))
         for m, b in ratios:
             cells.append(
                 f"{med.loc[(case, m)].test_relative_rms / med.loc[(case, b)].test_relative_rms:.3g}"

@@ -1,0 +1,424 @@
+"""The grey-box with a physical prior: a rigid body plus a fuzzy correction pulled toward zero.
+
+The model is
+
+    D(q) = W(q)^T I W(q) + D_f(q),
+
+``I`` a constant body tensor (six entries, as the white-box of
+:mod:`problems.quadrotor.rigid_body`) and ``D_f`` a fuzzy inertia matrix (every entry on
+(phi, theta), uniform cubic B-spline memberships, :data:`DEFAULT_CORRECTIONS`). The torques
+are linear in ``x = (I entries, c)``, so the fit is one regularised least squares, the
+correction's consequents ``c`` penalised toward zero and ``I`` free:
+
+    min ||A_r p + A_f c - y||^2 / M + lambda s ||c||^2     (s the mean squared entry of A_f).
+
+A rigid vehicle then needs no correction and a vehicle that is no rigid body (a gimbal, a
+payload that moves) gets exactly as much as the data support. The strength ``lambda`` and the
+correction's class are chosen by the blocked cross-validation of the generalising method
+(:class:`~problems.quadrotor.scoring.HoldoutSplit`'s default: 8 time blocks, each predicted
+by the fit on the others less 0.25 s guard gaps); ``lambda = inf`` (no correction: the
+rigid body alone) is a candidate like any other, preferred on a tie. The chosen candidate is
+refitted on every training sample (normal equations accumulated in chunks).
+
+The fit reports how much of the training torque the correction carries (its RMS share) and
+how much better the chosen model predicts the held-out blocks than the rigid body alone: a
+user learns whether the vehicle needs the fuzzy model at all.
+
+Deterministic: no random numbers, no seed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from evo.atomic import atomic_write
+from problems.quadrotor.fuzzy import FULL_ENTRIES, FuzzyInertiaModel
+from problems.quadrotor.fuzzy.partitions import uniform_breakpoints
+from problems.quadrotor.physics.data import dataset_arrays
+from problems.quadrotor.physics.model import (
+    body_inertia_matrix,
+    body_inertia_matrix_gradient,
+    euler_lagrange_torques,
+    motion_states,
+)
+from problems.quadrotor.rigid_body import (
+    TENSOR_ENTRIES,
+    entries_of_tensor,
+    tensor_from_entries,
+    tensor_torque_basis,
+)
+from problems.quadrotor.scoring.holdout import HoldoutSplit
+from problems.quadrotor.scoring.sample_subset import evaluation_subset
+from problems.quadrotor.solve import TrainingData
+
+__all__ = [
+    "CorrectionClass",
+    "DEFAULT_CORRECTIONS",
+    "GREYBOX_LAMBDAS",
+    "GreyBoxModel",
+    "GreyBoxScore",
+    "GreyBoxFit",
+    "fit_greybox",
+]
+
+
+@dataclass(frozen=True)
+class CorrectionClass:
+    """The fuzzy correction's class: every entry of D on (phi, theta), cubic B-splines.
+
+    Attributes:
+        knots: knots per partition (2: no interior knot, 4 memberships per input).
+        consequent_order: 0 (constants) or 1 (local linear models).
+    """
+
+    knots: int
+    consequent_order: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "family": "bspline4",
+            "knots": self.knots,
+            "consequent_order": self.consequent_order,
+            "entries": "full",
+        }
+
+
+#: The correction classes the cross-validation chooses from.
+DEFAULT_CORRECTIONS = (CorrectionClass(2, 0), CorrectionClass(2, 1), CorrectionClass(3, 1))
+#: The correction's candidate strengths (dimensionless, as the generalising method's); the
+#: rigid body alone (``inf``) is always a candidate too.
+GREYBOX_LAMBDAS = tuple(10.0**k for k in range(-7, 3))
+#: Samples per chunk of the final fit's normal equations.
+CHUNK_SAMPLES = 20_000
+
+
+class GreyBoxModel:
+    """``D(q) = W^T I W + D_f(q)``; quacks like
+    :class:`~problems.quadrotor.fuzzy.FuzzyInertiaModel` for the assessment.
+
+    Args:
+        tensor: ``(3, 3)`` the rigid part's body tensor [kg m^2].
+        correction: the fuzzy correction, or None (the rigid body alone).
+        provenance: free JSON-able metadata.
+    """
+
+    FORMAT = "fuzzygenetic.GreyBoxModel/1"
+
+    def __init__(
+        self,
+        tensor: np.ndarray,
+        correction: FuzzyInertiaModel | None,
+        provenance: dict | None = None,
+    ) -> None:
+        self.tensor = np.asarray(tensor, dtype=np.float64)
+        if self.tensor.shape != (3, 3):
+            raise ValueError(f"tensor must have shape (3, 3); got {self.tensor.shape}")
+        self.correction = correction
+        self.provenance = dict(provenance or {})
+
+    @property
+    def n_linear(self) -> int:
+        """Linear parameters: the six tensor entries and the correction's consequents."""
+        return 6 + (self.correction.n_linear if self.correction is not None else 0)
+
+    def inertia_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``(N, 3, 3)``."""
+        D = body_inertia_matrix(q, self.tensor)
+        return D if self.correction is None else D + self.correction.inertia_matrix(q)
+
+    def inertia_matrix_gradient(self, q: np.ndarray) -> np.ndarray:
+        """``(N, 3, 3, 3)`` indexed ``[n, i, j, k] = dD_ij / dq_k``."""
+        dD = body_inertia_matrix_gradient(q, self.tensor)
+        return dD if self.correction is None else dD + self.correction.inertia_matrix_gradient(q)
+
+    def rigid_torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """The rigid part's torques ``(N, 3)``."""
+        q, dq, ddq = motion_states(q, dq, ddq)
+        return euler_lagrange_torques(
+            body_inertia_matrix(q, self.tensor),
+            body_inertia_matrix_gradient(q, self.tensor),
+            dq,
+            ddq,
+        )
+
+    def correction_torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """The correction's torques ``(N, 3)`` (zeros without one)."""
+        q, dq, ddq = motion_states(q, dq, ddq)
+        if self.correction is None:
+            return np.zeros_like(q)
+        return self.correction.torque(q, dq, ddq)
+
+    def torque(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+        """Generalised torques ``(N, 3)``."""
+        return self.rigid_torque(q, dq, ddq) + self.correction_torque(q, dq, ddq)
+
+    def structure_summary(self) -> dict[str, dict[str, Any]]:
+        """The correction's memberships per entry (empty without one)."""
+        return self.correction.structure_summary() if self.correction is not None else {}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "format": self.FORMAT,
+            "tensor": dict(
+                zip(TENSOR_ENTRIES, entries_of_tensor(self.tensor).tolist(), strict=True)
+            ),
+            "correction": self.correction.to_dict() if self.correction is not None else None,
+            "provenance": self.provenance,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> GreyBoxModel:
+        if not isinstance(d, dict) or d.get("format") != cls.FORMAT:
+            raise ValueError(f"not a {cls.FORMAT} document")
+        try:
+            entries = np.array([float(d["tensor"][name]) for name in TENSOR_ENTRIES])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(
+                f"{cls.FORMAT}: tensor must hold {list(TENSOR_ENTRIES)} ({exc})"
+            ) from None
+        corr = d.get("correction")
+        correction = None if corr is None else FuzzyInertiaModel.from_dict(corr, "correction")
+        return cls(tensor_from_entries(entries), correction, d.get("provenance"))
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model as JSON, atomically."""
+        text = json.dumps(self.to_dict(), indent=2)
+        return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+
+
+@dataclass(frozen=True)
+class GreyBoxScore:
+    """One candidate: its correction class (None: the rigid body alone), strength (``inf``
+    without a correction) and blocked cross-validation MSE [N^2 m^2]."""
+
+    correction: CorrectionClass | None
+    regularisation: float
+    cv_mse: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "correction": self.correction.to_dict() if self.correction is not None else None,
+            "regularisation": None if math.isinf(self.regularisation) else self.regularisation,
+            "cv_mse": self.cv_mse,
+        }
+
+
+@dataclass(frozen=True)
+class GreyBoxFit:
+    """The result of :func:`fit_greybox`.
+
+    Attributes:
+        model: the fitted grey-box (on every training sample).
+        best: the chosen candidate.
+        rigid: the rigid-body-alone candidate's score (its cross-validation MSE).
+        trials: every candidate scored, in the order tried.
+        correction_share: RMS of the correction's training torques over the RMS of the
+            model's training torques (0 without a correction).
+        holdout: the cross-validation split.
+        n_scored: samples the cross-validation used (an evenly spread subset of long logs).
+    """
+
+    model: GreyBoxModel
+    best: GreyBoxScore
+    rigid: GreyBoxScore
+    trials: tuple[GreyBoxScore, ...]
+    correction_share: float
+    holdout: HoldoutSplit
+    n_scored: int
+
+    @property
+    def rigid_over_best(self) -> float:
+        """How many times the rigid body alone's cross-validation MSE exceeds the chosen one's
+        (1: the data see no need for a correction)."""
+        return self.rigid.cv_mse / self.best.cv_mse if self.best.cv_mse > 0 else 1.0
+
+    def verdict(self) -> str:
+        """One line for the user: does this vehicle need the fuzzy model?"""
+        share = f"{100 * self.correction_share:.3g} %"
+        if self.best.correction is None:
+            return (
+                "the cross-validation chose the rigid body alone: the vehicle needs no fuzzy "
+                "correction (a constant body tensor predicts the held-out blocks best)"
+            )
+        return (
+            f"the fuzzy correction carries {share} of the training torque (RMS); the rigid body "
+            f"alone predicts the held-out blocks with {self.rigid_over_best:.3g}x the chosen "
+            "model's mean squared error"
+            + (
+                ": the vehicle is not a rigid body, the fuzzy model is worth it"
+                if self.rigid_over_best > 1.5
+                else ": close to a rigid body, the correction adds little"
+            )
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-able."""
+        return {
+            "name": "greybox",
+            "tensor": dict(
+                zip(TENSOR_ENTRIES, entries_of_tensor(self.model.tensor).tolist(), strict=True)
+            ),
+            "chosen": self.best.to_dict(),
+            "rigid_cv_mse": self.rigid.cv_mse,
+            "rigid_over_chosen_cv": self.rigid_over_best,
+            "correction_share": self.correction_share,
+            "verdict": self.verdict(),
+            "holdout": self.holdout.to_dict(),
+            "n_scored": self.n_scored,
+            "trials": [t.to_dict() for t in self.trials],
+        }
+
+
+def _rows(samples: np.ndarray, n: int) -> np.ndarray:
+    """Regression rows (component-major) of sample indices."""
+    return np.concatenate([samples, samples + n, samples + 2 * n])
+
+
+def _rigid_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+    """``(3N, 6)`` rigid-body columns in the regression's row order."""
+    return tensor_torque_basis(q, dq, ddq).transpose(1, 0, 2).reshape(-1, 6)
+
+
+def _correction_data(
+    q, dq, ddq, tau, cls: CorrectionClass, ranges: np.ndarray
+) -> tuple[TrainingData, list[np.ndarray]]:
+    data = TrainingData(
+        q, dq, ddq, tau, memberships=cls.knots, entries=FULL_ENTRIES, ranges=ranges,
+        family="bspline4", consequent_order=cls.consequent_order, predict_only=True,
+    )  # fmt: skip
+    return data, [uniform_breakpoints(cls.knots)] * data.n_partitions
+
+
+def _solve(G: np.ndarray, b: np.ndarray, weight: float) -> np.ndarray:
+    """``(G + weight D)^-1 b`` with ``D = diag(0_6, 1, ..., 1)`` (least squares if singular)."""
+    H = G.copy()
+    idx = np.arange(6, H.shape[0])
+    H[idx, idx] += weight
+    try:
+        return scipy.linalg.cho_solve(scipy.linalg.cho_factor(H, check_finite=False), b)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(H, b, rcond=None)[0]
+
+
+def _cv_scores(
+    A: np.ndarray, y: np.ndarray, folds, n: int, lambdas, n_rigid_only: bool
+) -> np.ndarray:
+    """Cross-validation MSE per strength (``len(lambdas)``), the rigid columns unpenalised."""
+    G_all, b_all = A.T @ A, A.T @ y
+    sq_all = np.einsum("ij,ij->j", A[:, 6:], A[:, 6:]) if A.shape[1] > 6 else None
+    errors = np.zeros(len(lambdas))
+    for held, excluded in folds:
+        ex, hr = _rows(excluded, n), _rows(held, n)
+        Ae = A[ex]
+        G, b = G_all - Ae.T @ Ae, b_all - Ae.T @ y[ex]
+        m = 3 * n - ex.size
+        Ah, yh = A[hr], y[hr]
+        if n_rigid_only:
+            x = _solve(G[:6, :6], b[:6], 0.0)
+            errors[:] += float(np.sum((Ah[:, :6] @ x - yh) ** 2))
+            continue
+        s = float(
+            (sq_all.sum() - np.einsum("ij,ij->", Ae[:, 6:], Ae[:, 6:])) / (m * (A.shape[1] - 6))
+        )
+        for i, lam in enumerate(lambdas):
+            x = _solve(G, b, m * s * lam)
+            errors[i] += float(np.sum((Ah @ x - yh) ** 2))
+    return errors / (3 * n)
+
+
+def fit_greybox(
+    train: Any,
+    *,
+    corrections: tuple[CorrectionClass, ...] = DEFAULT_CORRECTIONS,
+    lambdas: tuple[float, ...] = GREYBOX_LAMBDAS,
+    holdout: HoldoutSplit | None = None,
+    evaluation_samples: int | None = 3000,
+    source: str | None = None,
+) -> GreyBoxFit:
+    """Fit the grey-box (module docstring).
+
+    Args:
+        train: a data-set table (:mod:`problems.quadrotor.physics.data`).
+        corrections: the correction classes to choose from.
+        lambdas: the correction's candidate strengths (positive); the rigid body alone is
+            always a candidate.
+        holdout: a cross-validation split (default :class:`HoldoutSplit`'s 8 blocks).
+        evaluation_samples: score candidates on an evenly spread subset of at most this many
+            samples (None: every sample); the final fit uses every sample.
+        source: recorded in the model's provenance.
+
+    Raises:
+        ValueError: a bad option (named), or a split that leaves a fold empty.
+    """
+    holdout = HoldoutSplit() if holdout is None else holdout
+    if not isinstance(holdout, HoldoutSplit) or not holdout.cross_validation:
+        raise ValueError(f"holdout must be a cross-validation split (folds); got {holdout!r}")
+    lambdas = tuple(float(v) for v in lambdas)
+    if not lambdas or not all(math.isfinite(v) and v > 0 for v in lambdas):
+        raise ValueError(f"lambdas must be positive finite numbers; got {lambdas!r}")
+    if not corrections or not all(isinstance(c, CorrectionClass) for c in corrections):
+        raise ValueError(f"corrections must be CorrectionClass values; got {corrections!r}")
+    t, q, dq, ddq, tau = dataset_arrays(train)
+    ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
+    sub = (
+        np.arange(len(t))
+        if evaluation_samples is None
+        else evaluation_subset(t, q, int(evaluation_samples))
+    )
+    ts, qs, dqs, ddqs, taus = t[sub], q[sub], dq[sub], ddq[sub], tau[sub]
+    n = len(sub)
+    folds = holdout.fold_indices(ts)
+    y = taus.T.reshape(-1)
+    A_r = _rigid_matrix(qs, dqs, ddqs)
+    rigid = GreyBoxScore(None, math.inf, float(_cv_scores(A_r, y, folds, n, (0.0,), True)[0]))
+    trials, best = [rigid], rigid
+    for cls in corrections:
+        data, bs = _correction_data(qs, dqs, ddqs, taus, cls, ranges)
+        A = np.hstack([A_r, data.matrix(bs)])
+        scores = _cv_scores(A, y, folds, n, lambdas[::-1], False)
+        for lam, cv in zip(lambdas[::-1], scores, strict=True):  # strongest first: ties keep it
+            trials.append(GreyBoxScore(cls, lam, float(cv)))
+            if cv < best.cv_mse:
+                best = trials[-1]
+    model = _refit(q, dq, ddq, tau, best, ranges, source)
+    predicted = model.torque(q, dq, ddq)
+    share = float(
+        np.linalg.norm(model.correction_torque(q, dq, ddq)) / max(np.linalg.norm(predicted), 1e-300)
+    )
+    return GreyBoxFit(model, best, rigid, tuple(trials), share, holdout, n)
+
+
+def _refit(q, dq, ddq, tau, best: GreyBoxScore, ranges, source) -> GreyBoxModel:
+    """The chosen candidate on every sample (normal equations accumulated in chunks)."""
+    prov = {"method": "greybox", "data_source": source, **best.to_dict(), "n_samples": len(q)}
+    G = b = None
+    sq, size, regression, bs = 0.0, 0, None, None
+    for lo in range(0, len(q), CHUNK_SAMPLES):
+        part = slice(lo, lo + CHUNK_SAMPLES)
+        A = _rigid_matrix(q[part], dq[part], ddq[part])
+        if best.correction is not None:
+            data, bs = _correction_data(
+                q[part], dq[part], ddq[part], tau[part], best.correction, ranges
+            )
+            A_f = data.matrix(bs)
+            sq += float(np.einsum("ij,ij->", A_f, A_f))
+            size += A_f.size
+            regression = data.regression
+            A = np.hstack([A, A_f])
+        yc = tau[part].T.reshape(-1)
+        G = A.T @ A if G is None else G + A.T @ A
+        b = A.T @ yc if b is None else b + A.T @ yc
+    if best.correction is None:
+        x = _solve(G, b, 0.0)
+        return GreyBoxModel(tensor_from_entries(x[:6]), None, prov)
+    x = _solve(G, b, 3 * len(q) * (sq / size) * best.regularisation)
+    correction = FuzzyInertiaModel.from_regression(regression, bs, x[6:], {"role": "correction"})
+    return GreyBoxModel(tensor_from_entries(x[:6]), correction, prov)
