@@ -8,12 +8,17 @@ the chosen class is refitted on all the training data. Deterministic: no seed, n
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from experiments._cli import UserError
+from experiments._identify_report import (
+    errors_text,
+    model_assessment,
+    rigid_body_line,
+    rigid_body_report,
+)
 from experiments._results import atomic_write_json
 
 __all__ = ["run_smooth"]
@@ -25,7 +30,6 @@ def run_smooth(args, train, validation, data_source: str, truth, problem_kw: dic
     Returns:
         The summary (also written).
     """
-    from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
     from problems.quadrotor.class_search import search_model_class
 
     out: Path = args.out
@@ -41,7 +45,7 @@ def run_smooth(args, train, validation, data_source: str, truth, problem_kw: dic
     model = choice.model
     model.provenance.update({"data": data_source, "method": "smooth"})
     model.save(out / "model.json")
-    training = torque_errors(model, train)
+    assessed = model_assessment(model, train, validation, truth, args.validate)
     summary: dict[str, Any] = {
         "method": {
             "name": "smooth",
@@ -53,39 +57,21 @@ def run_smooth(args, train, validation, data_source: str, truth, problem_kw: dic
                 for s in choice.trials
             ],
         },
-        "training": training.to_dict(),
+        **assessed,
         "structure": model.structure_summary(),
         "n_linear": model.n_linear,
         "wall_seconds": wall,
         "data": data_source,
-        "inertia": None,
+        "rigid_body": rigid_body_report(train, validation, truth, args.validate),
     }
-    if validation is not None:
-        try:
-            summary["test"] = torque_errors(model, validation).to_dict()
-        except ValueError as exc:
-            raise UserError(f"--validate {args.validate}: {exc}") from None
-        summary["test_data"] = str(args.validate)
-    if truth is not None:
-        inertia = inertia_errors(model, truth[0], inertia_grid(train))
-        summary["inertia"] = {"truth": truth[1], **inertia.to_dict()}
-        if not inertia.positive_definite:
-            print(
-                "warning: the identified D(q) is not positive definite on the data's range "
-                f"(smallest eigenvalue {inertia.min_eigenvalue:.3g} kg m^2)",
-                file=sys.stderr,
-            )
     atomic_write_json(summary, out / "summary.json")
     mc = summary["method"]["model_class"]
     line = (
         f"model class {mc['family']}, {mc['knots']} knots, consequent order "
         f"{mc['consequent_order']}, entries {mc['entries']}; {model.n_linear} consequents; "
-        f"training error {100 * training.relative_rms:.3g} %"
+        + errors_text(summary)
     )
-    if "test" in summary:
-        line += f", test error {100 * summary['test']['relative_rms']:.3g} %"
-    if summary["inertia"] is not None:
-        line += f", D(q) within {100 * summary['inertia']['worst_scaled']:.3g} % of max |J|"
     print(line)
+    print(rigid_body_line(summary["rigid_body"]))
     print(f"outputs in {out}/ (summary.json, model.json)")
     return summary

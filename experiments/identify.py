@@ -36,6 +36,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
+from experiments._identify_physical import PHYSICAL_METHODS as _PHYSICAL_METHODS
 from experiments._out_lock import lock_output_dir, output_locks_released
 from experiments._results import atomic_write_json, atomic_write_parquet
 
@@ -46,7 +47,12 @@ DEFAULT_OUT = Path("results") / "identify"
 #: (both scored by the generalising method); the default is the one bench_generalisation
 #: measured best (docs/identification.md, "Model classes").
 MODEL_CLASS_METHODS = ("smooth-ga", "smooth")
-METHODS = ("smooth-ga", "generalising", "paper", "smooth")
+#: The physics-based methods of issue 29 (experiments._identify_physical): the rigid-body
+#: white-box and the grey-box (rigid body + a fuzzy correction regularised toward zero).
+PHYSICAL_METHODS = _PHYSICAL_METHODS
+METHODS = ("smooth-ga", "generalising", "paper", "smooth", *PHYSICAL_METHODS)
+#: The method run when neither --method nor the --config's [method] names one: the one
+#: constant that switches identify's default.
 DEFAULT_METHOD = "smooth-ga"
 #: Generations run when neither --generations nor the --config's [termination] gives them.
 DEFAULT_GENERATIONS = 50
@@ -113,8 +119,11 @@ def build_parser() -> argparse.ArgumentParser:
         "the final model the better of the GA's and the uniform-knot one on a nested hold-out "
         "(issue 24); generalising: the same hold-out scoring on the paper's Zadeh memberships "
         "and structure; paper: Nemes (2016)'s training-error objectives with minimum-norm least "
-        "squares; smooth: no GA, the class search's uniform-knot model; "
-        f"default {DEFAULT_METHOD} (or the --config's [method])",
+        "squares; smooth: no GA, the class search's uniform-knot model; rigid-body: the "
+        "white-box, least squares on the six entries of a constant body inertia tensor "
+        "(physically valid); greybox: that rigid body plus a fuzzy correction regularised "
+        "toward zero, class and strength by cross-validation, reporting the correction's share "
+        f"of the torque; default {DEFAULT_METHOD} (or the --config's [method])",
     )
     p.add_argument(
         "--holdout",
@@ -341,6 +350,15 @@ def _main(argv: list[str] | None = None) -> int:
             _remove_previous_outputs(args.out)
         run_smooth(args, train, validation, data_source, _true_params(args, train), options)
         return 0
+    if method_name in PHYSICAL_METHODS:
+        from experiments._identify_physical import run_physical
+
+        if not args.resume:
+            _remove_previous_outputs(args.out)
+        run_physical(
+            args, method_name, train, validation, data_source, _true_params(args, train), method
+        )
+        return 0
     smooth_ga = None
     try:
         if method_name == "smooth-ga":
@@ -495,6 +513,9 @@ def _main(argv: list[str] | None = None) -> int:
     else:
         summary["inertia"] = None
     summary["steep_transitions"] = _steep_transitions(model, train)
+    from experiments._identify_report import rigid_body_report
+
+    summary["rigid_body"] = rigid_body_report(train, validation, truth, args.validate)
 
     atomic_write_parquet(result.history, out / "history.parquet")
     atomic_write_parquet(result.front_frame(), out / "front.parquet")
@@ -532,13 +553,20 @@ def _method_name(args, table=None) -> str:
 def _method(args, table=None, name: str | None = None):
     """The :class:`IdentificationMethod` of ``--config``'s ``[method]`` table, overridden by
     ``--method`` and the method flags the user gave; the model-class methods (``smooth``,
-    ``smooth-ga``) score chromosomes by the generalising method."""
+    ``smooth-ga``) score chromosomes by the generalising method, and the physical ones
+    (``rigid-body``, ``greybox``) take its hold-out and evaluation subset (the flags they have
+    no use for are refused)."""
     from problems.quadrotor.method import GENERALISING_FIELDS, IdentificationMethod, MethodError
 
     # the method flags' dest names are the method's option names
     given = {k: getattr(args, k) for k in GENERALISING_FIELDS if getattr(args, k) is not None}
     name = name or _method_name(args, table)
-    given["method"] = "generalising" if name in MODEL_CLASS_METHODS else name
+    if name in PHYSICAL_METHODS:
+        from experiments._identify_physical import check_physical_flags
+
+        check_physical_flags(name, given)
+    scored_as_generalising = name in MODEL_CLASS_METHODS + PHYSICAL_METHODS
+    given["method"] = "generalising" if scored_as_generalising else name
     try:
         return IdentificationMethod.from_dict({**(table or {}), **given})
     except MethodError as exc:
@@ -719,6 +747,16 @@ def _comparison_table(s: dict) -> str:
                 "not reported",
             ),
         ]
+    rigid = s.get("rigid_body")
+    if rigid:
+        part = "test" if "test" in rigid else "training"
+        rows.append(
+            (
+                f"rigid-body white-box {part} relative RMS error",
+                _pct(rigid[part]["relative_rms"]),
+                "not reported",
+            )
+        )
     d = s.get("derivatives")
     if d:
         rows.append(
