@@ -35,8 +35,26 @@ PHYSICAL_METHODS = ("rigid-body", "greybox")
 _TAKES = {"rigid-body": (), "greybox": ("holdout", "lambdas", "evaluation_samples")}
 
 
-def check_physical_flags(name: str, given: dict[str, Any]) -> None:
-    """Refuse the method flags ``name`` has no use for (one line naming the first)."""
+#: The GA's flags (argparse dest, flag), refused too: these methods run no GA.
+_GA_FLAGS = (
+    ("generations", "--generations"),
+    ("ranker", "--ranker"),
+    ("max_nfev", "--max-nfev"),
+    ("resume", "--resume"),
+    ("plot", "--plot"),
+    ("no_refine", "--no-refine"),
+)
+
+
+def check_physical_flags(name: str, given: dict[str, Any], args: Any = None) -> None:
+    """Refuse the method flags ``name`` has no use for, and the GA's flags set in ``args``
+    (one line naming the first)."""
+    for dest, flag in _GA_FLAGS:
+        if args is not None and getattr(args, dest, None) not in (None, False):
+            raise UserError(
+                f"{flag}: not with --method {name} (no GA: it is fitted in one step; the GA "
+                "methods are smooth-ga, generalising and paper)"
+            )
     for field in given:
         if field not in _TAKES[name]:
             flag = "--" + field.replace("_", "-")

@@ -564,7 +564,7 @@ def _method(args, table=None, name: str | None = None):
     if name in PHYSICAL_METHODS:
         from experiments._identify_physical import check_physical_flags
 
-        check_physical_flags(name, given)
+        check_physical_flags(name, given, args)
     scored_as_generalising = name in MODEL_CLASS_METHODS + PHYSICAL_METHODS
     given["method"] = "generalising" if scored_as_generalising else name
     try:

@@ -78,6 +78,8 @@ def test_greybox_reports_the_correction_share_and_beats_the_white_box(files, tmp
         ("rigid-body", "--lambdas", "0.1"),
         ("greybox", "--structure", "2-4"),
         ("greybox", "--regularisation", "ridge"),
+        ("greybox", "--generations", "3"),
+        ("rigid-body", "--max-nfev", "2"),
     ],
 )
 def test_flags_a_physical_method_has_no_use_for_are_refused(files, tmp_path, method, flag, value):
