@@ -17,7 +17,9 @@ payload that moves) gets exactly as much as the data support. The strength ``lam
 correction's class are chosen by the blocked cross-validation of the generalising method
 (:class:`~problems.quadrotor.scoring.HoldoutSplit`'s default: 8 time blocks, each predicted
 by the fit on the others less 0.25 s guard gaps); ``lambda = inf`` (no correction: the
-rigid body alone) is a candidate like any other, preferred on a tie. The chosen candidate is
+rigid body alone) is a candidate like any other, preferred on a tie (cross-validation errors
+within :data:`ROUNDING_FLOOR` of the torques' mean square), and stronger strengths are
+preferred to weaker ones. The chosen candidate is
 refitted on every training sample (normal equations accumulated in chunks).
 
 The fit reports how much of the training torque the correction carries (its RMS share) and
@@ -52,6 +54,7 @@ from problems.quadrotor.physics.model import (
 from problems.quadrotor.rigid_body import (
     TENSOR_ENTRIES,
     entries_of_tensor,
+    fit_rigid_body_arrays,
     tensor_from_entries,
     tensor_torque_basis,
 )
@@ -96,6 +99,8 @@ DEFAULT_CORRECTIONS = (CorrectionClass(2, 0), CorrectionClass(2, 1), CorrectionC
 #: The correction's candidate strengths (dimensionless, as the generalising method's); the
 #: rigid body alone (``inf``) is always a candidate too.
 GREYBOX_LAMBDAS = tuple(10.0**k for k in range(-7, 3))
+#: Cross-validation errors closer than this fraction of the torques' mean square are a tie.
+ROUNDING_FLOOR = 1e-20
 #: Samples per chunk of the final fit's normal equations.
 CHUNK_SAMPLES = 20_000
 
@@ -380,13 +385,16 @@ def fit_greybox(
     A_r = _rigid_matrix(qs, dqs, ddqs)
     rigid = GreyBoxScore(None, math.inf, float(_cv_scores(A_r, y, folds, n, (0.0,), True)[0]))
     trials, best = [rigid], rigid
+    # a candidate must beat the best by more than rounding: on noise-free rigid data every
+    # held-out error is ~1e-26 of the torques' mean square, and their order means nothing
+    floor = ROUNDING_FLOOR * float(np.mean(y**2))
     for cls in corrections:
         data, bs = _correction_data(qs, dqs, ddqs, taus, cls, ranges)
         A = np.hstack([A_r, data.matrix(bs)])
         scores = _cv_scores(A, y, folds, n, lambdas[::-1], False)
         for lam, cv in zip(lambdas[::-1], scores, strict=True):  # strongest first: ties keep it
             trials.append(GreyBoxScore(cls, lam, float(cv)))
-            if cv < best.cv_mse:
+            if cv < best.cv_mse - floor:
                 best = trials[-1]
     model = _refit(q, dq, ddq, tau, best, ranges, source)
     predicted = model.torque(q, dq, ddq)
@@ -399,26 +407,24 @@ def fit_greybox(
 def _refit(q, dq, ddq, tau, best: GreyBoxScore, ranges, source) -> GreyBoxModel:
     """The chosen candidate on every sample (normal equations accumulated in chunks)."""
     prov = {"method": "greybox", "data_source": source, **best.to_dict(), "n_samples": len(q)}
+    if best.correction is None:  # the white-box's least squares (QR: no squared condition)
+        fit = fit_rigid_body_arrays(q, dq, ddq, tau, physical=False)
+        return GreyBoxModel(fit.model.tensor, None, prov)
     G = b = None
     sq, size, regression, bs = 0.0, 0, None, None
     for lo in range(0, len(q), CHUNK_SAMPLES):
         part = slice(lo, lo + CHUNK_SAMPLES)
-        A = _rigid_matrix(q[part], dq[part], ddq[part])
-        if best.correction is not None:
-            data, bs = _correction_data(
-                q[part], dq[part], ddq[part], tau[part], best.correction, ranges
-            )
-            A_f = data.matrix(bs)
-            sq += float(np.einsum("ij,ij->", A_f, A_f))
-            size += A_f.size
-            regression = data.regression
-            A = np.hstack([A, A_f])
+        data, bs = _correction_data(
+            q[part], dq[part], ddq[part], tau[part], best.correction, ranges
+        )
+        A_f = data.matrix(bs)
+        sq += float(np.einsum("ij,ij->", A_f, A_f))
+        size += A_f.size
+        regression = data.regression
+        A = np.hstack([_rigid_matrix(q[part], dq[part], ddq[part]), A_f])
         yc = tau[part].T.reshape(-1)
         G = A.T @ A if G is None else G + A.T @ A
         b = A.T @ yc if b is None else b + A.T @ yc
-    if best.correction is None:
-        x = _solve(G, b, 0.0)
-        return GreyBoxModel(tensor_from_entries(x[:6]), None, prov)
     x = _solve(G, b, 3 * len(q) * (sq / size) * best.regularisation)
     correction = FuzzyInertiaModel.from_regression(regression, bs, x[6:], {"role": "correction"})
     return GreyBoxModel(tensor_from_entries(x[:6]), correction, prov)

@@ -41,6 +41,10 @@ def test_a_noise_free_rigid_body_is_recovered_exactly():
     fit = fit_greybox(train, corrections=ONE)
     assert_allclose(fit.model.tensor, RIGID.inertia, atol=1e-9)
     assert torque_errors(fit.model, test).relative_rms < 1e-8
+    # every held-out error is rounding: a tie, which the rigid body alone wins
+    assert fit.best.correction is None and fit.correction_share == 0.0
+    assert "needs no fuzzy correction" in fit.verdict()
+    assert_allclose(fit.model.tensor, fit_rigid_body(train, physical=False).model.tensor, atol=0)
 
 
 def test_a_gimbal_needs_the_correction_and_gets_it(gimbal):
