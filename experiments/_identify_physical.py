@@ -35,7 +35,7 @@ PHYSICAL_METHODS = ("rigid-body", "greybox")
 _TAKES = {"rigid-body": (), "greybox": ("holdout", "lambdas", "evaluation_samples")}
 
 
-#: The GA's flags (argparse dest, flag), refused too: these methods run no GA.
+#: The GA's and its backend's flags (argparse dest, flag), refused too: these methods run no GA.
 _GA_FLAGS = (
     ("generations", "--generations"),
     ("ranker", "--ranker"),
@@ -43,38 +43,52 @@ _GA_FLAGS = (
     ("resume", "--resume"),
     ("plot", "--plot"),
     ("no_refine", "--no-refine"),
+    ("backend", "--backend"),
+    ("workers", "--workers"),
+    ("ray_address", "--ray-address"),
+    ("fail_fast", "--fail-fast"),
 )
 
 
-def check_physical_flags(name: str, given: dict[str, Any], args: Any = None) -> None:
-    """Refuse the method flags ``name`` has no use for, and the GA's flags set in ``args``
-    (one line naming the first)."""
+def check_physical_flags(name: str, fields, args: Any, where) -> None:
+    """Refuse the GA's flags set in ``args`` and the method options in ``fields`` that
+    ``name`` has no use for, in one line naming the first.
+
+    Args:
+        name: ``"rigid-body"`` or ``"greybox"``.
+        fields: the method options given (by a flag or the ``--config``'s ``[method]``).
+        args: the parsed command line.
+        where: ``field -> text`` naming where an option was given (its flag or table key).
+    """
     for dest, flag in _GA_FLAGS:
-        if args is not None and getattr(args, dest, None) not in (None, False):
+        if getattr(args, dest, None) not in (None, False):
             raise UserError(
                 f"{flag}: not with --method {name} (no GA: it is fitted in one step; the GA "
                 "methods are smooth-ga, generalising and paper)"
             )
-    for field in given:
+    for field in fields:
         if field not in _TAKES[name]:
-            flag = "--" + field.replace("_", "-")
             takes = ", ".join("--" + f.replace("_", "-") for f in _TAKES[name]) or "none"
-            raise UserError(f"{flag}: not with --method {name} (its method flags: {takes})")
+            raise UserError(
+                f"{where(field)}: not with --method {name} (its method options: {takes})"
+            )
 
 
 def run_physical(
-    args, name: str, train, validation, data_source: str, truth, method
+    args, name: str, train, validation, data_source: str, truth, method, lambdas=None
 ) -> dict[str, Any]:
     """Identify by ``name`` and write ``model.json`` and ``summary.json`` to ``--out``.
 
     Args:
-        args: the parsed command line (``out``, ``validate``, ``lambdas``).
+        args: the parsed command line (``out``, ``validate``).
         name: ``"rigid-body"`` or ``"greybox"``.
         train, validation: data-set tables (``validation`` may be None).
         data_source: the training data's description.
         truth: ``(QuadrotorParams, source)`` or None.
         method: the :class:`~problems.quadrotor.method.IdentificationMethod` of the flags
             (the grey-box's hold-out and evaluation subset).
+        lambdas: the grey-box's candidate strengths, or None: its own
+            (:data:`~problems.quadrotor.greybox.GREYBOX_LAMBDAS`).
 
     Returns:
         The summary (also written).
@@ -90,10 +104,15 @@ def run_physical(
     if name == "rigid-body":
         model, method_summary = rigid.model, {"name": name, **rigid.summary()}
     else:
+        if method.holdout is None:
+            raise UserError(
+                "--holdout none: the grey-box chooses its correction on held-out data; give a "
+                "split (e.g. folds:blocks=8)"
+            )
         try:
             fit = fit_greybox(
                 train,
-                lambdas=args.lambdas if args.lambdas is not None else GREYBOX_LAMBDAS,
+                lambdas=GREYBOX_LAMBDAS if lambdas is None else lambdas,
                 holdout=method.holdout,
                 evaluation_samples=method.evaluation_samples,
                 source=data_source,

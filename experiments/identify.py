@@ -1,13 +1,16 @@
-"""``python -m experiments.identify``: one fuzzy-genetic identification run (Nemes 2016).
+"""``python -m experiments.identify``: one identification run of the quadrotor inertia matrix.
 
-Defaults: the paper's simulated data (paper trajectory and parameters, dt = 0.01 s), the
-``nemes2016`` GA preset (5 islands of 25, quantity-dominance ranking, ...), variable-projection
-refinement with Lamarckian write-back, 50 generations, and the *generalising* method: chromosomes
-are scored by the error on a hold-out selection part of the training data of a
-smoothness-regularised fit on the rest, and the final model is the front's best on the selection
-part, refitted on all the training data (:mod:`problems.quadrotor.scoring.generalising`).
-``--method paper`` scores by the training error with minimum-norm least squares instead, as
-Nemes (2016) does. A user's data set (``--data``), a test set (``--validate``: reported, never
+Defaults: the paper's simulated data (paper trajectory and parameters, dt = 0.01 s) and the
+method :data:`DEFAULT_METHOD` (:data:`DEFAULT_TEXTS` says what it is). The GA methods
+(``smooth-ga``, ``generalising``, ``paper``) run the ``nemes2016`` GA preset (5 islands of 25,
+quantity-dominance ranking, ...), variable-projection refinement with Lamarckian write-back,
+50 generations; ``generalising`` scores chromosomes by the blocked cross-validation error of a
+smoothness-regularised fit (:mod:`problems.quadrotor.scoring.generalising`), ``smooth-ga`` does
+so on the smooth model class with a nested final choice (:mod:`problems.quadrotor.smooth_ga`),
+and ``--method paper`` scores by the training error with minimum-norm least squares, as
+Nemes (2016) does. ``smooth``, ``rigid-body`` and ``greybox`` run no GA (issue 24's class
+search; issue 29's rigid-body white-box and its grey-box). Every summary reports the
+rigid-body white-box beside the model. A user's data set (``--data``), a test set (``--validate``: reported, never
 used for fitting or selection), another ranker, a TOML configuration and any backend can be given.
 
 Writes to ``--out`` (default ``results/identify``): ``summary.json``, ``model.json`` (loadable with
@@ -52,8 +55,18 @@ MODEL_CLASS_METHODS = ("smooth-ga", "smooth")
 PHYSICAL_METHODS = _PHYSICAL_METHODS
 METHODS = ("smooth-ga", "generalising", "paper", "smooth", *PHYSICAL_METHODS)
 #: The method run when neither --method nor the --config's [method] names one: the one
-#: constant that switches identify's default.
-DEFAULT_METHOD = "smooth-ga"
+#: constant that switches identify's default (issue 29: the grey-box met its targets where
+#: smooth-ga did not, docs/identification.md "When is the fuzzy model worth it").
+DEFAULT_METHOD = "greybox"
+#: What each possible default is, for --help.
+DEFAULT_TEXTS = {
+    "greybox": "the grey box (--method greybox: the rigid body model W^T I W plus a fuzzy "
+    "correction regularised toward zero, its class and strength chosen by cross-validation; "
+    "no GA, it reports how much of the torque the correction carries)",
+    "smooth-ga": "the smooth-class GA (--method smooth-ga: cubic B-spline memberships, the "
+    "class chosen by cross-validation, the final model chosen on a nested hold-out; nemes2016 "
+    "preset, 50 generations)",
+}
 #: Generations run when neither --generations nor the --config's [termination] gives them.
 DEFAULT_GENERATIONS = 50
 
@@ -81,11 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(
         prog="python -m experiments.identify",
         description=(
-            "One fuzzy-genetic identification run of the quadrotor inertia matrix. By default "
-            "the smooth-class GA (--method smooth-ga: cubic B-spline memberships, the class "
-            "chosen by cross-validation, the final model chosen on a nested hold-out) on the "
-            "paper's data, nemes2016 preset, 50 generations; --method paper reproduces Nemes "
-            "(2016) unchanged."
+            "One identification run of the quadrotor inertia matrix. By default "
+            f"{DEFAULT_TEXTS[DEFAULT_METHOD]} on the paper's data; --method smooth-ga is the "
+            "fuzzy-genetic GA on the smooth class; --method paper reproduces Nemes (2016) "
+            "unchanged."
         ),
     )
     p.add_argument(
@@ -355,8 +367,16 @@ def _main(argv: list[str] | None = None) -> int:
 
         if not args.resume:
             _remove_previous_outputs(args.out)
+        lambdas_given = args.lambdas is not None or "lambdas" in (method_table or {})
         run_physical(
-            args, method_name, train, validation, data_source, _true_params(args, train), method
+            args,
+            method_name,
+            train,
+            validation,
+            data_source,
+            _true_params(args, train),
+            method,
+            lambdas=method.regulariser.lambdas if lambdas_given else None,
         )
         return 0
     smooth_ga = None
@@ -561,21 +581,17 @@ def _method(args, table=None, name: str | None = None):
     # the method flags' dest names are the method's option names
     given = {k: getattr(args, k) for k in GENERALISING_FIELDS if getattr(args, k) is not None}
     name = name or _method_name(args, table)
-    if name in PHYSICAL_METHODS:
-        from experiments._identify_physical import check_physical_flags
-
-        check_physical_flags(name, given, args)
     scored_as_generalising = name in MODEL_CLASS_METHODS + PHYSICAL_METHODS
     given["method"] = "generalising" if scored_as_generalising else name
+
+    def where(field: str) -> str:
+        if field in given:
+            return "--" + field.replace("_", "-")
+        return f"--config {args.config} [method] {field}"
+
     try:
-        return IdentificationMethod.from_dict({**(table or {}), **given})
+        method = IdentificationMethod.from_dict({**(table or {}), **given})
     except MethodError as exc:
-
-        def where(field: str) -> str:
-            if field in given:
-                return "--" + field.replace("_", "-")
-            return f"--config {args.config} [method] {field}"
-
         if exc.rule == "generalising-only":
             raise UserError(
                 f"{', '.join(map(where, exc.fields))}: only with --method generalising"
@@ -586,6 +602,12 @@ def _method(args, table=None, name: str | None = None):
                 "--method paper"
             ) from None
         raise UserError(f"{where(exc.field)}: {exc}") from None
+    if name in PHYSICAL_METHODS:
+        from experiments._identify_physical import check_physical_flags
+
+        fields = [k for k in {**(table or {}), **given} if k in GENERALISING_FIELDS]
+        check_physical_flags(name, fields, args, where)
+    return method
 
 
 def _true_params(args, train):

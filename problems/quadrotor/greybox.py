@@ -282,6 +282,16 @@ class GreyBoxFit:
         }
 
 
+def _folds(holdout: HoldoutSplit, t: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(held, excluded)`` sample indices per fold: the cross-validation's folds, or one
+    fold for a single hold-out split (its selection part, and everything not in its fit part).
+    """
+    if holdout.cross_validation:
+        return holdout.fold_indices(t)
+    fit, held = holdout.indices(t)
+    return [(held, np.setdiff1d(np.arange(t.shape[0]), fit))]
+
+
 def _rows(samples: np.ndarray, n: int) -> np.ndarray:
     """Regression rows (component-major) of sample indices."""
     return np.concatenate([samples, samples + n, samples + 2 * n])
@@ -336,7 +346,7 @@ def _cv_scores(
         for i, lam in enumerate(lambdas):
             x = _solve(G, b, m * s * lam)
             errors[i] += float(np.sum((Ah @ x - yh) ** 2))
-    return errors / (3 * n)
+    return errors / sum(3 * held.size for held, _ in folds)
 
 
 def fit_greybox(
@@ -355,17 +365,18 @@ def fit_greybox(
         corrections: the correction classes to choose from.
         lambdas: the correction's candidate strengths (positive); the rigid body alone is
             always a candidate.
-        holdout: a cross-validation split (default :class:`HoldoutSplit`'s 8 blocks).
+        holdout: the hold-out (default :class:`HoldoutSplit`'s 8-block cross-validation; a
+            single split scores the candidates on its selection part).
         evaluation_samples: score candidates on an evenly spread subset of at most this many
             samples (None: every sample); the final fit uses every sample.
         source: recorded in the model's provenance.
 
     Raises:
-        ValueError: a bad option (named), or a split that leaves a fold empty.
+        ValueError: a bad option (named), or a split that leaves a part empty.
     """
     holdout = HoldoutSplit() if holdout is None else holdout
-    if not isinstance(holdout, HoldoutSplit) or not holdout.cross_validation:
-        raise ValueError(f"holdout must be a cross-validation split (folds); got {holdout!r}")
+    if not isinstance(holdout, HoldoutSplit):
+        raise ValueError(f"holdout must be a HoldoutSplit; got {holdout!r}")
     lambdas = tuple(float(v) for v in lambdas)
     if not lambdas or not all(math.isfinite(v) and v > 0 for v in lambdas):
         raise ValueError(f"lambdas must be positive finite numbers; got {lambdas!r}")
@@ -380,7 +391,7 @@ def fit_greybox(
     )
     ts, qs, dqs, ddqs, taus = t[sub], q[sub], dq[sub], ddq[sub], tau[sub]
     n = len(sub)
-    folds = holdout.fold_indices(ts)
+    folds = _folds(holdout, ts)
     y = taus.T.reshape(-1)
     A_r = _rigid_matrix(qs, dqs, ddqs)
     rigid = GreyBoxScore(None, math.inf, float(_cv_scores(A_r, y, folds, n, (0.0,), True)[0]))

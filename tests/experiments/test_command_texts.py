@@ -28,6 +28,7 @@ def test_every_command_prints_the_installed_version(command, capsys):
 
 def test_identify_help_names_its_real_default_and_the_paper_reproduction(capsys):
     out = " ".join(_exit_output("identify", ["--help"], capsys).split())
-    assert "By default the smooth-class GA (--method smooth-ga" in out
+    assert "By default the grey box (--method greybox" in out
+    assert "--method smooth-ga is the fuzzy-genetic GA" in out
     assert "--method paper reproduces Nemes (2016)" in out
     assert "Defaults reproduce Nemes" not in out

@@ -17,7 +17,15 @@ ROOT = Path(__file__).resolve().parents[2]
 LIMIT_BYTES = 40 * 1024  # a checkpoint or a journal soon outgrows it
 
 COMMANDS = {
-    "identify": ["experiments.identify", "--generations", "2", "--backend", "serial"],
+    "identify": [
+        "experiments.identify",
+        "--method",
+        "smooth-ga",
+        "--generations",
+        "2",
+        "--backend",
+        "serial",
+    ],
     "sweep": ["experiments.sweep", "--problem", "zdt1", "--trials", "30", "--generations", "3"]
     + ["--budget", "200", "--task-backend", "serial"],
 }

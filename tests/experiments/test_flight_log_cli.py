@@ -64,6 +64,8 @@ def test_log_only_flags_need_the_log_form(tmp_path, capsys):
 
 def _identify(logs, out, *extra):
     argv = [
+        "--method",
+        "smooth-ga",
         "--config",
         str(logs / "tiny.toml"),
         "--generations",

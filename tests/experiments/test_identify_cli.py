@@ -143,16 +143,21 @@ def _generalising_args(files: Path, out: Path, generations: int, *extra: str) ->
     return [*_args(files, out, generations), "--data", str(files / "train.parquet"), *extra]
 
 
+def _smooth_ga_args(files: Path, out: Path, generations: int, *extra: str) -> list[str]:
+    return _generalising_args(files, out, generations, "--method", "smooth-ga", *extra)
+
+
 def model_partition_names(model):
     from problems.quadrotor.fuzzy import partition_names
 
     return partition_names(model.entries)
 
 
-def test_the_default_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
+def test_smooth_ga_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
     out = tmp_path / "gen"
     test_file = files / "test.parquet"
-    assert identify.main(_generalising_args(files, out, 2, "--validate", str(test_file))) == 0
+    args = _generalising_args(files, out, 2, "--method", "smooth-ga", "--validate", str(test_file))
+    assert identify.main(args) == 0
     captured = capsys.readouterr()
     printed = captured.out
     for row in (
@@ -162,7 +167,7 @@ def test_the_default_reports_selection_test_and_inertia_errors(files, tmp_path, 
     ):
         assert row in printed, row
     s = json.loads((out / "summary.json").read_text())
-    # the default: the GA on the smooth class, its final choice on the nested hold-out
+    # the GA on the smooth class, its final choice on the nested hold-out
     assert s["method"]["name"] == "smooth-ga" and s["method"]["family"] == "bspline4"
     assert s["method"]["objectives"] == [
         "holdout_mse", "holdout_max_abs_error", "log10_cond", "n_linear"
@@ -234,12 +239,10 @@ def test_structure_search_reports_and_saves_the_chosen_structure(files, tmp_path
 def test_the_test_set_is_never_used_for_fitting_or_selection(files, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
     assert (
-        identify.main(_generalising_args(files, a, 1, "--validate", str(files / "test.parquet")))
-        == 0
+        identify.main(_smooth_ga_args(files, a, 1, "--validate", str(files / "test.parquet"))) == 0
     )
     assert (
-        identify.main(_generalising_args(files, b, 1, "--validate", str(files / "test2.parquet")))
-        == 0
+        identify.main(_smooth_ga_args(files, b, 1, "--validate", str(files / "test2.parquet"))) == 0
     )
     sa = json.loads((a / "summary.json").read_text())
     sb = json.loads((b / "summary.json").read_text())
@@ -253,9 +256,9 @@ def test_the_test_set_is_never_used_for_fitting_or_selection(files, tmp_path):
 
 def test_resume_continues_to_the_same_result(files, tmp_path):
     straight, split = tmp_path / "straight", tmp_path / "split"
-    assert identify.main(_generalising_args(files, straight, 3)) == 0
-    assert identify.main(_generalising_args(files, split, 1)) == 0
-    assert identify.main(_generalising_args(files, split, 3, "--resume")) == 0
+    assert identify.main(_smooth_ga_args(files, straight, 3)) == 0
+    assert identify.main(_smooth_ga_args(files, split, 1)) == 0
+    assert identify.main(_smooth_ga_args(files, split, 3, "--resume")) == 0
     a = json.loads((straight / "summary.json").read_text())
     b = json.loads((split / "summary.json").read_text())
     assert a["population_digest"] == b["population_digest"]
@@ -294,7 +297,9 @@ def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle):
 
 
 def test_workers_with_the_serial_backend_is_a_one_line_error(tmp_path):
-    proc = _run(["--backend", "serial", "--workers", "2", "--out", str(tmp_path), "--no-progress"])
+    proc = _run(
+        ["--method", "smooth-ga", "--backend", "serial", "--workers", "2", "--out", str(tmp_path)]
+    )
     assert proc.returncode == 2
     assert "--workers 2 needs a parallel backend" in proc.stderr
     assert "Traceback" not in proc.stderr

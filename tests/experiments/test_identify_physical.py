@@ -80,11 +80,28 @@ def test_greybox_reports_the_correction_share_and_beats_the_white_box(files, tmp
         ("greybox", "--regularisation", "ridge"),
         ("greybox", "--generations", "3"),
         ("rigid-body", "--max-nfev", "2"),
+        ("greybox", "--backend", "serial"),
     ],
 )
 def test_flags_a_physical_method_has_no_use_for_are_refused(files, tmp_path, method, flag, value):
     with pytest.raises(UserError, match=rf"^{flag}: not with --method {method}"):
         _identify(files, tmp_path / "x", "--method", method, flag, value)
+
+
+def test_the_default_is_the_one_constant_and_runs_on_the_papers_data(tmp_path, capsys):
+    out = tmp_path / "default"
+    assert identify.main(["--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["method"]["name"] == identify.DEFAULT_METHOD == "greybox"
+    # the paper's vehicle is a rigid body: the cross-validation needs no correction
+    assert s["method"]["chosen"]["correction"] is None and s["method"]["correction_share"] == 0
+    assert s["training"]["relative_rms"] < 1e-9 and s["inertia"]["worst_scaled"] < 1e-9
+    assert "needs no fuzzy correction" in capsys.readouterr().out
+
+
+def test_greybox_without_a_holdout_is_refused(files, tmp_path):
+    with pytest.raises(UserError, match=r"^--holdout none: the grey-box"):
+        _identify(files, tmp_path / "x", "--method", "greybox", "--holdout", "none")
 
 
 def test_the_ga_methods_report_the_white_box_beside_their_model(files, tmp_path, capsys):

@@ -18,7 +18,15 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 COMMANDS = {
-    "identify": ["experiments.identify", "--backend", "process", "--workers", "2"],
+    "identify": [
+        "experiments.identify",
+        "--method",
+        "smooth-ga",
+        "--backend",
+        "process",
+        "--workers",
+        "2",
+    ],
     "sweep": ["experiments.sweep", "--problem", "zdt1", "--trials", "50", "--budget", "100000"]
     + ["--generations", "300", "--task-backend", "process", "--task-workers", "2"],
 }

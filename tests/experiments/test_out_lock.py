@@ -15,7 +15,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "RAY_USAGE_STATS_ENABLED": "0", "RAY_AUTH_MODE": "disabled"}
-IDENTIFY = [sys.executable, "-m", "experiments.identify", "--backend", "serial"]
+IDENTIFY = [
+    sys.executable,
+    "-m",
+    "experiments.identify",
+    "--method",
+    "smooth-ga",
+    "--backend",
+    "serial",
+]
 
 
 def _identify(*args, timeout=300):

@@ -17,7 +17,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 COMMANDS = {
-    "identify": ["experiments.identify", "--generations", "1"],
+    "identify": ["experiments.identify", "--method", "smooth-ga", "--generations", "1"],
     "sweep": ["experiments.sweep", "--problem", "zdt1", "--trials", "1", "--task-backend", "ray"],
 }
 

@@ -105,6 +105,17 @@ def test_the_chunked_refit_equals_one_fit(gimbal, monkeypatch):
     )
 
 
+def test_a_single_split_scores_its_selection_part(gimbal):
+    train, _ = gimbal
+    split = HoldoutSplit("final", fraction=0.25)
+    fit = fit_greybox(train, corrections=ONE, lambdas=(1e-3,), holdout=split)
+    t, q, dq, ddq, tau = dataset_arrays(train)
+    fit_idx, held = split.indices(t)
+    rigid = fit_rigid_body(train.iloc[fit_idx], physical=False).model
+    error = rigid.torque(q[held], dq[held], ddq[held]) - tau[held]
+    assert fit.rigid.cv_mse == pytest.approx(np.mean(error**2), rel=1e-9)
+
+
 def test_model_gradient_round_trip_and_no_correction(gimbal, tmp_path):
     train, _ = gimbal
     model = fit_greybox(train, corrections=ONE).model
@@ -128,7 +139,8 @@ def test_model_gradient_round_trip_and_no_correction(gimbal, tmp_path):
         ({"lambdas": (0.0,)}, "lambdas must be positive finite"),
         ({"lambdas": ()}, "lambdas must be positive finite"),
         ({"corrections": ()}, "corrections must be CorrectionClass"),
-        ({"holdout": HoldoutSplit("final", fraction=0.2)}, "holdout must be a cross-validation"),
+        ({"holdout": "folds"}, "holdout must be a HoldoutSplit"),
+        ({"holdout": HoldoutSplit("final", fraction=0.01, guard=100.0)}, "leaves an empty fit"),
     ],
 )
 def test_bad_options_are_named(gimbal, kw, message):
