@@ -31,7 +31,6 @@ Deterministic: no random numbers, no seed.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from dataclasses import dataclass
@@ -41,7 +40,6 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from evo.atomic import atomic_write
 from problems.quadrotor.fuzzy import FULL_ENTRIES, FuzzyInertiaModel
 from problems.quadrotor.fuzzy.partitions import uniform_breakpoints
 from problems.quadrotor.physics.data import dataset_arrays
@@ -52,9 +50,10 @@ from problems.quadrotor.physics.model import (
     motion_states,
 )
 from problems.quadrotor.rigid_body import (
-    TENSOR_ENTRIES,
-    entries_of_tensor,
     fit_rigid_body_arrays,
+    read_tensor_document,
+    save_document,
+    tensor_dict,
     tensor_from_entries,
     tensor_torque_basis,
 )
@@ -172,31 +171,21 @@ class GreyBoxModel:
     def to_dict(self) -> dict[str, Any]:
         return {
             "format": self.FORMAT,
-            "tensor": dict(
-                zip(TENSOR_ENTRIES, entries_of_tensor(self.tensor).tolist(), strict=True)
-            ),
+            "tensor": tensor_dict(self.tensor),
             "correction": self.correction.to_dict() if self.correction is not None else None,
             "provenance": self.provenance,
         }
 
     @classmethod
     def from_dict(cls, d: dict) -> GreyBoxModel:
-        if not isinstance(d, dict) or d.get("format") != cls.FORMAT:
-            raise ValueError(f"not a {cls.FORMAT} document")
-        try:
-            entries = np.array([float(d["tensor"][name]) for name in TENSOR_ENTRIES])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(
-                f"{cls.FORMAT}: tensor must hold {list(TENSOR_ENTRIES)} ({exc})"
-            ) from None
+        tensor = read_tensor_document(d, cls.FORMAT)
         corr = d.get("correction")
         correction = None if corr is None else FuzzyInertiaModel.from_dict(corr, "correction")
-        return cls(tensor_from_entries(entries), correction, d.get("provenance"))
+        return cls(tensor, correction, d.get("provenance"))
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as JSON, atomically."""
-        text = json.dumps(self.to_dict(), indent=2)
-        return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+        return save_document(self.to_dict(), path)
 
 
 @dataclass(frozen=True)
@@ -268,9 +257,7 @@ class GreyBoxFit:
         """JSON-able."""
         return {
             "name": "greybox",
-            "tensor": dict(
-                zip(TENSOR_ENTRIES, entries_of_tensor(self.model.tensor).tolist(), strict=True)
-            ),
+            "tensor": tensor_dict(self.model.tensor),
             "chosen": self.best.to_dict(),
             "rigid_cv_mse": self.rigid.cv_mse,
             "rigid_over_chosen_cv": self.rigid_over_best,

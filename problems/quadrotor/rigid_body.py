@@ -45,6 +45,9 @@ __all__ = [
     "RigidBodyModel",
     "RigidBodyFit",
     "tensor_torque_basis",
+    "tensor_dict",
+    "read_tensor_document",
+    "save_document",
     "tensor_from_entries",
     "entries_of_tensor",
     "physically_valid",
@@ -80,6 +83,32 @@ def entries_of_tensor(tensor: np.ndarray) -> np.ndarray:
     """The six entries ``(6,)`` of a symmetric ``(3, 3)`` tensor."""
     t = np.asarray(tensor, dtype=np.float64)
     return np.array([t[r, s] for r, s in TENSOR_ENTRIES.values()])
+
+
+def tensor_dict(tensor: np.ndarray) -> dict[str, float]:
+    """The six entries of a symmetric tensor by name (JSON-able)."""
+    return dict(zip(TENSOR_ENTRIES, entries_of_tensor(tensor).tolist(), strict=True))
+
+
+def read_tensor_document(d: Any, fmt: str) -> np.ndarray:
+    """The tensor of a model document of format ``fmt`` (its ``tensor`` table by name).
+
+    Raises:
+        ValueError: another format, or a missing or bad entry.
+    """
+    if not isinstance(d, dict) or d.get("format") != fmt:
+        raise ValueError(f"not a {fmt} document")
+    try:
+        entries = [float(d["tensor"][name]) for name in TENSOR_ENTRIES]
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{fmt}: tensor must hold {list(TENSOR_ENTRIES)} ({exc})") from None
+    return tensor_from_entries(np.array(entries))
+
+
+def save_document(document: dict, path: str | os.PathLike) -> Path:
+    """Write a model document as JSON, atomically."""
+    text = json.dumps(document, indent=2)
+    return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
 
 
 def _unit(index: tuple[int, int]) -> np.ndarray:
@@ -170,28 +199,17 @@ class RigidBodyModel:
     def to_dict(self) -> dict[str, Any]:
         return {
             "format": self.FORMAT,
-            "tensor": dict(
-                zip(TENSOR_ENTRIES, entries_of_tensor(self.tensor).tolist(), strict=True)
-            ),
+            "tensor": tensor_dict(self.tensor),
             "provenance": self.provenance,
         }
 
     @classmethod
     def from_dict(cls, d: dict) -> RigidBodyModel:
-        if not isinstance(d, dict) or d.get("format") != cls.FORMAT:
-            raise ValueError(f"not a {cls.FORMAT} document")
-        try:
-            entries = [float(d["tensor"][name]) for name in TENSOR_ENTRIES]
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(
-                f"{cls.FORMAT}: tensor must hold {list(TENSOR_ENTRIES)} ({exc})"
-            ) from None
-        return cls(tensor_from_entries(np.array(entries)), d.get("provenance"))
+        return cls(read_tensor_document(d, cls.FORMAT), d.get("provenance"))
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write the model as JSON, atomically."""
-        text = json.dumps(self.to_dict(), indent=2)
-        return atomic_write(Path(path), lambda fh: fh.write(text.encode()))
+        return save_document(self.to_dict(), path)
 
 
 @dataclass(frozen=True)
@@ -215,13 +233,10 @@ class RigidBodyFit:
 
     def summary(self) -> dict[str, Any]:
         """JSON-able: the tensor, its principal moments, and the constraint's effect."""
-        names = list(TENSOR_ENTRIES)
         return {
-            "tensor": dict(zip(names, entries_of_tensor(self.model.tensor).tolist(), strict=True)),
+            "tensor": tensor_dict(self.model.tensor),
             "principal_moments": np.linalg.eigvalsh(self.model.tensor).tolist(),
-            "unconstrained_tensor": dict(
-                zip(names, entries_of_tensor(self.unconstrained).tolist(), strict=True)
-            ),
+            "unconstrained_tensor": tensor_dict(self.unconstrained),
             "unconstrained_valid": self.unconstrained_valid,
             "physical": self.physical,
             "cost_increase": self.cost_increase,
