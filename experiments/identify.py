@@ -10,8 +10,9 @@ so on the smooth model class with a nested final choice (:mod:`problems.quadroto
 and ``--method paper`` scores by the training error with minimum-norm least squares, as
 Nemes (2016) does. ``smooth``, ``rigid-body`` and ``greybox`` run no GA (issue 24's class
 search; issue 29's rigid-body white-box and its grey-box). Every summary reports the
-rigid-body white-box beside the model. A user's data set (``--data``), a test set (``--validate``: reported, never
-used for fitting or selection), another ranker, a TOML configuration and any backend can be given.
+rigid-body white-box beside the model. A user's data set (``--data``), a test set
+(``--validate``: reported, never used for fitting or selection), another ranker, a TOML
+configuration and any backend can be given.
 
 Writes to ``--out`` (default ``results/identify``): ``summary.json``, ``model.json`` (loadable with
 ``problems.quadrotor.fuzzy.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
@@ -365,8 +366,7 @@ def _main(argv: list[str] | None = None) -> int:
     if method_name in PHYSICAL_METHODS:
         from experiments._identify_physical import run_physical
 
-        if not args.resume:
-            _remove_previous_outputs(args.out)
+        _remove_previous_outputs(args.out)  # --resume is refused: no GA, no checkpoint
         lambdas_given = args.lambdas is not None or "lambdas" in (method_table or {})
         run_physical(
             args,
