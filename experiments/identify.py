@@ -15,7 +15,8 @@ rigid-body white-box beside the model. A user's data set (``--data``), a test se
 configuration and any backend can be given.
 
 Writes to ``--out`` (default ``results/identify``): ``summary.json``, ``model.json`` (loadable with
-``problems.quadrotor.fuzzy.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
+``problems.quadrotor.fuzzy.load_model``; ``GreyBoxModel`` / ``RigidBodyModel.from_dict`` for the
+physical methods, which write nothing else), ``history.parquet``, ``front.parquet``, a checkpoint
 (``--resume`` continues from it) and, with ``--plot``, the paper's figures and convergence curves.
 """
 
