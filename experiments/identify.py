@@ -1,17 +1,22 @@
-"""``python -m experiments.identify``: one fuzzy-genetic identification run (Nemes 2016).
+"""``python -m experiments.identify``: one identification run of the quadrotor inertia matrix.
 
-Defaults: the paper's simulated data (paper trajectory and parameters, dt = 0.01 s), the
-``nemes2016`` GA preset (5 islands of 25, quantity-dominance ranking, ...), variable-projection
-refinement with Lamarckian write-back, 50 generations, and the *generalising* method: chromosomes
-are scored by the error on a hold-out selection part of the training data of a
-smoothness-regularised fit on the rest, and the final model is the front's best on the selection
-part, refitted on all the training data (:mod:`problems.quadrotor.scoring.generalising`).
-``--method paper`` scores by the training error with minimum-norm least squares instead, as
-Nemes (2016) does. A user's data set (``--data``), a test set (``--validate``: reported, never
-used for fitting or selection), another ranker, a TOML configuration and any backend can be given.
+Defaults: the paper's simulated data (paper trajectory and parameters, dt = 0.01 s) and the
+method :data:`DEFAULT_METHOD` (:data:`DEFAULT_TEXTS` says what it is). The GA methods
+(``smooth-ga``, ``generalising``, ``paper``) run the ``nemes2016`` GA preset (5 islands of 25,
+quantity-dominance ranking, ...), variable-projection refinement with Lamarckian write-back,
+50 generations; ``generalising`` scores chromosomes by the blocked cross-validation error of a
+smoothness-regularised fit (:mod:`problems.quadrotor.scoring.generalising`), ``smooth-ga`` does
+so on the smooth model class with a nested final choice (:mod:`problems.quadrotor.smooth_ga`),
+and ``--method paper`` scores by the training error with minimum-norm least squares, as
+Nemes (2016) does. ``smooth``, ``rigid-body`` and ``greybox`` run no GA (issue 24's class
+search; issue 29's rigid-body white-box and its grey-box). Every summary reports the
+rigid-body white-box beside the model. A user's data set (``--data``), a test set
+(``--validate``: reported, never used for fitting or selection), another ranker, a TOML
+configuration and any backend can be given.
 
 Writes to ``--out`` (default ``results/identify``): ``summary.json``, ``model.json`` (loadable with
-``problems.quadrotor.fuzzy.load_model``), ``history.parquet``, ``front.parquet``, a checkpoint
+``problems.quadrotor.fuzzy.load_model``; ``GreyBoxModel`` / ``RigidBodyModel.from_dict`` for the
+physical methods, which write nothing else), ``history.parquet``, ``front.parquet``, a checkpoint
 (``--resume`` continues from it) and, with ``--plot``, the paper's figures and convergence curves.
 """
 
@@ -36,6 +41,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
+from experiments._identify_physical import PHYSICAL_METHODS as _PHYSICAL_METHODS
 from experiments._out_lock import lock_output_dir, output_locks_released
 from experiments._results import atomic_write_json, atomic_write_parquet
 
@@ -46,8 +52,23 @@ DEFAULT_OUT = Path("results") / "identify"
 #: (both scored by the generalising method); the default is the one bench_generalisation
 #: measured best (docs/identification.md, "Model classes").
 MODEL_CLASS_METHODS = ("smooth-ga", "smooth")
-METHODS = ("smooth-ga", "generalising", "paper", "smooth")
-DEFAULT_METHOD = "smooth-ga"
+#: The physics-based methods of issue 29 (experiments._identify_physical): the rigid-body
+#: white-box and the grey-box (rigid body + a fuzzy correction regularised toward zero).
+PHYSICAL_METHODS = _PHYSICAL_METHODS
+METHODS = ("smooth-ga", "generalising", "paper", "smooth", *PHYSICAL_METHODS)
+#: The method run when neither --method nor the --config's [method] names one: the one
+#: constant that switches identify's default (issue 29: the grey-box met its targets where
+#: smooth-ga did not, docs/identification.md "When is the fuzzy model worth it").
+DEFAULT_METHOD = "greybox"
+#: What each possible default is, for --help.
+DEFAULT_TEXTS = {
+    "greybox": "the grey box (--method greybox: the rigid body model W^T I W plus a fuzzy "
+    "correction regularised toward zero, its class and strength chosen by cross-validation; "
+    "no GA, it reports how much of the torque the correction carries)",
+    "smooth-ga": "the smooth-class GA (--method smooth-ga: cubic B-spline memberships, the "
+    "class chosen by cross-validation, the final model chosen on a nested hold-out; nemes2016 "
+    "preset, 50 generations)",
+}
 #: Generations run when neither --generations nor the --config's [termination] gives them.
 DEFAULT_GENERATIONS = 50
 
@@ -75,11 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(
         prog="python -m experiments.identify",
         description=(
-            "One fuzzy-genetic identification run of the quadrotor inertia matrix. By default "
-            "the smooth-class GA (--method smooth-ga: cubic B-spline memberships, the class "
-            "chosen by cross-validation, the final model chosen on a nested hold-out) on the "
-            "paper's data, nemes2016 preset, 50 generations; --method paper reproduces Nemes "
-            "(2016) unchanged."
+            "One identification run of the quadrotor inertia matrix. By default "
+            f"{DEFAULT_TEXTS[DEFAULT_METHOD]} on the paper's data; --method smooth-ga is the "
+            "fuzzy-genetic GA on the smooth class; --method paper reproduces Nemes (2016) "
+            "unchanged."
         ),
     )
     p.add_argument(
@@ -113,8 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
         "the final model the better of the GA's and the uniform-knot one on a nested hold-out "
         "(issue 24); generalising: the same hold-out scoring on the paper's Zadeh memberships "
         "and structure; paper: Nemes (2016)'s training-error objectives with minimum-norm least "
-        "squares; smooth: no GA, the class search's uniform-knot model; "
-        f"default {DEFAULT_METHOD} (or the --config's [method])",
+        "squares; smooth: no GA, the class search's uniform-knot model; rigid-body: the "
+        "white-box, least squares on the six entries of a constant body inertia tensor "
+        "(physically valid); greybox: that rigid body plus a fuzzy correction regularised "
+        "toward zero, class and strength by cross-validation, reporting the correction's share "
+        f"of the torque; default {DEFAULT_METHOD} (or the --config's [method])",
     )
     p.add_argument(
         "--holdout",
@@ -341,6 +364,22 @@ def _main(argv: list[str] | None = None) -> int:
             _remove_previous_outputs(args.out)
         run_smooth(args, train, validation, data_source, _true_params(args, train), options)
         return 0
+    if method_name in PHYSICAL_METHODS:
+        from experiments._identify_physical import run_physical
+
+        _remove_previous_outputs(args.out)  # --resume is refused: no GA, no checkpoint
+        lambdas_given = args.lambdas is not None or "lambdas" in (method_table or {})
+        run_physical(
+            args,
+            method_name,
+            train,
+            validation,
+            data_source,
+            _true_params(args, train),
+            method,
+            lambdas=method.regulariser.lambdas if lambdas_given else None,
+        )
+        return 0
     smooth_ga = None
     try:
         if method_name == "smooth-ga":
@@ -495,6 +534,9 @@ def _main(argv: list[str] | None = None) -> int:
     else:
         summary["inertia"] = None
     summary["steep_transitions"] = _steep_transitions(model, train)
+    from experiments._identify_report import rigid_body_report
+
+    summary["rigid_body"] = rigid_body_report(train, validation, truth, args.validate)
 
     atomic_write_parquet(result.history, out / "history.parquet")
     atomic_write_parquet(result.front_frame(), out / "front.parquet")
@@ -532,22 +574,25 @@ def _method_name(args, table=None) -> str:
 def _method(args, table=None, name: str | None = None):
     """The :class:`IdentificationMethod` of ``--config``'s ``[method]`` table, overridden by
     ``--method`` and the method flags the user gave; the model-class methods (``smooth``,
-    ``smooth-ga``) score chromosomes by the generalising method."""
+    ``smooth-ga``) score chromosomes by the generalising method, and the physical ones
+    (``rigid-body``, ``greybox``) take its hold-out and evaluation subset (the flags they have
+    no use for are refused)."""
     from problems.quadrotor.method import GENERALISING_FIELDS, IdentificationMethod, MethodError
 
     # the method flags' dest names are the method's option names
     given = {k: getattr(args, k) for k in GENERALISING_FIELDS if getattr(args, k) is not None}
     name = name or _method_name(args, table)
-    given["method"] = "generalising" if name in MODEL_CLASS_METHODS else name
+    scored_as_generalising = name in MODEL_CLASS_METHODS + PHYSICAL_METHODS
+    given["method"] = "generalising" if scored_as_generalising else name
+
+    def where(field: str) -> str:
+        if field in given:
+            return "--" + field.replace("_", "-")
+        return f"--config {args.config} [method] {field}"
+
     try:
-        return IdentificationMethod.from_dict({**(table or {}), **given})
+        method = IdentificationMethod.from_dict({**(table or {}), **given})
     except MethodError as exc:
-
-        def where(field: str) -> str:
-            if field in given:
-                return "--" + field.replace("_", "-")
-            return f"--config {args.config} [method] {field}"
-
         if exc.rule == "generalising-only":
             raise UserError(
                 f"{', '.join(map(where, exc.fields))}: only with --method generalising"
@@ -558,6 +603,12 @@ def _method(args, table=None, name: str | None = None):
                 "--method paper"
             ) from None
         raise UserError(f"{where(exc.field)}: {exc}") from None
+    if name in PHYSICAL_METHODS:
+        from experiments._identify_physical import check_physical_flags
+
+        fields = [k for k in {**(table or {}), **given} if k in GENERALISING_FIELDS]
+        check_physical_flags(name, fields, args, where)
+    return method
 
 
 def _true_params(args, train):
@@ -719,6 +770,16 @@ def _comparison_table(s: dict) -> str:
                 "not reported",
             ),
         ]
+    rigid = s.get("rigid_body")
+    if rigid:
+        part = "test" if "test" in rigid else "training"
+        rows.append(
+            (
+                f"rigid-body white-box {part} relative RMS error",
+                _pct(rigid[part]["relative_rms"]),
+                "not reported",
+            )
+        )
     d = s.get("derivatives")
     if d:
         rows.append(
