@@ -13,9 +13,10 @@ Every run is appended to ``OUT/runs.jsonl`` (a rerun skips the runs already ther
 can be run in parts); the table of medians is written to ``OUT/table.md`` and one anytime
 figure per problem (median HV ratio against evaluations) to ``OUT/anytime-<problem>.png``.
 Per problem it prints the median HV ratio of each method, the best pymoo algorithm, and the
-acceptance of the ``--preset`` (default ``general``, which chooses its diversity by the number
-of objectives): its median HV ratio >= the best pymoo algorithm's, and its wall time per
-evaluation <= 1.5 x pymoo NSGA-II's. The wall ratio is the median over ``--timing-seeds``
+acceptance of the preset judged for the problem's class (``--preset``, default ``general``,
+on 2-3 objectives; ``--preset-many``, ``general-many``, on 5 or more; ``--preset-constrained``,
+``general-constrained``, with constraints): its median HV ratio >= the best pymoo
+algorithm's, and its wall time per evaluation <= 1.5 x pymoo NSGA-II's. The wall ratio is the median over ``--timing-seeds``
 pairs of runs made back to back in one process (the preset and pymoo NSGA-II, alternating
 which goes first), so that both see the same machine load.
 
@@ -163,12 +164,15 @@ def main(argv: list[str] | None = None) -> int:
         choices=sorted(PRESETS),
     )
     parser.add_argument(
-        "--preset",
-        default="general",
-        help="the preset judged on few-objective and constrained problems",
+        "--preset", default="general", help="the preset judged on 2-3 objectives"
     )
     parser.add_argument(
         "--preset-many", default="general-many", help="the preset judged on 5+ objectives"
+    )
+    parser.add_argument(
+        "--preset-constrained",
+        default="general-constrained",
+        help="the preset judged on problems with constraints",
     )
     parser.add_argument(
         "--pymoo", nargs="*", default=list(PYMOO_ALGORITHMS), choices=PYMOO_ALGORITHMS
@@ -197,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     tasks = [
         (key, method, seed, args.evaluations, args.sms_time_limit)
         for key in args.problems
-        for method in methods
+        for method in methods + [m for m in [judged(args, key)] if m not in methods]
         for seed in range(1, args.seeds + 1)
         # pymoo's MOEA/D refuses constrained problems; one generation of SMS-EMOA's exact
         # contributions at 8 objectives took 11 minutes (200 evaluations in 642 s)
@@ -230,8 +234,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def judged(args, key: str) -> str:
-    """The preset judged on problem ``key``: one per class (few / constrained, many)."""
-    return args.preset_many if SUITE[key].kind == "many" else args.preset
+    """The preset judged on problem ``key``: one per class (few, many, constrained)."""
+    return {"many": args.preset_many, "constrained": args.preset_constrained}.get(
+        SUITE[key].kind, args.preset
+    )
 
 
 def report(runs: list[dict], args) -> int:
@@ -241,8 +247,9 @@ def report(runs: list[dict], args) -> int:
         "",
         "| problem | best pymoo (which) | "
         + " | ".join(args.presets)
-        + " | judged preset | judged / best pymoo | judged wall per eval / NSGA-II's | pass |",
-        "|---" * (len(args.presets) + 6) + "|",
+        + " | judged preset | its HV ratio (min) | judged / best pymoo"
+        + " | judged wall per eval / NSGA-II's | pass |",
+        "|---" * (len(args.presets) + 7) + "|",
     ]
     all_ok = True
     for key in args.problems:
@@ -278,9 +285,10 @@ def report(runs: list[dict], args) -> int:
         ]
         capped = " capped" if best["evaluations"] < args.evaluations else ""
         lines.append(
-            f"| {key} | {best['hv']:.3f} ({best_name[6:]}{capped}) | "
+            f"| {key} | {best['hv']:.4f} ({best_name[6:]}{capped}) | "
             + " | ".join(cells)
-            + f" | {preset_name} | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
+            + f" | {preset_name} | {mine['hv']:.4f} ({mine['hv_min']:.3f})"
+            + f" | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
             + f"{wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
         )
         _plot(args.out, key, summaries)
@@ -290,7 +298,8 @@ def report(runs: list[dict], args) -> int:
     ]
     for key in args.problems:
         parts = []
-        for m in [f"pymoo:{a}" for a in args.pymoo] + list(args.presets):
+        listed = [f"pymoo:{a}" for a in args.pymoo] + list(args.presets)
+        for m in listed + [m for m in [judged(args, key)] if m not in listed]:
             s = _summary(runs, key, m, args.evaluations)
             if s:
                 parts.append(

@@ -26,8 +26,8 @@ strictly monotone in it, so the fitter of two is the crowded-comparison winner),
 0.9 and eta 15 and polynomial mutation with eta 20 and rate 1/n_genes on the decoded genes
 (:mod:`evo.real_coded`), and (mu + lambda) elitist survival with generation gap 1.
 
-``"general"``, the recommended preset for any number of objectives, with or without
-constraints, is ``"nsga2"`` with crossover rate 1 and the diversity ``"auto"``, which chooses
+``"general"``, the recommended preset for 2 or 3 objectives without constraints (it runs on
+any problem), is ``"nsga2"`` with crossover rate 1 and the diversity ``"auto"``, which chooses
 by the number of objectives M: the exclusive hypervolume contribution (SMS-EMOA's criterion,
 Beume et al. 2007) up to M = 3, the reference-direction niching of NSGA-III (Deb and Jain
 2014; Das-Dennis directions, at most 130) above, where exact contributions get expensive
@@ -42,6 +42,11 @@ there the final front's size limits the hypervolume (at 10,000 evaluations on DT
 objectives the median HV ratio over seeds 1-5 rose from 0.856 to 0.871 with 150 individuals,
 while ZDT1 fell from 0.980 to 0.954 and ZDT4 from 0.733 to 0.442), so its population is not
 ``general``'s.
+
+``"general-constrained"``, the preset for problems with constraints, is ``general`` with
+crossover rate 0.9 (NSGA-II's): on OSY the runs that reach the x5 = 5 branch of the front got
+more frequent (median HV ratio over seeds 6-25 at 10,000 evaluations 0.978 against ``general``'s
+0.957 and pymoo NSGA-II's 0.968), and on C3-DTLZ4 fewer runs collapse (docs/engine.md).
 
 ``"general-v1"`` is ``general`` as it was before (``nsga2`` with one-shot hypervolume
 contributions and crossover rate 1): results made with it (``docs/excitation.md``) are
@@ -687,6 +692,10 @@ def _general_many() -> GAConfig:
     return _general().replace(island_size=150)
 
 
+def _general_constrained() -> GAConfig:
+    return _general().replace(crossover_rate=0.9)
+
+
 def _general_v1() -> GAConfig:
     # the general preset before issue 25, so that results made with it can be reproduced
     return _nsga2().replace(
@@ -703,6 +712,7 @@ PRESETS.register("nemes2016", _nemes2016)
 PRESETS.register("nsga2", _nsga2)
 PRESETS.register("general", _general)
 PRESETS.register("general-many", _general_many)
+PRESETS.register("general-constrained", _general_constrained)
 PRESETS.register("general-v1", _general_v1)
 
 

@@ -167,7 +167,7 @@ class Threshold:
         return EvaluationResult(np.column_stack([x, 1 - x]), violation=v)
 
 
-@pytest.mark.parametrize("preset", ["nsga2", "nemes2016"])
+@pytest.mark.parametrize("preset", ["nsga2", "nemes2016", "general-constrained"])
 def test_a_run_ends_with_a_feasible_front_on_the_constrained_side(preset):
     result = evo.run(
         problem=Threshold(),
