@@ -20,6 +20,9 @@ algorithm's, and its wall time per evaluation <= 1.5 x pymoo NSGA-II's. The wall
 pairs of runs made back to back in one process (the preset and pymoo NSGA-II, alternating
 which goes first), so that both see the same machine load.
 
+``--peers-from 10000`` runs, per problem, only pymoo NSGA-II and the pymoo algorithm that was
+best at 10,000 evaluations in the run log (the 50,000-evaluation table costs less so).
+
 ``--rankers`` adds the ranker check: quantity dominance and the weighted sum with clearing
 (``nsga2`` with the ranker and diversity replaced) against ``general`` on DTLZ2 (3 objectives).
 
@@ -163,9 +166,7 @@ def main(argv: list[str] | None = None) -> int:
         default=["general", "general-many", "nsga2"],
         choices=sorted(PRESETS),
     )
-    parser.add_argument(
-        "--preset", default="general", help="the preset judged on 2-3 objectives"
-    )
+    parser.add_argument("--preset", default="general", help="the preset judged on 2-3 objectives")
     parser.add_argument(
         "--preset-many", default="general-many", help="the preset judged on 5+ objectives"
     )
@@ -179,6 +180,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--sms-time-limit", type=float, default=60.0, help="seconds per SMS-EMOA run"
+    )
+    parser.add_argument(
+        "--peers-from",
+        type=int,
+        default=None,
+        metavar="BUDGET",
+        help="run only pymoo NSGA-II and the best pymoo algorithm at BUDGET evaluations "
+        "(from the run log) on each problem",
     )
     parser.add_argument("--rankers", action="store_true", help="also the ranker check on DTLZ2")
     parser.add_argument(
@@ -197,11 +206,10 @@ def main(argv: list[str] | None = None) -> int:
     log = args.out / "runs.jsonl"
     runs = _load(log)
     done = {(r["problem"], r["method"], r["seed"], r["budget"]) for r in runs}
-    methods = [f"pymoo:{a}" for a in args.pymoo] + list(args.presets)
     tasks = [
         (key, method, seed, args.evaluations, args.sms_time_limit)
         for key in args.problems
-        for method in methods + [m for m in [judged(args, key)] if m not in methods]
+        for method in _methods(args, key, runs)
         for seed in range(1, args.seeds + 1)
         # pymoo's MOEA/D refuses constrained problems; one generation of SMS-EMOA's exact
         # contributions at 8 objectives took 11 minutes (200 evaluations in 642 s)
@@ -233,6 +241,26 @@ def main(argv: list[str] | None = None) -> int:
     return report(runs, args)
 
 
+def _methods(args, key: str, runs: list[dict]) -> list[str]:
+    """The methods run on problem ``key``: the pymoo peers, the presets and the judged preset.
+
+    With ``--peers-from B`` the pymoo peers are NSGA-II and the best one at budget ``B`` in
+    the run log (fewer runs for a larger budget).
+    """
+    peers = [f"pymoo:{a}" for a in args.pymoo]
+    if args.peers_from is not None:
+        earlier = {m: _summary(runs, key, m, args.peers_from) for m in peers}
+        earlier = {m: s for m, s in earlier.items() if s}
+        if not earlier:
+            raise SystemExit(
+                f"--peers-from {args.peers_from}: no pymoo run of {key} at that budget in the log"
+            )
+        best = max(earlier, key=lambda m: earlier[m]["hv"])
+        peers = [m for m in peers if m in ("pymoo:nsga2", best)]
+    methods = peers + list(args.presets)
+    return methods + [m for m in [judged(args, key)] if m not in methods]
+
+
 def judged(args, key: str) -> str:
     """The preset judged on problem ``key``: one per class (few, many, constrained)."""
     return {"many": args.preset_many, "constrained": args.preset_constrained}.get(
@@ -243,7 +271,12 @@ def judged(args, key: str) -> str:
 def report(runs: list[dict], args) -> int:
     lines = [
         f"budget {args.evaluations} evaluations, {args.seeds} seeds; median HV ratio (min); "
-        f"wall per evaluation relative to pymoo NSGA-II's",
+        f"wall per evaluation relative to pymoo NSGA-II's"
+        + (
+            f"; pymoo peers: NSGA-II and the best at {args.peers_from} evaluations"
+            if args.peers_from is not None
+            else ""
+        ),
         "",
         "| problem | best pymoo (which) | "
         + " | ".join(args.presets)
