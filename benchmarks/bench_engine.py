@@ -198,6 +198,11 @@ def main(argv: list[str] | None = None) -> int:
         "for the wall-per-evaluation ratio (0: compare the separate runs' medians)",
     )
     parser.add_argument("--workers", type=int, default=1, help="runs in parallel (processes)")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: the table and figures from the runs already in the log",
+    )
     parser.add_argument("--out", type=Path, default=Path("results/bench_engine"))
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.evaluations < 100 or args.workers < 1:
@@ -227,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
             for arm in RANKER_ARMS
             for seed in range(1, args.seeds + 1)
         ]
-    todo = [t for t in tasks if t[:3] + (t[3],) not in done]
+    todo = [] if args.report_only else [t for t in tasks if t[:3] + (t[3],) not in done]
     with ProcessPoolExecutor(args.workers) as pool, log.open("a") as fh:
         for record in pool.map(_task, todo):
             fh.write(json.dumps(record) + "\n")
