@@ -284,8 +284,8 @@ def report(runs: list[dict], args) -> int:
         ),
         "",
         "| problem | best pymoo (which) | "
-        + " | ".join(args.presets)
-        + " | judged preset | its HV ratio (min) | judged / best pymoo"
+        + "".join(f"{p} | " for p in args.presets)
+        + "judged preset | its HV ratio (min) | judged / best pymoo"
         + " | judged wall per eval / NSGA-II's | pass |",
         "|---" * (len(args.presets) + 7) + "|",
     ]
@@ -324,8 +324,8 @@ def report(runs: list[dict], args) -> int:
         capped = " capped" if best["evaluations"] < args.evaluations else ""
         lines.append(
             f"| {key} | {best['hv']:.4f} ({best_name[6:]}{capped}) | "
-            + " | ".join(cells)
-            + f" | {preset_name} | {mine['hv']:.4f} ({mine['hv_min']:.3f})"
+            + "".join(f"{c} | " for c in cells)
+            + f"{preset_name} | {mine['hv']:.4f} ({mine['hv_min']:.3f})"
             + f" | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
             + f"{wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
         )
