@@ -13,11 +13,15 @@ Every run is appended to ``OUT/runs.jsonl`` (a rerun skips the runs already ther
 can be run in parts); the table of medians is written to ``OUT/table.md`` and one anytime
 figure per problem (median HV ratio against evaluations) to ``OUT/anytime-<problem>.png``.
 Per problem it prints the median HV ratio of each method, the best pymoo algorithm, and the
-acceptance of the ``--preset`` (default ``general``, which chooses its diversity by the number
-of objectives): its median HV ratio >= the best pymoo algorithm's, and its wall time per
-evaluation <= 1.5 x pymoo NSGA-II's. The wall ratio is the median over ``--timing-seeds``
+acceptance of the preset judged for the problem's class (``--preset``, default ``general``,
+on 2-3 objectives; ``--preset-many``, ``general-many``, on 5 or more; ``--preset-constrained``,
+``general-constrained``, with constraints): its median HV ratio >= the best pymoo
+algorithm's, and its wall time per evaluation <= 1.5 x pymoo NSGA-II's. The wall ratio is the median over ``--timing-seeds``
 pairs of runs made back to back in one process (the preset and pymoo NSGA-II, alternating
 which goes first), so that both see the same machine load.
+
+``--peers-from 10000`` runs, per problem, only pymoo NSGA-II and the pymoo algorithm that was
+best at 10,000 evaluations in the run log (the 50,000-evaluation table costs less so).
 
 ``--rankers`` adds the ranker check: quantity dominance and the weighted sum with clearing
 (``nsga2`` with the ranker and diversity replaced) against ``general`` on DTLZ2 (3 objectives).
@@ -162,19 +166,28 @@ def main(argv: list[str] | None = None) -> int:
         default=["general", "general-many", "nsga2"],
         choices=sorted(PRESETS),
     )
-    parser.add_argument(
-        "--preset",
-        default="general",
-        help="the preset judged on few-objective and constrained problems",
-    )
+    parser.add_argument("--preset", default="general", help="the preset judged on 2-3 objectives")
     parser.add_argument(
         "--preset-many", default="general-many", help="the preset judged on 5+ objectives"
+    )
+    parser.add_argument(
+        "--preset-constrained",
+        default="general-constrained",
+        help="the preset judged on problems with constraints",
     )
     parser.add_argument(
         "--pymoo", nargs="*", default=list(PYMOO_ALGORITHMS), choices=PYMOO_ALGORITHMS
     )
     parser.add_argument(
         "--sms-time-limit", type=float, default=60.0, help="seconds per SMS-EMOA run"
+    )
+    parser.add_argument(
+        "--peers-from",
+        type=int,
+        default=None,
+        metavar="BUDGET",
+        help="run only pymoo NSGA-II and the best pymoo algorithm at BUDGET evaluations "
+        "(from the run log) on each problem",
     )
     parser.add_argument("--rankers", action="store_true", help="also the ranker check on DTLZ2")
     parser.add_argument(
@@ -185,6 +198,11 @@ def main(argv: list[str] | None = None) -> int:
         "for the wall-per-evaluation ratio (0: compare the separate runs' medians)",
     )
     parser.add_argument("--workers", type=int, default=1, help="runs in parallel (processes)")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="run nothing: the table and figures from the runs already in the log",
+    )
     parser.add_argument("--out", type=Path, default=Path("results/bench_engine"))
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.evaluations < 100 or args.workers < 1:
@@ -193,11 +211,10 @@ def main(argv: list[str] | None = None) -> int:
     log = args.out / "runs.jsonl"
     runs = _load(log)
     done = {(r["problem"], r["method"], r["seed"], r["budget"]) for r in runs}
-    methods = [f"pymoo:{a}" for a in args.pymoo] + list(args.presets)
     tasks = [
         (key, method, seed, args.evaluations, args.sms_time_limit)
         for key in args.problems
-        for method in methods
+        for method in _methods(args, key, runs)
         for seed in range(1, args.seeds + 1)
         # pymoo's MOEA/D refuses constrained problems; one generation of SMS-EMOA's exact
         # contributions at 8 objectives took 11 minutes (200 evaluations in 642 s)
@@ -215,7 +232,7 @@ def main(argv: list[str] | None = None) -> int:
             for arm in RANKER_ARMS
             for seed in range(1, args.seeds + 1)
         ]
-    todo = [t for t in tasks if t[:3] + (t[3],) not in done]
+    todo = [] if args.report_only else [t for t in tasks if t[:3] + (t[3],) not in done]
     with ProcessPoolExecutor(args.workers) as pool, log.open("a") as fh:
         for record in pool.map(_task, todo):
             fh.write(json.dumps(record) + "\n")
@@ -229,20 +246,48 @@ def main(argv: list[str] | None = None) -> int:
     return report(runs, args)
 
 
+def _methods(args, key: str, runs: list[dict]) -> list[str]:
+    """The methods run on problem ``key``: the pymoo peers, the presets and the judged preset.
+
+    With ``--peers-from B`` the pymoo peers are NSGA-II and the best one at budget ``B`` in
+    the run log (fewer runs for a larger budget).
+    """
+    peers = [f"pymoo:{a}" for a in args.pymoo]
+    if args.peers_from is not None:
+        earlier = {m: _summary(runs, key, m, args.peers_from) for m in peers}
+        earlier = {m: s for m, s in earlier.items() if s}
+        if not earlier:
+            raise SystemExit(
+                f"--peers-from {args.peers_from}: no pymoo run of {key} at that budget in the log"
+            )
+        best = max(earlier, key=lambda m: earlier[m]["hv"])
+        peers = [m for m in peers if m in ("pymoo:nsga2", best)]
+    methods = peers + list(args.presets)
+    return methods + [m for m in [judged(args, key)] if m not in methods]
+
+
 def judged(args, key: str) -> str:
-    """The preset judged on problem ``key``: one per class (few / constrained, many)."""
-    return args.preset_many if SUITE[key].kind == "many" else args.preset
+    """The preset judged on problem ``key``: one per class (few, many, constrained)."""
+    return {"many": args.preset_many, "constrained": args.preset_constrained}.get(
+        SUITE[key].kind, args.preset
+    )
 
 
 def report(runs: list[dict], args) -> int:
     lines = [
         f"budget {args.evaluations} evaluations, {args.seeds} seeds; median HV ratio (min); "
-        f"wall per evaluation relative to pymoo NSGA-II's",
+        f"wall per evaluation relative to pymoo NSGA-II's"
+        + (
+            f"; pymoo peers: NSGA-II and the best at {args.peers_from} evaluations"
+            if args.peers_from is not None
+            else ""
+        ),
         "",
         "| problem | best pymoo (which) | "
-        + " | ".join(args.presets)
-        + " | judged preset | judged / best pymoo | judged wall per eval / NSGA-II's | pass |",
-        "|---" * (len(args.presets) + 6) + "|",
+        + "".join(f"{p} | " for p in args.presets)
+        + "judged preset | its HV ratio (min) | judged / best pymoo"
+        + " | judged wall per eval / NSGA-II's | pass |",
+        "|---" * (len(args.presets) + 7) + "|",
     ]
     all_ok = True
     for key in args.problems:
@@ -278,9 +323,10 @@ def report(runs: list[dict], args) -> int:
         ]
         capped = " capped" if best["evaluations"] < args.evaluations else ""
         lines.append(
-            f"| {key} | {best['hv']:.3f} ({best_name[6:]}{capped}) | "
-            + " | ".join(cells)
-            + f" | {preset_name} | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
+            f"| {key} | {best['hv']:.4f} ({best_name[6:]}{capped}) | "
+            + "".join(f"{c} | " for c in cells)
+            + f"{preset_name} | {mine['hv']:.4f} ({mine['hv_min']:.3f})"
+            + f" | {mine['hv'] / best['hv'] if best['hv'] > 0 else float('inf'):.3f} | "
             + f"{wall_ratio:.2f}x | {'yes' if ok else 'NO'} |"
         )
         _plot(args.out, key, summaries)
@@ -290,7 +336,8 @@ def report(runs: list[dict], args) -> int:
     ]
     for key in args.problems:
         parts = []
-        for m in [f"pymoo:{a}" for a in args.pymoo] + list(args.presets):
+        listed = [f"pymoo:{a}" for a in args.pymoo] + list(args.presets)
+        for m in listed + [m for m in [judged(args, key)] if m not in listed]:
             s = _summary(runs, key, m, args.evaluations)
             if s:
                 parts.append(
