@@ -18,7 +18,10 @@ from experiments._search_space import BASELINE_PRESET, baseline_params
 from experiments._storage import make_storage
 from experiments._trial_liveness import fail_stale_trials
 
-__all__ = ["SweepSettings", "open_study", "prepare_study"]
+__all__ = ["MAX_GA_SEEDS", "SweepSettings", "open_study", "prepare_study"]
+
+#: The most GA seeds a trial runs (each one is a whole GA run per trial).
+MAX_GA_SEEDS = 1000
 
 
 @dataclass(frozen=True)
@@ -55,6 +58,11 @@ class SweepSettings:
     faults: tuple[tuple[str, str], ...] = ()
 
     def __post_init__(self) -> None:
+        if not 1 <= len(self.ga_seeds) <= MAX_GA_SEEDS:
+            raise ValueError(
+                f"SweepSettings.ga_seeds must hold 1 to {MAX_GA_SEEDS} seeds, got "
+                f"{len(self.ga_seeds)}"
+            )
         if isinstance(self.problem, str):
             object.__setattr__(self, "problem", problem_spec(self.problem))
         elif not isinstance(self.problem, ProblemSpec):
@@ -144,12 +152,27 @@ def _open(settings: SweepSettings, create: bool, storage: Any, sampler: Any) -> 
         study.set_user_attr("settings", fixed)
     elif stored != fixed:
         _refuse_changed_data(settings.study_name, stored, fixed)
-        diff = {k: (stored.get(k), v) for k, v in fixed.items() if stored.get(k) != v}
+        diff = "; ".join(
+            f"{k} {_brief(stored.get(k))} stored, {_brief(v)} asked"
+            for k, v in fixed.items()
+            if stored.get(k) != v
+        )
         raise UserError(
-            f"study {settings.study_name!r} was created with different settings "
-            f"(stored, asked): {diff}; use another --study-name or the same settings"
+            f"study {settings.study_name!r} was created with different settings: {diff}; "
+            "use another --study-name or the same settings"
         )
     return study, created
+
+
+def _brief(value: Any, limit: int = 80) -> str:
+    """``repr(value)``, or for a long one a summary: a list's length, first and last items
+    (a mismatch error stays one short line whatever a study stored)."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    if isinstance(value, list) and value:
+        return f"[{_brief(value[0], 20)}, ..., {_brief(value[-1], 20)}] ({len(value)} items)"
+    return text[: limit - 3] + "..."
 
 
 def _refuse_changed_data(study_name: str, stored: Mapping, fixed: Mapping) -> None:

@@ -46,7 +46,7 @@ from experiments._search_space import baseline_params, suggest
 from experiments._storage import is_url, make_storage, redact_url
 from experiments._sweep_outputs import print_summary, write_outputs
 from experiments._sweep_sampler import sweep_sampler
-from experiments._sweep_study import SweepSettings, open_study, prepare_study
+from experiments._sweep_study import MAX_GA_SEEDS, SweepSettings, open_study, prepare_study
 from experiments._sweep_trials import build_problem, run_sweep, run_tasks, run_trial
 from experiments._trial_liveness import this_process
 
@@ -127,9 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--ga-seeds",
-        type=positive_int,
+        type=_ga_seeds_type,
         default=DEFAULTS["ga_seeds"],
-        help="GA runs per trial (seeds 0..N-1, the same in every trial)",
+        help=f"GA runs per trial (seeds 0..N-1, the same in every trial), 1 to {MAX_GA_SEEDS}",
     )
     p.add_argument("--seed", type=non_negative_int, default=0, help="base seed of the samplers")
     p.add_argument("--study-name", default=None, help="study name (default: ga-<problem>)")
@@ -165,6 +165,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--fault", type=_fault, action="append", default=[], help=argparse.SUPPRESS
     )
     return p
+
+
+def _ga_seeds_type(text: str) -> int:
+    n = positive_int(text)
+    if n > MAX_GA_SEEDS:
+        raise argparse.ArgumentTypeError(f"expected at most {MAX_GA_SEEDS} GA seeds, got {text!r}")
+    return n
 
 
 def _fault(text: str) -> tuple[str, str]:
