@@ -3,7 +3,10 @@
 :meth:`problems.quadrotor.fuzzy.fuzzy_model.FuzzyInertiaModel.from_dict` and ``load_model`` accept a
 ``model.json`` only if every field is what :meth:`FuzzyInertiaModel.to_dict` writes: integers
 given as JSON integers (never ``"5"`` or ``5.9``: nothing is truncated), a non-empty list of
-distinct entries with in-range indices, normalisation ranges with ``lo < hi``, breakpoints in
+distinct entries with in-range indices, normalisation ranges within the data's angle limit
+(``|lo|, |hi| <=`` :data:`~problems.quadrotor.physics.data.MAX_ANGLE`) and, for a used
+coordinate, at least :data:`~problems.quadrotor.fuzzy.regression.MIN_RANGE_WIDTH` wide (so
+normalising never overflows), breakpoints in
 [0, 1] and non-decreasing, consequents finite with ``|c| <=`` :data:`MAX_CONSEQUENT`. Anything
 else raises one :class:`ModelError` naming the file and the field. A file that is not UTF-8,
 not JSON, or nested deeper than :data:`MAX_DEPTH` is refused the same way.
@@ -18,7 +21,13 @@ from pathlib import Path
 from typing import Any
 
 from problems.quadrotor.fuzzy.families import MembershipFamily, parse_family
-from problems.quadrotor.fuzzy.regression import COORDINATES, Entry, entry_shapes
+from problems.quadrotor.fuzzy.regression import (
+    COORDINATES,
+    MIN_RANGE_WIDTH,
+    Entry,
+    entry_shapes,
+)
+from problems.quadrotor.physics.data import MAX_ANGLE
 
 __all__ = ["ModelError", "MAX_CONSEQUENT", "MAX_DEPTH", "read_document", "parse_document"]
 
@@ -72,6 +81,8 @@ def read_document(path: str | os.PathLike) -> Any:
         return json.loads(text)
     except (json.JSONDecodeError, RecursionError) as exc:
         raise ModelError(f"{path}: not valid JSON ({exc})") from None
+    except ValueError as exc:  # an integer of more digits than Python converts (4300)
+        raise ModelError(f"{path}: not a model file ({str(exc).split(';')[0]})") from None
 
 
 def _fail(source: str, field: str, problem: str) -> None:
@@ -190,9 +201,17 @@ def parse_document(d: Any, source: str, format_name: str) -> dict[str, Any]:
         lo_hi = _numbers(pair, source, field)
         if len(lo_hi) != 2:
             _fail(source, field, f"must be [lo, hi]; got {pair!r}")
+        if any(abs(v) > MAX_ANGLE for v in lo_hi):
+            _fail(source, field, f"must lie in [-{MAX_ANGLE:g}, {MAX_ANGLE:g}] rad; got {pair!r}")
         used = any(k in e.inputs for e in entries)
         if used and not lo_hi[0] < lo_hi[1]:
             _fail(source, field, f"must have lo < hi; got [{lo_hi[0]}, {lo_hi[1]}]")
+        if used and not lo_hi[1] - lo_hi[0] >= MIN_RANGE_WIDTH:
+            _fail(
+                source,
+                field,
+                f"must be at least {MIN_RANGE_WIDTH:g} rad wide; got [{lo_hi[0]}, {lo_hi[1]}]",
+            )
         pairs.append(lo_hi)
 
     bps = _get(d, "breakpoints", source, "breakpoints", list)

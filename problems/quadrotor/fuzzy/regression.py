@@ -48,6 +48,7 @@ from problems.quadrotor.physics.model import christoffel_from_gradient
 
 __all__ = [
     "COORDINATES",
+    "MIN_RANGE_WIDTH",
     "Entry",
     "PAPER_ENTRIES",
     "TorqueRegression",
@@ -63,6 +64,10 @@ __all__ = [
 
 #: Names of the generalised coordinates, in order.
 COORDINATES = ("phi", "theta", "psi")
+#: The narrowest normalisation range of a used coordinate [rad]: far below any attitude sensor's
+#: resolution, and wide enough that normalising an angle within the data's limits never
+#: overflows (a range of 5e-324 does).
+MIN_RANGE_WIDTH = 1e-9
 
 
 @dataclass(frozen=True)
@@ -272,10 +277,11 @@ class TorqueRegression:
             raise ValueError(f"ranges must be a finite (3, 2) array of [lo, hi]; got {ranges!r}")
         used = sorted({m for e in self.entries for m in e.inputs})
         for m in used:
-            if not ranges[m, 1] > ranges[m, 0]:
+            if not ranges[m, 1] - ranges[m, 0] >= MIN_RANGE_WIDTH:
                 raise ValueError(
                     f"the normalisation range of {COORDINATES[m]} must be non-empty; got "
-                    f"[{float(ranges[m, 0])}, {float(ranges[m, 1])}] (is it constant in the data?)"
+                    f"[{float(ranges[m, 0])}, {float(ranges[m, 1])}] (narrower than "
+                    f"{MIN_RANGE_WIDTH:g} rad: is it constant in the data?)"
                 )
         self.ranges = ranges
         self.n_samples = q.shape[0]

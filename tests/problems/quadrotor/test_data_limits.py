@@ -56,6 +56,10 @@ def test_messages_show_plain_numbers(df):
     constant["phi"] = 0.06
     with pytest.raises(ValueError, match=r"range of phi must be non-empty; got \[0.06, 0.06\]"):
         QuadrotorProblem.from_dataset(constant)
+    # constant but for rounding: its model would overflow when normalising an angle
+    constant["phi"] = 0.06 + 1e-12 * np.arange(len(df))
+    with pytest.raises(ValueError, match=r"range of phi must be non-empty.*narrower than 1e-09"):
+        QuadrotorProblem.from_dataset(constant)
 
 
 def test_torques_too_small_to_identify_are_refused(df):

@@ -61,6 +61,10 @@ CASES = [
     (_set(["structure", "entries"]), [], "structure.entries: is empty"),
     (_set(["normalisation_ranges", 0]), [1.0, -1.0], r"normalisation_ranges\[0\] \(phi\): must"),
     (_set(["normalisation_ranges", 1, 1]), float("inf"), r"normalisation_ranges\[1\] \(theta\)"),
+    # ranges that pass lo < hi but overflow when an angle is normalised
+    (_set(["normalisation_ranges", 0]), [0.0, 5e-324], r"\(phi\): must be at least 1e-09 rad"),
+    (_set(["normalisation_ranges", 1]), [-1e308, 1e308], r"\(theta\): must lie in \[-100, 100\]"),
+    (_set(["normalisation_ranges", 2]), [0.0, 1e300], r"\(psi\): must lie in \[-100, 100\]"),
     (_set(["breakpoints", 0, 0]), 1.5, r"breakpoints\[0\]: must lie in \[0, 1\]"),
     (_set(["breakpoints", 1]), [0.9, 0.5, 0.7], r"breakpoints\[1\]: must be non-decreasing"),
     (_set(["breakpoints", 1]), [0.5], r"breakpoints\[1\]: must hold 3 values"),
@@ -110,8 +114,25 @@ def test_hostile_files_name_the_file(tmp_path):
     broken.write_text('{"format": ')
     with pytest.raises(ModelError, match=f"{broken}: not valid JSON"):
         load_model(broken)
+    huge = tmp_path / "huge_int.json"
+    huge.write_text('{"format": "x", "n": 1' + "0" * 5000 + "}")
+    with pytest.raises(ModelError, match=f"{huge}: not a model file .*integer string"):
+        load_model(huge)
     # brackets inside strings do not count as nesting
     strings = tmp_path / "strings.json"
     strings.write_text(json.dumps({"format": "x", "note": "[" * 1000}))
     with pytest.raises(ModelError, match="not a fuzzygenetic.FuzzyInertiaModel/1 document"):
         load_model(strings)
+
+
+def test_every_accepted_range_normalises_and_predicts_finite_torques(model_and_data):
+    """The range checks' boundary: the narrowest and widest ranges accepted still give finite
+    torques on the training motion (the refused ones above overflowed)."""
+    model, df = model_and_data
+    _, q, dq, ddq, _ = dataset_arrays(df)
+    for phi_range in ([-100.0, 100.0], [0.0, 1e-9]):
+        d = _doc(model)
+        d["normalisation_ranges"][0] = phi_range
+        with np.errstate(all="raise"):
+            torques = FuzzyInertiaModel.from_dict(d, source="m.json").torque(q, dq, ddq)
+        assert np.all(np.isfinite(torques))
