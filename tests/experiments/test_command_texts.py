@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import importlib
 from importlib.metadata import version
+from pathlib import Path
 
 import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
 
 COMMANDS = ["identify", "sweep", "ablation", "simulate", "design_excitation"]
 
@@ -31,3 +34,25 @@ def test_identify_help_names_its_real_default_and_the_paper_reproduction(capsys)
     assert "By default the smooth-class GA (--method smooth-ga" in out
     assert "--method paper reproduces Nemes (2016)" in out
     assert "Defaults reproduce Nemes" not in out
+
+
+def _sampled_choices(name: str) -> list[str]:
+    """The choices the sweep's search space offers for parameter ``name`` (read from a trial)."""
+    import optuna
+
+    from experiments._problems import problem_spec
+    from experiments._search_space import suggest
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    trial = optuna.create_study().ask()
+    suggest(trial, problem_spec("zdt1"))
+    return list(trial.distributions[name].choices)
+
+
+def test_the_readme_names_the_sweep_s_diversity_values_as_its_outputs_do():
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    choices = _sampled_choices("diversity")
+    named = " or ".join(f"`{c}`" for c in choices)
+    assert f"diversity {named}, as `trials.parquet`, `best.json` and the summary name them" in (
+        readme
+    )
