@@ -907,6 +907,7 @@ def run(
     callbacks: Sequence[Callable[[GenerationReport], bool | None]] = (),
     reference_point: np.ndarray | Sequence[float] | None = None,
     initial_genes: np.ndarray | None = None,
+    on_checkpoint_error: Callable[[OSError], None] | None = None,
 ) -> RunResult:
     """Evolve ``problem`` under ``config`` until ``termination`` (keyword arguments only).
 
@@ -931,6 +932,9 @@ def run(
         reference_point: ``(M,)``; when given the history gets a ``hypervolume`` column.
         initial_genes: ``(k, n_genes)`` or ``(n_islands, island_size, n_genes)`` integer genes
             that replace the first k random individuals of generation 0 (island-major order).
+        on_checkpoint_error: None (a checkpoint that cannot be written, e.g. on a full disk,
+            raises its ``OSError``), or called with that ``OSError`` and the run goes on: the
+            previous checkpoint stays whole (written atomically) and the run's result is kept.
 
     Returns:
         A :class:`RunResult`.
@@ -971,6 +975,15 @@ def run(
     )
     directory = None if checkpoint_dir is None else Path(checkpoint_dir)
     saved_at = None
+
+    def save() -> None:
+        try:
+            engine.save_checkpoint(directory, termination)
+        except OSError as exc:
+            if on_checkpoint_error is None:
+                raise
+            on_checkpoint_error(exc)
+
     with engine:
         if resume:
             engine.load_checkpoint(directory)
@@ -988,7 +1001,7 @@ def run(
             if directory is not None and (
                 stopped is not None or engine.generation % checkpoint_every == 0
             ):
-                engine.save_checkpoint(directory, termination)
+                save()
                 saved_at = engine.generation
             if callbacks:
                 report = engine.report()
@@ -996,5 +1009,5 @@ def run(
                     if cb(report) is True and stopped is None:
                         stopped = "callback"
         if directory is not None and saved_at != engine.generation:
-            engine.save_checkpoint(directory, termination)
+            save()
         return engine.result(termination, stopped)

@@ -37,7 +37,7 @@ from experiments._cli import (
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
 from experiments._out_lock import lock_output_dir, output_locks_released
-from experiments._results import atomic_write_json, atomic_write_parquet
+from experiments._results import OutputSet, atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
 
@@ -390,6 +390,10 @@ def _main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     start = time.perf_counter()
+    # a full disk costs only what does not fit: a checkpoint that cannot be written is
+    # reported and the run goes on (the previous checkpoint stays whole), then every output
+    # that fits is written
+    outputs = OutputSet(out)
     try:
         result = _run(
             problem=problem,
@@ -402,6 +406,7 @@ def _main(argv: list[str] | None = None) -> int:
             resume=args.resume,
             callbacks=callbacks,
             initial_genes=smooth_ga.initial_genes if smooth_ga is not None else None,
+            on_checkpoint_error=lambda exc: outputs.no_room("checkpoint/", exc),
         )
     finally:
         for cb in callbacks:
@@ -425,7 +430,7 @@ def _main(argv: list[str] | None = None) -> int:
     except NoUsableModel as exc:
         raise UserError(str(exc)) from None
     model, selection, best = final.model, final.selection, final.index
-    model.save(out / "model.json")
+    outputs.write("model.json", lambda: model.save(out / "model.json"))
 
     from problems.quadrotor.assessment import torque_errors
 
@@ -496,22 +501,30 @@ def _main(argv: list[str] | None = None) -> int:
         summary["inertia"] = None
     summary["steep_transitions"] = _steep_transitions(model, train)
 
-    atomic_write_parquet(result.history, out / "history.parquet")
-    atomic_write_parquet(result.front_frame(), out / "front.parquet")
+    outputs.write(
+        "history.parquet", lambda: atomic_write_parquet(result.history, out / "history.parquet")
+    )
+    outputs.write(
+        "front.parquet", lambda: atomic_write_parquet(result.front_frame(), out / "front.parquet")
+    )
     if args.plot:
         from experiments._identify_plots import write_figures
 
-        figs = write_figures(
-            model,
-            train,
-            result.history,
-            out,
-            params=truth[0] if truth is not None else None,
-            objective=names[0],
-        )
-        summary["figures"] = [str(f) for f in figs]
-    atomic_write_json(summary, out / "summary.json")
+        def figures() -> None:
+            figs = write_figures(
+                model,
+                train,
+                result.history,
+                out,
+                params=truth[0] if truth is not None else None,
+                objective=names[0],
+            )
+            summary["figures"] = [str(f) for f in figs]
+
+        outputs.write("figures", figures)
+    outputs.write("summary.json", lambda: atomic_write_json(summary, out / "summary.json"))
     print(_comparison_table(summary))
+    outputs.finish()
     print(
         f"outputs in {out}/ (summary.json, model.json, history.parquet, front.parquet"
         f"{', figures' if args.plot else ''})"

@@ -246,3 +246,19 @@ def test_readable_checkpoint_copy_equals_the_stored_metadata(tmp_path):
     save_checkpoint(tmp_path, {"x": np.arange(3)}, meta)
     assert json.loads((tmp_path / "checkpoint.json").read_text()) == meta
     assert load_checkpoint(tmp_path)[1] == meta
+
+
+def test_a_checkpoint_that_cannot_be_written_is_reported_and_the_run_goes_on(tmp_path):
+    """With ``on_checkpoint_error`` a failed checkpoint write (a full disk) is handed to it and
+    the run ends as one without checkpoints; without it the OSError propagates."""
+    (tmp_path / "file").write_text("")
+    blocked = tmp_path / "file" / "ckpt"  # under a file: every write fails (ENOTDIR)
+    term = evo.Termination(generations=4)
+    failures = []
+    result = _run(
+        term, checkpoint_dir=blocked, checkpoint_every=2, on_checkpoint_error=failures.append
+    )
+    assert failures and all(isinstance(e, NotADirectoryError) for e in failures)
+    assert result.population_digest() == _run(term).population_digest()
+    with pytest.raises(NotADirectoryError):
+        _run(term, checkpoint_dir=blocked)
