@@ -300,6 +300,10 @@ def _main(argv: list[str] | None = None) -> int:
     termination = _termination(args, term_cfg)
     method_name = _method_name(args, method_table)
     method = _method(args, method_table, method_name)
+    try:  # before any work: a bad flag combination is refused at once
+        backend = backend_from_args(args)
+    except ValueError as exc:  # e.g. --workers 2 with --backend serial
+        raise UserError(str(exc)) from None
     flight = None
     if args.data is not None:
         flight = load_flight_data(args.data, args)
@@ -369,10 +373,6 @@ def _main(argv: list[str] | None = None) -> int:
 
     progress = progress_callback(termination.generations, problem.objective_names, args.quiet)
     callbacks = [progress] if progress is not None else []
-    try:
-        backend = backend_from_args(args)
-    except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
-        raise UserError(str(exc)) from None
     described = method.describe()
     if smooth_ga is not None:
         mc = smooth_ga.choice.best.model_class
