@@ -1,7 +1,8 @@
 """Connecting the Ray backend by address to a cluster started with ``ray start --head``.
 
 Slow (about 15 s): the test starts its own single-CPU head node on free loopback ports with a
-private temporary directory, runs the backend in a separate Python process (so it cannot
+private temporary directory, with the flags and environment of the README's one-machine
+recipe, checks with ``ss`` that every server of that head listens on loopback only, runs the backend in a separate Python process (so it cannot
 collide with the session's local Ray), connects once by ``host:port`` and once through the Ray
 client (``ray://host:port``), and checks that closing the backend leaves the cluster running.
 The head is stopped in ``finally`` by signalling the process group this test started (never
@@ -22,7 +23,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ray_processes import leftover_processes, stop_process_group
+from ray_processes import (
+    LOOPBACK_HOSTS,
+    leftover_processes,
+    listening_sockets,
+    processes_in_group,
+    processes_mentioning,
+    stop_process_group,
+)
 from toy_problems import ToyProblem, toy_genes
 
 from evo.backends.serial import SerialBackend
@@ -117,11 +125,19 @@ def test_connect_by_address_to_a_ray_start_head_cluster():
         lines = [ln for ln in client.stdout.splitlines() if ln.startswith("RESULT ")]
         assert client.returncode == 0 and lines, client.stderr[-3000:] + head_logs(temp_dir)
         out = json.loads(lines[-1][len("RESULT ") :])
+        # the head after serving both clients: every server it started is up
+        head_pids = set(processes_in_group(head.pid)) | set(processes_mentioning(temp_dir))
+        head_sockets = listening_sockets(head_pids)
     finally:
         stop_process_group(head, temp_dir)
         leftovers = leftover_processes(head, temp_dir)
         shutil.rmtree(temp_dir, ignore_errors=True)
     assert leftovers == []  # the cluster this test started is gone
+    # the README's recipe stays on loopback: GCS, client server, raylet, agents
+    assert {name for _, name, _ in head_sockets} >= {"gcs_server", "raylet"}, head_sockets
+    assert any(address.endswith(f":{port}") for address, _, _ in head_sockets)
+    for address, name, _ in head_sockets:
+        assert address.rsplit(":", 1)[0] in LOOPBACK_HOSTS, (address, name)
     genes = toy_genes(10, seed=11)
     with SerialBackend() as serial:
         serial.start(ToyProblem())
