@@ -304,6 +304,10 @@ def _main(argv: list[str] | None = None) -> int:
         backend = backend_from_args(args)
     except ValueError as exc:  # e.g. --workers 2 with --backend serial
         raise UserError(str(exc)) from None
+    if args.resume and method_name != "smooth" and not (args.out / "checkpoint").exists():
+        raise UserError(
+            f"--resume: no checkpoint in {args.out / 'checkpoint'} (run once without --resume first)"
+        )
     flight = None
     if args.data is not None:
         flight = load_flight_data(args.data, args)
@@ -363,8 +367,6 @@ def _main(argv: list[str] | None = None) -> int:
     out: Path = args.out
     lock_output_dir(out)  # one run at a time in --out (a second one is refused)
     ckpt = out / "checkpoint"
-    if args.resume and not ckpt.exists():
-        raise UserError(f"--resume: no checkpoint in {ckpt} (run once without --resume first)")
     if not args.resume:
         _remove_previous_outputs(out)
     out.mkdir(parents=True, exist_ok=True)
