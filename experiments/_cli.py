@@ -30,6 +30,7 @@ import math
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
@@ -281,6 +282,25 @@ def _default_prog(main: Callable[..., object]) -> str:
     return f"python -m {module}"
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line ``warning: <message>`` on stderr: no file, line or source (the
+    project's own ``RuntimeWarning``s are for the user); another library's category is named
+    (``warning: SAWarning: ...``)."""
+    text = " ".join(str(message).split())
+    if not issubclass(category, RuntimeWarning | UserWarning) or not _from_project(filename):
+        text = f"{category.__name__}: {text}"
+    print(f"warning: {text}", file=sys.stderr if file is None else file, flush=True)
+
+
+def _from_project(filename: str) -> bool:
+    root = Path(__file__).resolve().parents[1]
+    try:
+        Path(filename).resolve().relative_to(root)
+    except ValueError:
+        return False
+    return True
+
+
 def run_main(
     main: Callable[[list[str] | None], int | None],
     argv: list[str] | None = None,
@@ -298,8 +318,11 @@ def run_main(
     Exits with 2 and one line ``"<prog>: error: <message>"`` on stderr for a :class:`UserError`
     or any class in :data:`USER_ERRORS`; with 130 and ``"<prog>: interrupted"`` on
     ``KeyboardInterrupt``; with 143 and ``"<prog>: terminated"`` on SIGTERM. ``SystemExit`` (argparse errors, ``--help``) passes through.
+    Warnings are shown as one line each, ``warning: <message>`` (:func:`_show_warning`), never
+    as Python's two lines with a file path and a source line.
     """
     name = prog or _default_prog(main)
+    shown_before, warnings.showwarning = warnings.showwarning, _show_warning
     in_main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main_thread else None
     try:
@@ -320,6 +343,7 @@ def run_main(
             sys.exit(2)
         raise
     finally:
+        warnings.showwarning = shown_before
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     sys.exit(0 if code is None else int(code))
