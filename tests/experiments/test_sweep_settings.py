@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import uuid
 
 import pytest
@@ -11,16 +12,10 @@ from experiments._cli import UserError
 from experiments._sweep_study import MAX_GA_SEEDS
 
 
-def _settings(tmp_path, **kw) -> sweep.SweepSettings:
-    base = dict(
-        study_name="s",
-        storage=str(tmp_path / "journal.log"),
-        problem="zdt1",
-        generations=2,
-        budget=60,
-        ga_seeds=(0,),
-    )
-    return sweep.SweepSettings(**{**base, **kw})
+def _settings(tmp_path, **changes) -> sweep.SweepSettings:
+    journal = str(tmp_path / "journal.log")
+    tiny = sweep.SweepSettings("s", journal, "zdt1", generations=2, budget=60, ga_seeds=(0,))
+    return dataclasses.replace(tiny, **changes)
 
 
 @pytest.mark.parametrize("given", [str(MAX_GA_SEEDS + 1), "100000"])
