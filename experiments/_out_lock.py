@@ -17,7 +17,7 @@ from typing import IO
 
 from experiments._cli import UserError
 
-__all__ = ["LOCK_NAME", "lock_output_dir", "output_locks_released"]
+__all__ = ["LOCK_NAME", "check_output_dir", "lock_output_dir", "output_locks_released"]
 
 #: The lock file's name inside the output directory.
 LOCK_NAME = ".lock"
@@ -27,6 +27,12 @@ LOCK_NAME = ".lock"
 _HELD: dict[Path, IO[str]] = {}
 
 
+def check_output_dir(out: Path, flag: str = "--out") -> None:
+    """Refuse an ``out`` that is a file (checked before any work; nothing is made)."""
+    if Path(out).exists() and not Path(out).is_dir():
+        raise UserError(f"{flag} {out}: is a file; expected a directory (made if missing)")
+
+
 def lock_output_dir(out: Path, flag: str = "--out") -> None:
     """Make ``out`` and hold its lock until this process ends.
 
@@ -34,8 +40,7 @@ def lock_output_dir(out: Path, flag: str = "--out") -> None:
         UserError: ``out`` is a file, or another live process holds its lock (its pid named).
     """
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise UserError(f"{flag} {out}: is a file; expected a directory (made if missing)")
+    check_output_dir(out, flag)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except (FileExistsError, NotADirectoryError):

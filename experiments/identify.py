@@ -36,7 +36,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
-from experiments._out_lock import lock_output_dir, output_locks_released
+from experiments._out_lock import check_output_dir, lock_output_dir, output_locks_released
 from experiments._results import OutputSet, atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
@@ -304,6 +304,7 @@ def _main(argv: list[str] | None = None) -> int:
         backend = backend_from_args(args)
     except ValueError as exc:  # e.g. --workers 2 with --backend serial
         raise UserError(str(exc)) from None
+    check_output_dir(args.out)
     if args.resume and method_name != "smooth" and not (args.out / "checkpoint").exists():
         raise UserError(
             f"--resume: no checkpoint in {args.out / 'checkpoint'} (run once without --resume first)"
