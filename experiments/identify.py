@@ -42,8 +42,8 @@ from experiments._cli import (
 )
 from experiments._flight_data import add_derivative_arguments, add_mixer_arguments, load_flight_data
 from experiments._identify_physical import PHYSICAL_METHODS as _PHYSICAL_METHODS
-from experiments._out_lock import lock_output_dir, output_locks_released
-from experiments._results import atomic_write_json, atomic_write_parquet
+from experiments._out_lock import check_output_dir, lock_output_dir, output_locks_released
+from experiments._results import OutputSet, atomic_write_json, atomic_write_parquet
 
 __all__ = ["PAPER_RESULTS", "main", "build_parser"]
 
@@ -323,6 +323,15 @@ def _main(argv: list[str] | None = None) -> int:
     termination = _termination(args, term_cfg)
     method_name = _method_name(args, method_table)
     method = _method(args, method_table, method_name)
+    try:  # before any work: a bad flag combination is refused at once
+        backend = backend_from_args(args)
+    except ValueError as exc:  # e.g. --workers 2 with --backend serial
+        raise UserError(str(exc)) from None
+    check_output_dir(args.out)
+    if args.resume and method_name != "smooth" and not (args.out / "checkpoint").exists():
+        raise UserError(
+            f"--resume: no checkpoint in {args.out / 'checkpoint'} (run once without --resume first)"
+        )
     flight = None
     if args.data is not None:
         flight = load_flight_data(args.data, args)
@@ -360,6 +369,7 @@ def _main(argv: list[str] | None = None) -> int:
         if args.structure is not None:
             raise UserError("--structure: only with --method generalising (smooth chooses its own)")
         options = {**problem_kw, **method.problem_options()}
+        lock_output_dir(args.out)  # one run at a time in --out, whatever the method
         if not args.resume:
             _remove_previous_outputs(args.out)
         run_smooth(args, train, validation, data_source, _true_params(args, train), options)
@@ -367,6 +377,7 @@ def _main(argv: list[str] | None = None) -> int:
     if method_name in PHYSICAL_METHODS:
         from experiments._identify_physical import run_physical
 
+        lock_output_dir(args.out)  # one run at a time in --out, whatever the method
         _remove_previous_outputs(args.out)  # --resume is refused: no GA, no checkpoint
         lambdas_given = args.lambdas is not None or "lambdas" in (method_table or {})
         run_physical(
@@ -398,8 +409,6 @@ def _main(argv: list[str] | None = None) -> int:
     out: Path = args.out
     lock_output_dir(out)  # one run at a time in --out (a second one is refused)
     ckpt = out / "checkpoint"
-    if args.resume and not ckpt.exists():
-        raise UserError(f"--resume: no checkpoint in {ckpt} (run once without --resume first)")
     if not args.resume:
         _remove_previous_outputs(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -408,10 +417,6 @@ def _main(argv: list[str] | None = None) -> int:
 
     progress = progress_callback(termination.generations, problem.objective_names, args.quiet)
     callbacks = [progress] if progress is not None else []
-    try:
-        backend = backend_from_args(args)
-    except ValueError as exc:  # a flag combination, e.g. --workers 2 with --backend serial
-        raise UserError(str(exc)) from None
     described = method.describe()
     if smooth_ga is not None:
         mc = smooth_ga.choice.best.model_class
@@ -429,6 +434,10 @@ def _main(argv: list[str] | None = None) -> int:
         flush=True,
     )
     start = time.perf_counter()
+    # a full disk costs only what does not fit: a checkpoint that cannot be written is
+    # reported and the run goes on (the previous checkpoint stays whole), then every output
+    # that fits is written
+    outputs = OutputSet(out)
     try:
         result = _run(
             problem=problem,
@@ -441,6 +450,7 @@ def _main(argv: list[str] | None = None) -> int:
             resume=args.resume,
             callbacks=callbacks,
             initial_genes=smooth_ga.initial_genes if smooth_ga is not None else None,
+            on_checkpoint_error=lambda exc: outputs.no_room("checkpoint/", exc),
         )
     finally:
         for cb in callbacks:
@@ -464,7 +474,7 @@ def _main(argv: list[str] | None = None) -> int:
     except NoUsableModel as exc:
         raise UserError(str(exc)) from None
     model, selection, best = final.model, final.selection, final.index
-    model.save(out / "model.json")
+    outputs.write("model.json", lambda: model.save(out / "model.json"))
 
     from problems.quadrotor.assessment import torque_errors
 
@@ -538,22 +548,30 @@ def _main(argv: list[str] | None = None) -> int:
 
     summary["rigid_body"] = rigid_body_report(train, validation, truth, args.validate)
 
-    atomic_write_parquet(result.history, out / "history.parquet")
-    atomic_write_parquet(result.front_frame(), out / "front.parquet")
+    outputs.write(
+        "history.parquet", lambda: atomic_write_parquet(result.history, out / "history.parquet")
+    )
+    outputs.write(
+        "front.parquet", lambda: atomic_write_parquet(result.front_frame(), out / "front.parquet")
+    )
     if args.plot:
         from experiments._identify_plots import write_figures
 
-        figs = write_figures(
-            model,
-            train,
-            result.history,
-            out,
-            params=truth[0] if truth is not None else None,
-            objective=names[0],
-        )
-        summary["figures"] = [str(f) for f in figs]
-    atomic_write_json(summary, out / "summary.json")
+        def figures() -> None:
+            figs = write_figures(
+                model,
+                train,
+                result.history,
+                out,
+                params=truth[0] if truth is not None else None,
+                objective=names[0],
+            )
+            summary["figures"] = [str(f) for f in figs]
+
+        outputs.write("figures", figures)
+    outputs.write("summary.json", lambda: atomic_write_json(summary, out / "summary.json"))
     print(_comparison_table(summary))
+    outputs.finish()
     print(
         f"outputs in {out}/ (summary.json, model.json, history.parquet, front.parquet"
         f"{', figures' if args.plot else ''})"

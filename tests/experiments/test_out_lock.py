@@ -75,3 +75,41 @@ def test_a_dt_giving_billions_of_samples_is_one_line(tmp_path):
         _identify("--dt", "1e-9", "--out", str(tmp_path / "out")),
         "--dt 1e-09: dt = 1e-09 is too small",
     )
+
+
+def test_every_method_respects_a_live_run_s_lock(tmp_path):
+    """The deterministic methods (the default grey-box, rigid-body, smooth) clear --out too, so
+    they take the same lock: a live run's outputs are never deleted under it."""
+    out = tmp_path / "out"
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from pathlib import Path;"
+            "from experiments._out_lock import lock_output_dir;"
+            "lock_output_dir(Path(sys.argv[1])); print('held', flush=True); time.sleep(600)",
+            str(out),
+        ],
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        (out / "summary.json").write_text('{"live": true}')  # the live run's last output
+        for method in ("greybox", "rigid-body"):
+            proc = subprocess.run(
+                [sys.executable, "-m", "experiments.identify", "--method", method, "--dt", "0.05"]
+                + ["--out", str(out)],
+                cwd=ROOT,
+                env=ENV,
+                capture_output=True,
+                text=True,
+                timeout=300,
+            )
+            _one_line_error(proc, f"--out {out}: a run is already writing there (pid {holder.pid})")
+        assert (out / "summary.json").read_text() == '{"live": true}'  # not removed
+    finally:
+        holder.kill()
+        holder.wait(timeout=30)
