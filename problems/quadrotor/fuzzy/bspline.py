@@ -76,6 +76,26 @@ def _ratio(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return num * inv, inv
 
 
+def _add_knot_term(
+    arr: np.ndarray, offset: int, values: np.ndarray, k: int, n_t: int, sign: float
+) -> None:
+    """``arr[:, i, t - k] += sign * values[:, i]`` for ``t = i + offset`` an interior knot.
+
+    ``arr`` is ``(N, m, n_b)``: derivatives with respect to the interior knots ``t_k ..
+    t_{n_t-k-1}`` only (those of the clamped ends are never needed).
+    """
+    i = np.arange(values.shape[1])
+    cols = i + offset
+    ok = (cols >= k) & (cols < n_t - k)
+    if not ok.any():
+        return
+    i, cols = i[ok], cols[ok] - k
+    if sign > 0:
+        arr[:, i, cols] += values[:, i]
+    else:
+        arr[:, i, cols] -= values[:, i]
+
+
 def bspline_partition(
     x: np.ndarray, b: np.ndarray, order: int, knot_derivatives: bool = True
 ) -> tuple[np.ndarray, ...]:
@@ -100,15 +120,17 @@ def bspline_partition(
     if not np.all(np.isfinite(x)):
         raise ValueError("x must be finite")
     n_t = t.shape[0]
+    n_b = n_t - 2 * k  # interior knots
     N = x.shape[0]
     xc = np.clip(x, 0.0, 1.0)
     inside = (x > 0.0) & (x < 1.0)
     # the interval t_j <= x < t_{j+1}; x = 1 in the last non-empty one (index n_t - k - 1)
     j = np.clip(np.searchsorted(t, xc, side="right") - 1, k - 1, n_t - k - 1)
-    n = np.arange(N)
     V = np.zeros((N, n_t - 1))  # order 1: the indicator of the interval
-    V[n, j] = 1.0
-    Vt = np.zeros((N, n_t - 1, n_t)) if knot_derivatives else None
+    V[np.arange(N), j] = 1.0
+    # forward-mode derivatives with respect to the interior knots (order 1: none)
+    with_b = knot_derivatives and n_b > 0
+    Vt = np.zeros((N, n_t - 1, n_b)) if with_b else None
     dV = dVt = None
     for p in range(2, k + 1):  # raise the order: V holds the order p - 1 B-splines
         m = n_t - p  # number of order-p B-splines
@@ -119,30 +141,29 @@ def bspline_partition(
         left, right = V[:, :m], V[:, 1 : m + 1]
         if p == k:  # the x-derivative from the order k - 1 B-splines (de Boor)
             dV = (p - 1) * (left * inv - right * inv1)
-            if knot_derivatives:
+            if with_b:
                 dVt = (p - 1) * (Vt[:, :m] * inv[:, None] - Vt[:, 1 : m + 1] * inv1[:, None])
                 # d(1/h)/dt_lo = 1/h^2, d(1/h)/dt_hi = -1/h^2
-                i = np.arange(m)
-                dVt[:, i, i] += (p - 1) * left * inv**2
-                dVt[:, i, i + p - 1] -= (p - 1) * left * inv**2
-                dVt[:, i, i + 1] -= (p - 1) * right * inv1**2
-                dVt[:, i, i + p] += (p - 1) * right * inv1**2
-        if knot_derivatives:
+                li2, ri2 = (p - 1) * left * inv**2, (p - 1) * right * inv1**2
+                _add_knot_term(dVt, 0, li2, k, n_t, 1.0)
+                _add_knot_term(dVt, p - 1, li2, k, n_t, -1.0)
+                _add_knot_term(dVt, 1, ri2, k, n_t, -1.0)
+                _add_knot_term(dVt, p, ri2, k, n_t, 1.0)
+        if with_b:
             newt = a[:, :, None] * Vt[:, :m] + (1.0 - a1)[:, :, None] * Vt[:, 1 : m + 1]
-            i = np.arange(m)
             # d a / d t_lo = (a - 1) / h, d a / d t_hi = -a / h (and the same for a_{i+1})
-            newt[:, i, i] += left * (a - 1.0) * inv
-            newt[:, i, i + p - 1] -= left * a * inv
-            newt[:, i, i + 1] -= right * (a1 - 1.0) * inv1
-            newt[:, i, i + p] += right * a1 * inv1
+            _add_knot_term(newt, 0, left * (a - 1.0) * inv, k, n_t, 1.0)
+            _add_knot_term(newt, p - 1, left * a * inv, k, n_t, -1.0)
+            _add_knot_term(newt, 1, right * (a1 - 1.0) * inv1, k, n_t, -1.0)
+            _add_knot_term(newt, p, right * a1 * inv1, k, n_t, 1.0)
             Vt = newt
         V = a * left + (1.0 - a1) * right
-    if k == 1:  # pragma: no cover - order 1 is not offered (check_order)
-        raise AssertionError
     dV = np.where(inside[:, None], dV, 0.0)
     if not knot_derivatives:
         return V, dV
-    # interior knots b_1 .. b_{K-2} are t_k .. t_{n_t-k-1}; clamped inputs: no x-derivative
-    sel = slice(k, n_t - k)
-    dVt = np.where(inside[:, None, None], dVt[:, :, sel], 0.0)
-    return V, dV, np.ascontiguousarray(Vt[:, :, sel]), np.ascontiguousarray(dVt)
+    M = V.shape[1]
+    if not with_b:  # no interior knot
+        return V, dV, np.zeros((N, M, 0)), np.zeros((N, M, 0))
+    # clamped inputs: no x-derivative
+    dVt = np.where(inside[:, None, None], dVt, 0.0)
+    return V, dV, Vt, dVt
