@@ -31,6 +31,9 @@ nothing of the package (a leaf of the import graph).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
+
 import numpy as np
 
 __all__ = ["ORDERS", "check_order", "n_memberships", "full_knots", "bspline_partition"]
@@ -77,23 +80,22 @@ def _ratio(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _add_knot_term(
-    arr: np.ndarray, offset: int, values: np.ndarray, k: int, n_t: int, sign: float
+    arr: np.ndarray, offset: int, column: Callable[[int], np.ndarray], k: int, sign: float
 ) -> None:
-    """``arr[:, i, t - k] += sign * values[:, i]`` for ``t = i + offset`` an interior knot.
+    """``arr[:, i, t - k] += sign * column(i)`` for ``t = i + offset`` an interior knot.
 
     ``arr`` is ``(N, m, n_b)``: derivatives with respect to the interior knots ``t_k ..
-    t_{n_t-k-1}`` only (those of the clamped ends are never needed).
+    t_{k+n_b-1}`` only (those of the clamped ends are never needed); each interior knot is
+    touched by at most one B-spline ``i`` per offset, so only those columns are computed.
     """
-    i = np.arange(values.shape[1])
-    cols = i + offset
-    ok = (cols >= k) & (cols < n_t - k)
-    if not ok.any():
-        return
-    i, cols = i[ok], cols[ok] - k
-    if sign > 0:
-        arr[:, i, cols] += values[:, i]
-    else:
-        arr[:, i, cols] -= values[:, i]
+    m = arr.shape[1]
+    for col in range(arr.shape[2]):
+        i = k + col - offset
+        if 0 <= i < m:
+            if sign > 0:
+                arr[:, i, col] += column(i)
+            else:
+                arr[:, i, col] -= column(i)
 
 
 def bspline_partition(
@@ -143,19 +145,30 @@ def bspline_partition(
             dV = (p - 1) * (left * inv - right * inv1)
             if with_b:
                 dVt = (p - 1) * (Vt[:, :m] * inv[:, None] - Vt[:, 1 : m + 1] * inv1[:, None])
+
                 # d(1/h)/dt_lo = 1/h^2, d(1/h)/dt_hi = -1/h^2
-                li2, ri2 = (p - 1) * left * inv**2, (p - 1) * right * inv1**2
-                _add_knot_term(dVt, 0, li2, k, n_t, 1.0)
-                _add_knot_term(dVt, p - 1, li2, k, n_t, -1.0)
-                _add_knot_term(dVt, 1, ri2, k, n_t, -1.0)
-                _add_knot_term(dVt, p, ri2, k, n_t, 1.0)
+                def li2(i, v=left, h=inv, p=p):  # (p - 1) v h^2, column i
+                    return (p - 1) * v[:, i] * h[i] ** 2
+
+                ri2 = partial(li2, v=right, h=inv1)
+                _add_knot_term(dVt, 0, li2, k, 1.0)
+                _add_knot_term(dVt, p - 1, li2, k, -1.0)
+                _add_knot_term(dVt, 1, ri2, k, -1.0)
+                _add_knot_term(dVt, p, ri2, k, 1.0)
         if with_b:
             newt = a[:, :, None] * Vt[:, :m] + (1.0 - a1)[:, :, None] * Vt[:, 1 : m + 1]
+
             # d a / d t_lo = (a - 1) / h, d a / d t_hi = -a / h (and the same for a_{i+1})
-            _add_knot_term(newt, 0, left * (a - 1.0) * inv, k, n_t, 1.0)
-            _add_knot_term(newt, p - 1, left * a * inv, k, n_t, -1.0)
-            _add_knot_term(newt, 1, right * (a1 - 1.0) * inv1, k, n_t, -1.0)
-            _add_knot_term(newt, p, right * a1 * inv1, k, n_t, 1.0)
+            def lo_term(i, v=left, r=a, h=inv):  # v (r - 1) h, column i
+                return v[:, i] * (r[:, i] - 1.0) * h[i]
+
+            def hi_term(i, v=left, r=a, h=inv):
+                return v[:, i] * r[:, i] * h[i]
+
+            _add_knot_term(newt, 0, lo_term, k, 1.0)
+            _add_knot_term(newt, p - 1, hi_term, k, -1.0)
+            _add_knot_term(newt, 1, partial(lo_term, v=right, r=a1, h=inv1), k, -1.0)
+            _add_knot_term(newt, p, partial(hi_term, v=right, r=a1, h=inv1), k, 1.0)
             Vt = newt
         V = a * left + (1.0 - a1) * right
     dV = np.where(inside[:, None], dV, 0.0)
