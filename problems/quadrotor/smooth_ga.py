@@ -18,8 +18,12 @@ Issue 24's default identification. Four steps, each deterministic given the GA's
    (:attr:`SmoothGA.initial_genes`), so generation 0 already holds the untuned smooth model.
 4. **The final choice** (:meth:`SmoothGA.final_model`): the GA front's best (lowest
    cross-validation error) and the class search's model, both fitted on the inner part, are
-   compared by their torque MSE on the outer part; the better one's chromosome is refitted on
-   the whole training set (strength chosen again by cross-validation on all of it).
+   compared by their torque MSE on the outer part. The outer part decides which of the two
+   procedures to trust; the winner then delivers its result on the whole training set: the
+   GA's chromosome refitted on all of it (strength chosen again by cross-validation), or the
+   class search run again on all of it (its knots and entries chosen by cross-validation on
+   every sample, as ``--method smooth`` does: 80 % of the data choose the entries less well,
+   e.g. D(q) 1.13 % off instead of 0.58 % on ``small-sines-angles``).
 
 Why the choice is stable: the GA scores thousands of chromosomes on the same cross-validation
 folds, so its best cross-validation error is biased low, the more so the longer it runs
@@ -40,8 +44,9 @@ import numpy as np
 from problems.quadrotor.assessment import torque_errors
 from problems.quadrotor.class_search import ClassChoice, search_model_class
 from problems.quadrotor.final_model import FinalModel, NoUsableModel, front_best
+from problems.quadrotor.fuzzy import uniform_genes
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring import HoldoutSplit, StructureSearch
+from problems.quadrotor.scoring import HoldoutSplit, StructureSearch, evaluate_generalising
 
 __all__ = ["DEFAULT_KNOTS", "NESTED_SPLIT", "SmoothGA"]
 
@@ -107,12 +112,7 @@ class SmoothGA:
             raise ValueError(f"knots must be a StructureSearch; got {knots!r}")
         inner_idx, outer_idx = nested.indices(train["t"].to_numpy())
         inner, outer = (train.iloc[i].reset_index(drop=True) for i in (inner_idx, outer_idx))
-        search_kw = {
-            k: v
-            for k, v in problem_options.items()
-            if k in ("holdout", "regulariser", "evaluation_samples", "source")
-        }
-        choice = search_model_class(inner, family=family, **search_kw)
+        choice = search_model_class(inner, family=family, **_search_options(problem_options))
         problem = _class_problem(inner, choice, knots, problem_options)
         return cls(train, inner, outer, choice, problem, nested, knots, dict(problem_options))
 
@@ -136,6 +136,14 @@ class SmoothGA:
         """The GA's problem on the whole training set (the final refit's)."""
         return _class_problem(self.train, self.choice, self.knots, self.problem_options)
 
+    def full_class_search(self) -> ClassChoice:
+        """The class search run on the whole training set (what the class search delivers when
+        the nested choice trusts it: :meth:`final_model`)."""
+        family = self.choice.best.model_class.family
+        return search_model_class(
+            self.train, family=family, **_search_options(self.problem_options)
+        )
+
     def outer_mse(self, genes: np.ndarray) -> float:
         """Torque MSE on the outer part of ``genes``'s model fitted on the inner part."""
         model, _ = self.problem.model_of(genes)
@@ -145,7 +153,8 @@ class SmoothGA:
         self, front_genes: Any, front_objectives: Any, provenance: dict | None = None
     ) -> FinalModel:
         """The identified model: the GA front's best or the class search's point, whichever
-        predicts the outer part better, refitted on the whole training set.
+        predicts the outer part better; the GA's chromosome is refitted on the whole training
+        set, the class search is run again on it (module docstring, step 4).
 
         Args:
             front_genes: ``(n, n_genes)`` the GA front's genomes.
@@ -154,7 +163,9 @@ class SmoothGA:
 
         Returns:
             A :class:`~problems.quadrotor.final_model.FinalModel`; ``index`` is the GA front's
-            row of the chosen member, or -1 for the class search's point.
+            row of the chosen member, or -1 for the class search, whose ``genes`` and
+            ``objectives`` are then those of the class search on all the training data (its
+            own problem's layout: uniform knots of its chosen class).
 
         Raises:
             NoUsableModel: the chosen chromosome is degenerate on the whole training set.
@@ -183,20 +194,35 @@ class SmoothGA:
                 genes, row = ga_genes, int(index)
                 objectives = np.asarray(front_objectives, dtype=float)[index]
         nested["chosen"] = "ga" if row >= 0 else "class_search"
-        if objectives is None:  # the class search's point, scored as the GA scores
-            objectives = self.problem.evaluate_one(genes).objectives
-        full = self.full_problem()
+        if row >= 0:  # the GA's chromosome, its partitions refitted on all the training data
+            full = self.full_problem()
+        else:  # the class search trusted: its own result on all the training data
+            search = self.full_class_search()
+            nested["class_search"]["full"] = {
+                **search.best.model_class.to_dict(),
+                "cv_mse": search.best.cv_mse,
+            }
+            full = search.best.problem
+            genes = uniform_genes(full.data.n_partitions, full.split_data.structure)
+            objectives = evaluate_generalising(genes, full.split_data, refine=False).objectives
         prov = {
             **(provenance or {}),
             "nested": nested,
-            "objectives": dict(
-                zip(self.problem.objective_names, map(float, objectives), strict=True)
-            ),
+            "objectives": dict(zip(full.objective_names, map(float, objectives), strict=True)),
             "genes": np.asarray(genes).tolist(),
         }
         model, selection = full.model_of(genes, prov)
         selection = {**(selection or {}), "nested": nested}
         return FinalModel(model, row, np.asarray(genes), np.asarray(objectives), selection)
+
+
+def _search_options(options: dict[str, Any]) -> dict[str, Any]:
+    """The options of ``options`` that the class search takes."""
+    return {
+        k: v
+        for k, v in options.items()
+        if k in ("holdout", "regulariser", "evaluation_samples", "source")
+    }
 
 
 def _class_problem(

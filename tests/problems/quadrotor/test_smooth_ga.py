@@ -63,9 +63,12 @@ def test_the_final_choice_is_the_better_on_the_outer_part_refitted_on_all(plan):
     ga_mse = nested["ga"]["outer_mse"]
     assert nested["chosen"] == ("ga" if ga_mse < nested["class_search"]["outer_mse"] else
                                 "class_search")  # fmt: skip
-    chosen = result.front_genes[final.index] if final.index >= 0 else ref
-    np.testing.assert_array_equal(final.genes, chosen)
-    full_model, _ = plan.full_problem().model_of(chosen)
+    if final.index >= 0:  # the GA's chromosome refitted on all the training data
+        chosen = result.front_genes[final.index]
+        np.testing.assert_array_equal(final.genes, chosen)
+        full_model, _ = plan.full_problem().model_of(chosen)
+    else:  # the class search run again on all the training data
+        full_model = plan.full_class_search().model
     np.testing.assert_array_equal(final.model.consequents, full_model.consequents)
     assert final.model.family.spec == "bspline4"
     assert final.model.provenance["nested"]["chosen"] == nested["chosen"]
@@ -80,7 +83,24 @@ def test_a_tie_goes_to_the_class_search(plan):
     nested = final.selection["nested"]
     assert nested["ga"]["outer_mse"] == nested["class_search"]["outer_mse"]
     assert nested["chosen"] == "class_search" and final.index == -1
-    np.testing.assert_array_equal(final.genes, ref)
+
+
+def test_a_trusted_class_search_delivers_its_choice_on_all_the_training_data(plan):
+    # the outer part chose the procedure; the class search's knots and entries are then chosen
+    # again on every training sample, independently of the inner part's choice
+    ref = plan.reference_genes
+    final = plan.final_model(ref[None, :], plan.problem.evaluate_one(ref).objectives[None, :])
+    from problems.quadrotor.class_search import search_model_class
+
+    alone = search_model_class(plan.train)  # the class search on all of it, as --method smooth
+    assert (
+        final.selection["nested"]["class_search"]["full"]["entries"]
+        == (alone.best.model_class.to_dict()["entries"])
+    )
+    assert final.model.structure_summary() == alone.model.structure_summary()
+    np.testing.assert_array_equal(final.model.consequents, alone.model.consequents)
+    assert final.model.provenance["n_samples"] == len(plan.train)
+    assert final.model.provenance["nested"]["chosen"] == "class_search"
 
 
 def test_bad_options_name_the_field():
