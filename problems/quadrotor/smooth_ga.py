@@ -25,6 +25,12 @@ Issue 24's default identification. Four steps, each deterministic given the GA's
    every sample, as ``--method smooth`` does: 80 % of the data choose the entries less well,
    e.g. D(q) 1.13 % off instead of 0.58 % on ``small-sines-angles``).
 
+No delivered model has a membership transition the data do not support: the B-spline scoring
+rejects knots with an interval holding less than 1 % of the samples
+(:mod:`problems.quadrotor.fuzzy.support`), in the class search, the GA and the refinement,
+and the final choice rejects a GA point whose intervals the whole training set does not
+support so (``nested["ga"]["unsupported"]``).
+
 Why the choice is stable: the GA scores thousands of chromosomes on the same cross-validation
 folds, so its best cross-validation error is biased low, the more so the longer it runs
 (docs/identification.md measures that drift). The outer part was used by neither search, so
@@ -45,8 +51,10 @@ from problems.quadrotor.assessment import torque_errors
 from problems.quadrotor.class_search import ClassChoice, search_model_class
 from problems.quadrotor.final_model import FinalModel, NoUsableModel, front_best
 from problems.quadrotor.fuzzy import uniform_genes
+from problems.quadrotor.fuzzy.genes import split_groups
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.scoring import HoldoutSplit, StructureSearch, evaluate_generalising
+from problems.quadrotor.scoring.evaluation import group_breakpoints
 
 __all__ = ["DEFAULT_KNOTS", "NESTED_SPLIT", "SmoothGA"]
 
@@ -144,6 +152,13 @@ class SmoothGA:
             self.train, family=family, **_search_options(self.problem_options)
         )
 
+    def unsupported_on_train(self, genes: np.ndarray) -> str:
+        """``""``, or why the knots of ``genes`` are not supported by the whole training set
+        (:meth:`~problems.quadrotor.fuzzy.regression.TorqueRegression.unsupported_interval`)."""
+        data, fixed = self.full_problem().resolve(genes)
+        bs = group_breakpoints(split_groups(fixed, data.group_sizes))
+        return data.fit.regression.unsupported_interval(bs)
+
     def outer_mse(self, genes: np.ndarray) -> float:
         """Torque MSE on the outer part of ``genes``'s model fitted on the inner part."""
         model, _ = self.problem.model_of(genes)
@@ -182,14 +197,19 @@ class SmoothGA:
         genes, objectives, row = reference, None, -1
         if index is not None:
             ga_genes = np.asarray(front_genes)[index]
+            # its knots must be supported by the whole training set too (every interval holds
+            # its share of the samples there), or the refit would deliver a model they are not
+            unsupported = self.unsupported_on_train(ga_genes)
             try:
-                ga_mse = self.outer_mse(ga_genes)
+                ga_mse = float("inf") if unsupported else self.outer_mse(ga_genes)
             except NoUsableModel:
                 ga_mse = float("inf")
             nested["ga"] = {
                 "knots": list(self.knots.counts(ga_genes, self.problem.data.n_partitions)),
                 "outer_mse": ga_mse,
             }
+            if unsupported:
+                nested["ga"]["unsupported"] = unsupported
             if ga_mse < ref_mse:
                 genes, row = ga_genes, int(index)
                 objectives = np.asarray(front_objectives, dtype=float)[index]

@@ -44,6 +44,7 @@ from problems.quadrotor.fuzzy.partitions import (
     rule_product,
     tsk_rule_derivatives,
 )
+from problems.quadrotor.fuzzy.support import unsupported_interval
 from problems.quadrotor.physics.model import christoffel_from_gradient
 
 __all__ = [
@@ -327,6 +328,20 @@ class TorqueRegression:
     def partition_names(self) -> tuple[str, ...]:
         """``"D13(theta)"``-style names of the partitions, in order."""
         return partition_names(self.entries)
+
+    def sorted_inputs(self) -> list[np.ndarray]:
+        """Per partition, its normalised inputs sorted ascending, ``(N,)`` each (computed once
+        per coordinate, shared by structures; read-only)."""
+        if getattr(self, "_sorted_x", None) is None:
+            self._sorted_x = np.sort(self.x, axis=0).T.copy()
+            self._sorted_x.flags.writeable = False
+        return [self._sorted_x[m] for _, m in self.partitions]
+
+    def unsupported_interval(self, bs: Sequence[np.ndarray]) -> str:
+        """``""``, or why breakpoints ``bs`` are not supported by these samples: a knot
+        interval holding less than :data:`~.support.MIN_INTERVAL_SHARE` of them
+        (:func:`~.support.unsupported_interval`)."""
+        return unsupported_interval(self.partition_names, self.sorted_inputs(), bs)
 
     @property
     def n_breakpoints(self) -> int:

@@ -256,6 +256,7 @@ def evaluate_with_fit(
     refine: bool = True,
     max_nfev: int = MAX_NFEV,
     jacobian: str = "kaufman",
+    unsupported: Callable[[list[np.ndarray]], str] | None = None,
 ) -> ChromosomeEvaluation:
     """Steps 1-7 around any linear step (the paper's, or a regularised hold-out fit).
 
@@ -274,6 +275,10 @@ def evaluate_with_fit(
         projection: the system -> the :class:`~problems.quadrotor.solve.projection.Projection` that
             refines it (started at the solution).
         refine, max_nfev, jacobian: as in :func:`evaluate_chromosome`.
+        unsupported: breakpoints -> ``""`` or why the data do not support them (e.g. a knot
+            interval without samples, :meth:`~problems.quadrotor.fuzzy.regression.
+            TorqueRegression.unsupported_interval`); the chromosome is then degenerate, and a
+            refined point that is not supported is not kept. None: no check.
 
     Returns:
         A :class:`ChromosomeEvaluation`: the refined genes are kept only if their first
@@ -286,6 +291,9 @@ def evaluate_with_fit(
     if reason:
         return _degenerate(genes, reason)
     bs = group_breakpoints(groups)
+    reason = unsupported(bs) if unsupported is not None else ""
+    if reason:
+        return _degenerate(genes, reason)
     try:
         sol, start, lam, system = fit(bs)
     except (ValueError, np.linalg.LinAlgError) as exc:
@@ -304,6 +312,8 @@ def evaluate_with_fit(
         return result
     try:
         new_genes, new_bs = rounded_genes(proj.best_x, group_sizes)
+        if unsupported is not None and unsupported(new_bs):
+            return result  # the refinement moved a knot where the data do not support it
         refitted = fit(new_bs, above=start[0])
     except (ValueError, np.linalg.LinAlgError):
         return result

@@ -19,6 +19,12 @@ data badly (issue 9). This module scores a chromosome as follows:
    are scored like any chromosome (their strength chosen again) and kept only if they lower
    the held-out error.
 
+With B-spline partitions, breakpoints whose knot intervals do not each hold a share of the fit
+samples (:mod:`problems.quadrotor.fuzzy.support`) are rejected before any fit: the chromosome
+scores as degenerate, a refined point is not kept (issue 29 item 4: no steep transition the
+data do not constrain). The Zadeh family is not checked (the paper's and the generalising
+method's searches are unchanged).
+
 The final model is refitted on all the training data with the chosen partitions and strength
 (:func:`refit_model`).
 """
@@ -281,6 +287,12 @@ def evaluate_generalising(
     """
     if linear not in LINEAR_STEPS:
         raise ValueError(f"linear must be one of {', '.join(LINEAR_STEPS)}; got {linear!r}")
+    fit_regression = data.fit.regression
+    # B-spline partitions: every knot interval must hold training samples (issue 29 item 4);
+    # the Zadeh family keeps the paper's and the generalising method's search unchanged
+    unsupported = (
+        fit_regression.unsupported_interval if fit_regression.family.kind == "bspline" else None
+    )
     return evaluate_with_fit(
         genes,
         data.group_sizes,
@@ -290,6 +302,7 @@ def evaluate_generalising(
         refine,
         max_nfev,
         jacobian,
+        unsupported,
     )
 
 
