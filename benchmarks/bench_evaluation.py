@@ -22,7 +22,7 @@ side by side and as ratios, with single-threaded BLAS (as in the evaluation back
   problem (:class:`~problems.quadrotor.smooth_ga.SmoothGA`: cubic B-splines, the class search's
   entries, knot-count genes, the inner 80 % of the samples, the same cross-validated scoring
   and refinement), on the class search's uniform-knot point and random chromosomes of its
-  layout; its error columns are the inner part's held-out errors (not comparable with the
+  layout whose knot intervals the data support (those it rejects before any fit are redrawn); its error columns are the inner part's held-out errors (not comparable with the
   others'). The line after the table gives its cost over ``gen-K``'s, the old default's;
 
 timed in the allocator setting every backend evaluates in
@@ -49,6 +49,7 @@ from threadpoolctl import threadpool_limits
 
 from evo.backends.allocator import retain_freed_memory
 from problems.quadrotor.fuzzy import breakpoints, decode_genes, uniform_genes
+from problems.quadrotor.fuzzy.genes import split_groups
 from problems.quadrotor.physics import dataset_arrays, simulate_dataset
 from problems.quadrotor.scoring import (
     MAX_NFEV,
@@ -57,6 +58,7 @@ from problems.quadrotor.scoring import (
     evaluate_chromosome,
     evaluate_generalising,
 )
+from problems.quadrotor.scoring.evaluation import group_breakpoints
 from problems.quadrotor.smooth_ga import SmoothGA
 from problems.quadrotor.solve import Regulariser, TrainingData
 
@@ -64,6 +66,22 @@ PAPER_GENES = np.array([
     61029, 8550, 10175, 18348, 6668, 22470, 11993, 57404, 608, 18024, 25310, 39946,
     26698, 53573, 39807, 47476, 1909, 46, 52007, 47288, 3712, 920, 50956, 5174,
 ])  # fmt: skip
+
+
+def supported_random_genes(sga: SmoothGA, rng: np.random.Generator) -> np.ndarray:
+    """A random chromosome of ``sga``'s GA problem that the evaluation fits: its knot
+    intervals all hold training samples (:mod:`problems.quadrotor.fuzzy.support`) and its
+    structure has fewer consequents than equations. The ones rejected before any fit are
+    redrawn (they would make the timing look cheaper than the GA's work)."""
+    while True:
+        genes = rng.integers(1, 1 << 16, sga.problem.layout.n_genes)
+        try:
+            data, fixed = sga.problem.resolve(genes)
+        except ValueError:  # too many consequents for the data
+            continue
+        bs = group_breakpoints(split_groups(fixed, data.group_sizes))
+        if not data.fit.regression.unsupported_interval(bs):
+            return genes
 
 
 def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: int) -> dict:
@@ -89,9 +107,8 @@ def run(dt: float, max_nfev: int, n_random: int, repeats: int, naive_repeats: in
         "smooth-K": {"smooth": True},
     }
     sga = SmoothGA.build(df, max_nfev=max_nfev)
-    n_smooth = sga.problem.layout.n_genes
     smooth_starts = [sga.reference_genes] + [
-        rng.integers(1, 1 << 16, n_smooth) for _ in range(len(starts) - 1)
+        supported_random_genes(sga, rng) for _ in range(len(starts) - 1)
     ]
     best = {m: np.full(len(starts), np.inf) for m in methods}
     mse = {m: np.zeros(len(starts)) for m in methods}

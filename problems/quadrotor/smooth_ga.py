@@ -60,8 +60,10 @@ __all__ = ["DEFAULT_KNOTS", "NESTED_SPLIT", "SmoothGA"]
 
 #: The nested hold-out: 2 of 10 time blocks spread over the flight, 0.25 s guard gaps.
 NESTED_SPLIT = HoldoutSplit("blocks", fraction=0.2, blocks=10, guard=0.25)
-#: Knot counts the GA chooses from per partition (2: no interior knot, 4 cubic memberships).
-DEFAULT_KNOTS = StructureSearch(2, 5)
+#: Knot counts the GA chooses from per partition (2: no interior knot, 4 cubic memberships;
+#: 3: one, 5 memberships). Up to 5 knots cost 1.4 times the paper's evaluation on its data and
+#: the class search picks 2 or 3 on every case (docs/identification.md, evaluation cost).
+DEFAULT_KNOTS = StructureSearch(2, 3)
 
 
 @dataclass(frozen=True)
