@@ -105,7 +105,8 @@ class SmoothGA:
         Args:
             train: a data-set table.
             nested: the nested hold-out (a single split: ``"blocks"`` or ``"final"``).
-            knots: knot counts per partition (default :data:`DEFAULT_KNOTS`).
+            knots: knot counts per partition (default :data:`DEFAULT_KNOTS`, widened to the
+                class search's knot count if it chose one outside it).
             family: the membership family of the class search and the GA.
             **problem_options: options of :meth:`QuadrotorProblem.generalising` (``holdout``,
                 ``regulariser``, ``evaluation_samples``, ``refine``, ``max_nfev``,
@@ -117,12 +118,17 @@ class SmoothGA:
         """
         if not isinstance(nested, HoldoutSplit) or nested.cross_validation:
             raise ValueError(f"nested must be a single hold-out split; got {nested!r}")
-        knots = DEFAULT_KNOTS if knots is None else knots
-        if not isinstance(knots, StructureSearch):
+        if knots is not None and not isinstance(knots, StructureSearch):
             raise ValueError(f"knots must be a StructureSearch; got {knots!r}")
         inner_idx, outer_idx = nested.indices(train["t"].to_numpy())
         inner, outer = (train.iloc[i].reset_index(drop=True) for i in (inner_idx, outer_idx))
         choice = search_model_class(inner, family=family, **_search_options(problem_options))
+        if knots is None:  # the default range, widened to hold the class search's choice
+            chosen = choice.best.model_class.knots
+            knots = StructureSearch(
+                min(DEFAULT_KNOTS.min_memberships, chosen),
+                max(DEFAULT_KNOTS.max_memberships, chosen),
+            )
         problem = _class_problem(inner, choice, knots, problem_options)
         return cls(train, inner, outer, choice, problem, nested, knots, dict(problem_options))
 
