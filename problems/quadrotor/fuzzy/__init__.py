@@ -8,6 +8,8 @@ only, and knows no fitting.
 - :mod:`.bspline`: B-spline fuzzy partitions (order 2-4) and their x- and knot-derivatives;
 - :mod:`.families`: :class:`MembershipFamily`, the pluggable membership family (Zadeh or
   B-spline);
+- :mod:`.support`: the training samples in each knot interval (a transition the data do not
+  support);
 - :mod:`.tsk`: :class:`TSKSystem`, one identified TSK system of any family;
 - :mod:`.entry_structure`: which of phi, theta each entry of D depends on;
 - :mod:`.regression`: ``A(b)`` and its derivatives over samples, the entries and structures;
