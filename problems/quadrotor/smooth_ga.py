@@ -18,8 +18,18 @@ Issue 24's default identification. Four steps, each deterministic given the GA's
    (:attr:`SmoothGA.initial_genes`), so generation 0 already holds the untuned smooth model.
 4. **The final choice** (:meth:`SmoothGA.final_model`): the GA front's best (lowest
    cross-validation error) and the class search's model, both fitted on the inner part, are
-   compared by their torque MSE on the outer part; the better one's chromosome is refitted on
-   the whole training set (strength chosen again by cross-validation on all of it).
+   compared by their torque MSE on the outer part. The outer part decides which of the two
+   procedures to trust; the winner then delivers its result on the whole training set: the
+   GA's chromosome refitted on all of it (strength chosen again by cross-validation), or the
+   class search run again on all of it (its knots and entries chosen by cross-validation on
+   every sample, as ``--method smooth`` does: 80 % of the data choose the entries less well,
+   e.g. D(q) 1.13 % off instead of 0.58 % on ``small-sines-angles``).
+
+No delivered model has a membership transition the data do not support: the B-spline scoring
+rejects knots with an interval holding less than 1 % of the samples
+(:mod:`problems.quadrotor.fuzzy.support`), in the class search, the GA and the refinement,
+and the final choice rejects a GA point whose intervals the whole training set does not
+support so (``nested["ga"]["unsupported"]``).
 
 Why the choice is stable: the GA scores thousands of chromosomes on the same cross-validation
 folds, so its best cross-validation error is biased low, the more so the longer it runs
@@ -40,15 +50,20 @@ import numpy as np
 from problems.quadrotor.assessment import torque_errors
 from problems.quadrotor.class_search import ClassChoice, search_model_class
 from problems.quadrotor.final_model import FinalModel, NoUsableModel, front_best
+from problems.quadrotor.fuzzy import uniform_genes
+from problems.quadrotor.fuzzy.genes import split_groups
 from problems.quadrotor.problem import QuadrotorProblem
-from problems.quadrotor.scoring import HoldoutSplit, StructureSearch
+from problems.quadrotor.scoring import HoldoutSplit, StructureSearch, evaluate_generalising
+from problems.quadrotor.scoring.evaluation import group_breakpoints
 
 __all__ = ["DEFAULT_KNOTS", "NESTED_SPLIT", "SmoothGA"]
 
 #: The nested hold-out: 2 of 10 time blocks spread over the flight, 0.25 s guard gaps.
 NESTED_SPLIT = HoldoutSplit("blocks", fraction=0.2, blocks=10, guard=0.25)
-#: Knot counts the GA chooses from per partition (2: no interior knot, 4 cubic memberships).
-DEFAULT_KNOTS = StructureSearch(2, 5)
+#: Knot counts the GA chooses from per partition (2: no interior knot, 4 cubic memberships;
+#: 3: one, 5 memberships). Up to 5 knots cost 1.4 times the paper's evaluation on its data and
+#: the class search picks 2 or 3 on every case (docs/identification.md, evaluation cost).
+DEFAULT_KNOTS = StructureSearch(2, 3)
 
 
 @dataclass(frozen=True)
@@ -90,7 +105,8 @@ class SmoothGA:
         Args:
             train: a data-set table.
             nested: the nested hold-out (a single split: ``"blocks"`` or ``"final"``).
-            knots: knot counts per partition (default :data:`DEFAULT_KNOTS`).
+            knots: knot counts per partition (default :data:`DEFAULT_KNOTS`, widened to the
+                class search's knot count if it chose one outside it).
             family: the membership family of the class search and the GA.
             **problem_options: options of :meth:`QuadrotorProblem.generalising` (``holdout``,
                 ``regulariser``, ``evaluation_samples``, ``refine``, ``max_nfev``,
@@ -102,17 +118,17 @@ class SmoothGA:
         """
         if not isinstance(nested, HoldoutSplit) or nested.cross_validation:
             raise ValueError(f"nested must be a single hold-out split; got {nested!r}")
-        knots = DEFAULT_KNOTS if knots is None else knots
-        if not isinstance(knots, StructureSearch):
+        if knots is not None and not isinstance(knots, StructureSearch):
             raise ValueError(f"knots must be a StructureSearch; got {knots!r}")
         inner_idx, outer_idx = nested.indices(train["t"].to_numpy())
         inner, outer = (train.iloc[i].reset_index(drop=True) for i in (inner_idx, outer_idx))
-        search_kw = {
-            k: v
-            for k, v in problem_options.items()
-            if k in ("holdout", "regulariser", "evaluation_samples", "source")
-        }
-        choice = search_model_class(inner, family=family, **search_kw)
+        choice = search_model_class(inner, family=family, **_search_options(problem_options))
+        if knots is None:  # the default range, widened to hold the class search's choice
+            chosen = choice.best.model_class.knots
+            knots = StructureSearch(
+                min(DEFAULT_KNOTS.min_memberships, chosen),
+                max(DEFAULT_KNOTS.max_memberships, chosen),
+            )
         problem = _class_problem(inner, choice, knots, problem_options)
         return cls(train, inner, outer, choice, problem, nested, knots, dict(problem_options))
 
@@ -136,6 +152,21 @@ class SmoothGA:
         """The GA's problem on the whole training set (the final refit's)."""
         return _class_problem(self.train, self.choice, self.knots, self.problem_options)
 
+    def full_class_search(self) -> ClassChoice:
+        """The class search run on the whole training set (what the class search delivers when
+        the nested choice trusts it: :meth:`final_model`)."""
+        family = self.choice.best.model_class.family
+        return search_model_class(
+            self.train, family=family, **_search_options(self.problem_options)
+        )
+
+    def unsupported_on_train(self, genes: np.ndarray) -> str:
+        """``""``, or why the knots of ``genes`` are not supported by the whole training set
+        (:meth:`~problems.quadrotor.fuzzy.regression.TorqueRegression.unsupported_interval`)."""
+        data, fixed = self.full_problem().resolve(genes)
+        bs = group_breakpoints(split_groups(fixed, data.group_sizes))
+        return data.fit.regression.unsupported_interval(bs)
+
     def outer_mse(self, genes: np.ndarray) -> float:
         """Torque MSE on the outer part of ``genes``'s model fitted on the inner part."""
         model, _ = self.problem.model_of(genes)
@@ -145,7 +176,8 @@ class SmoothGA:
         self, front_genes: Any, front_objectives: Any, provenance: dict | None = None
     ) -> FinalModel:
         """The identified model: the GA front's best or the class search's point, whichever
-        predicts the outer part better, refitted on the whole training set.
+        predicts the outer part better; the GA's chromosome is refitted on the whole training
+        set, the class search is run again on it (module docstring, step 4).
 
         Args:
             front_genes: ``(n, n_genes)`` the GA front's genomes.
@@ -154,7 +186,9 @@ class SmoothGA:
 
         Returns:
             A :class:`~problems.quadrotor.final_model.FinalModel`; ``index`` is the GA front's
-            row of the chosen member, or -1 for the class search's point.
+            row of the chosen member, or -1 for the class search, whose ``genes`` and
+            ``objectives`` are then those of the class search on all the training data (its
+            own problem's layout: uniform knots of its chosen class).
 
         Raises:
             NoUsableModel: the chosen chromosome is degenerate on the whole training set.
@@ -171,32 +205,52 @@ class SmoothGA:
         genes, objectives, row = reference, None, -1
         if index is not None:
             ga_genes = np.asarray(front_genes)[index]
+            # its knots must be supported by the whole training set too (every interval holds
+            # its share of the samples there), or the refit would deliver a model they are not
+            unsupported = self.unsupported_on_train(ga_genes)
             try:
-                ga_mse = self.outer_mse(ga_genes)
+                ga_mse = float("inf") if unsupported else self.outer_mse(ga_genes)
             except NoUsableModel:
                 ga_mse = float("inf")
             nested["ga"] = {
                 "knots": list(self.knots.counts(ga_genes, self.problem.data.n_partitions)),
                 "outer_mse": ga_mse,
             }
+            if unsupported:
+                nested["ga"]["unsupported"] = unsupported
             if ga_mse < ref_mse:
                 genes, row = ga_genes, int(index)
                 objectives = np.asarray(front_objectives, dtype=float)[index]
         nested["chosen"] = "ga" if row >= 0 else "class_search"
-        if objectives is None:  # the class search's point, scored as the GA scores
-            objectives = self.problem.evaluate_one(genes).objectives
-        full = self.full_problem()
+        if row >= 0:  # the GA's chromosome, its partitions refitted on all the training data
+            full = self.full_problem()
+        else:  # the class search trusted: its own result on all the training data
+            search = self.full_class_search()
+            nested["class_search"]["full"] = {
+                **search.best.model_class.to_dict(),
+                "cv_mse": search.best.cv_mse,
+            }
+            full = search.best.problem
+            genes = uniform_genes(full.data.n_partitions, full.split_data.structure)
+            objectives = evaluate_generalising(genes, full.split_data, refine=False).objectives
         prov = {
             **(provenance or {}),
             "nested": nested,
-            "objectives": dict(
-                zip(self.problem.objective_names, map(float, objectives), strict=True)
-            ),
+            "objectives": dict(zip(full.objective_names, map(float, objectives), strict=True)),
             "genes": np.asarray(genes).tolist(),
         }
         model, selection = full.model_of(genes, prov)
         selection = {**(selection or {}), "nested": nested}
         return FinalModel(model, row, np.asarray(genes), np.asarray(objectives), selection)
+
+
+def _search_options(options: dict[str, Any]) -> dict[str, Any]:
+    """The options of ``options`` that the class search takes."""
+    return {
+        k: v
+        for k, v in options.items()
+        if k in ("holdout", "regulariser", "evaluation_samples", "source")
+    }
 
 
 def _class_problem(
