@@ -479,15 +479,21 @@ def _main(argv: list[str] | None = None) -> int:
     from problems.quadrotor.assessment import torque_errors
 
     training = torque_errors(model, train)
+    # the delivered model's objectives: the front's row, or (index -1) the class search's own
+    # point on all the training data, never the front's last row
+    if best < 0:  # its own problem's objectives (its names: no count objective, say)
+        chosen_obj = {k: float(v) for k, v in model.provenance["objectives"].items()}
+    else:
+        chosen_obj = dict(zip(names, map(float, front_obj[best]), strict=True))
     summary: dict[str, Any] = {
         "method": method_summary(problem, selection, method_name),
         "training": training.to_dict(),
         "selection": selection,
         "mse": training.mse,
         "max_abs_error": training.max_abs,
-        "condition_number": float(10.0 ** front_obj[best, names.index("log10_cond")]),
-        "log10_condition_number": float(front_obj[best, names.index("log10_cond")]),
-        "objectives": dict(zip(names, map(float, front_obj[best]), strict=True)),
+        "condition_number": float(10.0 ** chosen_obj["log10_cond"]),
+        "log10_condition_number": chosen_obj["log10_cond"],
+        "objectives": chosen_obj,
         "structure": model.structure_summary(),
         "n_linear": model.n_linear,
         "front_size": int(front_obj.shape[0]),

@@ -180,6 +180,10 @@ def test_smooth_ga_reports_selection_test_and_inertia_errors(files, tmp_path, ca
     assert s["selection"]["n_samples"] == s["selection"]["n_fit_samples"] == n_train
     assert s["selection"]["regularisation"] in s["method"]["regularisation"]["lambdas"]
     model = load_model(out / "model.json")
+    # the summary's objectives are the delivered model's (the class search's own point when it
+    # is chosen, not the front's last row)
+    assert s["objectives"] == pytest.approx(model.provenance["objectives"], rel=1e-12)
+    assert s["log10_condition_number"] == pytest.approx(s["objectives"]["log10_cond"])
     # training and test errors, recomputed from the files and the ground-truth dynamics
     for key, name in (("training", "train.parquet"), ("test", "test.parquet")):
         _, q, dq, ddq, _ = dataset_arrays(pd.read_parquet(files / name))
