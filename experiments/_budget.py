@@ -71,7 +71,13 @@ class BudgetedProblem:
 
 
 def run_within_budget(
-    problem, config, generations: int, budget: int, seed: int, callbacks: Sequence = ()
+    problem,
+    config,
+    generations: int,
+    budget: int,
+    seed: int,
+    callbacks: Sequence = (),
+    initial_genes=None,
 ) -> tuple[object, int]:
     """One GA run of ``config`` on ``problem`` that evaluates at most ``budget`` genomes.
 
@@ -82,6 +88,8 @@ def run_within_budget(
         budget: evaluations allowed (see :class:`BudgetedProblem`).
         seed: the GA seed.
         callbacks: per-generation callbacks of :func:`evo.run`.
+        initial_genes: genomes of the initial population (:func:`evo.run`'s; e.g. the smooth
+            class search's point), or None.
 
     Returns:
         ``(evo.RunResult, genomes evaluated)``.
@@ -100,5 +108,6 @@ def run_within_budget(
             termination=Termination(generations=generations, max_evaluations=budget),
             seed=seed,
             callbacks=list(callbacks),
+            initial_genes=initial_genes,
         )
     return result, budgeted.used

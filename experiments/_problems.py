@@ -105,6 +105,8 @@ class ProblemSpec:
     score_name = "score"
     #: whether the problem has a local refinement the sweep tunes (``refine``, ``max_nfev``)
     tunes_refinement = False
+    #: whether the sweep tunes the identification method's fields (experiments._sweep_method)
+    tunes_method = False
     #: whether a front's members can be judged on a test window never used for tuning
     has_test_window = False
     #: a note printed and written beside results (e.g. what kind of benchmark this is)
@@ -183,8 +185,9 @@ class QuadrotorSpec(ProblemSpec):
         ValueError: unknown case, or ``data_sha256`` is given and the file's data differ.
     """
 
-    score_name = "log10 held-out MSE"
+    score_name = "log10 nested-choice MSE"
     tunes_refinement = True
+    tunes_method = True
     ablation_generations = 15
     accepts = ("case", "data_path", "data_sha256")
 

@@ -2,10 +2,12 @@
 
 :func:`suggest` samples a :class:`evo.config.GAConfig` (ranker, diversity, islands, migration,
 selection, crossover, mutation, generation gap, insertion and reinsertion) and, for problems
-with a local refinement, ``refine`` and ``max_nfev``. :func:`baseline_params` gives the
-parameters that reproduce the ``nemes2016`` preset (with the problem's default refinement):
-the sweep enqueues them as its first trial, the *default configuration* every result is
-compared with.
+with a local refinement, ``refine`` and ``max_nfev``; for the quadrotor identification, the
+method's own fields too (:mod:`experiments._sweep_method`: membership family and order, knot
+range, hold-out, regulariser, evaluation subset). :func:`baseline_params` gives the
+parameters that reproduce ``identify``'s default: the ``nemes2016`` preset, the problem's
+default refinement and the default method; the sweep enqueues them as its first trial, the
+*default configuration* every result is compared with.
 """
 
 from __future__ import annotations
@@ -14,12 +16,10 @@ from typing import Any
 
 from experiments._problems import ProblemSpec
 
-__all__ = ["BASELINE_PRESET", "baseline_params", "suggest"]
+__all__ = ["BASELINE_PRESET", "baseline_params", "split_options", "suggest"]
 
 #: The preset the sweep starts from (its first trial) and reports its best configuration against.
 BASELINE_PRESET = "nemes2016"
-#: The refinement's iteration budget of the problem's default (QuadrotorProblem's max_nfev).
-DEFAULT_MAX_NFEV = 4
 #: The largest refinement budget sampled: an evaluation with 8 costs about 120 ms of CPU on the
 #: default case (16: 200 ms; no refinement: 15 ms), which bounds the default sweep's wall time.
 MAX_NFEV = 8
@@ -30,10 +30,12 @@ def suggest(trial: Any, spec: ProblemSpec) -> tuple[Any, dict]:
 
     Args:
         trial: an Optuna trial (or ``optuna.trial.FixedTrial``).
-        spec: the problem; its ``tunes_refinement`` adds ``refine`` and ``max_nfev``.
+        spec: the problem; its ``tunes_refinement`` adds ``refine`` and ``max_nfev``, its
+            ``tunes_method`` the parameters of :data:`experiments._sweep_method.METHOD_PARAMS`.
 
     Returns:
-        ``(GAConfig, problem_options)``.
+        ``(GAConfig, problem_options)``: the options hold ``refine``, ``max_nfev`` and the
+        method parameters (:func:`split_options` separates them).
     """
     from evo.config import GAConfig, MigrationConfig
 
@@ -84,12 +86,25 @@ def suggest(trial: Any, spec: ProblemSpec) -> tuple[Any, dict]:
         options["refine"] = refine
         if refine:
             options["max_nfev"] = trial.suggest_int("max_nfev", 1, MAX_NFEV, log=True)
+    if getattr(spec, "tunes_method", False):
+        from experiments._sweep_method import suggest_method
+
+        options.update(suggest_method(trial))
     return config, options
+
+
+def split_options(options: dict) -> tuple[dict, dict]:
+    """``(refinement options, method parameters)`` of :func:`suggest`'s problem options."""
+    from experiments._sweep_method import METHOD_PARAMS
+
+    method = {k: v for k, v in options.items() if k in METHOD_PARAMS}
+    return {k: v for k, v in options.items() if k not in METHOD_PARAMS}, method
 
 
 def baseline_params(spec: ProblemSpec) -> dict[str, Any]:
     """The trial parameters for which :func:`suggest` returns the :data:`BASELINE_PRESET`
-    configuration (and the problem's default refinement, ``max_nfev`` 4)."""
+    configuration, the problem's default refinement (``max_nfev``
+    :data:`problems.quadrotor.scoring.MAX_NFEV`) and, for the quadrotor, the default method."""
     from evo.config import preset
 
     config = preset(BASELINE_PRESET)
@@ -112,5 +127,11 @@ def baseline_params(spec: ProblemSpec) -> dict[str, Any]:
         "migration_topology": config.migration.topology,
     }
     if spec.tunes_refinement:
+        from problems.quadrotor.scoring import MAX_NFEV as DEFAULT_MAX_NFEV
+
         params.update(refine=True, max_nfev=DEFAULT_MAX_NFEV)
+    if getattr(spec, "tunes_method", False):
+        from experiments._sweep_method import default_method_params
+
+        params.update(default_method_params())
     return params

@@ -1,11 +1,13 @@
-"""The sweep's outputs: trials table, best.json (with the test-window report), importances, plots.
+"""The sweep's outputs: trials table, best.json (with the verdict), importances, plots.
 
-``best.json`` holds the best trial (parameters, full GA configuration, per-seed scores), the
-study's trial counts, the best value after each number of finished trials, the parameter
-importances, and, for a problem with a test window, the test-window report: the test-window
-error of the best trial's identified models next to the default configuration's (the
-:data:`~experiments._search_space.BASELINE_PRESET` trial the study starts with), on the same
-case and budget, and their ratio (:mod:`experiments.model_assessment`).
+``best.json`` holds the best trial (parameters, full GA configuration, per-seed values), the
+default configuration's (the :data:`~experiments._search_space.BASELINE_PRESET` trial the
+study starts with), the study's trial counts, the best value after each number of finished
+trials, the parameter importances once the study has :data:`MIN_TRIALS_FOR_IMPORTANCES`
+complete trials (a note saying so before), for a multi-objective study the Pareto set of
+(value, wall seconds), and, for a quadrotor case, the verdict
+(:mod:`experiments._sweep_verdict`: best and default re-run on fresh seeds, judged on the
+test window with a paired test).
 """
 
 from __future__ import annotations
@@ -28,10 +30,20 @@ from experiments._search_space import BASELINE_PRESET, baseline_params
 from experiments._storage import redact_url
 from experiments._sweep_study import SweepSettings
 
-__all__ = ["best_so_far", "print_summary", "test_window_report", "write_outputs"]
+__all__ = [
+    "MIN_TRIALS_FOR_IMPORTANCES",
+    "baseline_trial",
+    "best_so_far",
+    "print_summary",
+    "write_outputs",
+]
 
 #: Trial states that are no result (yet): never counted in ``n_trials``.
 _NOT_RESULTS = ("RUNNING", "WAITING")
+#: Complete trials needed before parameter importances are computed: with fewer, PED-ANOVA's
+#: ranking of some 20 parameters is noise (each parameter's top-quantile split holds a
+#: handful of trials).
+MIN_TRIALS_FOR_IMPORTANCES = 30
 
 
 def best_so_far(study) -> list[list[float]]:
@@ -48,7 +60,8 @@ def best_so_far(study) -> list[list[float]]:
     return curve
 
 
-def _baseline_trial(study, settings: SweepSettings):
+def baseline_trial(study, settings: SweepSettings):
+    """The study's complete trial of the default configuration, or None."""
     import optuna
 
     params = baseline_params(settings.spec)
@@ -62,52 +75,23 @@ def _baseline_trial(study, settings: SweepSettings):
     return None
 
 
-def _tuned(trial) -> dict[str, Any]:
-    return {k: trial.params[k] for k in ("refine", "max_nfev") if k in trial.params}
-
-
-def test_window_report(study, settings: SweepSettings) -> dict[str, Any] | None:
-    """The best trial's and the default configuration's test-window errors and their ratio
-    (None for a problem without a test window or a multi-objective study)."""
-    import optuna
-
-    spec = settings.spec
-    if not spec.has_test_window or settings.multi_objective:
-        return None
-    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
-    if not complete:
-        return None
-    best = study.best_trial
-    report: dict[str, Any] = {
-        "case": spec.case_name,
-        "note": "the test window was not used for tuning; errors are relative RMS torque "
-        "errors on it and the worst D(q) entry's error in fractions of max |J|, per GA seed",
-        "best": _assessed(spec, best),
+def _trial_summary(t) -> dict[str, Any]:
+    return {
+        "number": t.number,
+        "values": t.values,
+        "params": t.params,
+        "config": t.user_attrs.get("config"),
+        "scores": t.user_attrs.get("scores"),
+        "chosen": t.user_attrs.get("chosen"),
+        "wall_seconds": t.user_attrs.get("wall_seconds"),
     }
-    baseline = _baseline_trial(study, settings)
-    if baseline is None:
-        report["default"] = None
-        report["default_missing"] = f"no completed trial of the {BASELINE_PRESET} configuration"
-        return report
-    report["default"] = {"preset": BASELINE_PRESET, **_assessed(spec, baseline)}
-    if "mean_test_relative_rms" in report["best"] and "mean_test_relative_rms" in report["default"]:
-        report["ratio_best_to_default"] = (
-            report["best"]["mean_test_relative_rms"] / report["default"]["mean_test_relative_rms"]
-        )
-    return report
 
 
-def _assessed(spec, trial) -> dict[str, Any]:
-    from experiments.model_assessment import assess_genes
-
-    genes = trial.user_attrs.get("model_genes")
-    if genes is None:  # a trial recorded before the models were kept
-        return {"trial": trial.number, "missing": "the trial recorded no model genes"}
-    return {"trial": trial.number, **assess_genes(spec, genes, _tuned(trial))}
-
-
-def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
-    """Write trials.parquet, best.json, importances.csv and the figures; returns best.json's dict."""
+def write_outputs(
+    study, out_dir: Path, settings: SweepSettings, verdict: Mapping | None = None
+) -> dict:
+    """Write trials.parquet, best.json, importances.csv and the figures; returns best.json's
+    dict (with ``verdict`` when given)."""
     import optuna
     import pandas as pd
 
@@ -163,15 +147,11 @@ def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
         best["waiting_trials_not_counted"] = waiting
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     if settings.multi_objective:
-        best["best_trials"] = [
-            {
-                "number": t.number,
-                "values": t.values,
-                "params": t.params,
-                "config": t.user_attrs.get("config"),
-            }
-            for t in study.best_trials
-        ]
+        # the Pareto set of (value, wall seconds), cheapest first: the configurations among
+        # which a user with a time budget chooses
+        pareto = sorted(study.best_trials, key=lambda t: (t.values[1], t.values[0]))
+        best["pareto_objectives"] = [spec.score_name, "wall seconds"]
+        best["best_trials"] = [_trial_summary(t) for t in pareto]
     elif complete:
         b = study.best_trial
         best.update(
@@ -180,17 +160,26 @@ def write_outputs(study, out_dir: Path, settings: SweepSettings) -> dict:
             best_params=b.params,
             best_config=b.user_attrs.get("config"),
             best_scores=b.user_attrs.get("scores"),
+            best_chosen=b.user_attrs.get("chosen"),
             best_so_far=best_so_far(study),
         )
-        baseline = _baseline_trial(study, settings)
+        baseline = baseline_trial(study, settings)
         if baseline is not None:
             best["default_trial"] = baseline.number
             best["default_value"] = baseline.value
-        report = test_window_report(study, settings)
-        if report is not None:
-            best["test_window"] = report
+            best["default_scores"] = baseline.user_attrs.get("scores")
+            best["default_params"] = baseline.params
+    if verdict is not None:
+        best["verdict"] = dict(verdict)
     importances: dict[str, float] = {}
-    if len(complete) >= 3 and not settings.multi_objective:
+    if settings.multi_objective:
+        best["importances_note"] = "not computed for a multi-objective study"
+    elif len(complete) < MIN_TRIALS_FOR_IMPORTANCES:
+        best["importances_note"] = (
+            f"not computed: {len(complete)} complete trial(s), at least "
+            f"{MIN_TRIALS_FOR_IMPORTANCES} needed for importances that are not noise"
+        )
+    else:
         try:
             with warnings.catch_warnings():  # "importances will be equal" on tiny studies
                 warnings.simplefilter("ignore", UserWarning)
@@ -237,12 +226,8 @@ def _plots(study, out_dir: Path, importances: Mapping[str, float], settings) -> 
     plt.close("all")
 
 
-def _percent(x: float) -> str:
-    return f"{100 * x:.3g} %"
-
-
 def print_summary(best: dict, settings: SweepSettings, out_dir: Path, seconds: float) -> None:
-    """The printed summary of a sweep run (best trial, test-window report, where outputs are)."""
+    """The printed summary of a sweep run (best trial, verdict, where outputs are)."""
     spec = settings.spec
     print(
         f"{best['n_trials']} trial(s) in the study: {best['states']}; this run took {seconds:.1f} s"
@@ -258,28 +243,24 @@ def print_summary(best: dict, settings: SweepSettings, out_dir: Path, seconds: f
             )
         for k, v in best["best_params"].items():
             print(f"  {k:26s} {v}")
-        report = best.get("test_window")
-        if report is not None and "ratio_best_to_default" in report:
-            b = report["best"]
-            print(
-                f"test window of case {report['case']} (not used for tuning), mean over GA seeds: "
-                f"best trial {_percent(b['mean_test_relative_rms'])} relative RMS torque error, "
-                f"D(q) error {_percent(b['mean_inertia_worst_scaled'])} of max |J|"
-            )
-            d = report["default"]
-            print(
-                f"  default ({BASELINE_PRESET}) {_percent(d['mean_test_relative_rms'])}, "
-                f"D(q) error {_percent(d['mean_inertia_worst_scaled'])}; ratio best / "
-                f"default {report['ratio_best_to_default']:.3g}"
-            )
-        elif report is not None:
-            print(f"test window: {report.get('default_missing', 'no comparison available')}")
     elif "best_trials" in best:
-        print(f"{len(best['best_trials'])} Pareto-optimal trial(s) (score, wall seconds):")
+        print(
+            f"{len(best['best_trials'])} Pareto-optimal trial(s) ({spec.score_name}, wall "
+            "seconds), cheapest first:"
+        )
         for t in best["best_trials"]:
-            print(f"  #{t['number']}: {t['values']}")
+            print(f"  #{t['number']}: {t['values'][0]:.4g}, {t['values'][1]:.1f} s")
     else:
         print("no trial completed yet")
+    if "importances_note" in best:
+        print(f"importances {best['importances_note']}")
+    verdict = best.get("verdict")
+    if verdict is not None:
+        from experiments._sweep_verdict import verdict_lines
+
+        lines = verdict_lines(verdict) if "cases" in verdict else [verdict["summary"]]
+        for line in lines:
+            print(line)
     print(
         f"outputs in {out_dir}/ (trials.parquet, best.json, importances.csv, history.png, "
         "importances.png)"

@@ -24,7 +24,14 @@ from optuna.distributions import BaseDistribution
 from optuna.samplers import BaseSampler
 from optuna.trial import FrozenTrial, TrialState
 
-__all__ = ["TrialSeededSampler", "sweep_sampler", "trial_seed"]
+__all__ = ["RANDOM_STARTUP", "TrialSeededSampler", "sweep_sampler", "trial_seed"]
+
+#: Trials sampled at random (TPE's startup; NSGA-II's first generation) before the sampler
+#: models the study; the pruner waits for as many complete trials. Up to this many trials a
+#: study's trials do not depend on each other (each draws from its own seeded stream), so a
+#: study of at most ``RANDOM_STARTUP`` trials gives the same trials and values whatever the
+#: number of workers and their timing.
+RANDOM_STARTUP = 8
 
 
 def trial_seed(base: int, number: int) -> int:
@@ -94,15 +101,16 @@ class TrialSeededSampler(BaseSampler):
 
 
 def sweep_sampler(seed: int, multi_objective: bool) -> TrialSeededSampler:
-    """TPE (multivariate, constant liar, 6 random startup trials) for one objective; NSGA-II
-    (population 8) for (score, wall time); each seeded per trial."""
+    """TPE (multivariate, constant liar, :data:`RANDOM_STARTUP` random startup trials) for one
+    objective; NSGA-II (population :data:`RANDOM_STARTUP`) for (score, wall time); each seeded
+    per trial."""
     if multi_objective:
         return TrialSeededSampler(
-            lambda s: optuna.samplers.NSGAIISampler(population_size=8, seed=s), seed
+            lambda s: optuna.samplers.NSGAIISampler(population_size=RANDOM_STARTUP, seed=s), seed
         )
     return TrialSeededSampler(
         lambda s: optuna.samplers.TPESampler(
-            n_startup_trials=6, multivariate=True, constant_liar=True, seed=s
+            n_startup_trials=RANDOM_STARTUP, multivariate=True, constant_liar=True, seed=s
         ),
         seed,
     )

@@ -18,7 +18,7 @@ from experiments._search_space import BASELINE_PRESET, baseline_params
 from experiments._storage import make_storage
 from experiments._trial_liveness import fail_stale_trials
 
-__all__ = ["SweepSettings", "open_study", "prepare_study"]
+__all__ = ["SweepSettings", "discard_study", "open_study", "prepare_study"]
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,11 @@ def _pruner(settings: SweepSettings):
 
     if settings.multi_objective or not settings.prune:
         return optuna.pruners.NopPruner()
-    return optuna.pruners.MedianPruner(n_startup_trials=4, n_warmup_steps=3)
+    from experiments._sweep_sampler import RANDOM_STARTUP
+
+    # the steps are GA seeds (experiments._sweep_trials): a trial whose running mean after a
+    # seed is worse than the median of the complete trials' at that seed stops there
+    return optuna.pruners.MedianPruner(n_startup_trials=RANDOM_STARTUP, n_warmup_steps=0)
 
 
 def open_study(settings: SweepSettings, create: bool = True, sampler=None, storage=None):
@@ -163,6 +167,24 @@ def _refuse_changed_data(study_name: str, stored: Mapping, fixed: Mapping) -> No
             f"SHA-256 of t, q, dq, ddq, tau {str(before.get('data_sha256'))[:12]} in the study, "
             f"{str(now.get('data_sha256'))[:12]} now; restore the file or use another --study-name"
         )
+
+
+def discard_study(settings: SweepSettings) -> int | None:
+    """Delete the study from its storage if it exists (a new study: the command's default).
+
+    Returns:
+        The number of trials it had, or None if there was no such study.
+    """
+    import optuna
+
+    storage = make_storage(settings.storage)
+    try:
+        study_id = storage.get_study_id_from_name(settings.study_name)
+    except KeyError:
+        return None
+    n = len(storage.get_all_trials(study_id, deepcopy=False))
+    optuna.delete_study(study_name=settings.study_name, storage=storage)
+    return n
 
 
 def prepare_study(settings: SweepSettings, baseline: bool = True) -> list[str]:

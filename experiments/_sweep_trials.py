@@ -1,11 +1,13 @@
 """Running the sweep's trials: the objective, one idempotent trial task, and many of them.
 
 Each trial samples a configuration (:mod:`experiments._search_space`), runs the GA on the
-problem for each GA seed within the evaluation budget, and returns the mean score over the
-seeds (the same GA seeds in every trial: common random numbers). For problems with a test
-window it also records, per seed, the genes of the front's best member on the problem's first
-objective (the held-out error): the identified models that are judged on the test window after
-the study (:mod:`experiments.model_assessment`), never during it.
+problem for each GA seed within the evaluation budget, and returns the mean value over the
+seeds (the same GA seeds in every trial: common random numbers); the per-seed values are kept
+(user attribute ``scores``) and reported to the pruner with the seeds as its steps. For the
+quadrotor identification a seed's value is that of the model ``identify`` would deliver, the
+nested final choice (:mod:`experiments._sweep_method`); the chosen chromosome and which
+candidate won are kept per seed. The test window is read only by the verdict, after the study
+(:mod:`experiments._sweep_verdict`).
 
 Trials run as tasks (:func:`experiments._parallel.map_tasks`), ``workers`` at a time; each task
 opens the study in the storage and runs one trial with :func:`run_trial`: a queued trial the
@@ -39,7 +41,6 @@ from experiments._sweep_claims import (
 from experiments._sweep_sampler import sweep_sampler
 from experiments._sweep_study import SweepSettings, open_study, prepare_study
 from experiments._trial_liveness import heartbeat, this_process, trial_id
-from experiments.model_assessment import front_best_genes
 
 __all__ = ["build_problem", "run_sweep", "run_tasks", "run_trial", "trial_line"]
 
@@ -47,6 +48,57 @@ __all__ = ["build_problem", "run_sweep", "run_tasks", "run_trial", "trial_line"]
 def build_problem(settings: SweepSettings, tuned: dict) -> Any:
     """The problem of a trial: the settings' spec built with the trial's tuned options."""
     return settings.spec.build(tuned)
+
+
+class _SeedRunner:
+    """One trial's GA runs, seed by seed: ``run(seed) -> (value, record)``.
+
+    For a problem that tunes the method (the quadrotor identification), the GA runs on the
+    trial's :class:`~problems.quadrotor.smooth_ga.SmoothGA` from the class search's point, and
+    a seed's value is the nested final choice's outer-part error
+    (:func:`experiments._sweep_method.nested_value`); for the others, the problem's score of
+    the final front.
+    """
+
+    def __init__(self, settings: SweepSettings, config: Any, options: dict) -> None:
+        from experiments._search_space import split_options
+
+        self.settings, self.config = settings, config
+        spec = settings.spec
+        tuned, method = split_options(options)
+        self.smooth_ga = None
+        if getattr(spec, "tunes_method", False):
+            from experiments._sweep_method import smooth_ga_for
+
+            train, _ = spec.datasets()
+            source = spec.case_name or str(spec.options["data_path"])
+            self.smooth_ga = smooth_ga_for(train, method, tuned, source)
+            self.problem = self.smooth_ga.problem
+            self.reference_mse = self.smooth_ga.outer_mse(self.smooth_ga.reference_genes)
+        else:
+            self.problem = build_problem(settings, tuned)
+
+    def run(self, ga_seed: int) -> tuple[float, dict]:
+        s = self.settings
+        sg = self.smooth_ga
+        result, used = run_within_budget(
+            self.problem,
+            self.config,
+            s.generations,
+            s.budget,
+            ga_seed,
+            initial_genes=None if sg is None else sg.initial_genes,
+        )
+        record: dict[str, Any] = {"evaluations": int(used)}
+        if sg is None:
+            return s.spec.score(self.problem, result.front_objectives), record
+        from experiments._sweep_method import nested_value
+
+        value, chosen, genes = nested_value(
+            sg, result.front_genes, result.front_objectives, self.reference_mse
+        )
+        record.update(chosen=chosen, genes=genes)
+        return value, record
 
 
 def _objective(settings: SweepSettings) -> Callable:
@@ -60,44 +112,35 @@ def _objective(settings: SweepSettings) -> Callable:
         config, options = suggest(trial, spec)
         trial.set_user_attr("config", config.to_dict())
         inject_faults(settings.faults, trial)
-        problem = build_problem(settings, options)
-        scores, genes, start, cpu = [], [], time.perf_counter(), time.process_time()
+        start, cpu = time.perf_counter(), time.process_time()
+        runner = _SeedRunner(settings, config, options)
         reporting = settings.prune and not settings.multi_objective
         # the default configuration reports (the pruner compares with it) but is never pruned:
-        # its models are the reference of the test-window report
+        # it is the reference of the verdict
         prunable = reporting and "baseline" not in trial.user_attrs
+        values, chosen, genes = [], [], []
         for k, ga_seed in enumerate(settings.ga_seeds):
-            offset = k * (settings.generations + 1)
-
-            def report(gen_report, offset=offset, ga_seed=ga_seed):
-                value = spec.score(problem, gen_report.front_objectives)
-                if math.isfinite(value):
-                    trial.report(value, offset + int(gen_report.generation))
-                    if prunable and trial.should_prune():
-                        raise optuna.TrialPruned(
-                            f"pruned at seed {ga_seed}, generation {gen_report.generation}"
-                        )
-                return None
-
-            result, used = run_within_budget(
-                problem,
-                config,
-                settings.generations,
-                settings.budget,
-                ga_seed,
-                callbacks=[report] if reporting else [],
-            )
-            scores.append(spec.score(problem, result.front_objectives))
-            trial.set_user_attr(f"evaluations_seed{ga_seed}", int(used))
-            if spec.has_test_window:
-                genes.append(front_best_genes(result))
+            value, record = runner.run(ga_seed)
+            values.append(float(value))
+            trial.set_user_attr(f"evaluations_seed{ga_seed}", record["evaluations"])
+            if "chosen" in record:
+                chosen.append(record["chosen"])
+                genes.append(record["genes"])
+            trial.set_user_attr("scores", values)  # per GA seed, kept as they come
+            # the seeds are the pruner's steps: the running mean after each GA seed (common
+            # random numbers: every trial has the same seeds in the same order)
+            mean = float(np.mean(values))
+            if reporting and math.isfinite(mean):
+                trial.report(mean, k)
+                if prunable and k + 1 < len(settings.ga_seeds) and trial.should_prune():
+                    raise optuna.TrialPruned(f"pruned after GA seed {ga_seed}")
         wall = time.perf_counter() - start
-        trial.set_user_attr("scores", [float(s) for s in scores])
         trial.set_user_attr("wall_seconds", wall)
         trial.set_user_attr("cpu_seconds", time.process_time() - cpu)  # this worker's CPU
-        if spec.has_test_window:
-            trial.set_user_attr("model_genes", genes)  # judged on the test window afterwards
-        value = float(np.mean(scores))
+        if chosen:
+            trial.set_user_attr("chosen", chosen)  # "ga" or "class_search", per seed
+            trial.set_user_attr("model_genes", genes)  # the nested choice's chromosomes
+        value = float(np.mean(values))
         if settings.multi_objective:
             return value, wall
         return value

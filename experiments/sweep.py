@@ -46,8 +46,9 @@ from experiments._search_space import baseline_params, suggest
 from experiments._storage import is_url, make_storage, redact_url
 from experiments._sweep_outputs import print_summary, write_outputs
 from experiments._sweep_sampler import sweep_sampler
-from experiments._sweep_study import SweepSettings, open_study, prepare_study
+from experiments._sweep_study import SweepSettings, discard_study, open_study, prepare_study
 from experiments._sweep_trials import build_problem, run_sweep, run_tasks, run_trial
+from experiments._sweep_verdict import FRESH_SEED_BASE, TRANSFER_ORDER
 from experiments._trial_liveness import this_process
 
 __all__ = [
@@ -74,7 +75,7 @@ DEFAULT_OUT = Path("results") / "sweep"
 
 #: The default study size, chosen so that ``python -m experiments.sweep`` takes at most about
 #: 5 minutes on 2 cores (README: measured wall time).
-DEFAULTS = {"trials": 10, "generations": 15, "budget": 250, "ga_seeds": 2}
+DEFAULTS = {"trials": 8, "generations": 15, "budget": 250, "ga_seeds": 2, "verdict_seeds": 6}
 
 
 # --------------------------------------------------------------------------- CLI
@@ -88,7 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
             "within an evaluation budget and scores the mean log10 held-out MSE (quadrotor: an "
             "identification case, judged afterwards on its test window), log10 training MSE "
             "(quadrotor-paper, a training-fit benchmark) or hypervolume gap (benchmarks). "
-            "Re-running the same command adds trials to the study."
+            "Then, for a quadrotor case, the verdict: the best and the default configuration "
+            "re-run on fresh seeds and judged on the test window with a paired test. A new "
+            "study by default; --resume adds trials to an existing one."
         ),
     )
     p.add_argument(
@@ -146,6 +149,28 @@ def build_parser() -> argparse.ArgumentParser:
         help="minimise (score, wall seconds) jointly; disables pruning",
     )
     p.add_argument("--no-prune", action="store_true", help="do not prune trials")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="add trials to the study if it exists (default: a new study, replacing one of the "
+        "same name and storage, so that re-running a command gives the same numbers)",
+    )
+    p.add_argument(
+        "--verdict-seeds",
+        type=non_negative_int,
+        default=DEFAULTS["verdict_seeds"],
+        help="quadrotor case: after the study, re-run the best and the default configuration "
+        f"on this many fresh GA seeds ({FRESH_SEED_BASE}, {FRESH_SEED_BASE + 1}, ...) and judge "
+        "them on the test window with a paired test (0: no verdict; p < 0.05 needs >= 6)",
+    )
+    p.add_argument(
+        "--transfer-cases",
+        nargs="*",
+        default=None,
+        metavar="CASE",
+        help="cases not tuned on that the verdict also judges (default: two of "
+        f"{', '.join(TRANSFER_ORDER)}; none: only the tuning case)",
+    )
     p.add_argument(
         "--dt",
         type=positive_float,
@@ -255,25 +280,119 @@ def main(argv: list[str] | None = None) -> int:
         f"storage {redact_url(storage)}",
         flush=True,
     )
+    verdict_plan = _verdict_plan(args, spec, settings)
     start = time.perf_counter()
+    if not args.resume:
+        dropped = discard_study(settings)
+        if dropped is not None:
+            print(
+                f"replacing study {study_name!r} ({dropped} trial(s); --resume adds to it instead)",
+                file=sys.stderr,
+                flush=True,
+            )
     for line in prepare_study(settings):
         print(line, file=sys.stderr, flush=True)
-    try:
-        run_tasks(settings, args.trials, tasks.workers, tasks.backend, tasks.address, verbose=True)
-    except BaseException:
-        # Interrupted (Ctrl-C, SIGTERM) or a backend gave up: the unfinished trials are marked
-        # FAIL already; write the outputs for the trials that did finish, then stop.
-        best = write_outputs(open_study(settings, create=False), out_dir, settings)
-        print(
-            f"stopped early: outputs for {best['n_trials']} finished trial(s) {best['states']} "
-            f"written to {out_dir}/",
-            file=sys.stderr,
-            flush=True,
-        )
-        raise
-    best = write_outputs(open_study(settings, create=False), out_dir, settings)
+    with _shared_session(tasks):  # trials and verdict on the same workers (class search cache)
+        try:
+            run_tasks(
+                settings, args.trials, tasks.workers, tasks.backend, tasks.address, verbose=True
+            )
+        except BaseException:
+            # Interrupted (Ctrl-C, SIGTERM) or a backend gave up: the unfinished trials are
+            # marked FAIL already; write the outputs for the trials that did finish, then stop.
+            best = write_outputs(open_study(settings, create=False), out_dir, settings)
+            print(
+                f"stopped early: outputs for {best['n_trials']} finished trial(s) "
+                f"{best['states']} written to {out_dir}/",
+                file=sys.stderr,
+                flush=True,
+            )
+            raise
+        study = open_study(settings, create=False)
+        verdict = _verdict(study, settings, verdict_plan, tasks)
+    best = write_outputs(study, out_dir, settings, verdict=verdict)
     print_summary(best, settings, out_dir, time.perf_counter() - start)
     return 0
+
+
+def _verdict_plan(args, spec, settings) -> dict | None:
+    """The verdict's fresh seeds and cases, checked before the study runs (None: no verdict)."""
+    from experiments._sweep_verdict import fresh_seeds, transfer_cases
+
+    if args.verdict_seeds == 0 or not spec.has_test_window or settings.multi_objective:
+        if args.transfer_cases:
+            raise UserError(
+                "--transfer-cases: only with a verdict (a quadrotor case, "
+                "--verdict-seeds >= 1, not --multi-objective)"
+            )
+        return None
+    try:
+        seeds = fresh_seeds(args.verdict_seeds, settings.ga_seeds)
+    except ValueError as exc:
+        raise UserError(f"--ga-seeds {len(settings.ga_seeds)}: {exc}") from None
+    if args.transfer_cases is None:
+        cases = transfer_cases(spec.case_name)
+    else:
+        cases = tuple(args.transfer_cases)
+        for case in cases:
+            try:
+                problem_spec("quadrotor", case=case)
+            except ValueError as exc:
+                raise UserError(f"--transfer-cases {case}: {exc}") from None
+    return {"seeds": seeds, "cases": cases}
+
+
+def _verdict(study, settings, plan, tasks) -> dict | None:
+    """Run the verdict (:mod:`experiments._sweep_verdict`), or say why there is none."""
+    import optuna
+
+    from experiments._sweep_outputs import baseline_trial
+    from experiments._sweep_verdict import run_verdict
+
+    if plan is None:
+        return None
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    default = baseline_trial(study, settings)
+    if not complete or default is None:
+        return {"summary": "VERDICT: none (no completed trial of the default configuration)"}
+    best = study.best_trial
+    if best.number == default.number:
+        return {
+            "summary": "VERDICT: no configuration better than the default was found at this "
+            f"budget: the default (trial {default.number}) has the study's best value "
+            f"({best.value:.4g}); nothing to re-run",
+            "best_trial": best.number,
+            "default_trial": default.number,
+            "better": False,
+        }
+    print(
+        f"verdict: trial {best.number} and the default on {len(plan['seeds'])} fresh seeds, "
+        f"cases {', '.join([settings.spec.case_name, *plan['cases']])}",
+        flush=True,
+    )
+    return run_verdict(
+        best,
+        default,
+        settings.spec.case_name,
+        settings.generations,
+        settings.budget,
+        plan["seeds"],
+        plan["cases"],
+        tasks.backend,
+        tasks.workers,
+        tasks.address,
+    )
+
+
+def _shared_session(tasks):
+    """One Ray session for the trials and the verdict (a no-op for the other backends)."""
+    import contextlib
+
+    if tasks.backend != "ray":
+        return contextlib.nullcontext()
+    from experiments._parallel import ray_session
+
+    return ray_session(tasks.workers, tasks.address)
 
 
 if __name__ == "__main__":
