@@ -92,13 +92,14 @@ def judge_configuration(
     """
     from evo.config import GAConfig
     from experiments._budget import run_within_budget
+    from experiments._problems import problem_spec
     from experiments._search_space import split_options
     from experiments._sweep_method import nested_value, smooth_ga_for
     from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
     from problems.quadrotor.cases import get_case
     from problems.quadrotor.final_model import NoUsableModel
 
-    train, test = get_case(case).datasets()
+    train, test = problem_spec("quadrotor", case=case).datasets()
     tuned, method = split_options(dict(options))
     sg = smooth_ga_for(train, method, tuned, case)
     reference_mse = sg.outer_mse(sg.reference_genes)

@@ -11,10 +11,11 @@ on that problem as its budget.
 Metrics (lower is better except hypervolume):
 
 * quadrotor (an identification case, :class:`experiments._problems.QuadrotorSpec`, scored by
-  the held-out error): the identified model's relative RMS torque error on the case's test
-  window and the D(q) error (worst entry's max ``|D - J|`` over the training support, as a
-  fraction of max ``|J|``) (:mod:`experiments.model_assessment`), the held-out score, the
-  evaluations and wall time;
+  the held-out error): the model ``identify``'s default delivers (the GA from the class
+  search's point, then the nested final choice of :mod:`problems.quadrotor.smooth_ga`,
+  refitted on all the training data), judged by its relative RMS torque error on the case's
+  test window and its D(q) error (worst entry's max ``|D - J|`` over the training support, as
+  a fraction of max ``|J|``); the held-out score, the evaluations and wall time;
 * benchmarks: the hypervolume of the final front, the hypervolume gap (score), the
   evaluations to reach half the true front's hypervolume (``inf`` when never), wall time.
 
@@ -104,10 +105,18 @@ def run_cell(
     """
     import evo
     from evo.config import Termination, preset
-    from experiments.model_assessment import assess_genes, front_best_genes
 
     spec = problem_spec(spec) if isinstance(spec, str) else spec
-    problem = spec.build({"refine": refine} if spec.tunes_refinement else None)
+    smooth_ga = None
+    if spec.tunes_method:  # identify's default: the smooth-class GA and its nested choice
+        from experiments._sweep_method import default_method_params, smooth_ga_for
+
+        train, _ = spec.datasets()
+        source = spec.case_name or str(spec.options.get("data_path"))
+        smooth_ga = smooth_ga_for(train, default_method_params(), {"refine": refine}, source)
+        problem = smooth_ga.problem
+    else:
+        problem = spec.build({"refine": refine} if spec.tunes_refinement else None)
     config = preset("nemes2016").replace(
         ranker=ranker, diversity=None if diversity == "off" else diversity
     )
@@ -129,6 +138,7 @@ def run_cell(
         termination=Termination(generations=generations),
         seed=seed,
         callbacks=[record],
+        initial_genes=None if smooth_ga is None else smooth_ga.initial_genes,
     )
     wall = time.perf_counter() - start
     front = np.asarray(result.front_objectives)
@@ -143,11 +153,25 @@ def run_cell(
     row["evaluations_to_target"] = (
         math.nan if math.isnan(spec.target) else float(reached[0]) if reached else math.inf
     )
-    if spec.has_test_window:
-        assessed = assess_genes(spec, [front_best_genes(result)], {"refine": refine})
-        row["test_relative_rms"] = assessed["test_relative_rms"][0]
-        row["inertia_error"] = assessed["inertia_worst_scaled"][0]
+    if spec.has_test_window and smooth_ga is not None:
+        row["test_relative_rms"], row["inertia_error"] = _judged(spec, smooth_ga, result)
     return row
+
+
+def _judged(spec: ProblemSpec, smooth_ga, result) -> tuple[float, float]:
+    """Test-window and D(q) errors of the model ``identify`` delivers from ``result``: the
+    nested final choice, refitted on the whole training set."""
+    from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
+    from problems.quadrotor.cases import get_case
+    from problems.quadrotor.final_model import NoUsableModel
+
+    train, test = spec.datasets()
+    try:
+        model = smooth_ga.final_model(result.front_genes, result.front_objectives).model
+    except NoUsableModel:
+        return math.inf, math.inf
+    inertia = inertia_errors(model, get_case(spec.case_name).params, inertia_grid(train))
+    return torque_errors(model, test).relative_rms, inertia.worst_scaled
 
 
 def _row(spec, problem, ranker, diversity, seed, front, wall) -> dict:

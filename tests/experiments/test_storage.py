@@ -228,11 +228,11 @@ def test_sweep_recovers_from_a_torn_journal_and_rejects_garbage(tmp_path):
     last_start = whole.rstrip(b"\n").rfind(b"\n") + 1
     journal.write_bytes(whole[: last_start + (len(whole) - last_start) // 2])
 
-    proc = _run([*TINY, "--trials", "1", *out])
+    proc = _run([*TINY, "--trials", "1", "--resume", *out])
     assert proc.returncode == 0, proc.stderr
     assert "cut short" in proc.stderr and "journal.log.torn-" in proc.stderr
     assert len(list(journal.parent.glob("journal.log.torn-*"))) == 1
-    proc = _run([*TINY, "--trials", "0", *out])
+    proc = _run([*TINY, "--trials", "0", "--resume", *out])
     assert proc.returncode == 0, proc.stderr
     trials = pd.read_parquet(tmp_path / "ga-zdt1" / "trials.parquet")
     # the torn line was trial 0's final state: it is failed as stale and its parameters re-run
@@ -241,7 +241,7 @@ def test_sweep_recovers_from_a_torn_journal_and_rejects_garbage(tmp_path):
 
     lines = journal.read_bytes().splitlines(keepends=True)
     journal.write_bytes(b"".join(lines[:4] + [b"{not json\n"] + lines[4:]))
-    proc = _run([*TINY, "--trials", "1", *out])
+    proc = _run([*TINY, "--trials", "1", "--resume", *out])
     assert proc.returncode == 2
     assert f"{journal}: line 5 is not a journal entry" in proc.stderr
     assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1

@@ -10,6 +10,7 @@ import threading
 import uuid
 from pathlib import Path
 
+import numpy as np
 import optuna
 import pandas as pd
 import pytest
@@ -44,7 +45,7 @@ def _settings(tmp_path: Path, **kw) -> sweep.SweepSettings:
     return sweep.SweepSettings(**{**base, **kw})
 
 
-def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path, capsys):
+def test_sweep_writes_outputs_rerun_is_a_new_study_and_resume_adds_trials(tmp_path, capsys):
     args = [*TINY, "--trials", "3", "--task-backend", "serial", "--out", str(tmp_path)]
     assert sweep.main(args) == 0
     study_dir = tmp_path / "ga-zdt1"
@@ -66,10 +67,22 @@ def test_sweep_writes_outputs_and_rerun_adds_trials(tmp_path, capsys):
     for name in ("importances.csv", "history.png", "importances.png", "journal.log"):
         assert (study_dir / name).stat().st_size > 0
     assert (study_dir / "importances.csv").read_text().startswith("parameter,importance")
+    assert "3 complete trial(s), at least 30 needed" in best["importances_note"]
+    assert best["importances"] == {}
+    assert all(len(json.loads(s)) == 1 for s in trials["user_attrs_scores"])  # per GA seed
 
-    # the same command again adds trials to the same study
+    # the same command again is a new study: the same trials, the same numbers
+    assert sweep.main(args) == 0
+    assert "replacing study 'ga-zdt1' (3 trial(s)" in capsys.readouterr().err
+    rerun = pd.read_parquet(study_dir / "trials.parquet")
+    assert list(rerun["number"]) == [0, 1, 2]
+    assert list(rerun["value"]) == list(trials["value"])
+    assert json.loads((study_dir / "best.json").read_text())["best_value"] == best["best_value"]
+
+    # --resume adds trials to the same study
     # (with the task-level flags' old spellings, which still work)
     again = [
+        "--resume",
         *TINY,
         "--trials",
         "2",
@@ -112,16 +125,41 @@ def test_workers_preparing_a_new_study_at_once_enqueue_the_default_once(tmp_path
     assert len(study.get_trials()) == 1
 
 
-def test_trial_values_are_mean_scores_with_per_generation_reports(tmp_path):
-    settings = _settings(tmp_path, ga_seeds=(0, 1), budget=10**6)
+def test_trial_values_are_mean_scores_with_the_seeds_as_pruner_steps(tmp_path):
+    settings = _settings(tmp_path, ga_seeds=(0, 1, 2), budget=10**6)
     study = sweep.run_sweep(settings, trials=2, workers=1, backend="serial")
     for t in study.trials:
         assert t.state == optuna.trial.TrialState.COMPLETE
         scores = t.user_attrs["scores"]
-        assert len(scores) == 2
-        assert t.value == pytest.approx(sum(scores) / 2)
-        # reports at every generation of both seeds: steps 0..3 and 4..7
-        assert sorted(t.intermediate_values) == list(range(8))
+        assert len(scores) == 3
+        assert t.value == pytest.approx(sum(scores) / 3)
+        # one report per GA seed: the running mean after it
+        assert t.intermediate_values == pytest.approx(
+            {k: sum(scores[: k + 1]) / (k + 1) for k in range(3)}
+        )
+        # common random numbers: every trial ran the same GA seeds
+        assert {k for k in t.user_attrs if k.startswith("evaluations_seed")} == {
+            "evaluations_seed0",
+            "evaluations_seed1",
+            "evaluations_seed2",
+        }
+
+
+def test_a_trial_worse_than_the_median_after_its_first_seed_is_pruned(tmp_path):
+    """MedianPruner over the seeds: after RANDOM_STARTUP complete trials, a trial whose first
+    seed is worse than their median at that seed stops there (it never runs seed 1)."""
+    from experiments._sweep_sampler import RANDOM_STARTUP
+
+    settings = _settings(tmp_path, ga_seeds=(0, 1), budget=50)
+    study = sweep.run_sweep(settings, trials=RANDOM_STARTUP + 6, workers=1, backend="serial")
+    complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    pruned = [t for t in study.trials if t.state == optuna.trial.TrialState.PRUNED]
+    assert pruned and all(t.number >= RANDOM_STARTUP for t in pruned)
+    for t in pruned:
+        assert list(t.intermediate_values) == [0] and len(t.user_attrs["scores"]) == 1
+        earlier = [c.intermediate_values[0] for c in complete if c.number < t.number]
+        assert t.intermediate_values[0] > np.median(earlier)
+    assert study.trials[0].state == optuna.trial.TrialState.COMPLETE  # the default: never
 
 
 def test_failing_trial_is_recorded_and_the_study_goes_on(tmp_path):
@@ -211,7 +249,7 @@ def test_changed_settings_on_an_existing_study_is_a_user_error(tmp_path):
     ]
     proc = _run([*common, "--generations", "2", "--budget", "200"])
     assert proc.returncode == 0, proc.stderr
-    proc = _run([*common, "--generations", "3", "--budget", "200"])
+    proc = _run([*common, "--generations", "3", "--budget", "200", "--resume"])
     assert proc.returncode == 2
     assert "different settings" in proc.stderr and "generations" in proc.stderr
     assert "Traceback" not in proc.stderr
@@ -232,6 +270,9 @@ def test_multi_objective_study_minimises_score_and_wall_time(tmp_path):
     table = pd.read_parquet(tmp_path / "out" / "trials.parquet")
     assert {"values_0", "values_1"} <= set(table.columns) and len(table) == 3
     front = {t["number"] for t in best["best_trials"]}
+    walls = [t["values"][1] for t in best["best_trials"]]
+    assert walls == sorted(walls)  # the Pareto set, cheapest first
+    assert "multi-objective" in best["importances_note"]
     # every Pareto-optimal trial is non-dominated among all trials, checked by brute force
     values = {t.number: t.values for t in study.trials}
     for n in front:
@@ -268,13 +309,14 @@ def test_sweep_on_a_users_data_set(tmp_path):
     assert sweep.main(args) == 0
     best = json.loads((tmp_path / "ga-quadrotor" / "best.json").read_text())
     assert best["n_trials"] == 2 and best["problem"] == "quadrotor"
-    assert best["score"] == "log10 held-out MSE"
+    assert best["score"] == "log10 nested-choice MSE"
     assert best["best_value"] < 0  # log10 of an MSE well below 1 Nm^2
-    assert "test_window" not in best  # a data set has no test window
+    assert "verdict" not in best  # a data set has no test window
     assert "no test window" in best["problem_label"]
     # the study remembers its data set: the default case on the same study is refused
     proc = _run(
         [
+            "--resume",
             "--trials",
             "1",
             "--generations",

@@ -56,9 +56,9 @@ def test_other_data_behind_the_same_path_is_refused(tmp_path):
     other[TORQUES] *= 1.01
     save_dataset(other, path)
     with pytest.raises(UserError, match=f"other data behind --data {path}"):
-        sweep.main(_args(path, tmp_path))
+        sweep.main([*_args(path, tmp_path), "--resume"])
     save_dataset(df, path)  # the original data again: accepted
-    assert sweep.main(_args(path, tmp_path)) == 0
+    assert sweep.main([*_args(path, tmp_path), "--resume"]) == 0
 
 
 def test_a_trial_refuses_a_file_replaced_during_the_sweep(tmp_path):

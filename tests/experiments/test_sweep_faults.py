@@ -174,7 +174,7 @@ def test_a_killed_driver_leaves_no_running_trial_behind(tmp_path):
     proc = _run([*common, "--trials", "2", "--fault", f"kill={marker}"])
     assert proc.returncode == -signal.SIGKILL  # serial: the trial runs in the driver
     killed = _claimed(marker)
-    proc = _run([*common, "--trials", "1"])
+    proc = _run([*common, "--trials", "1", "--resume"])
     assert proc.returncode == 0, proc.stderr
     assert f"trial {killed['number']} was left RUNNING" in proc.stderr
     trials = pd.read_parquet(tmp_path / "ga-zdt1" / "trials.parquet")

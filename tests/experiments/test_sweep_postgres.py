@@ -38,6 +38,7 @@ def test_two_processes_share_a_postgresql_study(tmp_path, postgres_url):
         postgres_url,
         "--study-name",
         name,
+        "--resume",  # both add to one study (without it, each would start a new one)
     ]
     procs = [
         subprocess.Popen(

@@ -1,6 +1,8 @@
-"""The default sweep problem: a quadrotor case tuned on held-out error, judged on its test window.
+"""The default sweep problem: identify's default on a case, tuned on the nested choice's outer
+error, judged afterwards by a verdict on fresh seeds and the test window.
 
-Tiny budgets (one generation, 30 evaluations per GA run, one GA seed, two trials).
+Small data (every third sample of the cases, so a class search takes seconds) and tiny budgets
+(one generation, 20 evaluations per GA run, one GA seed, two or three trials).
 """
 
 from __future__ import annotations
@@ -11,12 +13,11 @@ import uuid
 import numpy as np
 import pytest
 
-from experiments import _problems, sweep
-from experiments.model_assessment import identified_model
+from experiments import _problems, _sweep_method, _sweep_verdict, sweep
 from problems.quadrotor.cases import get_case
 from problems.quadrotor.physics import dataset_arrays
 
-ARGS = ["--generations", "1", "--budget", "30", "--ga-seeds", "1", "--trials", "2"]
+ARGS = ["--generations", "1", "--budget", "20", "--ga-seeds", "1", "--task-backend", "serial"]
 
 
 def _relative_rms(model, df) -> float:
@@ -25,82 +26,137 @@ def _relative_rms(model, df) -> float:
     return float(np.sqrt(np.sum((model.torque(q, dq, ddq) - tau) ** 2) / np.sum(tau**2)))
 
 
-@pytest.fixture(scope="module")
-def default_sweep(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sweep")
-    assert sweep.main([*ARGS, "--task-backend", "serial", "--out", str(out)]) == 0
-    return out / "ga-quadrotor"
+def _thinned(name: str, test_scale: float = 1.0):
+    train, test = get_case(name).datasets()
+    train = train.iloc[::3].reset_index(drop=True)
+    test = test.iloc[::3].reset_index(drop=True)
+    test[["tau_phi", "tau_theta", "tau_psi"]] *= test_scale
+    return train, test
 
 
-def test_the_default_problem_is_the_case_scored_by_held_out_error(default_sweep):
-    best = json.loads((default_sweep / "best.json").read_text())
-    assert best["problem"] == "quadrotor"
-    assert best["problem_options"] == {"case": _problems.DEFAULT_CASE}
-    assert best["score"] == "log10 held-out MSE"
+@pytest.fixture
+def small_cases(monkeypatch):
+    """Every case with a third of its samples (the verdict and the trials read the same)."""
+    monkeypatch.setattr(_problems, "_case_datasets", _thinned)
+
+
+def test_the_default_trial_is_identifys_default_method(small_cases):
+    from problems.quadrotor.method import IdentificationMethod
+    from problems.quadrotor.smooth_ga import DEFAULT_KNOTS
+
     spec = _problems.problem_spec("quadrotor", case=_problems.DEFAULT_CASE)
-    problem = spec.build()
-    assert problem.objective_names[0] == "holdout_mse"
-    assert problem.holdout.kind == "blocks" and problem.holdout.fraction == 0.25
-    case = get_case(_problems.DEFAULT_CASE)
-    assert len({case.params.Ix, case.params.Iy, case.params.Iz}) == 3  # unequal inertias
-    assert case.noise > 0
+    params = sweep.baseline_params(spec)
+    method = IdentificationMethod()
+    assert params["holdout"] == method.holdout.spec()
+    assert params["regularisation"] == method.regulariser.penalty
+    assert params["evaluation_samples"] == method.evaluation_samples
+    assert params["max_knots"] == DEFAULT_KNOTS.max_memberships
+    options = _sweep_method.method_options(params)
+    assert options["holdout"] == method.holdout and options["knots"] == DEFAULT_KNOTS
+    # every choice of the method space contains the default
+    for name, choices in _sweep_method.method_choices().items():
+        assert params[name] in choices and len(choices) >= 2
 
 
-def test_best_json_reports_test_window_errors_of_best_and_default(default_sweep):
-    best = json.loads((default_sweep / "best.json").read_text())
-    report = best["test_window"]
-    assert report["case"] == _problems.DEFAULT_CASE
-    assert report["default"]["preset"] == "nemes2016" and report["default"]["trial"] == 0
-    assert report["best"]["trial"] == best["best_trial"]
-    assert report["ratio_best_to_default"] == pytest.approx(
-        report["best"]["mean_test_relative_rms"] / report["default"]["mean_test_relative_rms"]
-    )
-    # the reported test error is the refitted model's, recomputed here from the stored genes
-    import pandas as pd
+def test_a_seed_value_is_the_nested_choice_outer_error(small_cases):
+    """The value is log10 of the outer-part MSE of whichever candidate the nested choice keeps,
+    recomputed here from the model of the stored chromosome."""
+    from problems.quadrotor.assessment import torque_errors
 
-    trials = pd.read_parquet(default_sweep / "trials.parquet").set_index("number")
-    genes = json.loads(trials.loc[best["best_trial"], "user_attrs_model_genes"])[0]
     spec = _problems.problem_spec("quadrotor", case=_problems.DEFAULT_CASE)
-    _, test = get_case(_problems.DEFAULT_CASE).datasets()
-    model = identified_model(spec.build(), genes)
-    assert report["best"]["test_relative_rms"][0] == pytest.approx(
-        _relative_rms(model, test), rel=1e-9
+    train, _ = spec.datasets()
+    params = _sweep_method.default_method_params()
+    sg = _sweep_method.smooth_ga_for(train, params, {"refine": False}, "test")
+    ref = sg.outer_mse(sg.reference_genes)
+    n = sg.problem.layout.n_genes
+    # an empty front: the class search's point
+    value, chosen, genes = _sweep_method.nested_value(
+        sg, np.empty((0, n), dtype=np.int64), np.empty((0, 3)), ref
     )
-    assert 0 < report["best"]["mean_inertia_worst_scaled"] < 1
+    assert chosen == "class_search" and genes == [int(g) for g in sg.reference_genes]
+    model, _ = sg.problem.model_of(np.asarray(genes))
+    assert value == pytest.approx(np.log10(torque_errors(model, sg.outer).mse))
+    # a front holding only the class search's point: not better, so not "ga"
+    ref_genes = np.asarray(genes)[None, :]
+    v2, c2, _ = _sweep_method.nested_value(sg, ref_genes, np.zeros((1, 3)), ref)
+    assert c2 == "class_search" and v2 == pytest.approx(value)
+
+
+def test_sweep_with_verdict_writes_paired_comparisons(small_cases, tmp_path, capsys):
+    args = [*ARGS, "--trials", "3", "--verdict-seeds", "2", "--transfer-cases", "small-wide"]
+    assert sweep.main([*args, "--out", str(tmp_path)]) == 0
+    best = json.loads((tmp_path / "ga-quadrotor" / "best.json").read_text())
+    assert best["score"] == "log10 nested-choice MSE"
+    assert best["default_trial"] == 0 and best["n_trials"] == 3
+    assert "importances_note" in best and best["importances"] == {}
+    verdict = best["verdict"]
+    out = capsys.readouterr().out
+    assert verdict["summary"] in out and out.count("VERDICT") == 1
+    if best["best_trial"] == 0:
+        assert verdict["better"] is False and "no configuration better" in verdict["summary"]
+        return
+    assert verdict["seeds"] == [1000, 1001]  # fresh: never a tuning seed
+    assert verdict["transfer_cases"] == ["small-wide"]
+    assert set(verdict["cases"]) == {_problems.DEFAULT_CASE, "small-wide"}
+    for d in verdict["cases"].values():
+        best_rows, default_rows = d["best"], d["default"]
+        assert [r["seed"] for r in best_rows] == [r["seed"] for r in default_rows] == [1000, 1001]
+        c = d["comparison"]
+        assert c["n"] == 2 and c["p_value"] >= 0.5  # two pairs cannot be significant
+        assert "fewer than 6 seeds" in verdict["summary"]
+        assert np.all(np.isfinite([r["test"] for r in best_rows + default_rows]))
+
+
+def test_the_verdict_judges_identifys_final_model(small_cases):
+    """A verdict row's test error is the nested final choice's model, refitted on the whole
+    training set: recomputed here by SmoothGA.final_model from the same GA run."""
+    from evo.config import preset
+    from experiments._budget import run_within_budget
+
+    case = "small-wide"
+    options = {"refine": False, **_sweep_method.default_method_params()}
+    config = preset("nemes2016").to_dict()
+    (row,) = _sweep_verdict.judge_configuration(case, "x", config, options, 1, 20, [1000])
+    train, test = _problems.problem_spec("quadrotor", case=case).datasets()
+    sg = _sweep_method.smooth_ga_for(train, options, {"refine": False}, case)
+    result, _ = run_within_budget(
+        sg.problem, preset("nemes2016"), 1, 20, 1000, initial_genes=sg.initial_genes
+    )
+    model = sg.final_model(result.front_genes, result.front_objectives).model
+    assert row["test"] == pytest.approx(_relative_rms(model, test), rel=1e-9)
+    assert 0 < row["inertia"] < 1
 
 
 def test_the_test_window_is_never_used_for_tuning(tmp_path, monkeypatch):
-    """Other test data give the same trials (values, parameters, genes), other test errors."""
+    """Other test data give the same trials (values, parameters, genes), other verdicts."""
 
-    def run(test_scale: float) -> tuple[list, dict]:
-        train, test = get_case(_problems.DEFAULT_CASE).datasets()
-        test = test.copy()
-        test[["tau_phi", "tau_theta", "tau_psi"]] *= test_scale
-        monkeypatch.setattr(_problems, "_case_datasets", lambda name: (train, test))
+    def run(test_scale: float) -> tuple[list, list]:
+        monkeypatch.setattr(_problems, "_case_datasets", lambda name: _thinned(name, test_scale))
         settings = sweep.SweepSettings(
             study_name=f"t-{uuid.uuid4().hex[:8]}",
             storage=str(tmp_path / f"j{test_scale}.log"),
             problem=_problems.problem_spec("quadrotor", case=_problems.DEFAULT_CASE),
             generations=1,
-            budget=30,
+            budget=20,
             ga_seeds=(0,),
         )
         study = sweep.run_sweep(settings, trials=2, workers=1, backend="serial")
-        best = sweep.write_outputs(study, tmp_path / f"o{test_scale}", settings)
         seen = [(t.value, t.params, t.user_attrs["model_genes"]) for t in study.trials]
-        return seen, best["test_window"]
+        t0, t1 = study.trials
+        verdict = _sweep_verdict.run_verdict(t1, t0, _problems.DEFAULT_CASE, 1, 20, (1000,), ())
+        return seen, [r["test"] for r in verdict["cases"][_problems.DEFAULT_CASE]["best"]]
 
-    a, report_a = run(1.0)
-    b, report_b = run(1.5)
+    a, test_a = run(1.0)
+    b, test_b = run(1.5)
     assert a == b
-    assert report_a["best"]["test_relative_rms"] != report_b["best"]["test_relative_rms"]
+    assert test_a != test_b
 
 
 def test_the_paper_case_is_labelled_a_training_fit_benchmark(tmp_path, capsys):
-    args = [*ARGS, "--problem", "quadrotor-paper", "--dt", "0.05", "--task-backend", "serial"]
+    args = [*ARGS, "--trials", "2", "--problem", "quadrotor-paper", "--dt", "0.05"]
     assert sweep.main([*args, "--out", str(tmp_path)]) == 0
     best = json.loads((tmp_path / "ga-quadrotor-paper" / "best.json").read_text())
     assert best["score"] == "log10 training MSE"
     assert "training-fit benchmark" in best["problem_label"]
-    assert "test_window" not in best
+    assert "verdict" not in best
     assert "training-fit benchmark" in capsys.readouterr().out
