@@ -9,8 +9,10 @@ Reads a sweep's ``best.json`` (``python -m experiments.sweep`` writes it; defaul
 
 on identification cases *not used for tuning* (default ``unequal-wide``: the same inertias under
 another excitation; ``small-sines-noisy``: another inertia set), for several GA seeds. Each run's
-model (the front's best on the held-out error, refitted) is judged on the case's test window
-(:mod:`experiments.model_assessment`). Printed: per case and configuration the mean and
+model is what ``identify`` delivers (the nested final choice, refitted), judged on the case's
+test window (:func:`experiments._sweep_verdict.judge_configuration`); the presets run with
+``identify``'s default method, the best configuration with its own method fields. The sweep's
+own verdict does the paired test on fresh seeds; this script compares with ``general`` too. Printed: per case and configuration the mean and
 per-seed test-window error, the D(q) error, the held-out score, and the ratio of the mean test
 error to each preset's; then how the sweep's best value fell with the number of trials.
 
@@ -32,8 +34,8 @@ from threadpoolctl import threadpool_limits
 
 from evo.atomic import atomic_write
 from evo.config import GAConfig, preset
-from experiments._problems import problem_spec
-from experiments.model_assessment import run_configuration
+from experiments._sweep_method import METHOD_PARAMS, default_method_params
+from experiments._sweep_verdict import judge_configuration
 from problems.quadrotor.scoring import MAX_NFEV
 
 DEFAULT_BEST = Path("results") / "sweep" / "ga-quadrotor" / "best.json"
@@ -43,33 +45,31 @@ PRESET_TUNED = {"refine": True, "max_nfev": MAX_NFEV}  # QuadrotorProblem's defa
 
 def configurations(best: dict) -> dict[str, tuple[GAConfig, dict]]:
     """``{name: (GAConfig, problem options)}`` of the compared configurations."""
-    tuned = {k: best["best_params"][k] for k in ("refine", "max_nfev") if k in best["best_params"]}
+    keep = ("refine", "max_nfev", *METHOD_PARAMS)
+    tuned = {k: v for k, v in best["best_params"].items() if k in keep}
+    preset_options = {**PRESET_TUNED, **default_method_params()}
     return {
         f"best (sweep trial {best['best_trial']})": (
             GAConfig.from_dict(best["best_config"]),
             tuned,
         ),
-        "nemes2016": (preset("nemes2016"), dict(PRESET_TUNED)),
-        "general": (preset("general"), dict(PRESET_TUNED)),
+        "nemes2016": (preset("nemes2016"), dict(preset_options)),
+        "general": (preset("general"), dict(preset_options)),
     }
 
 
 def _run(case: str, name: str, config: dict, tuned: dict, generations, budget, seed) -> dict:
     """One run (``config`` as a dict: GAConfig holds read-only mappings, which do not pickle)."""
     with threadpool_limits(1):
-        start = time.perf_counter()
-        spec = problem_spec("quadrotor", case=case)
-        out = run_configuration(
-            spec, GAConfig.from_dict(config), tuned, generations, budget, [seed]
-        )
+        (row,) = judge_configuration(case, name, config, tuned, generations, budget, [seed])
     return {
         "case": case,
         "config": name,
         "seed": seed,
-        "test": out["test_relative_rms"][0],
-        "inertia": out["inertia_worst_scaled"][0],
-        "holdout": out["holdout_log10_mse"][0],
-        "seconds": time.perf_counter() - start,
+        "test": row["test"],
+        "inertia": row["inertia"],
+        "holdout": row["value"],
+        "seconds": row["seconds"],
     }
 
 
@@ -149,7 +149,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     print(
         "test = relative RMS torque error on the case's test window (%); D(q) = worst entry's "
-        "max |D - J| / max |J| (%); held-out = log10 held-out MSE (what the sweep minimises)\n"
+        "max |D - J| / max |J| (%); held-out = log10 outer-part MSE of the nested choice (what "
+        "the sweep minimises)\n"
     )
     header = (
         "| case | configuration | mean test % | test % per seed | mean D(q) % | mean held-out | "
@@ -172,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
             )
     curve = best.get("best_so_far", [])
     if curve:
-        print("\nbest value of the sweep after k finished trials (log10 held-out MSE):")
+        print("\nbest value of the sweep after k finished trials (log10 nested-choice MSE):")
         print("| k | " + " | ".join(str(int(k)) for k, _ in curve) + " |")
         print("|---|" + "---|" * len(curve))
         print("| best | " + " | ".join(f"{v:.4f}" for _, v in curve) + " |")
