@@ -80,34 +80,39 @@ def test_crowding_changes_the_run():
     assert off["population_digest"] != crowding["population_digest"]
 
 
-def test_a_quadrotor_cell_measures_the_test_window_and_the_inertia_error():
+def test_a_quadrotor_cell_judges_identifys_final_model(monkeypatch):
+    """The row's errors are those of the model identify's default delivers: the GA from the
+    class search's point, then the nested final choice, refitted (recomputed here)."""
+    import evo
+    from evo.config import Termination, preset
+    from experiments import _problems
+    from experiments._sweep_method import default_method_params, smooth_ga_for
     from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
     from problems.quadrotor.cases import get_case
 
+    def thinned(name):  # a third of the samples: the class search in seconds
+        train, test = get_case(name).datasets()
+        return train.iloc[::3].reset_index(drop=True), test.iloc[::3].reset_index(drop=True)
+
+    monkeypatch.setattr(_problems, "_case_datasets", thinned)
     spec = problem_spec("quadrotor")
     row = ablation.run_cell(spec, "quantity", "crowding", 0, 0)
     assert row["evaluations"] == 125  # generation 0 of the nemes2016 preset
     assert 0 < row["test_relative_rms"] < 1 and 0 < row["inertia_error"] < 1
     assert np.isnan(row["hypervolume"])
-    # the row's numbers are the assessment functions' on the case's own data and model
-    case = get_case(spec.case_name)
-    train, test = case.datasets()
-    from experiments.model_assessment import identified_model
-
-    problem = spec.build({"refine": False})
-    import evo
-    from evo.config import Termination, preset
-
+    train, test = spec.datasets()
+    sg = smooth_ga_for(train, default_method_params(), {"refine": False}, spec.case_name)
     result = evo.run(
-        problem=problem,
+        problem=sg.problem,
         config=preset("nemes2016").replace(diversity="crowding"),
         termination=Termination(generations=0),
         seed=0,
+        initial_genes=sg.initial_genes,
     )
-    front = np.asarray(result.front_objectives)
-    model = identified_model(problem, np.asarray(result.front_genes)[np.nanargmin(front[:, 0])])
+    model = sg.final_model(result.front_genes, result.front_objectives).model
     assert row["test_relative_rms"] == pytest.approx(torque_errors(model, test).relative_rms)
-    expected = inertia_errors(model, case.params, inertia_grid(train)).worst_scaled
+    params = get_case(spec.case_name).params
+    expected = inertia_errors(model, params, inertia_grid(train)).worst_scaled
     assert row["inertia_error"] == pytest.approx(expected)
 
 
