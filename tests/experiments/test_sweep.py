@@ -145,13 +145,26 @@ def test_trial_values_are_mean_scores_with_the_seeds_as_pruner_steps(tmp_path):
         }
 
 
-def test_a_trial_worse_than_the_median_after_its_first_seed_is_pruned(tmp_path):
+def test_a_trial_worse_than_the_median_after_its_first_seed_is_pruned(tmp_path, monkeypatch):
     """MedianPruner over the seeds: after RANDOM_STARTUP complete trials, a trial whose first
-    seed is worse than their median at that seed stops there (it never runs seed 1)."""
+    seed is worse than their median at that seed stops there (it never runs seed 1). The GA
+    runs are replaced by a value no sampler can model: a hash of the trial's configuration."""
+    import hashlib
+
+    from experiments import _sweep_trials
     from experiments._sweep_sampler import RANDOM_STARTUP
 
-    settings = _settings(tmp_path, ga_seeds=(0, 1), budget=50)
-    study = sweep.run_sweep(settings, trials=RANDOM_STARTUP + 6, workers=1, backend="serial")
+    class Runner:
+        def __init__(self, settings, config, options):
+            text = json.dumps(config.to_dict(), sort_keys=True, default=str).encode()
+            self.value = int(hashlib.sha256(text).hexdigest()[:8], 16) / 16**8
+
+        def run(self, ga_seed):
+            return self.value + 0.01 * ga_seed, {"evaluations": 1}
+
+    monkeypatch.setattr(_sweep_trials, "_SeedRunner", Runner)
+    settings = _settings(tmp_path, ga_seeds=(0, 1))
+    study = sweep.run_sweep(settings, trials=RANDOM_STARTUP + 8, workers=1, backend="serial")
     complete = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     pruned = [t for t in study.trials if t.state == optuna.trial.TrialState.PRUNED]
     assert pruned and all(t.number >= RANDOM_STARTUP for t in pruned)
@@ -159,6 +172,9 @@ def test_a_trial_worse_than_the_median_after_its_first_seed_is_pruned(tmp_path):
         assert list(t.intermediate_values) == [0] and len(t.user_attrs["scores"]) == 1
         earlier = [c.intermediate_values[0] for c in complete if c.number < t.number]
         assert t.intermediate_values[0] > np.median(earlier)
+    for t in complete[RANDOM_STARTUP:]:  # the others were not worse than the median
+        earlier = [c.intermediate_values[0] for c in complete if c.number < t.number]
+        assert t.intermediate_values[0] <= np.median(earlier)
     assert study.trials[0].state == optuna.trial.TrialState.COMPLETE  # the default: never
 
 
