@@ -11,7 +11,7 @@ how to score a front of it, and what it measures. Three kinds:
   class on the inner part of the nested hold-out), scored by the generalising method with a
   single selection part (:func:`quadrotor_method`). Score: ``log10`` of the front's lowest held-out
   (selection-part) MSE. A case also has a test window, never used for tuning, on which an
-  identified model is judged afterwards (:mod:`experiments.model_assessment`).
+  identified model is judged afterwards (the sweep's verdict, :mod:`experiments._sweep_verdict`).
 * ``quadrotor-paper`` (:class:`PaperQuadrotorSpec`): the paper's data and training-error
   objectives: a *training-fit benchmark* (random partitions already beat the paper's target in
   generation 0), kept for reproducing earlier results. Score: ``log10`` lowest training MSE.

@@ -1,25 +1,33 @@
-"""``python -m experiments.sweep``: an Optuna study over the GA's own hyperparameters.
+"""``python -m experiments.sweep``: an Optuna study over the GA's hyperparameters and the
+identification method's own fields, then a verdict.
 
-Each trial samples a GA configuration (:mod:`experiments._search_space`: ranker, diversity,
-islands, migration, selection, crossover, mutation, generation gap, insertion, reinsertion, and
-the problem's local refinement), runs the GA on the problem for each of a few fixed GA seeds
-within a fixed evaluation budget, and returns the mean score over the seeds. By default the
-problem is a quadrotor identification case where the GA matters (:mod:`experiments._problems`:
-unequal inertias, a sum-of-sines excitation, noisy training torques, simulated on the fly),
-scored by ``log10`` of the held-out (selection-part) MSE of the training data; the case's test
-window is never used for tuning, and after the study the best trial's identified models and the
-default configuration's (the ``nemes2016`` preset, the study's first trial) are judged on it
-(:mod:`experiments.model_assessment`). ``--problem quadrotor-paper`` is the paper's data scored
+Each trial samples a configuration (:mod:`experiments._search_space`: ranker, diversity,
+islands, migration, selection, crossover, mutation, generation gap, insertion, reinsertion,
+the problem's local refinement, and for the quadrotor the method fields of
+:mod:`experiments._sweep_method`: membership family and order, knot range, hold-out,
+regulariser, evaluation subset), runs the GA for each of a few fixed GA seeds (the same in
+every trial: common random numbers) within a fixed evaluation budget, and returns the mean
+over the seeds; the seeds are the pruner's steps. By default the problem is ``identify``'s
+default on an identification case (:mod:`experiments._problems`), and a seed's value is
+``log10`` of the outer-part MSE of the model ``identify`` would deliver (the nested final
+choice of :mod:`problems.quadrotor.smooth_ga`). The case's test window is never used for
+tuning: after the study, the verdict (:mod:`experiments._sweep_verdict`) re-runs the best and
+the default configuration on fresh seeds, on the tuning case and two others, and compares
+their test errors by a paired test. ``--problem quadrotor-paper`` is the paper's data scored
 by the training error, a training-fit benchmark.
+
+A new study by default (one of the same name in the same storage is replaced, so re-running a
+command gives the same numbers); ``--resume`` adds trials to an existing study.
 
 The work is split along its concerns: storage (:mod:`experiments._storage`,
 :mod:`experiments._journal`), the study and its settings (:mod:`experiments._sweep_study`), the
-search space (:mod:`experiments._search_space`), the sampler
-(:mod:`experiments._sweep_sampler`), running trials (:mod:`experiments._sweep_trials`),
-outputs and plots (:mod:`experiments._sweep_outputs`); this module is the command line.
+search space (:mod:`experiments._search_space`, :mod:`experiments._sweep_method`), the
+sampler (:mod:`experiments._sweep_sampler`), running trials (:mod:`experiments._sweep_trials`),
+the verdict (:mod:`experiments._sweep_verdict`), outputs and plots
+(:mod:`experiments._sweep_outputs`); this module is the command line.
 
-Outputs in ``<out>/<study>/``: ``trials.parquet`` (one row per trial), ``best.json``,
-``importances.csv`` and the figures ``history.png`` and ``importances.png``.
+Outputs in ``<out>/<study>/``: ``trials.parquet`` (one row per trial), ``best.json`` (with the
+verdict), ``importances.csv`` and the figures ``history.png`` and ``importances.png``.
 """
 
 from __future__ import annotations
