@@ -83,7 +83,7 @@ DEFAULT_OUT = Path("results") / "sweep"
 
 #: The default study size, chosen so that ``python -m experiments.sweep`` takes at most about
 #: 5 minutes on 2 cores (README: measured wall time).
-DEFAULTS = {"trials": 8, "generations": 15, "budget": 250, "ga_seeds": 2, "verdict_seeds": 6}
+DEFAULTS = {"trials": 8, "generations": 15, "budget": 40, "ga_seeds": 2, "verdict_seeds": 6}
 
 
 # --------------------------------------------------------------------------- CLI
