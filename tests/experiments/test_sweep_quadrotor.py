@@ -160,3 +160,50 @@ def test_the_paper_case_is_labelled_a_training_fit_benchmark(tmp_path, capsys):
     assert "training-fit benchmark" in best["problem_label"]
     assert "verdict" not in best
     assert "training-fit benchmark" in capsys.readouterr().out
+
+
+def _synthetic_verdict(best_tests, default_tests, other_best, other_default):
+    from experiments._significance import paired_comparison
+
+    def case(b, d):
+        return {
+            "best_median_test": float(np.median(b)),
+            "default_median_test": float(np.median(d)),
+            "comparison": paired_comparison(b, d).to_dict(),
+        }
+
+    v = {
+        "best_trial": 3,
+        "seeds": list(range(1000, 1000 + len(best_tests))),
+        "tuning_case": "a",
+        "transfer_cases": ["b"],
+        "cases": {"a": case(best_tests, default_tests), "b": case(other_best, other_default)},
+    }
+    v["better"] = _sweep_verdict._better(v["cases"]["a"]["comparison"])
+    return v
+
+
+def test_verdict_lines_say_better_worse_or_none():
+    lower = [0.001 * (1 + k / 10) for k in range(6)]
+    higher = [2 * x for x in lower]
+    better = _sweep_verdict.verdict_lines(_synthetic_verdict(lower, higher, lower, lower))
+    assert better[0].startswith("VERDICT: the best configuration (trial 3) is better")
+    assert "x0.5 " in better[0] and "lower in 6 of 6 seeds, p = 0.0312" in better[0]
+    assert "on b (not tuned on): no worse" in better[0]
+    worse_elsewhere = _sweep_verdict.verdict_lines(_synthetic_verdict(lower, higher, higher, lower))
+    assert "worse on b" in worse_elsewhere[0]
+    none = _sweep_verdict.verdict_lines(_synthetic_verdict(lower[:5], higher[:5], lower, lower))
+    assert none[0].startswith("VERDICT: no configuration better than the default")
+    assert "fewer than 6 seeds" in none[0]
+    assert len(none) == 3  # the verdict, then one line per case
+
+
+def test_fresh_seeds_and_transfer_cases():
+    assert _sweep_verdict.fresh_seeds(3, (0, 1)) == (1000, 1001, 1002)
+    with pytest.raises(ValueError, match="tuning seeds must be < 1000"):
+        _sweep_verdict.fresh_seeds(3, (0, 1000))
+    assert _sweep_verdict.transfer_cases("unequal-wide") == (
+        "small-sines-noisy",
+        "unequal-sines-noisy",
+    )
+    assert "unequal-sines-noisy" not in _sweep_verdict.transfer_cases("unequal-sines-noisy")
