@@ -303,7 +303,7 @@ def test_sweep_on_a_users_data_set(tmp_path):
     from problems.quadrotor.physics import QuadrotorParams, save_dataset, simulate_dataset
 
     hard = simulate_dataset(
-        "excitation", dt=0.12, duration=16.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
+        "excitation", dt=0.08, duration=16.0, params=QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
     )
     path = save_dataset(hard, tmp_path / "hard.parquet")
     args = [

@@ -41,7 +41,7 @@ def _args(path, out):
 
 
 def test_other_data_behind_the_same_path_is_refused(tmp_path):
-    df = simulate_dataset("excitation", dt=0.12, duration=16.0)  # 134 samples: a quick class search
+    df = simulate_dataset("excitation", dt=0.08, duration=16.0)  # 201 samples: a quick class search
     path = save_dataset(df, tmp_path / "flight.parquet")
     assert sweep.main(_args(path, tmp_path)) == 0
     study = optuna.load_study(
@@ -62,7 +62,7 @@ def test_other_data_behind_the_same_path_is_refused(tmp_path):
 
 
 def test_a_trial_refuses_a_file_replaced_during_the_sweep(tmp_path):
-    df = simulate_dataset("excitation", dt=0.12, duration=16.0)  # 134 samples: a quick class search
+    df = simulate_dataset("excitation", dt=0.08, duration=16.0)  # 201 samples: a quick class search
     path = save_dataset(df, tmp_path / "flight.parquet")
     digest = data_digest(*dataset_arrays(df))
     spec = problem_spec("quadrotor", data_path=str(path), data_sha256=digest)
