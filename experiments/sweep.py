@@ -281,6 +281,7 @@ def main(argv: list[str] | None = None) -> int:
         prune=not args.no_prune,
         faults=tuple(args.fault),
     )
+    verdict_plan = _verdict_plan(args, spec, settings)  # a bad flag: an error before any work
     print(
         f"study {study_name!r} on {args.problem}"
         + (f" ({spec.label})" if spec.label else "")
@@ -288,7 +289,6 @@ def main(argv: list[str] | None = None) -> int:
         f"storage {redact_url(storage)}",
         flush=True,
     )
-    verdict_plan = _verdict_plan(args, spec, settings)
     start = time.perf_counter()
     if not args.resume:
         dropped = discard_study(settings)
