@@ -15,14 +15,28 @@ def test_baseline_params_give_the_nemes2016_preset(name):
     spec = problem_spec(name)
     config, options = suggest(optuna.trial.FixedTrial(baseline_params(spec)), spec)
     assert config.to_dict() == preset("nemes2016").to_dict()
-    assert options == ({"refine": True, "max_nfev": 4} if name == "quadrotor" else {})
-    if name == "quadrotor":  # the problem's own defaults
-        import inspect
+    if name != "quadrotor":
+        assert options == {}
+        return
+    import inspect
 
-        from problems.quadrotor.problem import QuadrotorProblem
+    from experiments._search_space import split_options
+    from experiments._sweep_method import method_options
+    from problems.quadrotor.method import IdentificationMethod
+    from problems.quadrotor.problem import QuadrotorProblem
+    from problems.quadrotor.smooth_ga import DEFAULT_KNOTS, SmoothGA
 
-        defaults = inspect.signature(QuadrotorProblem).parameters
-        assert options == {k: defaults[k].default for k in ("refine", "max_nfev")}
+    tuned, method = split_options(options)
+    # the problem's own refinement defaults, and identify's default method, field by field
+    defaults = inspect.signature(QuadrotorProblem).parameters
+    assert tuned == {k: defaults[k].default for k in ("refine", "max_nfev")}
+    built = method_options(method)
+    default = IdentificationMethod()
+    assert built["holdout"] == default.holdout
+    assert built["regulariser"] == default.regulariser
+    assert built["evaluation_samples"] == default.evaluation_samples
+    assert built["knots"] == DEFAULT_KNOTS
+    assert built["family"] == inspect.signature(SmoothGA.build).parameters["family"].default
 
 
 def test_every_sampled_configuration_is_valid_and_one_island_has_no_migration():
