@@ -388,6 +388,11 @@ def fit_greybox(
     floor = ROUNDING_FLOOR * float(np.mean(y**2))
     for cls in corrections:
         data, bs = _correction_data(qs, dqs, ddqs, taus, cls, ranges)
+        # no delivered model with a membership transition the data do not constrain (issue 29
+        # item 4): a class whose uniform knots leave an interval with less than
+        # MIN_INTERVAL_SHARE of the samples is not a candidate
+        if _correction_data(q, dq, ddq, tau, cls, ranges)[0].regression.unsupported_interval(bs):
+            continue
         A = np.hstack([A_r, data.matrix(bs)])
         scores = _cv_scores(A, y, folds, n, lambdas[::-1], False)
         for lam, cv in zip(lambdas[::-1], scores, strict=True):  # strongest first: ties keep it

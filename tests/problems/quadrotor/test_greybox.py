@@ -146,3 +146,20 @@ def test_model_gradient_round_trip_and_no_correction(gimbal, tmp_path):
 def test_bad_options_are_named(gimbal, kw, message):
     with pytest.raises(ValueError, match=message):
         fit_greybox(gimbal[0], **kw)
+
+
+def test_a_correction_class_the_samples_do_not_support_is_no_candidate(gimbal):
+    """Issue 29 item 4 on the default path: roll never visits the lower half of its range but
+    for one sample, so a 3-knot correction's lower interval holds less than 1 % of the samples
+    (counted by hand here); that class is not scored, the 2-knot ones are."""
+    train = gimbal[0].copy()
+    phi = np.abs(train["phi"].to_numpy())
+    phi[0] = -phi.max()  # the range's lower half holds this one sample
+    train["phi"] = phi
+    lo, hi = phi.min(), phi.max()
+    assert np.sum(phi < lo + 0.5 * (hi - lo)) < 0.01 * len(phi)
+    classes = (CorrectionClass(2, 0), CorrectionClass(3, 1))
+    fit = fit_greybox(train, corrections=classes, evaluation_samples=None)
+    scored = {s.correction for s in fit.trials if s.correction is not None}
+    assert scored == {CorrectionClass(2, 0)}
+    assert fit.best.correction in (None, CorrectionClass(2, 0))
