@@ -91,6 +91,8 @@ import evo
 from benchmarks.bench_generalisation import (
     bspline_least_squares,
     generalising_method,
+    greybox_method,
+    rigid_body_method,
     smooth_ga_method,
     smooth_method,
     uniform_least_squares,
@@ -178,6 +180,8 @@ CLASS_METHODS = {
     "bspline-ls": bspline_least_squares,
     "smooth": smooth_method,
     "smooth-ga": smooth_ga_method,
+    "greybox": greybox_method,  # identify's default since issue 29
+    "rigid-body": rigid_body_method,
 }
 #: ``--criterion`` -> (objectives, the member chosen) of the design run in the default
 #: identification's model class (``model_class="smooth"``), tried in this order (issue 27):
