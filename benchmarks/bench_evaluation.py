@@ -48,8 +48,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from evo.backends.allocator import retain_freed_memory
-from problems.quadrotor.fuzzy import breakpoints, decode_genes, uniform_genes
-from problems.quadrotor.fuzzy.genes import split_groups
+from problems.quadrotor.fuzzy import breakpoints, decode_genes, split_groups, uniform_genes
 from problems.quadrotor.physics import dataset_arrays, simulate_dataset
 from problems.quadrotor.scoring import (
     MAX_NFEV,
@@ -57,8 +56,8 @@ from problems.quadrotor.scoring import (
     SplitData,
     evaluate_chromosome,
     evaluate_generalising,
+    group_breakpoints,
 )
-from problems.quadrotor.scoring.evaluation import group_breakpoints
 from problems.quadrotor.smooth_ga import SmoothGA
 from problems.quadrotor.solve import Regulariser, TrainingData
 

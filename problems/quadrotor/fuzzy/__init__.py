@@ -31,6 +31,7 @@ from problems.quadrotor.fuzzy.genes import (
     GENE_MAX,
     decode_genes,
     encode_groups,
+    split_groups,
     uniform_genes,
 )
 from problems.quadrotor.fuzzy.model_document import ModelError
@@ -78,5 +79,6 @@ __all__ = [
     "rule_product",
     "stack_torques",
     "uniform_breakpoints",
+    "split_groups",
     "uniform_genes",
 ]

@@ -20,6 +20,7 @@ from problems.quadrotor.scoring.evaluation import (
     WORST_OBJECTIVES,
     ChromosomeEvaluation,
     evaluate_chromosome,
+    group_breakpoints,
 )
 from problems.quadrotor.scoring.generalising import (
     HOLDOUT_OBJECTIVE_NAMES,
@@ -45,6 +46,7 @@ __all__ = [
     "StructureSearch",
     "evaluate_chromosome",
     "evaluate_generalising",
+    "group_breakpoints",
     "evaluation_subset",
     "parse_holdout",
     "refit_model",
