@@ -59,7 +59,7 @@ from problems.quadrotor.rigid_body import (
 )
 from problems.quadrotor.scoring.holdout import HoldoutSplit
 from problems.quadrotor.scoring.sample_subset import evaluation_subset
-from problems.quadrotor.solve import TrainingData
+from problems.quadrotor.solve import TrainingData, choose_lambda_cv, column_scale
 
 __all__ = [
     "CorrectionClass",
@@ -310,30 +310,23 @@ def _solve(G: np.ndarray, b: np.ndarray, weight: float) -> np.ndarray:
         return np.linalg.lstsq(H, b, rcond=None)[0]
 
 
-def _cv_scores(
-    A: np.ndarray, y: np.ndarray, folds, n: int, lambdas, n_rigid_only: bool
-) -> np.ndarray:
-    """Cross-validation MSE per strength (``len(lambdas)``), the rigid columns unpenalised."""
-    G_all, b_all = A.T @ A, A.T @ y
-    sq_all = np.einsum("ij,ij->j", A[:, 6:], A[:, 6:]) if A.shape[1] > 6 else None
-    errors = np.zeros(len(lambdas))
-    for held, excluded in folds:
-        ex, hr = _rows(excluded, n), _rows(held, n)
-        Ae = A[ex]
-        G, b = G_all - Ae.T @ Ae, b_all - Ae.T @ y[ex]
-        m = 3 * n - ex.size
-        Ah, yh = A[hr], y[hr]
-        if n_rigid_only:
-            x = _solve(G[:6, :6], b[:6], 0.0)
-            errors[:] += float(np.sum((Ah[:, :6] @ x - yh) ** 2))
-            continue
-        s = float(
-            (sq_all.sum() - np.einsum("ij,ij->", Ae[:, 6:], Ae[:, 6:])) / (m * (A.shape[1] - 6))
-        )
-        for i, lam in enumerate(lambdas):
-            x = _solve(G, b, m * s * lam)
-            errors[i] += float(np.sum((Ah @ x - yh) ** 2))
-    return errors / sum(3 * held.size for held, _ in folds)
+def _cv_scores(A: np.ndarray, y: np.ndarray, folds, n: int, lambdas) -> np.ndarray:
+    """Cross-validation MSE per strength (``len(lambdas)``) by the generalising method's
+    blocked cross-validation (:func:`~problems.quadrotor.solve.choose_lambda_cv`), the rigid
+    columns unpenalised: ``S = diag(0_6, r 1)`` with ``r`` the correction columns' mean
+    squared entry over all of ``A``'s, so that ``lambda`` is relative to the correction's
+    scale (``A`` of six columns: the rigid body alone, unpenalised, ``lambdas`` ignored).
+    Mean over the held-out rows (a single split holds out only its selection part)."""
+    P = A.shape[1]
+    S = np.zeros((P, P))
+    if P > 6:
+        idx = np.arange(6, P)
+        S[idx, idx] = column_scale(A[:, 6:]) / column_scale(A)
+    else:
+        lambdas = (1.0,)
+    row_folds = [(_rows(held, n), _rows(excluded, n)) for held, excluded in folds]
+    scores = choose_lambda_cv(A, y, S, lambdas, row_folds)[1]
+    return scores * A.shape[0] / sum(h.size for h, _ in row_folds)
 
 
 def fit_greybox(
@@ -381,7 +374,7 @@ def fit_greybox(
     folds = _folds(holdout, ts)
     y = taus.T.reshape(-1)
     A_r = _rigid_matrix(qs, dqs, ddqs)
-    rigid = GreyBoxScore(None, math.inf, float(_cv_scores(A_r, y, folds, n, (0.0,), True)[0]))
+    rigid = GreyBoxScore(None, math.inf, float(_cv_scores(A_r, y, folds, n, ())[0]))
     trials, best = [rigid], rigid
     # a candidate must beat the best by more than rounding: on noise-free rigid data every
     # held-out error is ~1e-26 of the torques' mean square, and their order means nothing
@@ -394,7 +387,7 @@ def fit_greybox(
         if _correction_data(q, dq, ddq, tau, cls, ranges)[0].regression.unsupported_interval(bs):
             continue
         A = np.hstack([A_r, data.matrix(bs)])
-        scores = _cv_scores(A, y, folds, n, lambdas[::-1], False)
+        scores = _cv_scores(A, y, folds, n, lambdas[::-1])
         for lam, cv in zip(lambdas[::-1], scores, strict=True):  # strongest first: ties keep it
             trials.append(GreyBoxScore(cls, lam, float(cv)))
             if cv < best.cv_mse - floor:

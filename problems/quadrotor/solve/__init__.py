@@ -26,6 +26,7 @@ from problems.quadrotor.solve.regularisation import (
     PENALTIES,
     CrossValidationWork,
     Regulariser,
+    choose_lambda_cv,
     column_scale,
     penalty_matrix,
 )
@@ -41,6 +42,7 @@ __all__ = [
     "Projection",
     "Regulariser",
     "TrainingData",
+    "choose_lambda_cv",
     "column_scale",
     "penalty_matrix",
     "projected_jacobian",

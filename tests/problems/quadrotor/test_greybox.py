@@ -65,8 +65,9 @@ def test_a_gimbal_needs_the_correction_and_gets_it(gimbal):
 
 
 def test_cross_validation_equals_brute_force_fold_fits(gimbal):
-    """Each fold's fit by lstsq of the augmented system [A; sqrt(M s lambda) D] on the fold's
-    fit rows, the held-out block predicted: the same mean squared error."""
+    """Each fold's fit by lstsq of the augmented system [A; sqrt(m s lambda) D] on the fold's
+    m fit rows (s: the correction columns' mean squared entry over all rows), the held-out
+    block predicted: the same mean squared error."""
     train, _ = gimbal
     t, q, dq, ddq, tau = dataset_arrays(train)
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
@@ -76,13 +77,13 @@ def test_cross_validation_equals_brute_force_fold_fits(gimbal):
     n = len(t)
     folds = HoldoutSplit().fold_indices(t)
     lambdas = (1e-5, 1e-2)
-    got = greybox._cv_scores(A, y, folds, n, lambdas, False)
+    got = greybox._cv_scores(A, y, folds, n, lambdas)
+    s = np.mean(A[:, 6:] ** 2)
     for lam, value in zip(lambdas, got, strict=True):
         total = 0.0
         for held, excluded in folds:
             fit_rows = np.setdiff1d(np.arange(3 * n), greybox._rows(excluded, n))
             Af = A[fit_rows]
-            s = np.mean(Af[:, 6:] ** 2)
             D = np.hstack([np.zeros((A.shape[1] - 6, 6)), np.eye(A.shape[1] - 6)])
             aug = np.vstack([Af, math.sqrt(len(fit_rows) * s * lam) * D])
             rhs = np.concatenate([y[fit_rows], np.zeros(D.shape[0])])
