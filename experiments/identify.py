@@ -476,9 +476,11 @@ def _main(argv: list[str] | None = None) -> int:
     model, selection, best = final.model, final.selection, final.index
     outputs.write("model.json", lambda: model.save(out / "model.json"))
 
-    from problems.quadrotor.assessment import torque_errors
+    from experiments._identify_report import model_assessment, rigid_body_report
 
-    training = torque_errors(model, train)
+    # training, test and D(q) errors, as every method reports them (the D(q) warning included)
+    assessed = model_assessment(model, train, validation, truth, args.validate)
+    training = assessed["training"]
     # the delivered model's objectives: the front's row, or (index -1) the class search's own
     # point on all the training data, never the front's last row
     if best < 0:  # its own problem's objectives (its names: no count objective, say)
@@ -487,10 +489,10 @@ def _main(argv: list[str] | None = None) -> int:
         chosen_obj = dict(zip(names, map(float, front_obj[best]), strict=True))
     summary: dict[str, Any] = {
         "method": method_summary(problem, selection, method_name),
-        "training": training.to_dict(),
+        "training": training,
         "selection": selection,
-        "mse": training.mse,
-        "max_abs_error": training.max_abs,
+        "mse": training["mse"],
+        "max_abs_error": training["max_abs"],
         "condition_number": float(10.0 ** chosen_obj["log10_cond"]),
         "log10_condition_number": chosen_obj["log10_cond"],
         "objectives": chosen_obj,
@@ -522,36 +524,16 @@ def _main(argv: list[str] | None = None) -> int:
         else None
     )
     summary["paper_target_applies"] = method.scoring == "paper" and args.data is None
+    summary["inertia"] = assessed["inertia"]
     if validation is not None:
-        try:
-            test = torque_errors(model, validation)
-        except ValueError as exc:  # e.g. a test set whose torques are all zero
-            raise UserError(f"--validate {args.validate}: {exc}") from None
+        test = assessed["test"]
         summary["test_range_coverage"] = _test_range_coverage(train, validation, args.validate)
-        summary["test_data"] = str(args.validate)
-        summary["test"] = test.to_dict()
+        summary["test_data"] = assessed["test_data"]
+        summary["test"] = test
         summary["validation_data"] = str(args.validate)
-        summary["validation_mse"] = test.mse
-        summary["validation_max_abs_error"] = test.max_abs
-    inertia = None
-    if truth is not None:
-        from problems.quadrotor.assessment import inertia_errors, inertia_grid
-
-        params, truth_source = truth
-        grid = inertia_grid(train)
-        inertia = inertia_errors(model, params, grid)
-        summary["inertia"] = {"truth": truth_source, **inertia.to_dict()}
-        if not inertia.positive_definite:
-            print(
-                f"warning: the identified D(q) is not positive definite on the data's range "
-                f"(smallest eigenvalue {inertia.min_eigenvalue:.3g} kg m^2)",
-                file=sys.stderr,
-            )
-    else:
-        summary["inertia"] = None
+        summary["validation_mse"] = test["mse"]
+        summary["validation_max_abs_error"] = test["max_abs"]
     summary["steep_transitions"] = _steep_transitions(model, train)
-    from experiments._identify_report import rigid_body_report
-
     summary["rigid_body"] = rigid_body_report(train, validation, truth, args.validate)
 
     outputs.write(
