@@ -68,6 +68,7 @@ __all__ = [
     "GreyBoxModel",
     "GreyBoxScore",
     "GreyBoxFit",
+    "GreyBoxScoring",
     "fit_greybox",
 ]
 
@@ -77,20 +78,40 @@ class CorrectionClass:
     """The fuzzy correction's class: every entry of D on (phi, theta), cubic B-splines.
 
     Attributes:
-        knots: knots per partition (2: no interior knot, 4 memberships per input).
+        knots: knots per partition (2: no interior knot, 4 memberships per input), or one
+            count per partition (in the regression's partition order).
         consequent_order: 0 (constants) or 1 (local linear models).
+        breakpoints: per partition its ``K_p - 2`` interior knots in the normalised input,
+            or None: uniform knots (what the deterministic search uses; the GA of
+            :mod:`problems.quadrotor.greybox_ga` places them).
     """
 
-    knots: int
+    knots: int | tuple[int, ...]
     consequent_order: int
+    breakpoints: tuple[tuple[float, ...], ...] | None = None
+
+    def partition_breakpoints(self, n_partitions: int) -> list[np.ndarray]:
+        """``n_partitions`` arrays of interior knots (uniform ones when none are given)."""
+        if self.breakpoints is not None:
+            if len(self.breakpoints) != n_partitions:
+                raise ValueError(
+                    f"breakpoints must hold one tuple per partition ({n_partitions}); got "
+                    f"{len(self.breakpoints)}"
+                )
+            return [np.asarray(b, dtype=np.float64) for b in self.breakpoints]
+        ks = (self.knots,) * n_partitions if isinstance(self.knots, int) else self.knots
+        return [uniform_breakpoints(int(k)) for k in ks]
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        d: dict[str, Any] = {
             "family": "bspline4",
-            "knots": self.knots,
+            "knots": self.knots if isinstance(self.knots, int) else list(self.knots),
             "consequent_order": self.consequent_order,
             "entries": "full",
         }
+        if self.breakpoints is not None:
+            d["breakpoints"] = [list(b) for b in self.breakpoints]
+        return d
 
 
 #: The correction classes the cross-validation chooses from.
@@ -296,7 +317,7 @@ def _correction_data(
         q, dq, ddq, tau, memberships=cls.knots, entries=FULL_ENTRIES, ranges=ranges,
         family="bspline4", consequent_order=cls.consequent_order, predict_only=True,
     )  # fmt: skip
-    return data, [uniform_breakpoints(cls.knots)] * data.n_partitions
+    return data, cls.partition_breakpoints(data.n_partitions)
 
 
 def _solve(G: np.ndarray, b: np.ndarray, weight: float) -> np.ndarray:
@@ -362,42 +383,114 @@ def fit_greybox(
         raise ValueError(f"lambdas must be positive finite numbers; got {lambdas!r}")
     if not corrections or not all(isinstance(c, CorrectionClass) for c in corrections):
         raise ValueError(f"corrections must be CorrectionClass values; got {corrections!r}")
-    t, q, dq, ddq, tau = dataset_arrays(train)
-    ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
-    sub = (
-        np.arange(len(t))
-        if evaluation_samples is None
-        else evaluation_subset(t, q, int(evaluation_samples))
-    )
-    ts, qs, dqs, ddqs, taus = t[sub], q[sub], dq[sub], ddq[sub], tau[sub]
-    n = len(sub)
-    folds = _folds(holdout, ts)
-    y = taus.T.reshape(-1)
-    A_r = _rigid_matrix(qs, dqs, ddqs)
-    rigid = GreyBoxScore(None, math.inf, float(_cv_scores(A_r, y, folds, n, ())[0]))
+    scoring = GreyBoxScoring.build(train, holdout=holdout, evaluation_samples=evaluation_samples)
+    rigid = scoring.rigid()
     trials, best = [rigid], rigid
-    # a candidate must beat the best by more than rounding: on noise-free rigid data every
-    # held-out error is ~1e-26 of the torques' mean square, and their order means nothing
-    floor = ROUNDING_FLOOR * float(np.mean(y**2))
     for cls in corrections:
-        data, bs = _correction_data(qs, dqs, ddqs, taus, cls, ranges)
         # no delivered model with a membership transition the data do not constrain (issue 29
-        # item 4): a class whose uniform knots leave an interval with less than
-        # MIN_INTERVAL_SHARE of the samples is not a candidate
-        if _correction_data(q, dq, ddq, tau, cls, ranges)[0].regression.unsupported_interval(bs):
+        # item 4): a class whose knots leave an interval with less than MIN_INTERVAL_SHARE of
+        # the samples is not a candidate
+        if scoring.unsupported(cls):
             continue
-        A = np.hstack([A_r, data.matrix(bs)])
-        scores = _cv_scores(A, y, folds, n, lambdas[::-1])
-        for lam, cv in zip(lambdas[::-1], scores, strict=True):  # strongest first: ties keep it
-            trials.append(GreyBoxScore(cls, lam, float(cv)))
-            if cv < best.cv_mse - floor:
-                best = trials[-1]
-    model = _refit(q, dq, ddq, tau, best, ranges, source)
+        for score in scoring.score(cls, lambdas):  # strongest first: ties keep it
+            trials.append(score)
+            if score.cv_mse < best.cv_mse - scoring.floor:
+                best = score
+    model = scoring.refit(best, source)
+    q, dq, ddq = scoring.q, scoring.dq, scoring.ddq
     predicted = model.torque(q, dq, ddq)
     share = float(
         np.linalg.norm(model.correction_torque(q, dq, ddq)) / max(np.linalg.norm(predicted), 1e-300)
     )
-    return GreyBoxFit(model, best, rigid, tuple(trials), share, holdout, n)
+    return GreyBoxFit(model, best, rigid, tuple(trials), share, holdout, scoring.n)
+
+
+@dataclass(frozen=True, eq=False)
+class GreyBoxScoring:
+    """The blocked cross-validation of grey-box candidates on one training set (what
+    :func:`fit_greybox` and the GA of :mod:`problems.quadrotor.greybox_ga` score with);
+    build with :meth:`build`. Arrays only: picklable.
+
+    Attributes:
+        q, dq, ddq, tau: ``(N, 3)`` every training sample.
+        ranges: ``(3, 2)`` the correction's normalisation ranges (the training range).
+        sub: ``(n,)`` the scored samples (an evenly spread subset of long logs).
+        folds: ``(held, excluded)`` sample indices of the subset per fold.
+        y: ``(3n,)`` the subset's torques, component-major.
+        A_r: ``(3n, 6)`` the subset's rigid-body columns.
+        floor: cross-validation errors closer than this are a tie (:data:`ROUNDING_FLOOR`
+            of the torques' mean square).
+    """
+
+    q: np.ndarray
+    dq: np.ndarray
+    ddq: np.ndarray
+    tau: np.ndarray
+    ranges: np.ndarray
+    sub: np.ndarray
+    folds: list
+    y: np.ndarray
+    A_r: np.ndarray
+    floor: float
+
+    @classmethod
+    def build(
+        cls, train: Any, *, holdout: HoldoutSplit, evaluation_samples: int | None
+    ) -> GreyBoxScoring:
+        """The scoring of ``train`` (a data-set table) by ``holdout`` on at most
+        ``evaluation_samples`` samples (None: every one)."""
+        t, q, dq, ddq, tau = dataset_arrays(train)
+        ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
+        sub = (
+            np.arange(len(t))
+            if evaluation_samples is None
+            else evaluation_subset(t, q, int(evaluation_samples))
+        )
+        y = tau[sub].T.reshape(-1)
+        # a candidate must beat the best by more than rounding: on noise-free rigid data every
+        # held-out error is ~1e-26 of the torques' mean square, and their order means nothing
+        floor = ROUNDING_FLOOR * float(np.mean(y**2))
+        A_r = _rigid_matrix(q[sub], dq[sub], ddq[sub])
+        return cls(q, dq, ddq, tau, ranges, sub, _folds(holdout, t[sub]), y, A_r, floor)
+
+    @property
+    def n(self) -> int:
+        """Scored samples."""
+        return int(self.sub.shape[0])
+
+    def rigid(self) -> GreyBoxScore:
+        """The rigid body alone's score."""
+        return GreyBoxScore(None, math.inf, float(self.cv_scores(self.A_r, ())[0]))
+
+    def unsupported(self, cls: CorrectionClass) -> str:
+        """``""``, or why the knots of ``cls`` are not supported by every training sample
+        (:func:`~problems.quadrotor.fuzzy.support.unsupported_interval`)."""
+        data, bs = _correction_data(self.q, self.dq, self.ddq, self.tau, cls, self.ranges)
+        return data.regression.unsupported_interval(bs)
+
+    def correction_matrix(self, cls: CorrectionClass) -> np.ndarray:
+        """``(3n, 6 + P)``: the subset's rigid columns and those of the correction ``cls``."""
+        s = self.sub
+        data, bs = _correction_data(
+            self.q[s], self.dq[s], self.ddq[s], self.tau[s], cls, self.ranges
+        )
+        return np.hstack([self.A_r, data.matrix(bs)])
+
+    def cv_scores(self, A: np.ndarray, lambdas) -> np.ndarray:
+        """Cross-validation MSE of the columns ``A`` per strength (:func:`_cv_scores`)."""
+        return _cv_scores(A, self.y, self.folds, self.n, lambdas)
+
+    def score(self, cls: CorrectionClass, lambdas) -> list[GreyBoxScore]:
+        """``cls`` scored at each strength, strongest first."""
+        strengths = sorted((float(v) for v in lambdas), reverse=True)
+        scores = self.cv_scores(self.correction_matrix(cls), strengths)
+        return [
+            GreyBoxScore(cls, lam, float(cv)) for lam, cv in zip(strengths, scores, strict=True)
+        ]
+
+    def refit(self, best: GreyBoxScore, source: str | None) -> GreyBoxModel:
+        """The candidate ``best`` fitted on every training sample."""
+        return _refit(self.q, self.dq, self.ddq, self.tau, best, self.ranges, source)
 
 
 def _refit(q, dq, ddq, tau, best: GreyBoxScore, ranges, source) -> GreyBoxModel:
