@@ -20,7 +20,6 @@ MSE (:func:`nested_value`): the same quantity for every method (the outer part i
 from __future__ import annotations
 
 import inspect
-import math
 from collections.abc import Mapping
 from typing import Any
 
@@ -118,29 +117,24 @@ def smooth_ga_for(train: Any, params: Mapping[str, Any], tuned: Mapping | None, 
     return SmoothGA.build(train, source=source, **method_options(params), **dict(tuned or {}))
 
 
-def nested_value(smooth_ga: Any, front_genes: Any, front_objectives: Any, reference_mse: float):
+def nested_value(nested_ga: Any, front_genes: Any, front_objectives: Any, reference_mse: float):
     """``(value, chosen, genes)`` of the nested final choice, without its refit.
 
     Args:
-        smooth_ga: the trial's :class:`SmoothGA`.
+        nested_ga: the trial's :class:`~problems.quadrotor.smooth_ga.SmoothGA` or
+            :class:`~problems.quadrotor.greybox_ga.GreyBoxGA`.
         front_genes, front_objectives: the GA's final front ``(n, n_genes)``, ``(n, M)``.
-        reference_mse: ``smooth_ga.outer_mse(smooth_ga.reference_genes)`` (seed-free: computed
-            once per trial).
+        reference_mse: ``nested_ga.reference_outer_mse()`` (seed-free: computed once per
+            trial).
 
     Returns:
-        ``log10`` of the chosen model's outer-part torque MSE, ``"ga"`` or ``"class_search"``,
-        and the chosen chromosome (as :meth:`SmoothGA.final_model` chooses).
+        ``log10`` of the chosen model's outer-part torque MSE, ``"ga"`` or the reference's
+        name (``"class_search"``, ``"greybox"``), and the chosen chromosome (as
+        ``nested_ga.final_model`` chooses).
     """
-    from problems.quadrotor.final_model import NoUsableModel, front_best
-
-    index = front_best(front_objectives)
-    genes, mse, chosen = smooth_ga.reference_genes, float(reference_mse), "class_search"
-    if index is not None:
-        ga_genes = np.asarray(front_genes)[index]
-        try:
-            ga_mse = smooth_ga.outer_mse(ga_genes)
-        except NoUsableModel:
-            ga_mse = math.inf
-        if ga_mse < mse:
-            genes, mse, chosen = ga_genes, float(ga_mse), "ga"
-    return float(np.log10(max(mse, 1e-300))), chosen, [int(g) for g in genes]
+    pick = nested_ga.pick(front_genes, front_objectives, reference_mse)
+    if pick.row >= 0:
+        genes, chosen = np.asarray(front_genes)[pick.row], "ga"
+    else:
+        genes, chosen = nested_ga.reference_genes, nested_ga.reference_name
+    return float(np.log10(max(pick.mse, 1e-300))), chosen, [int(g) for g in genes]

@@ -468,6 +468,20 @@ class GreyBoxScoring:
         data, bs = _correction_data(self.q, self.dq, self.ddq, self.tau, cls, self.ranges)
         return data.regression.unsupported_interval(bs)
 
+    def _shape_data(self, cls: CorrectionClass) -> TrainingData:
+        s = self.sub[:2]  # the layout depends on the class only
+        return _correction_data(self.q[s], self.dq[s], self.ddq[s], self.tau[s], cls, self.ranges)[
+            0
+        ]
+
+    def n_partitions(self, cls: CorrectionClass) -> int:
+        """Partitions of the correction ``cls`` (every entry on phi and on theta)."""
+        return self._shape_data(cls).n_partitions
+
+    def n_correction(self, cls: CorrectionClass) -> int:
+        """Consequents of the correction ``cls``."""
+        return int(self._shape_data(cls).regression.n_linear)
+
     def correction_matrix(self, cls: CorrectionClass) -> np.ndarray:
         """``(3n, 6 + P)``: the subset's rigid columns and those of the correction ``cls``."""
         s = self.sub

@@ -49,17 +49,16 @@ import numpy as np
 
 from problems.quadrotor.assessment import torque_errors
 from problems.quadrotor.class_search import ClassChoice, search_model_class
-from problems.quadrotor.final_model import FinalModel, NoUsableModel, front_best
+from problems.quadrotor.final_model import FinalModel
 from problems.quadrotor.fuzzy import uniform_genes
 from problems.quadrotor.fuzzy.genes import split_groups
+from problems.quadrotor.nested_choice import NESTED_SPLIT, pick_nested, split_nested
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.scoring import HoldoutSplit, StructureSearch, evaluate_generalising
 from problems.quadrotor.scoring.evaluation import group_breakpoints
 
 __all__ = ["DEFAULT_KNOTS", "NESTED_SPLIT", "SmoothGA"]
 
-#: The nested hold-out: 2 of 10 time blocks spread over the flight, 0.25 s guard gaps.
-NESTED_SPLIT = HoldoutSplit("blocks", fraction=0.2, blocks=10, guard=0.25)
 #: Knot counts the GA chooses from per partition (2: no interior knot, 4 cubic memberships;
 #: 3: one, 5 memberships). Up to 5 knots cost 1.4 times the paper's evaluation on its data and
 #: the class search picks 2 or 3 on every case (docs/identification.md, evaluation cost).
@@ -90,6 +89,9 @@ class SmoothGA:
     knots: StructureSearch
     problem_options: dict[str, Any] = field(repr=False)
 
+    #: what the sweep calls the reference when the nested choice keeps it
+    reference_name = "class_search"
+
     @classmethod
     def build(
         cls,
@@ -116,12 +118,9 @@ class SmoothGA:
             ValueError: ``nested`` is a cross-validation split, a part is too small, or a
                 problem option is invalid (the message says which).
         """
-        if not isinstance(nested, HoldoutSplit) or nested.cross_validation:
-            raise ValueError(f"nested must be a single hold-out split; got {nested!r}")
         if knots is not None and not isinstance(knots, StructureSearch):
             raise ValueError(f"knots must be a StructureSearch; got {knots!r}")
-        inner_idx, outer_idx = nested.indices(train["t"].to_numpy())
-        inner, outer = (train.iloc[i].reset_index(drop=True) for i in (inner_idx, outer_idx))
+        inner, outer = split_nested(train, nested)
         choice = search_model_class(inner, family=family, **_search_options(problem_options))
         if knots is None:  # the default range, widened to hold the class search's choice
             chosen = choice.best.model_class.knots
@@ -172,6 +171,20 @@ class SmoothGA:
         model, _ = self.problem.model_of(genes)
         return torque_errors(model, self.outer).mse
 
+    def reference_outer_mse(self) -> float:
+        """The class search's point's :meth:`outer_mse` (seed-free)."""
+        return self.outer_mse(self.reference_genes)
+
+    def pick(self, front_genes: Any, front_objectives: Any, reference_mse: float | None = None):
+        """The nested choice (:func:`~problems.quadrotor.nested_choice.pick_nested`) between
+        the GA front's best and the class search's point, without the refit; its knots must
+        be supported by the whole training set too (every interval holds its share of the
+        samples there), or the refit would deliver a model they are not."""
+        ref = self.reference_outer_mse() if reference_mse is None else reference_mse
+        return pick_nested(
+            front_genes, front_objectives, ref, self.outer_mse, self.unsupported_on_train
+        )
+
     def final_model(
         self, front_genes: Any, front_objectives: Any, provenance: dict | None = None
     ) -> FinalModel:
@@ -201,26 +214,22 @@ class SmoothGA:
             "n_outer": len(self.outer),
             "class_search": {**self.choice.best.model_class.to_dict(), "outer_mse": ref_mse},
         }
-        index = front_best(front_objectives)
-        genes, objectives, row = reference, None, -1
-        if index is not None:
-            ga_genes = np.asarray(front_genes)[index]
-            # its knots must be supported by the whole training set too (every interval holds
-            # its share of the samples there), or the refit would deliver a model they are not
-            unsupported = self.unsupported_on_train(ga_genes)
-            try:
-                ga_mse = float("inf") if unsupported else self.outer_mse(ga_genes)
-            except NoUsableModel:
-                ga_mse = float("inf")
+        pick = self.pick(front_genes, front_objectives, ref_mse)
+        genes, objectives, row = reference, None, pick.row
+        if pick.ga_row is not None:
             nested["ga"] = {
-                "knots": list(self.knots.counts(ga_genes, self.problem.data.n_partitions)),
-                "outer_mse": ga_mse,
+                "knots": list(
+                    self.knots.counts(
+                        np.asarray(front_genes)[pick.ga_row], self.problem.data.n_partitions
+                    )
+                ),
+                "outer_mse": pick.ga_mse,
             }
-            if unsupported:
-                nested["ga"]["unsupported"] = unsupported
-            if ga_mse < ref_mse:
-                genes, row = ga_genes, int(index)
-                objectives = np.asarray(front_objectives, dtype=float)[index]
+            if pick.unsupported:
+                nested["ga"]["unsupported"] = pick.unsupported
+        if row >= 0:
+            genes = np.asarray(front_genes)[row]
+            objectives = np.asarray(front_objectives, dtype=float)[row]
         nested["chosen"] = "ga" if row >= 0 else "class_search"
         if row >= 0:  # the GA's chromosome, its partitions refitted on all the training data
             full = self.full_problem()
