@@ -50,10 +50,11 @@ from problems.quadrotor.derivative_choice import prepare_log
 from problems.quadrotor.final_model import fit_model
 from problems.quadrotor.fuzzy import FULL_ENTRIES, FuzzyInertiaModel, uniform_genes
 from problems.quadrotor.greybox import fit_greybox
-from problems.quadrotor.physics import DerivativeSettings
+from problems.quadrotor.physics import DerivativeSettings, dataset_arrays
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.rigid_body import fit_rigid_body
 from problems.quadrotor.scoring import StructureSearch
+from problems.quadrotor.greybox_ga import GreyBoxGA
 from problems.quadrotor.smooth_ga import SmoothGA
 from problems.quadrotor.solve import TrainingData
 
@@ -152,15 +153,35 @@ def smooth_ga_method(
     the class search and the GA over knot counts and positions on the inner part of the
     training set, the class search's point in the initial population, the final choice by
     the outer part's error, refitted on all the training data."""
-    sga = SmoothGA.build(train, source=case.name)
+    return _nested_run(SmoothGA.build(train, source=case.name), generations, seed)
+
+
+def greybox_ga_method(
+    train: pd.DataFrame, case: IdentificationCase, generations: int, seed: int
+) -> FuzzyInertiaModel:
+    """Issue 28's GA on the grey-box's correction (:class:`~problems.quadrotor.greybox_ga.
+    GreyBoxGA`): knot counts and positions of the correction searched by blocked CV on the
+    inner part, the deterministic grey-box's classes in the initial population, the final
+    choice by the outer part's error; the correction's share is kept in the provenance."""
+    model = _nested_run(GreyBoxGA.build(train, source=case.name), generations, seed)
+    _, q, dq, ddq, _ = dataset_arrays(train)
+    share = np.linalg.norm(model.correction_torque(q, dq, ddq)) / max(
+        np.linalg.norm(model.torque(q, dq, ddq)), 1e-300
+    )
+    model.provenance["correction_share"] = float(share)
+    return model
+
+
+def _nested_run(nested_ga, generations: int, seed: int) -> FuzzyInertiaModel:
+    """The GA of a nested-choice method from its reference's points; its final model."""
     result = evo.run(
-        problem=sga.problem,
+        problem=nested_ga.problem,
         config=preset("nemes2016"),
         termination=Termination(generations=generations),
         seed=seed,
-        initial_genes=sga.initial_genes,
+        initial_genes=nested_ga.initial_genes,
     )
-    return sga.final_model(result.front_genes, result.front_objectives).model
+    return nested_ga.final_model(result.front_genes, result.front_objectives).model
 
 
 def structure_method(
@@ -183,6 +204,7 @@ METHODS: dict[str, Method] = {
     "greybox": greybox_method,
     "smooth": smooth_method,
     "smooth-ga": smooth_ga_method,
+    "greybox-ga": greybox_ga_method,
     "paper": paper_method,
     "generalising": generalising_method,
     "structure": structure_method,
