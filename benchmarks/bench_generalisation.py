@@ -37,6 +37,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 from threadpoolctl import threadpool_limits
 
@@ -50,11 +51,11 @@ from problems.quadrotor.derivative_choice import prepare_log
 from problems.quadrotor.final_model import fit_model
 from problems.quadrotor.fuzzy import FULL_ENTRIES, FuzzyInertiaModel, uniform_genes
 from problems.quadrotor.greybox import fit_greybox
+from problems.quadrotor.greybox_ga import GreyBoxGA
 from problems.quadrotor.physics import DerivativeSettings, dataset_arrays
 from problems.quadrotor.problem import QuadrotorProblem
 from problems.quadrotor.rigid_body import fit_rigid_body
 from problems.quadrotor.scoring import StructureSearch
-from problems.quadrotor.greybox_ga import GreyBoxGA
 from problems.quadrotor.smooth_ga import SmoothGA
 from problems.quadrotor.solve import TrainingData
 
