@@ -32,7 +32,12 @@ __all__ = ["PHYSICAL_METHODS", "run_physical", "check_physical_flags"]
 #: The physics-based methods of this module.
 PHYSICAL_METHODS = ("rigid-body", "greybox")
 #: The method flags each takes (the others are refused).
-_TAKES = {"rigid-body": (), "greybox": ("holdout", "lambdas", "evaluation_samples")}
+_TAKES = {
+    "rigid-body": (),
+    "greybox": ("holdout", "lambdas", "evaluation_samples"),
+    # the GA on the grey-box's correction (problems.quadrotor.greybox_ga): the grey-box's own
+    "greybox-ga": ("holdout", "lambdas", "evaluation_samples"),
+}
 
 
 #: The GA's and its backend's flags (argparse dest, flag), refused too: these methods run no GA.
@@ -55,12 +60,13 @@ def check_physical_flags(name: str, fields, args: Any, where) -> None:
     ``name`` has no use for, in one line naming the first.
 
     Args:
-        name: ``"rigid-body"`` or ``"greybox"``.
+        name: ``"rigid-body"``, ``"greybox"`` or ``"greybox-ga"`` (a GA: its flags are
+            not refused).
         fields: the method options given (by a flag or the ``--config``'s ``[method]``).
         args: the parsed command line.
         where: ``field -> text`` naming where an option was given (its flag or table key).
     """
-    for dest, flag in _GA_FLAGS:
+    for dest, flag in _GA_FLAGS if name in PHYSICAL_METHODS else ():
         if getattr(args, dest, None) not in (None, False):
             raise UserError(
                 f"{flag}: not with --method {name} (no GA: it is fitted in one step; the GA "

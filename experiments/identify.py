@@ -55,7 +55,9 @@ MODEL_CLASS_METHODS = ("smooth-ga", "smooth")
 #: The physics-based methods of issue 29 (experiments._identify_physical): the rigid-body
 #: white-box and the grey-box (rigid body + a fuzzy correction regularised toward zero).
 PHYSICAL_METHODS = _PHYSICAL_METHODS
-METHODS = ("smooth-ga", "generalising", "paper", "smooth", *PHYSICAL_METHODS)
+#: The GA on the grey-box's correction (issue 28, problems.quadrotor.greybox_ga).
+GREYBOX_GA = "greybox-ga"
+METHODS = ("smooth-ga", "generalising", "paper", "smooth", *PHYSICAL_METHODS, GREYBOX_GA)
 #: The method run when neither --method nor the --config's [method] names one: the one
 #: constant that switches identify's default (issue 29: the grey-box met its targets where
 #: smooth-ga did not, docs/identification.md "When is the fuzzy model worth it").
@@ -137,7 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
         "white-box, least squares on the six entries of a constant body inertia tensor "
         "(physically valid); greybox: that rigid body plus a fuzzy correction regularised "
         "toward zero, class and strength by cross-validation, reporting the correction's share "
-        f"of the torque; default {DEFAULT_METHOD} (or the --config's [method])",
+        "of the torque; greybox-ga: the GA over that correction's knot counts and positions "
+        "(blocked-CV error and size as objectives), the final model the better of the GA's "
+        "and the deterministic grey-box on a nested hold-out; "
+        f"default {DEFAULT_METHOD} (or the --config's [method])",
     )
     p.add_argument(
         "--holdout",
@@ -391,7 +396,7 @@ def _main(argv: list[str] | None = None) -> int:
             lambdas=method.regulariser.lambdas if lambdas_given else None,
         )
         return 0
-    smooth_ga = None
+    smooth_ga = None  # a nested-choice GA: SmoothGA or GreyBoxGA
     try:
         if method_name == "smooth-ga":
             from problems.quadrotor.smooth_ga import SmoothGA
@@ -399,6 +404,11 @@ def _main(argv: list[str] | None = None) -> int:
             options = method.problem_options()
             knots = options.pop("structure")
             smooth_ga = SmoothGA.build(train, knots=knots, **options, **problem_kw)
+            problem = smooth_ga.problem
+        elif method_name == GREYBOX_GA:
+            if args.plot:
+                raise UserError("--plot: not with --method greybox-ga (no figures of it yet)")
+            smooth_ga = _greybox_ga(train, method, method_table, args, data_source)
             problem = smooth_ga.problem
         else:
             problem = QuadrotorProblem.for_method(train, method, **problem_kw)
@@ -418,7 +428,13 @@ def _main(argv: list[str] | None = None) -> int:
     progress = progress_callback(termination.generations, problem.objective_names, args.quiet)
     callbacks = [progress] if progress is not None else []
     described = method.describe()
-    if smooth_ga is not None:
+    if method_name == GREYBOX_GA:
+        described = (
+            f"greybox-ga (knots {smooth_ga.knots.spec()}, nested hold-out "
+            f"{smooth_ga.nested.spec()}; deterministic grey-box on the inner part: "
+            f"{smooth_ga.reference.verdict()})"
+        )
+    elif smooth_ga is not None:
         mc = smooth_ga.choice.best.model_class
         described = (
             f"smooth-ga ({mc.family.spec}, entries {mc.to_dict()['entries']}, knots "
@@ -487,14 +503,19 @@ def _main(argv: list[str] | None = None) -> int:
         chosen_obj = {k: float(v) for k, v in model.provenance["objectives"].items()}
     else:
         chosen_obj = dict(zip(names, map(float, front_obj[best]), strict=True))
+    if method_name == GREYBOX_GA:
+        described_method = smooth_ga.summary(selection)
+    else:
+        described_method = method_summary(problem, selection, method_name)
+    log10_cond = chosen_obj.get("log10_cond")
     summary: dict[str, Any] = {
-        "method": method_summary(problem, selection, method_name),
+        "method": described_method,
         "training": training,
         "selection": selection,
         "mse": training["mse"],
         "max_abs_error": training["max_abs"],
-        "condition_number": float(10.0 ** chosen_obj["log10_cond"]),
-        "log10_condition_number": chosen_obj["log10_cond"],
+        "condition_number": None if log10_cond is None else float(10.0**log10_cond),
+        "log10_condition_number": log10_cond,
         "objectives": chosen_obj,
         "structure": model.structure_summary(),
         "n_linear": model.n_linear,
@@ -567,6 +588,27 @@ def _main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _greybox_ga(train, method, table, args, data_source: str):
+    """The :class:`~problems.quadrotor.greybox_ga.GreyBoxGA` of ``train`` with the method's
+    hold-out, evaluation subset and (if given) strengths."""
+    from problems.quadrotor.greybox import GREYBOX_LAMBDAS
+    from problems.quadrotor.greybox_ga import GreyBoxGA
+
+    if method.holdout is None:
+        raise UserError(
+            "--holdout none: greybox-ga scores corrections on held-out data; give a split "
+            "(e.g. folds:blocks=8)"
+        )
+    given = args.lambdas is not None or "lambdas" in (table or {})
+    return GreyBoxGA.build(
+        train,
+        lambdas=method.regulariser.lambdas if given else GREYBOX_LAMBDAS,
+        holdout=method.holdout,
+        evaluation_samples=method.evaluation_samples,
+        source=data_source,
+    )
+
+
 def _method_name(args, table=None) -> str:
     """``--method``, else the ``[method]`` table's ``method``, else :data:`DEFAULT_METHOD`."""
     name = args.method or (table or {}).get("method") or DEFAULT_METHOD
@@ -588,7 +630,7 @@ def _method(args, table=None, name: str | None = None):
     # the method flags' dest names are the method's option names
     given = {k: getattr(args, k) for k in GENERALISING_FIELDS if getattr(args, k) is not None}
     name = name or _method_name(args, table)
-    scored_as_generalising = name in MODEL_CLASS_METHODS + PHYSICAL_METHODS
+    scored_as_generalising = name in (*MODEL_CLASS_METHODS, *PHYSICAL_METHODS, GREYBOX_GA)
     given["method"] = "generalising" if scored_as_generalising else name
 
     def where(field: str) -> str:
@@ -609,7 +651,7 @@ def _method(args, table=None, name: str | None = None):
                 "--method paper"
             ) from None
         raise UserError(f"{where(exc.field)}: {exc}") from None
-    if name in PHYSICAL_METHODS:
+    if name in (*PHYSICAL_METHODS, GREYBOX_GA):
         from experiments._identify_physical import check_physical_flags
 
         fields = [k for k in {**(table or {}), **given} if k in GENERALISING_FIELDS]
@@ -819,10 +861,9 @@ def _comparison_table(s: dict) -> str:
                 "-",
             )
         )
-    rows += [
-        ("condition number of A", f"1e{s['log10_condition_number']:.1f}", "~1e38"),
-        ("generations", str(s["generations"]), "~50 to converge"),
-    ]
+    if s["log10_condition_number"] is not None:  # greybox-ga's objectives have none
+        rows.append(("condition number of A", f"1e{s['log10_condition_number']:.1f}", "~1e38"))
+    rows.append(("generations", str(s["generations"]), "~50 to converge"))
     if not generalising:
         reached = s["generation_reaching_paper_mse"]
         if not s.get("paper_target_applies", True):

@@ -185,6 +185,11 @@ class GreyBoxModel:
         """Generalised torques ``(N, 3)``."""
         return self.rigid_torque(q, dq, ddq) + self.correction_torque(q, dq, ddq)
 
+    def steep_transitions(self, width: float, q: np.ndarray | None = None) -> list[dict[str, Any]]:
+        """The correction's too narrow membership transitions (none without one;
+        :meth:`FuzzyInertiaModel.steep_transitions`)."""
+        return [] if self.correction is None else self.correction.steep_transitions(width, q=q)
+
     def structure_summary(self) -> dict[str, dict[str, Any]]:
         """The correction's memberships per entry (empty without one)."""
         return self.correction.structure_summary() if self.correction is not None else {}

@@ -276,6 +276,20 @@ class GreyBoxGA:
             front_genes, front_objectives, ref, self.outer_mse, self.unsupported_on_train
         )
 
+    def summary(self, selection: dict[str, Any] | None) -> dict[str, Any]:
+        """How the run chose its model, for ``identify``'s summary (JSON-able)."""
+        return {
+            "name": "greybox-ga",
+            "objectives": list(self.problem.objective_names),
+            "knots": self.knots.to_dict(),
+            "holdout": self.options["holdout"].to_dict(),
+            "lambdas": list(self.options["lambdas"]),
+            "evaluation_samples": self.options["evaluation_samples"],
+            "regularisation": (selection or {}).get("regularisation"),
+            "inner_greybox": self.reference.summary(),
+            "nested": (selection or {}).get("nested"),
+        }
+
     def final_model(
         self, front_genes: Any, front_objectives: Any, provenance: dict | None = None
     ) -> FinalModel:
@@ -329,5 +343,6 @@ class GreyBoxGA:
                 ),
             }
         )
-        selection = {"nested": nested, "regularisation": best.regularisation}
+        strength = None if math.isinf(best.regularisation) else best.regularisation
+        selection = {"nested": nested, "regularisation": strength}
         return FinalModel(model, pick.row, np.asarray(genes), objectives, selection)
