@@ -186,10 +186,24 @@ class QuadrotorSpec(ProblemSpec):
     """
 
     score_name = "log10 nested-choice MSE"
-    tunes_refinement = True
     tunes_method = True
     ablation_generations = 15
-    accepts = ("case", "data_path", "data_sha256")
+    accepts = ("case", "data_path", "data_sha256", "method")
+
+    @property
+    def sweep_method(self) -> str:
+        """The GA method tuned (option ``method``, default
+        :data:`experiments._sweep_method.DEFAULT_SWEEP_METHOD`)."""
+        from experiments._sweep_method import DEFAULT_SWEEP_METHOD, method_params
+
+        name = str(self.options.get("method", DEFAULT_SWEEP_METHOD))
+        method_params(name)  # ValueError naming the valid ones
+        return name
+
+    @property
+    def tunes_refinement(self) -> bool:  # type: ignore[override]
+        """Only the smooth-class GA has a local refinement (``refine``, ``max_nfev``)."""
+        return self.sweep_method == "smooth-ga"
 
     @property
     def has_test_window(self) -> bool:  # type: ignore[override]
@@ -215,27 +229,28 @@ class QuadrotorSpec(ProblemSpec):
         return _case_datasets(self.case_name)
 
     def build(self, tuned: Mapping[str, Any] | None = None) -> Any:
-        """The GA's problem of ``identify``'s default method (the smooth class,
-        :class:`~problems.quadrotor.smooth_ga.SmoothGA`: its inner part, the class search's
-        entries, knot-count and knot-position genes), scored with :func:`quadrotor_method`."""
-        from problems.quadrotor.smooth_ga import SmoothGA
+        """The GA's problem of the tuned method with its default fields
+        (:func:`experiments._sweep_method.nested_ga_for`: the inner part of the training set;
+        ``tuned`` the refinement options of smooth-ga), scored with :func:`quadrotor_method`."""
+        from experiments._sweep_method import default_method_params, nested_ga_for
 
         train, _ = self.datasets()
+        method = self.sweep_method
+        source = self.case_name or str(self.options["data_path"])
+        if method != "smooth-ga":
+            return nested_ga_for(train, default_method_params(method), None, source, method).problem
+        from problems.quadrotor.smooth_ga import SmoothGA
+
         extra = {k: v for k, v in self.options.items() if k not in _QUADROTOR_DATA_KEYS}
         options = quadrotor_method().problem_options()
         options.pop("structure")
-        return SmoothGA.build(
-            train,
-            source=self.case_name or str(self.options["data_path"]),
-            **options,
-            **{**extra, **(tuned or {})},
-        ).problem
+        return SmoothGA.build(train, source=source, **options, **{**extra, **(tuned or {})}).problem
 
     def score(self, problem: Any, front: np.ndarray) -> float:
         return _log10_lowest(front)
 
 
-_QUADROTOR_DATA_KEYS = ("case", "data_path", "data_sha256")
+_QUADROTOR_DATA_KEYS = ("case", "data_path", "data_sha256", "method")
 
 
 @functools.lru_cache(maxsize=4)

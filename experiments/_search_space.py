@@ -89,7 +89,7 @@ def suggest(trial: Any, spec: ProblemSpec) -> tuple[Any, dict]:
     if getattr(spec, "tunes_method", False):
         from experiments._sweep_method import suggest_method
 
-        options.update(suggest_method(trial))
+        options.update(suggest_method(trial, spec.sweep_method))
     return config, options
 
 
@@ -133,5 +133,5 @@ def baseline_params(spec: ProblemSpec) -> dict[str, Any]:
     if getattr(spec, "tunes_method", False):
         from experiments._sweep_method import default_method_params
 
-        params.update(default_method_params())
+        params.update(default_method_params(spec.sweep_method))
     return params

@@ -54,7 +54,8 @@ class _SeedRunner:
     """One trial's GA runs, seed by seed: ``run(seed) -> (value, record)``.
 
     For a problem that tunes the method (the quadrotor identification), the GA runs on the
-    trial's :class:`~problems.quadrotor.smooth_ga.SmoothGA` from the class search's point, and
+    trial's nested-choice GA (:class:`~problems.quadrotor.greybox_ga.GreyBoxGA` or
+    :class:`~problems.quadrotor.smooth_ga.SmoothGA`) from its reference's points, and
     a seed's value is the nested final choice's outer-part error
     (:func:`experiments._sweep_method.nested_value`); for the others, the problem's score of
     the final front.
@@ -68,13 +69,13 @@ class _SeedRunner:
         tuned, method = split_options(options)
         self.smooth_ga = None
         if getattr(spec, "tunes_method", False):
-            from experiments._sweep_method import smooth_ga_for
+            from experiments._sweep_method import nested_ga_for
 
             train, _ = spec.datasets()
             source = spec.case_name or str(spec.options["data_path"])
-            self.smooth_ga = smooth_ga_for(train, method, tuned, source)
+            self.smooth_ga = nested_ga_for(train, method, tuned, source, spec.sweep_method)
             self.problem = self.smooth_ga.problem
-            self.reference_mse = self.smooth_ga.outer_mse(self.smooth_ga.reference_genes)
+            self.reference_mse = self.smooth_ga.reference_outer_mse()
         else:
             self.problem = build_problem(settings, tuned)
 
@@ -138,7 +139,7 @@ def _objective(settings: SweepSettings) -> Callable:
         trial.set_user_attr("wall_seconds", wall)
         trial.set_user_attr("cpu_seconds", time.process_time() - cpu)  # this worker's CPU
         if chosen:
-            trial.set_user_attr("chosen", chosen)  # "ga" or "class_search", per seed
+            trial.set_user_attr("chosen", chosen)  # "ga" or the reference's name, per seed
             trial.set_user_attr("model_genes", genes)  # the nested choice's chromosomes
         value = float(np.mean(values))
         if settings.multi_objective:

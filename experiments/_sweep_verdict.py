@@ -74,6 +74,7 @@ def judge_configuration(
     generations: int,
     budget: int,
     seeds: Sequence[int],
+    method: str = "smooth-ga",
 ) -> list[dict[str, Any]]:
     """Task: run one configuration on ``case`` for each seed, judge ``identify``'s model.
 
@@ -84,6 +85,7 @@ def judge_configuration(
         options: the trial's problem options (refinement and method parameters).
         generations, budget: the study's generation cap and evaluation budget per run.
         seeds: the GA seeds.
+        method: the tuned GA method (:data:`experiments._sweep_method.SWEEP_METHODS`).
 
     Returns:
         One row per seed: ``case``, ``config``, ``seed``, ``test`` (relative RMS torque error
@@ -94,15 +96,15 @@ def judge_configuration(
     from experiments._budget import run_within_budget
     from experiments._problems import problem_spec
     from experiments._search_space import split_options
-    from experiments._sweep_method import nested_value, smooth_ga_for
+    from experiments._sweep_method import nested_ga_for, nested_value
     from problems.quadrotor.assessment import inertia_errors, inertia_grid, torque_errors
     from problems.quadrotor.cases import get_case
     from problems.quadrotor.final_model import NoUsableModel
 
     train, test = problem_spec("quadrotor", case=case).datasets()
-    tuned, method = split_options(dict(options))
-    sg = smooth_ga_for(train, method, tuned, case)
-    reference_mse = sg.outer_mse(sg.reference_genes)
+    tuned, fields = split_options(dict(options))
+    sg = nested_ga_for(train, fields, tuned, case, method)
+    reference_mse = sg.reference_outer_mse()
     params, grid = get_case(case).params, inertia_grid(train)
     ga = GAConfig.from_dict(dict(config))
     rows = []
@@ -155,6 +157,7 @@ def run_verdict(
     backend: str = "serial",
     workers: int = 1,
     address: str | None = None,
+    method: str = "smooth-ga",
 ) -> dict[str, Any]:
     """Re-run the best and the default configuration on fresh seeds and judge them.
 
@@ -166,6 +169,7 @@ def run_verdict(
         cases: cases not tuned on (:func:`transfer_cases`).
         backend, workers, address: where the runs go (:func:`experiments._parallel.map_tasks`;
             one task per case and configuration).
+        method: the tuned GA method.
 
     Returns:
         The verdict (JSON-able): per case the per-seed rows of both configurations and their
@@ -176,7 +180,7 @@ def run_verdict(
     configs = {"best": _configuration(best_trial), "default": _configuration(default_trial)}
     order = [tuning_case, *[c for c in cases if c != tuning_case]]
     calls = [
-        (case, name, cfg, opts, generations, budget, tuple(seeds))
+        (case, name, cfg, opts, generations, budget, tuple(seeds), method)
         for case in order
         for name, (cfg, opts) in configs.items()
     ]
@@ -188,6 +192,7 @@ def run_verdict(
         "default_trial": default_trial.number,
         "seeds": list(seeds),
         "tuning_case": tuning_case,
+        "method": method,
         "transfer_cases": [c for c in order if c != tuning_case],
         "test": "two-sided Wilcoxon signed-rank test on paired log10 test errors (same seeds)",
         "alpha": ALPHA,

@@ -52,6 +52,7 @@ from experiments._faults import FAULT_KINDS
 from experiments._problems import DEFAULT_CASE, PROBLEM_NAMES, problem_spec, spec_class
 from experiments._search_space import baseline_params, suggest
 from experiments._storage import is_url, make_storage, redact_url
+from experiments._sweep_method import DEFAULT_SWEEP_METHOD, SWEEP_METHODS
 from experiments._sweep_outputs import print_summary, write_outputs
 from experiments._sweep_sampler import sweep_sampler
 from experiments._sweep_study import (
@@ -121,6 +122,14 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help=f"quadrotor: identification case of problems.quadrotor.cases to tune on (default "
         f"{DEFAULT_CASE}); its test window is only used to report on the result",
+    )
+    p.add_argument(
+        "--method",
+        choices=SWEEP_METHODS,
+        default=None,
+        help="quadrotor: the GA method tuned, its GA hyperparameters and its own fields "
+        f"(default {DEFAULT_SWEEP_METHOD}: the GA on the grey-box's correction; smooth-ga: the "
+        "GA on the smooth class); the verdict re-runs the same method",
     )
     p.add_argument(
         "--trials",
@@ -223,7 +232,7 @@ def _fault(text: str) -> tuple[str, str]:
 
 
 #: The flag that sets each fixed problem option.
-_OPTION_FLAGS = {"case": "--case", "data_path": "--data", "dt": "--dt"}
+_OPTION_FLAGS = {"case": "--case", "data_path": "--data", "dt": "--dt", "method": "--method"}
 
 
 def _spec(args):
@@ -249,6 +258,8 @@ def _spec(args):
         options["data_sha256"] = data_digest(*dataset_arrays(data))
     elif "case" in accepts:
         options.setdefault("case", DEFAULT_CASE)
+    if "method" in accepts:
+        options.setdefault("method", DEFAULT_SWEEP_METHOD)
     try:
         spec = problem_spec(args.problem, **options)
         if "data_path" in options:
@@ -402,6 +413,7 @@ def _verdict(study, settings, plan, tasks) -> dict | None:
         tasks.backend,
         tasks.workers,
         tasks.address,
+        method=settings.spec.sweep_method,
     )
 
 
