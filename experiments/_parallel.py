@@ -19,7 +19,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterator, Sequence
 
-__all__ = ["MAX_RETRIES", "TASK_BACKENDS", "map_tasks", "ray_session"]
+__all__ = ["MAX_RETRIES", "TASK_BACKENDS", "map_tasks", "one_blas_thread", "ray_session"]
 
 TASK_BACKENDS = ("serial", "process", "ray")
 
@@ -42,6 +42,16 @@ def ray_session(workers: int, address: str | None = None) -> Iterator[object]:
     finally:
         if started:
             ray.shutdown()
+
+
+def one_blas_thread():
+    """A context in which the BLAS and OpenMP pools run one thread: a task runs on one CPU
+    (``workers`` tasks at a time), so more threads per task only contend (the grey-box GA's
+    fold factorisations ran 30x slower in CPU time with the default pools on this 2-core
+    machine under load)."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(1)
 
 
 #: seconds interrupted pool workers get to finish recording before they are killed

@@ -28,7 +28,7 @@ import numpy as np
 
 from experiments._budget import run_within_budget
 from experiments._faults import inject_faults
-from experiments._parallel import map_tasks
+from experiments._parallel import map_tasks, one_blas_thread
 from experiments._search_space import suggest
 from experiments._storage import make_storage
 from experiments._sweep_claims import (
@@ -206,7 +206,7 @@ def run_trial(
     study.get_trials(deepcopy=False)
     trial = optuna.trial.Trial(study, storage_id)
     objective = _objective(settings)
-    with heartbeat(storage, storage_id):
+    with heartbeat(storage, storage_id), one_blas_thread():
         try:
             value = objective(trial)
         except optuna.TrialPruned:

@@ -92,6 +92,14 @@ def judge_configuration(
         on the test window), ``inertia`` (worst D(q) entry's error, fraction of max |J|),
         ``value`` (log10 outer-part MSE of the nested choice), ``chosen``, ``seconds``.
     """
+    from experiments._parallel import one_blas_thread
+
+    with one_blas_thread():
+        return _judge(case, name, config, options, generations, budget, seeds, method)
+
+
+def _judge(case, name, config, options, generations, budget, seeds, method):
+    """:func:`judge_configuration`'s work."""
     from evo.config import GAConfig
     from experiments._budget import run_within_budget
     from experiments._problems import problem_spec

@@ -336,13 +336,17 @@ def _solve(G: np.ndarray, b: np.ndarray, weight: float) -> np.ndarray:
         return np.linalg.lstsq(H, b, rcond=None)[0]
 
 
-def _cv_scores(A: np.ndarray, y: np.ndarray, folds, n: int, lambdas) -> np.ndarray:
+def _cv_scores(
+    A: np.ndarray, y: np.ndarray, folds, n: int, lambdas, all_scores: bool = True
+) -> np.ndarray:
     """Cross-validation MSE per strength (``len(lambdas)``) by the generalising method's
     blocked cross-validation (:func:`~problems.quadrotor.solve.choose_lambda_cv`), the rigid
     columns unpenalised: ``S = diag(0_6, r 1)`` with ``r`` the correction columns' mean
     squared entry over all of ``A``'s, so that ``lambda`` is relative to the correction's
     scale (``A`` of six columns: the rigid body alone, unpenalised, ``lambdas`` ignored).
-    Mean over the held-out rows (a single split holds out only its selection part)."""
+    Mean over the held-out rows (a single split holds out only its selection part). With
+    ``all_scores=False`` only the lowest score is computed exactly (the others may be NaN:
+    the pruned search of :func:`choose_lambda_cv`, bit-identical at its choice)."""
     P = A.shape[1]
     S = np.zeros((P, P))
     if P > 6:
@@ -351,7 +355,7 @@ def _cv_scores(A: np.ndarray, y: np.ndarray, folds, n: int, lambdas) -> np.ndarr
     else:
         lambdas = (1.0,)
     row_folds = [(_rows(held, n), _rows(excluded, n)) for held, excluded in folds]
-    scores = choose_lambda_cv(A, y, S, lambdas, row_folds)[1]
+    scores = choose_lambda_cv(A, y, S, lambdas, row_folds, all_scores=all_scores)[1]
     return scores * A.shape[0] / sum(h.size for h, _ in row_folds)
 
 
@@ -495,14 +499,15 @@ class GreyBoxScoring:
         )
         return np.hstack([self.A_r, data.matrix(bs)])
 
-    def cv_scores(self, A: np.ndarray, lambdas) -> np.ndarray:
+    def cv_scores(self, A: np.ndarray, lambdas, all_scores: bool = True) -> np.ndarray:
         """Cross-validation MSE of the columns ``A`` per strength (:func:`_cv_scores`)."""
-        return _cv_scores(A, self.y, self.folds, self.n, lambdas)
+        return _cv_scores(A, self.y, self.folds, self.n, lambdas, all_scores)
 
-    def score(self, cls: CorrectionClass, lambdas) -> list[GreyBoxScore]:
-        """``cls`` scored at each strength, strongest first."""
+    def score(self, cls: CorrectionClass, lambdas, all_scores: bool = True) -> list[GreyBoxScore]:
+        """``cls`` scored at each strength, strongest first (``all_scores=False``: only the
+        best exactly, the others may be NaN)."""
         strengths = sorted((float(v) for v in lambdas), reverse=True)
-        scores = self.cv_scores(self.correction_matrix(cls), strengths)
+        scores = self.cv_scores(self.correction_matrix(cls), strengths, all_scores)
         return [
             GreyBoxScore(cls, lam, float(cv)) for lam, cv in zip(strengths, scores, strict=True)
         ]

@@ -113,9 +113,15 @@ class CorrectionProblem:
         order = GENE_MAX if cls.consequent_order else 0
         return np.concatenate([self.knots.chromosome(tuple(ks)), [order]]).astype(np.int64)
 
-    def best_score(self, cls: CorrectionClass) -> GreyBoxScore:
-        """``cls`` at its cross-validated strength (ties keep the stronger)."""
-        scores = self.scoring.score(cls, self.lambdas)
+    def best_score(self, cls: CorrectionClass, all_scores: bool = True) -> GreyBoxScore:
+        """``cls`` at its cross-validated strength (ties keep the stronger; with
+        ``all_scores=False`` the pruned search: the same lowest score, fewer fold fits, a
+        tie kept by the search's own order)."""
+        scores = [
+            s for s in self.scoring.score(cls, self.lambdas, all_scores) if s.cv_mse == s.cv_mse
+        ]
+        if not scores:
+            raise ValueError("no strength gives a positive definite normal matrix in every fold")
         best = scores[0]
         for s in scores[1:]:
             if s.cv_mse < best.cv_mse - self.scoring.floor:
@@ -134,8 +140,8 @@ class CorrectionProblem:
             if why:
                 failed[i], reasons[i] = True, why
                 continue
-            try:
-                best = self.best_score(cls)
+            try:  # the fitness needs the lowest score only: the pruned search
+                best = self.best_score(cls, all_scores=False)
             except (ValueError, np.linalg.LinAlgError) as exc:
                 failed[i], reasons[i] = True, str(exc)
                 continue
