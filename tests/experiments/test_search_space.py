@@ -65,7 +65,7 @@ def test_the_greybox_ga_baseline_is_greybox_gas_own_defaults():
     for name, choices in method_choices("greybox-ga").items():
         assert method[name] == choices[0] and len(set(choices)) == len(choices) > 1
     with pytest.raises(ValueError, match="method must be one of"):
-        problem_spec("quadrotor", method="nope").sweep_method
+        _ = problem_spec("quadrotor", method="nope").sweep_method
 
 
 def test_every_sampled_configuration_is_valid_and_one_island_has_no_migration():
