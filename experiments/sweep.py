@@ -49,7 +49,7 @@ from experiments._cli import (
     run_main,
 )
 from experiments._faults import FAULT_KINDS
-from experiments._problems import DEFAULT_CASE, PROBLEM_NAMES, problem_spec, spec_class
+from experiments._problems import PROBLEM_NAMES, problem_spec, spec_class
 from experiments._search_space import baseline_params, suggest
 from experiments._storage import is_url, make_storage, redact_url
 from experiments._sweep_method import DEFAULT_SWEEP_METHOD, SWEEP_METHODS
@@ -87,6 +87,10 @@ __all__ = [
 ]
 
 DEFAULT_OUT = Path("results") / "sweep"
+#: The case tuned on when neither ``--case`` nor ``--data`` is given: one where the default
+#: grey-box GA's own fields reach the test error (README "Sweep": its strength grid decides
+#: whether the rigid body alone wins there), not identify's tuned-on default case.
+SWEEP_CASE = "small-sines-noisy"
 
 #: The default study size, chosen so that ``python -m experiments.sweep`` takes at most about
 #: 5 minutes on 2 cores (README: measured wall time).
@@ -121,7 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--case",
         default=None,
         help=f"quadrotor: identification case of problems.quadrotor.cases to tune on (default "
-        f"{DEFAULT_CASE}); its test window is only used to report on the result",
+        f"{SWEEP_CASE}); its test window is only used to report on the result",
     )
     p.add_argument(
         "--method",
@@ -257,7 +261,7 @@ def _spec(args):
         # recorded in the study: a different file behind the same path is refused
         options["data_sha256"] = data_digest(*dataset_arrays(data))
     elif "case" in accepts:
-        options.setdefault("case", DEFAULT_CASE)
+        options.setdefault("case", SWEEP_CASE)
     if "method" in accepts:
         options.setdefault("method", DEFAULT_SWEEP_METHOD)
     try:

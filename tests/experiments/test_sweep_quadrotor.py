@@ -44,7 +44,7 @@ def test_the_default_trial_is_identifys_default_method(small_cases):
     from problems.quadrotor.method import IdentificationMethod
     from problems.quadrotor.smooth_ga import DEFAULT_KNOTS
 
-    spec = _problems.problem_spec("quadrotor", case=_problems.DEFAULT_CASE)
+    spec = _problems.problem_spec("quadrotor", case=_problems.DEFAULT_CASE, method="smooth-ga")
     params = sweep.baseline_params(spec)
     method = IdentificationMethod()
     assert params["holdout"] == method.holdout.spec()
@@ -97,7 +97,7 @@ def test_sweep_with_verdict_writes_paired_comparisons(small_cases, tmp_path, cap
         return
     assert verdict["seeds"] == [1000, 1001]  # fresh: never a tuning seed
     assert verdict["transfer_cases"] == ["small-wide"]
-    assert set(verdict["cases"]) == {_problems.DEFAULT_CASE, "small-wide"}
+    assert set(verdict["cases"]) == {sweep.SWEEP_CASE, "small-wide"}
     for d in verdict["cases"].values():
         best_rows, default_rows = d["best"], d["default"]
         assert [r["seed"] for r in best_rows] == [r["seed"] for r in default_rows] == [1000, 1001]
@@ -135,7 +135,9 @@ def test_the_test_window_is_never_used_for_tuning(tmp_path, monkeypatch):
         settings = sweep.SweepSettings(
             study_name=f"t-{uuid.uuid4().hex[:8]}",
             storage=str(tmp_path / f"j{test_scale}.log"),
-            problem=_problems.problem_spec("quadrotor", case=_problems.DEFAULT_CASE),
+            problem=_problems.problem_spec(
+                "quadrotor", case=_problems.DEFAULT_CASE, method="smooth-ga"
+            ),
             generations=1,
             budget=20,
             ga_seeds=(0,),
