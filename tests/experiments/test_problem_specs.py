@@ -27,7 +27,10 @@ def test_each_name_gets_its_kind_of_spec_and_specs_pickle():
 
 def test_what_each_spec_measures():
     case = problem_spec("quadrotor")
-    assert case.case_name == DEFAULT_CASE and case.has_test_window and case.tunes_refinement
+    assert case.case_name == DEFAULT_CASE and case.has_test_window
+    # the default sweep method (greybox-ga) has no local refinement; smooth-ga's has
+    assert case.sweep_method == "greybox-ga" and not case.tunes_refinement
+    assert problem_spec("quadrotor", method="smooth-ga").tunes_refinement
     assert "never used for tuning" in case.label
     data = QuadrotorSpec("quadrotor", {"data_path": "/x.parquet"})
     assert data.case_name is None and not data.has_test_window and "no test window" in data.label
@@ -42,7 +45,11 @@ def test_what_each_spec_measures():
     ("name", "options", "needle"),
     [
         ("nope", {}, "problem must be one of"),
-        ("quadrotor", {"dt": 0.01}, "takes the options ['case', 'data_path', 'data_sha256']"),
+        (
+            "quadrotor",
+            {"dt": 0.01},
+            "takes the options ['case', 'data_path', 'data_sha256', 'method']",
+        ),
         ("quadrotor-paper", {"case": "paper-flat"}, "takes the options ['dt']"),
         ("quadrotor", {"case": "nowhere"}, "unknown identification case 'nowhere'"),
         ("quadrotor", {"case": "unequal-sines-angles"}, "is a flight log"),
