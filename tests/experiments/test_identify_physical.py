@@ -117,3 +117,25 @@ def test_the_ga_methods_report_the_white_box_beside_their_model(files, tmp_path,
     assert rb["physical"] and rb["unconstrained_valid"]
     assert rb["test"]["relative_rms"] > 0.01  # the gimbal: no rigid body
     assert rb["inertia"]["truth"] == s["inertia"]["truth"]
+
+
+def test_greybox_ga_delivers_the_nested_choice_with_its_test_error(files, tmp_path, capsys):
+    """--method greybox-ga: the GA on the correction, the nested choice recorded; the model's
+    test error recomputed from model.json and the exact torques."""
+    toml = tmp_path / "tiny.toml"
+    toml.write_text('[ga]\npreset = "nemes2016"\nislands = 1\nisland_size = 6\n')
+    out = tmp_path / "gga"
+    s = _identify(
+        files, out, "--method", "greybox-ga", "--config", str(toml), "--generations", "1",
+        "--backend", "serial", "--quiet",
+    )  # fmt: skip
+    assert s["method"]["name"] == "greybox-ga"
+    assert s["method"]["objectives"] == ["cv_mse", "n_correction"]
+    nested = s["method"]["nested"]
+    assert nested["chosen"] in ("ga", "greybox") and "outer_mse" in nested["greybox"]
+    model = GreyBoxModel.from_dict(json.loads((out / "model.json").read_text()))
+    assert _test_error(model, files[1]) == pytest.approx(s["test"]["relative_rms"], rel=1e-9)
+    assert s["condition_number"] is None
+    assert "greybox-ga" in capsys.readouterr().out
+    with pytest.raises(UserError, match=r"^--structure: not with --method greybox-ga"):
+        _identify(files, tmp_path / "x", "--method", "greybox-ga", "--structure", "2-4")
