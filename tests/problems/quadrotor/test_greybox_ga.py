@@ -66,16 +66,20 @@ def test_a_knot_the_data_do_not_support_fails():
     assert res.failed[0] and "holds" in res.reasons[0] and np.isnan(res.objectives[0, 0])
 
 
-def test_the_final_choice_is_the_better_on_the_outer_part(plan):
-    """The nested choice against an independent computation of both outer-part errors: the
-    deterministic grey-box fitted on the inner part, the GA best's class refitted there."""
-    result = run(
+def _run(plan):
+    return run(
         problem=plan.problem,
         config=preset("nemes2016").replace(islands=1, island_size=8),
         termination=Termination(generations=2),
         seed=4,
         initial_genes=plan.initial_genes,
     )
+
+
+def test_the_final_choice_is_the_better_on_the_outer_part(plan):
+    """The nested choice against an independent computation of both outer-part errors: the
+    deterministic grey-box fitted on the inner part, the GA best's class refitted there."""
+    result = _run(plan)
     final = plan.final_model(result.front_genes, result.front_objectives)
     nested = final.selection["nested"]
     ref = fit_greybox(plan.inner, lambdas=LAMBDAS, evaluation_samples=None).model
@@ -90,13 +94,7 @@ def test_the_final_choice_is_the_better_on_the_outer_part(plan):
     else:
         assert final.index >= 0 and math.isfinite(final.objectives[0])
     # same seed, same front
-    again = run(
-        problem=plan.problem,
-        config=preset("nemes2016").replace(islands=1, island_size=8),
-        termination=Termination(generations=2),
-        seed=4,
-        initial_genes=plan.initial_genes,
-    )
+    again = _run(plan)
     np.testing.assert_array_equal(again.front_genes, result.front_genes)
 
 
