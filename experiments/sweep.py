@@ -3,18 +3,20 @@ identification method's own fields, then a verdict.
 
 Each trial samples a configuration (:mod:`experiments._search_space`: ranker, diversity,
 islands, migration, selection, crossover, mutation, generation gap, insertion, reinsertion,
-the problem's local refinement, and for the quadrotor the method fields of
-:mod:`experiments._sweep_method`: membership family and order, knot range, hold-out,
-regulariser, evaluation subset), runs the GA for each of a few fixed GA seeds (the same in
-every trial: common random numbers) within a fixed evaluation budget, and returns the mean
-over the seeds; the seeds are the pruner's steps. By default the problem is ``identify``'s
-default on an identification case (:mod:`experiments._problems`), and a seed's value is
-``log10`` of the outer-part MSE of the model ``identify`` would deliver (the nested final
-choice of :mod:`problems.quadrotor.smooth_ga`). The case's test window is never used for
+and for the quadrotor the fields of the tuned method, ``--method``, of
+:mod:`experiments._sweep_method`: for ``greybox-ga``, the default, the knot range, strength
+grid, cross-validation blocks and evaluation subset; for ``smooth-ga`` the membership family
+and order, knot range, hold-out, regulariser, evaluation subset and the local refinement),
+runs the GA for each of a few fixed GA seeds (the same in every trial: common random numbers)
+within a fixed evaluation budget, and returns the mean over the seeds; the seeds are the
+pruner's steps. By default the problem is an identification case (:data:`SWEEP_CASE`,
+:mod:`experiments._problems`), and a seed's value is ``log10`` of the outer-part MSE of the
+model ``identify --method`` would deliver (the nested final choice of
+:mod:`problems.quadrotor.nested_choice`). The case's test window is never used for
 tuning: after the study, the verdict (:mod:`experiments._sweep_verdict`) re-runs the best and
 the default configuration on fresh seeds, on the tuning case and two others, and compares
-their test errors by a paired test. ``--problem quadrotor-paper`` is the paper's data scored
-by the training error, a training-fit benchmark.
+their test errors by a paired test. ``--problem quadrotor-paper`` is the paper's data scored by
+the training error, a training-fit benchmark.
 
 A new study by default (one of the same name in the same storage is replaced, so re-running a
 command gives the same numbers); ``--resume`` adds trials to an existing study.
