@@ -354,7 +354,9 @@ def test_a_data_set_too_short_for_the_held_out_split_is_one_line(tmp_path):
     from problems.quadrotor.physics import save_dataset, simulate_dataset
 
     path = save_dataset(simulate_dataset("paper", dt=0.05), tmp_path / "short.parquet")
-    proc = _run(["--data", str(path), "--trials", "1", "--out", str(tmp_path)])
+    # smooth-ga's single selection part is what this data set is too short for
+    args = ["--data", str(path), "--method", "smooth-ga", "--trials", "1", "--out", str(tmp_path)]
+    proc = _run(args)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "short.parquet" in proc.stderr and "samples" in proc.stderr
 
