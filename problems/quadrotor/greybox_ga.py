@@ -265,6 +265,11 @@ class GreyBoxGA:
             evaluation_samples=self.options["evaluation_samples"],
         )
 
+    @functools.cached_property
+    def _full_reference(self) -> GreyBoxFit:
+        """``fit_greybox`` on the whole training set (seed-free: once per plan)."""
+        return fit_greybox(self.train, **self.options)
+
     def unsupported_on_train(self, genes: np.ndarray) -> str:
         """``""``, or why the knots of ``genes`` are not supported by the whole training set."""
         return self._full_scoring.unsupported(self.problem.correction(genes))
@@ -332,8 +337,8 @@ class GreyBoxGA:
             model = full.refit(best, self.options["source"])
             n_corr = full.n_correction(cls)
         else:
-            fit = fit_greybox(self.train, **self.options)
-            model, best = fit.model, fit.best
+            fit = self._full_reference
+            model, best = GreyBoxModel.from_dict(fit.model.to_dict()), fit.best  # a copy
             cls = best.correction
             genes = self.problem.genes_of(cls) if cls is not None else np.zeros(0, np.int64)
             n_corr = full.n_correction(cls) if cls is not None else 0
