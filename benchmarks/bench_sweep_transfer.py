@@ -11,7 +11,8 @@ on identification cases *not used for tuning* (default ``unequal-wide``: the sam
 another excitation; ``small-sines-noisy``: another inertia set), for several GA seeds. Each run's
 model is what ``identify`` delivers (the nested final choice, refitted), judged on the case's
 test window (:func:`experiments._sweep_verdict.judge_configuration`); the presets run with
-``identify``'s default method, the best configuration with its own method fields. The sweep's
+the tuned method's defaults (``problem_options.method`` of ``best.json``; ``smooth-ga`` for
+older studies), the best configuration with its own method fields. The sweep's
 own verdict does the paired test on fresh seeds; this script compares with ``general`` too. Printed: per case and configuration the mean and
 per-seed test-window error, the D(q) error, the held-out score, and the ratio of the mean test
 error to each preset's; then how the sweep's best value fell with the number of trials.
@@ -43,11 +44,18 @@ DEFAULT_CASES = ("unequal-wide", "small-sines-noisy")
 PRESET_TUNED = {"refine": True, "max_nfev": MAX_NFEV}  # QuadrotorProblem's defaults
 
 
+def sweep_method(best: dict) -> str:
+    """The GA method the sweep tuned (older studies: ``smooth-ga``)."""
+    return str(best.get("problem_options", {}).get("method", "smooth-ga"))
+
+
 def configurations(best: dict) -> dict[str, tuple[GAConfig, dict]]:
     """``{name: (GAConfig, problem options)}`` of the compared configurations."""
     keep = ("refine", "max_nfev", *METHOD_PARAMS)
     tuned = {k: v for k, v in best["best_params"].items() if k in keep}
-    preset_options = {**PRESET_TUNED, **default_method_params()}
+    method = sweep_method(best)
+    refinement = PRESET_TUNED if method == "smooth-ga" else {}
+    preset_options = {**refinement, **default_method_params(method)}
     return {
         f"best (sweep trial {best['best_trial']})": (
             GAConfig.from_dict(best["best_config"]),
@@ -58,10 +66,12 @@ def configurations(best: dict) -> dict[str, tuple[GAConfig, dict]]:
     }
 
 
-def _run(case: str, name: str, config: dict, tuned: dict, generations, budget, seed) -> dict:
+def _run(
+    case: str, name: str, config: dict, tuned: dict, generations, budget, seed, method
+) -> dict:
     """One run (``config`` as a dict: GAConfig holds read-only mappings, which do not pickle)."""
     with threadpool_limits(1):
-        (row,) = judge_configuration(case, name, config, tuned, generations, budget, [seed])
+        (row,) = judge_configuration(case, name, config, tuned, generations, budget, [seed], method)
     return {
         "case": case,
         "config": name,
@@ -116,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     configs = configurations(best)
     known = _known_rows(args.rows, budget, generations)
     wanted = [
-        (case, name, config.to_dict(), tuned, generations, budget, seed)
+        (case, name, config.to_dict(), tuned, generations, budget, seed, sweep_method(best))
         for case in args.cases
         for name, (config, tuned) in configs.items()
         for seed in args.seeds
