@@ -3,18 +3,20 @@ identification method's own fields, then a verdict.
 
 Each trial samples a configuration (:mod:`experiments._search_space`: ranker, diversity,
 islands, migration, selection, crossover, mutation, generation gap, insertion, reinsertion,
-the problem's local refinement, and for the quadrotor the method fields of
-:mod:`experiments._sweep_method`: membership family and order, knot range, hold-out,
-regulariser, evaluation subset), runs the GA for each of a few fixed GA seeds (the same in
-every trial: common random numbers) within a fixed evaluation budget, and returns the mean
-over the seeds; the seeds are the pruner's steps. By default the problem is ``identify``'s
-default on an identification case (:mod:`experiments._problems`), and a seed's value is
-``log10`` of the outer-part MSE of the model ``identify`` would deliver (the nested final
-choice of :mod:`problems.quadrotor.smooth_ga`). The case's test window is never used for
+and for the quadrotor the fields of the tuned method, ``--method``, of
+:mod:`experiments._sweep_method`: for ``greybox-ga``, the default, the knot range, strength
+grid, cross-validation blocks and evaluation subset; for ``smooth-ga`` the membership family
+and order, knot range, hold-out, regulariser, evaluation subset and the local refinement),
+runs the GA for each of a few fixed GA seeds (the same in every trial: common random numbers)
+within a fixed evaluation budget, and returns the mean over the seeds; the seeds are the
+pruner's steps. By default the problem is an identification case (:data:`SWEEP_CASE`,
+:mod:`experiments._problems`), and a seed's value is ``log10`` of the outer-part MSE of the
+model ``identify --method`` would deliver (the nested final choice of
+:mod:`problems.quadrotor.nested_choice`). The case's test window is never used for
 tuning: after the study, the verdict (:mod:`experiments._sweep_verdict`) re-runs the best and
 the default configuration on fresh seeds, on the tuning case and two others, and compares
-their test errors by a paired test. ``--problem quadrotor-paper`` is the paper's data scored
-by the training error, a training-fit benchmark.
+their test errors by a paired test. ``--problem quadrotor-paper`` is the paper's data scored by
+the training error, a training-fit benchmark.
 
 A new study by default (one of the same name in the same storage is replaced, so re-running a
 command gives the same numbers); ``--resume`` adds trials to an existing study.
@@ -49,9 +51,10 @@ from experiments._cli import (
     run_main,
 )
 from experiments._faults import FAULT_KINDS
-from experiments._problems import DEFAULT_CASE, PROBLEM_NAMES, problem_spec, spec_class
+from experiments._problems import PROBLEM_NAMES, problem_spec, spec_class
 from experiments._search_space import baseline_params, suggest
 from experiments._storage import is_url, make_storage, redact_url
+from experiments._sweep_method import DEFAULT_SWEEP_METHOD, SWEEP_METHODS
 from experiments._sweep_outputs import print_summary, write_outputs
 from experiments._sweep_sampler import sweep_sampler
 from experiments._sweep_study import (
@@ -86,6 +89,10 @@ __all__ = [
 ]
 
 DEFAULT_OUT = Path("results") / "sweep"
+#: The case tuned on when neither ``--case`` nor ``--data`` is given: one where the default
+#: grey-box GA's own fields reach the test error (README "Sweep": its strength grid decides
+#: whether the rigid body alone wins there), not identify's tuned-on default case.
+SWEEP_CASE = "small-sines-noisy"
 
 #: The default study size, chosen so that ``python -m experiments.sweep`` takes at most about
 #: 5 minutes on 2 cores (README: measured wall time).
@@ -120,7 +127,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--case",
         default=None,
         help=f"quadrotor: identification case of problems.quadrotor.cases to tune on (default "
-        f"{DEFAULT_CASE}); its test window is only used to report on the result",
+        f"{SWEEP_CASE}); its test window is only used to report on the result",
+    )
+    p.add_argument(
+        "--method",
+        choices=SWEEP_METHODS,
+        default=None,
+        help="quadrotor: the GA method tuned, its GA hyperparameters and its own fields "
+        f"(default {DEFAULT_SWEEP_METHOD}: the GA on the grey-box's correction; smooth-ga: the "
+        "GA on the smooth class); the verdict re-runs the same method",
     )
     p.add_argument(
         "--trials",
@@ -223,7 +238,7 @@ def _fault(text: str) -> tuple[str, str]:
 
 
 #: The flag that sets each fixed problem option.
-_OPTION_FLAGS = {"case": "--case", "data_path": "--data", "dt": "--dt"}
+_OPTION_FLAGS = {"case": "--case", "data_path": "--data", "dt": "--dt", "method": "--method"}
 
 
 def _spec(args):
@@ -248,7 +263,9 @@ def _spec(args):
         # recorded in the study: a different file behind the same path is refused
         options["data_sha256"] = data_digest(*dataset_arrays(data))
     elif "case" in accepts:
-        options.setdefault("case", DEFAULT_CASE)
+        options.setdefault("case", SWEEP_CASE)
+    if "method" in accepts:
+        options.setdefault("method", DEFAULT_SWEEP_METHOD)
     try:
         spec = problem_spec(args.problem, **options)
         if "data_path" in options:
@@ -402,6 +419,7 @@ def _verdict(study, settings, plan, tasks) -> dict | None:
         tasks.backend,
         tasks.workers,
         tasks.address,
+        method=settings.spec.sweep_method,
     )
 
 
