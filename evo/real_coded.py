@@ -24,6 +24,13 @@ Polynomial mutation (Deb and Goyal 1996; the bounded form of Deb and Deb 2014)
     ``1 - (2(1 - u) + 2(u - 1/2)(1 - d2)^(eta+1))^(1/(eta+1))``, and ``x += delta``. For a
     variable in the middle of its range the perturbation has the density ``(1 - |delta|)^eta``
     truncated to ``[-1/2, 1/2]``; children never leave the bounds.
+Boundary mutation (Michalewicz 1992, *Genetic Algorithms + Data Structures = Evolution
+    Programs*, the boundary operator of Genocop)
+    Optional (``boundary_rate`` b, default 0): a mutating variable is set to its lower or its
+    upper bound (each with probability 1/2) with probability b, and takes the polynomial step
+    otherwise. Constrained optima often lie on bounds (OSY's Pareto set has four of its six
+    variables there), which the polynomial step, whose density vanishes at the bounds, reaches
+    only by rounding.
 
 Signatures (the engine passes ``max_value = 2**bits - 1``; both return a new int64 array):
 ``crossover(genes (n, n_genes), rate, rng, max_value, **params)`` and
@@ -153,8 +160,9 @@ def polynomial_mutation(
     max_value: int,
     eta: float = 20.0,
     rate: float | None = None,
+    boundary_rate: float = 0.0,
 ) -> np.ndarray:
-    """Bounded polynomial mutation on decoded genes (module docstring).
+    """Bounded polynomial mutation on decoded genes, optionally with boundary mutation.
 
     Args:
         genes: ``(n, n_genes)`` integer genes in ``[0, max_value]``.
@@ -162,6 +170,10 @@ def polynomial_mutation(
         max_value: the largest gene value (``2**bits - 1``).
         eta: distribution index (>= 0; larger means smaller steps).
         rate: per-gene mutation probability in [0, 1]; None means ``1 / n_genes``.
+        boundary_rate: probability in [0, 1] that a mutating gene is set to one of its two
+            bounds (0 or ``max_value``, each with probability 1/2) instead of taking the
+            polynomial step (module docstring). 0 draws no extra random numbers, so the
+            result is the plain polynomial mutation's.
 
     Returns:
         int64 ``(n, n_genes)`` mutated genes, always within ``[0, max_value]``.
@@ -172,6 +184,7 @@ def polynomial_mutation(
     if g.size == 0:
         return g.copy()
     rate = 1.0 / n_genes if rate is None else _check_probability("rate", rate)
+    boundary_rate = _check_probability("boundary_rate", boundary_rate)
     x = g / float(max_value)
     draws = rng.random((2, n, n_genes))
     mutate = draws[0] < rate
@@ -181,5 +194,8 @@ def polynomial_mutation(
     low_side = np.power(2.0 * u + (1.0 - 2.0 * u) * np.power(1.0 - x, power), 1.0 / power) - 1.0
     high_side = 1.0 - np.power(2.0 * (1.0 - u) + 2.0 * (u - 0.5) * np.power(x, power), 1.0 / power)
     delta = np.where(u < 0.5, low_side, high_side)
-    child = np.clip(x + delta, 0.0, 1.0)
-    return np.where(mutate, _to_genes(child, max_value), g)
+    child = _to_genes(np.clip(x + delta, 0.0, 1.0), max_value)
+    if boundary_rate > 0.0:  # drawn only when asked for: rate 0 is bit-identical to before
+        bound = rng.random((2, n, n_genes))
+        child = np.where(bound[0] < boundary_rate, np.where(bound[1] < 0.5, 0, max_value), child)
+    return np.where(mutate, child, g)

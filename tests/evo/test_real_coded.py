@@ -115,3 +115,28 @@ def test_polynomial_mutation_bounds_and_rate():
     assert abs(changed.mean() - 0.1) < 0.01
     with pytest.raises(ValueError, match=r"rate must be a float in \[0, 1\]; got 1.5"):
         polynomial_mutation(big, rng, TOP, rate=1.5)
+
+
+def test_boundary_mutation_sends_its_share_of_the_mutating_genes_to_each_bound():
+    # central genes: the polynomial step (eta 20) reaches neither bound, so every gene on a
+    # bound came from the boundary operator: expected share rate * b / 2 per bound
+    genes = np.full((20000, 5), TOP // 2, dtype=np.int64)
+    rate, b = 0.4, 0.25
+    out = polynomial_mutation(
+        genes, np.random.default_rng(7), TOP, eta=20.0, rate=rate, boundary_rate=b
+    )
+    n = genes.size
+    for bound in (0, TOP):
+        share = np.mean(out == bound)
+        sd = np.sqrt(rate * b / 2 * (1 - rate * b / 2) / n)
+        assert abs(share - rate * b / 2) < 4 * sd
+    moved = (out != genes) & (out != 0) & (out != TOP)
+    assert abs(moved.mean() - rate * (1 - b)) < 0.01  # the rest took the polynomial step
+    # boundary_rate 1: every mutating gene lands on a bound
+    all_bound = polynomial_mutation(
+        genes, np.random.default_rng(8), TOP, rate=rate, boundary_rate=1.0
+    )
+    assert np.all((all_bound == genes) | (all_bound == 0) | (all_bound == TOP))
+    assert abs(np.mean(all_bound != genes) - rate) < 0.01
+    with pytest.raises(ValueError, match=r"boundary_rate must be a float in \[0, 1\]; got -0.1"):
+        polynomial_mutation(genes, np.random.default_rng(9), TOP, boundary_rate=-0.1)
