@@ -46,7 +46,11 @@ while ZDT1 fell from 0.980 to 0.954 and ZDT4 from 0.733 to 0.442), so its popula
 ``"general-constrained"``, the preset for problems with constraints, is ``general`` with
 crossover rate 0.9 (NSGA-II's): on OSY the runs that reach the x5 = 5 branch of the front got
 more frequent (median HV ratio over seeds 6-25 at 10,000 evaluations 0.978 against ``general``'s
-0.957 and pymoo NSGA-II's 0.968), and on C3-DTLZ4 fewer runs collapse (docs/engine.md).
+0.957 and pymoo NSGA-II's 0.968), and on C3-DTLZ4 fewer runs collapse; and with boundary
+mutation (Michalewicz 1992): a mutating gene goes to one of its bounds with probability 0.05
+(``boundary_rate``, :func:`evo.real_coded.polynomial_mutation`), because constrained optima
+often lie on bounds (OSY 0.982 on seeds 6-25, and at 50,000 evaluations every run of seeds
+6-13 reaches the x5 = 5 branch, against half without it; docs/engine.md).
 
 ``"general-v1"`` is ``general`` as it was before (``nsga2`` with one-shot hypervolume
 contributions and crossover rate 1): results made with it (``docs/excitation.md``) are
@@ -693,7 +697,9 @@ def _general_many() -> GAConfig:
 
 
 def _general_constrained() -> GAConfig:
-    return _general().replace(crossover_rate=0.9)
+    return _general().replace(
+        crossover_rate=0.9, mutation_params={"eta": 10.0, "boundary_rate": 0.05}
+    )
 
 
 def _general_v1() -> GAConfig:
