@@ -64,8 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The command's argument parser (every option documented in ``--help``)."""
     from evo.config import PRESETS
     from problems.excitation.design import RAMP_MAX_YAW_RATE, ExcitationLimits
-    from problems.excitation.information import REFERENCE_CLASSES
-    from problems.excitation.problem import OBJECTIVES
+    from problems.excitation.problem import MODEL_CLASSES, OBJECTIVES
 
     d = ExcitationLimits()
     p = ArgumentParser(
@@ -179,11 +178,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--model-class",
-        choices=sorted(REFERENCE_CLASSES),
-        default="paper",
-        help="the model class of every criterion: paper (Zadeh, 5 memberships, the paper's "
-        "172 parameters; the designs of issue 15) or smooth (the default identification's: "
-        "cubic B-splines, 2 knots, every entry on phi and theta, 288 parameters)",
+        choices=list(MODEL_CLASSES),
+        default="greybox",
+        help="the model class of every criterion: greybox (default: experiments.identify's "
+        "default method, the rigid body plus a ridge-penalised B-spline correction; the "
+        "prediction objective is its expected error under --noise on the representative "
+        "flights, the D-criterion and condition number the smooth class's), paper (Zadeh, 5 "
+        "memberships, the paper's 172 parameters; the designs of issue 15) or smooth (the class "
+        "search's: cubic B-splines, 2 knots, every entry on phi and theta, 288 parameters)",
     )
     g.add_argument(
         "--noise",

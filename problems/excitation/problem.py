@@ -14,7 +14,8 @@ Objectives (all minimised; ``objectives`` chooses which, in order):
 
 ``"d-optimal"`` -> ``d_criterion``, ``"condition"`` -> ``log10_cond`` (the variance of the
 consequents), ``"prediction"`` -> ``log10_prediction_error`` (the bias on representative flights
-given by the user, :mod:`problems.excitation.prediction`).
+given by the user, :mod:`problems.excitation.prediction`; in the ``"greybox"`` model class the
+grey-box's expected prediction error, :mod:`problems.excitation.greybox_error`).
 
 The reference partitions are laid over the admissible angle box (see
 :mod:`problems.excitation.assessment`), so a design must cover the box to get a well-posed
@@ -32,6 +33,7 @@ import numpy as np
 from evo.problem import EvaluationResult, GenomeLayout
 from problems.excitation.assessment import ExcitationAssessment, Vehicle, assess_motion
 from problems.excitation.design import ExcitationLimits, SineCodec, SineExcitation
+from problems.excitation.greybox_error import greybox_error
 from problems.excitation.information import (
     REFERENCE_CLASSES,
     REFERENCE_LAMBDA,
@@ -46,7 +48,7 @@ from problems.excitation.prediction import (
 from problems.quadrotor.fuzzy import check_memberships
 from problems.quadrotor.solve import DEFAULT_LAMBDAS
 
-__all__ = ["OBJECTIVES", "ExcitationProblem"]
+__all__ = ["OBJECTIVES", "MODEL_CLASSES", "ExcitationProblem"]
 
 #: Objective choices -> objective names.
 OBJECTIVES = {
@@ -54,6 +56,10 @@ OBJECTIVES = {
     "condition": "log10_cond",
     "prediction": "log10_prediction_error",
 }
+#: Model classes: the reference classes, and ``"greybox"`` (``experiments.identify``'s default
+#: method: the rigid body plus a ridge-penalised correction; its D-criterion and condition number
+#: are the correction's class's, ``"smooth"``, its prediction objective the grey-box's own).
+MODEL_CLASSES = (*REFERENCE_CLASSES, "greybox")
 
 
 class ExcitationProblem:
@@ -127,15 +133,20 @@ class ExcitationProblem:
         self.objective_names = tuple(OBJECTIVES[o] for o in objectives)
         self.lam = float(lam)
         self.memberships = check_memberships(memberships)
-        if model_class not in REFERENCE_CLASSES:
+        if model_class not in MODEL_CLASSES:
             raise ValueError(
-                f"model_class must be one of {', '.join(REFERENCE_CLASSES)}; got {model_class!r}"
+                f"model_class must be one of {', '.join(MODEL_CLASSES)}; got {model_class!r}"
+            )
+        if model_class == "greybox" and "prediction" in objectives and self.noise == 0:
+            raise ValueError(
+                "the greybox class's prediction objective is the training noise's share of the "
+                "error (a rigid vehicle's bias is zero): noise must be > 0; got 0"
             )
         self.model_class = model_class
         self.reference = (
             ReferenceClass("zadeh", self.memberships)
             if model_class == "paper"
-            else REFERENCE_CLASSES[model_class]
+            else REFERENCE_CLASSES["smooth" if model_class == "greybox" else model_class]
         )
         self.codec = SineCodec(self.limits, bits)
         self.layout = GenomeLayout(self.codec.n_genes, bits)
@@ -174,6 +185,10 @@ class ExcitationProblem:
         (:mod:`problems.excitation.prediction`)."""
         if self.representative is None:
             raise ValueError("this design problem has no representative flights")
+        if self.model_class == "greybox":
+            return greybox_error(
+                q, dq, ddq, self.representative, self.vehicle.params, self.noise
+            )
         return prediction_error(
             q,
             dq,

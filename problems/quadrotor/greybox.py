@@ -63,6 +63,7 @@ from problems.quadrotor.solve import TrainingData, choose_lambda_cv, column_scal
 
 __all__ = [
     "CorrectionClass",
+    "rigid_matrix",
     "DEFAULT_CORRECTIONS",
     "GREYBOX_LAMBDAS",
     "GreyBoxModel",
@@ -284,7 +285,7 @@ def _rows(samples: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate([samples, samples + n, samples + 2 * n])
 
 
-def _rigid_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+def rigid_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """``(3N, 6)`` rigid-body columns in the regression's row order."""
     return tensor_torque_basis(q, dq, ddq).transpose(1, 0, 2).reshape(-1, 6)
 
@@ -373,7 +374,7 @@ def fit_greybox(
     n = len(sub)
     folds = _folds(holdout, ts)
     y = taus.T.reshape(-1)
-    A_r = _rigid_matrix(qs, dqs, ddqs)
+    A_r = rigid_matrix(qs, dqs, ddqs)
     rigid = GreyBoxScore(None, math.inf, float(_cv_scores(A_r, y, folds, n, ())[0]))
     trials, best = [rigid], rigid
     # a candidate must beat the best by more than rounding: on noise-free rigid data every
@@ -417,7 +418,7 @@ def _refit(q, dq, ddq, tau, best: GreyBoxScore, ranges, source) -> GreyBoxModel:
         sq += float(np.einsum("ij,ij->", A_f, A_f))
         size += A_f.size
         regression = data.regression
-        A = np.hstack([_rigid_matrix(q[part], dq[part], ddq[part]), A_f])
+        A = np.hstack([rigid_matrix(q[part], dq[part], ddq[part]), A_f])
         yc = tau[part].T.reshape(-1)
         G = A.T @ A if G is None else G + A.T @ A
         b = A.T @ yc if b is None else b + A.T @ yc

@@ -72,7 +72,7 @@ def test_cross_validation_equals_brute_force_fold_fits(gimbal):
     t, q, dq, ddq, tau = dataset_arrays(train)
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
     data, bs = greybox._correction_data(q, dq, ddq, tau, ONE[0], ranges)
-    A = np.hstack([greybox._rigid_matrix(q, dq, ddq), data.matrix(bs)])
+    A = np.hstack([greybox.rigid_matrix(q, dq, ddq), data.matrix(bs)])
     y = tau.T.reshape(-1)
     n = len(t)
     folds = HoldoutSplit().fold_indices(t)
