@@ -81,7 +81,11 @@ class GreyBoxCandidate:
     def reference(self) -> ReferenceClass | None:
         """The correction's columns as a reference class (None without a correction)."""
         c = self.correction
-        return None if c is None else ReferenceClass("bspline4", c.knots, FULL_ENTRIES, c.consequent_order)
+        return (
+            None
+            if c is None
+            else ReferenceClass("bspline4", c.knots, FULL_ENTRIES, c.consequent_order)
+        )
 
 
 #: The candidates the criterion averages over: the rigid body alone, every default correction

@@ -186,9 +186,7 @@ class ExcitationProblem:
         if self.representative is None:
             raise ValueError("this design problem has no representative flights")
         if self.model_class == "greybox":
-            return greybox_error(
-                q, dq, ddq, self.representative, self.vehicle.params, self.noise
-            )
+            return greybox_error(q, dq, ddq, self.representative, self.vehicle.params, self.noise)
         return prediction_error(
             q,
             dq,

@@ -139,7 +139,9 @@ def test_the_design_problem_in_the_greybox_class():
     result = problem.evaluate(genes)
     motion = problem.excitation(genes[0]).motion()
     assert result.objectives[0, 0] == greybox_error(*motion, FLIGHTS, problem.vehicle.params, 0.01)
-    assert problem.reference.family == "bspline4" and problem.fingerprint()["model_class"] == "greybox"
+    assert (
+        problem.reference.family == "bspline4" and problem.fingerprint()["model_class"] == "greybox"
+    )
     with pytest.raises(ValueError, match="noise must be > 0"):
         ExcitationProblem(limits, objectives=("prediction",), representative=FLIGHTS,
                           model_class="greybox")  # fmt: skip
