@@ -183,13 +183,15 @@ CLASS_METHODS = {
     "greybox": greybox_method,  # identify's default since issue 29
     "rigid-body": rigid_body_method,
 }
-#: ``--criterion`` -> (objectives, the member chosen) of the design run in the default
-#: identification's model class (``model_class="smooth"``), tried in this order (issue 27):
-#: the expected prediction error at the noise on flights drawn with ``DESIGN_SEED``, and the
-#: D-criterion over the admissible box.
+#: ``--criterion`` -> (objectives, the member chosen, model class) of the design run, tried in
+#: this order (issue 27): the expected prediction error at the noise on flights drawn with
+#: ``DESIGN_SEED`` in the class search's class (``"smooth"``), the D-criterion over the
+#: admissible box, and (after the grey-box became ``identify``'s default) the grey-box's
+#: expected prediction error (:mod:`problems.excitation.greybox_error`).
 CRITERIA = {
-    "expected-error": (("prediction", "d-optimal"), "prediction"),
-    "d-optimal": (("d-optimal",), "d-optimal"),
+    "expected-error": (("prediction", "d-optimal"), "prediction", "smooth"),
+    "d-optimal": (("d-optimal",), "d-optimal", "smooth"),
+    "greybox-error": (("prediction", "d-optimal"), "prediction", "greybox"),
 }
 
 
@@ -321,9 +323,9 @@ def class_design(
     generations: int,
     seed: int,
 ):
-    """The design of ``criterion`` (:data:`CRITERIA`) in the default identification's model
-    class, by the engine preset ``general-v1``; returns the excitation and the search time."""
-    objectives, select = CRITERIA[criterion]
+    """The design of ``criterion`` (:data:`CRITERIA`) in its model class, by the engine preset
+    ``general-v1``; returns the excitation and the search time."""
+    objectives, select, model_class = CRITERIA[criterion]
     representative = design_representatives(vehicle=vehicle) if "prediction" in objectives else None
     problem = ExcitationProblem(
         limits,
@@ -331,7 +333,7 @@ def class_design(
         objectives,
         representative=representative,
         noise=noise if representative is not None else 0.0,
-        model_class="smooth",
+        model_class=model_class,
         score_infeasible=False,
     )
     start = time.perf_counter()
@@ -554,7 +556,7 @@ def _parser() -> argparse.ArgumentParser:
         "--criterion",
         choices=list(CRITERIA),
         default="expected-error",
-        help="the design's criterion in the default identification's class (no --params)",
+        help="the design's criterion and its model class (no --params)",
     )
     g.add_argument(
         "--class-methods",

@@ -369,7 +369,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             "generations": args.generations,
             "seed": args.seed,
             "preset": args.preset,
-            "model_class": problem.reference.to_dict(),
+            # the name (greybox: its D-criterion and condition number are the smooth class's)
+            "model_class": {"name": problem.model_class, **problem.reference.to_dict()},
             "evaluations": result.evaluations,
             "genes": [int(v) for v in chosen.genes],
         },

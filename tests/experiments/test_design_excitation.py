@@ -16,6 +16,7 @@ from experiments._cli import run_main
 from problems.excitation.assessment import Vehicle, assess_motion
 from problems.excitation.design import ExcitationLimits
 from problems.excitation.document import load_excitation
+from problems.excitation.information import REFERENCE_CLASSES
 from problems.quadrotor.physics import QuadrotorParams, dataset_arrays, load_dataset
 
 SMALL = [
@@ -56,7 +57,11 @@ def test_writes_the_parameters_the_data_set_and_the_front(designed):
     # the recorded assessment is that of the written trajectory, recomputed independently here
     _, q, dq, ddq, _ = dataset_arrays(load_dataset(designed / "excitation.parquet"))
     limits = ExcitationLimits(duration=3, dt=0.1, terms=1, max_yaw=0.05, max_frequency=0.4)
-    a = assess_motion(q, dq, ddq, limits, Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)))
+    # the default class is the grey-box's: its D-criterion and condition number are the
+    # correction's smooth class's
+    assert doc["design"]["model_class"]["name"] == "greybox"
+    vehicle = Vehicle(QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8))
+    a = assess_motion(q, dq, ddq, limits, vehicle, reference=REFERENCE_CLASSES["smooth"])
     np.testing.assert_allclose(doc["assessment"]["log10_cond"], a.information.log10_cond)
     assert a.violation == 0.0
     e = load_excitation(designed / "excitation.json")
@@ -202,7 +207,15 @@ def test_a_design_for_representative_flights_records_their_prediction_error(tmp_
 
     flight = tmp_path / "planned.parquet"
     save_dataset(simulate_dataset("excitation", dt=0.1, duration=3.0), flight)
-    argv = [*SMALL, "--objectives", "prediction,condition", "--select", "prediction"]
+    argv = [
+        *SMALL,
+        "--model-class",
+        "paper",
+        "--objectives",
+        "prediction,condition",
+        "--select",
+        "prediction",
+    ]
     printed = io.StringIO()
     with threadpool_limits(1), contextlib.redirect_stdout(printed):
         code = design_excitation.main(
@@ -248,7 +261,17 @@ def test_a_design_for_noisy_identification_records_the_expected_error(tmp_path, 
 
     flight = tmp_path / "planned.parquet"
     save_dataset(simulate_dataset("excitation", dt=0.1, duration=3.0), flight)
-    argv = [*SMALL, "--objectives", "prediction", "--select", "prediction", "--noise", "0.02"]
+    argv = [
+        *SMALL,
+        "--model-class",
+        "paper",
+        "--objectives",
+        "prediction",
+        "--select",
+        "prediction",
+        "--noise",
+        "0.02",
+    ]
     with threadpool_limits(1), contextlib.redirect_stdout(io.StringIO()):
         code = design_excitation.main(
             [*argv, "--representative", str(flight), "--out", str(tmp_path)]
@@ -282,7 +305,6 @@ def test_writes_the_flight_against_the_limits_as_a_figure(designed):
 
 def test_a_design_in_the_default_identifications_class_on_drawn_flights(tmp_path, capsys):
     from problems.excitation.flight_distribution import design_representatives
-    from problems.excitation.information import REFERENCE_CLASSES
     from problems.excitation.prediction import prediction_error
 
     argv = [*SMALL, "--model-class", "smooth", "--objectives", "prediction,d-optimal",
@@ -312,3 +334,23 @@ def test_a_design_in_the_default_identifications_class_on_drawn_flights(tmp_path
         capsys,
     )
     assert code == 2 and "give one of them" in err
+
+
+def test_a_design_in_the_greybox_class_records_its_expected_error(tmp_path, capsys):
+    from problems.excitation.flight_distribution import design_representatives
+    from problems.excitation.greybox_error import greybox_error
+
+    argv = [*SMALL, "--objectives", "prediction", "--select", "prediction",
+            "--representative-draws", "2", "--noise", "0.01", "--out", str(tmp_path)]  # fmt: skip
+    with threadpool_limits(1):
+        code, _, _ = _run(design_excitation.main, argv, capsys)
+    assert code == 0
+    doc = json.loads((tmp_path / "excitation.json").read_text())
+    assert doc["design"]["model_class"]["name"] == "greybox"  # the default class
+    _, q, dq, ddq, _ = dataset_arrays(load_dataset(tmp_path / "excitation.parquet"))
+    params = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.8)
+    flights = design_representatives(2, vehicle=Vehicle(params))
+    want = 10.0 ** greybox_error(q, dq, ddq, flights, params, 0.01)
+    assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-9)
+    code, _, err = _run(design_excitation.main, [*argv[:-4], "--out", str(tmp_path / "b")], capsys)
+    assert code == 2 and "noise must be > 0" in err
