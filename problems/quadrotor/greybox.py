@@ -70,6 +70,7 @@ __all__ = [
     "GreyBoxScore",
     "GreyBoxFit",
     "fit_greybox",
+    "refit_candidate",
 ]
 
 
@@ -393,7 +394,7 @@ def fit_greybox(
             trials.append(GreyBoxScore(cls, lam, float(cv)))
             if cv < best.cv_mse - floor:
                 best = trials[-1]
-    model = _refit(q, dq, ddq, tau, best, ranges, source)
+    model = refit_candidate(q, dq, ddq, tau, best, ranges, source)
     predicted = model.torque(q, dq, ddq)
     share = float(
         np.linalg.norm(model.correction_torque(q, dq, ddq)) / max(np.linalg.norm(predicted), 1e-300)
@@ -401,8 +402,18 @@ def fit_greybox(
     return GreyBoxFit(model, best, rigid, tuple(trials), share, holdout, n)
 
 
-def _refit(q, dq, ddq, tau, best: GreyBoxScore, ranges, source) -> GreyBoxModel:
-    """The chosen candidate on every sample (normal equations accumulated in chunks)."""
+def refit_candidate(
+    q, dq, ddq, tau, best: GreyBoxScore, ranges: np.ndarray, source: str | None = None
+) -> GreyBoxModel:
+    """The candidate ``best`` fitted on every sample (normal equations accumulated in chunks):
+    the fit :func:`fit_greybox` delivers once its cross-validation has chosen.
+
+    Args:
+        q, dq, ddq, tau: ``(N, 3)`` the training samples.
+        best: the candidate (its ``cv_mse`` is not used).
+        ranges: ``(3, 2)`` the correction's input normalisation ``[lo, hi]`` per angle.
+        source: recorded in the model's provenance.
+    """
     prov = {"method": "greybox", "data_source": source, **best.to_dict(), "n_samples": len(q)}
     if best.correction is None:  # the white-box's least squares (QR: no squared condition)
         fit = fit_rigid_body_arrays(q, dq, ddq, tau, physical=False)

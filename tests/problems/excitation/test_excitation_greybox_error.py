@@ -18,7 +18,7 @@ from problems.excitation.greybox_error import (
 )
 from problems.excitation.prediction import FAILED_LOG10_ERROR, RepresentativeFlights
 from problems.excitation.problem import ExcitationProblem
-from problems.quadrotor.greybox import CorrectionClass, GreyBoxScore, _refit
+from problems.quadrotor.greybox import CorrectionClass, GreyBoxScore, refit_candidate
 from problems.quadrotor.physics import QuadrotorParams, inverse_dynamics
 
 PARAMS = QuadrotorParams(Ix=0.5, Iy=0.7, Iz=0.9)
@@ -45,7 +45,7 @@ CANDIDATES = (GreyBoxCandidate(None), GreyBoxCandidate(CorrectionClass(2, 0), 0.
 
 def _fit(tau, candidate, ranges):
     score = GreyBoxScore(candidate.correction, candidate.regularisation, 0.0)
-    return _refit(*CANDIDATE, tau, score, ranges, None)
+    return refit_candidate(*CANDIDATE, tau, score, ranges)
 
 
 def _flight_truth():

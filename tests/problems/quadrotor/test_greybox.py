@@ -99,7 +99,7 @@ def test_the_chunked_refit_equals_one_fit(gimbal, monkeypatch):
     monkeypatch.setattr(greybox, "CHUNK_SAMPLES", 37)
     _, q, dq, ddq, tau = dataset_arrays(train)
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
-    chunked = greybox._refit(q, dq, ddq, tau, fit.best, ranges, None)
+    chunked = greybox.refit_candidate(q, dq, ddq, tau, fit.best, ranges, None)
     assert_allclose(chunked.tensor, fit.model.tensor, rtol=1e-9, atol=1e-12)
     assert_allclose(
         chunked.correction.consequents, fit.model.correction.consequents, rtol=1e-7, atol=1e-10
