@@ -52,6 +52,7 @@ from problems.quadrotor.solve import column_scale
 __all__ = [
     "DESIGN_LAMBDA",
     "DESIGN_CANDIDATES",
+    "CLASS_CANDIDATES",
     "GreyBoxCandidate",
     "FlightErrors",
     "greybox_expected_errors",
@@ -93,6 +94,11 @@ class GreyBoxCandidate:
 DESIGN_CANDIDATES = (GreyBoxCandidate(None),) + tuple(
     GreyBoxCandidate(c, DESIGN_LAMBDA) for c in DEFAULT_CORRECTIONS
 )
+
+#: The design's model classes of this criterion -> their candidates: ``"greybox"`` (the
+#: cross-validation's candidates, :data:`DESIGN_CANDIDATES`) and ``"rigid-body"`` (the six tensor
+#: entries alone: the white-box, and the grey-box's candidate without a correction).
+CLASS_CANDIDATES = {"greybox": DESIGN_CANDIDATES, "rigid-body": DESIGN_CANDIDATES[:1]}
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ import numpy as np
 from evo.problem import EvaluationResult, GenomeLayout
 from problems.excitation.assessment import ExcitationAssessment, Vehicle, assess_motion
 from problems.excitation.design import ExcitationLimits, SineCodec, SineExcitation
-from problems.excitation.greybox_error import greybox_error
+from problems.excitation.greybox_error import CLASS_CANDIDATES, greybox_error
 from problems.excitation.information import (
     REFERENCE_CLASSES,
     REFERENCE_LAMBDA,
@@ -56,10 +56,12 @@ OBJECTIVES = {
     "condition": "log10_cond",
     "prediction": "log10_prediction_error",
 }
-#: Model classes: the reference classes, and ``"greybox"`` (``experiments.identify``'s default
-#: method: the rigid body plus a ridge-penalised correction; its D-criterion and condition number
-#: are the correction's class's, ``"smooth"``, its prediction objective the grey-box's own).
-MODEL_CLASSES = (*REFERENCE_CLASSES, "greybox")
+#: Model classes: the reference classes, ``"greybox"`` (``experiments.identify``'s default
+#: method: the rigid body plus a ridge-penalised correction) and ``"rigid-body"`` (its six
+#: tensor entries alone); in these two the D-criterion and condition number are the smooth
+#: class's and the prediction objective is the grey-box's expected error
+#: (:data:`~problems.excitation.greybox_error.CLASS_CANDIDATES`).
+MODEL_CLASSES = (*REFERENCE_CLASSES, *CLASS_CANDIDATES)
 
 
 class ExcitationProblem:
@@ -137,16 +139,16 @@ class ExcitationProblem:
             raise ValueError(
                 f"model_class must be one of {', '.join(MODEL_CLASSES)}; got {model_class!r}"
             )
-        if model_class == "greybox" and "prediction" in objectives and self.noise == 0:
+        if model_class in CLASS_CANDIDATES and "prediction" in objectives and self.noise == 0:
             raise ValueError(
-                "the greybox class's prediction objective is the training noise's share of the "
+                f"the {model_class} class's prediction objective is the training noise's share of the "
                 "error (a rigid vehicle's bias is zero): noise must be > 0; got 0"
             )
         self.model_class = model_class
         self.reference = (
             ReferenceClass("zadeh", self.memberships)
             if model_class == "paper"
-            else REFERENCE_CLASSES["smooth" if model_class == "greybox" else model_class]
+            else REFERENCE_CLASSES["smooth" if model_class in CLASS_CANDIDATES else model_class]
         )
         self.codec = SineCodec(self.limits, bits)
         self.layout = GenomeLayout(self.codec.n_genes, bits)
@@ -185,8 +187,11 @@ class ExcitationProblem:
         (:mod:`problems.excitation.prediction`)."""
         if self.representative is None:
             raise ValueError("this design problem has no representative flights")
-        if self.model_class == "greybox":
-            return greybox_error(q, dq, ddq, self.representative, self.vehicle.params, self.noise)
+        if self.model_class in CLASS_CANDIDATES:
+            return greybox_error(
+                q, dq, ddq, self.representative, self.vehicle.params, self.noise,
+                CLASS_CANDIDATES[self.model_class],
+            )  # fmt: skip
         return prediction_error(
             q,
             dq,
