@@ -142,6 +142,12 @@ def test_the_design_problem_in_the_greybox_class():
     assert (
         problem.reference.family == "bspline4" and problem.fingerprint()["model_class"] == "greybox"
     )
+    rigid = ExcitationProblem(
+        limits, objectives=("prediction",), representative=FLIGHTS, noise=0.01,
+        model_class="rigid-body",
+    )  # fmt: skip
+    want = greybox_error(*motion, FLIGHTS, problem.vehicle.params, 0.01, DESIGN_CANDIDATES[:1])
+    assert rigid.evaluate(genes).objectives[0, 0] == want != result.objectives[0, 0]
     with pytest.raises(ValueError, match="noise must be > 0"):
         ExcitationProblem(limits, objectives=("prediction",), representative=FLIGHTS,
                           model_class="greybox")  # fmt: skip
