@@ -145,16 +145,17 @@ def build_parser() -> argparse.ArgumentParser:
         type=_objectives_type,
         default="d-optimal,condition",  # argparse converts it by the type, as typed text
         metavar="NAMES",
-        help="objectives, comma-separated: d-optimal, condition, prediction (the last needs "
-        "--representative)",
+        help="objectives, comma-separated: d-optimal, condition, prediction, uniform-ls (the "
+        "last two need --representative or --representative-draws)",
     )
     g.add_argument(
         "--select",
-        choices=sorted(OBJECTIVES),
+        choices=[*sorted(OBJECTIVES), "product"],
         default="d-optimal",
         help="which member of the final front is the design: the lowest D-criterion "
-        "(d-optimal), condition number (condition) or prediction error (prediction); it must "
-        "be among --objectives",
+        "(d-optimal), condition number (condition), prediction error (prediction) or uniform + "
+        "least-squares prediction error (uniform-ls), which must be among --objectives; or the "
+        "lowest product of the last two (product, both among --objectives)",
     )
     g.add_argument(
         "--representative",
@@ -304,14 +305,24 @@ def _prediction_entry(predictions: dict, name: str, problem) -> dict:
     }
 
 
+def _ls_entry(ls_predictions: dict, name: str) -> dict:
+    """The uniform + LS criterion's record (empty without the objective)."""
+    return {"ls_prediction_error": ls_predictions[name]} if ls_predictions else {}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit code (user mistakes raise, see ``run_main``)."""
     args = build_parser().parse_args(argv)
-    if args.select not in args.objectives:
+    if args.select == "product" and not {"prediction", "uniform-ls"} <= set(args.objectives):
+        raise UserError(
+            f"--select product: needs prediction and uniform-ls among --objectives "
+            f"{','.join(args.objectives)}"
+        )
+    if args.select != "product" and args.select not in args.objectives:
         raise UserError(
             f"--select {args.select}: not among --objectives {','.join(args.objectives)}"
         )
-    if args.noise > 0 and "prediction" not in args.objectives:
+    if args.noise > 0 and not {"prediction", "uniform-ls"} & set(args.objectives):
         raise UserError(
             f"--noise {args.noise:g}: only the prediction objective uses it; got --objectives "
             f"{','.join(args.objectives)}"
@@ -350,11 +361,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         reference=problem.reference,
     )  # fmt: skip
 
-    predictions = {}
-    if problem.representative is not None:
+    predictions, ls_predictions = {}, {}
+    if "prediction" in problem.objectives:
         predictions = {
             "designed": 10.0 ** problem.prediction(*excitation.motion()),
             "default sum of sines": 10.0 ** problem.prediction(q, dq, ddq),
+        }
+    if "uniform-ls" in problem.objectives:
+        ls_predictions = {
+            "designed": 10.0 ** problem.ls_prediction(*excitation.motion()),
+            "default sum of sines": 10.0 ** problem.ls_prediction(q, dq, ddq),
         }
 
     out.mkdir(parents=True, exist_ok=True)
@@ -374,10 +390,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             "evaluations": result.evaluations,
             "genes": [int(v) for v in chosen.genes],
         },
-        assessment={**designed.to_dict(), **_prediction_entry(predictions, "designed", problem)},
+        assessment={
+            **designed.to_dict(),
+            **_prediction_entry(predictions, "designed", problem),
+            **_ls_entry(ls_predictions, "designed"),
+        },
         default_sum_of_sines={
             **default.to_dict(),
             **_prediction_entry(predictions, "default sum of sines", problem),
+            **_ls_entry(ls_predictions, "default sum of sines"),
         },
     )
     save_dataset(excitation_dataset(excitation, problem.vehicle.params), out / "excitation.parquet")

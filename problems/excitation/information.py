@@ -182,10 +182,13 @@ class ReferenceClass:
         }
 
 
-#: Named reference classes: the paper's (default) and the default identification's.
+#: Named reference classes: the paper's (default), the class search's (``"smooth"``) and the
+#: benchmark's uniform + least-squares baseline's (``"bspline-ls"``: cubic B-splines, 2 knots,
+#: every entry on phi and theta, constant consequents, 96 parameters).
 REFERENCE_CLASSES = {
     "paper": ReferenceClass(),
     "smooth": ReferenceClass("bspline4", 2, FULL_ENTRIES, 1),
+    "bspline-ls": ReferenceClass("bspline4", 2, FULL_ENTRIES, 0),
 }
 
 

@@ -15,7 +15,11 @@ Objectives (all minimised; ``objectives`` chooses which, in order):
 ``"d-optimal"`` -> ``d_criterion``, ``"condition"`` -> ``log10_cond`` (the variance of the
 consequents), ``"prediction"`` -> ``log10_prediction_error`` (the bias on representative flights
 given by the user, :mod:`problems.excitation.prediction`; in the ``"greybox"`` model class the
-grey-box's expected prediction error, :mod:`problems.excitation.greybox_error`).
+grey-box's expected prediction error, :mod:`problems.excitation.greybox_error`),
+``"uniform-ls"`` -> ``log10_ls_prediction_error`` (whatever the model class: the expected
+prediction error under the noise of uniform cubic B-splines with constant consequents fitted by
+least squares, the ``"bspline-ls"`` reference class at the reference strength
+``REFERENCE_LAMBDA``, the benchmark's uniform + LS baseline).
 
 The reference partitions are laid over the admissible angle box (see
 :mod:`problems.excitation.assessment`), so a design must cover the box to get a well-posed
@@ -55,6 +59,7 @@ OBJECTIVES = {
     "d-optimal": "d_criterion",
     "condition": "log10_cond",
     "prediction": "log10_prediction_error",
+    "uniform-ls": "log10_ls_prediction_error",
 }
 #: Model classes: the reference classes, ``"greybox"`` (``experiments.identify``'s default
 #: method: the rigid body plus a ridge-penalised correction) and ``"rigid-body"`` (its six
@@ -113,10 +118,11 @@ class ExcitationProblem:
                 f"objectives must be distinct names among {', '.join(OBJECTIVES)}; got "
                 f"{list(objectives)}"
             )
-        if ("prediction" in objectives) != (representative is not None):
+        predicting = "prediction" in objectives or "uniform-ls" in objectives
+        if predicting != (representative is not None):
             raise ValueError(
                 "the prediction objective needs representative flights, and representative "
-                "flights are only used by it; got objectives "
+                "flights are only used by it (and by uniform-ls); got objectives "
                 f"{list(objectives)} with{'' if representative is not None else 'out'} flights"
             )
         if not (isinstance(lam, int | float) and np.isfinite(lam) and lam > 0):
@@ -125,7 +131,7 @@ class ExcitationProblem:
             isinstance(noise, int | float) and np.isfinite(noise) and noise >= 0
         ):
             raise ValueError(f"noise must be a non-negative fraction; got {noise!r}")
-        if noise > 0 and "prediction" not in objectives:
+        if noise > 0 and not predicting:
             raise ValueError(
                 f"noise is only used by the prediction objective; got objectives {list(objectives)}"
             )
@@ -153,6 +159,7 @@ class ExcitationProblem:
         self.codec = SineCodec(self.limits, bits)
         self.layout = GenomeLayout(self.codec.n_genes, bits)
         self.penalty = self.reference.penalty()
+        self._ls_penalty = REFERENCE_CLASSES["bspline-ls"].penalty()
         self.representative = representative
         self._flight_torques = (
             None if representative is None else representative.torques(self.vehicle.params)
@@ -207,6 +214,17 @@ class ExcitationProblem:
             self.reference,
         )
 
+    def ls_prediction(self, q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> float:
+        """``log10_ls_prediction_error`` of the trajectory ``(q, dq, ddq)``: the ``"bspline-ls"``
+        class's expected error at ``lam`` under the noise (module docstring)."""
+        if self.representative is None:
+            raise ValueError("this design problem has no representative flights")
+        return prediction_error(
+            q, dq, ddq, self.representative, self.vehicle.params, self._ls_penalty, self.lam,
+            flight_torques=self._flight_torques, noise=self.noise,
+            reference=REFERENCE_CLASSES["bspline-ls"],
+        )  # fmt: skip
+
     def fingerprint(self) -> dict[str, Any]:
         """What a checkpoint must match: limits, vehicle, objectives and criterion settings."""
         return {
@@ -241,11 +259,14 @@ class ExcitationProblem:
             motion = excitation.motion()
             a = self.assess(excitation, motion)
             values = a.information.to_dict()
-            if self.representative is not None:
+            scored = self.score_infeasible or a.violation == 0
+            if "prediction" in self.objectives:
                 values["log10_prediction_error"] = (
-                    self.prediction(*motion)
-                    if self.score_infeasible or a.violation == 0
-                    else FAILED_LOG10_ERROR
+                    self.prediction(*motion) if scored else FAILED_LOG10_ERROR
+                )
+            if "uniform-ls" in self.objectives:
+                values["log10_ls_prediction_error"] = (
+                    self.ls_prediction(*motion) if scored else FAILED_LOG10_ERROR
                 )
             objectives[j] = [values[name] for name in self.objective_names]
             violation[j] = a.violation
