@@ -354,3 +354,10 @@ def test_a_design_in_the_greybox_class_records_its_expected_error(tmp_path, caps
     assert doc["assessment"]["prediction_error"] == pytest.approx(want, rel=1e-9)
     code, _, err = _run(design_excitation.main, [*argv[:-4], "--out", str(tmp_path / "b")], capsys)
     assert code == 2 and "noise must be > 0" in err
+
+
+def test_select_product_needs_both_prediction_objectives(tmp_path, capsys):
+    argv = [*SMALL, "--objectives", "prediction", "--select", "product", "--noise", "0.01",
+            "--representative-draws", "2", "--out", str(tmp_path)]  # fmt: skip
+    code, _, err = _run(design_excitation.main, argv, capsys)
+    assert code == 2 and "--select product: needs prediction and uniform-ls" in err

@@ -151,3 +151,41 @@ def test_the_design_problem_in_the_greybox_class():
     with pytest.raises(ValueError, match="noise must be > 0"):
         ExcitationProblem(limits, objectives=("prediction",), representative=FLIGHTS,
                           model_class="greybox")  # fmt: skip
+
+
+def test_the_uniform_ls_objective_and_the_product_choice():
+    from types import SimpleNamespace
+
+    from problems.excitation.choice import choose_design
+    from problems.excitation.information import REFERENCE_CLASSES
+    from problems.excitation.prediction import prediction_error
+
+    limits = ExcitationLimits(duration=3.0, dt=0.1, terms=1, max_yaw=0.05, max_frequency=0.4)
+    problem = ExcitationProblem(
+        limits, objectives=("prediction", "uniform-ls"), representative=FLIGHTS, noise=0.01,
+        model_class="greybox",
+    )  # fmt: skip
+    rng = np.random.default_rng(3)
+    genes = rng.integers(500, 4000, size=(3, problem.codec.n_genes))
+    objectives = problem.evaluate(genes).objectives
+    ls = REFERENCE_CLASSES["bspline-ls"]
+    for g, row in zip(genes, objectives, strict=True):
+        motion = problem.excitation(g).motion()
+        want = prediction_error(
+            *motion, FLIGHTS, problem.vehicle.params, ls.penalty(), noise=0.01, reference=ls
+        )
+        assert row[1] == pytest.approx(want, rel=1e-12)
+        assert row[0] == greybox_error(*motion, FLIGHTS, problem.vehicle.params, 0.01)
+    # a front where each objective alone picks another member than their product does
+    front = np.array([[-3.0, 0.0], [-2.5, -2.0], [0.0, -2.2]])
+    result = SimpleNamespace(
+        front_genes=genes, front_objectives=front, generations=1, evaluations=3
+    )
+    np.testing.assert_array_equal(choose_design(problem, result, "product").genes, genes[1])
+    np.testing.assert_array_equal(choose_design(problem, result, "prediction").genes, genes[0])
+    np.testing.assert_array_equal(choose_design(problem, result, "uniform-ls").genes, genes[2])
+    only = ExcitationProblem(
+        limits, objectives=("prediction",), representative=FLIGHTS, noise=0.01
+    )  # fmt: skip
+    with pytest.raises(ValueError, match="needs the objectives prediction and uniform-ls"):
+        choose_design(only, result, "product")
