@@ -150,12 +150,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--select",
-        choices=[*sorted(OBJECTIVES), "product"],
+        choices=[*sorted(OBJECTIVES), "product", "baselines"],
         default="d-optimal",
         help="which member of the final front is the design: the lowest D-criterion "
         "(d-optimal), condition number (condition), prediction error (prediction) or uniform + "
         "least-squares prediction error (uniform-ls), which must be among --objectives; or the "
-        "lowest product of the last two (product, both among --objectives)",
+        "lowest product of the last two (product, both among --objectives), or the lowest of "
+        "the larger of their ratios to the best flyable baseline's (baselines: the paper's "
+        "manoeuvre, the default sum of sines and a random multisine at their largest flyable "
+        "amplitudes, scored on the same flights)",
     )
     g.add_argument(
         "--representative",
@@ -313,12 +316,13 @@ def _ls_entry(ls_predictions: dict, name: str) -> dict:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit code (user mistakes raise, see ``run_main``)."""
     args = build_parser().parse_args(argv)
-    if args.select == "product" and not {"prediction", "uniform-ls"} <= set(args.objectives):
+    both = args.select in ("product", "baselines")
+    if both and not {"prediction", "uniform-ls"} <= set(args.objectives):
         raise UserError(
-            f"--select product: needs prediction and uniform-ls among --objectives "
+            f"--select {args.select}: needs prediction and uniform-ls among --objectives "
             f"{','.join(args.objectives)}"
         )
-    if args.select != "product" and args.select not in args.objectives:
+    if not both and args.select not in args.objectives:
         raise UserError(
             f"--select {args.select}: not among --objectives {','.join(args.objectives)}"
         )
