@@ -189,3 +189,36 @@ def test_the_uniform_ls_objective_and_the_product_choice():
     )  # fmt: skip
     with pytest.raises(ValueError, match="needs the objectives prediction and uniform-ls"):
         choose_design(only, result, "product")
+
+
+def test_the_baselines_choice_is_the_best_worse_ratio_to_the_best_flyable_baseline():
+    from types import SimpleNamespace
+
+    from problems.excitation.baselines import flyable_baselines
+    from problems.excitation.choice import best_baseline, choose_design
+    from problems.excitation.information import REFERENCE_CLASSES
+    from problems.excitation.prediction import prediction_error
+
+    limits = ExcitationLimits(duration=3.0, dt=0.1, terms=1, max_yaw=0.05, max_frequency=0.4)
+    problem = ExcitationProblem(
+        limits, objectives=("prediction", "uniform-ls"), representative=FLIGHTS, noise=0.01,
+        model_class="greybox",
+    )  # fmt: skip
+    ls, params = REFERENCE_CLASSES["bspline-ls"], problem.vehicle.params
+    values = np.array([
+        (greybox_error(b.q, b.dq, b.ddq, FLIGHTS, params, 0.01),
+         prediction_error(b.q, b.dq, b.ddq, FLIGHTS, params, ls.penalty(), noise=0.01,
+                          reference=ls))
+        for b in flyable_baselines(limits, problem.vehicle).values()
+    ])  # fmt: skip
+    best = values.min(axis=0)
+    np.testing.assert_allclose(best_baseline(problem), best, rtol=1e-12)
+    genes = np.arange(3 * problem.codec.n_genes).reshape(3, -1)
+    # log10 ratios to the best baseline: the larger is -0.2, -0.3, -0.05; the sums -0.8, -0.6,
+    # -0.55: "baselines" takes the second member, "product" the first
+    front = best + np.array([[-0.2, -0.6], [-0.3, -0.3], [-0.5, -0.05]])
+    result = SimpleNamespace(
+        front_genes=genes, front_objectives=front, generations=1, evaluations=3
+    )
+    np.testing.assert_array_equal(choose_design(problem, result, "baselines").genes, genes[1])
+    np.testing.assert_array_equal(choose_design(problem, result, "product").genes, genes[0])
