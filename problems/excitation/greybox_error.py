@@ -127,22 +127,21 @@ def _matrix(candidate: GreyBoxCandidate, q, dq, ddq, ranges) -> np.ndarray:
 
 
 def greybox_expected_errors(
-    q: np.ndarray,
-    dq: np.ndarray,
-    ddq: np.ndarray,
+    motion: tuple[np.ndarray, np.ndarray, np.ndarray],
     flights: RepresentativeFlights,
     params: QuadrotorParams,
     noise: float,
     candidate: GreyBoxCandidate,
 ) -> FlightErrors:
     """The expected errors (module docstring) of ``candidate`` fitted on the candidate flight
-    ``(q, dq, ddq)`` (each ``(N, 3)``) with training noise ``noise`` (a fraction of its torque
-    RMS), on each of ``flights``.
+    ``motion = (q, dq, ddq)`` (each ``(N, 3)``) with training noise ``noise`` (a fraction of its
+    torque RMS), on each of ``flights``.
 
     Raises:
         ValueError: an angle that does not move (an empty range), or no information (``H``
             singular: the rigid columns rank deficient).
     """
+    q, dq, ddq = motion
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
     A = _matrix(candidate, q, dq, ddq, ranges)
     y = stack_torques(inverse_dynamics(q, dq, ddq, params))
@@ -188,7 +187,7 @@ def greybox_error(
     logs = []
     for candidate in candidates:
         try:
-            errors = greybox_expected_errors(q, dq, ddq, flights, params, noise, candidate)
+            errors = greybox_expected_errors((q, dq, ddq), flights, params, noise, candidate)
         except ValueError:
             return FAILED_LOG10_ERROR
         logs.append(np.log10(np.maximum(errors.relative(), 1e-16)))

@@ -5,10 +5,13 @@ map, hence its exact expected error, and a Monte Carlo of noisy fits agrees with
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from problems.excitation.baselines import flyable_baselines
+from problems.excitation.choice import best_baseline, choose_design
 from problems.excitation.design import ExcitationLimits, SineExcitation
 from problems.excitation.greybox_error import (
     DESIGN_CANDIDATES,
@@ -16,7 +19,12 @@ from problems.excitation.greybox_error import (
     greybox_error,
     greybox_expected_errors,
 )
-from problems.excitation.prediction import FAILED_LOG10_ERROR, RepresentativeFlights
+from problems.excitation.information import REFERENCE_CLASSES
+from problems.excitation.prediction import (
+    FAILED_LOG10_ERROR,
+    RepresentativeFlights,
+    prediction_error,
+)
 from problems.excitation.problem import ExcitationProblem
 from problems.quadrotor.greybox import CorrectionClass, GreyBoxScore, refit_candidate
 from problems.quadrotor.physics import QuadrotorParams, inverse_dynamics
@@ -76,7 +84,7 @@ def test_expected_error_is_the_fits_linear_map(candidate):
     ]
     noise = 0.02
     sigma2 = noise**2 * np.mean(y0**2)
-    got = greybox_expected_errors(*CANDIDATE, FLIGHTS, PARAMS, noise, candidate)
+    got = greybox_expected_errors(CANDIDATE, FLIGHTS, PARAMS, noise, candidate)
     np.testing.assert_allclose(got.norm, [np.sum(t**2) for t in truth], rtol=1e-12)
     np.testing.assert_allclose(got.variance, sigma2 * squared, rtol=1e-7)
     # a rigid vehicle: the ridge pulls the correction toward its true value, zero, so no bias
@@ -99,14 +107,14 @@ def test_a_monte_carlo_of_noisy_fits_agrees():
                      ranges)  # fmt: skip
         for j, (_, fq, fdq, fddq) in enumerate(FLIGHTS.motions):
             squared[j] += np.sum((model.torque(fq, fdq, fddq) - truth[j]) ** 2) / draws
-    got = greybox_expected_errors(*CANDIDATE, FLIGHTS, PARAMS, noise, candidate)
+    got = greybox_expected_errors(CANDIDATE, FLIGHTS, PARAMS, noise, candidate)
     # a mean of 400 squared errors: its relative standard error is at most sqrt(2 / 400) = 7 %
     np.testing.assert_allclose(squared, got.bias + got.variance, rtol=0.25)
 
 
 def test_the_criterion_is_the_mean_log_over_candidates_and_flights():
     logs = [
-        np.log10(greybox_expected_errors(*CANDIDATE, FLIGHTS, PARAMS, 0.01, c).relative())
+        np.log10(greybox_expected_errors(CANDIDATE, FLIGHTS, PARAMS, 0.01, c).relative())
         for c in CANDIDATES
     ]
     got = greybox_error(*CANDIDATE, FLIGHTS, PARAMS, 0.01, CANDIDATES)
@@ -153,18 +161,16 @@ def test_the_design_problem_in_the_greybox_class():
                           model_class="greybox")  # fmt: skip
 
 
-def test_the_uniform_ls_objective_and_the_product_choice():
-    from types import SimpleNamespace
-
-    from problems.excitation.choice import choose_design
-    from problems.excitation.information import REFERENCE_CLASSES
-    from problems.excitation.prediction import prediction_error
-
+def _both_objectives():
     limits = ExcitationLimits(duration=3.0, dt=0.1, terms=1, max_yaw=0.05, max_frequency=0.4)
-    problem = ExcitationProblem(
+    return limits, ExcitationProblem(
         limits, objectives=("prediction", "uniform-ls"), representative=FLIGHTS, noise=0.01,
         model_class="greybox",
     )  # fmt: skip
+
+
+def test_the_uniform_ls_objective_and_the_product_choice():
+    limits, problem = _both_objectives()
     rng = np.random.default_rng(3)
     genes = rng.integers(500, 4000, size=(3, problem.codec.n_genes))
     objectives = problem.evaluate(genes).objectives
@@ -192,18 +198,7 @@ def test_the_uniform_ls_objective_and_the_product_choice():
 
 
 def test_the_baselines_choice_is_the_best_worse_ratio_to_the_best_flyable_baseline():
-    from types import SimpleNamespace
-
-    from problems.excitation.baselines import flyable_baselines
-    from problems.excitation.choice import best_baseline, choose_design
-    from problems.excitation.information import REFERENCE_CLASSES
-    from problems.excitation.prediction import prediction_error
-
-    limits = ExcitationLimits(duration=3.0, dt=0.1, terms=1, max_yaw=0.05, max_frequency=0.4)
-    problem = ExcitationProblem(
-        limits, objectives=("prediction", "uniform-ls"), representative=FLIGHTS, noise=0.01,
-        model_class="greybox",
-    )  # fmt: skip
+    limits, problem = _both_objectives()
     ls, params = REFERENCE_CLASSES["bspline-ls"], problem.vehicle.params
     values = np.array([
         (greybox_error(b.q, b.dq, b.ddq, FLIGHTS, params, 0.01),
