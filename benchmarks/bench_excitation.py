@@ -66,9 +66,10 @@ Run: ``python -m benchmarks.bench_excitation [--params a/excitation.json ...] [-
 :mod:`problems.excitation.baselines` (the paper's manoeuvre, the default sum of sines and a
 random-phase multisine, each at its largest flyable amplitude), tested on the 20 flights of
 :mod:`problems.excitation.flight_distribution` (``TEST_SEED``, fixed before any comparison),
-with the default identification's model class: ``bspline-ls`` (uniform cubic B-splines, least
-squares), ``smooth`` (the class search) and ``smooth-ga`` (``experiments.identify``'s default,
-``--generations``). The design is ``--params`` or made in-process by ``--criterion``
+with the identification's model classes: ``bspline-ls`` (uniform cubic B-splines, least
+squares), ``smooth`` (the class search), ``smooth-ga`` (the class search and the GA,
+``--generations``), ``greybox`` (``experiments.identify``'s default since issue 29) and
+``rigid-body`` (the white-box). The design is ``--params`` or made in-process by ``--criterion``
 (:data:`CRITERIA`). Per method: the median test error over the flights (each flight's error the
 median over ``--seed``), design against each baseline, the Wilcoxon signed-rank p-value and the
 share of flights the design wins (:mod:`problems.excitation.comparison`). Run:
