@@ -7,7 +7,10 @@ gives the identification at reference partitions (D-criterion and/or condition n
 regression matrix; or, with ``--objectives prediction,...`` and ``--representative`` flights, how
 well a reference fit on it predicts those flights), within limits on angles and rates, over a
 fixed duration and sampling, under the constraint that the rotors can fly every sample
-(feasibility first, Deb 2000). Writes to ``--out``:
+(feasibility first, Deb 2000). ``--model-class`` (default ``greybox``, the class of
+``experiments.identify``'s default method) sets the class the criteria are computed in; with
+``--objectives prediction,uniform-ls --select baselines`` the design is the front member whose
+worse expected error gains most over the best flyable baseline's. Writes to ``--out``:
 
 * ``excitation.json``: the designed parameters (``experiments.simulate --excitation-params``
   rebuilds the flight from it), the limits, the vehicle and the assessment;
