@@ -7,7 +7,10 @@ gives the identification at reference partitions (D-criterion and/or condition n
 regression matrix; or, with ``--objectives prediction,...`` and ``--representative`` flights, how
 well a reference fit on it predicts those flights), within limits on angles and rates, over a
 fixed duration and sampling, under the constraint that the rotors can fly every sample
-(feasibility first, Deb 2000). Writes to ``--out``:
+(feasibility first, Deb 2000). ``--model-class`` (default ``greybox``, the class of
+``experiments.identify``'s default method) sets the class the criteria are computed in; with
+``--objectives prediction,uniform-ls --select baselines`` the design is the front member whose
+worse expected error gains most over the best flyable baseline's. Writes to ``--out``:
 
 * ``excitation.json``: the designed parameters (``experiments.simulate --excitation-params``
   rebuilds the flight from it), the limits, the vehicle and the assessment;
@@ -64,8 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
     """The command's argument parser (every option documented in ``--help``)."""
     from evo.config import PRESETS
     from problems.excitation.design import RAMP_MAX_YAW_RATE, ExcitationLimits
-    from problems.excitation.information import REFERENCE_CLASSES
-    from problems.excitation.problem import OBJECTIVES
+    from problems.excitation.problem import MODEL_CLASSES, OBJECTIVES
 
     d = ExcitationLimits()
     p = ArgumentParser(
@@ -146,16 +148,20 @@ def build_parser() -> argparse.ArgumentParser:
         type=_objectives_type,
         default="d-optimal,condition",  # argparse converts it by the type, as typed text
         metavar="NAMES",
-        help="objectives, comma-separated: d-optimal, condition, prediction (the last needs "
-        "--representative)",
+        help="objectives, comma-separated: d-optimal, condition, prediction, uniform-ls (the "
+        "last two need --representative or --representative-draws)",
     )
     g.add_argument(
         "--select",
-        choices=sorted(OBJECTIVES),
+        choices=[*sorted(OBJECTIVES), "product", "baselines"],
         default="d-optimal",
         help="which member of the final front is the design: the lowest D-criterion "
-        "(d-optimal), condition number (condition) or prediction error (prediction); it must "
-        "be among --objectives",
+        "(d-optimal), condition number (condition), prediction error (prediction) or uniform + "
+        "least-squares prediction error (uniform-ls), which must be among --objectives; or the "
+        "lowest product of the last two (product, both among --objectives), or the lowest of "
+        "the larger of their ratios to the best flyable baseline's (baselines: the paper's "
+        "manoeuvre, the default sum of sines and a random multisine at their largest flyable "
+        "amplitudes, scored on the same flights)",
     )
     g.add_argument(
         "--representative",
@@ -179,11 +185,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--model-class",
-        choices=sorted(REFERENCE_CLASSES),
-        default="paper",
-        help="the model class of every criterion: paper (Zadeh, 5 memberships, the paper's "
-        "172 parameters; the designs of issue 15) or smooth (the default identification's: "
-        "cubic B-splines, 2 knots, every entry on phi and theta, 288 parameters)",
+        choices=list(MODEL_CLASSES),
+        default="greybox",
+        help="the model class of every criterion: greybox (default: experiments.identify's "
+        "default method, the rigid body plus a ridge-penalised B-spline correction; the "
+        "prediction objective is its expected error under --noise on the representative "
+        "flights, the D-criterion and condition number the smooth class's), paper (Zadeh, 5 "
+        "memberships, the paper's 172 parameters; the designs of issue 15) or smooth (the class "
+        "search's: cubic B-splines, 2 knots, every entry on phi and theta, 288 parameters)",
     )
     g.add_argument(
         "--noise",
@@ -302,14 +311,25 @@ def _prediction_entry(predictions: dict, name: str, problem) -> dict:
     }
 
 
+def _ls_entry(ls_predictions: dict, name: str) -> dict:
+    """The uniform + LS criterion's record (empty without the objective)."""
+    return {"ls_prediction_error": ls_predictions[name]} if ls_predictions else {}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit code (user mistakes raise, see ``run_main``)."""
     args = build_parser().parse_args(argv)
-    if args.select not in args.objectives:
+    both = args.select in ("product", "baselines")
+    if both and not {"prediction", "uniform-ls"} <= set(args.objectives):
+        raise UserError(
+            f"--select {args.select}: needs prediction and uniform-ls among --objectives "
+            f"{','.join(args.objectives)}"
+        )
+    if not both and args.select not in args.objectives:
         raise UserError(
             f"--select {args.select}: not among --objectives {','.join(args.objectives)}"
         )
-    if args.noise > 0 and "prediction" not in args.objectives:
+    if args.noise > 0 and not {"prediction", "uniform-ls"} & set(args.objectives):
         raise UserError(
             f"--noise {args.noise:g}: only the prediction objective uses it; got --objectives "
             f"{','.join(args.objectives)}"
@@ -348,11 +368,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         reference=problem.reference,
     )  # fmt: skip
 
-    predictions = {}
-    if problem.representative is not None:
+    predictions, ls_predictions = {}, {}
+    if "prediction" in problem.objectives:
         predictions = {
             "designed": 10.0 ** problem.prediction(*excitation.motion()),
             "default sum of sines": 10.0 ** problem.prediction(q, dq, ddq),
+        }
+    if "uniform-ls" in problem.objectives:
+        ls_predictions = {
+            "designed": 10.0 ** problem.ls_prediction(*excitation.motion()),
+            "default sum of sines": 10.0 ** problem.ls_prediction(q, dq, ddq),
         }
 
     out.mkdir(parents=True, exist_ok=True)
@@ -367,14 +392,20 @@ def main(argv: Sequence[str] | None = None) -> int:
             "generations": args.generations,
             "seed": args.seed,
             "preset": args.preset,
-            "model_class": problem.reference.to_dict(),
+            # the name (greybox: its D-criterion and condition number are the smooth class's)
+            "model_class": {"name": problem.model_class, **problem.reference.to_dict()},
             "evaluations": result.evaluations,
             "genes": [int(v) for v in chosen.genes],
         },
-        assessment={**designed.to_dict(), **_prediction_entry(predictions, "designed", problem)},
+        assessment={
+            **designed.to_dict(),
+            **_prediction_entry(predictions, "designed", problem),
+            **_ls_entry(ls_predictions, "designed"),
+        },
         default_sum_of_sines={
             **default.to_dict(),
             **_prediction_entry(predictions, "default sum of sines", problem),
+            **_ls_entry(ls_predictions, "default sum of sines"),
         },
     )
     save_dataset(excitation_dataset(excitation, problem.vehicle.params), out / "excitation.parquet")

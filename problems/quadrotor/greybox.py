@@ -63,6 +63,7 @@ from problems.quadrotor.solve import TrainingData, choose_lambda_cv, column_scal
 
 __all__ = [
     "CorrectionClass",
+    "rigid_matrix",
     "DEFAULT_CORRECTIONS",
     "GREYBOX_LAMBDAS",
     "GreyBoxModel",
@@ -70,6 +71,7 @@ __all__ = [
     "GreyBoxFit",
     "GreyBoxScoring",
     "fit_greybox",
+    "refit_candidate",
 ]
 
 
@@ -310,7 +312,7 @@ def _rows(samples: np.ndarray, n: int) -> np.ndarray:
     return np.concatenate([samples, samples + n, samples + 2 * n])
 
 
-def _rigid_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+def rigid_matrix(q: np.ndarray, dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
     """``(3N, 6)`` rigid-body columns in the regression's row order."""
     return tensor_torque_basis(q, dq, ddq).transpose(1, 0, 2).reshape(-1, 6)
 
@@ -459,7 +461,7 @@ class GreyBoxScoring:
         # a candidate must beat the best by more than rounding: on noise-free rigid data every
         # held-out error is ~1e-26 of the torques' mean square, and their order means nothing
         floor = ROUNDING_FLOOR * float(np.mean(y**2))
-        A_r = _rigid_matrix(q[sub], dq[sub], ddq[sub])
+        A_r = rigid_matrix(q[sub], dq[sub], ddq[sub])
         return cls(q, dq, ddq, tau, ranges, sub, _folds(holdout, t[sub]), y, A_r, floor)
 
     @property
@@ -514,11 +516,21 @@ class GreyBoxScoring:
 
     def refit(self, best: GreyBoxScore, source: str | None) -> GreyBoxModel:
         """The candidate ``best`` fitted on every training sample."""
-        return _refit(self.q, self.dq, self.ddq, self.tau, best, self.ranges, source)
+        return refit_candidate(self.q, self.dq, self.ddq, self.tau, best, self.ranges, source)
 
 
-def _refit(q, dq, ddq, tau, best: GreyBoxScore, ranges, source) -> GreyBoxModel:
-    """The chosen candidate on every sample (normal equations accumulated in chunks)."""
+def refit_candidate(
+    q, dq, ddq, tau, best: GreyBoxScore, ranges: np.ndarray, source: str | None = None
+) -> GreyBoxModel:
+    """The candidate ``best`` fitted on every sample (normal equations accumulated in chunks):
+    the fit :func:`fit_greybox` delivers once its cross-validation has chosen.
+
+    Args:
+        q, dq, ddq, tau: ``(N, 3)`` the training samples.
+        best: the candidate (its ``cv_mse`` is not used).
+        ranges: ``(3, 2)`` the correction's input normalisation ``[lo, hi]`` per angle.
+        source: recorded in the model's provenance.
+    """
     prov = {"method": "greybox", "data_source": source, **best.to_dict(), "n_samples": len(q)}
     if best.correction is None:  # the white-box's least squares (QR: no squared condition)
         fit = fit_rigid_body_arrays(q, dq, ddq, tau, physical=False)
@@ -534,7 +546,7 @@ def _refit(q, dq, ddq, tau, best: GreyBoxScore, ranges, source) -> GreyBoxModel:
         sq += float(np.einsum("ij,ij->", A_f, A_f))
         size += A_f.size
         regression = data.regression
-        A = np.hstack([_rigid_matrix(q[part], dq[part], ddq[part]), A_f])
+        A = np.hstack([rigid_matrix(q[part], dq[part], ddq[part]), A_f])
         yc = tau[part].T.reshape(-1)
         G = A.T @ A if G is None else G + A.T @ A
         b = A.T @ yc if b is None else b + A.T @ yc

@@ -72,7 +72,7 @@ def test_cross_validation_equals_brute_force_fold_fits(gimbal):
     t, q, dq, ddq, tau = dataset_arrays(train)
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
     data, bs = greybox._correction_data(q, dq, ddq, tau, ONE[0], ranges)
-    A = np.hstack([greybox._rigid_matrix(q, dq, ddq), data.matrix(bs)])
+    A = np.hstack([greybox.rigid_matrix(q, dq, ddq), data.matrix(bs)])
     y = tau.T.reshape(-1)
     n = len(t)
     folds = HoldoutSplit().fold_indices(t)
@@ -99,7 +99,7 @@ def test_the_chunked_refit_equals_one_fit(gimbal, monkeypatch):
     monkeypatch.setattr(greybox, "CHUNK_SAMPLES", 37)
     _, q, dq, ddq, tau = dataset_arrays(train)
     ranges = np.column_stack([q.min(axis=0), q.max(axis=0)])
-    chunked = greybox._refit(q, dq, ddq, tau, fit.best, ranges, None)
+    chunked = greybox.refit_candidate(q, dq, ddq, tau, fit.best, ranges, None)
     assert_allclose(chunked.tensor, fit.model.tensor, rtol=1e-9, atol=1e-12)
     assert_allclose(
         chunked.correction.consequents, fit.model.correction.consequents, rtol=1e-7, atol=1e-10
