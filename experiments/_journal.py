@@ -28,10 +28,10 @@ import os
 import shutil
 import sys
 import time
-import uuid
 from pathlib import Path
 
 from experiments._cli import UserError
+from experiments._journal_lock import LOCK_GRACE_SECONDS, journal_lock
 
 __all__ = [
     "CREATE_STUDY",
@@ -47,11 +47,6 @@ __all__ = [
 CREATE_STUDY = 0
 #: ``op_code`` of the line that creates a trial (trial ids count these lines from 0).
 CREATE_TRIAL = 4
-
-#: Seconds after which a journal lock left by a killed process is broken (Optuna's default is 30;
-#: an append holds the lock for milliseconds, and a process pool that breaks terminates workers
-#: that may hold it, so a shorter wait keeps a retried sweep from stalling).
-LOCK_GRACE_SECONDS = 10
 
 _ADVICE = "restore the file from a backup, or move it away to start a new study"
 
@@ -117,70 +112,6 @@ def _backup(path: Path) -> Path:
             "the journal is left as it was: free some space and run again"
         ) from None
     return backup
-
-
-class JournalLock:
-    """Optuna's symlink lock for a journal, which never spins on a dangling lock link.
-
-    ``path + ".lock"`` is a symbolic link to the journal while some process appends. A link
-    left by a killed process is broken after :data:`LOCK_GRACE_SECONDS` without change. Its age
-    is read with ``lstat`` (the link itself): Optuna's lock reads it with ``stat``, which fails
-    when the link's target is gone (the journal moved away), and then retries at once, forever,
-    at 100 % CPU.
-    """
-
-    def __init__(self, path: Path) -> None:
-        self._target = str(path)
-        self._lock_file = self._target + ".lock"
-
-    def acquire(self) -> bool:
-        """Create the lock link, waiting (and breaking a stale link) as needed. Returns True."""
-        delay = 0.001
-        seen = None  # (mtime, time first seen) of the link in place
-        while True:
-            try:
-                os.symlink(self._target, self._lock_file)
-                return True
-            except FileExistsError:
-                pass
-            try:
-                mtime = os.lstat(self._lock_file).st_mtime
-            except FileNotFoundError:  # released in between: try again at once
-                continue
-            now = time.monotonic()
-            if seen is None or seen[0] != mtime:
-                seen = (mtime, now)
-            elif now - seen[1] > LOCK_GRACE_SECONDS:
-                print(
-                    f"warning: {self._lock_file}: a journal lock unchanged for "
-                    f"{LOCK_GRACE_SECONDS} s (its writer died); breaking it",
-                    file=sys.stderr,
-                    flush=True,
-                )
-                self._remove()
-                seen = None
-                continue
-            time.sleep(delay)
-            delay = min(2 * delay, 0.5)
-
-    def release(self) -> None:
-        """Remove the lock link (renamed first, so a concurrent breaker cannot remove a new one)."""
-        if not self._remove():
-            raise RuntimeError(f"{self._lock_file}: not holding the journal lock")
-
-    def _remove(self) -> bool:
-        aside = f"{self._lock_file}.{uuid.uuid4().hex}.rename"
-        try:
-            os.rename(self._lock_file, aside)
-        except FileNotFoundError:
-            return False
-        os.unlink(aside)
-        return True
-
-
-def journal_lock(path: Path) -> JournalLock:
-    """The lock Optuna's journal backend and this module share for ``path``."""
-    return JournalLock(Path(path))
 
 
 def journal_backend(path: Path):

@@ -18,7 +18,7 @@ import pytest
 from optuna.storages import JournalStorage
 from optuna.storages.journal import JournalFileBackend
 
-from experiments import _journal
+from experiments import _journal, _journal_lock
 from experiments._cli import UserError
 from experiments._journal import check_journal, journal_lock, repair_torn_tail
 from experiments._storage import make_storage
@@ -37,7 +37,7 @@ def _load_trials(path) -> int:
 
 @pytest.fixture
 def short_grace(monkeypatch):
-    monkeypatch.setattr(_journal, "LOCK_GRACE_SECONDS", 1)
+    monkeypatch.setattr(_journal_lock, "LOCK_GRACE_SECONDS", 1)
 
 
 def test_a_live_writer_never_appends_onto_a_dead_writer_s_torn_line(tmp_path, short_grace, capsys):
