@@ -52,7 +52,11 @@ def _writer(path: Path, log: Path, rounds: int, hold: bool) -> subprocess.Popen:
     return proc
 
 
-def _kill(proc: subprocess.Popen) -> None:
+def _kill(proc: subprocess.Popen, log: Path | None = None) -> None:
+    """SIGKILL ``proc``, logging ``killing <pid>`` first (while it is still alive)."""
+    if log is not None:
+        with open(log, "a") as f:
+            f.write(f"killing {proc.pid}\n")
     proc.kill()
     proc.wait(timeout=30)
 
@@ -83,24 +87,25 @@ def test_writers_never_hold_the_lock_together_while_holders_are_killed(tmp_path)
     assert first.stdout.readline() == "held\n"
     writers = [_writer(path, log, 30, hold=False) for _ in range(3)]
     second = _writer(path, log, 1, hold=True)  # competes with the writers
-    killed = {first.pid, second.pid}
-    _kill(first)  # the waiters race to take over its lock
+    _kill(first, log)  # the waiters race to take over its lock
     try:
         assert second.stdout.readline() == "held\n"
     finally:
-        _kill(second)
+        _kill(second, log)
     for writer in writers:
         assert writer.wait(timeout=60) == 0
 
-    holder = None
+    holder = None  # who is inside: from "in" to "out", or to "killing" (it was alive till then)
     entries = [line.split() for line in log.read_text().splitlines()]
     for kind, pid in entries:
-        if kind == "in":  # nobody inside, or a killed writer was
-            assert holder is None or holder in killed, entries
-            holder = int(pid)
+        if kind == "in":
+            assert holder is None, entries
+            holder = pid
         else:
-            assert holder == int(pid), entries
+            assert holder == pid, entries
             holder = None
+    assert holder is None
+    assert ["killing", str(first.pid)] in entries and ["killing", str(second.pid)] in entries
     for writer in writers:
         assert entries.count(["in", str(writer.pid)]) == 30
         assert entries.count(["out", str(writer.pid)]) == 30
