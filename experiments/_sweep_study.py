@@ -10,15 +10,23 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from experiments._cli import UserError
 from experiments._problems import ProblemSpec, problem_spec
 from experiments._search_space import BASELINE_PRESET, baseline_params
-from experiments._storage import make_storage
+from experiments._storage import is_url, make_storage
 from experiments._trial_liveness import fail_stale_trials
 
-__all__ = ["MAX_GA_SEEDS", "SweepSettings", "discard_study", "open_study", "prepare_study"]
+__all__ = [
+    "MAX_GA_SEEDS",
+    "SweepSettings",
+    "check_stored_data",
+    "discard_study",
+    "open_study",
+    "prepare_study",
+]
 
 #: The most GA seeds a trial runs (each one is a whole GA run per trial).
 MAX_GA_SEEDS = 1000
@@ -190,6 +198,27 @@ def _refuse_changed_data(study_name: str, stored: Mapping, fixed: Mapping) -> No
             f"SHA-256 of t, q, dq, ddq, tau {str(before.get('data_sha256'))[:12]} in the study, "
             f"{str(now.get('data_sha256'))[:12]} now; restore the file or use another --study-name"
         )
+
+
+def check_stored_data(settings: SweepSettings) -> None:
+    """Refuse a study whose ``--data`` path now holds other data, before any work on the data
+    (the class search of data the study would refuse anyway); nothing is written.
+
+    Raises:
+        UserError: the study exists and recorded another digest for the same path.
+    """
+    if "data_path" not in settings.spec.options:
+        return
+    if not is_url(settings.storage) and not Path(settings.storage).exists():
+        return  # no journal yet: no study (and none made here)
+    storage = make_storage(settings.storage)
+    try:
+        study_id = storage.get_study_id_from_name(settings.study_name)
+    except KeyError:
+        return
+    stored = storage.get_study_user_attrs(study_id).get("settings")
+    if stored is not None:
+        _refuse_changed_data(settings.study_name, stored, settings.fixed())
 
 
 def discard_study(settings: SweepSettings) -> int | None:

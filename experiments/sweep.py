@@ -57,6 +57,7 @@ from experiments._sweep_sampler import sweep_sampler
 from experiments._sweep_study import (
     MAX_GA_SEEDS,
     SweepSettings,
+    check_stored_data,
     discard_study,
     open_study,
     prepare_study,
@@ -250,13 +251,20 @@ def _spec(args):
     elif "case" in accepts:
         options.setdefault("case", DEFAULT_CASE)
     try:
-        spec = problem_spec(args.problem, **options)
-        if "data_path" in options:
-            spec.build()  # e.g. too few samples for the held-out split: one line, not per trial
+        return problem_spec(args.problem, **options)
     except ValueError as exc:
         flag = f"--data {args.data}" if "data_path" in options else "--case"
         raise UserError(f"{flag}: {exc}") from None
-    return spec
+
+
+def _check_builds(args, spec) -> None:
+    """Build a data set's problem once (e.g. too few samples for the held-out split: one line,
+    not one per trial)."""
+    if "data_path" in spec.options:
+        try:
+            spec.build()
+        except ValueError as exc:
+            raise UserError(f"--data {args.data}: {exc}") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -294,6 +302,9 @@ def main(argv: list[str] | None = None) -> int:
         prune=not args.no_prune,
         faults=tuple(args.fault),
     )
+    if args.resume:
+        check_stored_data(settings)  # other data behind --data: refused before the class search
+    _check_builds(args, spec)
     verdict_plan = _verdict_plan(args, spec, settings)  # a bad flag: an error before any work
     print(
         f"study {study_name!r} on {args.problem}"

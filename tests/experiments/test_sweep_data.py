@@ -10,7 +10,7 @@ import pytest
 
 from experiments import sweep
 from experiments._cli import UserError
-from experiments._problems import problem_spec
+from experiments._problems import QuadrotorSpec, problem_spec
 from problems.quadrotor.physics import (
     data_digest,
     dataset_arrays,
@@ -19,6 +19,10 @@ from problems.quadrotor.physics import (
 )
 
 TORQUES = ["tau_phi", "tau_theta", "tau_psi"]
+
+
+def _no_build(*_args, **_kwargs):
+    raise AssertionError("the problem was built (its class searched) before the refusal")
 
 
 def _args(path, out):
@@ -40,7 +44,7 @@ def _args(path, out):
     ]
 
 
-def test_other_data_behind_the_same_path_is_refused(tmp_path):
+def test_other_data_behind_the_same_path_is_refused(tmp_path, monkeypatch):
     df = simulate_dataset("excitation", dt=0.08, duration=16.0)  # 201 samples: a quick class search
     path = save_dataset(df, tmp_path / "flight.parquet")
     assert sweep.main(_args(path, tmp_path)) == 0
@@ -55,8 +59,10 @@ def test_other_data_behind_the_same_path_is_refused(tmp_path):
     other = df.copy()
     other[TORQUES] *= 1.01
     save_dataset(other, path)
-    with pytest.raises(UserError, match=f"other data behind --data {path}"):
-        sweep.main([*_args(path, tmp_path), "--resume"])
+    with monkeypatch.context() as patch:  # refused before any work on the other data
+        patch.setattr(QuadrotorSpec, "build", _no_build)
+        with pytest.raises(UserError, match=f"other data behind --data {path}"):
+            sweep.main([*_args(path, tmp_path), "--resume"])
     save_dataset(df, path)  # the original data again: accepted
     assert sweep.main([*_args(path, tmp_path), "--resume"]) == 0
 
@@ -66,7 +72,8 @@ def test_a_trial_refuses_a_file_replaced_during_the_sweep(tmp_path):
     path = save_dataset(df, tmp_path / "flight.parquet")
     digest = data_digest(*dataset_arrays(df))
     spec = problem_spec("quadrotor", data_path=str(path), data_sha256=digest)
-    spec.build()
+    train, _ = spec.datasets()  # the data the study recorded: accepted
+    assert data_digest(*dataset_arrays(train)) == digest
     other = df.copy()
     other[TORQUES] *= 1.01
     save_dataset(other, path)
