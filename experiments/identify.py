@@ -392,6 +392,7 @@ def _main(argv: list[str] | None = None) -> int:
         )
         return 0
     smooth_ga = None
+    lock_output_dir(args.out)  # one run at a time in --out: refused before the class search
     try:
         if method_name == "smooth-ga":
             from problems.quadrotor.smooth_ga import SmoothGA
@@ -407,7 +408,6 @@ def _main(argv: list[str] | None = None) -> int:
     truth = _true_params(args, train)
 
     out: Path = args.out
-    lock_output_dir(out)  # one run at a time in --out (a second one is refused)
     ckpt = out / "checkpoint"
     if not args.resume:
         _remove_previous_outputs(out)

@@ -76,6 +76,8 @@ def _identify(logs, out, *extra):
         "serial",
         "--max-samples",
         "250",
+        "--lambdas",  # one regularisation strength: a class search 8 times cheaper
+        "1e-3",
         "--out",
         str(out),
         *extra,

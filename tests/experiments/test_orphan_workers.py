@@ -18,15 +18,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 COMMANDS = {
-    "identify": [
-        "experiments.identify",
-        "--method",
-        "smooth-ga",
-        "--backend",
-        "process",
-        "--workers",
-        "2",
-    ],
+    # the paper's method: its workers start at once (smooth-ga's class search comes first)
+    "identify": ["experiments.identify", "--method", "paper", "--generations", "500"]
+    + ["--backend", "process", "--workers", "2"],
     "sweep": ["experiments.sweep", "--problem", "zdt1", "--trials", "50", "--budget", "100000"]
     + ["--generations", "300", "--task-backend", "process", "--task-workers", "2"],
 }

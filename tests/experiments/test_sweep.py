@@ -16,6 +16,7 @@ import pandas as pd
 import pytest
 
 from experiments import sweep
+from experiments._cli import UserError
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--problem", "zdt1", "--generations", "3", "--budget", "400", "--ga-seeds", "1"]
@@ -329,25 +330,26 @@ def test_sweep_on_a_users_data_set(tmp_path):
     assert best["best_value"] < 0  # log10 of an MSE well below 1 Nm^2
     assert "verdict" not in best  # a data set has no test window
     assert "no test window" in best["problem_label"]
-    # the study remembers its data set: the default case on the same study is refused
-    proc = _run(
-        [
-            "--resume",
-            "--trials",
-            "1",
-            "--generations",
-            "1",
-            "--budget",
-            "40",
-            "--ga-seeds",
-            "1",
-            "--task-backend",
-            "serial",
-            "--out",
-            str(tmp_path),
-        ]
-    )
-    assert proc.returncode == 2 and "problem_options" in proc.stderr
+    # the study remembers its data set: the default case on the same study is refused (in
+    # this process: a second interpreter only for the error's wiring, tested elsewhere)
+    with pytest.raises(UserError, match="problem_options"):
+        sweep.main(
+            [
+                "--resume",
+                "--trials",
+                "1",
+                "--generations",
+                "1",
+                "--budget",
+                "40",
+                "--ga-seeds",
+                "1",
+                "--task-backend",
+                "serial",
+                "--out",
+                str(tmp_path),
+            ]
+        )
 
 
 def test_a_data_set_too_short_for_the_held_out_split_is_one_line(tmp_path):
