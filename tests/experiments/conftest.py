@@ -57,3 +57,20 @@ def run_module(module: str, args: list[str], cwd: Path = ROOT) -> subprocess.Com
 def run_command():
     """:func:`run_module` as a fixture: ``run_command("experiments.identify", [...])``."""
     return run_module
+
+
+@pytest.fixture
+def run_in_process(capsys):
+    """``run_in_process(main, argv)``: ``run_main(main, argv)`` in this process, as ``python -m``
+    runs it; returns ``(exit code, stderr)``. Any exception but the command's own exit escapes
+    and fails the test (where a user would see a traceback); the ``python -m`` wiring has tests
+    of its own."""
+    from experiments._cli import run_main
+
+    def run(main, argv: list[str]) -> tuple[int, str]:
+        capsys.readouterr()
+        with pytest.raises(SystemExit) as exited:
+            run_main(main, argv)
+        return exited.value.code, capsys.readouterr().err
+
+    return run

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from experiments import identify
-from experiments._cli import UserError, run_main
+from experiments._cli import UserError
 from problems.quadrotor.fuzzy import load_model
 from problems.quadrotor.physics import (
     QuadrotorParams,
@@ -290,15 +290,12 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--holdout", "final:fraction=0.01,guard=100"], "leaves an empty fit part"),
     ],
 )
-def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle, capsys):
-    """In this process, through the command's own ``run_main`` (any other exception escapes
-    it and fails the test); ``python -m`` itself is run by the next test."""
+def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle, run_in_process):
     (files / "bad.csv").write_text("t,phi\n0,1\n")
     (files / "bad.toml").write_text("[ga]\nislands = -1\n")
-    with pytest.raises(SystemExit) as exited:
-        run_main(identify.main, [*make_args(files, tmp_path / "empty"), "--no-progress"])
-    err = capsys.readouterr().err
-    assert exited.value.code == 2, err
+    argv = [*make_args(files, tmp_path / "empty"), "--no-progress"]
+    code, err = run_in_process(identify.main, argv)
+    assert code == 2, err
     assert needle in err
     assert "Traceback" not in err
     assert len(err.strip().splitlines()) == 1

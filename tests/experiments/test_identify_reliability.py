@@ -85,7 +85,7 @@ def test_resume_with_fewer_generations_than_the_checkpoint_is_refused(files, tmp
 
 
 @pytest.mark.parametrize("damage", ["empty", "truncated", "bit-flipped"])
-def test_a_damaged_checkpoint_is_a_one_line_error(files, tmp_path, damage, run_command):
+def test_a_damaged_checkpoint_is_a_one_line_error(files, tmp_path, damage, run_in_process):
     out = tmp_path / "run"
     assert identify.main(_args(files, out, 1)) == 0
     path = out / "checkpoint" / "checkpoint.npz"
@@ -98,11 +98,11 @@ def test_a_damaged_checkpoint_is_a_one_line_error(files, tmp_path, damage, run_c
         flipped = bytearray(data)
         flipped[len(data) // 2] ^= 0x01
         path.write_bytes(bytes(flipped))
-    proc = run_command("experiments.identify", _args(files, out, 2, "--resume"))
-    assert proc.returncode == 2, proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1
-    assert str(path) in proc.stderr
+    code, err = run_in_process(identify.main, _args(files, out, 2, "--resume"))
+    assert code == 2, err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert str(path) in err
 
 
 @pytest.mark.parametrize(
