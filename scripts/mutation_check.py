@@ -163,6 +163,84 @@ MUTATIONS = (
         "if above is not None:",
         ("tests/problems/quadrotor/test_generalising.py",),
     ),
+    Mutation(
+        "journal flock not taken",
+        "experiments/_journal_lock.py",
+        "                fcntl.flock(fd, fcntl.LOCK_EX)\n",
+        "                pass\n",
+        ("tests/experiments/test_journal_lock.py",),
+    ),
+    Mutation(
+        "sweep: other data refused only after their class search",
+        "experiments/sweep.py",
+        "    if args.resume:\n        check_stored_data(settings)",
+        "    if False:\n        check_stored_data(settings)",
+        ("tests/experiments/test_sweep_data.py::test_other_data_behind_the_same_path_is_refused",),
+    ),
+    Mutation(
+        "sweep: a replaced data file accepted by a trial",
+        "experiments/_problems.py",
+        "    if expected is not None and digest != expected:",
+        "    if False:",
+        (
+            "tests/experiments/test_sweep_data.py::test_a_trial_refuses_a_file_replaced_during_the_sweep",
+        ),
+    ),
+    Mutation(
+        "sweep: a data set's study resumed on another problem",
+        "experiments/_sweep_study.py",
+        "    elif stored != fixed:",
+        "    elif False:",
+        ("tests/experiments/test_sweep.py::test_sweep_on_a_users_data_set",),
+    ),
+    Mutation(
+        "identify: --resume without a checkpoint a traceback",
+        "experiments/identify.py",
+        '        raise UserError(\n            f"--resume: no checkpoint',
+        '        raise RuntimeError(\n            f"--resume: no checkpoint',
+        ("tests/experiments/test_identify_cli.py::test_user_mistakes_exit_2_with_one_line",),
+    ),
+    Mutation(
+        "identify: test errors computed on the training data",
+        "experiments/_identify_report.py",
+        '        out["test"] = _test_errors(model, validation, validate_path)',
+        '        out["test"] = _test_errors(model, train, validate_path)',
+        (
+            "tests/experiments/test_identify_cli.py::test_smooth_ga_reports_selection_test_and_inertia_errors",
+        ),
+    ),
+    Mutation(
+        "identify: the GA path takes no --out lock",
+        "experiments/identify.py",
+        "    lock_output_dir(args.out)  # one run at a time in --out: refused before the class search\n",
+        "",
+        ("tests/experiments/test_out_lock.py::test_a_second_run_into_a_live_run_s_out_is_refused",),
+    ),
+    Mutation(
+        "process workers outlive their driver",
+        "evo/backends/orphan.py",
+        "        while os.getppid() == parent:",
+        "        while True:",
+        (
+            "tests/experiments/test_orphan_workers.py::test_workers_exit_when_the_driver_is_killed[identify]",
+        ),
+    ),
+    Mutation(
+        "flight log: quaternions read scalar last",
+        "problems/quadrotor/physics/flightlog.py",
+        '    angles = Rotation.from_quat(quaternions, scalar_first=True).as_euler("ZYX")[:, ::-1]',
+        '    angles = Rotation.from_quat(quaternions, scalar_first=False).as_euler("ZYX")[:, ::-1]',
+        (
+            "tests/experiments/test_flight_log_cli.py::test_an_override_and_the_quaternion_rotor_log_give_the_same_model",
+        ),
+    ),
+    Mutation(
+        "ray: a lost node's batch not re-run",
+        "evo/backends/ray.py",
+        "            num_cpus=1, max_retries=self.max_retries, retry_exceptions=False",
+        "            num_cpus=1, max_retries=0, retry_exceptions=False",
+        ("tests/evo/backends/test_multinode.py",),
+    ),
 )
 
 

@@ -143,8 +143,15 @@ def _generalising_args(files: Path, out: Path, generations: int, *extra: str) ->
     return [*_args(files, out, generations), "--data", str(files / "train.parquet"), *extra]
 
 
+#: two regularisation strengths (the default is eight): the class search, which fits every
+#: class at every strength in every fold, costs a quarter; the choice between them is still made
+SMOOTH_GA_LAMBDAS = ("--lambdas", "1e-4,1e-2")
+
+
 def _smooth_ga_args(files: Path, out: Path, generations: int, *extra: str) -> list[str]:
-    return _generalising_args(files, out, generations, "--method", "smooth-ga", *extra)
+    return _generalising_args(
+        files, out, generations, "--method", "smooth-ga", *SMOOTH_GA_LAMBDAS, *extra
+    )
 
 
 def model_partition_names(model):
@@ -156,7 +163,7 @@ def model_partition_names(model):
 def test_smooth_ga_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
     out = tmp_path / "gen"
     test_file = files / "test.parquet"
-    args = _generalising_args(files, out, 2, "--method", "smooth-ga", "--validate", str(test_file))
+    args = _smooth_ga_args(files, out, 2, "--validate", str(test_file))
     assert identify.main(args) == 0
     captured = capsys.readouterr()
     printed = captured.out
