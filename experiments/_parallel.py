@@ -100,7 +100,10 @@ def _map_on_processes(fn: Callable, calls: Sequence[tuple], workers: int, done) 
     remaining = set(range(len(calls)))
     for attempt in range(MAX_RETRIES + 1):
         pool = ProcessPoolExecutor(
-            workers, mp_context=mp.get_context("spawn"), initializer=_quiet_worker_interrupts
+            workers,
+            mp_context=mp.get_context("spawn"),
+            initializer=_quiet_worker_interrupts,
+            initargs=(os.getpid(),),
         )
         broken: BrokenProcessPool | None = None
         try:
@@ -149,16 +152,16 @@ def _map_on_processes(fn: Callable, calls: Sequence[tuple], workers: int, done) 
 _TASK_RUNNING = False  # in a process-pool worker: is a task running right now?
 
 
-def _quiet_worker_interrupts() -> None:
+def _quiet_worker_interrupts(driver: int) -> None:
     """Pool initializer: SIGINT interrupts a running task (it records why) and ends an idle worker
     silently (instead of a ``KeyboardInterrupt`` traceback from multiprocessing); the worker
-    ends when its driver dies (:func:`evo.backends.orphan.exit_with_parent`)."""
+    ends when its driver (pid ``driver``) dies (:func:`evo.backends.orphan.exit_with_parent`)."""
     import signal
 
     from evo.backends.orphan import exit_with_parent
 
     signal.signal(signal.SIGINT, _on_worker_interrupt)
-    exit_with_parent()
+    exit_with_parent(driver)
 
 
 def _on_worker_interrupt(signum: int, _frame: object) -> None:

@@ -17,6 +17,7 @@ batches resubmitted, up to ``max_retries`` times per call.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import pickle
 from concurrent.futures import Future, ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
@@ -46,11 +47,12 @@ _WORKER_FAIL_FAST = False
 _WORKER_LOAD_ERROR = ""
 
 
-def _init_worker(problem_bytes: bytes, fail_fast: bool) -> None:
+def _init_worker(problem_bytes: bytes, fail_fast: bool, driver: int | None) -> None:
     """Unpickle the problem once per worker (BLAS pinned while its modules load); the worker
-    ends when its driver dies (:func:`~evo.backends.orphan.exit_with_parent`)."""
+    ends when its driver (pid ``driver``, None under ``forkserver``) dies
+    (:func:`~evo.backends.orphan.exit_with_parent`)."""
     global _WORKER_PROBLEM, _WORKER_FAIL_FAST, _WORKER_LOAD_ERROR
-    exit_with_parent()
+    exit_with_parent(driver)
     _WORKER_FAIL_FAST = fail_fast
     try:
         with pinned_blas_threads():
@@ -116,7 +118,12 @@ class ProcessBackend:
             max_workers=self.workers,
             mp_context=multiprocessing.get_context(self.start_method),
             initializer=_init_worker,
-            initargs=(self._problem_bytes, self.fail_fast),
+            # spawn: the driver is each worker's parent; forkserver: the fork server is
+            initargs=(
+                self._problem_bytes,
+                self.fail_fast,
+                os.getpid() if self.start_method == "spawn" else None,
+            ),
         )
 
     def start(self, problem: Problem) -> None:
