@@ -194,6 +194,13 @@ MUTATIONS = (
         ("tests/experiments/test_sweep.py::test_sweep_on_a_users_data_set",),
     ),
     Mutation(
+        "identify: a GA flag on a physical method a traceback",
+        "experiments/_identify_physical.py",
+        '            raise UserError(\n                f"{flag}: not with --method {name} (no GA',
+        '            raise RuntimeError(\n                f"{flag}: not with --method {name} (no GA',
+        ("tests/experiments/test_identify_cli.py::test_user_mistakes_exit_2_with_one_line",),
+    ),
+    Mutation(
         "identify: --resume without a checkpoint a traceback",
         "experiments/identify.py",
         '        raise UserError(\n            f"--resume: no checkpoint',

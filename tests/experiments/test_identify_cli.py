@@ -284,6 +284,11 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--ranker", "nope", "--config", str(d / "tiny.toml")], "ranker"),
         (lambda d, o: ["--config", str(d / "bad.toml")], "bad.toml"),
         (lambda d, o: ["--resume", "--out", str(o)], "--resume"),
+        # a GA method: the default (greybox) refuses --resume before its checkpoint is looked for
+        (
+            lambda d, o: ["--method", "paper", "--resume", "--out", str(o)],
+            "--resume: no checkpoint",
+        ),
         (lambda d, o: ["--generations", "-3"], "--generations"),
         (lambda d, o: ["--method", "paper", "--holdout", "final"], "--holdout"),
         (lambda d, o: ["--holdout", "last:fraction=0.2"], "--holdout"),
