@@ -143,15 +143,8 @@ def _generalising_args(files: Path, out: Path, generations: int, *extra: str) ->
     return [*_args(files, out, generations), "--data", str(files / "train.parquet"), *extra]
 
 
-#: two regularisation strengths (the default is eight): the class search, which fits every
-#: class at every strength in every fold, costs a quarter; the choice between them is still made
-SMOOTH_GA_LAMBDAS = ("--lambdas", "1e-4,1e-2")
-
-
 def _smooth_ga_args(files: Path, out: Path, generations: int, *extra: str) -> list[str]:
-    return _generalising_args(
-        files, out, generations, "--method", "smooth-ga", *SMOOTH_GA_LAMBDAS, *extra
-    )
+    return _generalising_args(files, out, generations, "--method", "smooth-ga", *extra)
 
 
 def model_partition_names(model):
