@@ -80,14 +80,6 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def _accepts(port: int) -> bool:
-    """Whether a server accepts connections on 127.0.0.1:``port`` (a `ray status` costs an
-    interpreter start, this costs nothing)."""
-    with socket.socket() as s:
-        s.settimeout(0.5)
-        return s.connect_ex(("127.0.0.1", port)) == 0
-
-
 def head_logs(temp_dir: str, tail: int = 1500) -> str:
     """The end of the head's client-server and raylet logs, for a failure message."""
     logs = Path(temp_dir) / "session_latest" / "logs"
@@ -117,16 +109,15 @@ def test_connect_by_address_to_a_ray_start_head_cluster():
     try:
         address = f"127.0.0.1:{port}"
         deadline = time.monotonic() + 40
-        while True:  # ready when `ray status` answers, asked once the GCS port accepts
-            if _accepts(port):
-                status = subprocess.run(
-                    [str(RAY_EXE), "status", f"--address={address}"], env=env, capture_output=True
-                )
-                if status.returncode == 0:
-                    break
+        while True:  # ready when `ray status` answers
+            status = subprocess.run(
+                [str(RAY_EXE), "status", f"--address={address}"], env=env, capture_output=True
+            )
+            if status.returncode == 0:
+                break
             if head.poll() is not None or time.monotonic() > deadline:
                 pytest.fail(f"ray start --head did not come up: {head.stderr.read()!r}")
-            time.sleep(0.2)
+            time.sleep(1)
         client = subprocess.run(
             [sys.executable, "-c", CLIENT_SCRIPT, address, f"ray://127.0.0.1:{client_port}"],
             env=env, capture_output=True, text=True, timeout=120, cwd=HERE,
