@@ -10,7 +10,7 @@ store and worker processes, as on separate machines. Both runs connect the way t
 * ``identify``: one small quadrotor identification (the paper's method on the paper's data,
   sampled every 0.02 s) serially, on the cluster, and on the cluster with a worker node removed
   while it evaluates a batch of generation 2 or later;
-* ``sweep``: four sweep-like tasks (small GA runs) through :func:`experiments._parallel.map_tasks`
+* ``sweep``: six sweep-like tasks (small GA runs) through :func:`experiments._parallel.map_tasks`
   on the cluster (a fresh third node added first), a worker node removed while it runs one.
 
 The problem is wrapped in :class:`cluster_probes.NodeProbe`, so the event logs show which node
@@ -84,7 +84,7 @@ def identify_scenario(cluster: Cluster, workdir: Path) -> dict:
     problem = QuadrotorProblem.from_dataset(simulate_dataset("paper", dt=0.02), max_nfev=2)
     run = {
         "config": evo.preset("nemes2016").replace(islands=2, island_size=8),
-        "termination": Termination(generations=3),  # the fault comes in generation 2
+        "termination": Termination(generations=5),
         "seed": 3,
     }
     serial = evo.run(problem=problem, **run)
@@ -130,7 +130,7 @@ def sweep_scenario(cluster: Cluster, workdir: Path) -> dict:
     cluster.wait_for_nodes(timeout=120)
     log, marker = workdir / "sweep.log", workdir / "sweep-pause"
     marker.touch()  # the first task to start on a worker node pauses
-    calls = [(i, 100 + i, str(log), str(marker), cluster.head_node.node_id) for i in range(4)]
+    calls = [(i, 100 + i, str(log), str(marker), cluster.head_node.node_id) for i in range(6)]
     remover = NodeRemover(cluster, log)
     remover.start()
     results = map_tasks(probe_task, calls, backend="ray", workers=3, address=cluster.address)
