@@ -397,6 +397,7 @@ def _main(argv: list[str] | None = None) -> int:
         )
         return 0
     smooth_ga = None  # a nested-choice GA: SmoothGA or GreyBoxGA
+    lock_output_dir(args.out)  # one run at a time in --out: refused before the class search
     try:
         if method_name == "smooth-ga":
             from problems.quadrotor.smooth_ga import SmoothGA
@@ -417,7 +418,6 @@ def _main(argv: list[str] | None = None) -> int:
     truth = _true_params(args, train)
 
     out: Path = args.out
-    lock_output_dir(out)  # one run at a time in --out (a second one is refused)
     ckpt = out / "checkpoint"
     if not args.resume:
         _remove_previous_outputs(out)

@@ -156,7 +156,7 @@ def model_partition_names(model):
 def test_smooth_ga_reports_selection_test_and_inertia_errors(files, tmp_path, capsys):
     out = tmp_path / "gen"
     test_file = files / "test.parquet"
-    args = _generalising_args(files, out, 2, "--method", "smooth-ga", "--validate", str(test_file))
+    args = _smooth_ga_args(files, out, 2, "--validate", str(test_file))
     assert identify.main(args) == 0
     captured = capsys.readouterr()
     printed = captured.out
@@ -277,6 +277,11 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--ranker", "nope", "--config", str(d / "tiny.toml")], "ranker"),
         (lambda d, o: ["--config", str(d / "bad.toml")], "bad.toml"),
         (lambda d, o: ["--resume", "--out", str(o)], "--resume"),
+        # a GA method: the default (greybox) refuses --resume before its checkpoint is looked for
+        (
+            lambda d, o: ["--method", "paper", "--resume", "--out", str(o)],
+            "--resume: no checkpoint",
+        ),
         (lambda d, o: ["--generations", "-3"], "--generations"),
         (lambda d, o: ["--method", "paper", "--holdout", "final"], "--holdout"),
         (lambda d, o: ["--holdout", "last:fraction=0.2"], "--holdout"),
@@ -290,14 +295,15 @@ def test_resume_continues_to_the_same_result(files, tmp_path):
         (lambda d, o: ["--holdout", "final:fraction=0.01,guard=100"], "leaves an empty fit part"),
     ],
 )
-def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle):
+def test_user_mistakes_exit_2_with_one_line(files, tmp_path, make_args, needle, run_in_process):
     (files / "bad.csv").write_text("t,phi\n0,1\n")
     (files / "bad.toml").write_text("[ga]\nislands = -1\n")
-    proc = _run([*make_args(files, tmp_path / "empty"), "--no-progress"])
-    assert proc.returncode == 2, proc.stderr
-    assert needle in proc.stderr
-    assert "Traceback" not in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1
+    argv = [*make_args(files, tmp_path / "empty"), "--no-progress"]
+    code, err = run_in_process(identify.main, argv)
+    assert code == 2, err
+    assert needle in err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_workers_with_the_serial_backend_is_a_one_line_error(tmp_path):
