@@ -31,6 +31,7 @@ Deterministic: no random numbers, no seed.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 from dataclasses import dataclass
@@ -475,9 +476,24 @@ class GreyBoxScoring:
 
     def unsupported(self, cls: CorrectionClass) -> str:
         """``""``, or why the knots of ``cls`` are not supported by every training sample
-        (:func:`~problems.quadrotor.fuzzy.support.unsupported_interval`)."""
-        data, bs = _correction_data(self.q, self.dq, self.ddq, self.tau, cls, self.ranges)
-        return data.regression.unsupported_interval(bs)
+        (:func:`~problems.quadrotor.fuzzy.support.unsupported_interval`). The partitions and
+        their sorted inputs do not depend on the class: built once (the GA asks per genome)."""
+        regression = self._support_regression
+        return regression.unsupported_interval(
+            cls.partition_breakpoints(len(regression.partitions))
+        )
+
+    @functools.cached_property
+    def _support_regression(self):
+        return _correction_data(
+            self.q, self.dq, self.ddq, self.tau, DEFAULT_CORRECTIONS[0], self.ranges
+        )[0].regression
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the support cache holds every sample's inputs: rebuilt where it is used, not shipped
+        state = dict(self.__dict__)
+        state.pop("_support_regression", None)
+        return state
 
     def _shape_data(self, cls: CorrectionClass) -> TrainingData:
         s = self.sub[:2]  # the layout depends on the class only
