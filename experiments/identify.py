@@ -100,7 +100,9 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "One identification run of the quadrotor inertia matrix. By default "
             f"{DEFAULT_TEXTS[DEFAULT_METHOD]} on the paper's data; --method smooth-ga is the "
-            "fuzzy-genetic GA on the smooth class; --method paper reproduces Nemes (2016) "
+            "fuzzy-genetic GA on the smooth class; --method greybox-ga is the GA on the "
+            "grey-box's correction (its knots), nested against the grey-box; --method paper "
+            "reproduces Nemes (2016) "
             "unchanged."
         ),
     )
@@ -789,7 +791,10 @@ def _comparison_table(s: dict) -> str:
             (f"held-out relative RMS error ({sel['kind']})", _pct(sel["relative_rms"]), "-")
         )
     if generalising:
-        rows.append(("regularisation strength", f"{sel.get('regularisation', 0.0):.0e}", "-"))
+        strength = sel.get("regularisation", 0.0)
+        # None: greybox-ga delivered the rigid body alone (an infinite strength, no correction)
+        text = "inf (no correction)" if strength is None else f"{strength:.0e}"
+        rows.append(("regularisation strength", text, "-"))
     rows.append(
         (
             "memberships per entry (consequents)",

@@ -4,6 +4,7 @@ every method's result (issue 29)."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -139,3 +140,18 @@ def test_greybox_ga_delivers_the_nested_choice_with_its_test_error(files, tmp_pa
     assert "greybox-ga" in capsys.readouterr().out
     with pytest.raises(UserError, match=r"^--structure: not with --method greybox-ga"):
         _identify(files, tmp_path / "x", "--method", "greybox-ga", "--structure", "2-4")
+
+
+def test_greybox_ga_delivering_the_rigid_body_alone_prints_its_table(tmp_path, capsys):
+    """On the paper's rigid, noise-free flight the nested choice keeps the deterministic
+    grey-box, which chose the rigid body alone: no strength (None in summary.json); the table
+    says so instead of failing after the outputs are written (was a TypeError)."""
+    toml = tmp_path / "tiny.toml"
+    toml.write_text('[ga]\npreset = "nemes2016"\nislands = 1\nisland_size = 6\n')
+    out = tmp_path / "rigid"
+    argv = ["--method", "greybox-ga", "--config", str(toml), "--generations", "0"]
+    assert identify.main([*argv, "--backend", "serial", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["method"]["nested"]["chosen"] == "greybox"
+    assert s["selection"]["regularisation"] is None
+    assert re.search(r"regularisation strength\s+inf \(no correction\)", capsys.readouterr().out)
