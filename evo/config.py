@@ -129,7 +129,9 @@ def _check_params(
     """Check that ``value`` is a mapping of keyword arguments accepted by ``func``.
 
     ``skip`` leading positional parameters of ``func`` are the data it works on (not settable).
-    Any parameter whose name ends in ``rate`` must be None or a float in [0, 1].
+    Any parameter whose name ends in ``rate`` must be None, a float in [0, 1] or ``"1/n"``
+    (one over the number of genes, for the operators that accept it: the probe in
+    :func:`_probe_operators` rejects it for the others).
     """
     if value is None:
         value = {}
@@ -162,8 +164,12 @@ def _check_params(
                             f"accepted: {accepted}"
                         )
     for key, v in params.items():
-        if key.endswith("rate") and v is not None:
-            _check_unit(owner, f"{name}[{key!r}]", v)
+        if key.endswith("rate") and v is not None and v != "1/n":
+            if not _is_real(v) or not 0.0 <= v <= 1.0:
+                raise ConfigError(
+                    f"{owner}.{name}[{key!r}] must be a float in [0, 1] (or \"1/n\" where the "
+                    f"operator accepts it); got {shown(v)}"
+                )
     return MappingProxyType(params)
 
 
@@ -698,7 +704,9 @@ def _general_many() -> GAConfig:
 
 def _general_constrained() -> GAConfig:
     return _general().replace(
-        crossover_rate=0.9, mutation_params={"eta": 10.0, "boundary_rate": 0.05}
+        crossover_rate=0.9,
+        crossover_params={"eta": 30.0, "line_rate": "1/n"},
+        mutation_params={"eta": 10.0, "boundary_rate": 0.05},
     )
 
 

@@ -17,6 +17,17 @@ Simulated binary crossover, SBX (Deb and Agrawal 1995)
     else ``(1 / (2 - u alpha))^(1/(eta+1))``; the children are ``(y1 + y2)/2 -+ beta_q (y2 -
     y1)/2``, and they are swapped with probability 1/2. Far from the bounds ``alpha -> 2`` and
     the children are symmetric about the parents' mean with ``|c2 - c1| = beta_q |y2 - y1|``.
+SBX along the parents' line (optional, ``line_rate`` r, default 0)
+    A recombining pair is, with probability r, recombined along the line through the two
+    parents instead: every variable in which they differ takes part, and all of them share one
+    uniform ``u`` (so one spread factor ``beta_q``, up to the bound truncation) and one swap,
+    so that the children are ``m -+ beta_q (p2 - p1) / 2`` about the parents' mean ``m``: the
+    parents' difference vector scaled by one SBX step. Each variable's step keeps SBX's
+    distribution, but the children stay on the parents' line, as with the arithmetic
+    crossover of Michalewicz (1992, Genocop), which keeps a linear constraint that both
+    parents meet with equality. Per-variable SBX moves along the axes; a front that lies on a
+    constraint surface across them (TNK's, OSY's) is followed along that line.
+    ``line_rate="1/n"`` means ``1 / n_genes``: every pair on two variables, one in six on six.
 Polynomial mutation (Deb and Goyal 1996; the bounded form of Deb and Deb 2014)
     Each variable mutates with probability ``rate`` (default ``1 / n_genes``): with
     ``d1 = x - lower``, ``d2 = upper - x`` (range 1) and a uniform ``u``,
@@ -89,6 +100,15 @@ def _to_genes(x: np.ndarray, max_value: int) -> np.ndarray:
     return np.clip(np.rint(x * max_value), 0, max_value).astype(np.int64)
 
 
+def _line_rate(value: float | str, n_genes: int) -> float:
+    """``line_rate`` as a probability: a float in [0, 1], or ``"1/n"`` for ``1 / n_genes``."""
+    if isinstance(value, str):
+        if value.strip() != "1/n":
+            raise ValueError(f'line_rate must be a float in [0, 1] or "1/n"; got {shown(value)}')
+        return 1.0 / max(n_genes, 1)
+    return _check_probability("line_rate", value)
+
+
 def _sbx_spread(u: np.ndarray, beta: np.ndarray, eta: float) -> np.ndarray:
     """The bounded SBX spread factor ``beta_q`` for uniforms ``u`` and bound factors ``beta``."""
     alpha = 2.0 - np.power(beta, -(eta + 1.0))
@@ -107,6 +127,7 @@ def sbx_crossover(
     max_value: int,
     eta: float = 15.0,
     variable_rate: float = 0.5,
+    line_rate: float | str = 0.0,
 ) -> np.ndarray:
     """Simulated binary crossover of consecutive pairs on decoded genes (module docstring).
 
@@ -114,10 +135,14 @@ def sbx_crossover(
         genes: ``(n, n_genes)`` integer genes in ``[0, max_value]``; rows (0, 1), (2, 3), ...
             are pairs, an odd last row is copied.
         rate: probability in [0, 1] that a pair recombines.
-        rng: the generator (per pair one uniform; per pair and gene three uniforms).
+        rng: the generator (per pair one uniform; per pair and gene three uniforms; with
+            ``line_rate > 0`` one more per pair).
         max_value: the largest gene value (``2**bits - 1``).
         eta: distribution index (>= 0; larger keeps children closer to their parents).
         variable_rate: probability that a gene of a recombining pair takes part.
+        line_rate: probability in [0, 1] that a recombining pair is recombined along the line
+            through the parents (module docstring), or ``"1/n"`` for ``1 / n_genes``. 0 draws
+            no extra random numbers, so the result is the plain SBX's.
 
     Returns:
         int64 ``(n, n_genes)`` children.
@@ -126,6 +151,7 @@ def sbx_crossover(
     rate = _check_probability("rate", rate)
     variable_rate = _check_probability("variable_rate", variable_rate)
     eta = _check_eta(eta)
+    line_rate = _line_rate(line_rate, g.shape[1])
     n_pairs = g.shape[0] // 2
     out = g.copy()
     if n_pairs == 0 or g.shape[1] == 0:
@@ -134,16 +160,23 @@ def sbx_crossover(
     a, b = x[0::2], x[1::2]
     do_pair = rng.random(n_pairs) < rate
     draws = rng.random((3, n_pairs, g.shape[1]))
-    active = do_pair[:, None] & (draws[0] < variable_rate) & (np.abs(a - b) > 1e-14)
+    differ = np.abs(a - b) > 1e-14
+    active = do_pair[:, None] & (draws[0] < variable_rate) & differ
+    u, swap = draws[1], draws[2] < 0.5
+    if line_rate > 0.0:  # drawn only when asked for: rate 0 is bit-identical to before
+        line = (rng.random(n_pairs) < line_rate)[:, None]
+        active = np.where(line, do_pair[:, None] & differ, active)
+        u = np.where(line, u[:, :1], u)
+        # one swap for the pair: the first child is the one on the first parent's side in
+        # every variable (c1 is the lower child, so the orientation flips where a > b)
+        swap = np.where(line, swap[:, :1] != (a > b), swap)
     y1, y2 = np.minimum(a, b), np.maximum(a, b)
     diff = np.where(active, y2 - y1, 1.0)
-    u = draws[1]
     beta_low = _sbx_spread(u, 1.0 + 2.0 * y1 / diff, eta)
     beta_high = _sbx_spread(u, 1.0 + 2.0 * (1.0 - y2) / diff, eta)
     mean = 0.5 * (y1 + y2)
     c1 = np.clip(mean - 0.5 * beta_low * (y2 - y1), 0.0, 1.0)
     c2 = np.clip(mean + 0.5 * beta_high * (y2 - y1), 0.0, 1.0)
-    swap = draws[2] < 0.5
     first = np.where(active, np.where(swap, c2, c1), a)
     second = np.where(active, np.where(swap, c1, c2), b)
     out[0 : 2 * n_pairs : 2] = np.where(active, _to_genes(first, max_value), g[0 : 2 * n_pairs : 2])

@@ -140,3 +140,77 @@ def test_boundary_mutation_sends_its_share_of_the_mutating_genes_to_each_bound()
     assert abs(np.mean(all_bound != genes) - rate) < 0.01
     with pytest.raises(ValueError, match=r"boundary_rate must be a float in \[0, 1\]; got -0.1"):
         polynomial_mutation(genes, np.random.default_rng(9), TOP, boundary_rate=-0.1)
+
+
+def _line_pairs(parents: np.ndarray, kids: np.ndarray):
+    """Per pair: the children's offsets from the parents' mean over the parents' half-difference.
+
+    On the parents' line every variable gives the same ratio (+-beta_q), so the spread of the
+    ratios within a pair is ~0; per-variable SBX gives each variable its own.
+    """
+    a, b = parents[0::2].astype(float), parents[1::2].astype(float)
+    c1 = kids[0::2].astype(float)
+    mean, half = (a + b) / 2, (a - b) / 2
+    ratio = (c1 - mean) / half  # first child relative to the first parent's side
+    return ratio
+
+
+def test_line_sbx_keeps_children_on_the_parents_line_with_the_sbx_spread():
+    # parents in the middle of the range (the bounds do not truncate), differing in every gene
+    eta, n_pairs, n_genes = 15.0, 3000, 5
+    rng = np.random.default_rng(11)
+    a = rng.integers(int(0.40 * TOP), int(0.45 * TOP), (n_pairs, n_genes))
+    b = rng.integers(int(0.55 * TOP), int(0.60 * TOP), (n_pairs, n_genes))
+    flip = rng.random((n_pairs, n_genes)) < 0.5  # the first parent is not always the lower one
+    a, b = np.where(flip, b, a), np.where(flip, a, b)
+    parents = np.empty((2 * n_pairs, n_genes), dtype=np.int64)
+    parents[0::2], parents[1::2] = a, b
+    kids = sbx_crossover(parents, 1.0, np.random.default_rng(3), TOP, eta=eta, line_rate=1.0)
+    ratio = _line_pairs(parents, kids)
+    # one ratio per pair: every variable moved by the same spread factor, in the same direction
+    # (the children are m -+ beta (p1 - p2) / 2, so a linear constraint both parents meet holds)
+    np.testing.assert_allclose(ratio, np.broadcast_to(ratio[:, :1], ratio.shape), atol=1e-6)
+    # a linear constraint w . x = w . p1 that both parents meet (w orthogonal to p2 - p1)
+    # holds for both children, up to the rounding to integer genes (<= 0.5 per gene)
+    d = (parents[1::2] - parents[0::2]).astype(float)
+    w = rng.normal(size=d.shape)
+    w -= (np.sum(w * d, axis=1) / np.sum(d * d, axis=1))[:, None] * d
+    for child in (kids[0::2], kids[1::2]):
+        residual = np.sum(w * (child - parents[0::2]), axis=1)
+        assert np.all(np.abs(residual) <= 0.5 * np.abs(w).sum(axis=1) + 1e-6)
+    # the shared spread factor |ratio| follows SBX's analytic distribution; the side is a coin
+    assert stats.kstest(np.abs(ratio[:, 0]), lambda x: sbx_spread_cdf(x, eta)).pvalue > 0.01
+    assert stats.binomtest(int((ratio[:, 0] > 0).sum()), n_pairs).pvalue > 0.01
+    # the two children are symmetric about the parents' mean, as in per-variable SBX
+    np.testing.assert_allclose(kids[0::2] + kids[1::2], parents[0::2] + parents[1::2], atol=1.0)
+
+
+def test_line_rate_one_over_n_recombines_that_share_of_pairs_along_the_line():
+    n_pairs, n_genes = 4000, 4
+    rng = np.random.default_rng(2)
+    a = rng.integers(int(0.40 * TOP), int(0.45 * TOP), (n_pairs, n_genes))
+    b = rng.integers(int(0.55 * TOP), int(0.60 * TOP), (n_pairs, n_genes))
+    parents = np.empty((2 * n_pairs, n_genes), dtype=np.int64)
+    parents[0::2], parents[1::2] = a, b
+    kids = sbx_crossover(parents, 1.0, np.random.default_rng(4), TOP, eta=15.0, line_rate="1/n")
+    ratio = _line_pairs(parents, kids)
+    # a per-variable pair moves each gene with probability 1/2 and by its own factor: it is on
+    # the line only if all four moved by equal factors, which has probability ~0
+    def on_line(r):  # every gene moved (a copied gene has ratio 1), all by one factor
+        return np.all(np.abs(r - r[:, :1]) < 1e-6, axis=1) & np.all(r != 1.0, axis=1)
+
+    assert stats.binomtest(int(on_line(ratio).sum()), n_pairs, 1 / n_genes).pvalue > 0.01
+    plain = sbx_crossover(parents, 1.0, np.random.default_rng(4), TOP, eta=15.0)
+    assert not on_line(_line_pairs(parents, plain)).any()
+
+
+def test_line_rate_zero_is_the_plain_sbx_and_bad_values_name_the_parameter():
+    rng = np.random.default_rng(8)
+    genes = rng.integers(0, 256, (50, 3))
+    plain = sbx_crossover(genes, 0.9, np.random.default_rng(1), 255)
+    np.testing.assert_array_equal(
+        sbx_crossover(genes, 0.9, np.random.default_rng(1), 255, line_rate=0.0), plain
+    )
+    for bad in ("1/m", 1.5, -0.1, True):
+        with pytest.raises(ValueError, match="line_rate must be a float in"):
+            sbx_crossover(genes, 0.9, rng, 255, line_rate=bad)
