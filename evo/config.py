@@ -167,7 +167,7 @@ def _check_params(
         if key.endswith("rate") and v is not None and v != "1/n":
             if not _is_real(v) or not 0.0 <= v <= 1.0:
                 raise ConfigError(
-                    f"{owner}.{name}[{key!r}] must be a float in [0, 1] (or \"1/n\" where the "
+                    f'{owner}.{name}[{key!r}] must be a float in [0, 1] (or "1/n" where the '
                     f"operator accepts it); got {shown(v)}"
                 )
     return MappingProxyType(params)

@@ -194,6 +194,7 @@ def test_line_rate_one_over_n_recombines_that_share_of_pairs_along_the_line():
     parents[0::2], parents[1::2] = a, b
     kids = sbx_crossover(parents, 1.0, np.random.default_rng(4), TOP, eta=15.0, line_rate="1/n")
     ratio = _line_pairs(parents, kids)
+
     # a per-variable pair moves each gene with probability 1/2 and by its own factor: it is on
     # the line only if all four moved by equal factors, which has probability ~0
     def on_line(r):  # every gene moved (a copied gene has ratio 1), all by one factor
