@@ -50,7 +50,11 @@ more frequent (median HV ratio over seeds 6-25 at 10,000 evaluations 0.978 again
 mutation (Michalewicz 1992): a mutating gene goes to one of its bounds with probability 0.05
 (``boundary_rate``, :func:`evo.real_coded.polynomial_mutation`), because constrained optima
 often lie on bounds (OSY 0.982 on seeds 6-25, and at 50,000 evaluations every run of seeds
-6-13 reaches the x5 = 5 branch, against half without it; docs/engine.md).
+6-13 reaches the x5 = 5 branch, against half without it); and one pair in n (n variables)
+recombined along the line through the parents (``line_rate="1/n"``,
+:func:`evo.real_coded.sbx_crossover`), which follows fronts that lie on constraint surfaces
+across the axes (at 10,000 evaluations over seeds 6-105: TNK 0.991 against 0.983 without
+it and pymoo NSGA-II's 0.988; OSY 0.981 against 0.979; docs/engine.md).
 
 ``"general-v1"`` is ``general`` as it was before (``nsga2`` with one-shot hypervolume
 contributions and crossover rate 1): results made with it (``docs/excitation.md``) are
