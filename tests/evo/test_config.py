@@ -199,3 +199,22 @@ def test_configs_are_hashable_by_value():
     assert hash(Termination(generations=3, target={0: 1.0})) == hash(
         Termination(generations=3, target={"0": 1.0})
     )
+
+
+def test_line_rate_one_over_n_round_trips_and_bad_values_name_the_field(tmp_path):
+    c = preset("general-constrained")
+    assert c.crossover == "sbx" and c.crossover_params["line_rate"] == "1/n"
+    assert GAConfig.from_dict(c.to_dict()) == c
+    path = tmp_path / "run.toml"
+    path.write_text(
+        '[ga]\npreset = "general"\ncrossover_params = { eta = 30.0, line_rate = "1/n" }\n'
+    )
+    ga, _ = load_toml(path)
+    assert ga.crossover_params == {"eta": 30.0, "line_rate": "1/n"}
+    with pytest.raises(ConfigError, match=r"crossover_params\['line_rate'\] must be a float in"):
+        c.replace(crossover_params={"line_rate": "1/m"})
+    with pytest.raises(ConfigError, match=r"line_rate'\] must be a float in \[0, 1\] \(or \"1/n\""):
+        c.replace(crossover_params={"line_rate": 2})
+    # "1/n" passes the generic rate check only where the operator accepts it
+    with pytest.raises(ConfigError, match=r"mutation_params=.*rejected: rate must be a float"):
+        c.replace(mutation_params={"rate": "1/n"})
