@@ -37,11 +37,14 @@ suite (seeds 1-3), where they raised the multimodal ZDT4 (median HV ratio 0.36 o
 before; 0.733 over seeds 1-5 after), OSY and C1-DTLZ1 without lowering the others
 (docs/engine.md).
 
-``"general-many"``, the preset for 5 or more objectives, is ``general`` with 150 individuals:
-there the final front's size limits the hypervolume (at 10,000 evaluations on DTLZ2 with 5
-objectives the median HV ratio over seeds 1-5 rose from 0.856 to 0.871 with 150 individuals,
-while ZDT1 fell from 0.980 to 0.954 and ZDT4 from 0.733 to 0.442), so its population is not
-``general``'s.
+``"general-many"``, the preset for 5 or more objectives, is ``general`` with 330 individuals
+and up to 330 reference directions: NSGA-III's sizing (Deb and Jain 2014), one individual per
+Das-Dennis direction (7 divisions at 5 objectives, 4 at 8 give 330 each). At 5 and 8
+objectives the final front's size limits the hypervolume: at 10,000 evaluations over seeds
+6-15 the median HV ratio on DTLZ2 with 5 objectives is 0.884 with it, 0.883 with 210 and 0.872
+with the former 150 individuals (DTLZ4, 5 objectives: 0.883, 0.885, 0.874; DTLZ4, 8
+objectives: 0.929, 0.914, 0.918). On two objectives the large population costs generations
+(docs/engine.md), so its population is not ``general``'s.
 
 ``"general-constrained"``, the preset for problems with constraints, is ``general`` with
 crossover rate 0.9 (NSGA-II's): on OSY the runs that reach the x5 = 5 branch of the front got
@@ -703,7 +706,9 @@ def _general() -> GAConfig:
 
 
 def _general_many() -> GAConfig:
-    return _general().replace(island_size=150)
+    # NSGA-III's sizing: one individual per reference direction (330 Das-Dennis directions at
+    # both 5 and 8 objectives: 7 divisions at 5, 4 at 8)
+    return _general().replace(island_size=330, diversity_params={"max_directions": 330})
 
 
 def _general_constrained() -> GAConfig:
