@@ -218,3 +218,17 @@ def test_line_rate_one_over_n_round_trips_and_bad_values_name_the_field(tmp_path
     # "1/n" passes the generic rate check only where the operator accepts it
     with pytest.raises(ConfigError, match=r"mutation_params=.*rejected: rate must be a float"):
         c.replace(mutation_params={"rate": "1/n"})
+
+
+def test_general_many_has_one_individual_per_reference_direction_at_5_and_8_objectives():
+    import math
+
+    from evo.diversity import get_diversity
+
+    c = preset("general-many")
+    niching = get_diversity(c.diversity, **c.diversity_params).chosen(5)
+    for m, divisions in ((5, 7), (8, 4)):
+        # Das-Dennis: C(H + M - 1, M - 1) directions for H divisions; H + 1 would exceed 330
+        assert math.comb(divisions + m - 1, m - 1) == c.island_size == 330
+        assert math.comb(divisions + m, m - 1) > 330
+        assert niching.directions(m).shape == (330, m)
