@@ -38,13 +38,13 @@ before; 0.733 over seeds 1-5 after), OSY and C1-DTLZ1 without lowering the other
 (docs/engine.md).
 
 ``"general-many"``, the preset for 5 or more objectives, is ``general`` with 330 individuals
-and up to 330 reference directions, SBX eta 50 and mutation eta 20. The size is NSGA-III's
-(Deb and Jain 2014): one individual per Das-Dennis direction (7 divisions at 5 objectives, 4
-at 8 give 330 each). At 5 and 8 objectives the final front's size, and then its convergence,
+and up to 330 reference directions, PBI theta 0.75, SBX eta 50 and mutation eta 20. The size
+is NSGA-III's (Deb and Jain 2014): one individual per Das-Dennis direction (7 divisions at 5
+objectives, 4 at 8 give 330 each). At 5 and 8 objectives the final front's size, and then its convergence,
 limit the hypervolume: at 10,000 evaluations over seeds 6-25 the median HV ratio on DTLZ2 with
-5 objectives is 0.888 (0.883 with 330 individuals and ``general``'s operators, 0.872 with the
-former 150 individuals), above uncapped SMS-EMOA's 0.887 on seeds 1-5 at about 1/1000 of its
-wall time (docs/engine.md). On two objectives the large population costs generations, so its
+5 objectives is 0.892 (0.883 with 330 individuals and ``general``'s operators and theta, 0.872
+with the former 150 individuals; uncapped SMS-EMOA, at about 3000 times the wall time, 0.887
+on seeds 1-5; docs/engine.md). On two objectives the large population costs generations, so its
 population is not ``general``'s.
 
 ``"general-constrained"``, the preset for problems with constraints, is ``general`` with
@@ -709,10 +709,10 @@ def _general() -> GAConfig:
 def _general_many() -> GAConfig:
     # NSGA-III's sizing: one individual per reference direction (330 Das-Dennis directions at
     # both 5 and 8 objectives: 7 divisions at 5, 4 at 8); with their small gaps, narrower steps
-    # (SBX eta 50, mutation eta 20) converge faster
+    # (SBX eta 50, mutation eta 20) and a smaller PBI penalty (0.75) converge faster
     return _general().replace(
         island_size=330,
-        diversity_params={"max_directions": 330},
+        diversity_params={"max_directions": 330, "theta": 0.75},
         crossover_params={"eta": 50.0},
         mutation_params={"eta": 20.0},
     )
