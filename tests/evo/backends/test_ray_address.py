@@ -100,6 +100,9 @@ def test_connect_by_address_to_a_ray_start_head_cluster():
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), env.get("PYTHONPATH")]))
     env.update(RAY_AUTH_MODE="disabled", RAY_USAGE_STATS_ENABLED="0")
     env["RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"] = "0"  # loopback only
+    # the client server waits this long for the server it starts per ray:// client (Ray's
+    # default 30 s ran out once at load 5, with two benchmarks beside the suite)
+    env["RAY_CLIENT_SERVER_CHECK_CHANNEL_TIMEOUT_S"] = "90"
     head = subprocess.Popen(
         [str(RAY_EXE), "start", "--head", "--block", f"--port={port}",
          f"--ray-client-server-port={client_port}", "--num-cpus=1", "--include-dashboard=false",
@@ -120,7 +123,7 @@ def test_connect_by_address_to_a_ray_start_head_cluster():
             time.sleep(1)
         client = subprocess.run(
             [sys.executable, "-c", CLIENT_SCRIPT, address, f"ray://127.0.0.1:{client_port}"],
-            env=env, capture_output=True, text=True, timeout=120, cwd=HERE,
+            env=env, capture_output=True, text=True, timeout=240, cwd=HERE,
         )  # fmt: skip
         lines = [ln for ln in client.stdout.splitlines() if ln.startswith("RESULT ")]
         assert client.returncode == 0 and lines, client.stderr[-3000:] + head_logs(temp_dir)
