@@ -40,12 +40,12 @@ before; 0.733 over seeds 1-5 after), OSY and C1-DTLZ1 without lowering the other
 ``"general-many"``, the preset for 5 or more objectives, is ``general`` with 330 individuals
 and up to 330 reference directions, PBI theta 0.75, SBX eta 50 and mutation eta 20. The size
 is NSGA-III's (Deb and Jain 2014): one individual per Das-Dennis direction (7 divisions at 5
-objectives, 4 at 8 give 330 each). At 5 and 8 objectives the final front's size, and then its convergence,
-limit the hypervolume: at 10,000 evaluations over seeds 6-25 the median HV ratio on DTLZ2 with
-5 objectives is 0.892 (0.883 with 330 individuals and ``general``'s operators and theta, 0.872
-with the former 150 individuals; uncapped SMS-EMOA, at about 3000 times the wall time, 0.887
-on seeds 1-5; docs/engine.md). On two objectives the large population costs generations, so its
-population is not ``general``'s.
+objectives, 4 at 8 give 330 each). At 5 and 8 objectives the final front's size, and then its
+convergence, limit the hypervolume: at 10,000 evaluations over seeds 6-25 the median HV ratio
+on DTLZ2 with 5 objectives is 0.892 (0.883 with 330 individuals and ``general``'s operators
+and theta, 0.872 with the former 150 individuals; uncapped SMS-EMOA, at about 3000 times the
+wall time, 0.887 on seeds 1-5 and 6-15; docs/engine.md). On two objectives the large
+population costs generations, so its population is not ``general``'s.
 
 ``"general-constrained"``, the preset for problems with constraints, is ``general`` with
 crossover rate 0.9 (NSGA-II's): on OSY the runs that reach the x5 = 5 branch of the front got

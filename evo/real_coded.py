@@ -27,7 +27,8 @@ SBX along the parents' line (optional, ``line_rate`` r, default 0)
     crossover of Michalewicz (1992, Genocop), which keeps a linear constraint that both
     parents meet with equality. Per-variable SBX moves along the axes; a front that lies on a
     constraint surface across them (TNK's, OSY's) is followed along that line.
-    ``line_rate="1/n"`` means ``1 / n_genes``: every pair on two variables, one in six on six.
+    ``line_rate="1/n"`` means ``1 / n_genes``: half the pairs on two variables, one in six on
+    six.
 Polynomial mutation (Deb and Goyal 1996; the bounded form of Deb and Deb 2014)
     Each variable mutates with probability ``rate`` (default ``1 / n_genes``): with
     ``d1 = x - lower``, ``d2 = upper - x`` (range 1) and a uniform ``u``,
@@ -103,7 +104,7 @@ def _to_genes(x: np.ndarray, max_value: int) -> np.ndarray:
 def _line_rate(value: float | str, n_genes: int) -> float:
     """``line_rate`` as a probability: a float in [0, 1], or ``"1/n"`` for ``1 / n_genes``."""
     if isinstance(value, str):
-        if value.strip() != "1/n":
+        if value != "1/n":
             raise ValueError(f'line_rate must be a float in [0, 1] or "1/n"; got {shown(value)}')
         return 1.0 / max(n_genes, 1)
     return _check_probability("line_rate", value)

@@ -212,6 +212,6 @@ def test_line_rate_zero_is_the_plain_sbx_and_bad_values_name_the_parameter():
     np.testing.assert_array_equal(
         sbx_crossover(genes, 0.9, np.random.default_rng(1), 255, line_rate=0.0), plain
     )
-    for bad in ("1/m", 1.5, -0.1, True):
+    for bad in ("1/m", " 1/n", 1.5, -0.1, True):
         with pytest.raises(ValueError, match="line_rate must be a float in"):
             sbx_crossover(genes, 0.9, rng, 255, line_rate=bad)
